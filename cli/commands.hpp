@@ -1,0 +1,42 @@
+#pragma once
+// Each subcommand registers its flags on the root app and returns the action to run once the
+// command line has parsed. Flag names follow DESIGN §6, shared by every command.
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "host/io/frames.hpp"
+#include "host/orchestrator/scheduler.hpp"
+#include "host/warp/warp.hpp"
+
+namespace tuv::cli {
+
+struct Command {
+  CLI::App* app;             // the subcommand, to know whether it was the one given
+  std::function<int()> run;  // returns the exit code
+};
+
+Command addDevicesCommand(CLI::App& root);
+Command addTextureCommand(CLI::App& root);
+Command addRenderCommand(CLI::App& root);
+Command addDemoCommand(CLI::App& root);
+
+// Shared flags.
+struct DeviceFlags {
+  std::string devices;
+  std::string shard = "0/1";
+};
+void addDeviceFlags(CLI::App& app, DeviceFlags& flags, bool withShard = true);
+
+struct MaskFlags {
+  std::string masks;
+  std::string background = "auto";
+};
+void addMaskFlags(CLI::App& app, MaskFlags& flags);
+MaskOptions maskOptions(const MaskFlags& flags);
+
+// --sampling bilinear|nearest, overridden by --compat (the official code's conventions).
+Sampling samplingFrom(const std::string& sampling, bool compat);
+
+}  // namespace tuv::cli

@@ -1,0 +1,137 @@
+#include "host/common/files.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+bool naturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t ie = i, je = j;
+      while (ie < a.size() && std::isdigit(static_cast<unsigned char>(a[ie]))) ++ie;
+      while (je < b.size() && std::isdigit(static_cast<unsigned char>(b[je]))) ++je;
+      // Compare digit runs by value: skip leading zeros, then length, then digits.
+      size_t is = i, js = j;
+      while (is + 1 < ie && a[is] == '0') ++is;
+      while (js + 1 < je && b[js] == '0') ++js;
+      if (ie - is != je - js) return ie - is < je - js;
+      int c = a.compare(is, ie - is, b, js, je - js);
+      if (c != 0) return c < 0;
+      if (ie - i != je - j) return ie - i < je - j;  // "01" after "1": fewer zeros first
+      i = ie;
+      j = je;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  return a.size() - i < b.size() - j;
+}
+
+void naturalSort(std::vector<fs::path>& paths) {
+  std::sort(paths.begin(), paths.end(), [](const fs::path& x, const fs::path& y) {
+    return naturalLess(x.filename().string(), y.filename().string());
+  });
+}
+
+std::string frameKey(const fs::path& path) {
+  std::string stem = path.stem().string();
+  for (const char* suffix : {"_IUV", "_iuv"}) {
+    const size_t n = std::char_traits<char>::length(suffix);
+    if (stem.size() > n && stem.compare(stem.size() - n, n, suffix) == 0) return stem.substr(0, stem.size() - n);
+  }
+  return stem;
+}
+
+namespace {
+const std::string kTempPrefix = ".tuv-tmp-";
+
+fs::path temporaryFor(const fs::path& path) {
+  // Keep the extension: OpenCV picks the encoder from it.
+  return path.parent_path() / (kTempPrefix + std::to_string(::getpid()) + "-" + path.filename().string());
+}
+
+void renameIntoPlace(const fs::path& tmp, const fs::path& path) {
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw InputError(path.string(), "cannot write: " + ec.message());
+  }
+}
+}  // namespace
+
+void writeFileAtomic(const fs::path& path, const std::string& bytes) {
+  const fs::path tmp = temporaryFor(path);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError(path.string(), "cannot write file");
+    }
+  }
+  renameIntoPlace(tmp, path);
+}
+
+void writeImageAtomic(const fs::path& path, const cv::Mat& image) {
+  const fs::path tmp = temporaryFor(path);
+  bool ok = false;
+  try {
+    ok = cv::imwrite(tmp.string(), image);
+  } catch (const cv::Exception& e) {
+    ok = false;
+  }
+  if (!ok) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw InputError(path.string(), "cannot write image");
+  }
+  renameIntoPlace(tmp, path);
+}
+
+void removeStaleTemporaries(const fs::path& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    if (entry.path().filename().string().rfind(kTempPrefix, 0) == 0) fs::remove(entry.path(), ec);
+  }
+}
+
+uint64_t fnv1a64(const void* data, size_t size, uint64_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  uint64_t h = seed;
+  for (size_t i = 0; i < size; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+uint64_t fnv1a64(const std::string& s, uint64_t seed) { return fnv1a64(s.data(), s.size(), seed); }
+
+std::string hex64(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string(), fs::exists(path) ? "cannot read file" : "no such file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace tuv

@@ -1,0 +1,37 @@
+#pragma once
+// Small file-system helpers shared by every stage: natural order of frame names,
+// atomic output (temporary name, then rename) and stable content hashing.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace tuv {
+
+namespace fs = std::filesystem;
+
+// "frame2" < "frame10": digit runs compare by value, everything else by character.
+bool naturalLess(const std::string& a, const std::string& b);
+void naturalSort(std::vector<fs::path>& paths);
+
+// The frame name an output or an IUV file pairs by: the file stem with a trailing
+// "_IUV"/"_iuv" removed (frame12_IUV.png -> frame12).
+std::string frameKey(const fs::path& path);
+
+// Writes through a hidden temporary file in the same folder and renames it into place,
+// so a reader (or a rerun after a kill) never sees a half-written file.
+void writeFileAtomic(const fs::path& path, const std::string& bytes);
+void writeImageAtomic(const fs::path& path, const cv::Mat& image);
+// Removes temporaries an interrupted run left behind in a folder.
+void removeStaleTemporaries(const fs::path& folder);
+
+// 64-bit FNV-1a: stable across builds and machines (std::hash is not).
+uint64_t fnv1a64(const void* data, size_t size, uint64_t seed = 1469598103934665603ull);
+uint64_t fnv1a64(const std::string& s, uint64_t seed = 1469598103934665603ull);
+std::string hex64(uint64_t v);
+
+std::string readFile(const fs::path& path);  // throws InputError
+
+}  // namespace tuv

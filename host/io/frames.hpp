@@ -1,0 +1,60 @@
+#pragma once
+// Frames and masks (DESIGN §2, §6): a folder of images in natural order, a video file, or one
+// image; masks from a mask folder, the alpha channel, or a white/black background key.
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "host/common/files.hpp"
+
+namespace tuv {
+
+class FrameSequence {
+ public:
+  // A folder of .png/.jpg/.jpeg/.bmp/.tif/.tiff, a video (.mp4/.avi/.mov/.mkv/.webm), or one
+  // image. Throws InputError for a missing path, an empty folder or an unreadable video.
+  static FrameSequence open(const fs::path& path);
+
+  size_t size() const { return names_.size(); }
+  const std::string& name(size_t i) const { return names_[i]; }  // e.g. "frame12": outputs are named after it
+  const std::vector<std::string>& names() const { return names_; }
+  // The frame as stored: CV_8UC3 (BGR) or CV_8UC4 (BGRA). Throws InputError naming the file.
+  cv::Mat read(size_t i) const;
+  std::string source(size_t i) const;  // the file (or "video.mp4#12") a frame came from
+
+ private:
+  fs::path path_;
+  std::vector<fs::path> files_;
+  std::vector<std::string> names_;
+  std::vector<cv::Mat> decoded_;  // a video's frames, decoded once
+};
+
+struct MaskOptions {
+  fs::path folder;                  // masks paired by name (nonzero = foreground); wins when given
+  std::string background = "auto"; // auto | alpha | white | black | none
+  int keyTolerance = 24;            // a pixel within this of the key colour (every channel) is background
+};
+
+// The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`.
+// auto: the alpha channel if it has any transparency, else a white or black key when the
+// image border is mostly that colour, else everything.
+cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,
+                    const MaskOptions& options);
+// Key-based mask with clean-up: specks removed, small holes filled.
+cv::Mat keyMask(const cv::Mat& image, const cv::Scalar& key, int tolerance);
+
+// 8-bit BGR/BGRA (or grey) -> CV_32FC4 in [0,1] (alpha 1 when the image has none), and back.
+cv::Mat toFloat4(const cv::Mat& image8);
+cv::Mat toBgr8(const cv::Mat& float4);
+cv::Mat toBgra8(const cv::Mat& float4);
+
+// For each frame, its IUV file in `iuv` (a folder, or one file for a one-frame sequence),
+// paired by name: frame12 <- frame12_IUV.png | frame12_iuv.png | frame12.png | frame12.npy.
+// Throws InputError naming the first frame that has none.
+std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv);
+
+// The IUV files of a folder (or the one file), natural order.
+std::vector<fs::path> listIuvFiles(const fs::path& iuv);
+
+}  // namespace tuv

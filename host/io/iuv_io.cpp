@@ -1,0 +1,165 @@
+#include "host/io/iuv_io.hpp"
+
+#include <cstring>
+#include <regex>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+namespace {
+std::string lowerExt(const fs::path& p) {
+  std::string e = p.extension().string();
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+void checkParts(const UvMap& uv, const fs::path& path) {
+  double maxPart = 0;
+  cv::Point where;
+  cv::minMaxLoc(uv.part, nullptr, &maxPart, nullptr, &where);
+  if (maxPart > kMaxPart)
+    throw InputError(path.string(), "part index " + std::to_string(static_cast<int>(maxPart)) + " at (" +
+                                        std::to_string(where.x) + ", " + std::to_string(where.y) +
+                                        ") is above 24");
+}
+}  // namespace
+
+bool isIuvFile(const fs::path& path) {
+  const std::string e = lowerExt(path);
+  return e == ".npy" || e == ".png";
+}
+
+UvMap readIuvPng(const fs::path& path) {
+  if (!fs::exists(path)) throw InputError(path.string(), "no such file");
+  cv::Mat img;
+  try {
+    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+  }
+  if (img.empty()) throw InputError(path.string(), "cannot decode image (truncated or not an image)");
+  if (img.depth() != CV_8U || img.channels() != 3)
+    throw InputError(path.string(), "an IUV image must be 8-bit with 3 channels (I, U, V), this one has " +
+                                        std::to_string(img.channels()) + " channel(s) of " +
+                                        std::to_string(8 * img.elemSize1()) + " bits");
+  UvMap uv(img.cols, img.rows);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      uv.part.at<uint8_t>(y, x) = p[0];
+      if (p[0] != 0) uv.uv.at<cv::Vec2f>(y, x) = cv::Vec2f(p[1] / 255.0f, p[2] / 255.0f);
+    }
+  checkParts(uv, path);
+  return uv;
+}
+
+void writeIuvPng(const fs::path& path, const UvMap& uv) {
+  cv::Mat img(uv.size(), CV_8UC3, cv::Scalar::all(0));
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      const uint8_t part = uv.part.at<uint8_t>(y, x);
+      if (part == 0) continue;
+      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(part, cv::saturate_cast<uint8_t>(t[0] * 255.0f),
+                                          cv::saturate_cast<uint8_t>(t[1] * 255.0f));
+    }
+  writeImageAtomic(path, img);
+}
+
+// ------------------------------------------------------------------------------- .npy
+// Format: "\x93NUMPY", major, minor, header length (2 bytes in v1, 4 in v2/3), a Python dict
+// literal {'descr': '<f4', 'fortran_order': False, 'shape': (H, W, 3), }, padding, data.
+
+UvMap readIuvNpy(const fs::path& path) {
+  const std::string bytes = readFile(path);
+  const std::string file = path.string();
+  if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0) throw InputError(file, "not a .npy file");
+  const int major = static_cast<unsigned char>(bytes[6]);
+  size_t headerLen = 0, offset = 0;
+  if (major == 1) {
+    headerLen = static_cast<unsigned char>(bytes[8]) | (static_cast<unsigned char>(bytes[9]) << 8);
+    offset = 10;
+  } else if (major == 2 || major == 3) {
+    if (bytes.size() < 12) throw InputError(file, "truncated .npy header");
+    for (int i = 0; i < 4; ++i) headerLen |= static_cast<size_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+    offset = 12;
+  } else {
+    throw InputError(file, "unsupported .npy version " + std::to_string(major));
+  }
+  if (offset + headerLen > bytes.size()) throw InputError(file, "truncated .npy header");
+  const std::string header = bytes.substr(offset, headerLen);
+  std::smatch m;
+  if (!std::regex_search(header, m, std::regex("'descr':\\s*'([^']*)'")) || m[1] != "<f4")
+    throw InputError(file, "expected float32 ('<f4') data, header says " + header.substr(0, header.find('}') + 1));
+  if (std::regex_search(header, m, std::regex("'fortran_order':\\s*True")))
+    throw InputError(file, "Fortran-ordered arrays are not supported (save with numpy's default C order)");
+  if (!std::regex_search(header, m, std::regex("'shape':\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*\\)")))
+    throw InputError(file, "expected shape (H, W, 3), header says " + header.substr(0, header.find('}') + 1));
+  const long h = std::stol(m[1]), w = std::stol(m[2]), c = std::stol(m[3]);
+  if (c != 3 || h <= 0 || w <= 0 || h > 65536 || w > 65536)
+    throw InputError(file, "expected shape (H, W, 3) with I, U, V, got (" + m[1].str() + ", " + m[2].str() + ", " +
+                               m[3].str() + ")");
+  const size_t dataOffset = offset + headerLen;
+  const size_t need = static_cast<size_t>(h) * w * 3 * sizeof(float);
+  if (bytes.size() - dataOffset != need)
+    throw InputError(file, "data is " + std::to_string(bytes.size() - dataOffset) + " bytes, shape needs " +
+                               std::to_string(need) + " (truncated?)");
+  const auto* data = reinterpret_cast<const float*>(bytes.data() + dataOffset);
+  UvMap uv(static_cast<int>(w), static_cast<int>(h));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float* px = data + (static_cast<size_t>(y) * w + x) * 3;
+      const float part = px[0];
+      if (!(part >= 0 && part <= 255) || part != std::floor(part))
+        throw InputError(file, "part index " + std::to_string(part) + " at (" + std::to_string(x) + ", " +
+                                   std::to_string(y) + ") is not an integer in 0..24");
+      if (part == 0) continue;
+      if (!std::isfinite(px[1]) || !std::isfinite(px[2]))
+        throw InputError(file, "non-finite UV at (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+      uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
+      uv.uv.at<cv::Vec2f>(y, x) = cv::Vec2f(px[1], px[2]);
+    }
+  checkParts(uv, path);
+  return uv;
+}
+
+void writeIuvNpy(const fs::path& path, const UvMap& uv) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(uv.height()) + ", " +
+                       std::to_string(uv.width()) + ", 3), }";
+  // Pad so that the data starts on a 64-byte boundary, header ending in '\n' (format v1).
+  const size_t total = 10 + header.size() + 1;
+  header.append((64 - total % 64) % 64, ' ');
+  header.push_back('\n');
+  std::string bytes = "\x93NUMPY";
+  bytes.push_back(1);
+  bytes.push_back(0);
+  bytes.push_back(static_cast<char>(header.size() & 0xff));
+  bytes.push_back(static_cast<char>(header.size() >> 8));
+  bytes += header;
+  std::vector<float> data(uv.part.total() * 3, 0.0f);
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      const uint8_t part = uv.part.at<uint8_t>(y, x);
+      if (part == 0) continue;
+      float* px = &data[(static_cast<size_t>(y) * uv.width() + x) * 3];
+      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
+      px[0] = part;
+      px[1] = t[0];
+      px[2] = t[1];
+    }
+  bytes.append(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));
+  writeFileAtomic(path, bytes);
+}
+
+UvMap readIuv(const fs::path& path) { return lowerExt(path) == ".npy" ? readIuvNpy(path) : readIuvPng(path); }
+
+void writeIuv(const fs::path& path, const UvMap& uv) {
+  if (lowerExt(path) == ".npy")
+    writeIuvNpy(path, uv);
+  else
+    writeIuvPng(path, uv);
+}
+
+}  // namespace tuv

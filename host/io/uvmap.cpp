@@ -1,0 +1,22 @@
+#include "host/io/uvmap.hpp"
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+void UvMap::keepInside(const cv::Mat& mask) {
+  CV_Assert(mask.size() == part.size() && mask.type() == CV_8UC1);
+  part.setTo(0, mask == 0);
+  uv.setTo(cv::Scalar(0, 0), part == 0);
+}
+
+AtlasLayout AtlasLayout::fromAtlasSize(cv::Size size, const std::string& file) {
+  // 4N wide and 6N tall is the DensePose atlas; a square image is a single chart.
+  if (size.width > 0 && size.width % 4 == 0 && size.height == size.width / 4 * 6)
+    return densePose(size.width / 4);
+  if (size.width > 0 && size.width == size.height) return singleChart(size.width);
+  throw InputError(file, "atlas is " + std::to_string(size.width) + "x" + std::to_string(size.height) +
+                             ": expected 4N x 6N (DensePose, 24 tiles) or N x N (single chart)");
+}
+
+}  // namespace tuv

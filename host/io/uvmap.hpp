@@ -1,0 +1,50 @@
+#pragma once
+// The data model every stage shares (DESIGN §2): per-pixel UV maps and texture atlas layouts.
+#include <opencv2/core.hpp>
+
+namespace tuv {
+
+constexpr int kMaxPart = 24;  // DensePose parts 1..24; 0 = background / invalid
+
+// Per pixel: part (0 = invalid), U and V in [0,1].
+struct UvMap {
+  cv::Mat part;  // CV_8UC1
+  cv::Mat uv;    // CV_32FC2, (U, V); zero where part == 0
+
+  UvMap() = default;
+  UvMap(int width, int height)
+      : part(height, width, CV_8UC1, cv::Scalar(0)), uv(height, width, CV_32FC2, cv::Scalar(0, 0)) {}
+  int width() const { return part.cols; }
+  int height() const { return part.rows; }
+  cv::Size size() const { return part.size(); }
+  bool empty() const { return part.empty(); }
+  bool valid(int y, int x) const { return part.at<uint8_t>(y, x) != 0; }
+  size_t validCount() const { return static_cast<size_t>(cv::countNonZero(part)); }
+  // Drops every UV where mask == 0 (raw UVs outside the silhouette are not trusted).
+  void keepInside(const cv::Mat& mask);
+};
+
+// Where each part's texels live. DensePose: 24 square tiles of N texels, 6 tile rows x 4 tile
+// columns, column-major (part p -> tile row (p-1) % 6, tile column (p-1) / 6). Single chart
+// (SMPL-style UV): one N x N tile, part 1. Inside a tile, texel column = U (N-1) and texel row
+// = (1 - V) (N-1); sampling is clamped to the tile.
+struct AtlasLayout {
+  int tile = 200;
+  int tileRows = 6;
+  int tileCols = 4;
+
+  static AtlasLayout densePose(int n = 200) { return {n, 6, 4}; }
+  static AtlasLayout singleChart(int n) { return {n, 1, 1}; }
+  int parts() const { return tileRows * tileCols; }
+  int width() const { return tileCols * tile; }
+  int height() const { return tileRows * tile; }
+  cv::Size size() const { return {width(), height()}; }
+  cv::Rect tileRect(int part) const {
+    const int p = part - 1;
+    return {(p / tileRows) * tile, (p % tileRows) * tile, tile, tile};
+  }
+  // The layout an atlas image of this size has, for a tile size guess; throws on a mismatch.
+  static AtlasLayout fromAtlasSize(cv::Size size, const std::string& file);
+};
+
+}  // namespace tuv

@@ -1,0 +1,56 @@
+#pragma once
+// Splits a sequence's frames across devices (DESIGN §3). One worker thread per device, each
+// owning what it builds on that device; workers pull frame indices from one shared queue, so
+// fast and slow devices balance themselves. A frame whose device throws goes back to the queue
+// for another device and that device is retired; the run fails only when no device is left,
+// or at once on bad input (tuv::InputError), which no other device would process better.
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "host/runtime/opencl.hpp"
+
+namespace tuv {
+
+// --shard i/N: this process's share of the frames, for cluster array jobs. i counts from 0;
+// shard i takes the i-th of N contiguous blocks.
+struct Shard {
+  int index = 0;
+  int count = 1;
+  static Shard parse(const std::string& spec);  // throws UsageError
+  std::vector<size_t> select(size_t frames) const;
+};
+
+class FrameWorker {
+ public:
+  virtual ~FrameWorker() = default;
+  virtual void process(size_t frame) = 0;  // writes the frame's outputs (atomically)
+};
+using WorkerFactory = std::function<std::unique_ptr<FrameWorker>(Device&)>;
+
+struct RunSummary {
+  size_t processed = 0;  // frames computed in this run
+  size_t skipped = 0;    // frames whose outputs were already there
+  double seconds = 0;
+  std::map<std::string, size_t> framesPerDevice;  // "0: <device name>" -> frames
+  std::vector<std::string> retired;               // "<device>: <error>"
+};
+
+class FrameScheduler {
+ public:
+  // label names the stage in progress lines ("render"). Progress goes to stderr as a live line
+  // when stderr is a terminal, as one summary line at the end otherwise; quiet prints nothing.
+  FrameScheduler(std::vector<std::shared_ptr<Device>> devices, std::string label, bool quiet = false);
+
+  // Processes `frames` (indices into the sequence). `skipped` only feeds the summary.
+  RunSummary run(const std::vector<size_t>& frames, const WorkerFactory& factory, size_t skipped = 0);
+
+ private:
+  std::vector<std::shared_ptr<Device>> devices_;
+  std::string label_;
+  bool quiet_;
+};
+
+}  // namespace tuv

@@ -1,0 +1,206 @@
+#include "host/pipeline/jobs.hpp"
+
+#include <mutex>
+#include <optional>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "host/common/errors.hpp"
+#include "host/io/iuv_io.hpp"
+
+namespace tuv {
+
+namespace {
+std::string lowerExt(const fs::path& p) {
+  std::string e = p.extension().string();
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+void makeFolder(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(dir.string(), "cannot create folder: " + ec.message());
+  removeStaleTemporaries(dir);
+}
+
+std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs) {
+  std::vector<size_t> pending;
+  for (size_t i : frames)
+    if (!fs::exists(outputs[i])) pending.push_back(i);
+  return pending;
+}
+
+// Which frame `spec` names: an index into the sequence or a frame name.
+size_t findFrame(const FrameSequence& frames, const std::string& spec) {
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames.name(i) == spec) return i;
+  if (!spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos) {
+    const size_t i = std::stoul(spec);
+    if (i < frames.size()) return i;
+  }
+  throw UsageError("--frame " + spec + ": no such frame (give an index 0.." + std::to_string(frames.size() - 1) +
+                   " or a name such as " + frames.name(0) + ")");
+}
+
+// Frames run through the scheduler with a per-device object built by `make(device)`.
+template <class PerDevice, class Make, class Process>
+RunSummary schedule(const std::string& label, const std::string& devices, bool quiet, const std::vector<size_t>& pending,
+                    size_t skipped, Make make, Process process) {
+  struct Worker : FrameWorker {
+    PerDevice state;
+    Process* fn;
+    Worker(PerDevice s, Process* f) : state(std::move(s)), fn(f) {}
+    void process(size_t frame) override { (*fn)(state, frame); }
+  };
+  if (pending.empty()) {
+    if (!quiet) std::fprintf(stderr, "%s: nothing to do, all %zu output(s) already there\n", label.c_str(), skipped);
+    RunSummary s;
+    s.skipped = skipped;
+    return s;
+  }
+  FrameScheduler scheduler(openDevices(effectiveDeviceSpec(devices)), label, quiet);
+  return scheduler.run(pending, [&](Device& d) -> std::unique_ptr<FrameWorker> {
+    return std::make_unique<Worker>(make(d), &process);
+  }, skipped);
+}
+}  // namespace
+
+JobReport runTextureJob(const TextureJob& job) {
+  const FrameSequence frames = FrameSequence::open(job.frames);
+  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
+  JobReport report;
+  std::vector<fs::path> outputs(frames.size());
+  std::vector<size_t> selected;
+  if (!job.frame.empty()) {
+    const size_t k = findFrame(frames, job.frame);
+    const bool toFile = lowerExt(job.out) == ".png";
+    if (!toFile) makeFolder(job.out);
+    else if (job.out.has_parent_path()) makeFolder(job.out.parent_path());
+    outputs[k] = toFile ? job.out : job.out / (frames.name(k) + ".png");
+    selected = {k};
+  } else {
+    if (lowerExt(job.out) == ".png")
+      throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(frames.size()) +
+                       " atlases; give a folder, or --frame K for one atlas");
+    makeFolder(job.out);
+    for (size_t i = 0; i < frames.size(); ++i) outputs[i] = job.out / (frames.name(i) + ".png");
+    selected = job.shard.select(frames.size());
+  }
+  report.frames = selected.size();
+  const std::vector<size_t> pending = pendingOf(selected, outputs);
+  std::mutex mutex;
+  auto process = [&](WarpKernels& warp, size_t i) {
+    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);
+    const cv::Mat texture = extractTexture(warp, in, job.params);
+    writeTexture(outputs[i], texture);
+    std::lock_guard<std::mutex> lock(mutex);
+    report.coverage[frames.name(i)] = textureCoverage(texture);
+  };
+  report.run = schedule<WarpKernels>("texture", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                                     [](Device& d) { return WarpKernels(d); }, process);
+  for (size_t i : selected) report.outputs.push_back(outputs[i]);
+  return report;
+}
+
+JobReport renderSequence(const RenderJob& job) {
+  const cv::Mat texture = readTexture(job.texture);
+  RenderParams params = job.params;
+  params.atlas = AtlasLayout::fromAtlasSize(texture.size(), job.texture.string());
+  if (job.tile != 0 && job.tile != params.atlas.tile)
+    throw InputError(job.texture.string(), "atlas tile size is " + std::to_string(params.atlas.tile) + ", --tile says " +
+                                               std::to_string(job.tile));
+  const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
+  std::vector<std::string> names;
+  for (const auto& f : iuvFiles) names.push_back(frameKey(f));
+
+  // Frames, when given, pair with the IUV files by name.
+  std::optional<FrameSequence> frames;
+  std::vector<size_t> frameOf(iuvFiles.size(), 0);
+  if (!job.frames.empty()) {
+    frames = FrameSequence::open(job.frames);
+    std::map<std::string, size_t> index;
+    for (size_t i = 0; i < frames->size(); ++i) index[frames->name(i)] = i;
+    for (size_t k = 0; k < names.size(); ++k) {
+      auto it = index.find(names[k]);
+      if (it == index.end())
+        throw InputError(job.frames.string(), "no frame named " + names[k] + " (for " + iuvFiles[k].string() + ")");
+      frameOf[k] = it->second;
+    }
+  } else if (params.background == "frames" || !params.keepParts.empty()) {
+    throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames" : "--background frames needs --frames");
+  }
+
+  const std::string ext = lowerExt(job.out);
+  const bool video = ext == ".mp4" || ext == ".avi";
+  const bool single = ext == ".png";
+  if (single && iuvFiles.size() != 1)
+    throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(iuvFiles.size()) +
+                     " frames; give a folder or an .mp4");
+  // A video is encoded from PNG frames kept beside it: a rerun resumes where it stopped.
+  const fs::path folder = video ? job.out.parent_path() / (job.out.stem().string() + "_frames")
+                          : single ? (job.out.has_parent_path() ? job.out.parent_path() : fs::path("."))
+                                   : job.out;
+  makeFolder(folder);
+  std::vector<fs::path> outputs;
+  for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));
+
+  const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
+  const std::vector<size_t> pending = pendingOf(selected, outputs);
+  JobReport report;
+  report.frames = selected.size();
+  const bool alpha = params.background == "transparent";
+  auto process = [&](WarpKernels& warp, size_t k) {
+    // The UVs are rendered as given; the frame (and its mask) only serve the background and
+    // --keep-parts.
+    const UvMap uv = readIuv(iuvFiles[k]);
+    std::optional<FrameInput> in;
+    if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], job.masks);
+    const cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
+    writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
+  };
+  report.run = schedule<WarpKernels>("render", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                                     [](Device& d) { return WarpKernels(d); }, process);
+  for (size_t k : selected) report.outputs.push_back(outputs[k]);
+
+  if (video) {
+    if (job.shard.count != 1)
+      throw UsageError("an .mp4 output needs every frame: render shards into a folder, then the video");
+    const fs::path tmp = job.out.parent_path() / (".tuv-tmp-" + job.out.filename().string());
+    cv::Mat first = cv::imread(outputs[0].string());
+    cv::VideoWriter writer(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), job.fps, first.size());
+    if (!writer.isOpened()) throw InputError(job.out.string(), "cannot open a video writer (mp4v)");
+    for (const auto& f : outputs) {
+      cv::Mat img = cv::imread(f.string());
+      if (img.empty()) throw InputError(f.string(), "cannot read rendered frame");
+      writer.write(img);
+    }
+    writer.release();
+    std::error_code ec;
+    fs::rename(tmp, job.out, ec);
+    if (ec) throw InputError(job.out.string(), "cannot write: " + ec.message());
+    report.video = job.out;
+  }
+  return report;
+}
+
+void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report) {
+  nlohmann::json j;
+  j["command"] = command;
+  j["frames"] = report.frames;
+  j["processed"] = report.run.processed;
+  j["skipped"] = report.run.skipped;
+  j["seconds"] = report.run.seconds;
+  j["frames_per_device"] = report.run.framesPerDevice;
+  j["retired_devices"] = report.run.retired;
+  std::vector<std::string> outs;
+  for (const auto& o : report.outputs) outs.push_back(o.string());
+  j["outputs"] = outs;
+  if (!report.coverage.empty()) j["atlas_coverage"] = report.coverage;
+  if (!report.video.empty()) j["video"] = report.video.string();
+  writeFileAtomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace tuv

@@ -1,0 +1,31 @@
+#pragma once
+// `tuv render`: a UV map and a texture atlas -> a frame (texture -> image gather), with the
+// background and per-part overrides the try-on use needs.
+#include <string>
+#include <vector>
+
+#include "host/io/uvmap.hpp"
+#include "host/pipeline/frame_input.hpp"
+#include "host/warp/warp.hpp"
+
+namespace tuv {
+
+struct RenderParams {
+  AtlasLayout atlas = AtlasLayout::densePose(200);
+  Sampling sampling = Sampling::Bilinear;
+  // Where there is no UV: "frames" (the input frame, needs one), "white", "black", "transparent".
+  std::string background = "black";
+  // Parts taken from each frame's own texture (e.g. head and hands in try-on); needs frames.
+  std::vector<int> keepParts;
+};
+
+// Part names accepted by --keep-parts, besides plain numbers: torso, hands, feet, upper-legs,
+// lower-legs, upper-arms, lower-arms, head, and the left-/right- variants of limbs.
+std::vector<int> parsePartList(const std::string& list);  // throws UsageError
+
+// Renders `uv` from `texture`. `frame` (may be null) supplies the background image and the
+// frame's own texture for keepParts.
+cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, const RenderParams& params,
+                    const FrameInput* frame);
+
+}  // namespace tuv

@@ -1,0 +1,74 @@
+#pragma once
+// A thin layer over the OpenCL C++ bindings: device discovery and selection, one context and
+// in-order queue per device, and program builds through a per-process and an on-disk cache.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <CL/opencl.hpp>
+
+namespace tuv {
+
+// The name of an OpenCL error code, e.g. -5 -> "CL_OUT_OF_RESOURCES".
+const char* clErrorName(int code);
+
+struct DeviceInfo {
+  int index = 0;          // position in the list of all devices, over all platforms
+  std::string platform;   // platform name
+  std::string name;       // device name
+  std::string type;       // "gpu", "cpu", "accelerator" or "other"
+  std::string driver;     // driver version
+  std::string version;    // OpenCL version of the device
+  std::string clcVersion; // OpenCL C version
+  unsigned computeUnits = 0;
+  uint64_t globalMemory = 0;  // bytes
+};
+
+// Which of `devices` a spec selects: "all", "cpu", "gpu", a list of indices ("0,2", "1-3"),
+// or a case-insensitive substring of the platform or device name. Throws UsageError when the
+// spec is malformed or selects nothing.
+std::vector<int> selectDevices(const std::vector<DeviceInfo>& devices, const std::string& spec);
+
+// The spec in force: the flag when given, else $TUV_DEVICES, else "all".
+std::string effectiveDeviceSpec(const std::string& flag);
+
+class Device {
+ public:
+  Device(cl::Device device, DeviceInfo info);
+  const DeviceInfo& info() const { return info_; }
+  cl::Context& context() { return context_; }
+  cl::CommandQueue& queue() { return queue_; }
+  cl::Device& device() { return device_; }
+  // A kernel from kernels/<file>, built (or fetched from the caches) with `options`.
+  cl::Kernel kernel(const std::string& file, const std::string& name, const std::string& options = "");
+  cl::Program program(const std::string& file, const std::string& options = "");
+
+ private:
+  cl::Device device_;
+  DeviceInfo info_;
+  cl::Context context_;
+  cl::CommandQueue queue_;
+  std::mutex mutex_;
+  std::map<std::string, cl::Program> programs_;  // the per-process cache, keyed by file + options
+};
+
+// All devices over all platforms (an empty list when there is no OpenCL platform).
+std::vector<DeviceInfo> listDevices();
+// Opens the devices a spec selects; throws UsageError for a bad spec, Error when none exist.
+std::vector<std::shared_ptr<Device>> openDevices(const std::string& spec);
+
+// The on-disk program cache: $TUV_CACHE_DIR, else $XDG_CACHE_HOME/tuv/kernels, else
+// ~/.cache/tuv/kernels; TUV_CACHE_DIR=off disables it.
+namespace program_cache {
+std::string directory();
+// The file that holds (or would hold) the binary for this source and options on `device`.
+std::string entryPath(const DeviceInfo& device, const std::string& source, const std::string& options);
+}  // namespace program_cache
+
+// Round `n` up to a multiple of `multiple`.
+inline size_t roundUp(size_t n, size_t multiple) { return (n + multiple - 1) / multiple * multiple; }
+
+}  // namespace tuv

@@ -1,0 +1,173 @@
+#include "host/warp/warp.hpp"
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr size_t kLocal = 64;  // one fixed work-group size: PoCL compiles once per local size
+
+cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
+
+// Parts beyond the atlas would index past the texture.
+void checkParts(const UvMap& uv, const AtlasLayout& atlas) {
+  double maxPart = 0;
+  cv::minMaxLoc(uv.part, nullptr, &maxPart);
+  if (maxPart > atlas.parts())
+    throw Error("UV map has part " + std::to_string(static_cast<int>(maxPart)) + " but the atlas has only " +
+                std::to_string(atlas.parts()) + " tiles");
+}
+
+cl_float4 toFloat4(const cv::Scalar& s) {
+  cl_float4 v;
+  for (int i = 0; i < 4; ++i) v.s[i] = static_cast<float>(s[i]);
+  return v;
+}
+}  // namespace
+
+WarpKernels::WarpKernels(Device& device)
+    : device_(device),
+      gather_(device.kernel("warp.cl", "gather")),
+      splatAcc_(device.kernel("warp.cl", "splat_accumulate")),
+      splatResolve_(device.kernel("warp.cl", "splat_resolve")),
+      lastAcc_(device.kernel("warp.cl", "splat_last_accumulate")),
+      lastResolve_(device.kernel("warp.cl", "splat_last_resolve")) {}
+
+void WarpKernels::ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes) {
+  bytes = std::max<size_t>(bytes, 16);
+  if (bytes <= capacity) return;
+  buffer = cl::Buffer(device_.context(), CL_MEM_READ_WRITE, bytes);
+  capacity = bytes;
+}
+
+void WarpKernels::uploadUv(const UvMap& uv) {
+  CV_Assert(uv.part.isContinuous() && uv.uv.isContinuous());
+  const size_t n = uv.part.total();
+  ensure(part_, partBytes_, n);
+  ensure(uv_, uvBytes_, n * sizeof(cl_float2));
+  device_.queue().enqueueWriteBuffer(part_, CL_FALSE, 0, n, uv.part.data);
+  device_.queue().enqueueWriteBuffer(uv_, CL_FALSE, 0, n * sizeof(cl_float2), uv.uv.data);
+  imageSize_ = uv.size();
+  // The writes read host memory the caller owns: finish before returning.
+  device_.queue().finish();
+}
+
+void WarpKernels::uploadImage(const cv::Mat& image) {
+  CV_Assert(image.type() == CV_32FC4 && image.isContinuous());
+  ensure(image_, imageBytes_, image.total() * 16);
+  device_.queue().enqueueWriteBuffer(image_, CL_TRUE, 0, image.total() * 16, image.data);
+}
+
+void WarpKernels::uploadTexture(const cv::Mat& texture) {
+  CV_Assert(texture.type() == CV_32FC4 && texture.isContinuous());
+  ensure(texture_, textureBytes_, texture.total() * 16);
+  device_.queue().enqueueWriteBuffer(texture_, CL_TRUE, 0, texture.total() * 16, texture.data);
+}
+
+cl::Event WarpKernels::enqueueGather(const AtlasLayout& atlas, Sampling s, const Background& bg) {
+  const int pixels = imageSize_.area();
+  ensure(output_, outputBytes_, static_cast<size_t>(pixels) * 16);
+  int a = 0;
+  gather_.setArg(a++, part_);
+  gather_.setArg(a++, uv_);
+  gather_.setArg(a++, texture_);
+  gather_.setArg(a++, bg.image ? image_ : output_);  // unused when the background is a colour
+  gather_.setArg(a++, bg.image ? 1 : 0);
+  gather_.setArg(a++, toFloat4(bg.color));
+  gather_.setArg(a++, pixels);
+  gather_.setArg(a++, atlas.tile);
+  gather_.setArg(a++, atlas.tileRows);
+  gather_.setArg(a++, atlas.width());
+  gather_.setArg(a++, static_cast<int>(s));
+  gather_.setArg(a++, output_);
+  cl::Event done;
+  device_.queue().enqueueNDRangeKernel(gather_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal), nullptr, &done);
+  return done;
+}
+
+cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
+  const int pixels = imageSize_.area();
+  const int texels = atlas.size().area();
+  ensure(texture_, textureBytes_, static_cast<size_t>(texels) * 16);
+  auto& q = device_.queue();
+  cl::Event done;
+  if (s == Sampling::Truncate) {
+    ensure(scratch_, scratchBytes_, static_cast<size_t>(texels) * sizeof(cl_int));
+    q.enqueueFillBuffer(scratch_, cl_int(0), 0, static_cast<size_t>(texels) * sizeof(cl_int));
+    int a = 0;
+    lastAcc_.setArg(a++, part_);
+    lastAcc_.setArg(a++, uv_);
+    lastAcc_.setArg(a++, pixels);
+    lastAcc_.setArg(a++, atlas.tile);
+    lastAcc_.setArg(a++, atlas.tileRows);
+    lastAcc_.setArg(a++, atlas.width());
+    lastAcc_.setArg(a++, scratch_);
+    q.enqueueNDRangeKernel(lastAcc_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+    a = 0;
+    lastResolve_.setArg(a++, scratch_);
+    lastResolve_.setArg(a++, image_);
+    lastResolve_.setArg(a++, texels);
+    lastResolve_.setArg(a++, texture_);
+    q.enqueueNDRangeKernel(lastResolve_, cl::NullRange, global1d(texels), cl::NDRange(kLocal), nullptr, &done);
+    return done;
+  }
+  const size_t accBytes = static_cast<size_t>(texels) * 8 * sizeof(cl_uint);
+  ensure(scratch_, scratchBytes_, accBytes);
+  q.enqueueFillBuffer(scratch_, cl_uint(0), 0, accBytes);
+  int a = 0;
+  splatAcc_.setArg(a++, part_);
+  splatAcc_.setArg(a++, uv_);
+  splatAcc_.setArg(a++, image_);
+  splatAcc_.setArg(a++, pixels);
+  splatAcc_.setArg(a++, atlas.tile);
+  splatAcc_.setArg(a++, atlas.tileRows);
+  splatAcc_.setArg(a++, atlas.width());
+  splatAcc_.setArg(a++, static_cast<int>(s));
+  splatAcc_.setArg(a++, scratch_);
+  q.enqueueNDRangeKernel(splatAcc_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  a = 0;
+  splatResolve_.setArg(a++, scratch_);
+  splatResolve_.setArg(a++, texels);
+  splatResolve_.setArg(a++, kMinSplatWeight);
+  splatResolve_.setArg(a++, texture_);
+  q.enqueueNDRangeKernel(splatResolve_, cl::NullRange, global1d(texels), cl::NDRange(kLocal), nullptr, &done);
+  return done;
+}
+
+cv::Mat WarpKernels::downloadOutput() {
+  cv::Mat out(imageSize_, CV_32FC4);
+  device_.queue().enqueueReadBuffer(output_, CL_TRUE, 0, out.total() * 16, out.data);
+  return out;
+}
+
+cv::Mat WarpKernels::downloadTexture(const AtlasLayout& atlas) {
+  cv::Mat out(atlas.size(), CV_32FC4);
+  device_.queue().enqueueReadBuffer(texture_, CL_TRUE, 0, out.total() * 16, out.data);
+  return out;
+}
+
+cv::Mat WarpKernels::gather(const UvMap& uv, const cv::Mat& texture, const AtlasLayout& atlas, Sampling s,
+                            const Background& bg) {
+  if (texture.size() != atlas.size() || texture.type() != CV_32FC4)
+    throw Error("gather: texture does not match the atlas layout");
+  checkParts(uv, atlas);
+  uploadUv(uv);
+  uploadTexture(texture);
+  if (bg.image) {
+    CV_Assert(bg.image->size() == uv.size());
+    uploadImage(*bg.image);
+  }
+  enqueueGather(atlas, s, bg);
+  return downloadOutput();
+}
+
+cv::Mat WarpKernels::splat(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, Sampling s) {
+  if (image.size() != uv.size()) throw Error("splat: image and UV map differ in size");
+  checkParts(uv, atlas);
+  uploadUv(uv);
+  uploadImage(image);
+  enqueueSplat(atlas, s);
+  return downloadTexture(atlas);
+}
+
+}  // namespace tuv

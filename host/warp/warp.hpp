@@ -1,0 +1,65 @@
+#pragma once
+// The warp kernel family (kernels/warp.cl): what it computes, how much memory traffic that is,
+// its plain C++ reference, and the OpenCL runner. Images and textures are CV_32FC4 (B, G, R, A)
+// in [0,1]; a texture's alpha is its coverage (1 = filled, 0 = hole).
+#include <opencv2/core.hpp>
+
+#include "host/io/uvmap.hpp"
+#include "host/runtime/opencl.hpp"
+
+namespace tuv {
+
+enum class Sampling : int {
+  Bilinear = 0,  // default: bilinear lookup, normalised bilinear splat
+  Nearest = 1,   // nearest texel (rounded); splat averages the pixels on a texel
+  Truncate = 2,  // --compat: the official code's int() texel index; splat keeps the last pixel
+};
+
+// A texel is a hole unless the pixels splatted into it carry at least this much weight.
+constexpr float kMinSplatWeight = 1e-3f;
+
+struct Background {
+  const cv::Mat* image = nullptr;           // CV_32FC4 of the image size: copied where no UV
+  cv::Scalar color = cv::Scalar(0, 0, 0, 0);  // used when image is null (B, G, R, A in [0,1])
+};
+
+// Bytes a kernel reads and writes for `pixels` pixels, for the benchmarks' GB/s.
+struct WarpTraffic {
+  static double gatherBytes(size_t pixels, size_t validPixels, Sampling s);
+  static double splatBytes(size_t pixels, size_t validPixels, size_t texels, Sampling s);
+};
+
+// ----------------------------------------------------------------- C++ reference
+cv::Mat gatherReference(const UvMap& uv, const cv::Mat& texture, const AtlasLayout& atlas, Sampling s,
+                        const Background& bg = {});
+cv::Mat splatReference(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, Sampling s);
+
+// ----------------------------------------------------------------- OpenCL
+// One per device and worker: owns its kernels and buffers, grown on demand and reused.
+class WarpKernels {
+ public:
+  explicit WarpKernels(Device& device);
+
+  cv::Mat gather(const UvMap& uv, const cv::Mat& texture, const AtlasLayout& atlas, Sampling s,
+                 const Background& bg = {});
+  cv::Mat splat(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, Sampling s);
+
+  // Device-resident steps, for the benchmarks: upload once, then time the kernels alone.
+  void uploadUv(const UvMap& uv);
+  void uploadImage(const cv::Mat& image);    // the frame to splat, or the background to gather over
+  void uploadTexture(const cv::Mat& texture);
+  cl::Event enqueueGather(const AtlasLayout& atlas, Sampling s, const Background& bg);  // -> output
+  cl::Event enqueueSplat(const AtlasLayout& atlas, Sampling s);                         // -> texture
+  cv::Mat downloadOutput();
+  cv::Mat downloadTexture(const AtlasLayout& atlas);
+
+ private:
+  Device& device_;
+  cl::Kernel gather_, splatAcc_, splatResolve_, lastAcc_, lastResolve_;
+  cl::Buffer part_, uv_, image_, texture_, output_, scratch_;
+  size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0;
+  cv::Size imageSize_;
+  void ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes);
+};
+
+}  // namespace tuv
