@@ -49,6 +49,7 @@ enable_testing()
 file(GLOB TUV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
 add_executable(tuv_tests ${TUV_TEST_SOURCES})
 target_link_libraries(tuv_tests PRIVATE tuvcore Catch2::Catch2)
+target_include_directories(tuv_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tuv_tests PRIVATE
   TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUV_BINARY="${CMAKE_BINARY_DIR}/tuv")
 add_dependencies(tuv_tests tuv)

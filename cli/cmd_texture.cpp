@@ -27,7 +27,7 @@ Command addTextureCommand(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(2, 4096));
   app->add_option("--sampling", f->sampling, "bilinear (normalised bilinear splat) or nearest")->capture_default_str();
-  app->add_flag("--compat", f->compat, "the official code's conventions: truncated texel index, last pixel wins");
+  app->add_flag("--compat", f->compat, "the official code's conventions: truncated texel index, last pixel wins, UVs outside the mask kept");
   app->add_option("--json", f->json, "write a summary (outputs, per-frame atlas coverage) to this file");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
@@ -40,6 +40,7 @@ Command addTextureCommand(CLI::App& root) {
             job.masks = maskOptions(f->mask);
             job.params.atlas = AtlasLayout::densePose(f->tile);
             job.params.sampling = samplingFrom(f->sampling, f->compat);
+            job.params.dropOutsideMask = !f->compat;
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
             const JobReport report = runTextureJob(job);

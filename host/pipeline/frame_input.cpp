@@ -5,7 +5,8 @@
 
 namespace tuv {
 
-FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path& iuvFile, const MaskOptions& masks) {
+FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path& iuvFile, const MaskOptions& masks,
+                          bool dropOutsideMask) {
   FrameInput in;
   in.name = frames.name(i);
   const cv::Mat image8 = frames.read(i);
@@ -15,7 +16,7 @@ FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path&
                                            std::to_string(in.uv.height()) + " but its frame " + frames.source(i) +
                                            " is " + std::to_string(image8.cols) + "x" + std::to_string(image8.rows));
   in.mask = computeMask(image8, in.name, frames.source(i), masks);
-  in.uv.keepInside(in.mask);
+  if (dropOutsideMask) in.uv.keepInside(in.mask);
   in.image = toFloat4(image8);
   return in;
 }

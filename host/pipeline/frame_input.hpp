@@ -15,7 +15,9 @@ struct FrameInput {
   UvMap uv;
 };
 
-// Throws InputError naming the file when the IUV and the frame differ in size.
-FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path& iuvFile, const MaskOptions& masks);
+// Throws InputError naming the file when the IUV and the frame differ in size. With
+// dropOutsideMask false the UVs are kept as given (the official code's behaviour, --compat).
+FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path& iuvFile, const MaskOptions& masks,
+                          bool dropOutsideMask = true);
 
 }  // namespace tuv

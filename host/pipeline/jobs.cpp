@@ -93,7 +93,7 @@ JobReport runTextureJob(const TextureJob& job) {
   const std::vector<size_t> pending = pendingOf(selected, outputs);
   std::mutex mutex;
   auto process = [&](WarpKernels& warp, size_t i) {
-    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);
+    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks, job.params.dropOutsideMask);
     const cv::Mat texture = extractTexture(warp, in, job.params);
     writeTexture(outputs[i], texture);
     std::lock_guard<std::mutex> lock(mutex);

@@ -11,6 +11,7 @@ namespace tuv {
 struct TextureParams {
   AtlasLayout atlas = AtlasLayout::densePose(200);
   Sampling sampling = Sampling::Bilinear;
+  bool dropOutsideMask = true;  // --compat keeps UVs outside the mask, as the official code does
 };
 
 cv::Mat extractTexture(WarpKernels& warp, const FrameInput& frame, const TextureParams& params);

@@ -1,0 +1,77 @@
+#include "tests/helpers.hpp"
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <sys/wait.h>
+
+namespace tuv::test {
+
+fs::path freshDir(const std::string& name) {
+  const fs::path dir = fs::current_path() / "test-output" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+fs::path dataDir() {
+  if (const char* d = std::getenv("TUV_DATA"); d && *d) return fs::exists(d) ? fs::path(d) : fs::path();
+  const fs::path p = fs::path(TUV_SOURCE_DIR) / ".." / "shared" / "data";
+  return fs::exists(p) ? fs::canonical(p) : fs::path();
+}
+
+namespace {
+std::vector<std::shared_ptr<Device>>& devices() {
+  static std::vector<std::shared_ptr<Device>> d = openDevices("all");
+  return d;
+}
+}  // namespace
+
+Device& testDevice(int which) { return *devices().at(which % devices().size()); }
+size_t testDeviceCount() { return devices().size(); }
+
+UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& rng, float step) {
+  UvMap uv(width, height);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  std::uniform_int_distribution<int> part(1, parts);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      if (unit(rng) >= fill) continue;
+      float u = unit(rng), v = unit(rng);
+      if (step > 0) {
+        u = std::round(u / step) * step;
+        v = std::round(v / step) * step;
+      }
+      uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part(rng));
+      uv.uv.at<cv::Vec2f>(y, x) = cv::Vec2f(u, v);
+    }
+  return uv;
+}
+
+cv::Mat randomImage(cv::Size size, std::mt19937& rng) {
+  cv::Mat m(size, CV_32FC4);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  for (auto it = m.begin<cv::Vec4f>(); it != m.end<cv::Vec4f>(); ++it) *it = cv::Vec4f(unit(rng), unit(rng), unit(rng), 1);
+  return m;
+}
+
+double maxAbsDiff(const cv::Mat& a, const cv::Mat& b) {
+  CV_Assert(a.size() == b.size() && a.type() == b.type());
+  return cv::norm(a, b, cv::NORM_INF);
+}
+
+CommandResult runTuv(const std::string& args, const std::string& env) {
+  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TUV_BINARY) + " " + args + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  CommandResult r{-1, ""};
+  if (!pipe) return r;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe.release());
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace tuv::test

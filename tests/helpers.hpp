@@ -1,0 +1,40 @@
+#pragma once
+// Shared test helpers: temporary folders, random inputs, the real-data folder, running `tuv`.
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "host/io/uvmap.hpp"
+#include "host/runtime/opencl.hpp"
+
+namespace tuv::test {
+
+namespace fs = std::filesystem;
+
+// A fresh, empty folder under the build tree's test area, named after the test.
+fs::path freshDir(const std::string& name);
+
+// ../shared/data from the source tree, or $TUV_DATA; empty when absent (tests then skip).
+fs::path dataDir();
+
+// The first selected OpenCL device (tests run with POCL_DEVICES="pthread pthread").
+Device& testDevice(int which = 0);
+size_t testDeviceCount();
+
+// A random UV map: each pixel valid with probability `fill`, part uniform in 1..parts, U, V
+// uniform in [0,1] (quantised to multiples of `step` when step > 0).
+UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& rng, float step = 0);
+cv::Mat randomImage(cv::Size size, std::mt19937& rng);  // CV_32FC4 in [0,1], alpha 1
+
+double maxAbsDiff(const cv::Mat& a, const cv::Mat& b);
+
+struct CommandResult {
+  int exitCode;
+  std::string output;  // stdout and stderr together
+};
+// Runs build/tuv with `args` (a shell-quoted string), optional extra environment assignments.
+CommandResult runTuv(const std::string& args, const std::string& env = "");
+
+}  // namespace tuv::test
