@@ -7,7 +7,8 @@ cd "$(dirname "$0")"
 packages=(cmake make g++ pkg-config
   ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libclblast-dev libceres-dev libopencv-dev
-  catch2 libbenchmark-dev libcli11-dev nlohmann-json3-dev)
+  catch2 libbenchmark-dev libcli11-dev nlohmann-json3-dev
+  python3-numpy)  # python3-numpy: the tests check that numpy opens our .npy files
 
 missing=()
 for p in "${packages[@]}"; do

@@ -7,6 +7,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "host/common/errors.hpp"
+#include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 
 namespace tuv {
@@ -35,13 +36,7 @@ bool isVideoFile(const fs::path& p) {
 }
 
 cv::Mat readImageFile(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path.string(), "no such file");
-  cv::Mat img;
-  try {
-    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-  }
-  if (img.empty()) throw InputError(path.string(), "cannot decode image (truncated or not an image)");
+  cv::Mat img = readImage(path);
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
   if (img.depth() != CV_8U) throw InputError(path.string(), "unsupported pixel depth (use 8- or 16-bit images)");
   if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);

@@ -33,7 +33,9 @@ class FrameSequence {
 struct MaskOptions {
   fs::path folder;                  // masks paired by name (nonzero = foreground); wins when given
   std::string background = "auto"; // auto | alpha | white | black | none
-  int keyTolerance = 24;            // a pixel within this of the key colour (every channel) is background
+  // A pixel within this of the key colour on every channel is background. Studio backdrops such
+  // as UBC Fashion's are clean (almost all exactly 255); a wide tolerance eats soft edges.
+  int keyTolerance = 8;
 };
 
 // The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`.

@@ -3,9 +3,9 @@
 #include <cstring>
 #include <regex>
 
-#include <opencv2/imgcodecs.hpp>
 
 #include "host/common/errors.hpp"
+#include "host/io/image_file.hpp"
 
 namespace tuv {
 
@@ -33,13 +33,7 @@ bool isIuvFile(const fs::path& path) {
 }
 
 UvMap readIuvPng(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path.string(), "no such file");
-  cv::Mat img;
-  try {
-    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-  }
-  if (img.empty()) throw InputError(path.string(), "cannot decode image (truncated or not an image)");
+  const cv::Mat img = readImage(path);
   if (img.depth() != CV_8U || img.channels() != 3)
     throw InputError(path.string(), "an IUV image must be 8-bit with 3 channels (I, U, V), this one has " +
                                         std::to_string(img.channels()) + " channel(s) of " +

@@ -39,15 +39,18 @@ std::vector<size_t> Shard::select(size_t frames) const {
 }
 
 namespace {
-// Test hook: TUV_TEST_FAIL_DEVICE="k:n" makes the k-th selected device throw on its (n+1)-th
-// frame, as a failing GPU would.
-struct FailureHook {
-  int device = -1;
-  size_t after = 0;
-  FailureHook() {
+// Test hooks. TUV_TEST_FAIL_DEVICE="k:n" makes the k-th selected device throw on its (n+1)-th
+// frame, as a failing GPU would; TUV_TEST_FRAME_DELAY_MS slows every frame down, so that a
+// test can kill a run half-way.
+struct TestHooks {
+  int failDevice = -1;
+  size_t failAfter = 0;
+  int delayMs = 0;
+  TestHooks() {
     if (const char* s = std::getenv("TUV_TEST_FAIL_DEVICE"); s && *s) {
-      if (std::sscanf(s, "%d:%zu", &device, &after) != 2) device = -1;
+      if (std::sscanf(s, "%d:%zu", &failDevice, &failAfter) != 2) failDevice = -1;
     }
+    if (const char* s = std::getenv("TUV_TEST_FRAME_DELAY_MS"); s && *s) delayMs = std::atoi(s);
   }
 };
 
@@ -70,7 +73,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const bool live = !quiet_ && ::isatty(2);
-  const FailureHook hook;
+  const TestHooks hooks;
 
   std::mutex mutex;
   std::condition_variable changed;
@@ -132,8 +135,9 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
         ++inFlight;
       }
       try {
-        if (static_cast<int>(slot) == hook.device && mine >= hook.after)
+        if (static_cast<int>(slot) == hooks.failDevice && mine >= hooks.failAfter)
           throw Error("test hook TUV_TEST_FAIL_DEVICE: simulated device failure");
+        if (hooks.delayMs > 0) std::this_thread::sleep_for(std::chrono::milliseconds(hooks.delayMs));
         worker->process(frame);
         std::lock_guard<std::mutex> lock(mutex);
         --inFlight;

@@ -4,6 +4,7 @@
 
 #include "host/common/errors.hpp"
 #include "host/io/frames.hpp"
+#include "host/io/image_file.hpp"
 
 namespace tuv {
 
@@ -21,13 +22,7 @@ void writeTexture(const fs::path& path, const cv::Mat& texture) {
 }
 
 cv::Mat readTexture(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path.string(), "no such file");
-  cv::Mat img;
-  try {
-    img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-  }
-  if (img.empty()) throw InputError(path.string(), "cannot decode image (truncated or not an image)");
+  const cv::Mat img = readImage(path);
   if (img.depth() != CV_8U || (img.channels() != 3 && img.channels() != 4))
     throw InputError(path.string(), "a texture atlas must be an 8-bit BGR or BGRA image");
   cv::Mat t = toFloat4(img);
