@@ -1,0 +1,147 @@
+// The command line: help, usage errors (exit 2), bad input (exit 1), one line naming the file,
+// and no partial output.
+#include <catch2/catch.hpp>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "host/common/files.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/pipeline/demo.hpp"
+#include "host/pipeline/texture_stage.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+size_t lines(const std::string& s) {
+  size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n + (!s.empty() && s.back() != '\n');
+}
+
+size_t filesIn(const fs::path& dir) {
+  if (!fs::exists(dir)) return 0;
+  size_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+// A 64 x 64 frame and its IUV, both fine.
+fs::path makeInput(const std::string& name) {
+  const fs::path dir = freshDir(name);
+  const DemoSequence seq = makeDemoSequence(1, 64, 16);
+  fs::create_directories(dir / "frames");
+  fs::create_directories(dir / "iuv");
+  cv::imwrite((dir / "frames" / "frame0.png").string(), seq.frames[0]);
+  writeIuvPng(dir / "iuv" / "frame0_IUV.png", seq.uv[0]);
+  writeTexture(dir / "texture.png", seq.texture);
+  return dir;
+}
+
+void expectError(const CommandResult& r, int code, const std::vector<std::string>& mentions) {
+  INFO(r.output);
+  CHECK(r.exitCode == code);
+  CHECK(lines(r.output) == 1);
+  CHECK(r.output.rfind("tuv: error: ", 0) == 0);
+  for (const auto& m : mentions) CHECK_THAT(r.output, Catch::Contains(m));
+}
+}  // namespace
+
+TEST_CASE("every command has --help", "[cli]") {
+  for (const char* cmd : {"", "devices", "texture", "render", "demo"}) {
+    const CommandResult r = runTuv(std::string(cmd) + " --help");
+    INFO(cmd);
+    CHECK(r.exitCode == 0);
+    CHECK_THAT(r.output, Catch::Contains("Usage"));
+  }
+  CHECK_THAT(runTuv("render --help").output, Catch::Contains("--keep-parts") && Catch::Contains("--background"));
+}
+
+TEST_CASE("tuv devices lists the PoCL devices", "[cli]") {
+  const CommandResult r = runTuv("devices");
+  CHECK(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("index") && Catch::Contains("cpu") && Catch::Contains("OpenCL C"));
+}
+
+TEST_CASE("texture then render through the command line", "[cli]") {
+  const fs::path dir = makeInput("cli_roundtrip");
+  const std::string in = " --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string();
+  CommandResult r = runTuv("texture" + in + " --tile 16 --out " + (dir / "atlases").string() + " --json " +
+                           (dir / "tex.json").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK(fs::exists(dir / "atlases" / "frame0.png"));
+  CHECK_THAT(readFile(dir / "tex.json"), Catch::Contains("atlas_coverage"));
+  r = runTuv("render --iuv " + (dir / "iuv").string() + " --texture " + (dir / "atlases" / "frame0.png").string() +
+             " --out " + (dir / "video.mp4").string() + " --frames " + (dir / "frames").string() +
+             " --keep-parts head,hands");
+  REQUIRE(r.exitCode == 0);
+  CHECK(fs::file_size(dir / "video.mp4") > 0);
+  CHECK(fs::exists(dir / "video_frames" / "frame0.png"));
+}
+
+TEST_CASE("bad input: one line naming the file and the problem, exit 1, no output", "[cli][bad-input]") {
+  const fs::path dir = makeInput("cli_bad");
+  const std::string frames = (dir / "frames").string(), iuv = (dir / "iuv").string();
+  const fs::path out = dir / "out";
+
+  // A missing file.
+  expectError(runTuv("render --iuv " + (dir / "nope").string() + " --texture " + (dir / "texture.png").string() +
+                     " --out " + out.string()),
+              1, {(dir / "nope").string(), "no such file"});
+  expectError(runTuv("render --iuv " + iuv + " --texture " + (dir / "missing.png").string() + " --out " + out.string()),
+              1, {"missing.png", "no such file"});
+
+  // A truncated PNG frame.
+  fs::create_directories(dir / "cut");
+  const std::string png = readFile(dir / "frames" / "frame0.png");
+  writeFileAtomic(dir / "cut" / "frame0.png", png.substr(0, png.size() / 2));
+  expectError(runTuv("texture --frames " + (dir / "cut").string() + " --iuv " + iuv + " --tile 16 --out " + out.string()),
+              1, {"cut/frame0.png", "truncated"});
+  CHECK(filesIn(out) == 0);
+
+  // An IUV whose size differs from its frame.
+  fs::create_directories(dir / "small");
+  writeIuvPng(dir / "small" / "frame0_IUV.png", UvMap(32, 32));
+  expectError(runTuv("texture --frames " + frames + " --iuv " + (dir / "small").string() + " --tile 16 --out " +
+                     out.string()),
+              1, {"small/frame0_IUV.png", "32x32", "64x64"});
+  CHECK(filesIn(out) == 0);
+
+  // A part index above 24.
+  fs::create_directories(dir / "part");
+  cv::Mat iuv25(64, 64, CV_8UC3, cv::Scalar(25, 10, 10));
+  cv::imwrite((dir / "part" / "frame0_IUV.png").string(), iuv25);
+  expectError(runTuv("texture --frames " + frames + " --iuv " + (dir / "part").string() + " --tile 16 --out " +
+                     out.string()),
+              1, {"part/frame0_IUV.png", "above 24"});
+  CHECK(filesIn(out) == 0);
+
+  // An empty folder.
+  fs::create_directories(dir / "empty");
+  expectError(runTuv("texture --frames " + (dir / "empty").string() + " --iuv " + iuv + " --out " + out.string()), 1,
+              {"empty", "holds no frames"});
+  // A texture that is not an atlas.
+  cv::imwrite((dir / "odd.png").string(), cv::Mat(10, 30, CV_8UC3, cv::Scalar::all(0)));
+  expectError(runTuv("render --iuv " + iuv + " --texture " + (dir / "odd.png").string() + " --out " + out.string()), 1,
+              {"odd.png", "4N x 6N"});
+  CHECK(filesIn(out) == 0);
+}
+
+TEST_CASE("usage errors exit 2 with one line", "[cli][bad-input]") {
+  const fs::path dir = makeInput("cli_usage");
+  const std::string render = "render --iuv " + (dir / "iuv").string() + " --texture " + (dir / "texture.png").string() +
+                             " --out " + (dir / "out").string();
+  expectError(runTuv(render + " --devices radeon"), 2, {"radeon", "selects no device"});
+  expectError(runTuv(render + " --devices 7"), 2, {"no device 7"});
+  expectError(runTuv(render + " --shard 3/2"), 2, {"--shard"});
+  expectError(runTuv(render + " --sampling cubic"), 2, {"--sampling"});
+  expectError(runTuv(render + " --keep-parts tail"), 2, {"tail"});
+  expectError(runTuv(render + " --background frames"), 2, {"--frames"});
+  expectError(runTuv(render + " --no-such-flag"), 2, {"no-such-flag"});
+  expectError(runTuv("texture --iuv x"), 2, {"--frames"});
+  expectError(runTuv(""), 2, {});
+  expectError(runTuv(render, "TUV_DEVICES=gpu"), 2, {"gpu", "selects no device"});
+  CHECK(filesIn(dir / "out") == 0);
+}
