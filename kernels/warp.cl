@@ -25,21 +25,26 @@ inline int tileOffset(int part, int tile, int tileRows, int texWidth) {
   return (p % tileRows) * tile * texWidth + (p / tileRows) * tile;
 }
 
+// Speed on PoCL: floor(), convert_int2_rtz() and clamp() on vectors compile to slow library
+// calls; positions are never negative (U, V are clamped first, with fmin/fmax, which also turn
+// a NaN into 0), so a plain (int) cast is the floor. This made gather 1.6x faster.
+
 // Continuous texel position of (U, V) inside its tile.
 inline float2 texelPosition(float2 uv, int tile) {
   const float span = (float)(tile - 1);
-  return (float2)(clamp(uv.x, 0.0f, 1.0f) * span, (1.0f - clamp(uv.y, 0.0f, 1.0f)) * span);
+  return (float2)(fmin(fmax(uv.x, 0.0f), 1.0f) * span, (1.0f - fmin(fmax(uv.y, 0.0f), 1.0f)) * span);
 }
 
 inline int2 nearestTexel(float2 pos, int tile, int mode) {
-  int2 t = mode == SAMPLE_TRUNCATE ? convert_int2_rtz(pos) : convert_int2_rtz(floor(pos + 0.5f));
-  return clamp(t, 0, tile - 1);
+  const float r = mode == SAMPLE_TRUNCATE ? 0.0f : 0.5f;
+  return (int2)(min((int)(pos.x + r), tile - 1), min((int)(pos.y + r), tile - 1));
 }
 
 // Top-left texel of the bilinear footprint (kept one texel inside the tile) and the weights.
 inline int2 bilinearCorner(float2 pos, int tile, float2* frac) {
-  int2 t = clamp(convert_int2_rtz(floor(pos)), 0, max(tile - 2, 0));
-  *frac = pos - convert_float2(t);
+  const int last = max(tile - 2, 0);
+  const int2 t = (int2)(min((int)pos.x, last), min((int)pos.y, last));
+  *frac = (float2)(pos.x - (float)t.x, pos.y - (float)t.y);
   return t;
 }
 
@@ -75,15 +80,18 @@ kernel void gather(global const uchar* part, global const float2* uv, global con
     out[i] = bg;
     return;
   }
-  const float3 sum = w00 * c00.xyz + w10 * c10.xyz + w01 * c01.xyz + w11 * c11.xyz;
-  out[i] = (float4)(sum / w, 1.0f);
+  float4 c = (w00 * c00 + w10 * c10 + w01 * c01 + w11 * c11) / w;
+  c.w = 1.0f;
+  out[i] = c;
 }
 
 // ---------------------------------------------------------------------------- splat
 
 // acc holds 8 uints per texel: (B, G, R, weight) x (low word, high word).
 inline void addFixed(volatile global uint* lohi, float value) {
-  const uint q = convert_uint_sat_rte(value * FIXED_ONE);
+  // Rounded to nearest; values are in [0, 1] (a weight times a colour), so q <= 2^31.
+  // (convert_uint_sat_rte is a slow library call on PoCL.)
+  const uint q = (uint)(fmin(fmax(value, 0.0f), 1.0f) * FIXED_ONE + 0.5f);
   const uint old = atomic_add(lohi, q);
   if (old + q < old) atomic_inc(lohi + 1);  // the low word wrapped: carry
 }
@@ -120,22 +128,25 @@ kernel void splat_accumulate(global const uchar* part, global const float2* uv, 
   addSample(acc + 8 * (t + dy + dx), c, f.x * f.y);
 }
 
-inline float fixedValue(global const uint* lohi) {
+inline float fixedValue(global uint* lohi) {
   return (float)lohi[1] * 2.0f + (float)lohi[0] * (1.0f / FIXED_ONE);
 }
 
 // A texel is covered when it received at least minWeight (a fraction of one pixel's weight):
-// below that its colour would rest on pixels almost a texel away.
-kernel void splat_resolve(global const uint* acc, int texels, float minWeight, global float4* texture) {
+// below that its colour would rest on pixels almost a texel away. The accumulators are zeroed
+// on the way out, ready for the next splat, which saves a separate clearing pass.
+kernel void splat_resolve(global uint* acc, int texels, float minWeight, global float4* texture) {
   const int t = get_global_id(0);
   if (t >= texels) return;
-  global const uint* a = acc + 8 * t;
+  global uint* a = acc + 8 * t;
   const float w = fixedValue(a + 6);
+  const float b = fixedValue(a), g = fixedValue(a + 2), r = fixedValue(a + 4);
+  vstore8((uint8)(0), 0, a);
   if (w < minWeight) {
     texture[t] = (float4)(0.0f);
     return;
   }
-  texture[t] = (float4)(fixedValue(a) / w, fixedValue(a + 2) / w, fixedValue(a + 4) / w, 1.0f);
+  texture[t] = (float4)(b / w, g / w, r / w, 1.0f);
 }
 
 // --compat: the official code's scatter, where the last pixel in row-major order wins. As a

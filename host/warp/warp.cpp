@@ -5,7 +5,7 @@
 namespace tuv {
 
 namespace {
-constexpr size_t kLocal = 64;  // one fixed work-group size: PoCL compiles once per local size
+constexpr size_t kLocal = 256;  // one fixed work-group size: PoCL compiles once per local size
 
 cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
@@ -93,6 +93,7 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   cl::Event done;
   if (s == Sampling::Truncate) {
     ensure(scratch_, scratchBytes_, static_cast<size_t>(texels) * sizeof(cl_int));
+    accumulatorsClear_ = false;
     q.enqueueFillBuffer(scratch_, cl_int(0), 0, static_cast<size_t>(texels) * sizeof(cl_int));
     int a = 0;
     lastAcc_.setArg(a++, part_);
@@ -111,9 +112,13 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
     q.enqueueNDRangeKernel(lastResolve_, cl::NullRange, global1d(texels), cl::NDRange(kLocal), nullptr, &done);
     return done;
   }
+  // The accumulators start at zero and splat_resolve leaves them at zero: clear only when the
+  // buffer is new (or was last used for --compat).
   const size_t accBytes = static_cast<size_t>(texels) * 8 * sizeof(cl_uint);
+  const size_t before = scratchBytes_;
   ensure(scratch_, scratchBytes_, accBytes);
-  q.enqueueFillBuffer(scratch_, cl_uint(0), 0, accBytes);
+  if (scratchBytes_ != before || !accumulatorsClear_) q.enqueueFillBuffer(scratch_, cl_uint(0), 0, scratchBytes_);
+  accumulatorsClear_ = true;
   int a = 0;
   splatAcc_.setArg(a++, part_);
   splatAcc_.setArg(a++, uv_);

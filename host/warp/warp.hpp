@@ -59,6 +59,7 @@ class WarpKernels {
   cl::Buffer part_, uv_, image_, texture_, output_, scratch_;
   size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0;
   cv::Size imageSize_;
+  bool accumulatorsClear_ = false;  // scratch_ holds zeroed splat accumulators
   void ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes);
 };
 

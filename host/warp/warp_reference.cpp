@@ -14,7 +14,7 @@ struct TexelPos {
 
 TexelPos texelPosition(cv::Vec2f uv, int tile) {
   const float span = static_cast<float>(tile - 1);
-  return {std::clamp(uv[0], 0.0f, 1.0f) * span, (1.0f - std::clamp(uv[1], 0.0f, 1.0f)) * span};
+  return {std::fmin(std::fmax(uv[0], 0.0f), 1.0f) * span, (1.0f - std::fmin(std::fmax(uv[1], 0.0f), 1.0f)) * span};
 }
 
 cv::Point nearestTexel(TexelPos p, int tile, Sampling s) {
@@ -126,7 +126,8 @@ double WarpTraffic::gatherBytes(size_t pixels, size_t valid, Sampling s) {
 double WarpTraffic::splatBytes(size_t pixels, size_t valid, size_t texels, Sampling s) {
   const double touched = s == Sampling::Bilinear ? 4.0 : 1.0;
   // part per pixel; uv + colour per valid pixel; 4 fixed-point read-modify-writes (8 B each way)
-  // per touched texel; then the resolve reads 32 B and writes 16 B per texel, after a 32 B clear.
+  // per touched texel; then the resolve reads the 32 B of accumulators, zeroes them (32 B) and
+  // writes the 16 B texel.
   return pixels * 1.0 + valid * (8.0 + 16.0 + touched * 4 * 8.0) + texels * (32.0 + 32.0 + 16.0);
 }
 
