@@ -5,8 +5,9 @@
 // Reference implementations: host/warp/warp_reference.cpp. Host side: host/warp/warp.cpp.
 //
 // Images and textures are float4 (B, G, R, A) in [0,1], row-major, x contiguous. A UV map is a
-// uchar part (0 = no UV) and a float2 (U, V) per pixel. Part p sits in tile row (p-1) % tileRows,
-// tile column (p-1) / tileRows; texel column = U (tile-1), texel row = (1 - V) (tile-1).
+// uchar part (0 = no UV) and a float2 (U, V) per pixel. tileOffsets[p] is the index of the
+// top-left texel of part p's tile (the host computes it from the atlas layout); inside the tile,
+// texel column = U (tile-1), texel row = (1 - V) (tile-1).
 //
 // Determinism: splatting adds many pixels into one texel. PoCL 3.1 has no float atomics, and
 // float sums in arrival order would differ run to run anyway, so sums are kept in 64-bit fixed
@@ -19,11 +20,6 @@
 #define SAMPLE_TRUNCATE 2  // the official code's int() of the texel position (--compat)
 
 #define FIXED_ONE 2147483648.0f  // 2^31
-
-inline int tileOffset(int part, int tile, int tileRows, int texWidth) {
-  const int p = part - 1;
-  return (p % tileRows) * tile * texWidth + (p / tileRows) * tile;
-}
 
 // Speed on PoCL: floor(), convert_int2_rtz() and clamp() on vectors compile to slow library
 // calls; positions are never negative (U, V are clamped first, with fmin/fmax, which also turn
@@ -48,27 +44,16 @@ inline int2 bilinearCorner(float2 pos, int tile, float2* frac) {
   return t;
 }
 
-kernel void gather(global const uchar* part, global const float2* uv, global const float4* texture,
-                   global const float4* background, int backgroundIsImage, float4 backgroundColor,
-                   int pixels, int tile, int tileRows, int texWidth, int mode, global float4* out) {
-  const int i = get_global_id(0);
-  if (i >= pixels) return;
-  const float4 bg = backgroundIsImage ? background[i] : backgroundColor;
-  const int p = part[i];
-  if (p == 0) {
-    out[i] = bg;
-    return;
-  }
-  global const float4* t = texture + tileOffset(p, tile, tileRows, texWidth);
-  const float2 pos = texelPosition(uv[i], tile);
+// One texture lookup at texel position (px, py) of the tile starting at t. A hole (alpha 0)
+// takes no part in the bilinear blend; where all four texels are holes, the background shows.
+inline float4 lookup(global const float4* t, float px, float py, int tile, int texWidth, int mode, float4 bg) {
   if (mode != SAMPLE_BILINEAR) {
-    const int2 n = nearestTexel(pos, tile, mode);
+    const int2 n = nearestTexel((float2)(px, py), tile, mode);
     const float4 c = t[n.y * texWidth + n.x];
-    out[i] = c.w > 0.0f ? (float4)(c.xyz, 1.0f) : bg;  // a hole shows the background
-    return;
+    return c.w > 0.0f ? (float4)(c.xyz, 1.0f) : bg;
   }
   float2 f;
-  const int2 c0 = bilinearCorner(pos, tile, &f);
+  const int2 c0 = bilinearCorner((float2)(px, py), tile, &f);
   const int dx = tile > 1 ? 1 : 0, dy = tile > 1 ? texWidth : 0;
   global const float4* q = t + c0.y * texWidth + c0.x;
   const float4 c00 = q[0], c10 = q[dx], c01 = q[dy], c11 = q[dy + dx];
@@ -76,13 +61,43 @@ kernel void gather(global const uchar* part, global const float2* uv, global con
   const float w00 = (1.0f - f.x) * (1.0f - f.y) * c00.w, w10 = f.x * (1.0f - f.y) * c10.w;
   const float w01 = (1.0f - f.x) * f.y * c01.w, w11 = f.x * f.y * c11.w;
   const float w = w00 + w10 + w01 + w11;
-  if (w <= 0.0f) {
-    out[i] = bg;
-    return;
-  }
+  if (w <= 0.0f) return bg;
   float4 c = (w00 * c00 + w10 * c10 + w01 * c01 + w11 * c11) / w;
   c.w = 1.0f;
-  out[i] = c;
+  return c;
+}
+
+// Each work-item renders GATHER_RUN consecutive pixels, their texel positions computed as
+// float8 vectors. PoCL's own vectoriser (one lane per work-item) gives up on kernels that load
+// or store float4 pixels, so the vector arithmetic is written out; it made gather 1.5x faster
+// on a 2-core Xeon. On a GPU it is simply 8 pixels per thread.
+#define GATHER_RUN 8
+
+kernel void gather(global const uchar* part, global const float* uv, global const float4* texture,
+                   constant int* tileOffsets, global const float4* background, int backgroundIsImage,
+                   float4 backgroundColor, int pixels, int tile, int texWidth, int mode, global float4* out) {
+  const int i0 = get_global_id(0) * GATHER_RUN;
+  if (i0 >= pixels) return;
+  const int n = min(GATHER_RUN, pixels - i0);
+  float px[GATHER_RUN], py[GATHER_RUN];
+  if (n == GATHER_RUN) {
+    const float span = (float)(tile - 1);
+    const float16 uv8 = vload16(0, uv + 2 * i0);  // (U, V) x 8
+    vstore8(fmin(fmax(uv8.even, 0.0f), 1.0f) * span, 0, px);
+    vstore8((1.0f - fmin(fmax(uv8.odd, 0.0f), 1.0f)) * span, 0, py);
+  } else {
+    for (int k = 0; k < n; ++k) {
+      const float2 pos = texelPosition(vload2(i0 + k, uv), tile);
+      px[k] = pos.x;
+      py[k] = pos.y;
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    const int i = i0 + k;
+    const float4 bg = backgroundIsImage ? background[i] : backgroundColor;
+    const int p = part[i];
+    out[i] = p == 0 ? bg : lookup(texture + tileOffsets[p], px[k], py[k], tile, texWidth, mode, bg);
+  }
 }
 
 // ---------------------------------------------------------------------------- splat
@@ -104,13 +119,13 @@ inline void addSample(volatile global uint* acc, float4 c, float w) {
 }
 
 kernel void splat_accumulate(global const uchar* part, global const float2* uv, global const float4* image,
-                             int pixels, int tile, int tileRows, int texWidth, int mode,
+                             constant int* tileOffsets, int pixels, int tile, int texWidth, int mode,
                              volatile global uint* acc) {
   const int i = get_global_id(0);
   if (i >= pixels) return;
   const int p = part[i];
   if (p == 0) return;
-  const int base = tileOffset(p, tile, tileRows, texWidth);
+  const int base = tileOffsets[p];
   const float2 pos = texelPosition(uv[i], tile);
   const float4 c = image[i];
   if (mode != SAMPLE_BILINEAR) {
@@ -151,14 +166,14 @@ kernel void splat_resolve(global uint* acc, int texels, float minWeight, global 
 
 // --compat: the official code's scatter, where the last pixel in row-major order wins. As a
 // gather: each texel keeps the largest pixel index that lands on it, then copies that pixel.
-kernel void splat_last_accumulate(global const uchar* part, global const float2* uv, int pixels, int tile,
-                                  int tileRows, int texWidth, volatile global int* winner) {
+kernel void splat_last_accumulate(global const uchar* part, global const float2* uv, constant int* tileOffsets,
+                                  int pixels, int tile, int texWidth, volatile global int* winner) {
   const int i = get_global_id(0);
   if (i >= pixels) return;
   const int p = part[i];
   if (p == 0) return;
   const int2 n = nearestTexel(texelPosition(uv[i], tile), tile, SAMPLE_TRUNCATE);
-  atomic_max(winner + tileOffset(p, tile, tileRows, texWidth) + n.y * texWidth + n.x, i + 1);
+  atomic_max(winner + tileOffsets[p] + n.y * texWidth + n.x, i + 1);
 }
 
 kernel void splat_last_resolve(global const int* winner, global const float4* image, int texels,

@@ -7,6 +7,8 @@ namespace tuv {
 namespace {
 constexpr size_t kLocal = 256;  // one fixed work-group size: PoCL compiles once per local size
 
+constexpr size_t kGatherRun = 8;  // pixels per work-item in gather (GATHER_RUN in warp.cl)
+
 cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
 // Parts beyond the atlas would index past the texture.
@@ -40,6 +42,22 @@ void WarpKernels::ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes) {
   capacity = bytes;
 }
 
+cl::Buffer& WarpKernels::tileOffsets(const AtlasLayout& atlas) {
+  if (offsetsFor_.tile == atlas.tile && offsetsFor_.tileRows == atlas.tileRows && offsetsFor_.tileCols == atlas.tileCols &&
+      offsetsBytes_ > 0)
+    return offsets_;
+  // Entry p: the index of the top-left texel of part p's tile (entry 0 is never read).
+  std::vector<cl_int> table(atlas.parts() + 1, 0);
+  for (int p = 1; p <= atlas.parts(); ++p) {
+    const cv::Rect r = atlas.tileRect(p);
+    table[p] = r.y * atlas.width() + r.x;
+  }
+  ensure(offsets_, offsetsBytes_, table.size() * sizeof(cl_int));
+  device_.queue().enqueueWriteBuffer(offsets_, CL_TRUE, 0, table.size() * sizeof(cl_int), table.data());
+  offsetsFor_ = atlas;
+  return offsets_;
+}
+
 void WarpKernels::uploadUv(const UvMap& uv) {
   CV_Assert(uv.part.isContinuous() && uv.uv.isContinuous());
   const size_t n = uv.part.total();
@@ -71,17 +89,18 @@ cl::Event WarpKernels::enqueueGather(const AtlasLayout& atlas, Sampling s, const
   gather_.setArg(a++, part_);
   gather_.setArg(a++, uv_);
   gather_.setArg(a++, texture_);
+  gather_.setArg(a++, tileOffsets(atlas));
   gather_.setArg(a++, bg.image ? image_ : output_);  // unused when the background is a colour
   gather_.setArg(a++, bg.image ? 1 : 0);
   gather_.setArg(a++, toFloat4(bg.color));
   gather_.setArg(a++, pixels);
   gather_.setArg(a++, atlas.tile);
-  gather_.setArg(a++, atlas.tileRows);
   gather_.setArg(a++, atlas.width());
   gather_.setArg(a++, static_cast<int>(s));
   gather_.setArg(a++, output_);
   cl::Event done;
-  device_.queue().enqueueNDRangeKernel(gather_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal), nullptr, &done);
+  device_.queue().enqueueNDRangeKernel(gather_, cl::NullRange, global1d((pixels + kGatherRun - 1) / kGatherRun),
+                                       cl::NDRange(kLocal), nullptr, &done);
   return done;
 }
 
@@ -98,9 +117,9 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
     int a = 0;
     lastAcc_.setArg(a++, part_);
     lastAcc_.setArg(a++, uv_);
+    lastAcc_.setArg(a++, tileOffsets(atlas));
     lastAcc_.setArg(a++, pixels);
     lastAcc_.setArg(a++, atlas.tile);
-    lastAcc_.setArg(a++, atlas.tileRows);
     lastAcc_.setArg(a++, atlas.width());
     lastAcc_.setArg(a++, scratch_);
     q.enqueueNDRangeKernel(lastAcc_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
@@ -123,9 +142,9 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   splatAcc_.setArg(a++, part_);
   splatAcc_.setArg(a++, uv_);
   splatAcc_.setArg(a++, image_);
+  splatAcc_.setArg(a++, tileOffsets(atlas));
   splatAcc_.setArg(a++, pixels);
   splatAcc_.setArg(a++, atlas.tile);
-  splatAcc_.setArg(a++, atlas.tileRows);
   splatAcc_.setArg(a++, atlas.width());
   splatAcc_.setArg(a++, static_cast<int>(s));
   splatAcc_.setArg(a++, scratch_);

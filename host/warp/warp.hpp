@@ -56,11 +56,14 @@ class WarpKernels {
  private:
   Device& device_;
   cl::Kernel gather_, splatAcc_, splatResolve_, lastAcc_, lastResolve_;
-  cl::Buffer part_, uv_, image_, texture_, output_, scratch_;
-  size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0;
+  cl::Buffer part_, uv_, image_, texture_, output_, scratch_, offsets_;
+  size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0,
+         offsetsBytes_ = 0;
+  AtlasLayout offsetsFor_{0, 0, 0};  // the layout offsets_ was built for
   cv::Size imageSize_;
   bool accumulatorsClear_ = false;  // scratch_ holds zeroed splat accumulators
   void ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes);
+  cl::Buffer& tileOffsets(const AtlasLayout& atlas);  // uploaded once per layout
 };
 
 }  // namespace tuv
