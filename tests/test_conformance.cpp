@@ -40,11 +40,7 @@ Rebuilt rebuild(const fs::path& frameFile, const fs::path& iuvFile, Sampling s) 
 }  // namespace
 
 TEST_CASE("compat mode reproduces the official img_recovered.png exactly", "[conformance][data]") {
-  const fs::path data = dataDir();
-  if (data.empty()) {
-    WARN("skipped: ../shared/data not found (set TUV_DATA)");
-    return;
-  }
+  TUV_REQUIRE_DATA(data);
   const fs::path sample = data / "temporaluv-sample";
   const fs::path img = sample / "setup_densepose" / "img.png";
   for (const char* stage : {"setup_densepose/IUV_raw.png", "extrapolation/IUV_extrapolation.png"}) {
@@ -63,11 +59,7 @@ TEST_CASE("compat mode reproduces the official img_recovered.png exactly", "[con
 }
 
 TEST_CASE("default bilinear mode on the official sample (figure for the notes)", "[conformance][data]") {
-  const fs::path data = dataDir();
-  if (data.empty()) {
-    WARN("skipped: ../shared/data not found (set TUV_DATA)");
-    return;
-  }
+  TUV_REQUIRE_DATA(data);
   const fs::path sample = data / "temporaluv-sample";
   const fs::path img = sample / "setup_densepose" / "img.png";
   const cv::Mat frame8 = cv::imread(img.string(), cv::IMREAD_UNCHANGED);

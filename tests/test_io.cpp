@@ -167,11 +167,7 @@ TEST_CASE("frame sequences: folders, videos, single images, and empty folders", 
 }
 
 TEST_CASE("masks from the alpha channel, a mask folder and a white backdrop", "[io][data]") {
-  const fs::path data = dataDir();
-  if (data.empty()) {
-    WARN("skipped: ../shared/data not found (set TUV_DATA)");
-    return;
-  }
+  TUV_REQUIRE_DATA(data);
   // Alpha: the official sample.
   const fs::path img = data / "temporaluv-sample" / "setup_densepose" / "img.png";
   const cv::Mat rgba = cv::imread(img.string(), cv::IMREAD_UNCHANGED);

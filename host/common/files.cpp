@@ -42,6 +42,12 @@ void naturalSort(std::vector<fs::path>& paths) {
   });
 }
 
+std::string lowerExtension(const fs::path& path) {
+  std::string e = path.extension().string();
+  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
 std::string frameKey(const fs::path& path) {
   std::string stem = path.stem().string();
   for (const char* suffix : {"_IUV", "_iuv"}) {

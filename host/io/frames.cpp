@@ -13,15 +13,9 @@
 namespace tuv {
 
 namespace {
-std::string lowerExt(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
-
 bool isImageFile(const fs::path& p) {
   static const char* exts[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"};
-  const std::string e = lowerExt(p);
+  const std::string e = lowerExtension(p);
   for (const char* x : exts)
     if (e == x) return true;
   return false;
@@ -29,7 +23,7 @@ bool isImageFile(const fs::path& p) {
 
 bool isVideoFile(const fs::path& p) {
   static const char* exts[] = {".mp4", ".avi", ".mov", ".mkv", ".webm"};
-  const std::string e = lowerExt(p);
+  const std::string e = lowerExtension(p);
   for (const char* x : exts)
     if (e == x) return true;
   return false;

@@ -10,12 +10,6 @@
 namespace tuv {
 
 namespace {
-std::string lowerExt(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
-
 void checkParts(const UvMap& uv, const fs::path& path) {
   double maxPart = 0;
   cv::Point where;
@@ -28,7 +22,7 @@ void checkParts(const UvMap& uv, const fs::path& path) {
 }  // namespace
 
 bool isIuvFile(const fs::path& path) {
-  const std::string e = lowerExt(path);
+  const std::string e = lowerExtension(path);
   return e == ".npy" || e == ".png";
 }
 
@@ -147,10 +141,10 @@ void writeIuvNpy(const fs::path& path, const UvMap& uv) {
   writeFileAtomic(path, bytes);
 }
 
-UvMap readIuv(const fs::path& path) { return lowerExt(path) == ".npy" ? readIuvNpy(path) : readIuvPng(path); }
+UvMap readIuv(const fs::path& path) { return lowerExtension(path) == ".npy" ? readIuvNpy(path) : readIuvPng(path); }
 
 void writeIuv(const fs::path& path, const UvMap& uv) {
-  if (lowerExt(path) == ".npy")
+  if (lowerExtension(path) == ".npy")
     writeIuvNpy(path, uv);
   else
     writeIuvPng(path, uv);

@@ -13,12 +13,6 @@
 namespace tuv {
 
 namespace {
-std::string lowerExt(const fs::path& p) {
-  std::string e = p.extension().string();
-  for (auto& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
-
 void makeFolder(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -68,7 +62,11 @@ RunSummary schedule(const std::string& label, const std::string& devices, bool q
 }
 }  // namespace
 
+// A bad --devices is a usage error: say so before reading inputs or creating folders.
+void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
+
 JobReport runTextureJob(const TextureJob& job) {
+  checkDeviceSpec(job.devices);
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   JobReport report;
@@ -76,13 +74,13 @@ JobReport runTextureJob(const TextureJob& job) {
   std::vector<size_t> selected;
   if (!job.frame.empty()) {
     const size_t k = findFrame(frames, job.frame);
-    const bool toFile = lowerExt(job.out) == ".png";
+    const bool toFile = lowerExtension(job.out) == ".png";
     if (!toFile) makeFolder(job.out);
     else if (job.out.has_parent_path()) makeFolder(job.out.parent_path());
     outputs[k] = toFile ? job.out : job.out / (frames.name(k) + ".png");
     selected = {k};
   } else {
-    if (lowerExt(job.out) == ".png")
+    if (lowerExtension(job.out) == ".png")
       throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(frames.size()) +
                        " atlases; give a folder, or --frame K for one atlas");
     makeFolder(job.out);
@@ -106,6 +104,7 @@ JobReport runTextureJob(const TextureJob& job) {
 }
 
 JobReport renderSequence(const RenderJob& job) {
+  checkDeviceSpec(job.devices);
   const cv::Mat texture = readTexture(job.texture);
   RenderParams params = job.params;
   params.atlas = AtlasLayout::fromAtlasSize(texture.size(), job.texture.string());
@@ -133,7 +132,7 @@ JobReport renderSequence(const RenderJob& job) {
     throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames" : "--background frames needs --frames");
   }
 
-  const std::string ext = lowerExt(job.out);
+  const std::string ext = lowerExtension(job.out);
   const bool video = ext == ".mp4" || ext == ".avi";
   const bool single = ext == ".png";
   if (single && iuvFiles.size() != 1)
