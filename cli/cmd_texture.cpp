@@ -13,7 +13,7 @@ Command addTextureCommand(CLI::App& root) {
   struct Flags {
     std::string frames, iuv, out, frame, sampling = "bilinear", json;
     int tile = 200;
-    bool compat = false;
+    bool compat = false, fill = false;
     MaskFlags mask;
     DeviceFlags device;
   };
@@ -28,6 +28,9 @@ Command addTextureCommand(CLI::App& root) {
       ->check(CLI::Range(2, 4096));
   app->add_option("--sampling", f->sampling, "bilinear (normalised bilinear splat) or nearest")->capture_default_str();
   app->add_flag("--compat", f->compat, "the official code's conventions: truncated texel index, last pixel wins, UVs outside the mask kept");
+  app->add_flag("--fill-holes", f->fill,
+                "fill the holes between splatted texels (push-pull, inside each tile; alpha 128 marks them), "
+                "so that other frames' UVs find colour when rendering from this atlas");
   app->add_option("--json", f->json, "write a summary (outputs, per-frame atlas coverage) to this file");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
@@ -41,6 +44,7 @@ Command addTextureCommand(CLI::App& root) {
             job.params.atlas = AtlasLayout::densePose(f->tile);
             job.params.sampling = samplingFrom(f->sampling, f->compat);
             job.params.dropOutsideMask = !f->compat;
+            job.params.fillHoles = f->fill;
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
             const JobReport report = runTextureJob(job);

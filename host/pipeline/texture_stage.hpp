@@ -1,6 +1,7 @@
 #pragma once
-// `tuv texture`: a frame and its UV map -> a texture atlas (image -> texture splat), alpha =
-// coverage (255 filled, 0 hole).
+// `tuv texture`: a frame and its UV map -> a texture atlas (image -> texture splat). Alpha is
+// the hole mask: 255 where the frame's pixels landed, 0 for a hole, and kFilledAlpha (about one
+// half) where --fill-holes interpolated a colour. Rendering treats alpha as a texel's weight.
 #include "host/common/files.hpp"
 #include "host/io/uvmap.hpp"
 #include "host/pipeline/frame_input.hpp"
@@ -12,14 +13,24 @@ struct TextureParams {
   AtlasLayout atlas = AtlasLayout::densePose(200);
   Sampling sampling = Sampling::Bilinear;
   bool dropOutsideMask = true;  // --compat keeps UVs outside the mask, as the official code does
+  bool fillHoles = false;       // fill every hole from the texels around it, inside its tile
 };
+
+constexpr float kFilledAlpha = 128.0f / 255.0f;
+
+// Push-pull hole filling, tile by tile (colours never cross a tile edge): a pyramid of
+// coverage-weighted averages is built down to one texel, then each level's holes are filled from
+// the level above. Filled texels get alpha kFilledAlpha; measured texels are left untouched.
+// A low-resolution frame splatted into a large atlas leaves most texels empty between its
+// pixels, so a render through another frame's UVs needs this.
+void fillHoles(cv::Mat& texture, const AtlasLayout& atlas);
 
 cv::Mat extractTexture(WarpKernels& warp, const FrameInput& frame, const TextureParams& params);
 
 // Atlases on disk: 8-bit PNG, BGRA, alpha = coverage. A 3-channel atlas counts as fully covered.
 void writeTexture(const fs::path& path, const cv::Mat& texture);
 cv::Mat readTexture(const fs::path& path);  // CV_32FC4; throws InputError
-// Fraction of the atlas's texels that are filled.
+// Fraction of the atlas's texels that hold measured colour (alpha 1).
 double textureCoverage(const cv::Mat& texture);
 
 }  // namespace tuv
