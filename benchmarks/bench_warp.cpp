@@ -17,7 +17,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "host/pipeline/demo.hpp"
+#include "host/pipeline/synth.hpp"
 #include "host/warp/warp.hpp"
 
 using namespace tuv;
@@ -59,7 +59,9 @@ const Input& input(const Size& s) {
       in.mapX.at<float>(y, x) = r.x + u * (in.atlas.tile - 1);
       in.mapY.at<float>(y, x) = r.y + (1 - v) * (in.atlas.tile - 1);
     }
-  in.texture = demoTexture(in.atlas);
+  SynthParams p;
+  p.tile = in.atlas.tile;
+  in.texture = SynthScene(p).texture();  // the synthetic sequences' patterned atlas
   in.image = gatherReference(in.uv, in.texture, in.atlas, Sampling::Bilinear);
   return in;
 }

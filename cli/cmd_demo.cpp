@@ -1,5 +1,4 @@
-// tuv demo: the main job on an embedded default input (see host/pipeline/demo.hpp).
-#include <cmath>
+// tuv demo: the main job on the embedded default input (see host/pipeline/demo.hpp).
 #include <cstdio>
 
 #include "cli/commands.hpp"
@@ -10,9 +9,10 @@ namespace tuv::cli {
 Command addDemoCommand(CLI::App& root) {
   auto* app = root.add_subcommand(
       "demo",
-      "Generate a small synthetic sequence (a swaying figure textured from a patterned atlas), then\n"
-      "extract the texture from frame 0 and render every frame from it, printing each rebuilt\n"
-      "frame's foreground PSNR. Writes OUT/input/, OUT/texture.png, OUT/render.mp4 (+ _frames/).");
+      "The main job on the embedded default: generate a `tuv synth` sequence (skirt, hair, raw\n"
+      "DensePose-like IUV with ground truth), then for the true and the raw UVs extract the texture\n"
+      "of frame 0, render every frame from it, and print coverage, foreground PSNR and texel drift.\n"
+      "Writes OUT/input/ (the sequence), OUT/truth/ and OUT/raw/ (texture.png, render/).");
   struct Flags {
     std::string out = "demo-out";
     int frames = 24, size = 256;
@@ -20,21 +20,19 @@ Command addDemoCommand(CLI::App& root) {
   };
   auto f = std::make_shared<Flags>();
   app->add_option("--out", f->out, "output folder")->capture_default_str();
-  app->add_option("--frames", f->frames, "number of frames")->capture_default_str()->check(CLI::Range(1, 10000));
-  app->add_option("--size", f->size, "frame width and height in pixels")->capture_default_str()->check(CLI::Range(32, 4096));
+  app->add_option("--frames", f->frames, "number of frames")->capture_default_str()->check(CLI::Range(2, 10000));
+  app->add_option("--size", f->size, "frame width and height in pixels")->capture_default_str()->check(CLI::Range(64, 4096));
   addDeviceFlags(*app, f->device, false);
   return {app, [f] {
             const DemoResult r = runDemo(f->out, f->frames, f->size, f->device.devices, false);
-            double sum = 0, worst = INFINITY;
-            for (double p : r.psnr) {
-              sum += p;
-              worst = std::min(worst, p);
-            }
-            std::printf("demo: %d frames of %dx%d, texture from frame 0 covers %.1f %% of the atlas\n", f->frames,
-                        f->size, f->size, 100 * r.textureCoverage);
-            std::printf("demo: rebuilt-frame foreground PSNR: mean %.2f dB, worst %.2f dB (frame 0: %.2f dB)\n",
-                        sum / r.psnr.size(), worst, r.psnr[0]);
-            std::printf("demo: outputs in %s/ (render.mp4, render_frames/, texture.png), %.1f s\n", f->out.c_str(),
+            std::printf("\ndemo: %d frames of %dx%d from `tuv synth` (%s), texture from frame 0, every frame\n"
+                        "      rendered from it through its own UVs; drift against the true flow (texels, N = %d)\n\n",
+                        f->frames, f->size, f->size, r.params.garment.c_str(), r.params.tile);
+            std::printf("  %-10s %10s %14s %16s %14s\n", "UVs", "coverage", "fg PSNR mean", "fg PSNR worst", "drift mean/p95");
+            for (const auto& [name, q] : {std::pair{"true", r.truth}, std::pair{"raw", r.raw}})
+              std::printf("  %-10s %9.1f %% %11.2f dB %13.2f dB %8.2f / %.2f\n", name, 100 * q.coverage, q.psnr, q.worstPsnr,
+                          q.drift.mean, q.drift.p95);
+            std::printf("\ndemo: outputs in %s/ (input/contact_sheet.png shows the sequence), %.1f s\n", f->out.c_str(),
                         r.seconds);
             return 0;
           }};

@@ -21,6 +21,7 @@ Command addDevicesCommand(CLI::App& root);
 Command addTextureCommand(CLI::App& root);
 Command addRenderCommand(CLI::App& root);
 Command addDemoCommand(CLI::App& root);
+Command addSynthCommand(CLI::App& root);
 
 // Shared flags.
 struct DeviceFlags {

@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "help for every command");
   const std::vector<cli::Command> commands = {cli::addDevicesCommand(app), cli::addTextureCommand(app),
-                                              cli::addRenderCommand(app), cli::addDemoCommand(app)};
+                                              cli::addRenderCommand(app), cli::addSynthCommand(app),
+                                              cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -6,7 +6,8 @@
 
 #include "host/common/files.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/demo.hpp"
+#include "host/io/frames.hpp"
+#include "host/pipeline/synth.hpp"
 #include "host/pipeline/texture_stage.hpp"
 #include "tests/helpers.hpp"
 
@@ -30,12 +31,18 @@ size_t filesIn(const fs::path& dir) {
 // A 64 x 64 frame and its IUV, both fine.
 fs::path makeInput(const std::string& name) {
   const fs::path dir = freshDir(name);
-  const DemoSequence seq = makeDemoSequence(1, 64, 16);
+  SynthParams p;
+  p.width = p.height = 64;
+  p.tile = 16;
+  const SynthScene scene(p);
+  const SynthFrame f = scene.frame(0);
   fs::create_directories(dir / "frames");
   fs::create_directories(dir / "iuv");
-  cv::imwrite((dir / "frames" / "frame0.png").string(), seq.frames[0]);
-  writeIuvPng(dir / "iuv" / "frame0_IUV.png", seq.uv[0]);
-  writeTexture(dir / "texture.png", seq.texture);
+  cv::imwrite((dir / "frames" / "frame0.png").string(),
+              toBgr8(gatherReference(f.truth, scene.texture(), scene.atlas(), Sampling::Bilinear,
+                                     Background{nullptr, cv::Scalar(1, 1, 1, 1)})));
+  writeIuvPng(dir / "iuv" / "frame0_IUV.png", f.truth);
+  writeTexture(dir / "texture.png", scene.texture());
   return dir;
 }
 
@@ -49,7 +56,7 @@ void expectError(const CommandResult& r, int code, const std::vector<std::string
 }  // namespace
 
 TEST_CASE("every command has --help", "[cli]") {
-  for (const char* cmd : {"", "devices", "texture", "render", "demo"}) {
+  for (const char* cmd : {"", "devices", "texture", "render", "synth", "demo"}) {
     const CommandResult r = runTuv(std::string(cmd) + " --help");
     INFO(cmd);
     CHECK(r.exitCode == 0);

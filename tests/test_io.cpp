@@ -106,7 +106,7 @@ TEST_CASE("bad IUV files give an error naming the file and the problem", "[io][b
   shape.replace(shape.find("(6, 8, 3)"), 9, "(6, 12, 2)");
   writeBytes(dir / "shape.npy", shape);
   expectError(dir / "shape.npy", "(H, W, 3)");
-  UvMap big = uv;
+  UvMap big = uv.clone();
   big.part.at<uint8_t>(2, 3) = 25;
   writeIuvNpy(dir / "part.npy", big);
   expectError(dir / "part.npy", "above 24");

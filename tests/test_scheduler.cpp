@@ -13,7 +13,7 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/demo.hpp"
+#include "host/pipeline/synth.hpp"
 #include "host/pipeline/jobs.hpp"
 #include "tests/helpers.hpp"
 
@@ -24,10 +24,13 @@ namespace {
 // 40 frames of IUV and a texture to render them from.
 fs::path makeSequence(const std::string& name, int frames = 40) {
   const fs::path dir = freshDir(name);
-  const DemoSequence seq = makeDemoSequence(frames, 96, 24);
+  SynthParams p;
+  p.width = p.height = 96;
+  p.tile = 24;
+  const SynthScene scene(p);
   fs::create_directories(dir / "iuv");
-  for (int f = 0; f < frames; ++f) writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(f) + ".npy"), seq.uv[f]);
-  writeTexture(dir / "texture.png", seq.texture);
+  for (int f = 0; f < frames; ++f) writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(f) + ".npy"), scene.frame(f).truth);
+  writeTexture(dir / "texture.png", scene.texture());
   return dir;
 }
 

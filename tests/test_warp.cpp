@@ -88,7 +88,7 @@ TEST_CASE("splat on a single chart and with one pixel per texel", "[warp]") {
   const cv::Mat image = randomImage(uv.size(), rng);
   CHECK(maxAbsDiff(warp.splat(image, uv, chart, Sampling::Bilinear),
                    splatReference(image, uv, chart, Sampling::Bilinear)) <= 1e-5);
-  UvMap bad = uv;
+  UvMap bad = uv.clone();
   bad.part.at<uint8_t>(3, 3) = 2;  // a part the single chart does not have
   CHECK_THROWS_WITH(warp.splat(image, bad, chart, Sampling::Bilinear), Catch::Contains("only 1 tiles"));
 }

@@ -59,6 +59,7 @@ std::string frameKey(const fs::path& path) {
 
 namespace {
 const std::string kTempPrefix = ".tuv-tmp-";
+}  // namespace
 
 fs::path temporaryFor(const fs::path& path) {
   // Keep the extension: OpenCV picks the encoder from it.
@@ -73,7 +74,6 @@ void renameIntoPlace(const fs::path& tmp, const fs::path& path) {
     throw InputError(path.string(), "cannot write: " + ec.message());
   }
 }
-}  // namespace
 
 void writeFileAtomic(const fs::path& path, const std::string& bytes) {
   const fs::path tmp = temporaryFor(path);

@@ -27,6 +27,10 @@ std::string frameKey(const fs::path& path);
 // so a reader (or a rerun after a kill) never sees a half-written file.
 void writeFileAtomic(const fs::path& path, const std::string& bytes);
 void writeImageAtomic(const fs::path& path, const cv::Mat& image);
+// For writers that take a file name (videos, .flo): write to temporaryFor(path), then
+// renameIntoPlace(tmp, path), which removes the temporary and throws if the rename fails.
+fs::path temporaryFor(const fs::path& path);
+void renameIntoPlace(const fs::path& tmp, const fs::path& path);
 // Removes temporaries an interrupted run left behind in a folder.
 void removeStaleTemporaries(const fs::path& folder);
 

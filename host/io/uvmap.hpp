@@ -14,6 +14,13 @@ struct UvMap {
   UvMap() = default;
   UvMap(int width, int height)
       : part(height, width, CV_8UC1, cv::Scalar(0)), uv(height, width, CV_32FC2, cv::Scalar(0, 0)) {}
+  // Copies share pixels (as cv::Mat does); clone() for an independent map.
+  UvMap clone() const {
+    UvMap m;
+    m.part = part.clone();
+    m.uv = uv.clone();
+    return m;
+  }
   int width() const { return part.cols; }
   int height() const { return part.rows; }
   cv::Size size() const { return part.size(); }

@@ -1,30 +1,32 @@
 #pragma once
-// `tuv demo`: the embedded default until `tuv synth` exists. A small generated sequence (a
-// jointed figure of DensePose parts, swaying, textured from a patterned atlas) is written to
-// disk, then the real commands' code runs on it: texture extraction from frame 0 and rendering
-// of every frame from that one texture, with the foreground PSNR of each rebuilt frame.
+// `tuv demo`: the README's main job on the embedded default, a `tuv synth` sequence. It runs
+// the stages that exist so far on it and prints what they achieve with the true and with the
+// raw UVs: texture from frame 0, every frame rendered from that one texture, foreground PSNR,
+// coverage, and texel drift against the true motion.
 #include <string>
-#include <vector>
 
 #include "host/common/files.hpp"
-#include "host/io/uvmap.hpp"
+#include "host/pipeline/metrics.hpp"
+#include "host/pipeline/synth.hpp"
 
 namespace tuv {
 
-struct DemoSequence {
-  AtlasLayout atlas;
-  cv::Mat texture;            // CV_32FC4, fully covered
-  std::vector<UvMap> uv;      // ground-truth UVs per frame
-  std::vector<cv::Mat> frames;  // CV_8UC3, white background
+struct SequenceQuality {
+  double coverage = 0;  // mean over frames: fraction of the foreground with a UV
+  double psnr = 0;      // mean over frames: foreground PSNR of the frame rebuilt from frame 0's texture
+  double worstPsnr = 0;
+  DriftStats drift;     // against the true flow
 };
 
-// Deterministic: the same arguments give the same bytes.
-DemoSequence makeDemoSequence(int frames, int size, int tile);
-cv::Mat demoTexture(const AtlasLayout& atlas);  // a patterned atlas (checks, stripes, gradients)
+// For a synth folder and one of its UV sequences (its gt/iuv or iuv, or any stage's output):
+// the texture of frame 0 through those UVs (holes filled), every frame rendered from it through
+// its own UVs, and the measures above. Work files go to `work`.
+SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir, const fs::path& work,
+                               const std::string& devices, bool quiet);
 
 struct DemoResult {
-  std::vector<double> psnr;  // per frame, foreground, rebuilt vs input
-  double textureCoverage = 0;
+  SynthParams params;
+  SequenceQuality truth, raw;
   double seconds = 0;
 };
 

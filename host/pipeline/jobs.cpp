@@ -167,7 +167,7 @@ JobReport renderSequence(const RenderJob& job) {
   if (video) {
     if (job.shard.count != 1)
       throw UsageError("an .mp4 output needs every frame: render shards into a folder, then the video");
-    const fs::path tmp = job.out.parent_path() / (".tuv-tmp-" + job.out.filename().string());
+    const fs::path tmp = temporaryFor(job.out);
     cv::Mat first = cv::imread(outputs[0].string());
     cv::VideoWriter writer(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), job.fps, first.size());
     if (!writer.isOpened()) throw InputError(job.out.string(), "cannot open a video writer (mp4v)");
@@ -177,9 +177,7 @@ JobReport renderSequence(const RenderJob& job) {
       writer.write(img);
     }
     writer.release();
-    std::error_code ec;
-    fs::rename(tmp, job.out, ec);
-    if (ec) throw InputError(job.out.string(), "cannot write: " + ec.message());
+    renameIntoPlace(tmp, job.out);
     report.video = job.out;
   }
   return report;

@@ -1,6 +1,7 @@
 #include "host/pipeline/metrics.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -34,6 +35,54 @@ double foregroundPsnr(const cv::Mat& a8, const cv::Mat& b8, const cv::Mat& mask)
   if (n == 0) return std::numeric_limits<double>::quiet_NaN();
   if (sum == 0) return std::numeric_limits<double>::infinity();
   return 10.0 * std::log10(255.0 * 255.0 / (sum / n));
+}
+
+void DriftAccumulator::add(const UvMap& a, const UvMap& b, const cv::Mat& flow, const cv::Mat& occlusion) {
+  CV_Assert(a.size() == b.size() && flow.size() == a.size() && occlusion.size() == a.size());
+  CV_Assert(flow.type() == CV_32FC2 && occlusion.type() == CV_8UC1);
+  const double span = options_.tile - 1;
+  for (int y = 0; y < a.height(); ++y)
+    for (int x = 0; x < a.width(); ++x) {
+      const int part = a.part.at<uint8_t>(y, x);
+      if (!part || occlusion.at<uint8_t>(y, x)) continue;
+      const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
+      const double qx = x + f[0], qy = y + f[1];
+      const int x0 = static_cast<int>(std::floor(qx)), y0 = static_cast<int>(std::floor(qy));
+      const double fx = qx - x0, fy = qy - y0;
+      double w = 0, u = 0, v = 0;
+      for (int dy = 0; dy <= 1; ++dy)
+        for (int dx = 0; dx <= 1; ++dx) {
+          const int xx = x0 + dx, yy = y0 + dy;
+          if (xx < 0 || yy < 0 || xx >= b.width() || yy >= b.height() || b.part.at<uint8_t>(yy, xx) != part) continue;
+          const double wk = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+          const cv::Vec2f t = b.uv.at<cv::Vec2f>(yy, xx);
+          w += wk;
+          u += wk * t[0];
+          v += wk * t[1];
+        }
+      if (w <= 1e-9) {
+        distances_.push_back(static_cast<float>(options_.partPenalty));
+        ++partChanges_;
+        continue;
+      }
+      const cv::Vec2f t = a.uv.at<cv::Vec2f>(y, x);
+      distances_.push_back(static_cast<float>(std::hypot((u / w - t[0]) * span, (v / w - t[1]) * span)));
+    }
+}
+
+DriftStats DriftAccumulator::stats() const {
+  DriftStats s;
+  s.pixels = distances_.size();
+  s.partChanges = partChanges_;
+  if (distances_.empty()) return s;
+  double sum = 0;
+  for (float d : distances_) sum += d;
+  s.mean = sum / distances_.size();
+  std::vector<float> sorted = distances_;
+  const size_t k = std::min(sorted.size() - 1, static_cast<size_t>(std::ceil(0.95 * sorted.size())) - 1);
+  std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+  s.p95 = sorted[k];
+  return s;
 }
 
 }  // namespace tuv

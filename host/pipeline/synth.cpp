@@ -1,0 +1,640 @@
+#include "host/pipeline/synth.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "host/common/errors.hpp"
+#include "host/io/flow_io.hpp"
+#include "host/io/frames.hpp"
+#include "host/io/image_file.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/orchestrator/scheduler.hpp"
+#include "host/pipeline/texture_stage.hpp"
+#include "host/warp/warp.hpp"
+
+namespace tuv {
+
+void SynthParams::validate() const {
+  if (frames < 1 || frames > 100000) throw UsageError("--frames must be 1..100000");
+  if (width < 64 || height < 64 || width > 8192 || height > 8192)
+    throw UsageError("--size must be between 64x64 and 8192x8192");
+  if (garment != "skirt" && garment != "dress" && garment != "trousers" && garment != "none")
+    throw UsageError("--garment must be skirt, dress, trousers or none, not '" + garment + "'");
+  if (motion != "small" && motion != "large") throw UsageError("--motion must be small or large, not '" + motion + "'");
+  if (!(noise >= 0 && noise <= 4)) throw UsageError("--noise must be between 0 and 4");
+  if (tile < 8 || tile > 2048) throw UsageError("--tile must be 8..2048");
+}
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kPeriod = 48;  // frames per motion cycle
+
+// ------------------------------------------------------------------------ the scene model
+
+// A rectangle of (U, V) inside a tile.
+struct UvRect {
+  float u0, u1, v0, v1;
+};
+constexpr UvRect kFull{0.1f, 0.9f, 0.1f, 0.9f};
+
+// Where an element's points live in the atlas. Element coordinates: s runs along the element
+// (ellipses: -1..1, strips: 0..1 from the attached end), r across it (-1..1, r > 0 towards +x
+// when upright). A strip's first `split` of its length is `upper`; the rest, and a whole
+// ellipse, is cut into an r < 0 half (`left`) and an r >= 0 half (`right`) unless both are the
+// same part, when the whole width maps to `left`.
+struct Chart {
+  float split = 0;
+  int upperPart = 0;
+  UvRect upper{};
+  int leftPart = 0;
+  UvRect left{};
+  int rightPart = 0;
+  UvRect right{};
+};
+
+Chart single(int part, UvRect rect) { return {0, 0, {}, part, rect, part, rect}; }
+Chart halves(int leftPart, int rightPart, UvRect rect) { return {0, 0, {}, leftPart, rect, rightPart, rect}; }
+
+struct Element {
+  enum class Kind { Ellipse, Strip } kind = Kind::Ellipse;
+  bool body = true;  // DensePose sees it (raw IUV); garments and hair are not body
+  bool limb = false; // arms and legs: where the raw IUV folds back on itself
+  Chart chart;
+  // Ellipse: centre, axis angle, half length a (along), half width b, superellipse exponent.
+  cv::Point2d centre;
+  double angle = 0, a = 1, b = 1, exponent = 2;
+  // Strip: attached end, length, angle there, extra angle at the far end (bend, grows as s^2),
+  // half width at both ends, flare exponent.
+  cv::Point2d origin;
+  double length = 1, angle0 = 0, bend = 0, width0 = 1, width1 = 1, flare = 1;
+};
+
+cv::Point2d along(double angle) { return {std::sin(angle), std::cos(angle)}; }  // 0 = pointing down
+cv::Point2d across(double angle) { return {std::cos(angle), -std::sin(angle)}; }
+
+cv::Point2d forward(const Element& e, double s, double r) {
+  if (e.kind == Element::Kind::Ellipse) return e.centre + e.a * s * along(e.angle) + e.b * r * across(e.angle);
+  const double th = e.angle0 + e.bend * s * s;
+  const double w = e.width0 + (e.width1 - e.width0) * std::pow(std::max(s, 0.0), e.flare);
+  return e.origin + e.length * s * along(th) + r * w * across(th);
+}
+
+// Element coordinates of point p, if p lies on the element.
+bool inverse(const Element& e, cv::Point2d p, double& s, double& r) {
+  if (e.kind == Element::Kind::Ellipse) {
+    const cv::Point2d d = p - e.centre;
+    s = d.dot(along(e.angle)) / e.a;
+    r = d.dot(across(e.angle)) / e.b;
+    return std::pow(std::abs(s), e.exponent) + std::pow(std::abs(r), e.exponent) <= 1.0;
+  }
+  // Newton on forward(s, r) = p, from the projection onto the chord.
+  const cv::Point2d end = forward(e, 1, 0), chord = end - e.origin;
+  s = std::clamp((p - e.origin).dot(chord) / chord.dot(chord), 0.0, 1.0);
+  r = (p - forward(e, s, 0)).dot(across(e.angle0 + e.bend * s * s)) / std::max(e.width0, 1e-9);
+  for (int it = 0; it < 10; ++it) {
+    const cv::Point2d f = forward(e, s, r) - p;
+    if (f.dot(f) < 1e-8) break;
+    const double h = 1e-5;
+    const cv::Point2d js = (forward(e, s + h, r) - forward(e, s - h, r)) / (2 * h);
+    const cv::Point2d jr = (forward(e, s, r + h) - forward(e, s, r - h)) / (2 * h);
+    const double det = js.x * jr.y - js.y * jr.x;
+    if (std::abs(det) < 1e-12) return false;
+    s -= (f.x * jr.y - f.y * jr.x) / det;
+    r -= (js.x * f.y - js.y * f.x) / det;
+    s = std::clamp(s, -0.5, 1.5);
+    r = std::clamp(r, -3.0, 3.0);
+  }
+  const cv::Point2d f = forward(e, s, r) - p;
+  return f.dot(f) < 1e-4 && s >= 0 && s <= 1 && std::abs(r) <= 1;
+}
+
+// Part and (U, V) of element coordinates, through the element's chart.
+void chartAt(const Element& e, double s, double r, int& part, cv::Vec2f& uv) {
+  const Chart& c = e.chart;
+  const double sn = e.kind == Element::Kind::Ellipse ? (s + 1) / 2 : s;  // 0..1 along
+  auto place = [&](const UvRect& rect, double acrossN, double alongN) {
+    uv = cv::Vec2f(static_cast<float>(rect.u0 + (rect.u1 - rect.u0) * acrossN),
+                   static_cast<float>(rect.v1 - (rect.v1 - rect.v0) * alongN));
+  };
+  if (e.kind == Element::Kind::Strip && sn < c.split) {
+    part = c.upperPart;
+    place(c.upper, (r + 1) / 2, sn / c.split);
+    return;
+  }
+  const double alongN = e.kind == Element::Kind::Strip && c.split > 0 ? (sn - c.split) / (1 - c.split) : sn;
+  if (c.leftPart == c.rightPart) {
+    part = c.leftPart;
+    place(c.left, (r + 1) / 2, alongN);
+  } else if (r < 0) {
+    part = c.leftPart;
+    place(c.left, r + 1, alongN);
+  } else {
+    part = c.rightPart;
+    place(c.right, r, alongN);
+  }
+}
+
+Element ellipse(cv::Point2d centre, double angle, double a, double b, Chart chart, double exponent = 2) {
+  Element e;
+  e.kind = Element::Kind::Ellipse;
+  e.centre = centre;
+  e.angle = angle;
+  e.a = a;
+  e.b = b;
+  e.chart = chart;
+  e.exponent = exponent;
+  return e;
+}
+
+// A limb hanging from `pivot`; `end` receives its far end.
+Element limb(cv::Point2d pivot, double angle, double halfLength, double halfWidth, Chart chart, cv::Point2d* end) {
+  Element e = ellipse(pivot + halfLength * along(angle), angle, halfLength, halfWidth, chart);
+  e.limb = true;
+  if (end) *end = pivot + 1.9 * halfLength * along(angle);  // joints overlap a little
+  return e;
+}
+
+Element strip(cv::Point2d origin, double angle0, double bend, double length, double w0, double w1, double flare,
+              Chart chart) {
+  Element e;
+  e.kind = Element::Kind::Strip;
+  e.body = false;
+  e.origin = origin;
+  e.angle0 = angle0;
+  e.bend = bend;
+  e.length = length;
+  e.width0 = w0;
+  e.width1 = w1;
+  e.flare = flare;
+  e.chart = chart;
+  return e;
+}
+
+// The figure at frame t, back to front. Lengths are in units of the frame height.
+std::vector<Element> pose(const SynthParams& p, int t) {
+  const double k = p.motion == "large" ? 2.0 : 1.0;
+  const double ph = 2 * kPi * t / kPeriod;
+  const double H = p.height;
+  const cv::Point2d hip(p.width / 2.0 + 0.015 * k * H * std::sin(ph), 0.55 * H);
+  const double lean = 0.04 * k * std::sin(ph + 0.5);
+  const cv::Point2d neck = hip - 0.30 * H * along(lean);
+  const cv::Point2d headCentre = neck - 0.075 * H * along(1.5 * lean);
+  const bool skirt = p.garment == "skirt" || p.garment == "dress";
+  std::vector<Element> out;
+
+  // Hair: a strip hanging from the crown behind the head, swinging with a lag.
+  Element hair = strip(headCentre - 0.072 * H * along(1.5 * lean), 1.5 * lean + 0.12 * k * std::sin(ph - 0.9),
+                       0.10 * k * std::sin(ph - 1.6), 0.21 * H, 0.05 * H, 0.078 * H, 1.0,
+                       {0, 0, {}, 23, {0.1f, 0.9f, 0.05f, 0.3f}, 24, {0.1f, 0.9f, 0.05f, 0.3f}});
+  out.push_back(hair);
+
+  // Legs (image right first: it is behind). DensePose right = the person's right = image left.
+  for (int side : {+1, -1}) {
+    const double swing = side * 0.22 * k * std::sin(ph);
+    const cv::Point2d pivot = hip + side * 0.045 * H * across(lean);
+    const double upperAngle = lean + swing + side * 0.03;
+    const double lowerAngle = upperAngle - side * 0.12 * k * (1 - std::cos(ph + (side > 0 ? 0 : kPi))) / 2;
+    const UvRect legBand{0.1f, 0.45f, 0.1f, 0.9f};  // the outer half of the leg tiles is the garment's
+    cv::Point2d knee, ankle;
+    out.push_back(limb(pivot, upperAngle, 0.10 * H, 0.042 * H, single(side < 0 ? 7 : 8, legBand), &knee));
+    out.push_back(limb(knee, lowerAngle, 0.10 * H, 0.032 * H, single(side < 0 ? 11 : 12, legBand), &ankle));
+    out.push_back(limb(ankle, lowerAngle + side * 1.2, 0.028 * H, 0.018 * H, single(side < 0 ? 6 : 5, kFull), nullptr));
+  }
+  // Torso: a rounded box.
+  out.push_back(ellipse((hip + neck) / 2, lean, 0.15 * H, 0.085 * H, single(2, {0.1f, 0.9f, 0.42f, 0.95f}), 4));
+  if (p.garment == "trousers") {
+    // Flared trouser legs over the lower legs, mapped to the outer half of the lower-leg tiles.
+    for (int side : {+1, -1}) {
+      const Element& lower = out[side > 0 ? 2 : 5];
+      const cv::Point2d knee = lower.centre - lower.a * along(lower.angle);
+      out.push_back(strip(knee, lower.angle, 0.12 * k * std::sin(ph - 1.0 + side), 0.20 * H, 0.036 * H, 0.075 * H,
+                          1.2, single(side < 0 ? 11 : 12, {0.55f, 0.95f, 0.1f, 0.9f})));
+    }
+  }
+  if (skirt) {
+    // The skirt swings with a lag behind the hips: its top band continues the torso tile, its
+    // lower halves the outer halves of the upper-leg tiles.
+    const bool dress = p.garment == "dress";
+    out.push_back(strip(hip - 0.035 * H * along(lean), lean + 0.10 * k * std::sin(ph - 0.8),
+                        std::clamp(0.22 * k * std::sin(ph - 1.6), -0.45, 0.45), (dress ? 0.34 : 0.25) * H, 0.083 * H,
+                        (dress ? 0.19 : 0.16) * H, 1.3,
+                        {0.3f, 2, {0.05f, 0.95f, 0.05f, 0.38f}, 7, {0.55f, 0.95f, 0.1f, 0.9f}, 8,
+                         {0.55f, 0.95f, 0.1f, 0.9f}}));
+  }
+  // Arms, swinging against the legs.
+  for (int side : {+1, -1}) {
+    const cv::Point2d shoulder = neck + 0.025 * H * along(lean) + side * 0.105 * H * across(lean);
+    const double upperAngle = lean + side * (0.2 + 0.12 * k * std::sin(ph + kPi));
+    cv::Point2d elbow, wrist;
+    out.push_back(limb(shoulder, upperAngle, 0.065 * H, 0.027 * H, single(side < 0 ? 16 : 15, kFull), &elbow));
+    out.push_back(limb(elbow, upperAngle + side * 0.15, 0.06 * H, 0.022 * H, single(side < 0 ? 20 : 19, kFull), &wrist));
+    out.push_back(limb(wrist, upperAngle + side * 0.2, 0.025 * H, 0.02 * H, single(side < 0 ? 3 : 4, kFull), nullptr));
+  }
+  out.push_back(ellipse(headCentre, 1.5 * lean, 0.07 * H, 0.056 * H, halves(23, 24, {0.1f, 0.9f, 0.35f, 0.95f})));
+  return out;
+}
+
+cv::Rect boundingBox(const Element& e, cv::Size size) {
+  std::vector<cv::Point2f> pts;
+  for (int i = 0; i <= 20; ++i) {
+    const double s = e.kind == Element::Kind::Ellipse ? -1 + i / 10.0 : i / 20.0;
+    for (double r : {-1.0, 0.0, 1.0}) pts.emplace_back(forward(e, s, r));
+  }
+  cv::Rect box = cv::boundingRect(pts);
+  box.x -= 2;
+  box.y -= 2;
+  box.width += 4;
+  box.height += 4;
+  return box & cv::Rect(0, 0, size.width, size.height);
+}
+
+// ------------------------------------------------------------------------ the texture
+
+// Smooth value noise in [0,1] with a lattice spacing of `cell` texels.
+double valueNoise(double x, double y, double cell, uint64_t seed) {
+  auto hash = [seed](int64_t ix, int64_t iy) {
+    uint64_t h = seed * 0x9E3779B97F4A7C15ull ^ (static_cast<uint64_t>(ix) * 0xC2B2AE3D27D4EB4Full) ^
+                 (static_cast<uint64_t>(iy) * 0x165667B19E3779F9ull);
+    h ^= h >> 29;
+    h *= 0xBF58476D1CE4E5B9ull;
+    h ^= h >> 32;
+    return (h & 0xFFFFFF) / double(0xFFFFFF);
+  };
+  const double fx = x / cell, fy = y / cell;
+  const int64_t ix = static_cast<int64_t>(std::floor(fx)), iy = static_cast<int64_t>(std::floor(fy));
+  const double tx = fx - ix, ty = fy - iy;
+  const double sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
+  const double a = hash(ix, iy), b = hash(ix + 1, iy), c = hash(ix, iy + 1), d = hash(ix + 1, iy + 1);
+  return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
+}
+
+cv::Vec3d hueColour(double hue, double sat, double val) {
+  const double r = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * hue)));
+  const double g = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * (hue - 1.0 / 3))));
+  const double b = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * (hue - 2.0 / 3))));
+  return {b, g, r};
+}
+
+// The constant atlas: each tile (and each garment or hair region) has its own structured
+// pattern, so that optical flow and patch matching have something to hold on to.
+cv::Mat makeTexture(const AtlasLayout& atlas, uint64_t seed) {
+  cv::Mat t(atlas.size(), CV_32FC4);
+  std::mt19937_64 rng(seed * 7919 + 17);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const int n = atlas.tile;
+  const double scale = n / 200.0;  // patterns keep their size in UV when the tile size changes
+  for (int p = 1; p <= atlas.parts(); ++p) {
+    const cv::Rect r = atlas.tileRect(p);
+    const double hue = unit(rng), hue2 = unit(rng);
+    const double stripeAngle = unit(rng) * kPi, stripeFreq = (6 + 10 * unit(rng)) / (200.0 * scale);
+    const int pattern = p % 4;
+    const bool skin = p == 3 || p == 4 || p == 5 || p == 6 || p == 23 || p == 24;
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        const double u = x / double(n - 1), v = 1 - y / double(n - 1);
+        const double grain = valueNoise(x, y, 3 * scale, seed + p);
+        cv::Vec3d c;
+        const bool hairBand = (p == 23 || p == 24) && v < 0.32;
+        const bool garmentBand = ((p == 7 || p == 8 || p == 11 || p == 12) && u > 0.5) || (p == 2 && v < 0.4);
+        if (hairBand) {
+          // Strands running down the hair, dark brown.
+          const double strand = 0.5 + 0.5 * std::sin(2 * kPi * u * 28 + 3 * valueNoise(x, y, 9 * scale, seed + 99));
+          c = cv::Vec3d(0.10, 0.16, 0.28) * (0.6 + 0.4 * strand);
+        } else if (garmentBand) {
+          // A floral print: three colours from thresholded noise over a fine stripe.
+          const double blob = valueNoise(x, y, 11 * scale, seed + 500 + (p == 2 ? 0 : 1));
+          const double blob2 = valueNoise(x + 37, y + 11, 6 * scale, seed + 700);
+          const double stripe = 0.85 + 0.15 * std::sin(2 * kPi * (x + y) / (7 * scale));
+          c = (blob > 0.62 ? cv::Vec3d(0.25, 0.2, 0.85) : blob2 > 0.6 ? cv::Vec3d(0.9, 0.85, 0.3) : cv::Vec3d(0.3, 0.55, 0.35)) *
+              stripe;
+        } else if (skin) {
+          c = cv::Vec3d(0.55, 0.66, 0.86) * (0.88 + 0.12 * grain) + cv::Vec3d(0, 0, 0.05) * valueNoise(x, y, 17 * scale, seed + 3);
+        } else {
+          const cv::Vec3d a = hueColour(hue, 0.6, 0.85), b = hueColour(hue2, 0.7, 0.45);
+          double m = 0;
+          if (pattern == 0) m = ((x / int(10 * scale + 1)) + (y / int(10 * scale + 1))) % 2;
+          if (pattern == 1) m = std::sin(2 * kPi * stripeFreq * (x * std::cos(stripeAngle) + y * std::sin(stripeAngle))) > 0;
+          if (pattern == 2) {
+            const double cx = std::fmod(x, 16 * scale) - 8 * scale, cy = std::fmod(y, 16 * scale) - 8 * scale;
+            m = cx * cx + cy * cy < 16 * scale * scale;
+          }
+          if (pattern == 3) m = valueNoise(x, y, 8 * scale, seed + 40 + p) > 0.55;
+          c = a * (1 - m) + b * m;
+          c *= 0.85 + 0.15 * grain;
+        }
+        (void)u;
+        auto& texel = t.at<cv::Vec4f>(r.y + y, r.x + x);
+        for (int ch = 0; ch < 3; ++ch)
+          texel[ch] = static_cast<float>(std::round(std::clamp(c[ch], 0.0, 1.0) * 255) / 255);
+        texel[3] = 1;
+      }
+  }
+  return t;
+}
+
+// ------------------------------------------------------------------------ rasterising
+
+struct Raster {
+  cv::Mat element, local, bodyElement, bodyLocal;
+};
+
+Raster rasterize(const std::vector<Element>& elements, cv::Size size) {
+  Raster r{cv::Mat(size, CV_8UC1, cv::Scalar(0)), cv::Mat(size, CV_32FC2, cv::Scalar(0, 0)),
+           cv::Mat(size, CV_8UC1, cv::Scalar(0)), cv::Mat(size, CV_32FC2, cv::Scalar(0, 0))};
+  for (size_t i = 0; i < elements.size(); ++i) {
+    const Element& e = elements[i];
+    const cv::Rect box = boundingBox(e, size);
+    for (int y = box.y; y < box.y + box.height; ++y)
+      for (int x = box.x; x < box.x + box.width; ++x) {
+        double s, rr;
+        if (!inverse(e, {x + 0.5, y + 0.5}, s, rr)) continue;
+        const cv::Vec2f sr(static_cast<float>(s), static_cast<float>(rr));
+        r.element.at<uint8_t>(y, x) = static_cast<uint8_t>(i + 1);
+        r.local.at<cv::Vec2f>(y, x) = sr;
+        if (e.body) {
+          r.bodyElement.at<uint8_t>(y, x) = static_cast<uint8_t>(i + 1);
+          r.bodyLocal.at<cv::Vec2f>(y, x) = sr;
+        }
+      }
+  }
+  return r;
+}
+
+UvMap chartMap(const std::vector<Element>& elements, const cv::Mat& element, const cv::Mat& local) {
+  UvMap uv(element.cols, element.rows);
+  for (int y = 0; y < element.rows; ++y)
+    for (int x = 0; x < element.cols; ++x) {
+      const int id = element.at<uint8_t>(y, x);
+      if (!id) continue;
+      const cv::Vec2f sr = local.at<cv::Vec2f>(y, x);
+      int part;
+      cv::Vec2f t;
+      chartAt(elements[id - 1], sr[0], sr[1], part, t);
+      uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
+      uv.uv.at<cv::Vec2f>(y, x) = t;
+    }
+  return uv;
+}
+
+// DensePose-like raw UVs: the body only, with the defects real estimates have.
+UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, const Raster& r, const cv::Mat& fg) {
+  std::mt19937_64 rng(p.seed * 1000003ull + static_cast<uint64_t>(t) * 7919ull + 1);
+  std::normal_distribution<double> gauss(0, 1);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const double q = p.noise;
+  // Per frame and part: an offset and a wobble of the UVs that no motion explains.
+  std::vector<cv::Vec4d> jitter(kMaxPart + 1);
+  for (auto& j : jitter) j = cv::Vec4d(0.010 * q * gauss(rng), 0.010 * q * gauss(rng), 0.006 * q, 2 * kPi * unit(rng));
+  UvMap uv(r.element.cols, r.element.rows);
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      const int id = r.bodyElement.at<uint8_t>(y, x);
+      if (!id) continue;
+      const Element& e = elements[id - 1];
+      cv::Vec2f sr = r.bodyLocal.at<cv::Vec2f>(y, x);
+      // Folds: near one edge of a limb, the estimate runs back over UVs it already used.
+      if (e.limb && q > 0 && sr[1] > 0.6f) sr[1] = 1.2f - sr[1];
+      int part;
+      cv::Vec2f t2;
+      chartAt(e, sr[0], sr[1], part, t2);
+      const cv::Vec4d& j = jitter[part];
+      const double wob = j[2] * std::sin(3 * sr[0] + 2 * sr[1] + j[3]);
+      t2[0] = static_cast<float>(std::clamp(t2[0] + j[0] + wob, 0.0, 1.0));
+      t2[1] = static_cast<float>(std::clamp(t2[1] + j[1] - wob, 0.0, 1.0));
+      uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
+      uv.uv.at<cv::Vec2f>(y, x) = t2;
+    }
+  if (q <= 0) return uv;
+  // Part-boundary errors: near an edge between two parts, labels bleed across.
+  const UvMap clean = uv.clone();
+  const double bleed = std::min(1.0, 0.4 * q);
+  for (int y = 1; y + 1 < uv.height(); ++y)
+    for (int x = 1; x + 1 < uv.width(); ++x) {
+      const int own = clean.part.at<uint8_t>(y, x);
+      if (!own) continue;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int other = clean.part.at<uint8_t>(y + dy, x + dx);
+          if (other && other != own && unit(rng) < bleed / 4) uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(other);
+        }
+    }
+  // Small holes.
+  const int fgArea = cv::countNonZero(fg);
+  const int holes = static_cast<int>(std::round(q * fgArea / 3000.0));
+  std::vector<cv::Point> bodyPixels;
+  cv::findNonZero(uv.part, bodyPixels);
+  for (int h = 0; h < holes && !bodyPixels.empty(); ++h) {
+    const cv::Point c = bodyPixels[rng() % bodyPixels.size()];
+    const int radius = 1 + static_cast<int>(rng() % 3);
+    cv::circle(uv.part, c, radius, cv::Scalar(0), cv::FILLED);
+  }
+  // Spill: along about half of the outline, the estimate runs up to 2 px past the silhouette.
+  const double f1 = 0.05 + 0.1 * unit(rng), f2 = 0.05 + 0.1 * unit(rng), p1 = 7 * unit(rng), p2 = 7 * unit(rng);
+  for (int pass = 0; pass < 2; ++pass) {
+    const UvMap before = uv.clone();
+    for (int y = 1; y + 1 < uv.height(); ++y)
+      for (int x = 1; x + 1 < uv.width(); ++x) {
+        if (before.part.at<uint8_t>(y, x) || fg.at<uint8_t>(y, x)) continue;
+        if (std::sin(x * f1 + p1) * std::sin(y * f2 + p2) <= 0) continue;
+        for (const cv::Point d : {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
+          const int part = before.part.at<uint8_t>(y + d.y, x + d.x);
+          if (!part) continue;
+          uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
+          uv.uv.at<cv::Vec2f>(y, x) = before.uv.at<cv::Vec2f>(y + d.y, x + d.x);
+          break;
+        }
+      }
+  }
+  uv.uv.setTo(cv::Scalar(0, 0), uv.part == 0);
+  return uv;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------ SynthScene
+
+SynthScene::SynthScene(const SynthParams& params)
+    : params_(params), atlas_(AtlasLayout::densePose(params.tile)) {
+  params_.validate();
+  texture_ = makeTexture(atlas_, params_.seed);
+}
+
+SynthFrame SynthScene::frame(int t) const {
+  const std::vector<Element> elements = pose(params_, t);
+  const cv::Size size(params_.width, params_.height);
+  const Raster r = rasterize(elements, size);
+  SynthFrame f;
+  f.element = r.element;
+  f.local = r.local;
+  f.truth = chartMap(elements, r.element, r.local);
+  f.raw = rawMap(params_, t, elements, r, f.mask());
+  return f;
+}
+
+void SynthScene::flow(int t, const SynthFrame& a, const SynthFrame& b, cv::Mat& flow, cv::Mat& occlusion) const {
+  const std::vector<Element> next = pose(params_, t + 1);
+  flow = cv::Mat(a.element.size(), CV_32FC2, cv::Scalar(0, 0));
+  occlusion = cv::Mat(a.element.size(), CV_8UC1, cv::Scalar(255));
+  const int w = a.element.cols, h = a.element.rows;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int id = a.element.at<uint8_t>(y, x);
+      if (!id) continue;
+      const cv::Vec2f sr = a.local.at<cv::Vec2f>(y, x);
+      const cv::Point2d to = forward(next[id - 1], sr[0], sr[1]);
+      flow.at<cv::Vec2f>(y, x) = cv::Vec2f(static_cast<float>(to.x - (x + 0.5)), static_cast<float>(to.y - (y + 0.5)));
+      // Followable when all four pixels around the target show the same element and part.
+      const double qx = to.x - 0.5, qy = to.y - 0.5;
+      const int x0 = static_cast<int>(std::floor(qx)), y0 = static_cast<int>(std::floor(qy));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= w || y0 + 1 >= h) continue;
+      const int part = a.truth.part.at<uint8_t>(y, x);
+      bool visible = true;
+      for (int dy = 0; dy <= 1 && visible; ++dy)
+        for (int dx = 0; dx <= 1 && visible; ++dx)
+          visible = b.element.at<uint8_t>(y0 + dy, x0 + dx) == id && b.truth.part.at<uint8_t>(y0 + dy, x0 + dx) == part;
+      if (visible) occlusion.at<uint8_t>(y, x) = 0;
+    }
+}
+
+// ------------------------------------------------------------------------ pictures
+
+cv::Mat iuvColours(const UvMap& uv) {
+  cv::Mat out(uv.size(), CV_8UC3, cv::Scalar::all(0));
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      const int part = uv.part.at<uint8_t>(y, x);
+      if (!part) continue;
+      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
+      const cv::Vec3d c = hueColour((part * 7 % 24) / 24.0, 0.35 + 0.6 * t[0], 0.35 + 0.65 * t[1]);
+      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0] * 255), cv::saturate_cast<uint8_t>(c[1] * 255),
+                                          cv::saturate_cast<uint8_t>(c[2] * 255));
+    }
+  return out;
+}
+
+namespace {
+// A few frames, each as frame | raw IUV | ground-truth IUV, at most 256 px tall.
+cv::Mat contactSheet(const SynthScene& scene, const fs::path& framesDir) {
+  const SynthParams& p = scene.params();
+  std::vector<int> picks;
+  for (int i = 0; i < std::min(p.frames, 4); ++i) picks.push_back(p.frames == 1 ? 0 : i * (p.frames - 1) / std::max(1, std::min(p.frames, 4) - 1));
+  const double scale = std::min(1.0, 256.0 / p.height);
+  std::vector<cv::Mat> rows;
+  for (int t : picks) {
+    const SynthFrame f = scene.frame(t);
+    cv::Mat frame = readImage(framesDir / ("frame" + std::to_string(t) + ".png"));
+    cv::cvtColor(frame, frame, cv::COLOR_BGRA2BGR);
+    cv::Mat row;
+    cv::hconcat(std::vector<cv::Mat>{frame, iuvColours(f.raw), iuvColours(f.truth)}, row);
+    cv::resize(row, row, cv::Size(), scale, scale, cv::INTER_AREA);
+    cv::putText(row, "frame " + std::to_string(t), {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
+    rows.push_back(row);
+  }
+  cv::Mat sheet;
+  cv::vconcat(rows, sheet);
+  cv::Mat header(20, sheet.cols, CV_8UC3, cv::Scalar::all(255));
+  const int third = sheet.cols / 3;
+  cv::putText(header, "frame", {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(header, "raw IUV (iuv/)", {third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(header, "true IUV (gt/iuv/)", {2 * third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  cv::vconcat(header, sheet, sheet);
+  return sheet;
+}
+
+nlohmann::json metaOf(const SynthParams& p) {
+  return {{"generator", "tuv synth"}, {"version", 1}, {"frames", p.frames}, {"width", p.width},
+          {"height", p.height}, {"seed", p.seed}, {"garment", p.garment}, {"motion", p.motion},
+          {"noise", p.noise}, {"tile", p.tile}, {"motion_period_frames", kPeriod},
+          {"layout", "DensePose atlas: 24 tiles, 6 rows x 4 columns, column-major"},
+          {"files", {{"frames", "frames/frameK.png: RGBA, alpha = foreground"},
+                     {"iuv", "iuv/frameK_IUV.png: raw DensePose-like IUV (B = I, G = U*255, R = V*255)"},
+                     {"gt_iuv", "gt/iuv/frameK.npy: true I, U, V, float32 H x W x 3"},
+                     {"gt_texture", "gt/texture.png: the constant atlas"},
+                     {"gt_flow", "gt/flow/frameK.flo: forward flow frame K -> K+1 (Middlebury)"},
+                     {"gt_occlusion", "gt/occlusion/frameK.png: 255 where frame K's pixel cannot be followed into K+1"}}}};
+}
+}  // namespace
+
+SynthReport runSynth(const SynthJob& job) {
+  const auto start = std::chrono::steady_clock::now();
+  job.params.validate();
+  selectDevices(listDevices(), effectiveDeviceSpec(job.devices));  // a bad --devices fails first
+  const SynthParams& p = job.params;
+  const fs::path out = job.out;
+  // A folder made with other parameters is not mixed with this sequence.
+  const std::string meta = metaOf(p).dump(2) + "\n";
+  if (fs::exists(out / "meta.json") && readFile(out / "meta.json") != meta)
+    throw InputError((out / "meta.json").string(),
+                     "this folder holds a sequence made with other parameters: choose another --out or remove it");
+  for (const char* dir : {"frames", "iuv", "gt/iuv", "gt/flow", "gt/occlusion"}) {
+    std::error_code ec;
+    fs::create_directories(out / dir, ec);
+    if (ec) throw InputError((out / dir).string(), "cannot create folder: " + ec.message());
+    removeStaleTemporaries(out / dir);
+  }
+  writeFileAtomic(out / "meta.json", meta);
+  const SynthScene scene(p);
+  writeImageAtomic(out / "gt" / "texture.png", toBgr8(scene.texture()));
+
+  auto name = [](int t) { return "frame" + std::to_string(t); };
+  auto done = [&](int t) {
+    bool all = fs::exists(out / "frames" / (name(t) + ".png")) && fs::exists(out / "iuv" / (name(t) + "_IUV.png")) &&
+               fs::exists(out / "gt" / "iuv" / (name(t) + ".npy"));
+    if (t + 1 < p.frames)
+      all = all && fs::exists(out / "gt" / "flow" / (name(t) + ".flo")) &&
+            fs::exists(out / "gt" / "occlusion" / (name(t) + ".png"));
+    return all;
+  };
+  std::vector<size_t> pending;
+  for (int t = 0; t < p.frames; ++t)
+    if (!done(t)) pending.push_back(static_cast<size_t>(t));
+
+  SynthReport report;
+  std::mutex mutex;
+  struct Worker : FrameWorker {
+    WarpKernels warp;
+    std::function<void(WarpKernels&, size_t)> fn;
+    Worker(Device& d, std::function<void(WarpKernels&, size_t)> f) : warp(d), fn(std::move(f)) {}
+    void process(size_t frame) override { fn(warp, frame); }
+  };
+  auto process = [&](WarpKernels& warp, size_t frame) {
+    const int t = static_cast<int>(frame);
+    const SynthFrame f = scene.frame(t);
+    // The frame is the true texture seen through the true UVs, by the project's own gather.
+    const cv::Mat image = warp.gather(f.truth, scene.texture(), scene.atlas(), Sampling::Bilinear,
+                                      Background{nullptr, cv::Scalar(1, 1, 1, 0)});
+    writeImageAtomic(out / "frames" / (name(t) + ".png"), toBgra8(image));
+    writeIuvNpy(out / "gt" / "iuv" / (name(t) + ".npy"), f.truth);
+    writeIuvPng(out / "iuv" / (name(t) + "_IUV.png"), f.raw);
+    if (t + 1 < p.frames) {
+      cv::Mat flow, occlusion;
+      scene.flow(t, f, scene.frame(t + 1), flow, occlusion);
+      writeFlow(out / "gt" / "flow" / (name(t) + ".flo"), flow);
+      writeImageAtomic(out / "gt" / "occlusion" / (name(t) + ".png"), occlusion);
+    }
+    const double fg = cv::countNonZero(f.mask());
+    const double covered = cv::countNonZero((f.raw.part > 0) & f.mask());
+    std::lock_guard<std::mutex> lock(mutex);
+    if (report.rawCoverage.size() < static_cast<size_t>(p.frames)) report.rawCoverage.assign(p.frames, -1);
+    report.rawCoverage[t] = fg > 0 ? covered / fg : 0;
+  };
+  if (!pending.empty()) {
+    FrameScheduler scheduler(openDevices(effectiveDeviceSpec(job.devices)), "synth", job.quiet);
+    scheduler.run(pending, [&](Device& d) { return std::make_unique<Worker>(d, process); },
+                  p.frames - pending.size());
+  }
+  writeImageAtomic(out / "contact_sheet.png", contactSheet(scene, out / "frames"));
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace tuv
