@@ -30,7 +30,7 @@ Command addDemoCommand(CLI::App& root) {
                         f->frames, f->size, f->size, r.params.garment.c_str(), r.params.tile);
             std::printf("  %-10s %10s %14s %16s %14s\n", "UVs", "coverage", "fg PSNR mean", "fg PSNR worst", "drift mean/p95");
             for (const auto& [name, q] : {std::pair{"true", r.truth}, std::pair{"raw", r.raw}})
-              std::printf("  %-10s %9.1f %% %11.2f dB %13.2f dB %8.2f / %.2f\n", name, 100 * q.coverage, q.psnr, q.worstPsnr,
+              std::printf("  %-10s %9.1f %% %11.2f dB %13.2f dB %8.3f / %.3f\n", name, 100 * q.coverage, q.psnr, q.worstPsnr,
                           q.drift.mean, q.drift.p95);
             std::printf("\ndemo: outputs in %s/ (input/contact_sheet.png shows the sequence), %.1f s\n", f->out.c_str(),
                         r.seconds);
