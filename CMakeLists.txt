@@ -14,6 +14,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Ceres REQUIRED)
 find_package(Catch2 REQUIRED)
 find_package(benchmark REQUIRED)
 
@@ -36,7 +37,7 @@ target_compile_definitions(tuvcore PUBLIC
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS
   CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(tuvcore PUBLIC OpenCL::OpenCL ${OpenCV_LIBS} nlohmann_json::nlohmann_json
-  Threads::Threads)
+  Threads::Threads Ceres::ceres)
 target_compile_options(tuvcore PRIVATE -Wall -Wextra)
 
 add_executable(tuv ${CMAKE_SOURCE_DIR}/cli/main.cpp)

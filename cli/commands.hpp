@@ -22,6 +22,7 @@ Command addTextureCommand(CLI::App& root);
 Command addRenderCommand(CLI::App& root);
 Command addDemoCommand(CLI::App& root);
 Command addSynthCommand(CLI::App& root);
+Command addExtendCommand(CLI::App& root);
 
 // Shared flags.
 struct DeviceFlags {
@@ -33,6 +34,7 @@ void addDeviceFlags(CLI::App& app, DeviceFlags& flags, bool withShard = true);
 struct MaskFlags {
   std::string masks;
   std::string background = "auto";
+  bool blackIsBackground = false;
 };
 void addMaskFlags(CLI::App& app, MaskFlags& flags);
 MaskOptions maskOptions(const MaskFlags& flags);

@@ -24,12 +24,16 @@ void addMaskFlags(CLI::App& app, MaskFlags& flags) {
                  "where the mask comes from without --masks: auto (alpha channel, else a white or black "
                  "backdrop detected at the border), alpha, white, black, none")
       ->capture_default_str();
+  app.add_flag("--black-is-background", flags.blackIsBackground,
+               "pure black (0,0,0) pixels are background too (alpha-matted frames that zero faint edges; "
+               "what the official code does)");
 }
 
 MaskOptions maskOptions(const MaskFlags& flags) {
   MaskOptions m;
   m.folder = flags.masks;
   m.background = flags.background;
+  m.blackIsBackground = flags.blackIsBackground;
   static const char* modes[] = {"auto", "alpha", "white", "black", "none"};
   for (const char* mode : modes)
     if (m.background == mode) return m;
@@ -53,7 +57,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_help_all_flag("--help-all", "help for every command");
   const std::vector<cli::Command> commands = {cli::addDevicesCommand(app), cli::addTextureCommand(app),
-                                              cli::addRenderCommand(app), cli::addSynthCommand(app),
+                                              cli::addRenderCommand(app), cli::addSynthCommand(app), cli::addExtendCommand(app),
                                               cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);

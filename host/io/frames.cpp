@@ -115,8 +115,25 @@ cv::Mat keyMask(const cv::Mat& image, const cv::Scalar& key, int tolerance) {
   return holes == 0;
 }
 
+namespace {
+cv::Mat maskBeforeBlack(const cv::Mat& image, const std::string& name, const std::string& source,
+                        const MaskOptions& options);
+}  // namespace
+
 cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,
                     const MaskOptions& options) {
+  cv::Mat mask = maskBeforeBlack(image, name, source, options);
+  if (options.blackIsBackground) {
+    std::vector<cv::Mat> ch;
+    cv::split(image, ch);
+    mask &= (ch[0] | ch[1] | ch[2]) != 0;
+  }
+  return mask;
+}
+
+namespace {
+cv::Mat maskBeforeBlack(const cv::Mat& image, const std::string& name, const std::string& source,
+                        const MaskOptions& options) {
   if (!options.folder.empty()) {
     for (const char* ext : {".png", ".jpg", ".bmp", ".tif"}) {
       for (const std::string& stem : {name, name + "_mask"}) {
@@ -164,6 +181,7 @@ cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::st
   if (black >= 0.9) return keyMask(image, cv::Scalar::all(0), options.keyTolerance);
   return cv::Mat(image.size(), CV_8UC1, cv::Scalar(255));
 }
+}  // namespace
 
 // ------------------------------------------------------------------------------- conversions
 

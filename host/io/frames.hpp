@@ -36,6 +36,9 @@ struct MaskOptions {
   // A pixel within this of the key colour on every channel is background. Studio backdrops such
   // as UBC Fashion's are clean (almost all exactly 255); a wide tolerance eats soft edges.
   int keyTolerance = 8;
+  // Pure black (0, 0, 0) pixels are background too: alpha-matted frames often zero the colour
+  // of faint edge pixels (the official sample does), and the official code drops them.
+  bool blackIsBackground = false;
 };
 
 // The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`.

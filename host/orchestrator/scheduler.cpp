@@ -69,7 +69,24 @@ FrameScheduler::FrameScheduler(std::vector<std::shared_ptr<Device>> devices, std
   if (devices_.empty()) throw Error("no device to run on");
 }
 
+FrameScheduler::FrameScheduler(int threads, std::string label, bool quiet)
+    : threads_(std::max(threads, 1)), label_(std::move(label)), quiet_(quiet) {}
+
 RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFactory& factory, size_t skipped) {
+  if (devices_.empty()) throw Error("this scheduler has CPU slots, not devices");
+  std::vector<std::string> names;
+  for (const auto& d : devices_) names.push_back(std::to_string(d->info().index) + ": " + d->info().name);
+  return runSlots(frames, names, [&](size_t slot) { return factory(*devices_[slot]); }, skipped);
+}
+
+RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const CpuWorkerFactory& factory, size_t skipped) {
+  std::vector<std::string> names;
+  for (int i = 0; i < threads_; ++i) names.push_back("cpu thread " + std::to_string(i));
+  return runSlots(frames, names, [&](size_t) { return factory(); }, skipped);
+}
+
+RunSummary FrameScheduler::runSlots(const std::vector<size_t>& frames, const std::vector<std::string>& slotNames,
+                                    const SlotFactory& factory, size_t skipped) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const bool live = !quiet_ && ::isatty(2);
@@ -99,8 +116,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
   };
 
   auto workerLoop = [&](size_t slot) {
-    Device& device = *devices_[slot];
-    const std::string deviceName = std::to_string(device.info().index) + ": " + device.info().name;
+    const std::string& deviceName = slotNames[slot];
     std::unique_ptr<FrameWorker> worker;
     size_t mine = 0;
     auto retire = [&](const std::string& why) {  // caller holds the mutex
@@ -112,7 +128,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
       changed.notify_all();
     };
     try {
-      worker = factory(device);
+      worker = factory(slot);
     } catch (const InputError&) {
       std::lock_guard<std::mutex> lock(mutex);
       if (!fatal) fatal = std::current_exception();
@@ -163,7 +179,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
   };
 
   std::vector<std::thread> threads;
-  for (size_t i = 0; i < devices_.size(); ++i) threads.emplace_back(workerLoop, i);
+  for (size_t i = 0; i < slotNames.size(); ++i) threads.emplace_back(workerLoop, i);
   for (auto& t : threads) t.join();
 
   summary.processed = done;
@@ -171,7 +187,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
   if (live) std::fprintf(stderr, "\n");
   if (fatal) std::rethrow_exception(fatal);
   if (!queue.empty())
-    throw Error("every device failed (" + std::to_string(devices_.size()) + " tried), " +
+    throw Error("every device failed (" + std::to_string(slotNames.size()) + " tried), " +
                 std::to_string(queue.size()) + " frame(s) not done; last: " + lastDeviceError);
   if (!quiet_) {
     std::fprintf(stderr, "%s: %zu frame(s) done, %zu already there, in %s on %zu device(s)\n", label_.c_str(),

@@ -29,6 +29,7 @@ class FrameWorker {
   virtual void process(size_t frame) = 0;  // writes the frame's outputs (atomically)
 };
 using WorkerFactory = std::function<std::unique_ptr<FrameWorker>(Device&)>;
+using CpuWorkerFactory = std::function<std::unique_ptr<FrameWorker>()>;
 
 struct RunSummary {
   size_t processed = 0;  // frames computed in this run
@@ -43,14 +44,21 @@ class FrameScheduler {
   // label names the stage in progress lines ("render"). Progress goes to stderr as a live line
   // when stderr is a terminal, as one summary line at the end otherwise; quiet prints nothing.
   FrameScheduler(std::vector<std::shared_ptr<Device>> devices, std::string label, bool quiet = false);
+  // For stages that run on the CPU: `threads` worker slots instead of devices.
+  FrameScheduler(int threads, std::string label, bool quiet = false);
 
   // Processes `frames` (indices into the sequence). `skipped` only feeds the summary.
   RunSummary run(const std::vector<size_t>& frames, const WorkerFactory& factory, size_t skipped = 0);
+  RunSummary run(const std::vector<size_t>& frames, const CpuWorkerFactory& factory, size_t skipped = 0);
 
  private:
-  std::vector<std::shared_ptr<Device>> devices_;
+  std::vector<std::shared_ptr<Device>> devices_;  // empty for CPU slots
+  int threads_ = 0;
   std::string label_;
   bool quiet_;
+  using SlotFactory = std::function<std::unique_ptr<FrameWorker>(size_t slot)>;
+  RunSummary runSlots(const std::vector<size_t>& frames, const std::vector<std::string>& slotNames,
+                      const SlotFactory& factory, size_t skipped);
 };
 
 }  // namespace tuv
