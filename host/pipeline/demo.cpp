@@ -7,6 +7,8 @@
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/frame_input.hpp"
 #include "host/pipeline/jobs.hpp"
 
 namespace tuv {
@@ -61,6 +63,27 @@ SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir,
   return q;
 }
 
+std::vector<FrameRebuild> selfRebuild(const fs::path& framesPath, const fs::path& iuv, const MaskOptions& masks,
+                                      Sampling sampling, size_t maxFrames) {
+  const FrameSequence frames = FrameSequence::open(framesPath);
+  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), iuv);
+  const auto devices = openDevices(effectiveDeviceSpec(""));
+  WarpKernels warp(*devices[0]);
+  const AtlasLayout atlas = AtlasLayout::densePose(200);
+  std::vector<FrameRebuild> out;
+  for (size_t i = 0; i < std::min(maxFrames, frames.size()); ++i) {
+    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks, sampling != Sampling::Truncate);
+    const cv::Mat texture = warp.splat(in.image, in.uv, atlas, sampling);
+    const cv::Mat rebuilt = toBgr8(warp.gather(in.uv, texture, atlas, sampling, Background{nullptr, cv::Scalar(0, 0, 0, 1)}));
+    FrameRebuild r;
+    r.name = in.name;
+    r.psnr = foregroundPsnr(rebuilt, toBgr8(in.image), in.mask);
+    r.coverage = cv::countNonZero((in.uv.part > 0) & in.mask) / double(std::max(1, cv::countNonZero(in.mask)));
+    out.push_back(r);
+  }
+  return out;
+}
+
 DemoResult runDemo(const fs::path& out, int frames, int size, const std::string& devices, bool quiet) {
   const auto start = std::chrono::steady_clock::now();
   SynthJob synth;
@@ -74,6 +97,14 @@ DemoResult runDemo(const fs::path& out, int frames, int size, const std::string&
   r.params = synth.params;
   r.truth = measureOnSynth(synth.out, synth.out / "gt" / "iuv", out / "truth", devices, quiet);
   r.raw = measureOnSynth(synth.out, synth.out / "iuv", out / "raw", devices, quiet);
+  ExtendJob extend;
+  extend.frames = synth.out / "frames";
+  extend.iuv = synth.out / "iuv";
+  extend.out = out / "extended" / "iuv";
+  extend.masks.background = "alpha";
+  extend.quiet = quiet;
+  runExtendJob(extend);
+  r.extended = measureOnSynth(synth.out, extend.out, out / "extended", devices, quiet);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

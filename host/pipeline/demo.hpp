@@ -1,13 +1,15 @@
 #pragma once
 // `tuv demo`: the README's main job on the embedded default, a `tuv synth` sequence. It runs
 // the stages that exist so far on it and prints what they achieve with the true and with the
-// raw UVs: texture from frame 0, every frame rendered from that one texture, foreground PSNR,
+// raw UVs (and the raw UVs after `tuv extend`): texture from frame 0, every frame rendered from that one texture, foreground PSNR,
 // coverage, and texel drift against the true motion.
 #include <string>
 
 #include "host/common/files.hpp"
 #include "host/pipeline/metrics.hpp"
+#include "host/io/frames.hpp"
 #include "host/pipeline/synth.hpp"
+#include "host/warp/warp.hpp"
 
 namespace tuv {
 
@@ -24,9 +26,20 @@ struct SequenceQuality {
 SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir, const fs::path& work,
                                const std::string& devices, bool quiet);
 
+// The official code's figure for one frame, per frame of a sequence: the frame splatted into a
+// texture through its own UVs and rendered back through them (black where there is no UV),
+// foreground PSNR over the mask; and the coverage of the mask by the UVs (UVs outside the mask
+// dropped first, except with Sampling::Truncate, as --compat does).
+struct FrameRebuild {
+  std::string name;
+  double coverage = 0, psnr = 0;
+};
+std::vector<FrameRebuild> selfRebuild(const fs::path& frames, const fs::path& iuv, const MaskOptions& masks,
+                                      Sampling sampling, size_t maxFrames = SIZE_MAX);
+
 struct DemoResult {
   SynthParams params;
-  SequenceQuality truth, raw;
+  SequenceQuality truth, raw, extended;
   double seconds = 0;
 };
 
