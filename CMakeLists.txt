@@ -59,3 +59,6 @@ include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
 # --- benchmarks ---------------------------------------------------------------
 add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp)
 target_link_libraries(tuv_bench_warp PRIVATE tuvcore benchmark::benchmark)
+add_executable(tuv_bench_extend ${CMAKE_SOURCE_DIR}/benchmarks/bench_extend.cpp)
+target_link_libraries(tuv_bench_extend PRIVATE tuvcore benchmark::benchmark)
+target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
