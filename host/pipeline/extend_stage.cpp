@@ -12,6 +12,7 @@
 #include "host/common/errors.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/pipeline/frame_input.hpp"
 #include "host/runtime/opencl.hpp"
 #include "solvers/mass_spring.hpp"
 
@@ -372,13 +373,8 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     void process(size_t frame) override { fn(frame); }
   };
   auto process = [&](size_t i) {
-    const cv::Mat image = frames.read(i);
-    const cv::Mat mask = computeMask(image, frames.name(i), frames.source(i), job.masks);
-    UvMap raw = readIuv(iuvFiles[i]);
-    if (raw.size() != image.size())
-      throw InputError(iuvFiles[i].string(), "IUV is " + std::to_string(raw.width()) + "x" + std::to_string(raw.height()) +
-                                                 " but its frame " + frames.source(i) + " is " +
-                                                 std::to_string(image.cols) + "x" + std::to_string(image.rows));
+    FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);  // raw UVs outside the mask dropped
+    UvMap& raw = in.uv;
     if (job.params.singleChart) {
       double maxPart = 0;
       cv::minMaxLoc(raw.part, nullptr, &maxPart);
@@ -388,15 +384,15 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     }
     if (job.blackRawIsSpill) {
       std::vector<cv::Mat> ch;
-      cv::split(image, ch);
-      raw.part.setTo(0, (ch[0] | ch[1] | ch[2]) == 0);
+      cv::split(in.image, ch);
+      raw.part.setTo(0, (ch[0] + ch[1] + ch[2]) == 0);
       raw.uv.setTo(cv::Scalar(0, 0), raw.part == 0);
     }
     cv::Mat labels;
     if (!job.labels.empty()) {
       const fs::path file = job.labels / (frames.name(i) + ".png");
       labels = readImage(file);
-      if (labels.channels() != 1 || labels.depth() != CV_8U || labels.size() != image.size())
+      if (labels.channels() != 1 || labels.depth() != CV_8U || labels.size() != raw.size())
         throw InputError(file.string(), "a label map must be an 8-bit, 1-channel image of the frame's size");
       double maxLabel = 0;
       cv::minMaxLoc(labels, nullptr, &maxLabel);
@@ -405,7 +401,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     ExtendStats stats;
     UvMap extended;
     try {
-      extended = extendUv(raw, mask, labels, job.params, &stats);
+      extended = extendUv(raw, in.mask, labels, job.params, &stats);
     } catch (const InputError&) {
       throw;
     } catch (const Error& e) {
