@@ -21,12 +21,15 @@ find_package(benchmark REQUIRED)
 # --- kernels/*.cl embedded into the binary at build time ---------------------
 file(GLOB TUV_KERNEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/kernels/*.cl)
 set(TUV_EMBEDDED ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+# One command-line argument: the list joined with '|' (a ';' would split it).
+string(REPLACE ";" "|" TUV_KERNEL_LIST "${TUV_KERNEL_SOURCES}")
 add_custom_command(
   OUTPUT ${TUV_EMBEDDED}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${TUV_EMBEDDED} "-DSOURCES=${TUV_KERNEL_SOURCES}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TUV_EMBEDDED} "-DSOURCES=${TUV_KERNEL_LIST}"
           -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   DEPENDS ${TUV_KERNEL_SOURCES} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
-  COMMENT "Embedding OpenCL kernels")
+  COMMENT "Embedding OpenCL kernels"
+  VERBATIM)
 
 # --- core library: everything but the command line ----------------------------
 file(GLOB TUV_HOST_SOURCES CONFIGURE_DEPENDS

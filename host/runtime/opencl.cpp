@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "host/common/errors.hpp"
@@ -61,14 +62,40 @@ std::string describe(const std::exception& e) {
 
 // ----------------------------------------------------------------------------- sources
 
-std::string kernelSource(const std::string& file) {
-  if (const char* dir = std::getenv("TUV_KERNEL_DIR"); dir && *dir) {
-    return readFile(fs::path(dir) / file);
-  }
-  for (const auto& k : embeddedKernelSources()) {
+namespace {
+std::string rawKernelSource(const std::string& file) {
+  if (const char* dir = std::getenv("TUV_KERNEL_DIR"); dir && *dir) return readFile(fs::path(dir) / file);
+  for (const auto& k : embeddedKernelSources())
     if (file == k.file) return k.text;
-  }
   throw Error("no kernel source named " + file);
+}
+}  // namespace
+
+std::string kernelSource(const std::string& file) {
+  // A line `#include "other.cl"` is replaced by that kernel file (once per file), so kernel
+  // families share helpers while the sources stay embedded, with no include path at run time.
+  std::string out;
+  std::vector<std::string> included{file};
+  std::function<void(const std::string&)> expand = [&](const std::string& text) {
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) {
+      const size_t a = line.find("#include \"");
+      if (a != std::string::npos && line.find_first_not_of(" \t") == a) {
+        const size_t b = line.find('"', a + 10);
+        const std::string name = line.substr(a + 10, b - a - 10);
+        if (std::find(included.begin(), included.end(), name) == included.end()) {
+          included.push_back(name);
+          expand(rawKernelSource(name));
+        }
+        continue;
+      }
+      out += line;
+      out += '\n';
+    }
+  };
+  expand(rawKernelSource(file));
+  return out;
 }
 
 // ----------------------------------------------------------------------------- selection

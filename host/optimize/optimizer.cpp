@@ -1,0 +1,246 @@
+#include "host/optimize/optimizer.hpp"
+
+#include <cmath>
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
+cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
+
+bool same(const cv::Mat& part, int y0, int x0, int y1, int x1) {
+  if (y1 < 0 || x1 < 0 || y1 >= part.rows || x1 >= part.cols) return false;
+  const int a = part.at<uint8_t>(y0, x0);
+  return a != 0 && a == part.at<uint8_t>(y1, x1);
+}
+}  // namespace
+
+UvOptimizer::UvOptimizer(Device& device)
+    : device_(device),
+      splat_(device.kernel("uvopt.cl", "uvopt_splat")),
+      texture_(device.kernel("uvopt.cl", "uvopt_texture")),
+      residual_(device.kernel("uvopt.cl", "uvopt_residual")),
+      adjoint_(device.kernel("uvopt.cl", "uvopt_adjoint")),
+      gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
+      descend_(device.kernel("uvopt.cl", "uvopt_descend")),
+      adam_(device.kernel("uvopt.cl", "uvopt_adam")),
+      loss_(device.kernel("uvopt.cl", "uvopt_loss")) {}
+
+void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights) {
+  const cv::Mat& part = problem.part;
+  CV_Assert(part.type() == CV_8UC1 && part.isContinuous() && problem.image.type() == CV_32FC4 &&
+            problem.image.size() == part.size() && positions.size() == part.size());
+  auto& ctx = device_.context();
+  width_ = part.cols;
+  height_ = part.rows;
+  tile_ = problem.atlas.tile;
+  texWidth_ = problem.atlas.width();
+  texels_ = problem.atlas.size().area();
+  const size_t n = part.total();
+  part8_ = part.clone();
+  cv::Mat pos32;
+  positions.convertTo(pos32, CV_32FC2);
+  std::vector<cl_int> offsets(problem.atlas.parts() + 1, 0);
+  for (int p = 1; p <= problem.atlas.parts(); ++p) {
+    const cv::Rect r = problem.atlas.tileRect(p);
+    offsets[p] = r.y * texWidth_ + r.x;
+  }
+  cv::Mat image = problem.image.isContinuous() ? problem.image : problem.image.clone();
+  part_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n, part8_.data);
+  pos_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n * 8, pos32.data);
+  image_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * 16, image.data);
+  offsets_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, offsets.size() * 4, offsets.data());
+  acc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 32);
+  adjAcc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 24);
+  tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  res_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
+  grad_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
+  m_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
+  v_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
+  partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, roundUp(n, kLocal) / kLocal * 16);
+  auto& q = device_.queue();
+  q.enqueueFillBuffer(acc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 32);
+  q.enqueueFillBuffer(adjAcc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 24);
+  q.enqueueFillBuffer(m_, cl_float(0), 0, n * 8);
+  q.enqueueFillBuffer(v_, cl_float(0), 0, n * 8);
+
+  // The terms' normalisations: counts of foreground pixels, same-part pairs, triples, quads.
+  size_t fg = 0, pairs[2] = {0, 0}, triples[2] = {0, 0}, quads = 0;
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) {
+      if (!part.at<uint8_t>(y, x)) continue;
+      ++fg;
+      pairs[0] += same(part, y, x, y, x + 1);
+      pairs[1] += same(part, y, x, y + 1, x);
+      triples[0] += same(part, y, x, y, x - 1) && same(part, y, x, y, x + 1);
+      triples[1] += same(part, y, x, y - 1, x) && same(part, y, x, y + 1, x);
+      quads += same(part, y, x, y, x + 1) && same(part, y, x, y + 1, x) && same(part, y, x, y + 1, x + 1);
+    }
+  cImage_ = fg ? static_cast<float>(weights.image * 255.0 * 255.0 / (3.0 * fg)) : 0.0f;
+  auto per = [](double w, size_t count) { return count ? static_cast<cl_float>(w / count) : 0.0f; };
+  smoothness_[0] = per(weights.alpha1, pairs[0]);
+  smoothness_[1] = per(weights.alpha1, pairs[1]);
+  smoothness_[2] = per(weights.alpha2, triples[0]);
+  smoothness_[3] = per(weights.alpha2, triples[1]);
+  smoothness_[4] = per(2 * weights.alpha2, quads);
+}
+
+void UvOptimizer::computeGradient() {
+  auto& q = device_.queue();
+  const int pixels = width_ * height_;
+  int a = 0;
+  splat_.setArg(a++, part_);
+  splat_.setArg(a++, pos_);
+  splat_.setArg(a++, image_);
+  splat_.setArg(a++, offsets_);
+  splat_.setArg(a++, pixels);
+  splat_.setArg(a++, tile_);
+  splat_.setArg(a++, texWidth_);
+  splat_.setArg(a++, acc_);
+  q.enqueueNDRangeKernel(splat_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  a = 0;
+  texture_.setArg(a++, acc_);
+  texture_.setArg(a++, texels_);
+  texture_.setArg(a++, tex_);
+  q.enqueueNDRangeKernel(texture_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
+  a = 0;
+  residual_.setArg(a++, part_);
+  residual_.setArg(a++, pos_);
+  residual_.setArg(a++, image_);
+  residual_.setArg(a++, tex_);
+  residual_.setArg(a++, offsets_);
+  residual_.setArg(a++, pixels);
+  residual_.setArg(a++, tile_);
+  residual_.setArg(a++, texWidth_);
+  residual_.setArg(a++, res_);
+  residual_.setArg(a++, adjAcc_);
+  q.enqueueNDRangeKernel(residual_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  a = 0;
+  adjoint_.setArg(a++, adjAcc_);
+  adjoint_.setArg(a++, texels_);
+  adjoint_.setArg(a++, adj_);
+  q.enqueueNDRangeKernel(adjoint_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
+  a = 0;
+  gradient_.setArg(a++, part_);
+  gradient_.setArg(a++, pos_);
+  gradient_.setArg(a++, image_);
+  gradient_.setArg(a++, res_);
+  gradient_.setArg(a++, tex_);
+  gradient_.setArg(a++, adj_);
+  gradient_.setArg(a++, offsets_);
+  gradient_.setArg(a++, width_);
+  gradient_.setArg(a++, height_);
+  gradient_.setArg(a++, tile_);
+  gradient_.setArg(a++, texWidth_);
+  gradient_.setArg(a++, cImage_);
+  gradient_.setArg(a++, sizeof(smoothness_), smoothness_);
+  gradient_.setArg(a++, grad_);
+  q.enqueueNDRangeKernel(gradient_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+}
+
+ObjectiveValue UvOptimizer::loss() {
+  // Uses the residuals of the last computeGradient().
+  auto& q = device_.queue();
+  const int pixels = width_ * height_;
+  int a = 0;
+  loss_.setArg(a++, part_);
+  loss_.setArg(a++, pos_);
+  loss_.setArg(a++, res_);
+  loss_.setArg(a++, width_);
+  loss_.setArg(a++, height_);
+  loss_.setArg(a++, cImage_);
+  loss_.setArg(a++, sizeof(smoothness_), smoothness_);
+  loss_.setArg(a++, partial_);
+  q.enqueueNDRangeKernel(loss_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  const size_t groups = roundUp(pixels, kLocal) / kLocal;
+  std::vector<cl_float4> partial(groups);
+  q.enqueueReadBuffer(partial_, CL_TRUE, 0, groups * 16, partial.data());
+  ObjectiveValue v;
+  for (const auto& p : partial) {
+    v.image += p.s[0];
+    v.first += p.s[1];
+    v.second += p.s[2];
+  }
+  return v;
+}
+
+void UvOptimizer::step(const OptimizeParams& params, int t) {
+  auto& q = device_.queue();
+  const int pixels = width_ * height_;
+  const float last = static_cast<float>(tile_ - 1);
+  int a = 0;
+  if (params.method == "gd") {
+    descend_.setArg(a++, part_);
+    descend_.setArg(a++, grad_);
+    descend_.setArg(a++, pixels);
+    descend_.setArg(a++, static_cast<float>(params.rate));
+    descend_.setArg(a++, last);
+    descend_.setArg(a++, pos_);
+    q.enqueueNDRangeKernel(descend_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+    return;
+  }
+  const double b1 = 0.9, b2 = 0.999;
+  adam_.setArg(a++, part_);
+  adam_.setArg(a++, grad_);
+  adam_.setArg(a++, pixels);
+  adam_.setArg(a++, static_cast<float>(params.rate));
+  adam_.setArg(a++, static_cast<float>(b1));
+  adam_.setArg(a++, static_cast<float>(b2));
+  adam_.setArg(a++, static_cast<float>(1 - std::pow(b1, t)));
+  adam_.setArg(a++, static_cast<float>(1 - std::pow(b2, t)));
+  adam_.setArg(a++, 1e-8f);
+  adam_.setArg(a++, last);
+  adam_.setArg(a++, m_);
+  adam_.setArg(a++, v_);
+  adam_.setArg(a++, pos_);
+  q.enqueueNDRangeKernel(adam_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+}
+
+cv::Mat UvOptimizer::downloadPositions() {
+  cv::Mat p32(height_, width_, CV_32FC2);
+  device_.queue().enqueueReadBuffer(pos_, CL_TRUE, 0, p32.total() * 8, p32.data);
+  cv::Mat p;
+  p32.convertTo(p, CV_64FC2);
+  return p;
+}
+
+ObjectiveValue UvOptimizer::evaluate(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights,
+                                     cv::Mat* gradient) {
+  load(problem, positions, weights);
+  computeGradient();
+  const ObjectiveValue v = loss();
+  if (gradient) {
+    gradient->create(height_, width_, CV_32FC2);
+    device_.queue().enqueueReadBuffer(grad_, CL_TRUE, 0, gradient->total() * 8, gradient->data);
+  }
+  return v;
+}
+
+UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
+                            std::vector<LossRecord>* curve) {
+  if (params.method != "adam" && params.method != "gd")
+    throw UsageError("--method must be adam or gd, not '" + params.method + "'");
+  UvProblem problem{atlas, image, uv.part};
+  load(problem, texelPositions(uv, atlas.tile), params.weights);
+  double previous = -1;
+  for (int t = 1; t <= params.steps; ++t) {
+    computeGradient();
+    const bool record = params.lossEvery > 0 && ((t - 1) % params.lossEvery == 0);
+    if (record) {
+      // The loss at the positions this step starts from.
+      const ObjectiveValue v = loss();
+      if (curve) curve->push_back({t - 1, v});
+      if (params.tolerance > 0 && previous > 0 && previous - v.total() < params.tolerance * previous) break;
+      previous = v.total();
+    }
+    step(params, t);
+  }
+  computeGradient();
+  if (curve) curve->push_back({params.steps, loss()});
+  return fromTexelPositions(downloadPositions(), uv.part, atlas.tile);
+}
+
+}  // namespace tuv

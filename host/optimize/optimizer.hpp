@@ -1,0 +1,56 @@
+#pragma once
+// UV optimization on an OpenCL device (kernels/uvopt.cl): the objective of objective.hpp
+// minimised by gradient descent (the paper's) or Adam, with parts fixed and every position kept
+// inside its tile. One UvOptimizer per device and worker; buffers are reused between frames.
+#include <string>
+#include <vector>
+
+#include "host/optimize/objective.hpp"
+#include "host/runtime/opencl.hpp"
+
+namespace tuv {
+
+struct OptimizeParams {
+  ObjectiveWeights weights;
+  std::string method = "adam";  // adam | gd
+  double rate = 0.05;           // texels per step (Adam) or per unit of gradient (gd)
+  int steps = 300;
+  int lossEvery = 10;           // evaluate (and record) the loss every this many steps
+  double tolerance = 0;         // stop when the loss falls by less than this fraction over lossEvery steps
+};
+
+struct LossRecord {
+  int step;
+  ObjectiveValue value;
+};
+
+class UvOptimizer {
+ public:
+  explicit UvOptimizer(Device& device);
+
+  // Optimises the UVs of one frame (image: CV_32FC4); returns the new map, and the loss curve.
+  UvMap optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
+                 std::vector<LossRecord>* curve = nullptr);
+
+  // For the tests: the objective and its gradient (CV_32FC2) at texel positions (CV_64FC2).
+  ObjectiveValue evaluate(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights,
+                          cv::Mat* gradient);
+
+ private:
+  struct Frame;
+  void load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights);
+  void computeGradient();
+  ObjectiveValue loss();
+  void step(const OptimizeParams& params, int t);
+  cv::Mat downloadPositions();
+
+  Device& device_;
+  cl::Kernel splat_, texture_, residual_, adjoint_, gradient_, descend_, adam_, loss_;
+  cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adj_, adjAcc_, grad_, m_, v_, partial_;
+  int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0;
+  float cImage_ = 0;
+  cl_float smoothness_[5] = {0, 0, 0, 0, 0};
+  cv::Mat part8_;
+};
+
+}  // namespace tuv

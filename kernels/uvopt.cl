@@ -1,0 +1,258 @@
+// UV optimization (paper §4.2; P^o): the objective of host/optimize/objective.hpp, its
+// analytic gradient, and the update. Unknowns: each foreground pixel's texel position
+// p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
+//   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat)
+//   uvopt_texture    T(t) = N / D, stored with D   (and the accumulators zeroed)
+//   uvopt_residual   r(x) = sum_t w T - I;  G(t) += w r   (signed fixed point)
+//   uvopt_adjoint    G(t) as floats                (and zeroed)
+//   uvopt_gradient   dL/dp: the lookup and texture paths of the image term, the stencils of
+//                    the smoothness terms (a gather: 13 points around each pixel)
+//   uvopt_adam / uvopt_descend   the update, kept inside the tile
+//   uvopt_loss       the terms, summed per work-group (host adds the groups in order)
+// Reference: host/optimize/objective.cpp. Sums are deterministic (integer atomics, fixed
+// reduction order), so a run gives the same bits every time on a device.
+#include "warp.cl"
+
+#define SIGNED_ONE 1073741824.0f  // 2^30: |w r| <= 1 fits a signed 32-bit word
+
+// Bilinear footprint at texel position p: the top-left texel (in-tile), fractions.
+inline int2 footprintAt(float2 p, int tile, float2* f) {
+  const float last = (float)(tile - 1);
+  const float2 q = (float2)(fmin(fmax(p.x, 0.0f), last), fmin(fmax(p.y, 0.0f), last));
+  return bilinearCorner(q, tile, f);
+}
+
+kernel void uvopt_splat(global const uchar* part, global const float2* pos, global const float4* image,
+                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc) {
+  const int i = get_global_id(0);
+  if (i >= pixels) return;
+  const int k = part[i];
+  if (k == 0) return;
+  float2 f;
+  const int2 c0 = footprintAt(pos[i], tile, &f);
+  const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
+  const float4 c = image[i];
+  addSample(acc + 8 * t, c, (1.0f - f.x) * (1.0f - f.y));
+  addSample(acc + 8 * (t + 1), c, f.x * (1.0f - f.y));
+  addSample(acc + 8 * (t + texWidth), c, (1.0f - f.x) * f.y);
+  addSample(acc + 8 * (t + texWidth + 1), c, f.x * f.y);
+}
+
+// texture[t] = (T.b, T.g, T.r, D).
+kernel void uvopt_texture(global uint* acc, int texels, global float4* texture) {
+  const int t = get_global_id(0);
+  if (t >= texels) return;
+  global uint* a = acc + 8 * t;
+  const float d = fixedValue(a + 6);
+  const float4 n = (float4)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4), 0.0f);
+  vstore8((uint8)(0), 0, a);
+  texture[t] = d > 0.0f ? (float4)(n.xyz / d, d) : (float4)(0.0f);
+}
+
+// A signed value added into a 64-bit two's-complement accumulator (low word, high word).
+inline void addSigned(volatile global uint* lohi, float value) {
+  const float s = fmin(fmax(value, -1.0f), 1.0f) * SIGNED_ONE;
+  const int q = (int)(s + (s >= 0.0f ? 0.5f : -0.5f));
+  const uint lo = (uint)q;
+  const uint old = atomic_add(lohi, lo);
+  const uint hi = (q < 0 ? 0xFFFFFFFFu : 0u) + (old + lo < old ? 1u : 0u);
+  if (hi) atomic_add(lohi + 1, hi);
+}
+
+inline float signedValue(global const uint* lohi) {
+  return (float)(int)lohi[1] * 4.0f + (float)lohi[0] * (1.0f / SIGNED_ONE);
+}
+
+inline void addSignedSample(volatile global uint* acc, float3 r, float w) {
+  addSigned(acc + 0, w * r.x);
+  addSigned(acc + 2, w * r.y);
+  addSigned(acc + 4, w * r.z);
+}
+
+kernel void uvopt_residual(global const uchar* part, global const float2* pos, global const float4* image,
+                           global const float4* texture, constant int* tileOffsets, int pixels, int tile,
+                           int texWidth, global float4* residual, volatile global uint* adj) {
+  const int i = get_global_id(0);
+  if (i >= pixels) return;
+  const int k = part[i];
+  if (k == 0) {
+    residual[i] = (float4)(0.0f);
+    return;
+  }
+  float2 f;
+  const int2 c0 = footprintAt(pos[i], tile, &f);
+  const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
+  const float w00 = (1.0f - f.x) * (1.0f - f.y), w10 = f.x * (1.0f - f.y), w01 = (1.0f - f.x) * f.y, w11 = f.x * f.y;
+  const float3 rebuilt = w00 * texture[t].xyz + w10 * texture[t + 1].xyz + w01 * texture[t + texWidth].xyz +
+                         w11 * texture[t + texWidth + 1].xyz;
+  const float3 r = rebuilt - image[i].xyz;
+  residual[i] = (float4)(r, 0.0f);
+  addSignedSample(adj + 6 * t, r, w00);
+  addSignedSample(adj + 6 * (t + 1), r, w10);
+  addSignedSample(adj + 6 * (t + texWidth), r, w01);
+  addSignedSample(adj + 6 * (t + texWidth + 1), r, w11);
+}
+
+kernel void uvopt_adjoint(global uint* adj, int texels, global float4* adjoint) {
+  const int t = get_global_id(0);
+  if (t >= texels) return;
+  global uint* a = adj + 6 * t;
+  adjoint[t] = (float4)(signedValue(a), signedValue(a + 2), signedValue(a + 4), 0.0f);
+  vstore4((uint4)(0), 0, a);
+  vstore2((uint2)(0), 0, a + 4);
+}
+
+// ------------------------------------------------------------------- smoothness stencils
+
+// The smoothness terms' weights, already divided by their pair / triple / quad counts.
+typedef struct {
+  float k1x, k1y;   // first order, per direction
+  float k2x, k2y;   // p_xx, p_yy
+  float k2xy;       // p_xy (counted twice)
+} Smoothness;
+
+inline bool same(global const uchar* part, int w, int h, int x, int y, int k) {
+  return x >= 0 && y >= 0 && x < w && y < h && part[y * w + x] == k;
+}
+
+inline float2 P(global const float2* pos, int w, int x, int y) { return pos[y * w + x]; }
+
+// Second difference centred at (x, y) along (dx, dy), or 0 when the triple is not one part.
+inline float2 second(global const uchar* part, global const float2* pos, int w, int h, int x, int y, int dx, int dy,
+                     int k, bool* ok) {
+  *ok = same(part, w, h, x, y, k) && same(part, w, h, x - dx, y - dy, k) && same(part, w, h, x + dx, y + dy, k);
+  return *ok ? P(pos, w, x - dx, y - dy) - 2.0f * P(pos, w, x, y) + P(pos, w, x + dx, y + dy) : (float2)(0.0f);
+}
+
+// Mixed difference of the quad with top-left (x, y).
+inline float2 mixed(global const uchar* part, global const float2* pos, int w, int h, int x, int y, int k, bool* ok) {
+  *ok = same(part, w, h, x, y, k) && same(part, w, h, x + 1, y, k) && same(part, w, h, x, y + 1, k) &&
+        same(part, w, h, x + 1, y + 1, k);
+  return *ok ? P(pos, w, x + 1, y + 1) - P(pos, w, x + 1, y) - P(pos, w, x, y + 1) + P(pos, w, x, y) : (float2)(0.0f);
+}
+
+kernel void uvopt_gradient(global const uchar* part, global const float2* pos, global const float4* image,
+                           global const float4* residual, global const float4* texture, global const float4* adjoint,
+                           constant int* tileOffsets, int width, int height, int tile, int texWidth, float cImage,
+                           Smoothness s, global float2* grad) {
+  const int i = get_global_id(0);
+  if (i >= width * height) return;
+  const int k = part[i];
+  if (k == 0) {
+    grad[i] = (float2)(0.0f);
+    return;
+  }
+  const int x = i % width, y = i / width;
+  float2 g = (float2)(0.0f);
+  if (cImage != 0.0f) {
+    float2 f;
+    const int2 c0 = footprintAt(pos[i], tile, &f);
+    const int t0 = tileOffsets[k] + c0.y * texWidth + c0.x;
+    const int ts[4] = {t0, t0 + 1, t0 + texWidth, t0 + texWidth + 1};
+    const float dwdx[4] = {-(1.0f - f.y), 1.0f - f.y, -f.y, f.y};
+    const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
+    const float3 r = residual[i].xyz, I = image[i].xyz;
+    for (int n = 0; n < 4; ++n) {
+      const float4 T = texture[ts[n]];
+      // Lookup path, then texture path (moving p(x) moves T(t) by dw (I - T) / D).
+      float sn = dot(r, T.xyz);
+      if (T.w > 0.0f) sn += dot(adjoint[ts[n]].xyz, I - T.xyz) / T.w;
+      g += (float2)(dwdx[n], dwdy[n]) * sn;
+    }
+    g *= 2.0f * cImage;
+  }
+  const float2 p = pos[i];
+  bool ok;
+  // First order: pairs (x - e, x) and (x, x + e).
+  if (same(part, width, height, x + 1, y, k)) g -= 2.0f * s.k1x * (P(pos, width, x + 1, y) - p);
+  if (same(part, width, height, x - 1, y, k)) g += 2.0f * s.k1x * (p - P(pos, width, x - 1, y));
+  if (same(part, width, height, x, y + 1, k)) g -= 2.0f * s.k1y * (P(pos, width, x, y + 1) - p);
+  if (same(part, width, height, x, y - 1, k)) g += 2.0f * s.k1y * (p - P(pos, width, x, y - 1));
+  // Second order along x and y: the triples centred at x - e, x, x + e.
+  float2 d;
+  d = second(part, pos, width, height, x + 1, y, 1, 0, k, &ok);
+  if (ok) g += 2.0f * s.k2x * d;
+  d = second(part, pos, width, height, x, y, 1, 0, k, &ok);
+  if (ok) g -= 4.0f * s.k2x * d;
+  d = second(part, pos, width, height, x - 1, y, 1, 0, k, &ok);
+  if (ok) g += 2.0f * s.k2x * d;
+  d = second(part, pos, width, height, x, y + 1, 0, 1, k, &ok);
+  if (ok) g += 2.0f * s.k2y * d;
+  d = second(part, pos, width, height, x, y, 0, 1, k, &ok);
+  if (ok) g -= 4.0f * s.k2y * d;
+  d = second(part, pos, width, height, x, y - 1, 0, 1, k, &ok);
+  if (ok) g += 2.0f * s.k2y * d;
+  // Mixed: the four quads that contain the pixel.
+  d = mixed(part, pos, width, height, x, y, k, &ok);
+  if (ok) g += 2.0f * s.k2xy * d;
+  d = mixed(part, pos, width, height, x - 1, y, k, &ok);
+  if (ok) g -= 2.0f * s.k2xy * d;
+  d = mixed(part, pos, width, height, x, y - 1, k, &ok);
+  if (ok) g -= 2.0f * s.k2xy * d;
+  d = mixed(part, pos, width, height, x - 1, y - 1, k, &ok);
+  if (ok) g += 2.0f * s.k2xy * d;
+  grad[i] = g;
+}
+
+// ------------------------------------------------------------------- updates
+
+kernel void uvopt_descend(global const uchar* part, global const float2* grad, int pixels, float rate, float last,
+                          global float2* pos) {
+  const int i = get_global_id(0);
+  if (i >= pixels || part[i] == 0) return;
+  const float2 p = pos[i] - rate * grad[i];
+  pos[i] = (float2)(fmin(fmax(p.x, 0.0f), last), fmin(fmax(p.y, 0.0f), last));
+}
+
+kernel void uvopt_adam(global const uchar* part, global const float2* grad, int pixels, float rate, float beta1,
+                       float beta2, float correction1, float correction2, float epsilon, float last,
+                       global float2* m, global float2* v, global float2* pos) {
+  const int i = get_global_id(0);
+  if (i >= pixels || part[i] == 0) return;
+  const float2 g = grad[i];
+  const float2 mi = beta1 * m[i] + (1.0f - beta1) * g;
+  const float2 vi = beta2 * v[i] + (1.0f - beta2) * g * g;
+  m[i] = mi;
+  v[i] = vi;
+  const float2 p = pos[i] - rate * (mi / correction1) / (sqrt(vi / correction2) + epsilon);
+  pos[i] = (float2)(fmin(fmax(p.x, 0.0f), last), fmin(fmax(p.y, 0.0f), last));
+}
+
+// ------------------------------------------------------------------- the loss
+
+#define LOSS_GROUP 64  // work-group size of uvopt_loss
+
+kernel void uvopt_loss(global const uchar* part, global const float2* pos, global const float4* residual, int width,
+                       int height, float cImage, Smoothness s, global float4* partial) {
+  local float4 sums[LOSS_GROUP];
+  const int i = get_global_id(0), l = get_local_id(0);
+  float4 e = (float4)(0.0f);  // (image, first, second, 0), each term counted at one pixel
+  if (i < width * height && part[i] != 0) {
+    const int k = part[i], x = i % width, y = i / width;
+    const float3 r = residual[i].xyz;
+    e.x = cImage * dot(r, r);
+    const float2 p = pos[i];
+    if (same(part, width, height, x + 1, y, k)) {
+      const float2 d = P(pos, width, x + 1, y) - p;
+      e.y += s.k1x * dot(d, d);
+    }
+    if (same(part, width, height, x, y + 1, k)) {
+      const float2 d = P(pos, width, x, y + 1) - p;
+      e.y += s.k1y * dot(d, d);
+    }
+    bool ok;
+    float2 d = second(part, pos, width, height, x, y, 1, 0, k, &ok);
+    if (ok) e.z += s.k2x * dot(d, d);
+    d = second(part, pos, width, height, x, y, 0, 1, k, &ok);
+    if (ok) e.z += s.k2y * dot(d, d);
+    d = mixed(part, pos, width, height, x, y, k, &ok);
+    if (ok) e.z += s.k2xy * dot(d, d);
+  }
+  sums[l] = e;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int stride = LOSS_GROUP / 2; stride > 0; stride /= 2) {
+    if (l < stride) sums[l] += sums[l + stride];
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (l == 0) partial[get_group_id(0)] = sums[0];
+}

@@ -1,0 +1,121 @@
+// UV optimization on the device (kernels/uvopt.cl) against the C++ reference objective.
+#include <catch2/catch.hpp>
+
+#include "host/io/frames.hpp"
+#include "host/io/image_file.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/optimize/objective.hpp"
+#include "host/optimize/optimizer.hpp"
+#include "host/pipeline/metrics.hpp"
+#include "host/warp/warp.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+struct Problem {
+  UvProblem problem;
+  cv::Mat positions;
+};
+
+// Random positions, several pixels per texel, 3 parts, some holes; away from texel edges.
+Problem randomProblem(uint32_t seed, int w = 24, int h = 18, int tile = 10) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  Problem r;
+  r.problem.atlas = AtlasLayout::densePose(tile);
+  r.problem.part = cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
+  r.positions = cv::Mat(h, w, CV_64FC2, cv::Scalar(0, 0));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (unit(rng) < 0.1) continue;
+      r.problem.part.at<uint8_t>(y, x) = static_cast<uint8_t>(1 + 3 * y / h);
+      r.positions.at<cv::Vec2d>(y, x) = cv::Vec2d(std::floor(1 + (tile - 3) * unit(rng)) + 0.1 + 0.8 * unit(rng),
+                                                  std::floor(1 + (tile - 3) * unit(rng)) + 0.1 + 0.8 * unit(rng));
+    }
+  r.problem.image = randomImage(r.problem.part.size(), rng);
+  return r;
+}
+}  // namespace
+
+TEST_CASE("the device objective and gradient equal the C++ reference", "[optimize]") {
+  UvOptimizer opt(testDevice());
+  for (uint32_t seed : {4u, 5u}) {
+    const Problem r = randomProblem(seed);
+    for (const ObjectiveWeights& w : {ObjectiveWeights{1, 0, 0}, ObjectiveWeights{0, 100, 10}, ObjectiveWeights{1, 100, 10}}) {
+      cv::Mat refGrad, devGrad;
+      const ObjectiveValue ref = evaluateObjective(r.problem, r.positions, w, &refGrad);
+      const ObjectiveValue dev = opt.evaluate(r.problem, r.positions, w, &devGrad);
+      cv::Mat devGrad64;
+      devGrad.convertTo(devGrad64, CV_64FC2);
+      const double err = cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2);
+      INFO("seed " << seed << " weights " << w.image << "/" << w.alpha1 << "/" << w.alpha2 << ": L ref " << ref.total()
+                   << " device " << dev.total() << ", gradient relative error " << err);
+      CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
+      CHECK(dev.first == Approx(ref.first).epsilon(1e-4).margin(1e-6));
+      CHECK(dev.second == Approx(ref.second).epsilon(1e-4).margin(1e-6));
+      CHECK(err <= 1e-4);
+    }
+  }
+}
+
+TEST_CASE("one device descent step equals the reference step within 1e-5", "[optimize]") {
+  const Problem r = randomProblem(6);
+  const ObjectiveWeights w{1, 100, 10};
+  cv::Mat g;
+  evaluateObjective(r.problem, r.positions, w, &g);
+  const double rate = 1e-4;
+  cv::Mat expected = r.positions - rate * g;
+  const double last = r.problem.atlas.tile - 1;
+  expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
+    p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
+  });
+  UvOptimizer opt(testDevice());
+  OptimizeParams params;
+  params.weights = w;
+  params.method = "gd";
+  params.rate = rate;
+  params.steps = 1;
+  params.lossEvery = 0;
+  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
+  const UvMap after = opt.optimize(r.problem.image, start, r.problem.atlas, params);
+  const cv::Mat got = texelPositions(after, r.problem.atlas.tile);
+  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
+  // Compare the step itself, from the same (float) starting point.
+  cv::Mat moved = got - from, want = expected - r.positions;
+  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
+  CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);  // the step is not trivially zero
+}
+
+TEST_CASE("official sample: the loss falls monotonically at the default settings and PSNR rises", "[optimize][data]") {
+  TUV_REQUIRE_DATA(data);
+  const fs::path s = data / "temporaluv-sample";
+  const cv::Mat img8 = readImage(s / "setup_densepose" / "img.png");
+  MaskOptions alpha;
+  alpha.background = "alpha";
+  const cv::Mat mask = computeMask(img8, "img", "", alpha);
+  UvMap uv = readIuv(s / "extrapolation" / "IUV_extrapolation.png");
+  uv.keepInside(mask);
+  const AtlasLayout atlas = AtlasLayout::densePose(200);
+  UvOptimizer opt(testDevice());
+  OptimizeParams params;
+  params.steps = 40;
+  params.lossEvery = 5;
+  std::vector<LossRecord> curve;
+  const cv::Mat image = toFloat4(img8);
+  const UvMap out = opt.optimize(image, uv, atlas, params, &curve);
+  for (size_t i = 1; i < curve.size(); ++i) {
+    INFO("step " << curve[i].step << ": " << curve[i].value.total() << " after " << curve[i - 1].value.total());
+    CHECK(curve[i].value.total() < curve[i - 1].value.total());
+  }
+  auto rebuild = [&](const UvMap& m) {
+    WarpKernels warp(testDevice());
+    const cv::Mat t = warp.splat(image, m, atlas, Sampling::Bilinear);
+    return foregroundPsnr(toBgr8(warp.gather(m, t, atlas, Sampling::Bilinear, Background{nullptr, cv::Scalar(0, 0, 0, 1)})),
+                          toBgr8(image), mask);
+  };
+  const double before = rebuild(uv), after = rebuild(out);
+  std::printf("official sample, 40 Adam steps from IUV_extrapolation.png: %.2f -> %.2f dB\n", before, after);
+  CHECK(after > before + 3);
+}
