@@ -23,6 +23,7 @@ Command addRenderCommand(CLI::App& root);
 Command addDemoCommand(CLI::App& root);
 Command addSynthCommand(CLI::App& root);
 Command addExtendCommand(CLI::App& root);
+Command addOptimizeCommand(CLI::App& root);
 
 // Shared flags.
 struct DeviceFlags {

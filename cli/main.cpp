@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
   app.set_help_all_flag("--help-all", "help for every command");
   const std::vector<cli::Command> commands = {cli::addDevicesCommand(app), cli::addTextureCommand(app),
                                               cli::addRenderCommand(app), cli::addSynthCommand(app), cli::addExtendCommand(app),
+                                              cli::addOptimizeCommand(app),
                                               cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);

@@ -1,0 +1,44 @@
+#pragma once
+// `tuv optimize` over a sequence: each frame's UVs (usually `tuv extend` output) optimised on
+// the devices (host/optimize/optimizer.hpp), frames split by the scheduler, resumable. Per
+// frame: OUT/<frame>.npy, OUT/<frame>_loss.csv (step, total, image, first, second), and with
+// `plot` OUT/<frame>_loss.png.
+#include <map>
+#include <string>
+
+#include "host/io/frames.hpp"
+#include "host/optimize/optimizer.hpp"
+#include "host/orchestrator/scheduler.hpp"
+
+namespace tuv {
+
+struct OptimizeJob {
+  fs::path frames, iuv, out;
+  MaskOptions masks;
+  OptimizeParams params;
+  int tile = 200;
+  bool png = false, plot = false;
+  std::string devices;
+  Shard shard;
+  bool quiet = false;
+};
+
+struct OptimizeFrameStats {
+  double lossBefore = 0, lossAfter = 0;
+  int steps = 0;
+  double seconds = 0;
+};
+
+struct OptimizeReport {
+  size_t frames = 0;
+  RunSummary run;
+  std::map<std::string, OptimizeFrameStats> stats;
+};
+
+OptimizeReport runOptimizeJob(const OptimizeJob& job);
+void writeOptimizeJson(const fs::path& path, const OptimizeReport& report);
+
+// A loss curve as a picture (log scale), for people.
+cv::Mat plotLossCurve(const std::vector<LossRecord>& curve, const std::string& title);
+
+}  // namespace tuv
