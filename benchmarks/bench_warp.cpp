@@ -17,7 +17,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "host/pipeline/synth.hpp"
+#include "benchmarks/bench_inputs.hpp"
 #include "host/warp/warp.hpp"
 
 using namespace tuv;
@@ -29,8 +29,6 @@ struct Size {
 };
 const Size kSizes[] = {{256, 256, "256x256"}, {720, 940, "720x940"}, {1920, 1080, "1920x1080"}};
 
-// A frame-sized UV map in the DensePose atlas (N = 200): the frame cut into 4 x 6 blocks, one
-// part each, with smooth UVs inside, every pixel valid (the heaviest case: all foreground).
 struct Input {
   AtlasLayout atlas = AtlasLayout::densePose(200);
   UvMap uv;
@@ -44,24 +42,17 @@ const Input& input(const Size& s) {
   if (slot) return *slot;
   slot = std::make_unique<Input>();
   Input& in = *slot;
-  in.uv = UvMap(s.width, s.height);
+  in.uv = bench::blockUvMap(s.width, s.height);
   in.mapX.create(s.height, s.width, CV_32F);
   in.mapY.create(s.height, s.width, CV_32F);
   for (int y = 0; y < s.height; ++y)
     for (int x = 0; x < s.width; ++x) {
-      const int bx = x * 4 / s.width, by = y * 6 / s.height;
-      const int part = 1 + by + 6 * bx;
-      const float fx = (x - bx * s.width / 4.0f) / (s.width / 4.0f), fy = (y - by * s.height / 6.0f) / (s.height / 6.0f);
-      const float u = 0.05f + 0.9f * (fx + 0.1f * std::sin(6 * fy)) / 1.1f, v = 0.95f - 0.9f * fy;
-      in.uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
-      in.uv.uv.at<cv::Vec2f>(y, x) = cv::Vec2f(u, v);
-      const cv::Rect r = in.atlas.tileRect(part);
-      in.mapX.at<float>(y, x) = r.x + u * (in.atlas.tile - 1);
-      in.mapY.at<float>(y, x) = r.y + (1 - v) * (in.atlas.tile - 1);
+      const cv::Vec2f t = in.uv.uv.at<cv::Vec2f>(y, x);
+      const cv::Rect r = in.atlas.tileRect(in.uv.part.at<uint8_t>(y, x));
+      in.mapX.at<float>(y, x) = r.x + t[0] * (in.atlas.tile - 1);
+      in.mapY.at<float>(y, x) = r.y + (1 - t[1]) * (in.atlas.tile - 1);
     }
-  SynthParams p;
-  p.tile = in.atlas.tile;
-  in.texture = SynthScene(p).texture();  // the synthetic sequences' patterned atlas
+  in.texture = bench::patternedAtlas(in.atlas.tile);
   in.image = gatherReference(in.uv, in.texture, in.atlas, Sampling::Bilinear);
   return in;
 }

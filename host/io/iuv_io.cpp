@@ -113,9 +113,11 @@ UvMap readIuvNpy(const fs::path& path) {
   return uv;
 }
 
-void writeIuvNpy(const fs::path& path, const UvMap& uv) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(uv.height()) + ", " +
-                       std::to_string(uv.width()) + ", 3), }";
+void writeFloatNpy(const fs::path& path, const cv::Mat& image) {
+  CV_Assert(image.depth() == CV_32F);
+  const cv::Mat data = image.isContinuous() ? image : image.clone();
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(data.rows) + ", " +
+                       std::to_string(data.cols) + ", " + std::to_string(data.channels()) + "), }";
   // Pad so that the data starts on a 64-byte boundary, header ending in '\n' (format v1).
   const size_t total = 10 + header.size() + 1;
   header.append((64 - total % 64) % 64, ' ');
@@ -126,19 +128,20 @@ void writeIuvNpy(const fs::path& path, const UvMap& uv) {
   bytes.push_back(static_cast<char>(header.size() & 0xff));
   bytes.push_back(static_cast<char>(header.size() >> 8));
   bytes += header;
-  std::vector<float> data(uv.part.total() * 3, 0.0f);
+  bytes.append(reinterpret_cast<const char*>(data.data), data.total() * data.elemSize());
+  writeFileAtomic(path, bytes);
+}
+
+void writeIuvNpy(const fs::path& path, const UvMap& uv) {
+  cv::Mat iuv(uv.size(), CV_32FC3, cv::Scalar::all(0));
   for (int y = 0; y < uv.height(); ++y)
     for (int x = 0; x < uv.width(); ++x) {
       const uint8_t part = uv.part.at<uint8_t>(y, x);
       if (part == 0) continue;
-      float* px = &data[(static_cast<size_t>(y) * uv.width() + x) * 3];
       const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
-      px[0] = part;
-      px[1] = t[0];
-      px[2] = t[1];
+      iuv.at<cv::Vec3f>(y, x) = cv::Vec3f(part, t[0], t[1]);
     }
-  bytes.append(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));
-  writeFileAtomic(path, bytes);
+  writeFloatNpy(path, iuv);
 }
 
 UvMap readIuv(const fs::path& path) { return lowerExtension(path) == ".npy" ? readIuvNpy(path) : readIuvPng(path); }

@@ -20,4 +20,7 @@ void writeIuv(const fs::path& path, const UvMap& uv);
 
 bool isIuvFile(const fs::path& path);
 
+// Any float32 image (CV_32FC1..4) as an H x W x C .npy, atomically (for Python users and tools).
+void writeFloatNpy(const fs::path& path, const cv::Mat& image);
+
 }  // namespace tuv
