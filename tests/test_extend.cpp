@@ -206,6 +206,10 @@ TEST_CASE("official sample: coverage >= 99 % and PSNR above the official extensi
   std::printf("official sample, extended: coverage %.2f %%, PSNR compat %.2f dB, bilinear %.2f dB\n",
               100 * bilinear[0].coverage, compat[0].psnr, bilinear[0].psnr);
   CHECK(bilinear[0].coverage >= 0.99);
+  double lo, hi;
+  cv::minMaxLoc(readIuv(dir / "ext" / "img.npy").uv.reshape(1), &lo, &hi);
+  CHECK(lo >= 0);  // every UV stays inside its tile, texels at the tile's edge included
+  CHECK(hi <= 1);
   CHECK(compat[0].psnr >= 25.63);
   CHECK(bilinear[0].psnr >= 25.63);
 }

@@ -8,6 +8,9 @@
 #include "host/optimize/optimizer.hpp"
 #include "host/pipeline/metrics.hpp"
 #include "host/warp/warp.hpp"
+#include "host/pipeline/synth.hpp"
+#include <opencv2/imgcodecs.hpp>
+#include <limits>
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -118,4 +121,59 @@ TEST_CASE("official sample: the loss falls monotonically at the default settings
   const double before = rebuild(uv), after = rebuild(out);
   std::printf("official sample, 40 Adam steps from IUV_extrapolation.png: %.2f -> %.2f dB\n", before, after);
   CHECK(after > before + 3);
+}
+
+TEST_CASE("tuv optimize: two devices give the same bytes as one, and a rerun skips done frames", "[optimize][scheduler]") {
+  const fs::path dir = freshDir("optimize_devices");
+  SynthJob synth;
+  synth.params.frames = 6;
+  synth.params.width = synth.params.height = 96;
+  synth.params.tile = 32;
+  synth.out = dir / "seq";
+  synth.quiet = true;
+  runSynth(synth);
+  const std::string args = "optimize --frames " + (dir / "seq" / "frames").string() + " --iuv " +
+                           (dir / "seq" / "gt" / "iuv").string() + " --tile 32 --steps 20";
+  CommandResult one = runTuv(args + " --devices 0 --out " + (dir / "one").string());
+  CommandResult two = runTuv(args + " --devices all --out " + (dir / "two").string());
+  INFO(one.output << two.output);
+  REQUIRE(one.exitCode == 0);
+  REQUIRE(two.exitCode == 0);
+  CHECK_THAT(two.output, Catch::Contains("on 2 device(s)") || Catch::Contains("on 1 device(s)"));
+  for (int t = 0; t < 6; ++t) {
+    const std::string name = "frame" + std::to_string(t);
+    CHECK(readFile(dir / "one" / (name + ".npy")) == readFile(dir / "two" / (name + ".npy")));
+    CHECK(readFile(dir / "one" / (name + "_loss.csv")) == readFile(dir / "two" / (name + "_loss.csv")));
+  }
+  const CommandResult again = runTuv(args + " --out " + (dir / "two").string());
+  CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+}
+
+TEST_CASE("tuv optimize: NaN, UVs outside [0,1] and size mismatches are refused", "[optimize][bad-input]") {
+  const fs::path dir = freshDir("optimize_bad");
+  fs::create_directories(dir / "frames");
+  fs::create_directories(dir / "iuv");
+  cv::Mat frame(16, 16, CV_8UC4, cv::Scalar(50, 100, 150, 255));
+  cv::imwrite((dir / "frames" / "f.png").string(), frame);
+  cv::Mat iuv(16, 16, CV_32FC3, cv::Scalar(1, 0.5, 0.5));
+  const std::string base = "optimize --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                           " --steps 2 --out " + (dir / "out").string();
+  auto expect = [&](const cv::Mat& m, const std::string& what) {
+    writeFloatNpy(dir / "iuv" / "f.npy", m);
+    const CommandResult r = runTuv(base);
+    INFO(r.output);
+    CHECK(r.exitCode == 1);
+    CHECK_THAT(r.output, Catch::StartsWith("tuv: error: ") && Catch::Contains("f.npy") && Catch::Contains(what));
+    CHECK_FALSE(fs::exists(dir / "out" / "f.npy"));
+  };
+  cv::Mat nan = iuv.clone();
+  nan.at<cv::Vec3f>(3, 4)[1] = std::numeric_limits<float>::quiet_NaN();
+  expect(nan, "non-finite");
+  cv::Mat inf = iuv.clone();
+  inf.at<cv::Vec3f>(5, 5)[2] = std::numeric_limits<float>::infinity();
+  expect(inf, "non-finite");
+  cv::Mat outside = iuv.clone();
+  outside.at<cv::Vec3f>(2, 2)[1] = 1.5f;
+  expect(outside, "outside [0, 1]");
+  expect(cv::Mat(8, 16, CV_32FC3, cv::Scalar(1, 0.5, 0.5)), "but its frame");
 }

@@ -227,7 +227,7 @@ class Extender {
 // Which texels of each part's tile hold a pixel already, to find free room. A pixel at texel
 // position x uses floor(x) (nearest lookups with the official code's truncation) and round(x)
 // (rounded nearest lookups, and the heaviest bilinear weight); a point moved to free texel q is
-// put at q + 1/4, where both conventions agree.
+// put at q + 1/4 (the last texel: at N - 1), where both conventions agree.
 class TexelOccupancy {
  public:
   TexelOccupancy(int tile, int radius) : tile_(tile), span_(tile - 1), grids_(kMaxPart + 1) {
@@ -260,7 +260,9 @@ class TexelOccupancy {
     for (const cv::Point d : offsets_) {
       const cv::Point q = t + d;
       if (q.x < 0 || q.y < 0 || q.x >= tile_ || q.y >= tile_ || g.at<uint8_t>(q)) continue;
-      uv = cv::Vec2f(static_cast<float>((q.x + 0.25) / span_), static_cast<float>(1 - (q.y + 0.25) / span_));
+      // q + 1/4, but the last texel is exactly N - 1 (no further room inside the tile).
+      auto inside = [&](int t) { return t == tile_ - 1 ? 1.0 : (t + 0.25) / span_; };
+      uv = cv::Vec2f(static_cast<float>(inside(q.x)), static_cast<float>(1 - inside(q.y)));
       return true;
     }
     return false;
