@@ -10,10 +10,11 @@ Command addDemoCommand(CLI::App& root) {
   auto* app = root.add_subcommand(
       "demo",
       "The main job on the embedded default: generate a `tuv synth` sequence (skirt, hair, raw\n"
-      "DensePose-like IUV with ground truth), extend the raw UVs (`tuv extend`), then for the true,\n"
-      "raw and extended UVs extract the texture of frame 0, render every frame from it, and print\n"
-      "coverage, foreground PSNR and texel drift. Writes OUT/input/ (the sequence), OUT/truth/,\n"
-      "OUT/raw/ and OUT/extended/ (texture.png, render/; extended/iuv/ holds P^e).");
+      "DensePose-like IUV with ground truth), extend the raw UVs (`tuv extend`) and optimise them\n"
+      "(`tuv optimize`), then for the true, raw, extended and optimised UVs extract the texture of\n"
+      "frame 0, render every frame from it, and print coverage, foreground PSNR and texel drift.\n"
+      "Writes OUT/input/ (the sequence), OUT/truth/, OUT/raw/, OUT/extended/, OUT/optimized/\n"
+      "(texture.png, render/; extended/iuv/ holds P^e, optimized/iuv/ P^o and its loss curves).");
   struct Flags {
     std::string out = "demo-out";
     int frames = 24, size = 256;
@@ -30,7 +31,8 @@ Command addDemoCommand(CLI::App& root) {
                         "      rendered from it through its own UVs; drift against the true flow (texels, N = %d)\n\n",
                         f->frames, f->size, f->size, r.params.garment.c_str(), r.params.tile);
             std::printf("  %-10s %10s %14s %16s %14s\n", "UVs", "coverage", "fg PSNR mean", "fg PSNR worst", "drift mean/p95");
-            for (const auto& [name, q] : {std::pair{"true", r.truth}, std::pair{"raw", r.raw}, std::pair{"extended", r.extended}})
+            for (const auto& [name, q] : {std::pair{"true", r.truth}, std::pair{"raw", r.raw}, std::pair{"extended", r.extended},
+                                          std::pair{"optimized", r.optimized}})
               std::printf("  %-10s %9.1f %% %11.2f dB %13.2f dB %8.3f / %.3f\n", name, 100 * q.coverage, q.psnr, q.worstPsnr,
                           q.drift.mean, q.drift.p95);
             std::printf("\ndemo: outputs in %s/ (input/contact_sheet.png shows the sequence), %.1f s\n", f->out.c_str(),

@@ -14,7 +14,7 @@ Command addOptimizeCommand(CLI::App& root) {
       "  255^2 mean (I - T_P(P))^2 + alpha1 mean |grad P|^2 + alpha2 mean |Hessian P|^2\n"
       "where T_P is the frame splatted through P itself (so P is found that rebuilds the frame from\n"
       "its own texture with smooth UVs). Gradient through both the lookup and the texture, on the\n"
-      "OpenCL devices, frames split across them. Writes OUT/<frame>.npy and OUT/<frame>_loss.csv.");
+      "OpenCL devices, frames split across them. Writes OUT/<frame>.npy and OUT/loss/<frame>.csv.");
   struct Flags {
     std::string frames, iuv, out, method = "adam", json;
     int tile = 200, steps = 300, lossEvery = 10;
@@ -38,8 +38,8 @@ Command addOptimizeCommand(CLI::App& root) {
                   "stop a frame early when its loss falls by less than this fraction over --loss-every steps")
       ->capture_default_str();
   app->add_option("--tile", f->tile, "atlas tile size N")->capture_default_str();
-  app->add_flag("--png", f->png, "also write DensePose PNGs (OUT/<frame>_IUV.png)");
-  app->add_flag("--plot", f->plot, "also draw each frame's loss curve (OUT/<frame>_loss.png)");
+  app->add_flag("--png", f->png, "also write DensePose PNGs (OUT/png/<frame>_IUV.png)");
+  app->add_flag("--plot", f->plot, "also draw each frame's loss curve (OUT/loss/<frame>.png)");
   app->add_option("--json", f->json, "write a summary (loss before/after, steps, time per frame)");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);

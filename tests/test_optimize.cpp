@@ -143,7 +143,7 @@ TEST_CASE("tuv optimize: two devices give the same bytes as one, and a rerun ski
   for (int t = 0; t < 6; ++t) {
     const std::string name = "frame" + std::to_string(t);
     CHECK(readFile(dir / "one" / (name + ".npy")) == readFile(dir / "two" / (name + ".npy")));
-    CHECK(readFile(dir / "one" / (name + "_loss.csv")) == readFile(dir / "two" / (name + "_loss.csv")));
+    CHECK(readFile(dir / "one" / "loss" / (name + ".csv")) == readFile(dir / "two" / "loss" / (name + ".csv")));
   }
   const CommandResult again = runTuv(args + " --out " + (dir / "two").string());
   CHECK_THAT(again.output, Catch::Contains("nothing to do"));

@@ -8,6 +8,7 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/optimize_stage.hpp"
 #include "host/pipeline/frame_input.hpp"
 #include "host/pipeline/jobs.hpp"
 
@@ -105,6 +106,16 @@ DemoResult runDemo(const fs::path& out, int frames, int size, const std::string&
   extend.quiet = quiet;
   runExtendJob(extend);
   r.extended = measureOnSynth(synth.out, extend.out, out / "extended", devices, quiet);
+  OptimizeJob optimize;
+  optimize.frames = synth.out / "frames";
+  optimize.iuv = extend.out;
+  optimize.out = out / "optimized" / "iuv";
+  optimize.masks.background = "alpha";
+  optimize.plot = true;
+  optimize.devices = devices;
+  optimize.quiet = quiet;
+  runOptimizeJob(optimize);
+  r.optimized = measureOnSynth(synth.out, optimize.out, out / "optimized", devices, quiet);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

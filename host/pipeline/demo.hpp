@@ -39,7 +39,7 @@ std::vector<FrameRebuild> selfRebuild(const fs::path& frames, const fs::path& iu
 
 struct DemoResult {
   SynthParams params;
-  SequenceQuality truth, raw, extended;
+  SequenceQuality truth, raw, extended, optimized;
   double seconds = 0;
 };
 

@@ -92,6 +92,11 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   fs::create_directories(job.out, ec);
   if (ec) throw InputError(job.out.string(), "cannot create folder: " + ec.message());
   removeStaleTemporaries(job.out);
+  // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
+  for (const char* sub : {"loss", "png"}) {
+    fs::create_directories(job.out / sub, ec);
+    removeStaleTemporaries(job.out / sub);
+  }
   const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());
@@ -116,9 +121,9 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     std::vector<LossRecord> curve;
     const UvMap out = optimizer.optimize(in.image, in.uv, atlas, job.params, &curve);
     const std::string name = frames.name(i);
-    writeFileAtomic(job.out / (name + "_loss.csv"), csvOf(curve));
-    if (job.plot) writeImageAtomic(job.out / (name + "_loss.png"), plotLossCurve(curve, name + ": loss"));
-    if (job.png) writeIuvPng(job.out / (name + "_IUV.png"), out);
+    writeFileAtomic(job.out / "loss" / (name + ".csv"), csvOf(curve));
+    if (job.plot) writeImageAtomic(job.out / "loss" / (name + ".png"), plotLossCurve(curve, name + ": loss"));
+    if (job.png) writeIuvPng(job.out / "png" / (name + "_IUV.png"), out);
     writeIuvNpy(outputOf(i), out);  // last: its presence marks the frame done
     OptimizeFrameStats s;
     s.lossBefore = curve.front().value.total();

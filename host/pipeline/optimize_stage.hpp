@@ -1,8 +1,8 @@
 #pragma once
 // `tuv optimize` over a sequence: each frame's UVs (usually `tuv extend` output) optimised on
 // the devices (host/optimize/optimizer.hpp), frames split by the scheduler, resumable. Per
-// frame: OUT/<frame>.npy, OUT/<frame>_loss.csv (step, total, image, first, second), and with
-// `plot` OUT/<frame>_loss.png.
+// frame: OUT/<frame>.npy, OUT/loss/<frame>.csv (step, total, image, first, second), with `plot`
+// OUT/loss/<frame>.png, with `png` OUT/png/<frame>_IUV.png.
 #include <map>
 #include <string>
 
