@@ -114,6 +114,13 @@ void removeStaleTemporaries(const fs::path& folder) {
   }
 }
 
+void makeOutputFolder(const fs::path& folder) {
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec) throw InputError(folder.string(), "cannot create folder: " + ec.message());
+  removeStaleTemporaries(folder);
+}
+
 uint64_t fnv1a64(const void* data, size_t size, uint64_t seed) {
   const auto* p = static_cast<const unsigned char*>(data);
   uint64_t h = seed;

@@ -33,6 +33,8 @@ fs::path temporaryFor(const fs::path& path);
 void renameIntoPlace(const fs::path& tmp, const fs::path& path);
 // Removes temporaries an interrupted run left behind in a folder.
 void removeStaleTemporaries(const fs::path& folder);
+// Creates an output folder (and its parents) and clears stale temporaries; InputError if it cannot.
+void makeOutputFolder(const fs::path& folder);
 
 // 64-bit FNV-1a: stable across builds and machines (std::hash is not).
 uint64_t fnv1a64(const void* data, size_t size, uint64_t seed = 1469598103934665603ull);

@@ -54,12 +54,28 @@ Footprint footprint(cv::Vec2d p, int part, const AtlasLayout& atlas) {
   return f;
 }
 
+}  // namespace
+
 bool samePart(const cv::Mat& part, int y0, int x0, int y1, int x1) {
   if (y1 < 0 || x1 < 0 || y1 >= part.rows || x1 >= part.cols) return false;
   const int a = part.at<uint8_t>(y0, x0);
   return a != 0 && a == part.at<uint8_t>(y1, x1);
 }
-}  // namespace
+
+SmoothnessCounts countSmoothnessTerms(const cv::Mat& part) {
+  SmoothnessCounts c;
+  for (int y = 0; y < part.rows; ++y)
+    for (int x = 0; x < part.cols; ++x) {
+      if (!part.at<uint8_t>(y, x)) continue;
+      ++c.foreground;
+      c.pairs[0] += samePart(part, y, x, y, x + 1);
+      c.pairs[1] += samePart(part, y, x, y + 1, x);
+      c.triples[0] += samePart(part, y, x, y, x - 1) && samePart(part, y, x, y, x + 1);
+      c.triples[1] += samePart(part, y, x, y - 1, x) && samePart(part, y, x, y + 1, x);
+      c.quads += samePart(part, y, x, y, x + 1) && samePart(part, y, x, y + 1, x) && samePart(part, y, x, y + 1, x + 1);
+    }
+  return c;
+}
 
 ObjectiveValue evaluateObjective(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights,
                                  cv::Mat* gradient) {
@@ -116,12 +132,11 @@ ObjectiveValue evaluateObjective(const UvProblem& problem, const cv::Mat& positi
   // ---- smoothness terms: finite differences between same-part pixels
   auto P = [&](int y, int x) { return positions.at<cv::Vec2d>(y, x); };
   auto G = [&](int y, int x) -> cv::Vec2d& { return grad.at<cv::Vec2d>(y, x); };
+  const SmoothnessCounts counts = countSmoothnessTerms(part);
   if (weights.alpha1 != 0) {
     for (int dir = 0; dir < 2; ++dir) {
       const int dy = dir, dx = 1 - dir;
-      size_t pairs = 0;
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) pairs += samePart(part, y, x, y + dy, x + dx);
+      const size_t pairs = counts.pairs[dir];
       if (!pairs) continue;
       const double k = weights.alpha1 / pairs;
       for (int y = 0; y < h; ++y)
@@ -138,9 +153,7 @@ ObjectiveValue evaluateObjective(const UvProblem& problem, const cv::Mat& positi
     // p_xx and p_yy on same-part triples, p_xy (counted twice: p_xy and p_yx) on same-part quads.
     for (int dir = 0; dir < 2; ++dir) {
       const int dy = dir, dx = 1 - dir;
-      size_t n = 0;
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) n += samePart(part, y, x, y - dy, x - dx) && samePart(part, y, x, y + dy, x + dx);
+      const size_t n = counts.triples[dir];
       if (!n) continue;
       const double k = weights.alpha2 / n;
       for (int y = 0; y < h; ++y)
@@ -153,12 +166,10 @@ ObjectiveValue evaluateObjective(const UvProblem& problem, const cv::Mat& positi
           G(y + dy, x + dx) += 2 * k * d;
         }
     }
-    size_t n = 0;
+    const size_t n = counts.quads;
     auto quad = [&](int y, int x) {
       return samePart(part, y, x, y, x + 1) && samePart(part, y, x, y + 1, x) && samePart(part, y, x, y + 1, x + 1);
     };
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) n += quad(y, x);
     if (n) {
       const double k = 2 * weights.alpha2 / n;
       for (int y = 0; y < h; ++y)

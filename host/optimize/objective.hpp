@@ -37,6 +37,16 @@ struct UvProblem {
   cv::Mat part;   // CV_8UC1, 0 = not optimised
 };
 
+// Same nonzero part at (y0, x0) and (y1, x1), the latter inside the map: where differences count.
+bool samePart(const cv::Mat& part, int y0, int x0, int y1, int x1);
+
+// How many terms each smoothness mean runs over: same-part pairs along x and y, triples
+// centred along x and y, and 2 x 2 quads.
+struct SmoothnessCounts {
+  size_t pairs[2] = {0, 0}, triples[2] = {0, 0}, quads = 0, foreground = 0;
+};
+SmoothnessCounts countSmoothnessTerms(const cv::Mat& part);
+
 // Texel positions (CV_64FC2) of a UV map's valid pixels, and back.
 cv::Mat texelPositions(const UvMap& uv, int tile);
 UvMap fromTexelPositions(const cv::Mat& positions, const cv::Mat& part, int tile);

@@ -10,11 +10,6 @@ namespace {
 constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
 cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
-bool same(const cv::Mat& part, int y0, int x0, int y1, int x1) {
-  if (y1 < 0 || x1 < 0 || y1 >= part.rows || x1 >= part.cols) return false;
-  const int a = part.at<uint8_t>(y0, x0);
-  return a != 0 && a == part.at<uint8_t>(y1, x1);
-}
 }  // namespace
 
 UvOptimizer::UvOptimizer(Device& device)
@@ -67,25 +62,15 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   q.enqueueFillBuffer(m_, cl_float(0), 0, n * 8);
   q.enqueueFillBuffer(v_, cl_float(0), 0, n * 8);
 
-  // The terms' normalisations: counts of foreground pixels, same-part pairs, triples, quads.
-  size_t fg = 0, pairs[2] = {0, 0}, triples[2] = {0, 0}, quads = 0;
-  for (int y = 0; y < height_; ++y)
-    for (int x = 0; x < width_; ++x) {
-      if (!part.at<uint8_t>(y, x)) continue;
-      ++fg;
-      pairs[0] += same(part, y, x, y, x + 1);
-      pairs[1] += same(part, y, x, y + 1, x);
-      triples[0] += same(part, y, x, y, x - 1) && same(part, y, x, y, x + 1);
-      triples[1] += same(part, y, x, y - 1, x) && same(part, y, x, y + 1, x);
-      quads += same(part, y, x, y, x + 1) && same(part, y, x, y + 1, x) && same(part, y, x, y + 1, x + 1);
-    }
-  cImage_ = fg ? static_cast<float>(weights.image * 255.0 * 255.0 / (3.0 * fg)) : 0.0f;
+  // The terms' normalisations, as in the reference.
+  const SmoothnessCounts c = countSmoothnessTerms(part);
+  cImage_ = c.foreground ? static_cast<float>(weights.image * 255.0 * 255.0 / (3.0 * c.foreground)) : 0.0f;
   auto per = [](double w, size_t count) { return count ? static_cast<cl_float>(w / count) : 0.0f; };
-  smoothness_[0] = per(weights.alpha1, pairs[0]);
-  smoothness_[1] = per(weights.alpha1, pairs[1]);
-  smoothness_[2] = per(weights.alpha2, triples[0]);
-  smoothness_[3] = per(weights.alpha2, triples[1]);
-  smoothness_[4] = per(2 * weights.alpha2, quads);
+  smoothness_[0] = per(weights.alpha1, c.pairs[0]);
+  smoothness_[1] = per(weights.alpha1, c.pairs[1]);
+  smoothness_[2] = per(weights.alpha2, c.triples[0]);
+  smoothness_[3] = per(weights.alpha2, c.triples[1]);
+  smoothness_[4] = per(2 * weights.alpha2, c.quads);
 }
 
 void UvOptimizer::computeGradient() {

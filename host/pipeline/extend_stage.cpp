@@ -351,14 +351,8 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   if (!job.devices.empty()) selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
-  std::error_code ec;
-  fs::create_directories(job.out, ec);
-  if (ec) throw InputError(job.out.string(), "cannot create folder: " + ec.message());
-  removeStaleTemporaries(job.out);
-  if (job.png) {
-    fs::create_directories(job.out / "png", ec);
-    removeStaleTemporaries(job.out / "png");
-  }
+  makeOutputFolder(job.out);
+  if (job.png) makeOutputFolder(job.out / "png");
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());
   std::vector<size_t> pending;

@@ -13,13 +13,6 @@
 namespace tuv {
 
 namespace {
-void makeFolder(const fs::path& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError(dir.string(), "cannot create folder: " + ec.message());
-  removeStaleTemporaries(dir);
-}
-
 std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs) {
   std::vector<size_t> pending;
   for (size_t i : frames)
@@ -75,15 +68,15 @@ JobReport runTextureJob(const TextureJob& job) {
   if (!job.frame.empty()) {
     const size_t k = findFrame(frames, job.frame);
     const bool toFile = lowerExtension(job.out) == ".png";
-    if (!toFile) makeFolder(job.out);
-    else if (job.out.has_parent_path()) makeFolder(job.out.parent_path());
+    if (!toFile) makeOutputFolder(job.out);
+    else if (job.out.has_parent_path()) makeOutputFolder(job.out.parent_path());
     outputs[k] = toFile ? job.out : job.out / (frames.name(k) + ".png");
     selected = {k};
   } else {
     if (lowerExtension(job.out) == ".png")
       throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(frames.size()) +
                        " atlases; give a folder, or --frame K for one atlas");
-    makeFolder(job.out);
+    makeOutputFolder(job.out);
     for (size_t i = 0; i < frames.size(); ++i) outputs[i] = job.out / (frames.name(i) + ".png");
     selected = job.shard.select(frames.size());
   }
@@ -142,7 +135,7 @@ JobReport renderSequence(const RenderJob& job) {
   const fs::path folder = video ? job.out.parent_path() / (job.out.stem().string() + "_frames")
                           : single ? (job.out.has_parent_path() ? job.out.parent_path() : fs::path("."))
                                    : job.out;
-  makeFolder(folder);
+  makeOutputFolder(folder);
   std::vector<fs::path> outputs;
   for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));
 

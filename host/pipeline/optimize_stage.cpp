@@ -88,15 +88,10 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     throw UsageError("--method must be adam or gd, not '" + job.params.method + "'");
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
-  std::error_code ec;
-  fs::create_directories(job.out, ec);
-  if (ec) throw InputError(job.out.string(), "cannot create folder: " + ec.message());
-  removeStaleTemporaries(job.out);
+  makeOutputFolder(job.out);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
-  for (const char* sub : {"loss", "png"}) {
-    fs::create_directories(job.out / sub, ec);
-    removeStaleTemporaries(job.out / sub);
-  }
+  makeOutputFolder(job.out / "loss");
+  if (job.png) makeOutputFolder(job.out / "png");
   const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());

@@ -575,12 +575,7 @@ SynthReport runSynth(const SynthJob& job) {
   if (fs::exists(out / "meta.json") && readFile(out / "meta.json") != meta)
     throw InputError((out / "meta.json").string(),
                      "this folder holds a sequence made with other parameters: choose another --out or remove it");
-  for (const char* dir : {"frames", "iuv", "gt/iuv", "gt/flow", "gt/occlusion"}) {
-    std::error_code ec;
-    fs::create_directories(out / dir, ec);
-    if (ec) throw InputError((out / dir).string(), "cannot create folder: " + ec.message());
-    removeStaleTemporaries(out / dir);
-  }
+  for (const char* dir : {"frames", "iuv", "gt/iuv", "gt/flow", "gt/occlusion"}) makeOutputFolder(out / dir);
   writeFileAtomic(out / "meta.json", meta);
   const SynthScene scene(p);
   writeImageAtomic(out / "gt" / "texture.png", toBgr8(scene.texture()));
