@@ -3,8 +3,9 @@
 // p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
 //   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat)
 //   uvopt_texture    T(t) = N / D, stored with D   (and the accumulators zeroed)
-//   uvopt_residual   r(x) = sum_t w T - I;  G(t) += w r   (signed fixed point)
-//   uvopt_adjoint    G(t) as floats                (and zeroed)
+//   uvopt_residual   R(x) = sum_t w T, r = R - I;  S(t) += w R   (fixed point)
+//   uvopt_adjoint    G(t) = sum w r = S(t) - N(t) = S - T D   (and S zeroed). Splatting R, which
+//                    is never negative, instead of the signed r halves the atomics.
 //   uvopt_gradient   dL/dp: the lookup and texture paths of the image term, the stencils of
 //                    the smoothness terms (a gather: 13 points around each pixel)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
@@ -13,7 +14,6 @@
 // reduction order), so a run gives the same bits every time on a device.
 #include "warp.cl"
 
-#define SIGNED_ONE 1073741824.0f  // 2^30: |w r| <= 1 fits a signed 32-bit word
 
 // Bilinear footprint at texel position p: the top-left texel (in-tile), fractions.
 inline int2 footprintAt(float2 p, int tile, float2* f) {
@@ -49,24 +49,11 @@ kernel void uvopt_texture(global uint* acc, int texels, global float4* texture) 
   texture[t] = d > 0.0f ? (float4)(n.xyz / d, d) : (float4)(0.0f);
 }
 
-// A signed value added into a 64-bit two's-complement accumulator (low word, high word).
-inline void addSigned(volatile global uint* lohi, float value) {
-  const float s = fmin(fmax(value, -1.0f), 1.0f) * SIGNED_ONE;
-  const int q = (int)(s + (s >= 0.0f ? 0.5f : -0.5f));
-  const uint lo = (uint)q;
-  const uint old = atomic_add(lohi, lo);
-  const uint hi = (q < 0 ? 0xFFFFFFFFu : 0u) + (old + lo < old ? 1u : 0u);
-  if (hi) atomic_add(lohi + 1, hi);
-}
-
-inline float signedValue(global const uint* lohi) {
-  return (float)(int)lohi[1] * 4.0f + (float)lohi[0] * (1.0f / SIGNED_ONE);
-}
-
-inline void addSignedSample(volatile global uint* acc, float3 r, float w) {
-  addSigned(acc + 0, w * r.x);
-  addSigned(acc + 2, w * r.y);
-  addSigned(acc + 4, w * r.z);
+// w R(x) into a texel's three fixed-point accumulators (R in [0, 1]: no sign needed).
+inline void addRebuilt(volatile global uint* acc, float3 rebuilt, float w) {
+  addFixed(acc + 0, w * rebuilt.x);
+  addFixed(acc + 2, w * rebuilt.y);
+  addFixed(acc + 4, w * rebuilt.z);
 }
 
 kernel void uvopt_residual(global const uchar* part, global const float2* pos, global const float4* image,
@@ -87,17 +74,18 @@ kernel void uvopt_residual(global const uchar* part, global const float2* pos, g
                          w11 * texture[t + texWidth + 1].xyz;
   const float3 r = rebuilt - image[i].xyz;
   residual[i] = (float4)(r, 0.0f);
-  addSignedSample(adj + 6 * t, r, w00);
-  addSignedSample(adj + 6 * (t + 1), r, w10);
-  addSignedSample(adj + 6 * (t + texWidth), r, w01);
-  addSignedSample(adj + 6 * (t + texWidth + 1), r, w11);
+  addRebuilt(adj + 6 * t, rebuilt, w00);
+  addRebuilt(adj + 6 * (t + 1), rebuilt, w10);
+  addRebuilt(adj + 6 * (t + texWidth), rebuilt, w01);
+  addRebuilt(adj + 6 * (t + texWidth + 1), rebuilt, w11);
 }
 
-kernel void uvopt_adjoint(global uint* adj, int texels, global float4* adjoint) {
+kernel void uvopt_adjoint(global uint* adj, global const float4* texture, int texels, global float4* adjoint) {
   const int t = get_global_id(0);
   if (t >= texels) return;
   global uint* a = adj + 6 * t;
-  adjoint[t] = (float4)(signedValue(a), signedValue(a + 2), signedValue(a + 4), 0.0f);
+  const float4 T = texture[t];
+  adjoint[t] = (float4)((float3)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4)) - T.xyz * T.w, 0.0f);
   vstore4((uint4)(0), 0, a);
   vstore2((uint2)(0), 0, a + 4);
 }

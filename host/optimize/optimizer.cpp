@@ -105,6 +105,7 @@ void UvOptimizer::computeGradient() {
   q.enqueueNDRangeKernel(residual_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
   a = 0;
   adjoint_.setArg(a++, adjAcc_);
+  adjoint_.setArg(a++, tex_);
   adjoint_.setArg(a++, texels_);
   adjoint_.setArg(a++, adj_);
   q.enqueueNDRangeKernel(adjoint_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
