@@ -9,7 +9,8 @@
 namespace tuv::test {
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::current_path() / "test-output" / name;
+  // Under the build folder, wherever the tests are run from.
+  const fs::path dir = fs::path(TUV_BINARY).parent_path() / "test-output" / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
