@@ -29,7 +29,8 @@ Command addOptimizeCommand(CLI::App& root) {
   app->add_option("--out", f->out, "output folder")->required();
   app->add_option("--method", f->method, "adam, or gd (plain gradient descent, the paper's)")->capture_default_str();
   app->add_option("--steps", f->steps, "steps per frame")->capture_default_str()->check(CLI::Range(1, 1000000));
-  app->add_option("--rate", f->rate, "learning rate (texels per step for adam)")->capture_default_str();
+  app->add_option("--rate", f->rate, "learning rate (adam: texels per step; gd: per unit of gradient, the paper's 10)")
+      ->capture_default_str();
   app->add_option("--alpha1", f->alpha1, "weight of the first-order smoothness term")->capture_default_str();
   app->add_option("--alpha2", f->alpha2, "weight of the second-order (Hessian) term")->capture_default_str();
   app->add_option("--image-weight", f->image, "weight of the image term (0: smoothness only)")->capture_default_str();

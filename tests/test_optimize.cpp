@@ -119,7 +119,7 @@ TEST_CASE("official sample: the loss falls monotonically at the default settings
                           toBgr8(image), mask);
   };
   const double before = rebuild(uv), after = rebuild(out);
-  std::printf("official sample, 40 Adam steps from IUV_extrapolation.png: %.2f -> %.2f dB\n", before, after);
+  std::printf("official sample, 40 default steps from IUV_extrapolation.png: %.2f -> %.2f dB\n", before, after);
   CHECK(after > before + 3);
 }
 
