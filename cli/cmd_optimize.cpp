@@ -17,7 +17,7 @@ Command addOptimizeCommand(CLI::App& root) {
       "OpenCL devices, frames split across them. Writes OUT/<frame>.npy and OUT/loss/<frame>.csv.");
   struct Flags {
     std::string frames, iuv, out, method = "adam", json;
-    int tile = 200, steps = 300, lossEvery = 10;
+    int tile = 200, steps = 300, lossEvery = 10, levels = 1;
     double rate = 0.05, alpha1 = 100, alpha2 = 10, image = 1, tolerance = 0;
     bool png = false, plot = false;
     MaskFlags mask;
@@ -38,6 +38,10 @@ Command addOptimizeCommand(CLI::App& root) {
   app->add_option("--tolerance", f->tolerance,
                   "stop a frame early when its loss falls by less than this fraction over --loss-every steps")
       ->capture_default_str();
+  app->add_option("--levels", f->levels,
+                  "coarse to fine: first optimise 2x, 4x ... smaller copies (--steps each), 1 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 8));
   app->add_option("--tile", f->tile, "atlas tile size N")->capture_default_str();
   app->add_flag("--png", f->png, "also write DensePose PNGs (OUT/png/<frame>_IUV.png)");
   app->add_flag("--plot", f->plot, "also draw each frame's loss curve (OUT/loss/<frame>.png)");
@@ -56,6 +60,7 @@ Command addOptimizeCommand(CLI::App& root) {
             job.params.weights = {f->image, f->alpha1, f->alpha2};
             job.params.lossEvery = f->lossEvery;
             job.params.tolerance = f->tolerance;
+            job.params.levels = f->levels;
             job.tile = f->tile;
             job.png = f->png;
             job.plot = f->plot;

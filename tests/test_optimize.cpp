@@ -177,3 +177,28 @@ TEST_CASE("tuv optimize: NaN, UVs outside [0,1] and size mismatches are refused"
   expect(outside, "outside [0, 1]");
   expect(cv::Mat(8, 16, CV_32FC3, cv::Scalar(1, 0.5, 0.5)), "but its frame");
 }
+
+TEST_CASE("coarse to fine: the moves found on smaller copies carry down and the loss still falls", "[optimize]") {
+  SynthParams p;
+  p.width = p.height = 128;
+  p.tile = 64;
+  const SynthScene scene(p);
+  const SynthFrame f = scene.frame(3);
+  const cv::Mat image = gatherReference(f.truth, scene.texture(), scene.atlas(), Sampling::Bilinear);
+  // Start from the raw (jittered, folded) UVs of the body.
+  UvMap start = f.raw.clone();
+  start.keepInside(f.mask());
+  UvOptimizer opt(testDevice());
+  OptimizeParams params;
+  params.steps = 30;
+  params.levels = 3;
+  std::vector<LossRecord> curve;
+  const UvMap out = opt.optimize(image, start, scene.atlas(), params, &curve);
+  const ObjectiveValue before = evaluateObjective({scene.atlas(), image, start.part}, texelPositions(start, 64), params.weights);
+  CHECK(curve.back().value.total() < before.total());
+  CHECK(cv::countNonZero(out.part != start.part) == 0);  // parts stay fixed
+  double lo, hi;
+  cv::minMaxLoc(out.uv.reshape(1), &lo, &hi);
+  CHECK(lo >= 0);
+  CHECK(hi <= 1);
+}

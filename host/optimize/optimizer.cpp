@@ -2,6 +2,10 @@
 
 #include <cmath>
 
+#include <algorithm>
+
+#include <opencv2/imgproc.hpp>
+
 #include "host/common/errors.hpp"
 
 namespace tuv {
@@ -205,17 +209,14 @@ ObjectiveValue UvOptimizer::evaluate(const UvProblem& problem, const cv::Mat& po
   return v;
 }
 
-UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
-                            std::vector<LossRecord>* curve) {
-  if (params.method != "adam" && params.method != "gd")
-    throw UsageError("--method must be adam or gd, not '" + params.method + "'");
-  UvProblem problem{atlas, image, uv.part};
-  load(problem, texelPositions(uv, atlas.tile), params.weights);
+cv::Mat UvOptimizer::run(const UvProblem& problem, const cv::Mat& positions, const OptimizeParams& params,
+                         std::vector<LossRecord>* curve) {
+  load(problem, positions, params.weights);
   double previous = -1;
+  int done = 0;
   for (int t = 1; t <= params.steps; ++t) {
     computeGradient();
-    const bool record = params.lossEvery > 0 && ((t - 1) % params.lossEvery == 0);
-    if (record) {
+    if (params.lossEvery > 0 && (t - 1) % params.lossEvery == 0) {
       // The loss at the positions this step starts from.
       const ObjectiveValue v = loss();
       if (curve) curve->push_back({t - 1, v});
@@ -223,10 +224,71 @@ UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLa
       previous = v.total();
     }
     step(params, t);
+    done = t;
   }
-  computeGradient();
-  if (curve) curve->push_back({params.steps, loss()});
-  return fromTexelPositions(downloadPositions(), uv.part, atlas.tile);
+  if (curve) {
+    computeGradient();
+    curve->push_back({done, loss()});
+  }
+  return downloadPositions();
+}
+
+namespace {
+// One pyramid level down: each 2x2 block becomes one pixel of the block's most common part
+// (ties: the lower part), with the block's mean colour and the mean texel position of the
+// block's pixels of that part.
+struct Level {
+  cv::Mat image, part, positions;
+};
+
+Level halve(const Level& fine) {
+  const int w = (fine.part.cols + 1) / 2, h = (fine.part.rows + 1) / 2;
+  Level c{cv::Mat(), cv::Mat(h, w, CV_8UC1, cv::Scalar(0)), cv::Mat(h, w, CV_64FC2, cv::Scalar(0, 0))};
+  cv::resize(fine.image, c.image, {w, h}, 0, 0, cv::INTER_AREA);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      int votes[kMaxPart + 1] = {0};
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx)
+          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols) ++votes[fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx)];
+      const int k = static_cast<int>(std::max_element(votes + 1, votes + kMaxPart + 1) - votes);
+      if (votes[k] == 0) continue;
+      cv::Vec2d sum(0, 0);
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx)
+          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols && fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx) == k)
+            sum += fine.positions.at<cv::Vec2d>(2 * y + dy, 2 * x + dx);
+      c.part.at<uint8_t>(y, x) = static_cast<uint8_t>(k);
+      c.positions.at<cv::Vec2d>(y, x) = sum / static_cast<double>(votes[k]);
+    }
+  return c;
+}
+}  // namespace
+
+UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
+                            std::vector<LossRecord>* curve) {
+  if (params.method != "adam" && params.method != "gd")
+    throw UsageError("--method must be adam or gd, not '" + params.method + "'");
+  std::vector<Level> pyramid{{image, uv.part, texelPositions(uv, atlas.tile)}};
+  while (static_cast<int>(pyramid.size()) < params.levels && pyramid.back().part.cols >= 64 && pyramid.back().part.rows >= 64)
+    pyramid.push_back(halve(pyramid.back()));
+  // Coarsest first; each level's moves are carried to the pixels of the same part below it.
+  const double last = atlas.tile - 1;
+  for (size_t l = pyramid.size() - 1; l > 0; --l) {
+    const Level& c = pyramid[l];
+    const cv::Mat moved = run({atlas, c.image, c.part}, c.positions, params, nullptr) - c.positions;
+    Level& f = pyramid[l - 1];
+    for (int y = 0; y < f.part.rows; ++y)
+      for (int x = 0; x < f.part.cols; ++x) {
+        const int k = f.part.at<uint8_t>(y, x);
+        if (!k || c.part.at<uint8_t>(y / 2, x / 2) != k) continue;
+        cv::Vec2d& p = f.positions.at<cv::Vec2d>(y, x);
+        p += moved.at<cv::Vec2d>(y / 2, x / 2);
+        p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
+      }
+  }
+  const cv::Mat result = run({atlas, image, uv.part}, pyramid[0].positions, params, curve);
+  return fromTexelPositions(result, uv.part, atlas.tile);
 }
 
 }  // namespace tuv

@@ -22,6 +22,9 @@ struct OptimizeParams {
   int steps = 300;
   int lossEvery = 10;           // evaluate (and record) the loss every this many steps
   double tolerance = 0;         // stop when the loss falls by less than this fraction over lossEvery steps
+  // Coarse to fine: optimise first on 2x, 4x, ... smaller copies of the frame (each 2x2 block
+  // one pixel of its most common part), `steps` steps each, and carry the moves down. 1 = off.
+  int levels = 1;
 };
 
 struct LossRecord {
@@ -42,7 +45,9 @@ class UvOptimizer {
                           cv::Mat* gradient);
 
  private:
-  struct Frame;
+  // `steps` steps from `positions` (CV_64FC2) on one image; returns the new positions.
+  cv::Mat run(const UvProblem& problem, const cv::Mat& positions, const OptimizeParams& params,
+              std::vector<LossRecord>* curve);
   void load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights);
   void computeGradient();
   ObjectiveValue loss();
