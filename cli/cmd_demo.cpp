@@ -7,8 +7,8 @@
 namespace tuv::cli {
 
 Command addDemoCommand(CLI::App& root) {
-  auto* app = root.add_subcommand(
-      "demo",
+  auto* app = addCommand(
+      root, "demo", "the main job on the embedded default (a synth sequence)",
       "The main job on the embedded default: generate a `tuv synth` sequence (skirt, hair, raw\n"
       "DensePose-like IUV with ground truth), extend the raw UVs (`tuv extend`) and optimise them\n"
       "(`tuv optimize`), then for the true, raw, extended and optimised UVs extract the texture of\n"

@@ -10,7 +10,7 @@
 namespace tuv::cli {
 
 Command addDevicesCommand(CLI::App& root) {
-  auto* app = root.add_subcommand("devices", "List the OpenCL devices (index, platform, name, type, ...)");
+  auto* app = addCommand(root, "devices", "the OpenCL devices found (index for --devices, platform, name, ...)");
   auto json = std::make_shared<std::string>();
   app->add_option("--json", *json, "also write the list as JSON to this file");
   return {app, [json] {

@@ -8,8 +8,8 @@
 namespace tuv::cli {
 
 Command addExtendCommand(CLI::App& root) {
-  auto* app = root.add_subcommand(
-      "extend",
+  auto* app = addCommand(
+      root, "extend", "raw UVs -> UVs for the whole silhouette (P^e, mass springs)",
       "UV extension (paper 4.1, P^e): give every foreground pixel (skirt, hair, sleeves) a part and a\n"
       "UV. Raw UVs outside the mask are dropped; uncovered pixels are labelled from the nearest\n"
       "body parts inside the mask (torso, arms, legs and head grow; hands and feet only where nothing\n"

@@ -8,8 +8,8 @@
 namespace tuv::cli {
 
 Command addOptimizeCommand(CLI::App& root) {
-  auto* app = root.add_subcommand(
-      "optimize",
+  auto* app = addCommand(
+      root, "optimize", "UVs that rebuild each frame from its own texture (P^o, OpenCL)",
       "UV optimization (paper 4.2, P^o): move each pixel's UV inside its tile to minimise\n"
       "  255^2 mean (I - T_P(P))^2 + alpha1 mean |grad P|^2 + alpha2 mean |Hessian P|^2\n"
       "where T_P is the frame splatted through P itself (so P is found that rebuilds the frame from\n"

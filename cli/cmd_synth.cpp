@@ -10,8 +10,8 @@
 namespace tuv::cli {
 
 Command addSynthCommand(CLI::App& root) {
-  auto* app = root.add_subcommand(
-      "synth",
+  auto* app = addCommand(
+      root, "synth", "a synthetic clothed-person sequence with ground truth",
       "Generate a synthetic sequence with ground truth: a figure of DensePose parts walking and\n"
       "swaying in a loose garment and hair, textured from one atlas. Writes OUT/frames/ (RGBA),\n"
       "OUT/iuv/ (raw DensePose-like IUV: body only, with jitter, part errors, folds, holes, spill),\n"

@@ -25,6 +25,10 @@ Command addSynthCommand(CLI::App& root);
 Command addExtendCommand(CLI::App& root);
 Command addOptimizeCommand(CLI::App& root);
 
+// A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
+// printed under its own flags by `tuv <command> --help`.
+CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string& summary, const std::string& details = "");
+
 // Shared flags.
 struct DeviceFlags {
   std::string devices;

@@ -8,6 +8,12 @@
 
 namespace tuv::cli {
 
+CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string& summary, const std::string& details) {
+  CLI::App* app = root.add_subcommand(name, summary);
+  if (!details.empty()) app->footer("\n" + details);
+  return app;
+}
+
 void addDeviceFlags(CLI::App& app, DeviceFlags& flags, bool withShard) {
   app.add_option("--devices", flags.devices,
                  "OpenCL devices: all, cpu, gpu, indices (0,2 or 0-1) or a name substring "
@@ -55,6 +61,9 @@ int main(int argc, char** argv) {
       "TemporalUV: complete, temporally coherent UV maps for videos of clothed people.\n"
       "Frames + raw DensePose/SMPL UVs in; UV maps, one texture and re-textured video out."};
   app.require_subcommand(1);
+  app.footer(
+      "\nA sequence goes: tuv extend (raw IUV -> P^e), tuv optimize (-> P^o), tuv texture + tuv render.\n"
+      "tuv demo runs the stages on a generated sequence; `tuv <command> --help` describes each.");
   app.set_help_all_flag("--help-all", "help for every command");
   const std::vector<cli::Command> commands = {cli::addDevicesCommand(app), cli::addTextureCommand(app),
                                               cli::addRenderCommand(app), cli::addSynthCommand(app), cli::addExtendCommand(app),
