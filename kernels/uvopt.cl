@@ -2,10 +2,11 @@
 // analytic gradient, and the update. Unknowns: each foreground pixel's texel position
 // p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
 //   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat)
-//   uvopt_texture    T(t) = N / D, stored with D   (and the accumulators zeroed)
+//   uvopt_texture    T(t) = N / D, stored with D   (and both kinds of accumulators zeroed)
 //   uvopt_residual   R(x) = sum_t w T, r = R - I;  S(t) += w R   (fixed point)
-//   uvopt_adjoint    G(t) = sum w r = S(t) - N(t) = S - T D   (and S zeroed). Splatting R, which
-//                    is never negative, instead of the signed r halves the atomics.
+//                    the adjoint G(t) = sum w r = S(t) - N(t) = S - T D is read straight from S
+//                    by the gradient; splatting R, which is never negative, instead of the signed
+//                    r halves the atomics.
 //   uvopt_gradient   dL/dp: the lookup and texture paths of the image term, the stencils of
 //                    the smoothness terms (a gather: 13 points around each pixel)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
@@ -22,72 +23,109 @@ inline int2 footprintAt(float2 p, int tile, float2* f) {
   return bilinearCorner(q, tile, f);
 }
 
-kernel void uvopt_splat(global const uchar* part, global const float2* pos, global const float4* image,
-                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc) {
-  const int i = get_global_id(0);
-  if (i >= pixels) return;
-  const int k = part[i];
-  if (k == 0) return;
-  float2 f;
-  const int2 c0 = footprintAt(pos[i], tile, &f);
-  const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
-  const float4 c = image[i];
-  addSample(acc + 8 * t, c, (1.0f - f.x) * (1.0f - f.y));
-  addSample(acc + 8 * (t + 1), c, f.x * (1.0f - f.y));
-  addSample(acc + 8 * (t + texWidth), c, (1.0f - f.x) * f.y);
-  addSample(acc + 8 * (t + texWidth + 1), c, f.x * f.y);
+// Neighbouring pixels share texels (their footprints overlap, and several pixels fall on one
+// texel where the map shrinks): each work-item takes SPLAT_RUN consecutive pixels and sums
+// their contributions per texel in a small private cache before the atomics, which cuts them
+// by half or more. The grouping is fixed, so the sums are still the same bits on every run.
+#define SPLAT_RUN 8
+#define CACHE 8
+
+typedef struct {
+  int texel[CACHE];
+  float4 sum[CACHE];  // (B, G, R, weight) or (R, G, B, unused) sums
+  int used;
+} TexelCache;
+
+inline void flushCache(TexelCache* c, volatile global uint* acc, int stride, int quantities) {
+  for (int e = 0; e < c->used; ++e) {
+    volatile global uint* a = acc + stride * c->texel[e];
+    addFixed(a + 0, c->sum[e].x);
+    addFixed(a + 2, c->sum[e].y);
+    addFixed(a + 4, c->sum[e].z);
+    if (quantities == 4) addFixed(a + 6, c->sum[e].w);
+  }
+  c->used = 0;
 }
 
-// texture[t] = (T.b, T.g, T.r, D).
-kernel void uvopt_texture(global uint* acc, int texels, global float4* texture) {
+inline void cacheAdd(TexelCache* c, int texel, float4 value, volatile global uint* acc, int stride, int quantities) {
+  for (int e = 0; e < c->used; ++e)
+    if (c->texel[e] == texel) {
+      c->sum[e] += value;
+      return;
+    }
+  if (c->used == CACHE) flushCache(c, acc, stride, quantities);
+  c->texel[c->used] = texel;
+  c->sum[c->used] = value;
+  ++c->used;
+}
+
+kernel void uvopt_splat(global const uchar* part, global const float2* pos, global const float4* image,
+                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc) {
+  const int i0 = get_global_id(0) * SPLAT_RUN;
+  TexelCache cache;
+  cache.used = 0;
+  for (int i = i0; i < min(i0 + SPLAT_RUN, pixels); ++i) {
+    const int k = part[i];
+    if (k == 0) continue;
+    float2 f;
+    const int2 c0 = footprintAt(pos[i], tile, &f);
+    const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
+    const float4 c = (float4)(image[i].xyz, 1.0f);  // colour and the weight's own 1
+    cacheAdd(&cache, t, (1.0f - f.x) * (1.0f - f.y) * c, acc, 8, 4);
+    cacheAdd(&cache, t + 1, f.x * (1.0f - f.y) * c, acc, 8, 4);
+    cacheAdd(&cache, t + texWidth, (1.0f - f.x) * f.y * c, acc, 8, 4);
+    cacheAdd(&cache, t + texWidth + 1, f.x * f.y * c, acc, 8, 4);
+  }
+  flushCache(&cache, acc, 8, 4);
+}
+
+// texture[t] = (T.b, T.g, T.r, D); the accumulators of this step's texture and of the
+// residual splat that follows are zeroed.
+kernel void uvopt_texture(global uint* acc, global uint* adj, int texels, global float4* texture) {
   const int t = get_global_id(0);
   if (t >= texels) return;
   global uint* a = acc + 8 * t;
   const float d = fixedValue(a + 6);
   const float4 n = (float4)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4), 0.0f);
   vstore8((uint8)(0), 0, a);
+  vstore4((uint4)(0), 0, adj + 6 * t);
+  vstore2((uint2)(0), 0, adj + 6 * t + 4);
   texture[t] = d > 0.0f ? (float4)(n.xyz / d, d) : (float4)(0.0f);
 }
 
-// w R(x) into a texel's three fixed-point accumulators (R in [0, 1]: no sign needed).
-inline void addRebuilt(volatile global uint* acc, float3 rebuilt, float w) {
-  addFixed(acc + 0, w * rebuilt.x);
-  addFixed(acc + 2, w * rebuilt.y);
-  addFixed(acc + 4, w * rebuilt.z);
+// G(t) = S(t) - T D.
+inline float3 adjointAt(global uint* adj, float4 T, int t) {
+  global uint* a = adj + 6 * t;
+  return (float3)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4)) - T.xyz * T.w;
 }
+
 
 kernel void uvopt_residual(global const uchar* part, global const float2* pos, global const float4* image,
                            global const float4* texture, constant int* tileOffsets, int pixels, int tile,
                            int texWidth, global float4* residual, volatile global uint* adj) {
-  const int i = get_global_id(0);
-  if (i >= pixels) return;
-  const int k = part[i];
-  if (k == 0) {
-    residual[i] = (float4)(0.0f);
-    return;
+  const int i0 = get_global_id(0) * SPLAT_RUN;
+  TexelCache cache;
+  cache.used = 0;
+  for (int i = i0; i < min(i0 + SPLAT_RUN, pixels); ++i) {
+    const int k = part[i];
+    if (k == 0) {
+      residual[i] = (float4)(0.0f);
+      continue;
+    }
+    float2 f;
+    const int2 c0 = footprintAt(pos[i], tile, &f);
+    const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
+    const float w00 = (1.0f - f.x) * (1.0f - f.y), w10 = f.x * (1.0f - f.y), w01 = (1.0f - f.x) * f.y, w11 = f.x * f.y;
+    const float4 rebuilt = (float4)(w00 * texture[t].xyz + w10 * texture[t + 1].xyz + w01 * texture[t + texWidth].xyz +
+                                        w11 * texture[t + texWidth + 1].xyz,
+                                    0.0f);
+    residual[i] = (float4)(rebuilt.xyz - image[i].xyz, 0.0f);
+    cacheAdd(&cache, t, w00 * rebuilt, adj, 6, 3);
+    cacheAdd(&cache, t + 1, w10 * rebuilt, adj, 6, 3);
+    cacheAdd(&cache, t + texWidth, w01 * rebuilt, adj, 6, 3);
+    cacheAdd(&cache, t + texWidth + 1, w11 * rebuilt, adj, 6, 3);
   }
-  float2 f;
-  const int2 c0 = footprintAt(pos[i], tile, &f);
-  const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
-  const float w00 = (1.0f - f.x) * (1.0f - f.y), w10 = f.x * (1.0f - f.y), w01 = (1.0f - f.x) * f.y, w11 = f.x * f.y;
-  const float3 rebuilt = w00 * texture[t].xyz + w10 * texture[t + 1].xyz + w01 * texture[t + texWidth].xyz +
-                         w11 * texture[t + texWidth + 1].xyz;
-  const float3 r = rebuilt - image[i].xyz;
-  residual[i] = (float4)(r, 0.0f);
-  addRebuilt(adj + 6 * t, rebuilt, w00);
-  addRebuilt(adj + 6 * (t + 1), rebuilt, w10);
-  addRebuilt(adj + 6 * (t + texWidth), rebuilt, w01);
-  addRebuilt(adj + 6 * (t + texWidth + 1), rebuilt, w11);
-}
-
-kernel void uvopt_adjoint(global uint* adj, global const float4* texture, int texels, global float4* adjoint) {
-  const int t = get_global_id(0);
-  if (t >= texels) return;
-  global uint* a = adj + 6 * t;
-  const float4 T = texture[t];
-  adjoint[t] = (float4)((float3)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4)) - T.xyz * T.w, 0.0f);
-  vstore4((uint4)(0), 0, a);
-  vstore2((uint2)(0), 0, a + 4);
+  flushCache(&cache, adj, 6, 3);
 }
 
 // ------------------------------------------------------------------- smoothness stencils
@@ -120,7 +158,7 @@ inline float2 mixed(global const uchar* part, global const float2* pos, int w, i
 }
 
 kernel void uvopt_gradient(global const uchar* part, global const float2* pos, global const float4* image,
-                           global const float4* residual, global const float4* texture, global const float4* adjoint,
+                           global const float4* residual, global const float4* texture, global uint* adj,
                            constant int* tileOffsets, int width, int height, int tile, int texWidth, float cImage,
                            Smoothness s, global float2* grad) {
   const int i = get_global_id(0);
@@ -144,7 +182,7 @@ kernel void uvopt_gradient(global const uchar* part, global const float2* pos, g
       const float4 T = texture[ts[n]];
       // Lookup path, then texture path (moving p(x) moves T(t) by dw (I - T) / D).
       float sn = dot(r, T.xyz);
-      if (T.w > 0.0f) sn += dot(adjoint[ts[n]].xyz, I - T.xyz) / T.w;
+      if (T.w > 0.0f) sn += dot(adjointAt(adj, T, ts[n]), I - T.xyz) / T.w;
       g += (float2)(dwdx[n], dwdy[n]) * sn;
     }
     g *= 2.0f * cImage;

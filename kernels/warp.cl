@@ -104,11 +104,14 @@ kernel void gather(global const uchar* part, global const float* uv, global cons
 
 // acc holds 8 uints per texel: (B, G, R, weight) x (low word, high word).
 inline void addFixed(volatile global uint* lohi, float value) {
-  // Rounded to nearest; values are in [0, 1] (a weight times a colour), so q <= 2^31.
-  // (convert_uint_sat_rte is a slow library call on PoCL.)
-  const uint q = (uint)(fmin(fmax(value, 0.0f), 1.0f) * FIXED_ONE + 0.5f);
-  const uint old = atomic_add(lohi, q);
-  if (old + q < old) atomic_inc(lohi + 1);  // the low word wrapped: carry
+  // Rounded to nearest. A single sample is in [0, 1] (a weight times a colour); partial sums
+  // (uvopt.cl) may exceed 1, so the 64-bit quantity is split into its two words.
+  // (convert_*_sat_rte is a slow library call on PoCL.)
+  const ulong q = (ulong)(fmax(value, 0.0f) * FIXED_ONE + 0.5f);
+  const uint lo = (uint)q, hi = (uint)(q >> 32);
+  const uint old = atomic_add(lohi, lo);
+  const uint carry = old + lo < old ? 1u : 0u;  // the low word wrapped
+  if (hi + carry) atomic_add(lohi + 1, hi + carry);
 }
 
 inline void addSample(volatile global uint* acc, float4 c, float w) {

@@ -12,6 +12,7 @@ namespace tuv {
 
 namespace {
 constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
+constexpr int kRun = 8;        // pixels per work-item in the splats (SPLAT_RUN in uvopt.cl)
 cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
 }  // namespace
@@ -21,7 +22,6 @@ UvOptimizer::UvOptimizer(Device& device)
       splat_(device.kernel("uvopt.cl", "uvopt_splat")),
       texture_(device.kernel("uvopt.cl", "uvopt_texture")),
       residual_(device.kernel("uvopt.cl", "uvopt_residual")),
-      adjoint_(device.kernel("uvopt.cl", "uvopt_adjoint")),
       gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
       descend_(device.kernel("uvopt.cl", "uvopt_descend")),
       adam_(device.kernel("uvopt.cl", "uvopt_adam")),
@@ -54,7 +54,6 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   acc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 32);
   adjAcc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 24);
   tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
-  adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
   res_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   grad_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
   m_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
@@ -89,9 +88,10 @@ void UvOptimizer::computeGradient() {
   splat_.setArg(a++, tile_);
   splat_.setArg(a++, texWidth_);
   splat_.setArg(a++, acc_);
-  q.enqueueNDRangeKernel(splat_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  q.enqueueNDRangeKernel(splat_, cl::NullRange, global1d((pixels + kRun - 1) / kRun), cl::NDRange(kLocal));
   a = 0;
   texture_.setArg(a++, acc_);
+  texture_.setArg(a++, adjAcc_);
   texture_.setArg(a++, texels_);
   texture_.setArg(a++, tex_);
   q.enqueueNDRangeKernel(texture_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
@@ -106,20 +106,14 @@ void UvOptimizer::computeGradient() {
   residual_.setArg(a++, texWidth_);
   residual_.setArg(a++, res_);
   residual_.setArg(a++, adjAcc_);
-  q.enqueueNDRangeKernel(residual_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
-  a = 0;
-  adjoint_.setArg(a++, adjAcc_);
-  adjoint_.setArg(a++, tex_);
-  adjoint_.setArg(a++, texels_);
-  adjoint_.setArg(a++, adj_);
-  q.enqueueNDRangeKernel(adjoint_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
+  q.enqueueNDRangeKernel(residual_, cl::NullRange, global1d((pixels + kRun - 1) / kRun), cl::NDRange(kLocal));
   a = 0;
   gradient_.setArg(a++, part_);
   gradient_.setArg(a++, pos_);
   gradient_.setArg(a++, image_);
   gradient_.setArg(a++, res_);
   gradient_.setArg(a++, tex_);
-  gradient_.setArg(a++, adj_);
+  gradient_.setArg(a++, adjAcc_);
   gradient_.setArg(a++, offsets_);
   gradient_.setArg(a++, width_);
   gradient_.setArg(a++, height_);

@@ -55,8 +55,8 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel splat_, texture_, residual_, adjoint_, gradient_, descend_, adam_, loss_;
-  cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adj_, adjAcc_, grad_, m_, v_, partial_;
+  cl::Kernel splat_, texture_, residual_, gradient_, descend_, adam_, loss_;
+  cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adjAcc_, grad_, m_, v_, partial_;
   int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0;
   float cImage_ = 0;
   cl_float smoothness_[5] = {0, 0, 0, 0, 0};
