@@ -13,7 +13,6 @@ namespace tuv {
 namespace {
 constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
 constexpr int kRun = 8;        // pixels per work-item in the splats (SPLAT_RUN in uvopt.cl)
-cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
 }  // namespace
 
@@ -69,76 +68,34 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   const SmoothnessCounts c = countSmoothnessTerms(part);
   cImage_ = c.foreground ? static_cast<float>(weights.image * 255.0 * 255.0 / (3.0 * c.foreground)) : 0.0f;
   auto per = [](double w, size_t count) { return count ? static_cast<cl_float>(w / count) : 0.0f; };
-  smoothness_[0] = per(weights.alpha1, c.pairs[0]);
-  smoothness_[1] = per(weights.alpha1, c.pairs[1]);
-  smoothness_[2] = per(weights.alpha2, c.triples[0]);
-  smoothness_[3] = per(weights.alpha2, c.triples[1]);
-  smoothness_[4] = per(2 * weights.alpha2, c.quads);
+  smoothness_.k[0] = per(weights.alpha1, c.pairs[0]);
+  smoothness_.k[1] = per(weights.alpha1, c.pairs[1]);
+  smoothness_.k[2] = per(weights.alpha2, c.triples[0]);
+  smoothness_.k[3] = per(weights.alpha2, c.triples[1]);
+  smoothness_.k[4] = per(2 * weights.alpha2, c.quads);
 }
 
 void UvOptimizer::computeGradient() {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  int a = 0;
-  splat_.setArg(a++, part_);
-  splat_.setArg(a++, pos_);
-  splat_.setArg(a++, image_);
-  splat_.setArg(a++, offsets_);
-  splat_.setArg(a++, pixels);
-  splat_.setArg(a++, tile_);
-  splat_.setArg(a++, texWidth_);
-  splat_.setArg(a++, acc_);
-  q.enqueueNDRangeKernel(splat_, cl::NullRange, global1d((pixels + kRun - 1) / kRun), cl::NDRange(kLocal));
-  a = 0;
-  texture_.setArg(a++, acc_);
-  texture_.setArg(a++, adjAcc_);
-  texture_.setArg(a++, texels_);
-  texture_.setArg(a++, tex_);
-  q.enqueueNDRangeKernel(texture_, cl::NullRange, global1d(texels_), cl::NDRange(kLocal));
-  a = 0;
-  residual_.setArg(a++, part_);
-  residual_.setArg(a++, pos_);
-  residual_.setArg(a++, image_);
-  residual_.setArg(a++, tex_);
-  residual_.setArg(a++, offsets_);
-  residual_.setArg(a++, pixels);
-  residual_.setArg(a++, tile_);
-  residual_.setArg(a++, texWidth_);
-  residual_.setArg(a++, res_);
-  residual_.setArg(a++, adjAcc_);
-  q.enqueueNDRangeKernel(residual_, cl::NullRange, global1d((pixels + kRun - 1) / kRun), cl::NDRange(kLocal));
-  a = 0;
-  gradient_.setArg(a++, part_);
-  gradient_.setArg(a++, pos_);
-  gradient_.setArg(a++, image_);
-  gradient_.setArg(a++, res_);
-  gradient_.setArg(a++, tex_);
-  gradient_.setArg(a++, adjAcc_);
-  gradient_.setArg(a++, offsets_);
-  gradient_.setArg(a++, width_);
-  gradient_.setArg(a++, height_);
-  gradient_.setArg(a++, tile_);
-  gradient_.setArg(a++, texWidth_);
-  gradient_.setArg(a++, cImage_);
-  gradient_.setArg(a++, sizeof(smoothness_), smoothness_);
-  gradient_.setArg(a++, grad_);
-  q.enqueueNDRangeKernel(gradient_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  const size_t runs = (pixels + kRun - 1) / kRun;
+  setArgs(splat_, part_, pos_, image_, offsets_, pixels, tile_, texWidth_, acc_);
+  launch(q, splat_, runs, kLocal);
+  setArgs(texture_, acc_, adjAcc_, texels_, tex_);
+  launch(q, texture_, texels_, kLocal);
+  setArgs(residual_, part_, pos_, image_, tex_, offsets_, pixels, tile_, texWidth_, res_, adjAcc_);
+  launch(q, residual_, runs, kLocal);
+  setArgs(gradient_, part_, pos_, image_, res_, tex_, adjAcc_, offsets_, width_, height_, tile_, texWidth_, cImage_,
+          smoothness_, grad_);
+  launch(q, gradient_, pixels, kLocal);
 }
 
 ObjectiveValue UvOptimizer::loss() {
   // Uses the residuals of the last computeGradient().
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  int a = 0;
-  loss_.setArg(a++, part_);
-  loss_.setArg(a++, pos_);
-  loss_.setArg(a++, res_);
-  loss_.setArg(a++, width_);
-  loss_.setArg(a++, height_);
-  loss_.setArg(a++, cImage_);
-  loss_.setArg(a++, sizeof(smoothness_), smoothness_);
-  loss_.setArg(a++, partial_);
-  q.enqueueNDRangeKernel(loss_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  setArgs(loss_, part_, pos_, res_, width_, height_, cImage_, smoothness_, partial_);
+  launch(q, loss_, pixels, kLocal);
   const size_t groups = roundUp(pixels, kLocal) / kLocal;
   std::vector<cl_float4> partial(groups);
   q.enqueueReadBuffer(partial_, CL_TRUE, 0, groups * 16, partial.data());
@@ -154,33 +111,16 @@ ObjectiveValue UvOptimizer::loss() {
 void UvOptimizer::step(const OptimizeParams& params, int t) {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  const float last = static_cast<float>(tile_ - 1);
-  int a = 0;
+  const float last = static_cast<float>(tile_ - 1), rate = static_cast<float>(params.rate);
   if (params.method == "gd") {
-    descend_.setArg(a++, part_);
-    descend_.setArg(a++, grad_);
-    descend_.setArg(a++, pixels);
-    descend_.setArg(a++, static_cast<float>(params.rate));
-    descend_.setArg(a++, last);
-    descend_.setArg(a++, pos_);
-    q.enqueueNDRangeKernel(descend_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+    setArgs(descend_, part_, grad_, pixels, rate, last, pos_);
+    launch(q, descend_, pixels, kLocal);
     return;
   }
   const double b1 = 0.9, b2 = 0.999;
-  adam_.setArg(a++, part_);
-  adam_.setArg(a++, grad_);
-  adam_.setArg(a++, pixels);
-  adam_.setArg(a++, static_cast<float>(params.rate));
-  adam_.setArg(a++, static_cast<float>(b1));
-  adam_.setArg(a++, static_cast<float>(b2));
-  adam_.setArg(a++, static_cast<float>(1 - std::pow(b1, t)));
-  adam_.setArg(a++, static_cast<float>(1 - std::pow(b2, t)));
-  adam_.setArg(a++, 1e-8f);
-  adam_.setArg(a++, last);
-  adam_.setArg(a++, m_);
-  adam_.setArg(a++, v_);
-  adam_.setArg(a++, pos_);
-  q.enqueueNDRangeKernel(adam_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
+  setArgs(adam_, part_, grad_, pixels, rate, static_cast<float>(b1), static_cast<float>(b2),
+          static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)), 1e-8f, last, m_, v_, pos_);
+  launch(q, adam_, pixels, kLocal);
 }
 
 cv::Mat UvOptimizer::downloadPositions() {

@@ -59,7 +59,9 @@ class UvOptimizer {
   cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adjAcc_, grad_, m_, v_, partial_;
   int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0;
   float cImage_ = 0;
-  cl_float smoothness_[5] = {0, 0, 0, 0, 0};
+  struct Smoothness {  // the kernels' Smoothness struct: k1x, k1y, k2x, k2y, k2xy
+    cl_float k[5] = {0, 0, 0, 0, 0};
+  } smoothness_;
   cv::Mat part8_;
 };
 

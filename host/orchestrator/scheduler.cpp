@@ -197,4 +197,30 @@ RunSummary FrameScheduler::runSlots(const std::vector<size_t>& frames, const std
   return summary;
 }
 
+namespace {
+bool nothingPending(const std::string& label, bool quiet, const std::vector<size_t>& pending, size_t skipped,
+                    RunSummary& summary) {
+  if (!pending.empty()) return false;
+  if (!quiet) std::fprintf(stderr, "%s: nothing to do, all %zu output(s) already there\n", label.c_str(), skipped);
+  summary.skipped = skipped;
+  return true;
+}
+}  // namespace
+
+RunSummary runOnDevices(const std::string& label, const std::string& deviceSpec, bool quiet,
+                        const std::vector<size_t>& pending, size_t skipped, const WorkerFactory& factory) {
+  RunSummary summary;
+  if (nothingPending(label, quiet, pending, skipped, summary)) return summary;
+  FrameScheduler scheduler(openDevices(effectiveDeviceSpec(deviceSpec)), label, quiet);
+  return scheduler.run(pending, factory, skipped);
+}
+
+RunSummary runOnCpu(const std::string& label, int threads, bool quiet, const std::vector<size_t>& pending,
+                    size_t skipped, const CpuWorkerFactory& factory) {
+  RunSummary summary;
+  if (nothingPending(label, quiet, pending, skipped, summary)) return summary;
+  FrameScheduler scheduler(threads, label, quiet);
+  return scheduler.run(pending, factory, skipped);
+}
+
 }  // namespace tuv

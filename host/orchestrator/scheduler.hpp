@@ -39,6 +39,30 @@ struct RunSummary {
   std::vector<std::string> retired;               // "<device>: <error>"
 };
 
+// Workers that own per-device state built from the device (WarpKernels, UvOptimizer, ...) and
+// process a frame with fn(state, frame).
+template <class State, class Fn>
+WorkerFactory workersWith(Fn fn) {
+  struct Worker : FrameWorker {
+    State state;
+    Fn fn;
+    Worker(Device& d, Fn f) : state(d), fn(std::move(f)) {}
+    void process(size_t frame) override { fn(state, frame); }
+  };
+  return [fn](Device& d) -> std::unique_ptr<FrameWorker> { return std::make_unique<Worker>(d, fn); };
+}
+
+// CPU workers that process a frame with fn(frame).
+template <class Fn>
+CpuWorkerFactory cpuWorkers(Fn fn) {
+  struct Worker : FrameWorker {
+    Fn fn;
+    explicit Worker(Fn f) : fn(std::move(f)) {}
+    void process(size_t frame) override { fn(frame); }
+  };
+  return [fn]() -> std::unique_ptr<FrameWorker> { return std::make_unique<Worker>(fn); };
+}
+
 class FrameScheduler {
  public:
   // label names the stage in progress lines ("render"). Progress goes to stderr as a live line
@@ -60,5 +84,12 @@ class FrameScheduler {
   RunSummary runSlots(const std::vector<size_t>& frames, const std::vector<std::string>& slotNames,
                       const SlotFactory& factory, size_t skipped);
 };
+
+// A stage's run: `pending` frames (`skipped` already done) on the devices `deviceSpec` selects
+// (see effectiveDeviceSpec), or on `threads` CPU slots; with nothing pending it only says so.
+RunSummary runOnDevices(const std::string& label, const std::string& deviceSpec, bool quiet,
+                        const std::vector<size_t>& pending, size_t skipped, const WorkerFactory& factory);
+RunSummary runOnCpu(const std::string& label, int threads, bool quiet, const std::vector<size_t>& pending,
+                    size_t skipped, const CpuWorkerFactory& factory);
 
 }  // namespace tuv

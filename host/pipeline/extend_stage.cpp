@@ -364,10 +364,6 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   report.frames = selected.size();
   report.skipped = selected.size() - pending.size();
   std::mutex mutex;
-  struct Worker : FrameWorker {
-    std::function<void(size_t)> fn;
-    void process(size_t frame) override { fn(frame); }
-  };
   auto process = [&](size_t i) {
     FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);  // raw UVs outside the mask dropped
     UvMap& raw = in.uv;
@@ -408,19 +404,10 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     std::lock_guard<std::mutex> lock(mutex);
     report.stats[frames.name(i)] = stats;
   };
-  if (!pending.empty()) {
-    // Frames in parallel, one per core; a lone frame spreads its fronts over the cores instead.
-    const int threads = static_cast<int>(std::min<size_t>(pending.size(), std::max(1u, std::thread::hardware_concurrency())));
-    FrameScheduler scheduler(threads, "extend", job.quiet);
-    const RunSummary run = scheduler.run(pending, CpuWorkerFactory([&] {
-      auto w = std::make_unique<Worker>();
-      w->fn = process;
-      return w;
-    }), report.skipped);
-    report.processed = run.processed;
-  } else if (!job.quiet) {
-    std::fprintf(stderr, "extend: nothing to do, all %zu output(s) already there\n", report.skipped);
-  }
+  // Frames in parallel, one per core; a lone frame spreads its fronts over the cores instead.
+  const int threads = static_cast<int>(std::min<size_t>(std::max<size_t>(pending.size(), 1),
+                                                         std::max(1u, std::thread::hardware_concurrency())));
+  report.processed = runOnCpu("extend", threads, job.quiet, pending, report.skipped, cpuWorkers(process)).processed;
   report.seconds = secondsSince(start);
   return report;
 }

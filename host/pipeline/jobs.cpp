@@ -32,27 +32,6 @@ size_t findFrame(const FrameSequence& frames, const std::string& spec) {
                    " or a name such as " + frames.name(0) + ")");
 }
 
-// Frames run through the scheduler with a per-device object built by `make(device)`.
-template <class PerDevice, class Make, class Process>
-RunSummary schedule(const std::string& label, const std::string& devices, bool quiet, const std::vector<size_t>& pending,
-                    size_t skipped, Make make, Process process) {
-  struct Worker : FrameWorker {
-    PerDevice state;
-    Process* fn;
-    Worker(PerDevice s, Process* f) : state(std::move(s)), fn(f) {}
-    void process(size_t frame) override { (*fn)(state, frame); }
-  };
-  if (pending.empty()) {
-    if (!quiet) std::fprintf(stderr, "%s: nothing to do, all %zu output(s) already there\n", label.c_str(), skipped);
-    RunSummary s;
-    s.skipped = skipped;
-    return s;
-  }
-  FrameScheduler scheduler(openDevices(effectiveDeviceSpec(devices)), label, quiet);
-  return scheduler.run(pending, [&](Device& d) -> std::unique_ptr<FrameWorker> {
-    return std::make_unique<Worker>(make(d), &process);
-  }, skipped);
-}
 }  // namespace
 
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
@@ -90,8 +69,8 @@ JobReport runTextureJob(const TextureJob& job) {
     std::lock_guard<std::mutex> lock(mutex);
     report.coverage[frames.name(i)] = textureCoverage(texture);
   };
-  report.run = schedule<WarpKernels>("texture", job.devices, job.quiet, pending, selected.size() - pending.size(),
-                                     [](Device& d) { return WarpKernels(d); }, process);
+  report.run = runOnDevices("texture", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                            workersWith<WarpKernels>(process));
   for (size_t i : selected) report.outputs.push_back(outputs[i]);
   return report;
 }
@@ -145,16 +124,15 @@ JobReport renderSequence(const RenderJob& job) {
   report.frames = selected.size();
   const bool alpha = params.background == "transparent";
   auto process = [&](WarpKernels& warp, size_t k) {
-    // The UVs are rendered as given; the frame (and its mask) only serve the background and
-    // --keep-parts.
-    const UvMap uv = readIuv(iuvFiles[k]);
+    // The UVs are rendered as given (not cut to the mask); the frame only serves the
+    // background and --keep-parts.
     std::optional<FrameInput> in;
-    if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], job.masks);
-    const cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
+    if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], job.masks, false);
+    const cv::Mat out = renderFrame(warp, in ? in->uv : readIuv(iuvFiles[k]), texture, params, in ? &*in : nullptr);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
   };
-  report.run = schedule<WarpKernels>("render", job.devices, job.quiet, pending, selected.size() - pending.size(),
-                                     [](Device& d) { return WarpKernels(d); }, process);
+  report.run = runOnDevices("render", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                            workersWith<WarpKernels>(process));
   for (size_t k : selected) report.outputs.push_back(outputs[k]);
 
   if (video) {

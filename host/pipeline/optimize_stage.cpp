@@ -102,12 +102,6 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   OptimizeReport report;
   report.frames = selected.size();
   std::mutex mutex;
-  struct Worker : FrameWorker {
-    UvOptimizer optimizer;
-    std::function<void(UvOptimizer&, size_t)> fn;
-    Worker(Device& d, std::function<void(UvOptimizer&, size_t)> f) : optimizer(d), fn(std::move(f)) {}
-    void process(size_t frame) override { fn(optimizer, frame); }
-  };
   auto process = [&](UvOptimizer& optimizer, size_t i) {
     const auto start = std::chrono::steady_clock::now();
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);
@@ -128,14 +122,8 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     std::lock_guard<std::mutex> lock(mutex);
     report.stats[name] = s;
   };
-  if (pending.empty()) {
-    if (!job.quiet) std::fprintf(stderr, "optimize: nothing to do, all %zu output(s) already there\n", selected.size());
-    report.run.skipped = selected.size();
-    return report;
-  }
-  FrameScheduler scheduler(openDevices(effectiveDeviceSpec(job.devices)), "optimize", job.quiet);
-  report.run = scheduler.run(pending, [&](Device& d) { return std::make_unique<Worker>(d, process); },
-                             selected.size() - pending.size());
+  report.run = runOnDevices("optimize", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                            workersWith<UvOptimizer>(process));
   return report;
 }
 

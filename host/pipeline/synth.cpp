@@ -595,12 +595,6 @@ SynthReport runSynth(const SynthJob& job) {
 
   SynthReport report;
   std::mutex mutex;
-  struct Worker : FrameWorker {
-    WarpKernels warp;
-    std::function<void(WarpKernels&, size_t)> fn;
-    Worker(Device& d, std::function<void(WarpKernels&, size_t)> f) : warp(d), fn(std::move(f)) {}
-    void process(size_t frame) override { fn(warp, frame); }
-  };
   auto process = [&](WarpKernels& warp, size_t frame) {
     const int t = static_cast<int>(frame);
     const SynthFrame f = scene.frame(t);
@@ -622,11 +616,7 @@ SynthReport runSynth(const SynthJob& job) {
     if (report.rawCoverage.size() < static_cast<size_t>(p.frames)) report.rawCoverage.assign(p.frames, -1);
     report.rawCoverage[t] = fg > 0 ? covered / fg : 0;
   };
-  if (!pending.empty()) {
-    FrameScheduler scheduler(openDevices(effectiveDeviceSpec(job.devices)), "synth", job.quiet);
-    scheduler.run(pending, [&](Device& d) { return std::make_unique<Worker>(d, process); },
-                  p.frames - pending.size());
-  }
+  runOnDevices("synth", job.devices, job.quiet, pending, p.frames - pending.size(), workersWith<WarpKernels>(process));
   writeImageAtomic(out / "contact_sheet.png", contactSheet(scene, out / "frames"));
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;

@@ -2,6 +2,7 @@
 // A thin layer over the OpenCL C++ bindings: device discovery and selection, one context and
 // in-order queue per device, and program builds through a per-process and an on-disk cache.
 #include <cstdint>
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -70,5 +71,21 @@ std::string entryPath(const DeviceInfo& device, const std::string& source, const
 
 // Round `n` up to a multiple of `multiple`.
 inline size_t roundUp(size_t n, size_t multiple) { return (n + multiple - 1) / multiple * multiple; }
+
+// Sets a kernel's arguments 0, 1, 2, ... in order.
+template <class... Args>
+void setArgs(cl::Kernel& kernel, const Args&... args) {
+  cl_uint index = 0;
+  (kernel.setArg(index++, args), ...);
+}
+
+// Enqueues a 1D kernel over at least n work-items, in groups of `local` (a fixed size: PoCL
+// compiles once per local size); the kernels check their bounds.
+inline cl::Event launch(cl::CommandQueue& queue, cl::Kernel& kernel, size_t n, size_t local) {
+  cl::Event done;
+  queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(roundUp(std::max<size_t>(n, 1), local)),
+                             cl::NDRange(local), nullptr, &done);
+  return done;
+}
 
 }  // namespace tuv

@@ -9,7 +9,6 @@ constexpr size_t kLocal = 256;  // one fixed work-group size: PoCL compiles once
 
 constexpr size_t kGatherRun = 8;  // pixels per work-item in gather (GATHER_RUN in warp.cl)
 
-cl::NDRange global1d(size_t n) { return cl::NDRange(roundUp(std::max<size_t>(n, 1), kLocal)); }
 
 // Parts beyond the atlas would index past the texture.
 void checkParts(const UvMap& uv, const AtlasLayout& atlas) {
@@ -85,23 +84,10 @@ void WarpKernels::uploadTexture(const cv::Mat& texture) {
 cl::Event WarpKernels::enqueueGather(const AtlasLayout& atlas, Sampling s, const Background& bg) {
   const int pixels = imageSize_.area();
   ensure(output_, outputBytes_, static_cast<size_t>(pixels) * 16);
-  int a = 0;
-  gather_.setArg(a++, part_);
-  gather_.setArg(a++, uv_);
-  gather_.setArg(a++, texture_);
-  gather_.setArg(a++, tileOffsets(atlas));
-  gather_.setArg(a++, bg.image ? image_ : output_);  // unused when the background is a colour
-  gather_.setArg(a++, bg.image ? 1 : 0);
-  gather_.setArg(a++, toFloat4(bg.color));
-  gather_.setArg(a++, pixels);
-  gather_.setArg(a++, atlas.tile);
-  gather_.setArg(a++, atlas.width());
-  gather_.setArg(a++, static_cast<int>(s));
-  gather_.setArg(a++, output_);
-  cl::Event done;
-  device_.queue().enqueueNDRangeKernel(gather_, cl::NullRange, global1d((pixels + kGatherRun - 1) / kGatherRun),
-                                       cl::NDRange(kLocal), nullptr, &done);
-  return done;
+  // The background image argument is unused (any buffer will do) when the background is a colour.
+  setArgs(gather_, part_, uv_, texture_, tileOffsets(atlas), bg.image ? image_ : output_, bg.image ? 1 : 0,
+          toFloat4(bg.color), pixels, atlas.tile, atlas.width(), static_cast<int>(s), output_);
+  return launch(device_.queue(), gather_, (pixels + kGatherRun - 1) / kGatherRun, kLocal);
 }
 
 cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
@@ -109,27 +95,14 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   const int texels = atlas.size().area();
   ensure(texture_, textureBytes_, static_cast<size_t>(texels) * 16);
   auto& q = device_.queue();
-  cl::Event done;
   if (s == Sampling::Truncate) {
     ensure(scratch_, scratchBytes_, static_cast<size_t>(texels) * sizeof(cl_int));
     accumulatorsClear_ = false;
     q.enqueueFillBuffer(scratch_, cl_int(0), 0, static_cast<size_t>(texels) * sizeof(cl_int));
-    int a = 0;
-    lastAcc_.setArg(a++, part_);
-    lastAcc_.setArg(a++, uv_);
-    lastAcc_.setArg(a++, tileOffsets(atlas));
-    lastAcc_.setArg(a++, pixels);
-    lastAcc_.setArg(a++, atlas.tile);
-    lastAcc_.setArg(a++, atlas.width());
-    lastAcc_.setArg(a++, scratch_);
-    q.enqueueNDRangeKernel(lastAcc_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
-    a = 0;
-    lastResolve_.setArg(a++, scratch_);
-    lastResolve_.setArg(a++, image_);
-    lastResolve_.setArg(a++, texels);
-    lastResolve_.setArg(a++, texture_);
-    q.enqueueNDRangeKernel(lastResolve_, cl::NullRange, global1d(texels), cl::NDRange(kLocal), nullptr, &done);
-    return done;
+    setArgs(lastAcc_, part_, uv_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), scratch_);
+    launch(q, lastAcc_, pixels, kLocal);
+    setArgs(lastResolve_, scratch_, image_, texels, texture_);
+    return launch(q, lastResolve_, texels, kLocal);
   }
   // The accumulators start at zero and splat_resolve leaves them at zero: clear only when the
   // buffer is new (or was last used for --compat).
@@ -138,24 +111,11 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   ensure(scratch_, scratchBytes_, accBytes);
   if (scratchBytes_ != before || !accumulatorsClear_) q.enqueueFillBuffer(scratch_, cl_uint(0), 0, scratchBytes_);
   accumulatorsClear_ = true;
-  int a = 0;
-  splatAcc_.setArg(a++, part_);
-  splatAcc_.setArg(a++, uv_);
-  splatAcc_.setArg(a++, image_);
-  splatAcc_.setArg(a++, tileOffsets(atlas));
-  splatAcc_.setArg(a++, pixels);
-  splatAcc_.setArg(a++, atlas.tile);
-  splatAcc_.setArg(a++, atlas.width());
-  splatAcc_.setArg(a++, static_cast<int>(s));
-  splatAcc_.setArg(a++, scratch_);
-  q.enqueueNDRangeKernel(splatAcc_, cl::NullRange, global1d(pixels), cl::NDRange(kLocal));
-  a = 0;
-  splatResolve_.setArg(a++, scratch_);
-  splatResolve_.setArg(a++, texels);
-  splatResolve_.setArg(a++, kMinSplatWeight);
-  splatResolve_.setArg(a++, texture_);
-  q.enqueueNDRangeKernel(splatResolve_, cl::NullRange, global1d(texels), cl::NDRange(kLocal), nullptr, &done);
-  return done;
+  setArgs(splatAcc_, part_, uv_, image_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), static_cast<int>(s),
+          scratch_);
+  launch(q, splatAcc_, pixels, kLocal);
+  setArgs(splatResolve_, scratch_, texels, kMinSplatWeight, texture_);
+  return launch(q, splatResolve_, texels, kLocal);
 }
 
 cv::Mat WarpKernels::downloadOutput() {
