@@ -329,7 +329,6 @@ cv::Mat makeTexture(const AtlasLayout& atlas, uint64_t seed) {
           c = a * (1 - m) + b * m;
           c *= 0.85 + 0.15 * grain;
         }
-        (void)u;
         auto& texel = t.at<cv::Vec4f>(r.y + y, r.x + x);
         for (int ch = 0; ch < 3; ++ch)
           texel[ch] = static_cast<float>(std::round(std::clamp(c[ch], 0.0, 1.0) * 255) / 255);
