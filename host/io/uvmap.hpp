@@ -1,5 +1,7 @@
 #pragma once
 // The data model every stage shares (DESIGN §2): per-pixel UV maps and texture atlas layouts.
+#include <algorithm>
+
 #include <opencv2/core.hpp>
 
 namespace tuv {
@@ -49,6 +51,25 @@ struct AtlasLayout {
   cv::Rect tileRect(int part) const {
     const int p = part - 1;
     return {(p / tileRows) * tile, (p % tileRows) * tile, tile, tile};
+  }
+  // Where a UV points inside its tile, in texels (column U (N-1), row (1 - V)(N-1)), and back.
+  cv::Point2f texelInTile(cv::Vec2f uv) const { return {uv[0] * (tile - 1), (1 - uv[1]) * (tile - 1)}; }
+  cv::Vec2f uvOfTexel(cv::Point2f inTile) const { return {inTile.x / (tile - 1), 1 - inTile.y / (tile - 1)}; }
+  // The same in atlas coordinates.
+  cv::Point2f texelOf(int part, cv::Vec2f uv) const {
+    const cv::Rect r = tileRect(part);
+    return texelInTile(uv) + cv::Point2f(static_cast<float>(r.x), static_cast<float>(r.y));
+  }
+  // The 2 x 2 texels (tile coordinates, from x0, y0) a bilinear lookup at `inTile` reads.
+  struct Footprint {
+    int x0, y0;
+    float ax, ay;
+    float weight(int dx, int dy) const { return (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay); }
+  };
+  Footprint footprint(cv::Point2f inTile) const {
+    const int x0 = std::clamp(static_cast<int>(inTile.x), 0, tile - 2);
+    const int y0 = std::clamp(static_cast<int>(inTile.y), 0, tile - 2);
+    return {x0, y0, inTile.x - x0, inTile.y - y0};
   }
   // The layout an atlas image of this size has, for a tile size guess; throws on a mismatch.
   static AtlasLayout fromAtlasSize(cv::Size size, const std::string& file);

@@ -9,13 +9,14 @@
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/extend_stage.hpp"
 #include "host/pipeline/optimize_stage.hpp"
+#include "host/pipeline/relocate_stage.hpp"
 #include "host/pipeline/frame_input.hpp"
 #include "host/pipeline/jobs.hpp"
 
 namespace tuv {
 
 SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir, const fs::path& work,
-                               const std::string& devices, bool quiet) {
+                               const std::string& devices, bool quiet, const fs::path& texture) {
   MaskOptions alpha;
   alpha.background = "alpha";
   TextureJob tex;
@@ -27,11 +28,11 @@ SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir,
   tex.params.fillHoles = true;
   tex.devices = devices;
   tex.quiet = quiet;
-  runTextureJob(tex);
+  if (texture.empty()) runTextureJob(tex);
 
   RenderJob render;
   render.iuv = iuvDir;
-  render.texture = tex.out;
+  render.texture = texture.empty() ? tex.out : texture;
   render.out = work / "render";
   render.params.background = "white";
   render.devices = devices;
@@ -116,6 +117,15 @@ DemoResult runDemo(const fs::path& out, int frames, int size, const std::string&
   optimize.quiet = quiet;
   runOptimizeJob(optimize);
   r.optimized = measureOnSynth(synth.out, optimize.out, out / "optimized", devices, quiet);
+  RelocateJob relocate;
+  relocate.frames = synth.out / "frames";
+  relocate.iuv = optimize.out;
+  relocate.out = out / "relocated" / "iuv";
+  relocate.masks.background = "alpha";
+  relocate.devices = devices;
+  relocate.quiet = quiet;
+  const RelocateReport relocated = runRelocateJob(relocate);
+  r.relocated = measureOnSynth(synth.out, relocate.out, out / "relocated", devices, quiet, relocated.texture);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

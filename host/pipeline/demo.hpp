@@ -22,9 +22,10 @@ struct SequenceQuality {
 
 // For a synth folder and one of its UV sequences (its gt/iuv or iuv, or any stage's output):
 // the texture of frame 0 through those UVs (holes filled), every frame rendered from it through
-// its own UVs, and the measures above. Work files go to `work`.
+// its own UVs, and the measures above. Work files go to `work`. With `texture` given (e.g.
+// `tuv relocate`'s T_o), every frame is rendered from that one instead.
 SequenceQuality measureOnSynth(const fs::path& synthDir, const fs::path& iuvDir, const fs::path& work,
-                               const std::string& devices, bool quiet);
+                               const std::string& devices, bool quiet, const fs::path& texture = {});
 
 // The official code's figure for one frame, per frame of a sequence: the frame splatted into a
 // texture through its own UVs and rendered back through them (black where there is no UV),
@@ -39,7 +40,7 @@ std::vector<FrameRebuild> selfRebuild(const fs::path& frames, const fs::path& iu
 
 struct DemoResult {
   SynthParams params;
-  SequenceQuality truth, raw, extended, optimized;
+  SequenceQuality truth, raw, extended, optimized, relocated;
   double seconds = 0;
 };
 

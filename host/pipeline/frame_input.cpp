@@ -21,4 +21,15 @@ FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path&
   return in;
 }
 
+void checkUvRange(const UvMap& uv, const fs::path& file) {
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      if (!uv.valid(y, x)) continue;
+      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
+      if (!(t[0] >= 0 && t[0] <= 1 && t[1] >= 0 && t[1] <= 1))
+        throw InputError(file.string(), "UV (" + std::to_string(t[0]) + ", " + std::to_string(t[1]) + ") at (" +
+                                            std::to_string(x) + ", " + std::to_string(y) + ") is outside [0, 1]");
+    }
+}
+
 }  // namespace tuv

@@ -20,4 +20,7 @@ struct FrameInput {
 FrameInput loadFrameInput(const FrameSequence& frames, size_t i, const fs::path& iuvFile, const MaskOptions& masks,
                           bool dropOutsideMask = true);
 
+// Throws InputError naming `file` when a UV lies outside [0, 1] (or is NaN).
+void checkUvRange(const UvMap& uv, const fs::path& file);
+
 }  // namespace tuv

@@ -20,19 +20,18 @@ std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vect
   return pending;
 }
 
-// Which frame `spec` names: an index into the sequence or a frame name.
-size_t findFrame(const FrameSequence& frames, const std::string& spec) {
+}  // namespace
+
+size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag) {
   for (size_t i = 0; i < frames.size(); ++i)
     if (frames.name(i) == spec) return i;
   if (!spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos) {
     const size_t i = std::stoul(spec);
     if (i < frames.size()) return i;
   }
-  throw UsageError("--frame " + spec + ": no such frame (give an index 0.." + std::to_string(frames.size() - 1) +
+  throw UsageError(flag + " " + spec + ": no such frame (give an index 0.." + std::to_string(frames.size() - 1) +
                    " or a name such as " + frames.name(0) + ")");
 }
-
-}  // namespace
 
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }

@@ -45,6 +45,9 @@ struct RenderJob {
 };
 JobReport renderSequence(const RenderJob& job);
 
+// Which frame `spec` names: an index into the sequence or a frame name; a UsageError names `flag`.
+size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag = "--frame");
+
 // A JSON summary (--json) of a job, written atomically.
 void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report);
 

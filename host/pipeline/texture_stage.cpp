@@ -1,5 +1,8 @@
 #include "host/pipeline/texture_stage.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include <opencv2/imgproc.hpp>
 
 #include "host/common/errors.hpp"
@@ -11,6 +14,81 @@ namespace tuv {
 cv::Mat extractTexture(WarpKernels& warp, const FrameInput& frame, const TextureParams& params) {
   cv::Mat texture = warp.splat(frame.image, frame.uv, params.atlas, params.sampling);
   if (params.fillHoles) fillHoles(texture, params.atlas);
+  return texture;
+}
+
+namespace {
+// A pixel's texel position in atlas coordinates.
+cv::Point2f texelOf(const UvMap& uv, int y, int x, const AtlasLayout& atlas) {
+  return atlas.texelOf(uv.part.at<uint8_t>(y, x), uv.uv.at<cv::Vec2f>(y, x));
+}
+
+// The median length in texels of the edges between horizontally neighbouring pixels of a part.
+float typicalEdge(const UvMap& uv, const AtlasLayout& atlas) {
+  std::vector<float> lengths;
+  for (int y = 0; y < uv.height(); y += 2)
+    for (int x = 0; x + 1 < uv.width(); x += 2) {
+      const uint8_t p = uv.part.at<uint8_t>(y, x);
+      if (p == 0 || uv.part.at<uint8_t>(y, x + 1) != p) continue;
+      const cv::Point2f d = texelOf(uv, y, x + 1, atlas) - texelOf(uv, y, x, atlas);
+      lengths.push_back(std::hypot(d.x, d.y));
+    }
+  if (lengths.empty()) return 1;
+  std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+  return lengths[lengths.size() / 2];
+}
+}  // namespace
+
+void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
+  CV_Assert(texture.type() == CV_32FC4 && image.type() == CV_32FC4 && image.size() == uv.size());
+  const float maxEdge = std::max(4.0f, 4 * typicalEdge(uv, atlas));
+  cv::Mat sum(texture.size(), CV_32FC4, cv::Scalar::all(0));
+  cv::Mat count(texture.size(), CV_32FC1, cv::Scalar(0));
+  auto raster = [&](cv::Point a, cv::Point b, cv::Point c) {  // pixel positions (x, y)
+    const uint8_t p = uv.part.at<uint8_t>(a);
+    if (p == 0 || uv.part.at<uint8_t>(b) != p || uv.part.at<uint8_t>(c) != p) return;
+    const cv::Point2f ta = texelOf(uv, a.y, a.x, atlas), tb = texelOf(uv, b.y, b.x, atlas),
+                      tc = texelOf(uv, c.y, c.x, atlas);
+    auto len = [](cv::Point2f d) { return std::hypot(d.x, d.y); };
+    if (len(tb - ta) > maxEdge || len(tc - tb) > maxEdge || len(ta - tc) > maxEdge) return;
+    const float det = (tb.x - ta.x) * (tc.y - ta.y) - (tc.x - ta.x) * (tb.y - ta.y);
+    if (std::abs(det) < 1e-6f) return;
+    const cv::Rect tile = atlas.tileRect(p);
+    const int x0 = std::max(tile.x, static_cast<int>(std::ceil(std::min({ta.x, tb.x, tc.x}))));
+    const int x1 = std::min(tile.x + tile.width - 1, static_cast<int>(std::floor(std::max({ta.x, tb.x, tc.x}))));
+    const int y0 = std::max(tile.y, static_cast<int>(std::ceil(std::min({ta.y, tb.y, tc.y}))));
+    const int y1 = std::min(tile.y + tile.height - 1, static_cast<int>(std::floor(std::max({ta.y, tb.y, tc.y}))));
+    const cv::Vec4f va = image.at<cv::Vec4f>(a), vb = image.at<cv::Vec4f>(b), vc = image.at<cv::Vec4f>(c);
+    for (int ty = y0; ty <= y1; ++ty)
+      for (int tx = x0; tx <= x1; ++tx) {
+        if (texture.at<cv::Vec4f>(ty, tx)[3] > 0) continue;  // the splat measured it
+        const float wb = ((tx - ta.x) * (tc.y - ta.y) - (tc.x - ta.x) * (ty - ta.y)) / det;
+        const float wc = ((tb.x - ta.x) * (ty - ta.y) - (tx - ta.x) * (tb.y - ta.y)) / det;
+        const float wa = 1 - wb - wc;
+        const float eps = -1e-4f;
+        if (wa < eps || wb < eps || wc < eps) continue;
+        sum.at<cv::Vec4f>(ty, tx) += va * wa + vb * wb + vc * wc;
+        count.at<float>(ty, tx) += 1;
+      }
+  };
+  for (int y = 0; y + 1 < uv.height(); ++y)
+    for (int x = 0; x + 1 < uv.width(); ++x) {
+      raster({x, y}, {x + 1, y}, {x + 1, y + 1});
+      raster({x, y}, {x + 1, y + 1}, {x, y + 1});
+    }
+  for (int ty = 0; ty < texture.rows; ++ty)
+    for (int tx = 0; tx < texture.cols; ++tx) {
+      const float n = count.at<float>(ty, tx);
+      if (n == 0) continue;
+      cv::Vec4f v = sum.at<cv::Vec4f>(ty, tx) / n;
+      v[3] = 1;
+      texture.at<cv::Vec4f>(ty, tx) = v;
+    }
+}
+
+cv::Mat denseTexture(WarpKernels& warp, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
+  cv::Mat texture = warp.splat(image, uv, atlas, Sampling::Bilinear);
+  densifyTexture(texture, image, uv, atlas);
   return texture;
 }
 

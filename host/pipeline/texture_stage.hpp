@@ -27,6 +27,16 @@ void fillHoles(cv::Mat& texture, const AtlasLayout& atlas);
 
 cv::Mat extractTexture(WarpKernels& warp, const FrameInput& frame, const TextureParams& params);
 
+// A frame splatted into the atlas and densified: a frame smaller than the atlas leaves most
+// texels between its splatted pixels empty, which neither optical flow nor patch matching can
+// use. Every pair of triangles between four neighbouring pixels of one part is rasterised into
+// the atlas, and the texels it covers that the splat missed take the interpolated value (the
+// official code's "random sampling" densification, done exactly). Triangles much longer than
+// the frame's typical pixel footprint (folds, seams) are skipped. Alpha 1 = covered, 0 = hole.
+// `image` may hold any values (colours, pixel coordinates): they are interpolated as they are.
+cv::Mat denseTexture(WarpKernels& warp, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas);
+void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas);
+
 // Atlases on disk: 8-bit PNG, BGRA, alpha = coverage. A 3-channel atlas counts as fully covered.
 void writeTexture(const fs::path& path, const cv::Mat& texture);
 cv::Mat readTexture(const fs::path& path);  // CV_32FC4; throws InputError
