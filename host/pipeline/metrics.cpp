@@ -5,6 +5,9 @@
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "host/pipeline/texture_stage.hpp"
 
 namespace tuv {
 
@@ -35,6 +38,85 @@ double foregroundPsnr(const cv::Mat& a8, const cv::Mat& b8, const cv::Mat& mask)
   if (n == 0) return std::numeric_limits<double>::quiet_NaN();
   if (sum == 0) return std::numeric_limits<double>::infinity();
   return 10.0 * std::log10(255.0 * 255.0 / (sum / n));
+}
+
+double ssim(const cv::Mat& a8, const cv::Mat& b8) {
+  CV_Assert(a8.size() == b8.size() && a8.depth() == CV_8U && b8.depth() == CV_8U);
+  cv::Mat a, b;
+  bgrOf(a8).convertTo(a, CV_64F);
+  bgrOf(b8).convertTo(b, CV_64F);
+  // Scalar::all: a plain double added to a 3-channel Mat would reach the first channel only.
+  const cv::Scalar c1 = cv::Scalar::all(std::pow(0.01 * 255, 2)), c2 = cv::Scalar::all(std::pow(0.03 * 255, 2));
+  auto blur = [](const cv::Mat& m) {
+    cv::Mat out;
+    cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
+    return out;
+  };
+  const cv::Mat ma = blur(a), mb = blur(b);
+  const cv::Mat va = blur(a.mul(a)) - ma.mul(ma), vb = blur(b.mul(b)) - mb.mul(mb), cov = blur(a.mul(b)) - ma.mul(mb);
+  cv::Mat num = (2 * ma.mul(mb) + c1).mul(2 * cov + c2);
+  cv::Mat den = (ma.mul(ma) + mb.mul(mb) + c1).mul(va + vb + c2);
+  cv::Mat map;
+  cv::divide(num, den, map);
+  const cv::Scalar m = cv::mean(map);
+  return (m[0] + m[1] + m[2]) / 3;
+}
+
+double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const cv::Mat& refPrev8,
+                         const cv::Mat& refCur8) {
+  auto grey = [](const cv::Mat& m) {
+    cv::Mat g;
+    cv::cvtColor(bgrOf(m), g, cv::COLOR_BGR2GRAY);
+    return g;
+  };
+  cv::Mat flowOut, flowRef;
+  cv::calcOpticalFlowFarneback(grey(outPrev8), grey(outCur8), flowOut, 0.5, 3, 15, 3, 5, 1.2, 0);
+  cv::calcOpticalFlowFarneback(grey(refPrev8), grey(refCur8), flowRef, 0.5, 3, 15, 3, 5, 1.2, 0);
+  cv::Mat d = flowOut - flowRef;
+  std::vector<cv::Mat> c;
+  cv::split(d, c);
+  cv::Mat mag;
+  cv::magnitude(c[0], c[1], mag);
+  return cv::mean(mag)[0];
+}
+
+TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
+                         const cv::Mat& renderCur8, const AtlasLayout& atlas) {
+  CV_Assert(uvPrev.size() == uvCur.size() && renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
+  cv::Mat coords(uvCur.size(), CV_32FC4);
+  for (int y = 0; y < coords.rows; ++y)
+    for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
+  auto positions = [&](const UvMap& uv) {
+    cv::Mat t = denseTexture(warp, coords, uv, atlas);
+    fillHoles(t, atlas);
+    return t;
+  };
+  cv::Mat motion = positions(uvCur) - positions(uvPrev);
+  std::vector<cv::Mat> ch;
+  cv::split(motion, ch);
+  ch[3] = cv::Mat::ones(motion.size(), CV_32F);  // every texel counts fully
+  cv::merge(ch, motion);
+  const cv::Mat v = warp.gather(uvCur, motion, atlas, Sampling::Bilinear);
+  cv::Mat map(uvCur.size(), CV_32FC2);
+  for (int y = 0; y < map.rows; ++y)
+    for (int x = 0; x < map.cols; ++x) {
+      const cv::Vec4f d = v.at<cv::Vec4f>(y, x);
+      map.at<cv::Vec2f>(y, x) = {x - d[0], y - d[1]};
+    }
+  cv::Mat warped;
+  cv::remap(bgrOf(renderPrev8), warped, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const cv::Mat cur = bgrOf(renderCur8);
+  TDiff r;
+  double sum = 0;
+  for (int y = 0; y < cur.rows; ++y)
+    for (int x = 0; x < cur.cols; ++x) {
+      if (!uvCur.valid(y, x)) continue;
+      const cv::Vec3b a = cur.at<cv::Vec3b>(y, x), b = warped.at<cv::Vec3b>(y, x);
+      sum += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
+      ++r.pixels;
+    }
+  r.mean = r.pixels ? sum / r.pixels : 0;
+  return r;
 }
 
 void DriftAccumulator::add(const UvMap& a, const UvMap& b, const cv::Mat& flow, const cv::Mat& occlusion) {

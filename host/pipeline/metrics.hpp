@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "host/io/uvmap.hpp"
+#include "host/warp/warp.hpp"
 
 namespace tuv {
 
@@ -37,5 +38,29 @@ class DriftAccumulator {
 // PSNR in dB over the pixels where mask != 0, on the B, G, R channels of two 8-bit images
 // (peak 255). Infinity when they are equal there; NaN when the mask is empty.
 double foregroundPsnr(const cv::Mat& a8, const cv::Mat& b8, const cv::Mat& mask);
+
+// SSIM (Wang et al. 2004: 11 x 11 Gaussian window, sigma 1.5, K1 0.01, K2 0.03, peak 255) of two
+// 8-bit images, the mean over pixels and over the B, G, R channels.
+double ssim(const cv::Mat& a8, const cv::Mat& b8);
+
+// tOF (TecoGAN's metrics): Farneback flow (0.5, 3, 15, 3, 5, 1.2, 0) between the grey versions
+// of two consecutive output frames and of the two matching reference frames; the mean over
+// pixels of the distance between the two flows, in pixels. Any number of channels, 8-bit.
+double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const cv::Mat& refPrev8,
+                         const cv::Mat& refCur8);
+
+// T-diff (the paper's supplement): the motion from frame t to t+1 as the UV maps give it, and
+// how well it explains the rendered frames. Through uvPrev and uvCur the pixel coordinates of
+// each frame are splatted into the atlas (densified, holes filled), their difference per texel
+// is the texel's motion, gathered through uvCur it is v(x) for every pixel of frame t+1; then
+// |renderCur(x) - renderPrev(x - v(x))| summed over B, G, R (0..255) and averaged over the
+// pixels with a UV in uvCur. (The paper sums over pixels; a mean per pixel compares across
+// resolutions: multiply by `pixels` for the sum.)
+struct TDiff {
+  double mean = 0;    // per foreground pixel
+  size_t pixels = 0;  // foreground pixels of frame t+1
+};
+TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
+                         const cv::Mat& renderCur8, const AtlasLayout& atlas);
 
 }  // namespace tuv

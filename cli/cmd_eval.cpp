@@ -1,0 +1,70 @@
+// tuv eval: the paper's measures for variants of a sequence (host/pipeline/eval_stage.hpp).
+#include <cstdio>
+
+#include "cli/commands.hpp"
+#include "host/common/errors.hpp"
+#include "host/pipeline/eval_stage.hpp"
+
+namespace tuv::cli {
+
+Command addEvalCommand(CLI::App& root) {
+  auto* app = addCommand(
+      root, "eval", "the paper's measures (PSNR, SSIM, tOF, T-diff, drift, LPIPS) as a table",
+      "Measures variants of a sequence against its input frames and prints a table laid out like\n"
+      "the paper's Table 1. A variant is a UV sequence (--uv NAME=DIR, rendered from frame 0's\n"
+      "texture through those UVs, or --uv NAME=DIR,TEXTURE from one atlas such as `tuv relocate`'s\n"
+      "T_o) or frames rendered elsewhere (--renders NAME=DIR). Texel drift needs the true flow: it\n"
+      "is measured when --frames is a `tuv synth` folder's frames (or give --ground-truth).\n"
+      "LPIPS and tLP need an LPIPS model (--lpips model.onnx; the README shows how to export one\n"
+      "from the lpips Python package); without one they are reported as unavailable.\n"
+      "Writes OUT/eval.md, eval.json, eval.csv, and per variant OUT/NAME/render/ and frames.csv.\n"
+      "Example: tuv eval --frames seq/frames --uv raw=seq/iuv --uv optimized=opt \\\n"
+      "           --uv relocated=rel,rel/texture/texture.png --out eval");
+  struct Flags {
+    std::string frames, out, groundTruth, lpips, json, video, retexture;
+    double fps = 25;
+    std::vector<std::string> uv, renders;
+    int tile = 200;
+    MaskFlags mask;
+    DeviceFlags device;
+  };
+  auto f = std::make_shared<Flags>();
+  app->add_option("--frames", f->frames, "the input frames (the reference every variant is measured against)")
+      ->required();
+  app->add_option("--uv", f->uv, "a UV variant: NAME=DIR or NAME=DIR,TEXTURE (repeatable, in table order)");
+  app->add_option("--renders", f->renders, "a rendered variant: NAME=DIR of frames named like the input (repeatable)");
+  app->add_option("--out", f->out, "output folder")->required();
+  app->add_option("--ground-truth", f->groundTruth, "a `tuv synth` folder whose gt/flow gives texel drift");
+  app->add_option("--lpips", f->lpips, "an LPIPS model (ONNX, inputs in0 and in1) for LPIPS and tLP");
+  app->add_option("--video", f->video,
+                  "a side-by-side .mp4: input | each UV variant (re-textured with --retexture if given)");
+  app->add_option("--retexture", f->retexture, "an atlas to re-texture the UV variants with in --video (e.g. a grid)");
+  app->add_option("--fps", f->fps, "frame rate of --video")->capture_default_str();
+  app->add_option("--tile", f->tile, "atlas tile size N (for textures made from frame 0)")->capture_default_str();
+  app->add_option("--json", f->json, "also write the table's JSON here");
+  addMaskFlags(*app, f->mask);
+  addDeviceFlags(*app, f->device, false);
+  return {app, [f] {
+            EvalJob job;
+            job.frames = f->frames;
+            job.masks = maskOptions(f->mask);
+            for (const auto& s : f->uv) job.variants.push_back(parseUvVariant(s));
+            for (const auto& s : f->renders) job.variants.push_back(parseRenderVariant(s));
+            job.groundTruth = f->groundTruth;
+            job.lpips = f->lpips;
+            job.out = f->out;
+            job.tile = f->tile;
+            job.video = f->video;
+            job.retexture = f->retexture;
+            job.fps = f->fps;
+            job.devices = f->device.devices;
+            if (f->tile < 2) throw UsageError("--tile must be >= 2");
+            const EvalReport r = runEvalJob(job);
+            writeEvalOutputs(job.out, r);
+            if (!f->json.empty()) writeFileAtomic(f->json, readFile(job.out / "eval.json"));
+            std::printf("%s", evalMarkdown(r).c_str());
+            return 0;
+          }};
+}
+
+}  // namespace tuv::cli

@@ -1,0 +1,79 @@
+// tuv eval: the table over variants of a synthetic sequence, its files, and bad input.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include "host/common/files.hpp"
+#include "host/pipeline/eval_stage.hpp"
+#include "host/pipeline/synth.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+fs::path smallSynth(const fs::path& dir) {
+  SynthJob synth;
+  synth.params.frames = 4;
+  synth.params.width = synth.params.height = 96;
+  synth.params.tile = 32;
+  synth.out = dir / "seq";
+  synth.quiet = true;
+  runSynth(synth);
+  return synth.out;
+}
+}  // namespace
+
+TEST_CASE("tuv eval: true UVs beat raw ones on every measure, LPIPS is unavailable, files for Python", "[eval]") {
+  const fs::path dir = freshDir("eval_table");
+  const fs::path seq = smallSynth(dir);
+  const CommandResult r = runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv true=" +
+                                 (seq / "gt" / "iuv").string() + " --uv raw=" + (seq / "iuv").string() +
+                                 " --renders frames=" + (seq / "frames").string() + " --video " +
+                                 (dir / "out" / "side.mp4").string() + " --retexture " +
+                                 (seq / "gt" / "texture.png").string() + " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("| variant | coverage | PSNR fg (dB)") && Catch::Contains("unavailable"));
+  const nlohmann::json j = nlohmann::json::parse(readFile(dir / "out" / "eval.json"));
+  REQUIRE(j["variants"].size() == 3);
+  const auto& t = j["variants"][0];
+  const auto& raw = j["variants"][1];
+  const auto& frames = j["variants"][2];
+  CHECK(t["variant"] == "true");
+  CHECK(t["psnr_fg"].get<double>() > raw["psnr_fg"].get<double>());
+  CHECK(t["coverage"].get<double>() > raw["coverage"].get<double>());
+  CHECK(t["drift_mean"].get<double>() < 0.01);  // the true UVs are coherent
+  CHECK(raw["drift_mean"].get<double>() > 0.3);  // texels of a 32-texel tile
+  CHECK(t["tof"].get<double>() < raw["tof"].get<double>());
+  CHECK(t["lpips"].is_null());
+  // The input frames as a rendered variant: a perfect score, and no UV measures.
+  CHECK(frames["ssim"].get<double>() == Approx(1.0));
+  CHECK(frames["tof"].get<double>() < 1e-6);
+  CHECK(frames["tdiff"].is_null());
+  CHECK(fs::exists(dir / "out" / "eval.csv"));
+  CHECK(fs::exists(dir / "out" / "eval.md"));
+  CHECK(fs::exists(dir / "out" / "true" / "frames.csv"));
+  CHECK(fs::file_size(dir / "out" / "side.mp4") > 1000);
+  CHECK(fs::exists(dir / "out" / "side.png"));
+}
+
+TEST_CASE("tuv eval refuses bad variants with the flag or file named", "[eval][bad-input]") {
+  const fs::path dir = freshDir("eval_bad");
+  const fs::path seq = smallSynth(dir);
+  const std::string base = "eval --frames " + (seq / "frames").string() + " --tile 32 --out " + (dir / "out").string();
+  auto expect = [&](const std::string& args, const std::string& what, int code) {
+    const CommandResult r = runTuv(base + " " + args);
+    INFO(r.output);
+    CHECK(r.exitCode == code);
+    CHECK_THAT(r.output, Catch::StartsWith("tuv: error: ") && Catch::Contains(what));
+  };
+  expect("", "nothing to evaluate", 2);
+  expect("--uv " + (seq / "iuv").string(), "expected NAME=PATH", 2);
+  expect("--uv a=" + (seq / "iuv").string() + " --uv a=" + (seq / "iuv").string(), "two variants are named a", 2);
+  expect("--uv a=" + (dir / "nothing").string(), "nothing", 1);
+  fs::create_directories(dir / "renders");
+  expect("--renders r=" + (dir / "renders").string(), "renders", 1);
+  expect("--uv a=" + (seq / "iuv").string() + " --video " + (dir / "v.gif").string(), "give an .mp4", 2);
+  CHECK_FALSE(fs::exists(dir / "out"));
+}

@@ -1,0 +1,98 @@
+// The quality measures (host/pipeline/metrics.hpp) on inputs with a known answer.
+#include <catch2/catch.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include "host/pipeline/metrics.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+// A textured 8-bit image that optical flow can follow.
+cv::Mat texturedImage(cv::Size size, uint32_t seed) {
+  cv::RNG rng(seed);
+  cv::Mat noise(size, CV_32FC3);
+  rng.fill(noise, cv::RNG::UNIFORM, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.5);
+  cv::normalize(noise, noise, 20, 220, cv::NORM_MINMAX);
+  cv::Mat out;
+  noise.convertTo(out, CV_8UC3);
+  return out;
+}
+
+cv::Mat shifted(const cv::Mat& img, double dx, double dy) {
+  cv::Mat out;
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
+  cv::warpAffine(img, out, m, img.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  return out;
+}
+}  // namespace
+
+TEST_CASE("PSNR and SSIM: known answers", "[metrics]") {
+  const cv::Mat a = texturedImage({64, 48}, 1);
+  const cv::Mat mask(a.size(), CV_8UC1, cv::Scalar(255));
+  cv::Mat b;
+  cv::add(a, cv::Scalar::all(4), b);  // values stay within 20..224: no saturation
+  // Every channel differs by 4: PSNR = 10 log10(255^2 / 16).
+  CHECK(foregroundPsnr(a, b, mask) == Approx(10 * std::log10(65025.0 / 16)).epsilon(1e-9));
+  CHECK(std::isinf(foregroundPsnr(a, a, mask)));
+  CHECK(std::isnan(foregroundPsnr(a, b, cv::Mat(a.size(), CV_8UC1, cv::Scalar(0)))));
+  CHECK(ssim(a, a) == Approx(1.0).epsilon(1e-12));
+  // A constant offset leaves structure and contrast: SSIM = luminance term only, just below 1.
+  const double s = ssim(a, b);
+  CHECK(s < 1);
+  CHECK(s > 0.99);
+  // Noise lowers it a lot.
+  cv::Mat noisy = a.clone();
+  cv::RNG rng(3);
+  cv::Mat n(a.size(), CV_8UC3);
+  rng.fill(n, cv::RNG::UNIFORM, 0, 120);
+  cv::add(noisy, n, noisy);
+  CHECK(ssim(a, noisy) < 0.6);
+}
+
+TEST_CASE("tOF: zero for the same motion, the shift when the output stands still", "[metrics]") {
+  const cv::Mat a = texturedImage({96, 96}, 2);
+  const cv::Mat moved = shifted(a, 2, 0);
+  // Same frames as the reference: no difference.
+  CHECK(temporalFlowError(a, moved, a, moved) < 1e-6);
+  // The output freezes while the reference moves 2 px: tOF is about 2.
+  const double frozen = temporalFlowError(a, a, a, moved);
+  INFO("tOF of a frozen output " << frozen);
+  CHECK(frozen == Approx(2.0).margin(0.3));
+}
+
+TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickering one, motion followed", "[metrics]") {
+  WarpKernels warp(testDevice());
+  const AtlasLayout atlas = AtlasLayout::densePose(64);
+  // A 40 x 40 patch of part 1 mapping one pixel to one texel.
+  auto uvAt = [&](int ox) {
+    UvMap uv(64, 48);
+    for (int y = 4; y < 44; ++y)
+      for (int x = 4; x < 44; ++x) {
+        uv.part.at<uint8_t>(y, x + ox) = 1;
+        uv.uv.at<cv::Vec2f>(y, x + ox) = {(x + 10) / 63.0f, 1 - (y + 10) / 63.0f};
+      }
+    return uv;
+  };
+  const cv::Mat render = texturedImage({64, 48}, 4);
+  const UvMap still = uvAt(0);
+  const TDiff zero = temporalDifference(warp, still, still, render, render, atlas);
+  CHECK(zero.pixels == 40 * 40);
+  CHECK(zero.mean < 1e-6);
+  // The same UVs, the render 6 levels brighter everywhere: 3 channels x 6.
+  cv::Mat brighter;
+  cv::add(render, cv::Scalar::all(6), brighter);
+  CHECK(temporalDifference(warp, still, still, render, brighter, atlas).mean == Approx(18).margin(0.5));
+  // The surface moves 3 px right and the render moves with it: the UVs explain the motion.
+  const UvMap moved = uvAt(3);
+  const cv::Mat renderMoved = shifted(render, 3, 0);
+  const TDiff followed = temporalDifference(warp, still, moved, render, renderMoved, atlas);
+  // ... while a render that does not move does not match the motion.
+  const TDiff notFollowed = temporalDifference(warp, still, moved, render, render, atlas);
+  INFO("T-diff followed " << followed.mean << ", not followed " << notFollowed.mean);
+  CHECK(followed.mean < 2);
+  CHECK(notFollowed.mean > 10 * followed.mean);
+}
