@@ -20,7 +20,7 @@ Command addRelocateCommand(CLI::App& root) {
   struct Flags {
     std::string frames, iuv, out, flow = "farneback", reference = "0", json;
     int tile = 200, margin = 16, patch = 3, search = 32, iterations = 4;
-    double threshold = 30, legThreshold = 40, prior = 1, flowSmoothing = 2, smoothing = 1;
+    double threshold = 30, legThreshold = 40, prior = 1, flowSmoothing = 2, smoothing = 1, referenceCheck = 0;
     bool noFill = false, png = false, independent = false, noChain = false;
     MaskFlags mask;
     DeviceFlags device;
@@ -54,6 +54,10 @@ Command addRelocateCommand(CLI::App& root) {
   app->add_option("--smoothing", f->smoothing,
                   "Gaussian sigma (frame pixels) of the average over the final correspondences; 0 = off")
       ->capture_default_str();
+  app->add_option("--reference-check", f->referenceCheck,
+                  "chained texels must also match T_o within this x the threshold (0: the neighbour's colours\n"
+                  "alone confirm them; 1: closer to T_o over long sequences, less coherent frame to frame)")
+      ->capture_default_str();
   app->add_option("--margin", f->margin, "texels around a tile's used region that the flow also sees")
       ->capture_default_str();
   app->add_flag("--no-fill", f->noFill, "leave T_o's holes as the reference frame left them (no filling from other frames)");
@@ -81,6 +85,7 @@ Command addRelocateCommand(CLI::App& root) {
             job.params.margin = f->margin;
             job.params.flowSmoothing = f->flowSmoothing;
             job.params.smoothing = f->smoothing;
+            job.params.referenceCheck = f->referenceCheck;
             job.params.match.patchRadius = f->patch;
             job.params.match.searchRadius = f->search;
             job.params.match.iterations = f->iterations;
@@ -94,7 +99,7 @@ Command addRelocateCommand(CLI::App& root) {
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
             if (!(f->threshold > 0) || !(f->legThreshold > 0) || f->margin < 0 || !(f->prior >= 0) || !(f->flowSmoothing >= 0) ||
-                !(f->smoothing >= 0))
+                !(f->smoothing >= 0) || !(f->referenceCheck >= 0))
               throw UsageError("thresholds must be > 0; --margin, --match-prior and the smoothings >= 0");
             const RelocateReport r = runRelocateJob(job);
             size_t texels = 0, flow = 0, matched = 0, hole = 0, unresolved = 0;

@@ -222,7 +222,7 @@ TEST_CASE("tuv relocate on a synthetic skirt: less drift and a higher PSNR than 
   std::printf("synthetic skirt, 8 frames: P^o PSNR %.2f dB drift %.3f -> P^f PSNR %.2f dB drift %.3f; T_o coverage "
               "%.1f -> %.1f %%\n",
               po.psnr, po.drift.mean, pf.psnr, pf.drift.mean, 100 * r.coverageBefore, 100 * r.coverageAfter);
-  CHECK(pf.drift.mean < 0.75 * po.drift.mean);
+  CHECK(pf.drift.mean <= 0.5 * po.drift.mean);  // the issue's acceptance
   CHECK(pf.psnr > po.psnr + 1);
   CHECK(r.coverageAfter > r.coverageBefore);
 

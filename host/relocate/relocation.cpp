@@ -148,7 +148,10 @@ void chainThrough(const cv::Mat& qn, const cv::Rect& tile, Correspondence& c) {
   for (int y = tile.y; y < tile.y + tile.height; ++y)
     for (int x = tile.x; x < tile.x + tile.width; ++x) {
       uint8_t& source = c.source.at<uint8_t>(y, x);
-      if (source != uint8_t(TexelSource::Flow)) continue;
+      if (source != uint8_t(TexelSource::Flow)) {
+        source = uint8_t(TexelSource::None);
+        continue;
+      }
       const cv::Vec2f q = c.q.at<cv::Vec2f>(y, x);
       cv::Vec3f to;
       if (sampleMeasured(qn, tile, {q[0], q[1]}, to) == 0) {
@@ -312,10 +315,13 @@ Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const 
   auto start = std::chrono::steady_clock::now();
   Correspondence chained;
   if (via) chained = Correspondence{c.q.clone(), c.source.clone()};
-  overTiles([&](int, const cv::Rect& tile, float k) {
+  overTiles([&](int p, const cv::Rect& tile, float k) {
     flowTile(textureT, textureO, tile, params, k, c);
     if (via) {
       flowTile(textureT, via->texture, tile, params, k, chained);
+      // The neighbour's own colours confirm the link to it (consecutive frames look alike more
+      // than a frame and the reference do).
+      checkColours(textureT, via->texture, tile, params.thresholdFor(p), k, chained);
       chainThrough(via->q, tile, chained);
     }
   });
@@ -325,7 +331,8 @@ Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const 
   overTiles([&](int p, const cv::Rect& tile, float k) {
     checkColours(textureT, textureO, tile, params.thresholdFor(p), k, c);
     if (!via) return;
-    checkColours(textureT, textureO, tile, params.thresholdFor(p), k, chained);
+    if (params.referenceCheck > 0)
+      checkColours(textureT, textureO, tile, params.referenceCheck * params.thresholdFor(p), k, chained);
     preferChained(chained, tile, c);
   });
   s.checkSeconds = seconds(start);

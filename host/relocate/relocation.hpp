@@ -37,6 +37,12 @@ struct RelocateParams {
   // official code's 30 for torso, head and arms, 40 for the legs (which fold and shade more).
   double colourThreshold = 30;
   double legThreshold = 40;
+  // Chained texels are confirmed by the neighbour's colours; with referenceCheck > 0 they must
+  // also agree with T_o within referenceCheck x the threshold. Measured (P^o -> P^f, demo
+  // skirt, 60 frames): 0: drift 4.63 -> 2.32 texels, PSNR 14.87 -> 15.94 dB; 1: 2.69, 17.22 dB.
+  // Checking against T_o keeps long sequences nearer the reference; the neighbour alone keeps
+  // consecutive frames together, the relocation's purpose.
+  double referenceCheck = 0;
   int margin = 16;  // texels around a tile's used region that the flow also sees
   double flowSmoothing = 2;  // Gaussian sigma, in the frame's pixels, of the average over each tile's flow
   double smoothing = 1;      // the same for the final Q (after the check and the matching)
@@ -104,8 +110,8 @@ struct ChainLink {
 
 // Steps 1-3 over every tile T_t uses (tiles in parallel), with the time of each step; `scales`
 // from texelsPerPixel() of T_t's UVs. With `via`, step 1 also chains through the neighbour
-// and each texel takes, in this order of preference, the chained Q confirmed by the colour
-// check, the direct Q confirmed, the chained Q into a T_o hole, the direct one.
+// (Q = Q_n(Q'), Q' confirmed by T_n's colours, see referenceCheck) and each texel takes, in
+// this order of preference, the chained Q, the direct Q confirmed, the direct Q into a hole.
 Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const AtlasLayout& atlas,
                         const RelocateParams& params, const std::vector<float>& scales,
                         RelocateStats* stats = nullptr, const ChainLink* via = nullptr);
