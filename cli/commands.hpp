@@ -26,6 +26,7 @@ Command addExtendCommand(CLI::App& root);
 Command addOptimizeCommand(CLI::App& root);
 Command addRelocateCommand(CLI::App& root);
 Command addEvalCommand(CLI::App& root);
+Command addRunCommand(CLI::App& root);
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.

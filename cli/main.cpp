@@ -64,11 +64,12 @@ int main(int argc, char** argv) {
   app.footer(
       "\nA sequence goes: tuv extend (raw IUV -> P^e), tuv optimize (-> P^o), tuv relocate (-> P^f, T_o),\n"
       "then tuv render (re-texturing); tuv eval measures any of them.\n"
-      "tuv demo runs the stages on a generated sequence; `tuv <command> --help` describes each.");
+      "tuv run does it all in one resumable run folder (tuv run --synth --out run for a generated\n"
+      "sequence); `tuv <command> --help` describes each.");
   app.set_help_all_flag("--help-all", "help for every command");
   const std::vector<cli::Command> commands = {cli::addDevicesCommand(app), cli::addTextureCommand(app),
                                               cli::addRenderCommand(app), cli::addSynthCommand(app), cli::addExtendCommand(app),
-                                              cli::addOptimizeCommand(app), cli::addRelocateCommand(app), cli::addEvalCommand(app),
+                                              cli::addOptimizeCommand(app), cli::addRelocateCommand(app), cli::addEvalCommand(app), cli::addRunCommand(app),
                                               cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);

@@ -7,13 +7,13 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "host/common/errors.hpp"
 #include "host/common/files.hpp"
 #include "host/io/flow_io.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/io/video_file.hpp"
 #include "host/pipeline/frame_input.hpp"
 #include "host/pipeline/render_stage.hpp"
 #include "host/pipeline/texture_stage.hpp"
@@ -29,14 +29,6 @@ std::pair<std::string, std::string> splitSpec(const std::string& spec, const std
   if (name.find_first_of("/\\ ") != std::string::npos)
     throw UsageError(flag + " " + spec + ": a variant name is one word (it names a folder)");
   return {name, spec.substr(eq + 1)};
-}
-
-// One panel of the side-by-side video: the image with its label on a strip above it.
-cv::Mat labelled(const cv::Mat& image, const std::string& label) {
-  cv::Mat out(image.rows + 24, image.cols, CV_8UC3, cv::Scalar::all(255));
-  image.copyTo(out(cv::Rect(0, 24, image.cols, image.rows)));
-  cv::putText(out, label, {6, 17}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  return out;
 }
 
 std::string fmt(double v, const char* f) {
@@ -239,12 +231,11 @@ EvalReport runEvalJob(const EvalJob& job) {
   }
   if (!job.video.empty()) {
     // Input | each UV variant (through the re-texturing atlas, or its own texture) | ...
-    const fs::path tmp = temporaryFor(job.video);
     if (job.video.has_parent_path()) makeOutputFolder(job.video.parent_path());
-    cv::VideoWriter writer;
+    VideoFile video(job.video, job.fps);
     for (size_t i = 0; i < frames.size(); ++i) {
       const cv::Mat image8 = frames.read(i);
-      std::vector<cv::Mat> panels{labelled(toBgr8(toFloat4(image8)), "input " + frames.name(i))};
+      std::vector<cv::Mat> panels{labelledPanel(toBgr8(toFloat4(image8)), "input " + frames.name(i))};
       for (size_t vi = 0; vi < job.variants.size(); ++vi) {
         if (job.variants[vi].iuv.empty()) continue;
         FrameInput in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
@@ -255,22 +246,17 @@ EvalReport runEvalJob(const EvalJob& job) {
         render.background = "frames";
         cv::Mat out = toBgr8(renderFrame(warp, in.uv, atlasImage, render, &in));
         out.setTo(cv::Scalar::all(0), (in.uv.part == 0) & in.mask);
-        panels.push_back(labelled(out, job.variants[vi].name));
+        panels.push_back(labelledPanel(out, job.variants[vi].name));
       }
       cv::Mat row;
       cv::hconcat(panels, row);
-      if (!writer.isOpened()) {
-        writer.open(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), job.fps, row.size());
-        if (!writer.isOpened()) throw InputError(job.video.string(), "cannot open a video writer (mp4v)");
-      }
-      writer.write(row);
+      video.write(row);
       if (i == frames.size() / 2) {
         report.still = job.video.parent_path() / (job.video.stem().string() + ".png");
         writeImageAtomic(report.still, row);
       }
     }
-    writer.release();
-    renameIntoPlace(tmp, job.video);
+    video.finish();
     report.video = job.video;
     if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
   }

@@ -5,10 +5,10 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "host/common/errors.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/io/video_file.hpp"
 
 namespace tuv {
 
@@ -137,17 +137,13 @@ JobReport renderSequence(const RenderJob& job) {
   if (video) {
     if (job.shard.count != 1)
       throw UsageError("an .mp4 output needs every frame: render shards into a folder, then the video");
-    const fs::path tmp = temporaryFor(job.out);
-    cv::Mat first = cv::imread(outputs[0].string());
-    cv::VideoWriter writer(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), job.fps, first.size());
-    if (!writer.isOpened()) throw InputError(job.out.string(), "cannot open a video writer (mp4v)");
+    VideoFile video(job.out, job.fps);
     for (const auto& f : outputs) {
       cv::Mat img = cv::imread(f.string());
       if (img.empty()) throw InputError(f.string(), "cannot read rendered frame");
-      writer.write(img);
+      video.write(img);
     }
-    writer.release();
-    renameIntoPlace(tmp, job.out);
+    video.finish();
     report.video = job.out;
   }
   return report;

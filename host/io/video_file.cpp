@@ -1,0 +1,39 @@
+#include "host/io/video_file.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+VideoFile::VideoFile(fs::path path, double fps) : path_(std::move(path)), tmp_(temporaryFor(path_)), fps_(fps) {}
+
+VideoFile::~VideoFile() {
+  if (finished_) return;
+  writer_.release();
+  std::error_code ec;
+  fs::remove(tmp_, ec);
+}
+
+void VideoFile::write(const cv::Mat& bgr8) {
+  if (!writer_.isOpened()) {
+    writer_.open(tmp_.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps_, bgr8.size());
+    if (!writer_.isOpened()) throw InputError(path_.string(), "cannot open a video writer (mp4v)");
+  }
+  writer_.write(bgr8);
+}
+
+void VideoFile::finish() {
+  writer_.release();
+  renameIntoPlace(tmp_, path_);
+  finished_ = true;
+}
+
+cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label) {
+  cv::Mat out(bgr8.rows + 22, bgr8.cols, CV_8UC3, cv::Scalar::all(255));
+  bgr8.copyTo(out(cv::Rect(0, 22, bgr8.cols, bgr8.rows)));
+  cv::putText(out, label, {5, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return out;
+}
+
+}  // namespace tuv

@@ -1,0 +1,31 @@
+#pragma once
+// Videos out (.mp4 / .avi, mp4v): written under a temporary name and renamed into place by
+// finish(), so an interrupted run never leaves a truncated video that looks finished. The size
+// is taken from the first frame.
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "host/common/files.hpp"
+
+namespace tuv {
+
+class VideoFile {
+ public:
+  VideoFile(fs::path path, double fps);
+  ~VideoFile();  // without finish(): the temporary file is removed
+  void write(const cv::Mat& bgr8);  // throws InputError naming the video when it cannot be opened
+  void finish();
+
+ private:
+  fs::path path_, tmp_;
+  double fps_;
+  cv::VideoWriter writer_;
+  bool finished_ = false;
+};
+
+// An image with its label on a white strip above it: a panel of a side-by-side picture or video.
+cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label);
+
+}  // namespace tuv

@@ -1,0 +1,107 @@
+// tuv run: the pipeline in one resumable run folder, stage keys, the report, bad configs.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include "host/common/errors.hpp"
+#include "host/common/files.hpp"
+#include "host/pipeline/run_pipeline.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+// A small generated run: 5 frames of 96 x 96, 32-texel tiles, a short optimization.
+RunConfig smallRun(const fs::path& out) {
+  RunConfig c;
+  c.synth = true;
+  c.synthParams.frames = 5;
+  c.synthParams.width = c.synthParams.height = 96;
+  c.tile = 32;
+  c.optimize.steps = 20;
+  c.out = out;
+  c.quiet = true;
+  return c;
+}
+
+std::map<std::string, std::string> statusOf(const RunResult& r) {
+  std::map<std::string, std::string> m;
+  for (const auto& s : r.stages) m[s.stage] = s.status;
+  return m;
+}
+}  // namespace
+
+TEST_CASE("tuv run: every stage, then nothing to redo; a changed parameter redoes its stage and the later ones", "[run]") {
+  const fs::path dir = freshDir("run_keys");
+  RunConfig cfg = smallRun(dir / "run");
+  const RunResult first = runPipeline(cfg);
+  REQUIRE(first.stages.size() == 6);
+  for (const auto& s : first.stages) CHECK(s.status == "done");
+  CHECK_THAT(first.table, Catch::Contains("| relocated |") && Catch::Contains("| true |"));
+  for (const char* f : {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4",
+                        "loss.png"})
+    CHECK(fs::exists(dir / "run" / "report" / f));
+  CHECK(fs::exists(dir / "run" / "render" / "final.mp4"));
+
+  const RunResult again = runPipeline(cfg);
+  for (const auto& s : again.stages) CHECK(s.status == "up to date");
+  CHECK(again.table == first.table);
+
+  const auto extendTime = fs::last_write_time(dir / "run" / "extend" / "frame0.npy");
+  const std::string extended = readFile(dir / "run" / "extend" / "frame0.npy");
+  setRunConfigValue("optimize.steps=10", cfg);
+  const auto changed = statusOf(runPipeline(cfg));
+  CHECK(changed.at("synth") == "up to date");
+  CHECK(changed.at("extend") == "up to date");
+  for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(changed.at(s) == "done");
+  CHECK(fs::last_write_time(dir / "run" / "extend" / "frame0.npy") == extendTime);
+  CHECK(readFile(dir / "run" / "extend" / "frame0.npy") == extended);
+
+  // An interrupted stage resumes: its frames already there are kept.
+  nlohmann::json state = nlohmann::json::parse(readFile(dir / "run" / "relocate" / "stage.json"));
+  state["complete"] = false;
+  writeFileAtomic(dir / "run" / "relocate" / "stage.json", state.dump());
+  fs::remove(dir / "run" / "relocate" / "frame4.npy");
+  const auto resumed = statusOf(runPipeline(cfg));
+  CHECK(resumed.at("optimize") == "up to date");
+  CHECK(resumed.at("relocate") == "resumed");
+  CHECK(fs::exists(dir / "run" / "relocate" / "frame4.npy"));
+
+  // --from needs the stages before it done with these parameters; --until stops early.
+  RunConfig other = cfg;
+  setRunConfigValue("extend.window=30", other);
+  CHECK_THROWS_AS(runPipeline(other, "optimize"), UsageError);
+  const RunResult until = runPipeline(other, "", "extend");
+  CHECK(until.stages.size() == 2);
+  CHECK(statusOf(until).at("extend") == "done");
+}
+
+TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts", "[run][bad-input]") {
+  const fs::path dir = freshDir("run_bad");
+  auto expect = [&](const std::string& json, const std::string& what, const std::string& extra = "") {
+    writeFileAtomic(dir / "run.json", json);
+    const CommandResult r = runTuv("run --config " + (dir / "run.json").string() + " --out " + (dir / "out").string() + extra);
+    INFO(r.output);
+    CHECK(r.exitCode == 2);
+    CHECK_THAT(r.output, Catch::StartsWith("tuv: error: ") && Catch::Contains(what));
+    CHECK(std::count(r.output.begin(), r.output.end(), '\n') == 1);  // one line
+    CHECK_FALSE(fs::exists(dir / "out"));
+  };
+  expect(R"({"optimize": {"stepz": 10}})", "unknown key 'optimize.stepz'");
+  expect(R"({"optimise": {"steps": 10}})", "unknown key 'optimise'");
+  expect(R"({"optimize": {"steps": "many"}})", "'optimize.steps' must be an integer");
+  expect(R"({"optimize": 3})", "'optimize' must be an object");
+  expect(R"({"input": {"frames": "nowhere", "iuv": "nowhere_iuv"}})", "input.frames");
+  expect(R"({"input": {"synth": true}, "relocate": {"flow": "lk"}})", "relocate.flow must be farneback or dis");
+  expect(R"({"input": {"synth": true})", "not valid JSON");
+  expect(R"({"input": {"synth": true}})", "unknown key 'optimize.nope'", " --set optimize.nope=1");
+  expect(R"({"input": {"synth": true}})", "--set optimize.rate: 'fast' is not a number", " --set optimize.rate=fast");
+}
+
+TEST_CASE("the config reference lists every key with its type and default", "[run]") {
+  const std::string ref = runConfigReference();
+  for (const char* key : {"input.frames", "optimize.steps", "relocate.reference_check", "report.retexture"})
+    CHECK_THAT(ref, Catch::Contains(key));
+  CHECK_THAT(ref, Catch::Contains("an integer, default 300"));
+}
