@@ -58,6 +58,35 @@ TEST_CASE("tuv eval: true UVs beat raw ones on every measure, LPIPS is unavailab
   CHECK(fs::exists(dir / "out" / "side.png"));
 }
 
+TEST_CASE("tuv eval --lpips: a model with LPIPS's interface is loaded and fed RGB in [-1, 1]", "[eval]") {
+  // tests/data/meanabs_distance.onnx computes mean |in0 - in1| (tests/data/make_meanabs_onnx.py):
+  // a known answer for the plumbing, not LPIPS.
+  const fs::path model = fs::path(TUV_SOURCE_DIR) / "tests" / "data" / "meanabs_distance.onnx";
+  LpipsModel m(model);
+  cv::Mat a(20, 24, CV_8UC3, cv::Scalar(10, 100, 200)), b(20, 24, CV_8UC3, cv::Scalar(40, 100, 140));
+  // |B| 30, |G| 0, |R| 60 levels: mean 30 levels, 30 / 127.5 in [-1, 1] units.
+  CHECK(m.distance(a, b) == Approx(30 / 127.5).epsilon(1e-5));
+  CHECK(m.distance(a, a) == Approx(0).margin(1e-7));
+
+  const fs::path dir = freshDir("eval_lpips");
+  const fs::path seq = smallSynth(dir);
+  const CommandResult r = runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv raw=" +
+                                 (seq / "iuv").string() + " --renders frames=" + (seq / "frames").string() +
+                                 " --lpips " + model.string() + " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, !Catch::Contains("unavailable"));
+  const nlohmann::json j = nlohmann::json::parse(readFile(dir / "out" / "eval.json"));
+  CHECK(j["variants"][0]["lpips"].get<double>() > 0);
+  CHECK(j["variants"][1]["lpips"].get<double>() == Approx(0).margin(1e-7));
+  CHECK(j["variants"][1]["tlp"].get<double>() == Approx(0).margin(1e-7));
+  // Not a model: named, refused.
+  const CommandResult bad = runTuv("eval --frames " + (seq / "frames").string() + " --uv raw=" + (seq / "iuv").string() +
+                                   " --lpips " + (seq / "meta.json").string() + " --out " + (dir / "bad").string());
+  CHECK(bad.exitCode == 1);
+  CHECK_THAT(bad.output, Catch::Contains("meta.json") && Catch::Contains("not an ONNX model"));
+}
+
 TEST_CASE("tuv eval refuses bad variants with the flag or file named", "[eval][bad-input]") {
   const fs::path dir = freshDir("eval_bad");
   const fs::path seq = smallSynth(dir);

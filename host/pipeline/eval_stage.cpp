@@ -1,6 +1,7 @@
 #include "host/pipeline/eval_stage.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -58,9 +59,11 @@ EvalVariant parseRenderVariant(const std::string& spec) {
 
 struct LpipsModel::Impl {
   cv::dnn::Net net;
+  std::string file;
 };
 
 LpipsModel::LpipsModel(const fs::path& file) : impl_(new Impl) {
+  impl_->file = file.string();
   try {
     impl_->net = cv::dnn::readNetFromONNX(file.string());
   } catch (const cv::Exception& e) {
@@ -75,7 +78,11 @@ double LpipsModel::distance(const cv::Mat& a8, const cv::Mat& b8) {
   auto blob = [](const cv::Mat& m) { return cv::dnn::blobFromImage(m, 1.0 / 127.5, {}, cv::Scalar::all(127.5), true); };
   impl_->net.setInput(blob(a8), "in0");
   impl_->net.setInput(blob(b8), "in1");
-  return cv::mean(impl_->net.forward())[0];
+  const double d = cv::mean(impl_->net.forward())[0];
+  if (!std::isfinite(d))
+    throw InputError(impl_->file, "the model gave " + std::to_string(d) +
+                                      " (OpenCV's ONNX importer mis-runs some reductions: see the README's export recipe)");
+  return d;
 }
 
 EvalReport runEvalJob(const EvalJob& job) {

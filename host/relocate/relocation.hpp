@@ -31,7 +31,7 @@ struct PatchMatchParams {
 };
 
 struct RelocateParams {
-  // Measured on `tuv demo`'s sequence (P^o drift 4.39 texels): Farneback 2.49 / DIS 2.66 texels.
+  // Measured on `tuv demo`'s sequence (P^o drift 4.39 texels): Farneback 2.11 / DIS 2.34 texels.
   FlowMethod flow = FlowMethod::Farneback;
   // Colour check: largest L2 distance of B, G, R (0..255) between T_t(u) and T_o(Q(u)); the
   // official code's 30 for torso, head and arms, 40 for the legs (which fold and shade more).
