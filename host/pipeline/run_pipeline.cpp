@@ -373,7 +373,8 @@ const std::vector<std::string>& runStages() {
 
 cv::Mat gridAtlas(const AtlasLayout& atlas) {
   cv::Mat out(atlas.size(), CV_8UC3, cv::Scalar::all(235));
-  const int step = std::max(4, atlas.tile / 10), width = std::max(1, atlas.tile / 100);
+  // Lines about a pixel wide at the usual 3-5 texels per pixel, 8 cells a tile.
+  const int step = std::max(4, atlas.tile / 8), width = std::max(1, atlas.tile / 40);
   for (int p = 1; p <= atlas.parts(); ++p) {
     const cv::Rect r = atlas.tileRect(p);
     cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar((p * 37) % 180, 220, 200)), bgr;
