@@ -77,6 +77,23 @@ TEST_CASE("tuv run: every stage, then nothing to redo; a changed parameter redoe
   CHECK(statusOf(until).at("extend") == "done");
 }
 
+TEST_CASE("tuv run --shard: each shard does its frames up to optimize, an unsharded run finishes", "[run][scheduler]") {
+  const fs::path dir = freshDir("run_shards");
+  RunConfig cfg = smallRun(dir / "run");
+  cfg.synthParams.frames = 6;
+  for (int i = 0; i < 2; ++i) {
+    cfg.shard = Shard::parse(std::to_string(i) + "/2");
+    const auto s = statusOf(runPipeline(cfg));
+    CHECK(s.at("relocate") == "waiting for other shards");
+    CHECK(s.count("render") == 0);
+  }
+  for (int t = 0; t < 6; ++t) CHECK(fs::exists(dir / "run" / "optimize" / ("frame" + std::to_string(t) + ".npy")));
+  cfg.shard = Shard{};
+  const auto s = statusOf(runPipeline(cfg));
+  CHECK(s.at("optimize") == "resumed");
+  CHECK(s.at("eval") == "done");
+}
+
 TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts", "[run][bad-input]") {
   const fs::path dir = freshDir("run_bad");
   auto expect = [&](const std::string& json, const std::string& what, const std::string& extra = "") {

@@ -227,6 +227,16 @@ std::vector<fs::path> listIuvFiles(const fs::path& iuv) {
   return {iuv};
 }
 
+std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv,
+                                   const std::vector<size_t>& only) {
+  std::vector<std::string> names;
+  for (size_t i : only) names.push_back(frameNames.at(i));
+  const std::vector<fs::path> paired = pairIuvFiles(names, iuv);
+  std::vector<fs::path> out(frameNames.size());
+  for (size_t k = 0; k < only.size(); ++k) out[only[k]] = paired[k];
+  return out;
+}
+
 std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv) {
   const std::vector<fs::path> files = listIuvFiles(iuv);
   if (!fs::is_directory(iuv)) {

@@ -58,6 +58,9 @@ cv::Mat toBgra8(const cv::Mat& float4);
 // paired by name: frame12 <- frame12_IUV.png | frame12_iuv.png | frame12.png | frame12.npy.
 // Throws InputError naming the first frame that has none.
 std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv);
+// The same for the frames `only` (a shard's): the others get an empty path and may be missing.
+std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv,
+                                   const std::vector<size_t>& only);
 
 // The IUV files of a folder (or the one file), natural order.
 std::vector<fs::path> listIuvFiles(const fs::path& iuv);

@@ -77,7 +77,8 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   if (job.params.method != "adam" && job.params.method != "gd")
     throw UsageError("--method must be adam or gd, not '" + job.params.method + "'");
   const FrameSequence frames = FrameSequence::open(job.frames);
-  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
+  // A shard's frames only: with --shard, the stage before may have made only those.
+  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));
   makeOutputFolder(job.out);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
   makeOutputFolder(job.out / "loss");

@@ -115,8 +115,11 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   if (job.progressive && job.shard.count > 1)
     throw UsageError("--shard needs --independent: progressive relocation goes through the frames in order");
   const FrameSequence frames = FrameSequence::open(job.frames);
-  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   const size_t ref = findFrame(frames, job.reference, "--reference");
+  // This shard's frames and the reference: with --shard, the stage before may have made only those.
+  std::vector<size_t> needed = job.shard.select(frames.size());
+  if (std::find(needed.begin(), needed.end(), ref) == needed.end()) needed.push_back(ref);
+  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, needed);
   const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
   auto load = [&](size_t i, const fs::path& iuv) {
     FrameInput in = loadFrameInput(frames, i, iuv, job.masks);
