@@ -112,6 +112,8 @@ TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts",
   expect(R"({"input": {"frames": "nowhere", "iuv": "nowhere_iuv"}})", "input.frames");
   expect(R"({"input": {"synth": true}, "relocate": {"flow": "lk"}})", "relocate.flow must be farneback or dis");
   expect(R"({"input": {"synth": true})", "not valid JSON");
+  expect(R"({"input": {"synth": true}, "optimize": {"steps": 0}})", "optimize.steps must be >= 1");
+  expect(R"({"input": {"synth": true, "background": "green"}})", "input.background must be");
   expect(R"({"input": {"synth": true}})", "unknown key 'optimize.nope'", " --set optimize.nope=1");
   expect(R"({"input": {"synth": true}})", "--set optimize.rate: 'fast' is not a number", " --set optimize.rate=fast");
 }

@@ -420,6 +420,25 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
   if (cfg.optimize.method != "adam" && cfg.optimize.method != "gd")
     throw UsageError("optimize.method must be adam or gd, not '" + cfg.optimize.method + "'");
   if (cfg.tile < 8) throw UsageError("tile must be >= 8");
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw UsageError(what);
+  };
+  const std::string& bg = cfg.background;
+  require(bg == "auto" || bg == "alpha" || bg == "white" || bg == "black" || bg == "none",
+          "input.background must be auto, alpha, white, black or none, not '" + bg + "'");
+  require(cfg.extend.window >= 3 && cfg.extend.stride >= 1 && cfg.extend.maxIterations >= 1 &&
+              cfg.extend.freeTexelRadius >= 0,
+          "extend.window must be >= 3, extend.stride and extend.max_iterations >= 1, extend.free_texels >= 0");
+  require(cfg.optimize.steps >= 1 && cfg.optimize.rate > 0 && cfg.optimize.levels >= 1 && cfg.optimize.levels <= 8 &&
+              cfg.optimize.lossEvery >= 0 && cfg.optimize.tolerance >= 0,
+          "optimize.steps must be >= 1, optimize.rate > 0, optimize.levels 1..8, optimize.loss_every and "
+          "optimize.tolerance >= 0");
+  const RelocateParams& rp = cfg.relocate;
+  require(rp.colourThreshold > 0 && rp.legThreshold > 0 && rp.referenceCheck >= 0 && rp.smoothing >= 0 &&
+              rp.flowSmoothing >= 0 && rp.margin >= 0 && rp.match.patchRadius >= 1 && rp.match.patchRadius <= 20 &&
+              rp.match.searchRadius >= 1 && rp.match.iterations >= 0 && rp.match.priorWeight >= 0,
+          "relocate: the thresholds must be > 0, relocate.patch 1..20, relocate.search >= 1, the other numbers >= 0");
+  require(cfg.fps > 0, "report.fps must be > 0");
   if (cfg.flow != "farneback" && cfg.flow != "dis")
     throw UsageError("relocate.flow must be farneback or dis, not '" + cfg.flow + "'");
   cfg.relocate.flow = parseFlowMethod(cfg.flow);
