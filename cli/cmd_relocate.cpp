@@ -36,7 +36,7 @@ Command addRelocateCommand(CLI::App& root) {
                   "colour check: largest RGB distance (0..255) between T_t(u) and T_o(Q(u)), torso/head/arms")
       ->capture_default_str();
   app->add_option("--leg-threshold", f->legThreshold, "the same for the leg parts 7..14")->capture_default_str();
-  app->add_option("--patch", f->patch, "patch matching: patch radius in texels ((2r+1)^2 patches)")
+  app->add_option("--patch", f->patch, "patch matching: patch radius in frame pixels ((2r+1)^2 samples, a pixel apart)")
       ->capture_default_str()
       ->check(CLI::Range(1, 20));
   app->add_option("--search", f->search, "patch matching: first random-search radius in texels")
@@ -46,7 +46,7 @@ Command addRelocateCommand(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::Range(0, 100));
   app->add_option("--match-prior", f->prior,
-                  "patch matching: cost per squared texel away from the position the neighbours predict")
+                  "patch matching: cost per squared pixel away from the position the neighbours predict")
       ->capture_default_str();
   app->add_option("--flow-smoothing", f->flowSmoothing,
                   "Gaussian sigma (frame pixels) of the average over each tile's flow; 0 = off")

@@ -95,4 +95,15 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
   INFO("T-diff followed " << followed.mean << ", not followed " << notFollowed.mean);
   CHECK(followed.mean < 2);
   CHECK(notFollowed.mean > 10 * followed.mean);
+  // A part that comes into view has no motion: its pixels are counted apart, not compared.
+  UvMap withHand = still.clone();
+  for (int y = 4; y < 14; ++y)
+    for (int x = 50; x < 60; ++x) {
+      withHand.part.at<uint8_t>(y, x) = 2;
+      withHand.uv.at<cv::Vec2f>(y, x) = {0.5f, 0.5f};
+    }
+  const TDiff appearing = temporalDifference(warp, still, withHand, render, render, atlas);
+  CHECK(appearing.unseen == 100);
+  CHECK(appearing.pixels == 40 * 40);
+  CHECK(appearing.mean < 1e-6);
 }

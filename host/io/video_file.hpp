@@ -22,6 +22,7 @@ class VideoFile {
   fs::path path_, tmp_;
   double fps_;
   cv::VideoWriter writer_;
+  cv::Size size_;
   bool finished_ = false;
 };
 

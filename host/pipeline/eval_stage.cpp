@@ -32,6 +32,8 @@ std::pair<std::string, std::string> splitSpec(const std::string& spec, const std
   return {name, spec.substr(eq + 1)};
 }
 
+constexpr double kPsnrCap = 100;  // dB: an exact frame, for the means
+
 std::string fmt(double v, const char* f) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, v);
@@ -155,8 +157,11 @@ EvalReport runEvalJob(const EvalJob& job) {
     m.name = v.name;
     m.frames = frames.size();
     double coverage = 0, tdiff = 0, lp = 0, tlp = 0;
+    size_t fgFrames = 0;
     size_t tdiffPairs = 0;
-    DriftAccumulator drift(DriftOptions{render.atlas.tile, 20});
+    // Drift in texels of a --tile tile (UV units, whatever atlas a variant is rendered from),
+    // the part-change penalty a tenth of it.
+    DriftAccumulator drift(DriftOptions{job.tile, job.tile / 10.0});
     std::ostringstream csv;
     csv << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
     cv::Mat prevOut, prevRef;
@@ -187,8 +192,9 @@ EvalReport runEvalJob(const EvalJob& job) {
       const double pf = foregroundPsnr(out, ref, in.mask);
       const double pa = foregroundPsnr(out, ref, cv::Mat(ref.size(), CV_8UC1, cv::Scalar(255)));
       const double s = ssim(out, ref);
-      m.psnrForeground += pf / frames.size();
-      m.psnr += pa / frames.size();
+      // Means over frames: a frame rebuilt exactly counts kPsnrCap, one with an empty mask not at all.
+      if (!std::isnan(pf)) m.psnrForeground += std::min(pf, kPsnrCap), ++fgFrames;
+      m.psnr += std::min(pa, kPsnrCap) / frames.size();
       m.ssim += s / frames.size();
       double tof = NAN, td = NAN, cov = NAN;
       if (isUv) {
@@ -221,6 +227,7 @@ EvalReport runEvalJob(const EvalJob& job) {
       prevRef = ref;
       prevUv = in.uv;
     }
+    m.psnrForeground = fgFrames ? m.psnrForeground / fgFrames : NAN;
     if (isUv) {
       m.coverage = coverage;
       if (tdiffPairs) m.tdiff = tdiff / tdiffPairs;
@@ -287,9 +294,11 @@ std::string evalMarkdown(const EvalReport& r) {
 
 void writeEvalOutputs(const fs::path& out, const EvalReport& r) {
   writeFileAtomic(out / "eval.md", evalMarkdown(r) +
-                                       "\nT-diff: mean per foreground pixel of the L1 (B+G+R, 0..255) difference between "
-                                       "a frame and its neighbour warped by the motion the UV maps give. drift: texel "
-                                       "drift against the true flow (tuv synth only).\n" +
+                                       "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
+                                       "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
+                                       "difference between a frame and its neighbour warped by the motion the UV maps "
+                                       "give. drift: texel drift against the true flow, in texels of a --tile tile "
+                                       "(tuv synth only). UV variants show the input frame outside the mask.\n" +
                                        (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream csv;

@@ -86,12 +86,16 @@ TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uv
   cv::Mat coords(uvCur.size(), CV_32FC4);
   for (int y = 0; y < coords.rows; ++y)
     for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
-  auto positions = [&](const UvMap& uv) {
+  // Texels seen in both frames; the others' motion is unknown (a part coming into view).
+  cv::Mat seenPrev, seenCur;
+  auto positions = [&](const UvMap& uv, cv::Mat& seen) {
     cv::Mat t = denseTexture(warp, coords, uv, atlas);
+    cv::extractChannel(t, seen, 3);
     fillHoles(t, atlas);
     return t;
   };
-  cv::Mat motion = positions(uvCur) - positions(uvPrev);
+  cv::Mat motion = positions(uvCur, seenCur) - positions(uvPrev, seenPrev);
+  const cv::Mat seenBoth = (seenCur >= 1) & (seenPrev >= 1);
   std::vector<cv::Mat> ch;
   cv::split(motion, ch);
   ch[3] = cv::Mat::ones(motion.size(), CV_32F);  // every texel counts fully
@@ -110,7 +114,16 @@ TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uv
   double sum = 0;
   for (int y = 0; y < cur.rows; ++y)
     for (int x = 0; x < cur.cols; ++x) {
-      if (!uvCur.valid(y, x)) continue;
+      const int part = uvCur.part.at<uint8_t>(y, x);
+      if (part == 0) continue;
+      const cv::Point2f t = atlas.texelOf(part, uvCur.uv.at<cv::Vec2f>(y, x));
+      const cv::Rect tile = atlas.tileRect(part);
+      const int tx = std::clamp(cvRound(t.x), tile.x, tile.x + tile.width - 1);
+      const int ty = std::clamp(cvRound(t.y), tile.y, tile.y + tile.height - 1);
+      if (!seenBoth.at<uint8_t>(ty, tx)) {
+        ++r.unseen;
+        continue;
+      }
       const cv::Vec3b a = cur.at<cv::Vec3b>(y, x), b = warped.at<cv::Vec3b>(y, x);
       sum += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
       ++r.pixels;

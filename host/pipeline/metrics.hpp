@@ -54,11 +54,13 @@ double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const 
 // each frame are splatted into the atlas (densified, holes filled), their difference per texel
 // is the texel's motion, gathered through uvCur it is v(x) for every pixel of frame t+1; then
 // |renderCur(x) - renderPrev(x - v(x))| summed over B, G, R (0..255) and averaged over the
-// pixels with a UV in uvCur. (The paper sums over pixels; a mean per pixel compares across
-// resolutions: multiply by `pixels` for the sum.)
+// pixels with a UV in uvCur whose texel both frames saw (a texel only frame t+1 sees has no
+// motion: those pixels are counted apart). (The paper sums over pixels; a mean per pixel
+// compares across resolutions: multiply by `pixels` for the sum.)
 struct TDiff {
-  double mean = 0;    // per foreground pixel
-  size_t pixels = 0;  // foreground pixels of frame t+1
+  double mean = 0;    // per measured pixel
+  size_t pixels = 0;  // measured pixels of frame t+1
+  size_t unseen = 0;  // pixels of frame t+1 whose texel frame t did not see
 };
 TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
                          const cv::Mat& renderCur8, const AtlasLayout& atlas);

@@ -112,6 +112,9 @@ struct GrowingTexture {
 RelocateReport runRelocateJob(const RelocateJob& job) {
   selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   if (job.tile < 2) throw UsageError("--tile must be >= 2");
+  std::error_code ec;
+  if (fs::exists(job.out, ec) && fs::equivalent(job.out, job.iuv, ec))
+    throw UsageError("--out " + job.out.string() + " is the --iuv folder: P^f would overwrite P^o");
   if (job.progressive && job.shard.count > 1)
     throw UsageError("--shard needs --independent: progressive relocation goes through the frames in order");
   const FrameSequence frames = FrameSequence::open(job.frames);
@@ -155,7 +158,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
     for (size_t k = 0; k < done; ++k) {
       const FrameInput in = load(order[k], outputOf(order[k]));
       markLookups(in.uv, atlas, to.used);
-      if (job.fillFromOthers) to.fill(denseTexture(mainWarp, in.image, in.uv, atlas));
+      if (job.fillFromOthers && order[k] != ref) to.fill(denseTexture(mainWarp, in.image, in.uv, atlas));
     }
     pending.assign(order.begin() + done, order.end());
   } else {

@@ -72,7 +72,7 @@ std::vector<Field> fieldsOf(RunConfig& c) {
       {"relocate.search", &c.relocate.match.searchRadius, "first random-search radius (texels)"},
       {"relocate.iterations", &c.relocate.match.iterations, "patch-matching sweeps"},
       {"relocate.match_prior", &c.relocate.match.priorWeight, "pull towards the predicted position"},
-      {"relocate.independent", &c.independent, "every frame against frame 0's texture alone"},
+      {"relocate.independent", &c.independent, "every frame against the reference frame's texture alone"},
       {"relocate.chain", &c.chain, "chain through the neighbouring frame"},
       {"relocate.fill", &c.fill, "fill T_o's holes from the other frames"},
       {"report.retexture", &c.retexture, "atlas for the re-textured video (default: a generated grid)"},
@@ -177,12 +177,19 @@ std::string fingerprint(const fs::path& p) {
 
 // The config keys a stage's results depend on (besides the stage before it).
 std::vector<std::string> keysOf(const std::string& stage) {
-  if (stage == "synth") return {"synth."};
+  if (stage == "synth") return {"synth.", "tile"};
   if (stage == "extend") return {"input.", "tile", "extend."};
   if (stage == "optimize") return {"optimize."};
   if (stage == "relocate") return {"relocate."};
   if (stage == "render") return {"report.retexture", "report.fps"};
   return {"report."};
+}
+
+// Bumped when a stage's algorithm changes its outputs for the same parameters, so that runs
+// made by an older tuv redo that stage (and the later ones) instead of keeping stale results.
+int stageVersion(const std::string& stage) {
+  if (stage == "eval") return 2;  // 2: T-diff leaves out texels the earlier frame did not see
+  return 1;
 }
 
 struct StageState {
@@ -251,7 +258,7 @@ std::vector<LossRecord> meanLossCurve(const fs::path& folder) {
 // RUN/report/: the table with each stage's time, a contact sheet per variant, the side-by-side
 // video, the optimization's mean loss curve.
 void writeRunReport(const RunConfig& cfg, const fs::path& framesPath, const MaskOptions& masks,
-                    const EvalReport& report) {
+                    const EvalReport& report, double evalSeconds) {
   const fs::path dir = cfg.out / "report";
   makeOutputFolder(dir);
   std::ostringstream md;
@@ -259,7 +266,8 @@ void writeRunReport(const RunConfig& cfg, const fs::path& framesPath, const Mask
   md << "| stage | time (s, when last computed) |\n|---|---|\n";
   for (const auto& s : runStages()) {
     const StageState st = readState(cfg.out / s);
-    if (!st.key.empty()) md << "| " << s << " | " << fmtSeconds(st.complete ? st.seconds : -1) << " |\n";
+    if (s == "eval") md << "| eval | " << fmtSeconds(evalSeconds) << " (the metrics; the report comes after) |\n";
+    else if (!st.key.empty()) md << "| " << s << " | " << fmtSeconds(st.complete ? st.seconds : -1) << " |\n";
   }
   md << "\nContact sheets: contact_<variant>.png (input | rebuilt | UVs as colours | error x4). "
         "side_by_side.mp4: input | raw | final (from T_o) | re-textured. loss.png: mean loss of the "
@@ -401,6 +409,7 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
   const size_t first = from.empty() ? 0 : indexOf(from, "--from");
   const size_t last = until.empty() ? all.size() - 1 : indexOf(until, "--until");
   if (first > last) throw UsageError("--from " + from + " comes after --until " + until);
+  if (!cfgIn.synth && last == 0) throw UsageError("--until synth: there is no synth stage without input.synth (--synth)");
   if (cfg.synth) {
     cfg.synthParams.tile = cfg.tile;
     cfg.synthParams.validate();
@@ -465,8 +474,10 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
     for (const Field& f : fields)
       for (const auto& prefix : keysOf(s))
         if (f.key.rfind(prefix, 0) == 0) p[f.key] = valueOf(f.target);
-    if (s == "render" || s == "eval") p["retexture_file"] = fingerprint(cfg.retexture), p["lpips_file"] = fingerprint(cfg.lpips);
+    if (s == "render" || s == "eval") p["retexture_file"] = fingerprint(cfg.retexture);
+    if (s == "eval") p["lpips_file"] = fingerprint(cfg.lpips);
     params[s] = p;
+    p["stage_version"] = stageVersion(s);
     keys[s] = hex64(fnv1a64(s + "|" + p.dump() + "|" + previous));
     previous = keys[s];
   }
@@ -610,9 +621,7 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
       const EvalReport report = runEvalJob(job);
       writeEvalOutputs(dir, report);
       result.table = readFile(dir / "eval.md");  // what a rerun shows too
-      // The eval stage's own time is in the report once it is recorded: write it after.
-      writeState(dir, StageState{keys[stage], true, since(start)}, params[stage]);
-      writeRunReport(cfg, frames, masks, report);
+      writeRunReport(cfg, frames, masks, report, since(start));  // before the stage counts as done
       result.report = cfg.out / "report";
     }
     outcome.seconds = since(start);

@@ -28,7 +28,7 @@ struct TileMatcher {
     return tile.contains({x, y}) && o.at<cv::Vec4f>(y, x)[3] >= 1;
   }
   // Mean squared colour difference (0..255 units) over the patch texels measured in both,
-  // plus the pull towards the prior. Infinite when T_o has less than half of the patch.
+  // plus the pull towards the prior. Infinite when T_o has less than half of T_t's patch texels.
   float cost(int ux, int uy, int qx, int qy) const {
     if (!measuredO(qx, qy)) return kInfinite;
     const int r = params.patchRadius;
