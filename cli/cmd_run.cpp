@@ -35,8 +35,9 @@ Command addRunCommand(CLI::App& root) {
   app->add_flag("--synth", f->synth, "generate the input with `tuv synth` (input.synth; 60 frames of 256x256)");
   app->add_option("--synth-frames", f->synthFrames, "frames to generate (synth.frames)");
   app->add_option("--out", f->out, "the run folder")->required();
-  app->add_option("--from", f->from, "first stage to run (the ones before must be done)");
-  app->add_option("--until", f->until, "last stage to run");
+  app->add_option("--from", f->from, "first stage to run (those before must be done with these parameters; a stage\n"
+                                                    "already up to date is still skipped)");
+  app->add_option("--until", f->until, "last stage to run (e.g. --until synth on a cluster before the --shard jobs)");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
   return {app, [f, app] {

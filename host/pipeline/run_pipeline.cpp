@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 #include <variant>
 
@@ -229,30 +230,40 @@ double since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-// The mean loss curve over a folder of per-frame loss CSVs (step,total,image,first,second).
+// The mean loss curve over a folder of per-frame loss CSVs (step,total,image,first,second). A
+// frame that stopped early (--tolerance) counts with its last value at the later steps, so
+// every point averages every frame.
 std::vector<LossRecord> meanLossCurve(const fs::path& folder) {
-  std::map<int, std::pair<ObjectiveValue, int>> sum;
+  std::vector<std::map<int, ObjectiveValue>> curves;
+  std::set<int> steps;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(folder, ec)) {
     if (e.path().extension() != ".csv") continue;
     std::istringstream in(readFile(e.path()));
     std::string line;
     std::getline(in, line);  // header
+    std::map<int, ObjectiveValue> curve;
     while (std::getline(in, line)) {
       int step = 0;
-      double total = 0, image = 0, first = 0, second = 0;
-      if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf", &step, &total, &image, &first, &second) != 5) continue;
-      auto& [v, n] = sum[step];
-      v.image += image, v.first += first, v.second += second, ++n;
+      double total = 0;
+      ObjectiveValue v;
+      if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf", &step, &total, &v.image, &v.first, &v.second) != 5) continue;
+      curve[step] = v;
+      steps.insert(step);
     }
+    if (!curve.empty()) curves.push_back(curve);
   }
-  std::vector<LossRecord> curve;
-  for (const auto& [step, vn] : sum) {
-    ObjectiveValue v = vn.first;
-    v.image /= vn.second, v.first /= vn.second, v.second /= vn.second;
-    curve.push_back({step, v});
+  std::vector<LossRecord> mean;
+  for (int step : steps) {
+    ObjectiveValue sum;
+    for (const auto& c : curves) {
+      auto it = c.upper_bound(step);  // the last record at or before `step`
+      const ObjectiveValue& v = it == c.begin() ? c.begin()->second : std::prev(it)->second;
+      sum.image += v.image / curves.size(), sum.first += v.first / curves.size(), sum.second += v.second / curves.size();
+    }
+    mean.push_back({step, sum});
   }
-  return curve;
+  return mean;
 }
 
 // RUN/report/: the table with each stage's time, a contact sheet per variant, the side-by-side
