@@ -1,8 +1,10 @@
 // UV optimization (paper §4.2; P^o): the objective of host/optimize/objective.hpp, its
 // analytic gradient, and the update. Unknowns: each foreground pixel's texel position
 // p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
-//   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat)
-//   uvopt_texture    T(t) = N / D, stored with D   (and both kinds of accumulators zeroed)
+//   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat); for a frame
+//                    that covers a small part of the atlas it also lists the texels it touched
+//   uvopt_texture    T(t) = N / D, stored with D   (and both kinds of accumulators zeroed), over
+//                    the atlas or (uvopt_texture_listed) over the listed texels
 //   uvopt_residual   R(x) = sum_t w T, r = R - I;  S(t) += w R   (fixed point)
 //                    the adjoint G(t) = sum w r = S(t) - N(t) = S - T D is read straight from S
 //                    by the gradient; splatting R, which is never negative, instead of the signed
@@ -59,11 +61,27 @@ inline void cacheAdd(TexelCache* c, int texel, float4 value, volatile global uin
   ++c->used;
 }
 
+// The splat also lists the texels it touches (list[0] = how many, then their indices; touched[t]
+// marks a listed texel), so that the texture pass visits those alone: a 256x256 frame touches a
+// few tens of thousands of an atlas's 960,000 texels. A work-item claims its new texels, the
+// work-group reserves room for all of them with one global atomic (one counter for every
+// claim would serialise the splat). The order of the list varies from run to run; what is
+// computed per texel does not depend on it.
+inline void claimTexel(volatile global uint* touched, int t, int* claimed, int* n) {
+  if (touched[t] == 0u && atomic_xchg(touched + t, 1u) == 0u) claimed[(*n)++] = t;
+}
+
 kernel void uvopt_splat(global const uchar* part, global const float2* pos, global const float4* image,
-                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc) {
+                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc,
+                        int listing, volatile global uint* touched, volatile global uint* list) {
+  local uint groupCount, groupBase;
+  if (get_local_id(0) == 0) groupCount = 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
   const int i0 = get_global_id(0) * SPLAT_RUN;
   TexelCache cache;
   cache.used = 0;
+  int claimed[4 * SPLAT_RUN];
+  int n = 0;
   for (int i = i0; i < min(i0 + SPLAT_RUN, pixels); ++i) {
     const int k = part[i];
     if (k == 0) continue;
@@ -71,19 +89,29 @@ kernel void uvopt_splat(global const uchar* part, global const float2* pos, glob
     const int2 c0 = footprintAt(pos[i], tile, &f);
     const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
     const float4 c = (float4)(image[i].xyz, 1.0f);  // colour and the weight's own 1
+    if (listing) {
+      claimTexel(touched, t, claimed, &n);
+      claimTexel(touched, t + 1, claimed, &n);
+      claimTexel(touched, t + texWidth, claimed, &n);
+      claimTexel(touched, t + texWidth + 1, claimed, &n);
+    }
     cacheAdd(&cache, t, (1.0f - f.x) * (1.0f - f.y) * c, acc, 8, 4);
     cacheAdd(&cache, t + 1, f.x * (1.0f - f.y) * c, acc, 8, 4);
     cacheAdd(&cache, t + texWidth, (1.0f - f.x) * f.y * c, acc, 8, 4);
     cacheAdd(&cache, t + texWidth + 1, f.x * f.y * c, acc, 8, 4);
   }
   flushCache(&cache, acc, 8, 4);
+  if (!listing) return;  // uniform over the launch: no work-group is left at the barriers
+  const uint mine = n > 0 ? atomic_add(&groupCount, (uint)n) : 0u;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (get_local_id(0) == 0) groupBase = groupCount > 0 ? atomic_add(list, groupCount) : 0u;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int j = 0; j < n; ++j) list[1 + groupBase + mine + j] = (uint)claimed[j];
 }
 
-// texture[t] = (T.b, T.g, T.r, D); the accumulators of this step's texture and of the
-// residual splat that follows are zeroed.
-kernel void uvopt_texture(global uint* acc, global uint* adj, int texels, global float4* texture) {
-  const int t = get_global_id(0);
-  if (t >= texels) return;
+// texture[t] = (T.b, T.g, T.r, D); the accumulators of this step's texture and of the residual
+// splat that follows are zeroed.
+inline void resolveTexel(global uint* acc, global uint* adj, global float4* texture, int t) {
   global uint* a = acc + 8 * t;
   const float d = fixedValue(a + 6);
   const float4 n = (float4)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4), 0.0f);
@@ -91,6 +119,24 @@ kernel void uvopt_texture(global uint* acc, global uint* adj, int texels, global
   vstore4((uint4)(0), 0, adj + 6 * t);
   vstore2((uint2)(0), 0, adj + 6 * t + 4);
   texture[t] = d > 0.0f ? (float4)(n.xyz / d, d) : (float4)(0.0f);
+}
+
+// Over the whole atlas, where the frame covers much of it.
+kernel void uvopt_texture(global uint* acc, global uint* adj, int texels, global float4* texture) {
+  const int t = get_global_id(0);
+  if (t < texels) resolveTexel(acc, adj, texture, t);
+}
+
+// Over the texels the splat listed (a frame that covers little of the atlas), their marks
+// cleared. Texels not listed hold stale values that nothing reads: every texel a pixel's lookup
+// reads is listed.
+kernel void uvopt_texture_listed(global uint* acc, global uint* adj, global uint* touched,
+                                 global const uint* list, global float4* texture) {
+  const uint k = get_global_id(0);
+  if (k >= list[0]) return;
+  const int t = (int)list[1 + k];
+  touched[t] = 0u;
+  resolveTexel(acc, adj, texture, t);
 }
 
 // G(t) = S(t) - T D.

@@ -63,6 +63,44 @@ TEST_CASE("the device objective and gradient equal the C++ reference", "[optimiz
   }
 }
 
+TEST_CASE("a frame covering little of the atlas (texture pass over the listed texels) matches the reference too",
+          "[optimize]") {
+  // 24 x 18 pixels in 64-texel tiles: 4 texels a pixel are under a quarter of the atlas, so
+  // the splat lists its texels and only those are resolved (uvopt_texture_listed).
+  UvOptimizer opt(testDevice());
+  const Problem r = randomProblem(9, 24, 18, 64);
+  const ObjectiveWeights w{1, 100, 10};
+  cv::Mat refGrad, devGrad, devGrad64;
+  const ObjectiveValue ref = evaluateObjective(r.problem, r.positions, w, &refGrad);
+  const ObjectiveValue dev = opt.evaluate(r.problem, r.positions, w, &devGrad);
+  devGrad.convertTo(devGrad64, CV_64FC2);
+  CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
+  CHECK(cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2) <= 1e-4);
+  // Three descent steps: each step's marks and accumulators must be clear for the next.
+  const double rate = 1e-4, last = r.problem.atlas.tile - 1;
+  cv::Mat expected = r.positions.clone();
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat g;
+    evaluateObjective(r.problem, expected, w, &g);
+    expected -= rate * g;
+    expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
+      p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
+    });
+  }
+  OptimizeParams params;
+  params.weights = w;
+  params.method = "gd";
+  params.rate = rate;
+  params.steps = 3;
+  params.lossEvery = 0;
+  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
+  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
+  const cv::Mat got = texelPositions(opt.optimize(r.problem.image, start, r.problem.atlas, params), r.problem.atlas.tile);
+  cv::Mat moved = got - from, want = expected - r.positions;
+  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
+  CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);
+}
+
 TEST_CASE("one device descent step equals the reference step within 1e-5", "[optimize]") {
   const Problem r = randomProblem(6);
   const ObjectiveWeights w{1, 100, 10};

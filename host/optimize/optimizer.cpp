@@ -20,6 +20,7 @@ UvOptimizer::UvOptimizer(Device& device)
     : device_(device),
       splat_(device.kernel("uvopt.cl", "uvopt_splat")),
       texture_(device.kernel("uvopt.cl", "uvopt_texture")),
+      textureListed_(device.kernel("uvopt.cl", "uvopt_texture_listed")),
       residual_(device.kernel("uvopt.cl", "uvopt_residual")),
       gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
       descend_(device.kernel("uvopt.cl", "uvopt_descend")),
@@ -53,6 +54,14 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   acc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 32);
   adjAcc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 24);
   tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  touched_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 4);
+  // At most 4 texels a foreground pixel. Listing them costs the splat an atomic per new texel:
+  // worth it when that bound is a small part of the atlas (measured: a 256x256 synthetic
+  // sequence, 24 frames, optimized in 21.1 s against 26.7 s; a 256x256 frame that is all
+  // foreground, 14.3 ms a step listed against 10.3 ms).
+  listCapacity_ = static_cast<int>(std::min<size_t>(texels_, 4 * static_cast<size_t>(cv::countNonZero(part))));
+  listing_ = 4 * static_cast<size_t>(listCapacity_) < static_cast<size_t>(texels_);
+  list_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, (static_cast<size_t>(listCapacity_) + 1) * 4);
   res_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   grad_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
   m_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
@@ -60,6 +69,7 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, roundUp(n, kLocal) / kLocal * 16);
   auto& q = device_.queue();
   q.enqueueFillBuffer(acc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 32);
+  q.enqueueFillBuffer(touched_, cl_uint(0), 0, static_cast<size_t>(texels_) * 4);
   q.enqueueFillBuffer(adjAcc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 24);
   q.enqueueFillBuffer(m_, cl_float(0), 0, n * 8);
   q.enqueueFillBuffer(v_, cl_float(0), 0, n * 8);
@@ -79,10 +89,17 @@ void UvOptimizer::computeGradient() {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
   const size_t runs = (pixels + kRun - 1) / kRun;
-  setArgs(splat_, part_, pos_, image_, offsets_, pixels, tile_, texWidth_, acc_);
+  if (listing_) q.enqueueFillBuffer(list_, cl_uint(0), 0, 4);  // no texel listed yet
+  setArgs(splat_, part_, pos_, image_, offsets_, pixels, tile_, texWidth_, acc_, cl_int(listing_ ? 1 : 0), touched_,
+          list_);
   launch(q, splat_, runs, kLocal);
-  setArgs(texture_, acc_, adjAcc_, texels_, tex_);
-  launch(q, texture_, texels_, kLocal);
+  if (listing_) {
+    setArgs(textureListed_, acc_, adjAcc_, touched_, list_, tex_);
+    launch(q, textureListed_, std::max(1, listCapacity_), kLocal);
+  } else {
+    setArgs(texture_, acc_, adjAcc_, texels_, tex_);
+    launch(q, texture_, texels_, kLocal);
+  }
   setArgs(residual_, part_, pos_, image_, tex_, offsets_, pixels, tile_, texWidth_, res_, adjAcc_);
   launch(q, residual_, runs, kLocal);
   setArgs(gradient_, part_, pos_, image_, res_, tex_, adjAcc_, offsets_, width_, height_, tile_, texWidth_, cImage_,

@@ -55,9 +55,11 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel splat_, texture_, residual_, gradient_, descend_, adam_, loss_;
+  cl::Kernel splat_, texture_, textureListed_, residual_, gradient_, descend_, adam_, loss_;
   cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adjAcc_, grad_, m_, v_, partial_;
-  int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0;
+  cl::Buffer touched_, list_;  // the texels this step's splat touched (see uvopt_splat)
+  int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0, listCapacity_ = 0;
+  bool listing_ = false;
   float cImage_ = 0;
   struct Smoothness {  // the kernels' Smoothness struct: k1x, k1y, k2x, k2y, k2xy
     cl_float k[5] = {0, 0, 0, 0, 0};
