@@ -1,5 +1,7 @@
 #include "tests/helpers.hpp"
 
+#include "host/pipeline/synth.hpp"
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -7,6 +9,17 @@
 #include <sys/wait.h>
 
 namespace tuv::test {
+
+fs::path makeSynth(const fs::path& out, int frames, int size, int tile) {
+  SynthJob synth;
+  synth.params.frames = frames;
+  synth.params.width = synth.params.height = size;
+  synth.params.tile = tile;
+  synth.out = out;
+  synth.quiet = true;
+  runSynth(synth);
+  return out;
+}
 
 fs::path freshDir(const std::string& name) {
   // Under the build folder, wherever the tests are run from.

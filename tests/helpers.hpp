@@ -37,6 +37,9 @@ cv::Mat randomImage(cv::Size size, std::mt19937& rng);  // CV_32FC4 in [0,1], al
 
 double maxAbsDiff(const cv::Mat& a, const cv::Mat& b);
 
+// A quiet `tuv synth` sequence in out (frames x size x size, tile-texel tiles); returns out.
+fs::path makeSynth(const fs::path& out, int frames, int size = 256, int tile = 200);
+
 struct CommandResult {
   int exitCode;
   std::string output;  // stdout and stderr together

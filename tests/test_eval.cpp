@@ -13,14 +13,7 @@ using namespace tuv::test;
 
 namespace {
 fs::path smallSynth(const fs::path& dir) {
-  SynthJob synth;
-  synth.params.frames = 4;
-  synth.params.width = synth.params.height = 96;
-  synth.params.tile = 32;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
-  return synth.out;
+  return makeSynth(dir / "seq", 4, 96, 32);
 }
 }  // namespace
 

@@ -216,11 +216,7 @@ TEST_CASE("official sample: coverage >= 99 % and PSNR above the official extensi
 
 TEST_CASE("synthetic skirt: coverage >= 99 % and a PSNR gain over raw", "[extend][synth]") {
   const fs::path dir = freshDir("extend_synth");
-  SynthJob synth;
-  synth.params.frames = 8;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
+  const fs::path seq = makeSynth(dir / "seq", 8);
   ExtendJob job;
   job.frames = dir / "seq" / "frames";
   job.iuv = dir / "seq" / "iuv";
@@ -228,8 +224,8 @@ TEST_CASE("synthetic skirt: coverage >= 99 % and a PSNR gain over raw", "[extend
   job.quiet = true;
   const ExtendReport r = runExtendJob(job);
   for (const auto& [name, s] : r.stats) CHECK(s.coverageAfter >= 0.99);
-  const SequenceQuality raw = measureOnSynth(synth.out, synth.out / "iuv", dir / "m_raw", "", true);
-  const SequenceQuality ext = measureOnSynth(synth.out, job.out, dir / "m_ext", "", true);
+  const SequenceQuality raw = measureOnSynth(seq, seq / "iuv", dir / "m_raw", "", true);
+  const SequenceQuality ext = measureOnSynth(seq, job.out, dir / "m_ext", "", true);
   std::printf("synthetic skirt, 8 frames: coverage %.1f -> %.1f %%, PSNR %.2f -> %.2f dB, drift %.2f -> %.2f texels\n",
               100 * raw.coverage, 100 * ext.coverage, raw.psnr, ext.psnr, raw.drift.mean, ext.drift.mean);
   CHECK(ext.coverage >= 0.99);

@@ -163,13 +163,7 @@ TEST_CASE("official sample: the loss falls monotonically at the default settings
 
 TEST_CASE("tuv optimize: two devices give the same bytes as one, and a rerun skips done frames", "[optimize][scheduler]") {
   const fs::path dir = freshDir("optimize_devices");
-  SynthJob synth;
-  synth.params.frames = 6;
-  synth.params.width = synth.params.height = 96;
-  synth.params.tile = 32;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
+  makeSynth(dir / "seq", 6, 96, 32);
   const std::string args = "optimize --frames " + (dir / "seq" / "frames").string() + " --iuv " +
                            (dir / "seq" / "gt" / "iuv").string() + " --tile 32 --steps 20";
   CommandResult one = runTuv(args + " --devices 0 --out " + (dir / "one").string());

@@ -190,11 +190,7 @@ TEST_CASE("denseTexture fills the gaps between a small frame's pixels with their
 
 TEST_CASE("tuv relocate on a synthetic skirt: less drift and a higher PSNR than P^o, resumable", "[relocate][synth]") {
   const fs::path dir = freshDir("relocate_synth");
-  SynthJob synth;
-  synth.params.frames = 8;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
+  const fs::path seq = makeSynth(dir / "seq", 8);
   ExtendJob extend;
   extend.frames = dir / "seq" / "frames";
   extend.iuv = dir / "seq" / "iuv";
@@ -217,8 +213,8 @@ TEST_CASE("tuv relocate on a synthetic skirt: less drift and a higher PSNR than 
   job.quiet = true;
   const RelocateReport r = runRelocateJob(job);
   REQUIRE(r.textureWritten);
-  const SequenceQuality po = measureOnSynth(synth.out, optimize.out, dir / "m_po", "", true);
-  const SequenceQuality pf = measureOnSynth(synth.out, job.out, dir / "m_pf", "", true, r.texture);
+  const SequenceQuality po = measureOnSynth(seq, optimize.out, dir / "m_po", "", true);
+  const SequenceQuality pf = measureOnSynth(seq, job.out, dir / "m_pf", "", true, r.texture);
   std::printf("synthetic skirt, 8 frames: P^o PSNR %.2f dB drift %.3f -> P^f PSNR %.2f dB drift %.3f; T_o coverage "
               "%.1f -> %.1f %%\n",
               po.psnr, po.drift.mean, pf.psnr, pf.drift.mean, 100 * r.coverageBefore, 100 * r.coverageAfter);
@@ -238,13 +234,7 @@ TEST_CASE("tuv relocate on a synthetic skirt: less drift and a higher PSNR than 
 
 TEST_CASE("tuv relocate: independent frames on two devices give the same bytes as on one", "[relocate][scheduler]") {
   const fs::path dir = freshDir("relocate_devices");
-  SynthJob synth;
-  synth.params.frames = 4;
-  synth.params.width = synth.params.height = 96;
-  synth.params.tile = 32;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
+  makeSynth(dir / "seq", 4, 96, 32);
   const std::string args = "relocate --independent --frames " + (dir / "seq" / "frames").string() + " --iuv " +
                            (dir / "seq" / "iuv").string() + " --tile 32";
   const CommandResult one = runTuv(args + " --devices 0 --out " + (dir / "one").string());
@@ -261,13 +251,7 @@ TEST_CASE("tuv relocate: independent frames on two devices give the same bytes a
 
 TEST_CASE("tuv relocate refuses bad input and bad flags before writing anything", "[relocate][bad-input]") {
   const fs::path dir = freshDir("relocate_bad");
-  SynthJob synth;
-  synth.params.frames = 2;
-  synth.params.width = synth.params.height = 64;
-  synth.params.tile = 16;
-  synth.out = dir / "seq";
-  synth.quiet = true;
-  runSynth(synth);
+  makeSynth(dir / "seq", 2, 64, 16);
   const std::string base = "relocate --frames " + (dir / "seq" / "frames").string() + " --tile 16 --iuv ";
   auto expect = [&](const std::string& args, const std::string& what, int code) {
     const CommandResult r = runTuv(base + args);
