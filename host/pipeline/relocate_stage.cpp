@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <mutex>
 #include <numeric>
 #include <sstream>
@@ -145,10 +144,13 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   auto statsOf = [&](size_t i) { return job.out / "stats" / (frames.name(i) + ".json"); };
   // Frames nearest in time to the reference first: the order T_o grows in.
-  std::vector<size_t> order = job.shard.select(frames.size());
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return (a > ref ? a - ref : ref - a) < (b > ref ? b - ref : ref - b);
-  });
+  auto nearestFirst = [ref](std::vector<size_t> v) {
+    std::stable_sort(v.begin(), v.end(), [ref](size_t a, size_t b) {
+      return (a > ref ? a - ref : ref - a) < (b > ref ? b - ref : ref - b);
+    });
+    return v;
+  };
+  const std::vector<size_t> order = nearestFirst(job.shard.select(frames.size()));
   std::vector<size_t> pending;
   size_t done = 0;
   if (job.progressive) {
@@ -252,10 +254,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   if (!job.progressive) {
     std::vector<size_t> all(frames.size());
     std::iota(all.begin(), all.end(), size_t(0));
-    std::stable_sort(all.begin(), all.end(), [&](size_t a, size_t b) {
-      return (a > ref ? a - ref : ref - a) < (b > ref ? b - ref : ref - b);
-    });
-    for (size_t i : all) {
+    for (size_t i : nearestFirst(all)) {
       const FrameInput in = load(i, outputOf(i));
       markLookups(in.uv, atlas, to.used);
       if (job.fillFromOthers && i != ref) to.fill(denseTexture(mainWarp, in.image, in.uv, atlas));
