@@ -40,6 +40,32 @@ Problem randomProblem(uint32_t seed, int w = 24, int h = 18, int tile = 10) {
   r.problem.image = randomImage(r.problem.part.size(), rng);
   return r;
 }
+// `steps` plain descent steps (rate 1e-4) on the device against the same steps of the C++
+// reference, compared as moves from the same (float) starting point, within 1e-5 texels.
+void checkDescentSteps(UvOptimizer& opt, const Problem& r, const ObjectiveWeights& w, int steps) {
+  const double rate = 1e-4, last = r.problem.atlas.tile - 1;
+  cv::Mat expected = r.positions.clone();
+  for (int k = 0; k < steps; ++k) {
+    cv::Mat g;
+    evaluateObjective(r.problem, expected, w, &g);
+    expected -= rate * g;
+    expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
+      p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
+    });
+  }
+  OptimizeParams params;
+  params.weights = w;
+  params.method = "gd";
+  params.rate = rate;
+  params.steps = steps;
+  params.lossEvery = 0;
+  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
+  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
+  const cv::Mat got = texelPositions(opt.optimize(r.problem.image, start, r.problem.atlas, params), r.problem.atlas.tile);
+  cv::Mat moved = got - from, want = expected - r.positions;
+  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
+  CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);  // the steps are not trivially zero
+}
 }  // namespace
 
 TEST_CASE("the device objective and gradient equal the C++ reference", "[optimize]") {
@@ -77,56 +103,12 @@ TEST_CASE("a frame covering little of the atlas (texture pass over the listed te
   CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
   CHECK(cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2) <= 1e-4);
   // Three descent steps: each step's marks and accumulators must be clear for the next.
-  const double rate = 1e-4, last = r.problem.atlas.tile - 1;
-  cv::Mat expected = r.positions.clone();
-  for (int k = 0; k < 3; ++k) {
-    cv::Mat g;
-    evaluateObjective(r.problem, expected, w, &g);
-    expected -= rate * g;
-    expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
-      p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
-    });
-  }
-  OptimizeParams params;
-  params.weights = w;
-  params.method = "gd";
-  params.rate = rate;
-  params.steps = 3;
-  params.lossEvery = 0;
-  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
-  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
-  const cv::Mat got = texelPositions(opt.optimize(r.problem.image, start, r.problem.atlas, params), r.problem.atlas.tile);
-  cv::Mat moved = got - from, want = expected - r.positions;
-  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
-  CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);
+  checkDescentSteps(opt, r, w, 3);
 }
 
 TEST_CASE("one device descent step equals the reference step within 1e-5", "[optimize]") {
-  const Problem r = randomProblem(6);
-  const ObjectiveWeights w{1, 100, 10};
-  cv::Mat g;
-  evaluateObjective(r.problem, r.positions, w, &g);
-  const double rate = 1e-4;
-  cv::Mat expected = r.positions - rate * g;
-  const double last = r.problem.atlas.tile - 1;
-  expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
-    p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
-  });
   UvOptimizer opt(testDevice());
-  OptimizeParams params;
-  params.weights = w;
-  params.method = "gd";
-  params.rate = rate;
-  params.steps = 1;
-  params.lossEvery = 0;
-  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
-  const UvMap after = opt.optimize(r.problem.image, start, r.problem.atlas, params);
-  const cv::Mat got = texelPositions(after, r.problem.atlas.tile);
-  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
-  // Compare the step itself, from the same (float) starting point.
-  cv::Mat moved = got - from, want = expected - r.positions;
-  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
-  CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);  // the step is not trivially zero
+  checkDescentSteps(opt, randomProblem(6), ObjectiveWeights{1, 100, 10}, 1);
 }
 
 TEST_CASE("official sample: the loss falls monotonically at the default settings and PSNR rises", "[optimize][data]") {

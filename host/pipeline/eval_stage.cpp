@@ -32,6 +32,15 @@ std::pair<std::string, std::string> splitSpec(const std::string& spec, const std
   return {name, spec.substr(eq + 1)};
 }
 
+// A UV variant's frame: rendered from `atlasImage` over the input frame. The person is what is
+// measured: inside the mask, a pixel without a UV stays black (as the official renders are),
+// outside it the input frame shows.
+cv::Mat renderVariant(WarpKernels& warp, const FrameInput& in, const cv::Mat& atlasImage, const RenderParams& render) {
+  cv::Mat out = toBgr8(renderFrame(warp, in.uv, atlasImage, render, &in));
+  out.setTo(cv::Scalar::all(0), (in.uv.part == 0) & in.mask);
+  return out;
+}
+
 constexpr double kPsnrCap = 100;  // dB: an exact frame, for the means
 
 std::string fmt(double v, const char* f) {
@@ -129,7 +138,6 @@ EvalReport runEvalJob(const EvalJob& job) {
   WarpKernels warp(*devices.front());
   EvalReport report;
   report.lpipsAvailable = lpips != nullptr;
-  std::vector<cv::Mat> textures(job.variants.size());  // each UV variant's own texture
   for (size_t vi = 0; vi < job.variants.size(); ++vi) {
     const EvalVariant& v = job.variants[vi];
     const auto start = std::chrono::steady_clock::now();
@@ -151,7 +159,6 @@ EvalReport runEvalJob(const EvalJob& job) {
     }
     RenderParams render;
     if (isUv) render.atlas = AtlasLayout::fromAtlasSize(texture.size(), v.texture.empty() ? "texture" : v.texture.string());
-    textures[vi] = texture;
     render.background = "frames";
     VariantMetrics m;
     m.name = v.name;
@@ -172,10 +179,7 @@ EvalReport runEvalJob(const EvalJob& job) {
       if (isUv) {
         in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
         in.uv.keepInside(in.mask);
-        out = toBgr8(renderFrame(warp, in.uv, texture, render, &in));
-        // The person is what is measured: inside the mask, a pixel without a UV stays black
-        // (as the official renders are), outside it the input frame shows.
-        out.setTo(cv::Scalar::all(0), (in.uv.part == 0) & in.mask);
+        out = renderVariant(warp, in, texture, render);
         writeImageAtomic(dir / "render" / (frames.name(i) + ".png"), out);
       } else {
         const cv::Mat image8 = frames.read(i);
@@ -252,26 +256,28 @@ EvalReport runEvalJob(const EvalJob& job) {
       std::vector<cv::Mat> panels{labelledPanel(toBgr8(toFloat4(image8)), "input " + frames.name(i))};
       for (size_t vi = 0; vi < job.variants.size(); ++vi) {
         if (job.variants[vi].iuv.empty()) continue;
-        FrameInput in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
-        in.uv.keepInside(in.mask);
-        const cv::Mat& atlasImage = retexture.empty() ? textures[vi] : retexture;
-        RenderParams render;
-        render.atlas = AtlasLayout::fromAtlasSize(atlasImage.size(), "texture");
-        render.background = "frames";
-        cv::Mat out = toBgr8(renderFrame(warp, in.uv, atlasImage, render, &in));
-        out.setTo(cv::Scalar::all(0), (in.uv.part == 0) & in.mask);
-        panels.push_back(labelledPanel(out, job.variants[vi].name));
+        const EvalVariant& v = job.variants[vi];
+        cv::Mat out;
+        if (retexture.empty()) {  // through its own texture: the render the metrics were taken on
+          out = readImage(job.out / v.name / "render" / (frames.name(i) + ".png"));
+        } else {
+          FrameInput in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
+          in.uv.keepInside(in.mask);
+          RenderParams render;
+          render.atlas = AtlasLayout::fromAtlasSize(retexture.size(), job.retexture.string());
+          render.background = "frames";
+          out = renderVariant(warp, in, retexture, render);
+        }
+        panels.push_back(labelledPanel(out, v.name));
       }
       cv::Mat row;
       cv::hconcat(panels, row);
       video.write(row);
       if (i == frames.size() / 2) {
-        report.still = job.video.parent_path() / (job.video.stem().string() + ".png");
-        writeImageAtomic(report.still, row);
+        writeImageAtomic(job.video.parent_path() / (job.video.stem().string() + ".png"), row);
       }
     }
     video.finish();
-    report.video = job.video;
     if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
   }
   return report;

@@ -59,7 +59,6 @@ struct VariantMetrics {
 struct EvalReport {
   std::vector<VariantMetrics> rows;
   bool lpipsAvailable = false;
-  fs::path video, still;  // when asked for
 };
 
 EvalReport runEvalJob(const EvalJob& job);

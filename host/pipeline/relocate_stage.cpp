@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <mutex>
 #include <numeric>
 #include <sstream>
 
@@ -171,13 +170,14 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
 
   RelocateReport report;
   report.frames = order.size();
-  report.reference = ref;
-  // One frame: T_t against `against` (and through `via`), P^f written; returns P^f.
+  // One frame: T_t against `against` (and through `via`), P^f written; returns P^f, and T_t in
+  // `textureOut` when given.
   auto relocateFrame = [&](WarpKernels& warp, size_t i, const cv::Mat& against, const FrameInput& in,
-                           const ChainLink* via) {
+                           const ChainLink* via, cv::Mat* textureOut) {
     RelocateStats s;
     auto start = std::chrono::steady_clock::now();
     const cv::Mat texture = denseTexture(warp, in.image, in.uv, atlas);
+    if (textureOut) *textureOut = texture;
     const double textureSeconds = secondsSince(start);
     Correspondence c;
     if (i == ref) {  // T_t is T_o: Q is the identity
@@ -201,27 +201,34 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   if (job.progressive) {
     // One frame after the other, each against T_o grown by the frames before it (the tiles of
     // a frame run in parallel).
+    std::map<size_t, cv::Mat> textures{{ref, reference}};  // T_t of frames a later frame chains through
     auto process = [&](size_t i) {
       const FrameInput in = load(i, iuvFiles[i]);
       ChainLink link;
       if (job.chain && i != ref) {
-        // The neighbour nearer the reference is done: its texture, and its Q rebuilt from its
-        // UVs (the T_o position P^f gives each of its pixels, splatted through P^o). Rebuilt even
-        // when it was done a moment ago, so that a resumed run computes the same bytes.
+        // The neighbour nearer the reference is done: its texture (kept from a moment ago, or
+        // made again after a resume: the same bytes), and its Q rebuilt from its UVs (the T_o
+        // position P^f gives each of its pixels, splatted through P^o) even when it was found a
+        // moment ago, so that a resumed run computes the same bytes.
         const size_t n = i > ref ? i - 1 : i + 1;
         const FrameInput neighbour = load(n, iuvFiles[n]);
-        link.texture = denseTexture(mainWarp, neighbour.image, neighbour.uv, atlas);
-        link.q = denseTexture(mainWarp, atlasPositions(load(n, outputOf(n)).uv, atlas), neighbour.uv, atlas);
+        auto kept = textures.find(n);
+        link.texture = kept != textures.end() ? kept->second : denseTexture(mainWarp, neighbour.image, neighbour.uv, atlas);
+        if (n != ref) textures.erase(n);  // the reference's serves both sides
+        UvMap pf = readIuv(outputOf(n));
+        pf.keepInside(neighbour.mask);
+        link.q = denseTexture(mainWarp, atlasPositions(pf, atlas), neighbour.uv, atlas);
       }
       FrameInput out = in;
-      out.uv = relocateFrame(mainWarp, i, to.texture, in, link.texture.empty() ? nullptr : &link);
+      out.uv = relocateFrame(mainWarp, i, to.texture, in, link.texture.empty() ? nullptr : &link,
+                             job.chain ? &textures[i] : nullptr);
       markLookups(out.uv, atlas, to.used);
       if (job.fillFromOthers && i != ref) to.fill(denseTexture(mainWarp, out.image, out.uv, atlas));
     };
     report.run = runOnCpu("relocate", 1, job.quiet, pending, done, cpuWorkers(process));
   } else {
     auto process = [&](WarpKernels& warp, size_t i) {
-      relocateFrame(warp, i, reference, load(i, iuvFiles[i]), nullptr);
+      relocateFrame(warp, i, reference, load(i, iuvFiles[i]), nullptr, nullptr);
     };
     report.run = runOnDevices("relocate", job.devices, job.quiet, pending, done, workersWith<WarpKernels>(process));
   }

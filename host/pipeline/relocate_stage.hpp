@@ -38,7 +38,7 @@ struct RelocateJob {
 };
 
 struct RelocateReport {
-  size_t frames = 0, reference = 0;
+  size_t frames = 0;
   RunSummary run;
   std::map<std::string, RelocateStats> stats;  // every frame whose stats are on disk
   bool textureWritten = false;  // false while frames from other shards are missing
