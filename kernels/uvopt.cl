@@ -1,22 +1,28 @@
 // UV optimization (paper §4.2; P^o): the objective of host/optimize/objective.hpp, its
 // analytic gradient, and the update. Unknowns: each foreground pixel's texel position
 // p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
-//   uvopt_splat      N(t) += w I, D(t) += w        (fixed point, as the warp splat); for a frame
-//                    that covers a small part of the atlas it also lists the texels it touched
-//   uvopt_texture    T(t) = N / D, stored with D   (and both kinds of accumulators zeroed), over
-//                    the atlas or (uvopt_texture_listed) over the listed texels
-//   uvopt_residual   R(x) = sum_t w T, r = R - I;  S(t) += w R   (fixed point)
-//                    the adjoint G(t) = sum w r = S(t) - N(t) = S - T D is read straight from S
-//                    by the gradient; splatting R, which is never negative, instead of the signed
-//                    r halves the atomics.
+//   uvopt_bin_count, uvopt_bin_scan, uvopt_bin_scatter
+//                    sort the pixels into bins of BIN x BIN texels by the top-left texel of
+//                    their bilinear footprint (a counting sort)
+//   uvopt_bin_texture   per bin: N(t) = sum w I, D(t) = sum w over the pixels that reach its
+//                    texels; T(t) = N / D, stored with D
+//   uvopt_residual   R(x) = sum_t w T, r = R - I
+//   uvopt_bin_adjoint   per bin: the adjoint G(t) = sum w r, stored as G / D and (G / D) . T
 //   uvopt_gradient   dL/dp: the lookup and texture paths of the image term, the stencils of
 //                    the smoothness terms (a gather: 13 points around each pixel)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
 //   uvopt_loss       the terms, summed per work-group (host adds the groups in order)
-// Reference: host/optimize/objective.cpp. Sums are deterministic (integer atomics, fixed
-// reduction order), so a run gives the same bits every time on a device.
+// Reference: host/optimize/objective.cpp.
+//
+// Why bins: scattering every pixel's four weighted samples with atomics (as the warp's splat
+// does) costs a locked instruction per texel and quantity, which bound the step on a CPU. A bin
+// instead gathers its pixels and sums in private memory, and is the only writer of its texels.
+// The order of the pixels inside a bin varies from run to run, so the sums are kept in 64-bit
+// fixed point, whose additions do not depend on the order: a run gives the same bits every time
+// on a device.
 #include "warp.cl"
 
+#define BIN 16  // texels per side of a bin (uvopt.cpp's kBin)
 
 // Bilinear footprint at texel position p: the top-left texel (in-tile), fractions.
 inline int2 footprintAt(float2 p, int tile, float2* f) {
@@ -25,153 +31,210 @@ inline int2 footprintAt(float2 p, int tile, float2* f) {
   return bilinearCorner(q, tile, f);
 }
 
-// Neighbouring pixels share texels (their footprints overlap, and several pixels fall on one
-// texel where the map shrinks): each work-item takes SPLAT_RUN consecutive pixels and sums
-// their contributions per texel in a small private cache before the atomics, which cuts them
-// by half or more. The grouping is fixed, so the sums are still the same bits on every run.
-#define SPLAT_RUN 8
-#define CACHE 8
+// Bins are numbered part by part (part k's tile first), row by row inside a tile.
+inline int binOf(int k, int2 corner, int binsPerSide) {
+  return ((k - 1) * binsPerSide + corner.y / BIN) * binsPerSide + corner.x / BIN;
+}
+
+// A pixel's footprint covers 2 x 2 texels, and may straddle bins: it is a member of the bin of
+// each of its four texels (m = 0: top-left; 1, 2, 3: right, below, below right, where that is
+// another bin), so that each bin visits its own members alone.
+inline int4 membershipBins(int k, float2 p, int tile, int binsPerSide) {
+  float2 f;
+  const int2 c = footprintAt(p, tile, &f);
+  const int b = binOf(k, c, binsPerSide);
+  const bool right = (c.x + 1) % BIN == 0, down = (c.y + 1) % BIN == 0;
+  return (int4)(b, right ? b + 1 : -1, down ? b + binsPerSide : -1, right && down ? b + binsPerSide + 1 : -1);
+}
+
+// The counting sort's first pass: each pixel's bins and its places in them (memberBin and
+// memberSlot hold four entries a pixel, -1 where a membership is absent). A work-item takes
+// BIN_RUN consecutive pixels and reserves the places of each stretch of them that share a bin
+// (neighbouring pixels mostly do) with one atomic.
+#define BIN_RUN 16
+
+inline void reservePlaces(volatile global uint* binCount, global const int* memberBin, global uint* memberSlot, int m,
+                          int bin, int from, int to) {
+  if (bin < 0) return;
+  uint n = 0;
+  for (int i = from; i < to; ++i) n += memberBin[4 * i + m] == bin;
+  uint place = atomic_add(binCount + bin, n);
+  for (int i = from; i < to; ++i)
+    if (memberBin[4 * i + m] == bin) memberSlot[4 * i + m] = place++;
+}
+
+kernel void uvopt_bin_count(global const uchar* part, global const float2* pos, int pixels, int tile, int binsPerSide,
+                            volatile global uint* binCount, global int* memberBin, global uint* memberSlot) {
+  const int i0 = get_global_id(0) * BIN_RUN, i1 = min(i0 + BIN_RUN, pixels);
+  int stretchBin[4] = {-1, -1, -1, -1}, from[4] = {i0, i0, i0, i0};
+  for (int i = i0; i < i1; ++i) {
+    const int k = part[i];
+    const int4 b = k != 0 ? membershipBins(k, pos[i], tile, binsPerSide) : (int4)(-1);
+    vstore4(b, i, memberBin);
+    const int bins[4] = {b.x, b.y, b.z, b.w};
+    for (int m = 0; m < 4; ++m)
+      if (bins[m] >= 0 && bins[m] != stretchBin[m]) {
+        reservePlaces(binCount, memberBin, memberSlot, m, stretchBin[m], from[m], i);
+        stretchBin[m] = bins[m];
+        from[m] = i;
+      }
+  }
+  for (int m = 0; m < 4; ++m) reservePlaces(binCount, memberBin, memberSlot, m, stretchBin[m], from[m], i1);
+}
+
+// binStart[b] = the first place of bin b in binPixels (binStart[bins] = all); the counts are
+// zeroed for the next step. One work-item: a few thousand bins.
+kernel void uvopt_bin_scan(global uint* binCount, int bins, global uint* binStart) {
+  if (get_global_id(0) != 0) return;
+  uint sum = 0;
+  for (int b = 0; b < bins; ++b) {
+    binStart[b] = sum;
+    sum += binCount[b];
+    binCount[b] = 0;
+  }
+  binStart[bins] = sum;
+}
+
+kernel void uvopt_bin_scatter(global const int* memberBin, global const uint* memberSlot, global const uint* binStart,
+                              int pixels, global int* binPixels) {
+  const int i = get_global_id(0);
+  if (i >= pixels) return;
+  const int4 b = vload4(i, memberBin);
+  const uint4 s = vload4(i, memberSlot);
+  if (b.x >= 0) binPixels[binStart[b.x] + s.x] = i;
+  if (b.y >= 0) binPixels[binStart[b.y] + s.y] = i;
+  if (b.z >= 0) binPixels[binStart[b.z] + s.z] = i;
+  if (b.w >= 0) binPixels[binStart[b.w] + s.w] = i;
+}
+
+// A bin's texels: BIN x BIN of one tile, less at the tile's right and bottom edges.
+typedef struct {
+  int part;
+  int2 origin;  // top-left texel of the bin in the tile
+  int2 size;
+} Bin;
+
+inline Bin binAt(int b, int binsPerSide, int tile) {
+  const int perTile = binsPerSide * binsPerSide, inTile = b % perTile;
+  Bin r;
+  r.part = b / perTile + 1;
+  r.origin = (int2)(inTile % binsPerSide, inTile / binsPerSide) * BIN;
+  r.size = (int2)(min(BIN, tile - r.origin.x), min(BIN, tile - r.origin.y));
+  return r;
+}
+
+inline long toFixed(float value) { return (long)(value * FIXED_ONE + copysign(0.5f, value)); }
+
+inline float fromFixed(long q) { return (float)q * (1.0f / FIXED_ONE); }
+
+// The sums of a bin's texels, `quantities` per texel, and how many footprints touched each, over
+// the bin and a border of one texel: every texel of a member's footprint falls inside, so the
+// sums need no tests (and branches that cannot be predicted cost more than the adds). Only the
+// texels some footprint touches are read this step, and only those are written.
+#define PADDED (BIN + 2)
 
 typedef struct {
-  int texel[CACHE];
-  float4 sum[CACHE];  // (B, G, R, weight) or (R, G, B, unused) sums
-  int used;
-} TexelCache;
+  long sum[4 * PADDED * PADDED];
+  int hits[PADDED * PADDED];
+} BinSums;
 
-inline void flushCache(TexelCache* c, volatile global uint* acc, int stride, int quantities) {
-  for (int e = 0; e < c->used; ++e) {
-    volatile global uint* a = acc + stride * c->texel[e];
-    addFixed(a + 0, c->sum[e].x);
-    addFixed(a + 2, c->sum[e].y);
-    addFixed(a + 4, c->sum[e].z);
-    if (quantities == 4) addFixed(a + 6, c->sum[e].w);
+inline void clearSums(BinSums* s) {
+  for (int j = 0; j < 4 * PADDED * PADDED; ++j) s->sum[j] = 0;
+  for (int j = 0; j < PADDED * PADDED; ++j) s->hits[j] = 0;
+}
+
+// Adds w * value to the texels of the footprint at p.
+inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, int quantities, BinSums* s) {
+  float2 f;
+  const int2 c = footprintAt(p, tile, &f) - bin->origin + (int2)(1);
+  const float w[4] = {(1.0f - f.x) * (1.0f - f.y), f.x * (1.0f - f.y), (1.0f - f.x) * f.y, f.x * f.y};
+  for (int n = 0; n < 4; ++n) {
+    const int j = (c.y + (n >> 1)) * PADDED + c.x + (n & 1);
+    long* sum = s->sum + quantities * j;
+    const float4 v = w[n] * value;
+    sum[0] += toFixed(v.x);
+    sum[1] += toFixed(v.y);
+    sum[2] += toFixed(v.z);
+    if (quantities == 4) sum[3] += toFixed(v.w);
+    ++s->hits[j];
   }
-  c->used = 0;
 }
 
-inline void cacheAdd(TexelCache* c, int texel, float4 value, volatile global uint* acc, int stride, int quantities) {
-  for (int e = 0; e < c->used; ++e)
-    if (c->texel[e] == texel) {
-      c->sum[e] += value;
-      return;
-    }
-  if (c->used == CACHE) flushCache(c, acc, stride, quantities);
-  c->texel[c->used] = texel;
-  c->sum[c->used] = value;
-  ++c->used;
-}
+// Texel (x, y) of the bin in the padded sums.
+inline int paddedIndex(int x, int y) { return (y + 1) * PADDED + x + 1; }
 
-// The splat also lists the texels it touches (list[0] = how many, then their indices; touched[t]
-// marks a listed texel), so that the texture pass visits those alone: a 256x256 frame touches a
-// few tens of thousands of an atlas's 960,000 texels. A work-item claims its new texels, the
-// work-group reserves room for all of them with one global atomic (one counter for every
-// claim would serialise the splat). The order of the list varies from run to run; what is
-// computed per texel does not depend on it.
-inline void claimTexel(volatile global uint* touched, int t, int* claimed, int* n) {
-  if (touched[t] == 0u && atomic_xchg(touched + t, 1u) == 0u) claimed[(*n)++] = t;
-}
-
-kernel void uvopt_splat(global const uchar* part, global const float2* pos, global const float4* image,
-                        constant int* tileOffsets, int pixels, int tile, int texWidth, volatile global uint* acc,
-                        int listing, volatile global uint* touched, volatile global uint* list) {
-  local uint groupCount, groupBase;
-  if (get_local_id(0) == 0) groupCount = 0;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  const int i0 = get_global_id(0) * SPLAT_RUN;
-  TexelCache cache;
-  cache.used = 0;
-  int claimed[4 * SPLAT_RUN];
-  int n = 0;
-  for (int i = i0; i < min(i0 + SPLAT_RUN, pixels); ++i) {
-    const int k = part[i];
-    if (k == 0) continue;
-    float2 f;
-    const int2 c0 = footprintAt(pos[i], tile, &f);
-    const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
-    const float4 c = (float4)(image[i].xyz, 1.0f);  // colour and the weight's own 1
-    if (listing) {
-      claimTexel(touched, t, claimed, &n);
-      claimTexel(touched, t + 1, claimed, &n);
-      claimTexel(touched, t + texWidth, claimed, &n);
-      claimTexel(touched, t + texWidth + 1, claimed, &n);
-    }
-    cacheAdd(&cache, t, (1.0f - f.x) * (1.0f - f.y) * c, acc, 8, 4);
-    cacheAdd(&cache, t + 1, f.x * (1.0f - f.y) * c, acc, 8, 4);
-    cacheAdd(&cache, t + texWidth, (1.0f - f.x) * f.y * c, acc, 8, 4);
-    cacheAdd(&cache, t + texWidth + 1, f.x * f.y * c, acc, 8, 4);
+// The sums over bin b's member pixels of w * (value.xyz, 1) (the first `quantities`).
+inline void sumBin(const Bin* bin, int b, global const uint* binStart, global const int* binPixels,
+                   global const float2* pos, global const float4* values, int quantities, int tile, BinSums* s) {
+  clearSums(s);
+  for (uint j = binStart[b]; j < binStart[b + 1]; ++j) {
+    const int i = binPixels[j];
+    gatherPixel(bin, tile, pos[i], (float4)(values[i].xyz, 1.0f), quantities, s);
   }
-  flushCache(&cache, acc, 8, 4);
-  if (!listing) return;  // uniform over the launch: no work-group is left at the barriers
-  const uint mine = n > 0 ? atomic_add(&groupCount, (uint)n) : 0u;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  if (get_local_id(0) == 0) groupBase = groupCount > 0 ? atomic_add(list, groupCount) : 0u;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (int j = 0; j < n; ++j) list[1 + groupBase + mine + j] = (uint)claimed[j];
 }
 
-// texture[t] = (T.b, T.g, T.r, D); the accumulators of this step's texture and of the residual
-// splat that follows are zeroed.
-inline void resolveTexel(global uint* acc, global uint* adj, global float4* texture, int t) {
-  global uint* a = acc + 8 * t;
-  const float d = fixedValue(a + 6);
-  const float4 n = (float4)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4), 0.0f);
-  vstore8((uint8)(0), 0, a);
-  vstore4((uint4)(0), 0, adj + 6 * t);
-  vstore2((uint2)(0), 0, adj + 6 * t + 4);
-  texture[t] = d > 0.0f ? (float4)(n.xyz / d, d) : (float4)(0.0f);
+// texture[t] = (T.b, T.g, T.r, D) at the texels the bin's pixels cover.
+kernel void uvopt_bin_texture(global const float2* pos, global const float4* image, global const uint* binStart,
+                              global const int* binPixels, constant int* tileOffsets, int bins, int binsPerSide,
+                              int tile, int texWidth, global float4* texture) {
+  const int b = get_global_id(0);
+  if (b >= bins || binStart[b + 1] == binStart[b]) return;
+  const Bin bin = binAt(b, binsPerSide, tile);
+  BinSums s;
+  sumBin(&bin, b, binStart, binPixels, pos, image, 4, tile, &s);
+  global float4* out = texture + tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
+  for (int y = 0; y < bin.size.y; ++y)
+    for (int x = 0; x < bin.size.x; ++x) {
+      const int j = paddedIndex(x, y);
+      if (s.hits[j] == 0) continue;
+      const long* sum = s.sum + 4 * j;
+      const float d = fromFixed(sum[3]);
+      out[y * texWidth + x] =
+          d > 0.0f ? (float4)((float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / d, d) : (float4)(0.0f);
+    }
 }
-
-// Over the whole atlas, where the frame covers much of it.
-kernel void uvopt_texture(global uint* acc, global uint* adj, int texels, global float4* texture) {
-  const int t = get_global_id(0);
-  if (t < texels) resolveTexel(acc, adj, texture, t);
-}
-
-// Over the texels the splat listed (a frame that covers little of the atlas), their marks
-// cleared. Texels not listed hold stale values that nothing reads: every texel a pixel's lookup
-// reads is listed.
-kernel void uvopt_texture_listed(global uint* acc, global uint* adj, global uint* touched,
-                                 global const uint* list, global float4* texture) {
-  const uint k = get_global_id(0);
-  if (k >= list[0]) return;
-  const int t = (int)list[1 + k];
-  touched[t] = 0u;
-  resolveTexel(acc, adj, texture, t);
-}
-
-// G(t) = S(t) - T D.
-inline float3 adjointAt(global uint* adj, float4 T, int t) {
-  global uint* a = adj + 6 * t;
-  return (float3)(fixedValue(a), fixedValue(a + 2), fixedValue(a + 4)) - T.xyz * T.w;
-}
-
 
 kernel void uvopt_residual(global const uchar* part, global const float2* pos, global const float4* image,
                            global const float4* texture, constant int* tileOffsets, int pixels, int tile,
-                           int texWidth, global float4* residual, volatile global uint* adj) {
-  const int i0 = get_global_id(0) * SPLAT_RUN;
-  TexelCache cache;
-  cache.used = 0;
-  for (int i = i0; i < min(i0 + SPLAT_RUN, pixels); ++i) {
-    const int k = part[i];
-    if (k == 0) {
-      residual[i] = (float4)(0.0f);
-      continue;
-    }
-    float2 f;
-    const int2 c0 = footprintAt(pos[i], tile, &f);
-    const int t = tileOffsets[k] + c0.y * texWidth + c0.x;
-    const float w00 = (1.0f - f.x) * (1.0f - f.y), w10 = f.x * (1.0f - f.y), w01 = (1.0f - f.x) * f.y, w11 = f.x * f.y;
-    const float4 rebuilt = (float4)(w00 * texture[t].xyz + w10 * texture[t + 1].xyz + w01 * texture[t + texWidth].xyz +
-                                        w11 * texture[t + texWidth + 1].xyz,
-                                    0.0f);
-    residual[i] = (float4)(rebuilt.xyz - image[i].xyz, 0.0f);
-    cacheAdd(&cache, t, w00 * rebuilt, adj, 6, 3);
-    cacheAdd(&cache, t + 1, w10 * rebuilt, adj, 6, 3);
-    cacheAdd(&cache, t + texWidth, w01 * rebuilt, adj, 6, 3);
-    cacheAdd(&cache, t + texWidth + 1, w11 * rebuilt, adj, 6, 3);
+                           int texWidth, global float4* residual) {
+  const int i = get_global_id(0);
+  if (i >= pixels) return;
+  const int k = part[i];
+  if (k == 0) {
+    residual[i] = (float4)(0.0f);
+    return;
   }
-  flushCache(&cache, adj, 6, 3);
+  float2 f;
+  const int2 c0 = footprintAt(pos[i], tile, &f);
+  global const float4* T = texture + tileOffsets[k] + c0.y * texWidth + c0.x;
+  const float3 rebuilt = (1.0f - f.x) * (1.0f - f.y) * T[0].xyz + f.x * (1.0f - f.y) * T[1].xyz +
+                         (1.0f - f.x) * f.y * T[texWidth].xyz + f.x * f.y * T[texWidth + 1].xyz;
+  residual[i] = (float4)(rebuilt - image[i].xyz, 0.0f);
+}
+
+// The adjoint of the texture, G(t) = sum_x w r(x), stored for the gradient as
+// adjoint[t] = (G / D, (G / D) . T) (0 where D = 0): moving p(x) moves T(t) by dw (I - T) / D,
+// which changes the loss by dw (G / D) . (I - T).
+kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* residual, global const float4* texture,
+                              global const uint* binStart, global const int* binPixels, constant int* tileOffsets,
+                              int bins, int binsPerSide, int tile, int texWidth, global float4* adjoint) {
+  const int b = get_global_id(0);
+  if (b >= bins || binStart[b + 1] == binStart[b]) return;
+  const Bin bin = binAt(b, binsPerSide, tile);
+  BinSums s;
+  sumBin(&bin, b, binStart, binPixels, pos, residual, 3, tile, &s);
+  const int first = tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
+  for (int y = 0; y < bin.size.y; ++y)
+    for (int x = 0; x < bin.size.x; ++x) {
+      const int j = paddedIndex(x, y);
+      if (s.hits[j] == 0) continue;
+      const long* sum = s.sum + 3 * j;
+      const int t = first + y * texWidth + x;
+      const float4 T = texture[t];
+      const float3 h =
+          T.w > 0.0f ? (float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / T.w : (float3)(0.0f);
+      adjoint[t] = (float4)(h, dot(h, T.xyz));
+    }
 }
 
 // ------------------------------------------------------------------- smoothness stencils
@@ -187,26 +250,65 @@ inline bool same(global const uchar* part, int w, int h, int x, int y, int k) {
   return x >= 0 && y >= 0 && x < w && y < h && part[y * w + x] == k;
 }
 
-inline float2 P(global const float2* pos, int w, int x, int y) { return pos[y * w + x]; }
+// The smoothness terms a pixel takes part in, one bit each (a pair, triple or quad counts when
+// all its pixels are of one part). Parts stay fixed, so this is computed once a frame, and the
+// stencils below need no tests of their own: they weight every term by its bit, without branches.
+enum {
+  PAIR_RIGHT, PAIR_LEFT, PAIR_DOWN, PAIR_UP,  // first order: (x, x + e), (x - e, x)
+  XX_RIGHT, XX_HERE, XX_LEFT,                 // p_xx centred at x + 1, x, x - 1
+  YY_DOWN, YY_HERE, YY_UP,                    // p_yy centred at y + 1, y, y - 1
+  QUAD_HERE, QUAD_LEFT, QUAD_UP, QUAD_UP_LEFT // p_xy of the quads with top-left x, x - 1, ...
+};
 
-// Second difference centred at (x, y) along (dx, dy), or 0 when the triple is not one part.
-inline float2 second(global const uchar* part, global const float2* pos, int w, int h, int x, int y, int dx, int dy,
-                     int k, bool* ok) {
-  *ok = same(part, w, h, x, y, k) && same(part, w, h, x - dx, y - dy, k) && same(part, w, h, x + dx, y + dy, k);
-  return *ok ? P(pos, w, x - dx, y - dy) - 2.0f * P(pos, w, x, y) + P(pos, w, x + dx, y + dy) : (float2)(0.0f);
+kernel void uvopt_terms(global const uchar* part, int width, int height, global ushort* terms) {
+  const int i = get_global_id(0);
+  if (i >= width * height) return;
+  const int k = part[i], x = i % width, y = i / width;
+#define S(dx, dy) same(part, width, height, x + (dx), y + (dy), k)
+  uint m = 0;
+  if (k != 0) {
+    m |= S(1, 0) << PAIR_RIGHT | S(-1, 0) << PAIR_LEFT | S(0, 1) << PAIR_DOWN | S(0, -1) << PAIR_UP;
+    m |= (S(1, 0) && S(2, 0)) << XX_RIGHT | (S(-1, 0) && S(1, 0)) << XX_HERE | (S(-2, 0) && S(-1, 0)) << XX_LEFT;
+    m |= (S(0, 1) && S(0, 2)) << YY_DOWN | (S(0, -1) && S(0, 1)) << YY_HERE | (S(0, -2) && S(0, -1)) << YY_UP;
+    m |= (S(1, 0) && S(0, 1) && S(1, 1)) << QUAD_HERE | (S(-1, 0) && S(-1, 1) && S(0, 1)) << QUAD_LEFT;
+    m |= (S(0, -1) && S(1, -1) && S(1, 0)) << QUAD_UP | (S(-1, -1) && S(0, -1) && S(-1, 0)) << QUAD_UP_LEFT;
+  }
+#undef S
+  terms[i] = (ushort)m;
 }
 
-// Mixed difference of the quad with top-left (x, y).
-inline float2 mixed(global const uchar* part, global const float2* pos, int w, int h, int x, int y, int k, bool* ok) {
-  *ok = same(part, w, h, x, y, k) && same(part, w, h, x + 1, y, k) && same(part, w, h, x, y + 1, k) &&
-        same(part, w, h, x + 1, y + 1, k);
-  return *ok ? P(pos, w, x + 1, y + 1) - P(pos, w, x + 1, y) - P(pos, w, x, y + 1) + P(pos, w, x, y) : (float2)(0.0f);
+// The positions around pixel (x, y) that the stencils read, at clamped coordinates (a term
+// reaching outside the frame has its bit off).
+typedef struct {
+  float2 c, l1, l2, r1, r2, u1, u2, d1, d2, ul, ur, dl, dr;
+} Neighbourhood;
+
+inline Neighbourhood neighbourhood(global const float2* pos, int w, int h, int x, int y) {
+  const int xl1 = max(x - 1, 0), xl2 = max(x - 2, 0), xr1 = min(x + 1, w - 1), xr2 = min(x + 2, w - 1);
+  const int yu1 = max(y - 1, 0), yu2 = max(y - 2, 0), yd1 = min(y + 1, h - 1), yd2 = min(y + 2, h - 1);
+  Neighbourhood n;
+  n.c = pos[y * w + x];
+  n.l1 = pos[y * w + xl1];
+  n.l2 = pos[y * w + xl2];
+  n.r1 = pos[y * w + xr1];
+  n.r2 = pos[y * w + xr2];
+  n.u1 = pos[yu1 * w + x];
+  n.u2 = pos[yu2 * w + x];
+  n.d1 = pos[yd1 * w + x];
+  n.d2 = pos[yd2 * w + x];
+  n.ul = pos[yu1 * w + xl1];
+  n.ur = pos[yu1 * w + xr1];
+  n.dl = pos[yd1 * w + xl1];
+  n.dr = pos[yd1 * w + xr1];
+  return n;
 }
 
-kernel void uvopt_gradient(global const uchar* part, global const float2* pos, global const float4* image,
-                           global const float4* residual, global const float4* texture, global uint* adj,
-                           constant int* tileOffsets, int width, int height, int tile, int texWidth, float cImage,
-                           Smoothness s, global float2* grad) {
+inline float on(uint terms, int bit) { return (float)((terms >> bit) & 1u); }
+
+kernel void uvopt_gradient(global const uchar* part, global const ushort* terms, global const float2* pos,
+                           global const float4* image, global const float4* residual, global const float4* texture,
+                           global const float4* adjoint, constant int* tileOffsets, int width, int height, int tile,
+                           int texWidth, float cImage, Smoothness s, global float2* grad) {
   const int i = get_global_id(0);
   if (i >= width * height) return;
   const int k = part[i];
@@ -225,44 +327,32 @@ kernel void uvopt_gradient(global const uchar* part, global const float2* pos, g
     const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
     const float3 r = residual[i].xyz, I = image[i].xyz;
     for (int n = 0; n < 4; ++n) {
-      const float4 T = texture[ts[n]];
-      // Lookup path, then texture path (moving p(x) moves T(t) by dw (I - T) / D).
-      float sn = dot(r, T.xyz);
-      if (T.w > 0.0f) sn += dot(adjointAt(adj, T, ts[n]), I - T.xyz) / T.w;
+      // Lookup path, then texture path (see uvopt_bin_adjoint).
+      const float4 T = texture[ts[n]], A = adjoint[ts[n]];
+      const float sn = dot(r, T.xyz) + dot(A.xyz, I) - A.w;
       g += (float2)(dwdx[n], dwdy[n]) * sn;
     }
     g *= 2.0f * cImage;
   }
-  const float2 p = pos[i];
-  bool ok;
+  const uint m = terms[i];
+  const Neighbourhood n = neighbourhood(pos, width, height, x, y);
   // First order: pairs (x - e, x) and (x, x + e).
-  if (same(part, width, height, x + 1, y, k)) g -= 2.0f * s.k1x * (P(pos, width, x + 1, y) - p);
-  if (same(part, width, height, x - 1, y, k)) g += 2.0f * s.k1x * (p - P(pos, width, x - 1, y));
-  if (same(part, width, height, x, y + 1, k)) g -= 2.0f * s.k1y * (P(pos, width, x, y + 1) - p);
-  if (same(part, width, height, x, y - 1, k)) g += 2.0f * s.k1y * (p - P(pos, width, x, y - 1));
+  g -= 2.0f * s.k1x * on(m, PAIR_RIGHT) * (n.r1 - n.c);
+  g += 2.0f * s.k1x * on(m, PAIR_LEFT) * (n.c - n.l1);
+  g -= 2.0f * s.k1y * on(m, PAIR_DOWN) * (n.d1 - n.c);
+  g += 2.0f * s.k1y * on(m, PAIR_UP) * (n.c - n.u1);
   // Second order along x and y: the triples centred at x - e, x, x + e.
-  float2 d;
-  d = second(part, pos, width, height, x + 1, y, 1, 0, k, &ok);
-  if (ok) g += 2.0f * s.k2x * d;
-  d = second(part, pos, width, height, x, y, 1, 0, k, &ok);
-  if (ok) g -= 4.0f * s.k2x * d;
-  d = second(part, pos, width, height, x - 1, y, 1, 0, k, &ok);
-  if (ok) g += 2.0f * s.k2x * d;
-  d = second(part, pos, width, height, x, y + 1, 0, 1, k, &ok);
-  if (ok) g += 2.0f * s.k2y * d;
-  d = second(part, pos, width, height, x, y, 0, 1, k, &ok);
-  if (ok) g -= 4.0f * s.k2y * d;
-  d = second(part, pos, width, height, x, y - 1, 0, 1, k, &ok);
-  if (ok) g += 2.0f * s.k2y * d;
+  g += 2.0f * s.k2x * on(m, XX_RIGHT) * (n.c - 2.0f * n.r1 + n.r2);
+  g -= 4.0f * s.k2x * on(m, XX_HERE) * (n.l1 - 2.0f * n.c + n.r1);
+  g += 2.0f * s.k2x * on(m, XX_LEFT) * (n.l2 - 2.0f * n.l1 + n.c);
+  g += 2.0f * s.k2y * on(m, YY_DOWN) * (n.c - 2.0f * n.d1 + n.d2);
+  g -= 4.0f * s.k2y * on(m, YY_HERE) * (n.u1 - 2.0f * n.c + n.d1);
+  g += 2.0f * s.k2y * on(m, YY_UP) * (n.u2 - 2.0f * n.u1 + n.c);
   // Mixed: the four quads that contain the pixel.
-  d = mixed(part, pos, width, height, x, y, k, &ok);
-  if (ok) g += 2.0f * s.k2xy * d;
-  d = mixed(part, pos, width, height, x - 1, y, k, &ok);
-  if (ok) g -= 2.0f * s.k2xy * d;
-  d = mixed(part, pos, width, height, x, y - 1, k, &ok);
-  if (ok) g -= 2.0f * s.k2xy * d;
-  d = mixed(part, pos, width, height, x - 1, y - 1, k, &ok);
-  if (ok) g += 2.0f * s.k2xy * d;
+  g += 2.0f * s.k2xy * on(m, QUAD_HERE) * (n.dr - n.r1 - n.d1 + n.c);
+  g -= 2.0f * s.k2xy * on(m, QUAD_LEFT) * (n.d1 - n.c - n.dl + n.l1);
+  g -= 2.0f * s.k2xy * on(m, QUAD_UP) * (n.r1 - n.ur - n.c + n.u1);
+  g += 2.0f * s.k2xy * on(m, QUAD_UP_LEFT) * (n.c - n.u1 - n.l1 + n.ul);
   grad[i] = g;
 }
 
@@ -294,31 +384,22 @@ kernel void uvopt_adam(global const uchar* part, global const float2* grad, int 
 
 #define LOSS_GROUP 64  // work-group size of uvopt_loss
 
-kernel void uvopt_loss(global const uchar* part, global const float2* pos, global const float4* residual, int width,
-                       int height, float cImage, Smoothness s, global float4* partial) {
+kernel void uvopt_loss(global const uchar* part, global const ushort* terms, global const float2* pos,
+                       global const float4* residual, int width, int height, float cImage, Smoothness s,
+                       global float4* partial) {
   local float4 sums[LOSS_GROUP];
   const int i = get_global_id(0), l = get_local_id(0);
   float4 e = (float4)(0.0f);  // (image, first, second, 0), each term counted at one pixel
   if (i < width * height && part[i] != 0) {
-    const int k = part[i], x = i % width, y = i / width;
     const float3 r = residual[i].xyz;
     e.x = cImage * dot(r, r);
-    const float2 p = pos[i];
-    if (same(part, width, height, x + 1, y, k)) {
-      const float2 d = P(pos, width, x + 1, y) - p;
-      e.y += s.k1x * dot(d, d);
-    }
-    if (same(part, width, height, x, y + 1, k)) {
-      const float2 d = P(pos, width, x, y + 1) - p;
-      e.y += s.k1y * dot(d, d);
-    }
-    bool ok;
-    float2 d = second(part, pos, width, height, x, y, 1, 0, k, &ok);
-    if (ok) e.z += s.k2x * dot(d, d);
-    d = second(part, pos, width, height, x, y, 0, 1, k, &ok);
-    if (ok) e.z += s.k2y * dot(d, d);
-    d = mixed(part, pos, width, height, x, y, k, &ok);
-    if (ok) e.z += s.k2xy * dot(d, d);
+    const uint m = terms[i];
+    const Neighbourhood n = neighbourhood(pos, width, height, i % width, i / width);
+    const float2 dx = n.r1 - n.c, dy = n.d1 - n.c;
+    e.y = s.k1x * on(m, PAIR_RIGHT) * dot(dx, dx) + s.k1y * on(m, PAIR_DOWN) * dot(dy, dy);
+    const float2 xx = n.l1 - 2.0f * n.c + n.r1, yy = n.u1 - 2.0f * n.c + n.d1, xy = n.dr - n.r1 - n.d1 + n.c;
+    e.z = s.k2x * on(m, XX_HERE) * dot(xx, xx) + s.k2y * on(m, YY_HERE) * dot(yy, yy) +
+          s.k2xy * on(m, QUAD_HERE) * dot(xy, xy);
   }
   sums[l] = e;
   barrier(CLK_LOCAL_MEM_FENCE);

@@ -89,12 +89,10 @@ TEST_CASE("the device objective and gradient equal the C++ reference", "[optimiz
   }
 }
 
-TEST_CASE("a frame covering little of the atlas (texture pass over the listed texels) matches the reference too",
-          "[optimize]") {
-  // 24 x 18 pixels in 64-texel tiles: 4 texels a pixel are under a quarter of the atlas, so
-  // the splat lists its texels and only those are resolved (uvopt_texture_listed).
-  UvOptimizer opt(testDevice());
-  const Problem r = randomProblem(9, 24, 18, 64);
+namespace {
+// The device's objective and gradient against the reference at the problem's positions, then
+// three descent steps (each step's bins must be rebuilt from the moved pixels).
+void checkAgainstReference(UvOptimizer& opt, const Problem& r) {
   const ObjectiveWeights w{1, 100, 10};
   cv::Mat refGrad, devGrad, devGrad64;
   const ObjectiveValue ref = evaluateObjective(r.problem, r.positions, w, &refGrad);
@@ -102,8 +100,34 @@ TEST_CASE("a frame covering little of the atlas (texture pass over the listed te
   devGrad.convertTo(devGrad64, CV_64FC2);
   CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
   CHECK(cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2) <= 1e-4);
-  // Three descent steps: each step's marks and accumulators must be clear for the next.
   checkDescentSteps(opt, r, w, 3);
+}
+}  // namespace
+
+TEST_CASE("a frame covering little of the atlas (most bins empty) matches the reference too", "[optimize]") {
+  // 24 x 18 pixels in 64-texel tiles (4 x 4 bins a tile): most bins have no pixel, and a bin
+  // writes only the texels its pixels touch.
+  UvOptimizer opt(testDevice());
+  checkAgainstReference(opt, randomProblem(9, 24, 18, 64));
+}
+
+TEST_CASE("many pixels a bin, footprints across bin edges: the reference again, and the same bits every run",
+          "[optimize]") {
+  // 64 x 48 pixels in 40-texel tiles (bins of 16, 16 and 8 texels): about 100 pixels a bin, and
+  // one in eight footprints straddles two or four bins.
+  UvOptimizer opt(testDevice());
+  checkAgainstReference(opt, randomProblem(10, 64, 48, 40));
+  // The order of a bin's pixels varies with the atomics of the threads (on a larger frame, so
+  // that they run at once); the sums must not.
+  const Problem r = randomProblem(11, 512, 384, 40);
+  const ObjectiveWeights w{1, 100, 10};
+  cv::Mat first, again;
+  const ObjectiveValue a = opt.evaluate(r.problem, r.positions, w, &first);
+  for (int k = 0; k < 5; ++k) {
+    const ObjectiveValue b = opt.evaluate(r.problem, r.positions, w, &again);
+    CHECK(b.total() == a.total());
+    CHECK(cv::norm(first, again, cv::NORM_INF) == 0);
+  }
 }
 
 TEST_CASE("one device descent step equals the reference step within 1e-5", "[optimize]") {

@@ -12,16 +12,24 @@ namespace tuv {
 
 namespace {
 constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
-constexpr int kRun = 8;        // pixels per work-item in the splats (SPLAT_RUN in uvopt.cl)
+constexpr int kBin = 16;       // texels per side of a bin (BIN in uvopt.cl)
+constexpr int kBinRun = 16;    // pixels per work-item of uvopt_bin_count (BIN_RUN)
+// One bin a work-group: PoCL runs a work-group's items as one loop, and bins whose pixel lists
+// differ in length made that loop slower (measured: 4.6 against 2.6 ms for the texture pass of
+// an all-foreground 256x256 frame with 8 bins a group).
+constexpr size_t kBinLocal = 1;
 
 }  // namespace
 
 UvOptimizer::UvOptimizer(Device& device)
     : device_(device),
-      splat_(device.kernel("uvopt.cl", "uvopt_splat")),
-      texture_(device.kernel("uvopt.cl", "uvopt_texture")),
-      textureListed_(device.kernel("uvopt.cl", "uvopt_texture_listed")),
+      binCount_(device.kernel("uvopt.cl", "uvopt_bin_count")),
+      binScan_(device.kernel("uvopt.cl", "uvopt_bin_scan")),
+      binScatter_(device.kernel("uvopt.cl", "uvopt_bin_scatter")),
+      texture_(device.kernel("uvopt.cl", "uvopt_bin_texture")),
       residual_(device.kernel("uvopt.cl", "uvopt_residual")),
+      adjoint_(device.kernel("uvopt.cl", "uvopt_bin_adjoint")),
+      termBitsKernel_(device.kernel("uvopt.cl", "uvopt_terms")),
       gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
       descend_(device.kernel("uvopt.cl", "uvopt_descend")),
       adam_(device.kernel("uvopt.cl", "uvopt_adam")),
@@ -51,26 +59,25 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   pos_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n * 8, pos32.data);
   image_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * 16, image.data);
   offsets_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, offsets.size() * 4, offsets.data());
-  acc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 32);
-  adjAcc_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 24);
+  binsPerSide_ = (tile_ + kBin - 1) / kBin;
+  bins_ = problem.atlas.parts() * binsPerSide_ * binsPerSide_;
   tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
-  touched_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 4);
-  // At most 4 texels a foreground pixel. Listing them costs the splat an atomic per new texel:
-  // worth it when that bound is a small part of the atlas (measured: a 256x256 synthetic
-  // sequence, 24 frames, optimized in 21.1 s against 26.7 s; a 256x256 frame that is all
-  // foreground, 14.3 ms a step listed against 10.3 ms).
-  listCapacity_ = static_cast<int>(std::min<size_t>(texels_, 4 * static_cast<size_t>(cv::countNonZero(part))));
-  listing_ = 4 * static_cast<size_t>(listCapacity_) < static_cast<size_t>(texels_);
-  list_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, (static_cast<size_t>(listCapacity_) + 1) * 4);
+  adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  binCounts_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_) * 4);
+  binStart_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_ + 1) * 4);
+  memberBin_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
+  memberSlot_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
+  binPixels_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);  // up to four bins a pixel
   res_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   grad_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
   m_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
   v_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
   partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, roundUp(n, kLocal) / kLocal * 16);
   auto& q = device_.queue();
-  q.enqueueFillBuffer(acc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 32);
-  q.enqueueFillBuffer(touched_, cl_uint(0), 0, static_cast<size_t>(texels_) * 4);
-  q.enqueueFillBuffer(adjAcc_, cl_uint(0), 0, static_cast<size_t>(texels_) * 24);
+  termBits_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 2);
+  setArgs(termBitsKernel_, part_, width_, height_, termBits_);
+  launch(q, termBitsKernel_, n, kLocal);
+  q.enqueueFillBuffer(binCounts_, cl_uint(0), 0, static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
   q.enqueueFillBuffer(m_, cl_float(0), 0, n * 8);
   q.enqueueFillBuffer(v_, cl_float(0), 0, n * 8);
 
@@ -88,21 +95,19 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
 void UvOptimizer::computeGradient() {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  const size_t runs = (pixels + kRun - 1) / kRun;
-  if (listing_) q.enqueueFillBuffer(list_, cl_uint(0), 0, 4);  // no texel listed yet
-  setArgs(splat_, part_, pos_, image_, offsets_, pixels, tile_, texWidth_, acc_, cl_int(listing_ ? 1 : 0), touched_,
-          list_);
-  launch(q, splat_, runs, kLocal);
-  if (listing_) {
-    setArgs(textureListed_, acc_, adjAcc_, touched_, list_, tex_);
-    launch(q, textureListed_, std::max(1, listCapacity_), kLocal);
-  } else {
-    setArgs(texture_, acc_, adjAcc_, texels_, tex_);
-    launch(q, texture_, texels_, kLocal);
-  }
-  setArgs(residual_, part_, pos_, image_, tex_, offsets_, pixels, tile_, texWidth_, res_, adjAcc_);
-  launch(q, residual_, runs, kLocal);
-  setArgs(gradient_, part_, pos_, image_, res_, tex_, adjAcc_, offsets_, width_, height_, tile_, texWidth_, cImage_,
+  setArgs(binCount_, part_, pos_, pixels, tile_, binsPerSide_, binCounts_, memberBin_, memberSlot_);
+  launch(q, binCount_, (pixels + kBinRun - 1) / kBinRun, kLocal);
+  setArgs(binScan_, binCounts_, bins_, binStart_);
+  launch(q, binScan_, 1, 1);
+  setArgs(binScatter_, memberBin_, memberSlot_, binStart_, pixels, binPixels_);
+  launch(q, binScatter_, pixels, kLocal);
+  setArgs(texture_, pos_, image_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, tex_);
+  launch(q, texture_, bins_, kBinLocal);
+  setArgs(residual_, part_, pos_, image_, tex_, offsets_, pixels, tile_, texWidth_, res_);
+  launch(q, residual_, pixels, kLocal);
+  setArgs(adjoint_, pos_, res_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
+  launch(q, adjoint_, bins_, kBinLocal);
+  setArgs(gradient_, part_, termBits_, pos_, image_, res_, tex_, adj_, offsets_, width_, height_, tile_, texWidth_, cImage_,
           smoothness_, grad_);
   launch(q, gradient_, pixels, kLocal);
 }
@@ -111,7 +116,7 @@ ObjectiveValue UvOptimizer::loss() {
   // Uses the residuals of the last computeGradient().
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  setArgs(loss_, part_, pos_, res_, width_, height_, cImage_, smoothness_, partial_);
+  setArgs(loss_, part_, termBits_, pos_, res_, width_, height_, cImage_, smoothness_, partial_);
   launch(q, loss_, pixels, kLocal);
   const size_t groups = roundUp(pixels, kLocal) / kLocal;
   std::vector<cl_float4> partial(groups);

@@ -55,11 +55,13 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel splat_, texture_, textureListed_, residual_, gradient_, descend_, adam_, loss_;
-  cl::Buffer part_, pos_, image_, offsets_, acc_, tex_, res_, adjAcc_, grad_, m_, v_, partial_;
-  cl::Buffer touched_, list_;  // the texels this step's splat touched (see uvopt_splat)
-  int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0, listCapacity_ = 0;
-  bool listing_ = false;
+  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, descend_, adam_, loss_;
+  cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;
+  cl::Buffer termBits_;  // the smoothness terms each pixel takes part in (uvopt_terms)
+  // The pixels sorted into bins of texels (see uvopt.cl): per bin its count and first place,
+  // per pixel its (up to four) bins and places in them, and the sorted pixel indices.
+  cl::Buffer binCounts_, binStart_, memberBin_, memberSlot_, binPixels_;
+  int width_ = 0, height_ = 0, tile_ = 0, texWidth_ = 0, texels_ = 0, binsPerSide_ = 0, bins_ = 0;
   float cImage_ = 0;
   struct Smoothness {  // the kernels' Smoothness struct: k1x, k1y, k2x, k2y, k2xy
     cl_float k[5] = {0, 0, 0, 0, 0};
