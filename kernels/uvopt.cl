@@ -48,9 +48,10 @@ inline int4 membershipBins(int k, float2 p, int tile, int binsPerSide) {
 }
 
 // The counting sort's first pass: each pixel's bins and its places in them (memberBin and
-// memberSlot hold four entries a pixel, -1 where a membership is absent). A work-item takes
-// BIN_RUN consecutive pixels and reserves the places of each stretch of them that share a bin
-// (neighbouring pixels mostly do) with one atomic.
+// memberSlot hold four entries a pixel, -1 where a membership is absent; storing the bins is
+// cheaper than finding them again in the scatter). A work-item takes BIN_RUN consecutive pixels
+// and reserves the places of each stretch of them that share a bin (neighbouring pixels mostly
+// do) with one atomic.
 #define BIN_RUN 16
 
 inline void reservePlaces(volatile global uint* binCount, global const int* memberBin, global uint* memberSlot, int m,
@@ -123,13 +124,13 @@ inline Bin binAt(int b, int binsPerSide, int tile) {
   return r;
 }
 
-inline long toFixed(float value) { return (long)(value * FIXED_ONE + copysign(0.5f, value)); }
+inline long8 toFixed8(float8 value) { return convert_long8(value * FIXED_ONE + copysign((float8)(0.5f), value)); }
 
 inline float fromFixed(long q) { return (float)q * (1.0f / FIXED_ONE); }
 
-// The sums of a bin's texels, `quantities` per texel, and how many footprints touched each, over
-// the bin and a border of one texel: every texel of a member's footprint falls inside, so the
-// sums need no tests (and branches that cannot be predicted cost more than the adds). Only the
+// The sums of a bin's texels, four quantities each ((B, G, R, weight) or the residual's
+// (B, G, R, unused)), and how many footprints touched each, over the bin and a border of one
+// texel: every texel of a member's footprint falls inside, so the sums need no tests. Only the
 // texels some footprint touches are read this step, and only those are written.
 #define PADDED (BIN + 2)
 
@@ -143,33 +144,30 @@ inline void clearSums(BinSums* s) {
   for (int j = 0; j < PADDED * PADDED; ++j) s->hits[j] = 0;
 }
 
-// Adds w * value to the texels of the footprint at p.
-inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, int quantities, BinSums* s) {
+// Adds w * value to the texels of the footprint at p: the footprint's two rows are each two
+// neighbouring texels, eight sums side by side, added as one vector.
+inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, BinSums* s) {
   float2 f;
   const int2 c = footprintAt(p, tile, &f) - bin->origin + (int2)(1);
-  const float w[4] = {(1.0f - f.x) * (1.0f - f.y), f.x * (1.0f - f.y), (1.0f - f.x) * f.y, f.x * f.y};
-  for (int n = 0; n < 4; ++n) {
-    const int j = (c.y + (n >> 1)) * PADDED + c.x + (n & 1);
-    long* sum = s->sum + quantities * j;
-    const float4 v = w[n] * value;
-    sum[0] += toFixed(v.x);
-    sum[1] += toFixed(v.y);
-    sum[2] += toFixed(v.z);
-    if (quantities == 4) sum[3] += toFixed(v.w);
-    ++s->hits[j];
-  }
+  const int j = c.y * PADDED + c.x;
+  const float8 top = (float8)((1.0f - f.x) * (1.0f - f.y) * value, f.x * (1.0f - f.y) * value);
+  const float8 bottom = (float8)((1.0f - f.x) * f.y * value, f.x * f.y * value);
+  vstore8(vload8(0, s->sum + 4 * j) + toFixed8(top), 0, s->sum + 4 * j);
+  vstore8(vload8(0, s->sum + 4 * (j + PADDED)) + toFixed8(bottom), 0, s->sum + 4 * (j + PADDED));
+  vstore2(vload2(0, s->hits + j) + (int2)(1), 0, s->hits + j);
+  vstore2(vload2(0, s->hits + j + PADDED) + (int2)(1), 0, s->hits + j + PADDED);
 }
 
 // Texel (x, y) of the bin in the padded sums.
 inline int paddedIndex(int x, int y) { return (y + 1) * PADDED + x + 1; }
 
-// The sums over bin b's member pixels of w * (value.xyz, 1) (the first `quantities`).
+// The sums over bin b's member pixels of w * (value.xyz, 1).
 inline void sumBin(const Bin* bin, int b, global const uint* binStart, global const int* binPixels,
-                   global const float2* pos, global const float4* values, int quantities, int tile, BinSums* s) {
+                   global const float2* pos, global const float4* values, int tile, BinSums* s) {
   clearSums(s);
   for (uint j = binStart[b]; j < binStart[b + 1]; ++j) {
     const int i = binPixels[j];
-    gatherPixel(bin, tile, pos[i], (float4)(values[i].xyz, 1.0f), quantities, s);
+    gatherPixel(bin, tile, pos[i], (float4)(values[i].xyz, 1.0f), s);
   }
 }
 
@@ -181,7 +179,7 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
   if (b >= bins || binStart[b + 1] == binStart[b]) return;
   const Bin bin = binAt(b, binsPerSide, tile);
   BinSums s;
-  sumBin(&bin, b, binStart, binPixels, pos, image, 4, tile, &s);
+  sumBin(&bin, b, binStart, binPixels, pos, image, tile, &s);
   global float4* out = texture + tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
   for (int y = 0; y < bin.size.y; ++y)
     for (int x = 0; x < bin.size.x; ++x) {
@@ -194,22 +192,33 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
     }
 }
 
-kernel void uvopt_residual(global const uchar* part, global const float2* pos, global const float4* image,
-                           global const float4* texture, constant int* tileOffsets, int pixels, int tile,
-                           int texWidth, global float4* residual) {
+// The footprint along one coordinate: the first texel of the two, and the fraction.
+inline int cornerAt(float p, int tile, float* f) {
+  const float q = fmin(fmax(p, 0.0f), (float)(tile - 1));
+  const int c = min((int)q, tile - 2);
+  *f = q - (float)c;
+  return c;
+}
+
+// Written with scalars and without branches (background pixels read texels of tile 0's corner
+// and store 0): PoCL then runs a work-group's items as SIMD lanes.
+kernel void uvopt_residual(global const uchar* part, global const float* pos, global const float* image,
+                           global const float* texture, constant int* tileOffsets, int tile, int texWidth,
+                           global float* residual) {
   const int i = get_global_id(0);
-  if (i >= pixels) return;
   const int k = part[i];
-  if (k == 0) {
-    residual[i] = (float4)(0.0f);
-    return;
-  }
-  float2 f;
-  const int2 c0 = footprintAt(pos[i], tile, &f);
-  global const float4* T = texture + tileOffsets[k] + c0.y * texWidth + c0.x;
-  const float3 rebuilt = (1.0f - f.x) * (1.0f - f.y) * T[0].xyz + f.x * (1.0f - f.y) * T[1].xyz +
-                         (1.0f - f.x) * f.y * T[texWidth].xyz + f.x * f.y * T[texWidth + 1].xyz;
-  residual[i] = (float4)(rebuilt - image[i].xyz, 0.0f);
+  float fx, fy;
+  const int cx = cornerAt(pos[2 * i], tile, &fx), cy = cornerAt(pos[2 * i + 1], tile, &fy);
+  global const float* T = texture + 4 * (tileOffsets[k] + cy * texWidth + cx);
+  const int right = 4, down = 4 * texWidth;
+  const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
+  const float fg = k != 0 ? 1.0f : 0.0f;
+#define REBUILT(c) (w00 * T[c] + w10 * T[right + c] + w01 * T[down + c] + w11 * T[down + right + c])
+  residual[4 * i] = fg * (REBUILT(0) - image[4 * i]);
+  residual[4 * i + 1] = fg * (REBUILT(1) - image[4 * i + 1]);
+  residual[4 * i + 2] = fg * (REBUILT(2) - image[4 * i + 2]);
+#undef REBUILT
+  residual[4 * i + 3] = 0.0f;
 }
 
 // The adjoint of the texture, G(t) = sum_x w r(x), stored for the gradient as
@@ -222,13 +231,13 @@ kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* res
   if (b >= bins || binStart[b + 1] == binStart[b]) return;
   const Bin bin = binAt(b, binsPerSide, tile);
   BinSums s;
-  sumBin(&bin, b, binStart, binPixels, pos, residual, 3, tile, &s);
+  sumBin(&bin, b, binStart, binPixels, pos, residual, tile, &s);
   const int first = tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
   for (int y = 0; y < bin.size.y; ++y)
     for (int x = 0; x < bin.size.x; ++x) {
       const int j = paddedIndex(x, y);
       if (s.hits[j] == 0) continue;
-      const long* sum = s.sum + 3 * j;
+      const long* sum = s.sum + 4 * j;
       const int t = first + y * texWidth + x;
       const float4 T = texture[t];
       const float3 h =
@@ -262,8 +271,7 @@ enum {
 
 kernel void uvopt_terms(global const uchar* part, int width, int height, global ushort* terms) {
   const int i = get_global_id(0);
-  if (i >= width * height) return;
-  const int k = part[i], x = i % width, y = i / width;
+  const int k = i < width * height ? part[i] : 0, x = i % width, y = i / width;
 #define S(dx, dy) same(part, width, height, x + (dx), y + (dy), k)
   uint m = 0;
   if (k != 0) {
@@ -277,65 +285,71 @@ kernel void uvopt_terms(global const uchar* part, int width, int height, global 
   terms[i] = (ushort)m;
 }
 
-// The positions around pixel (x, y) that the stencils read, at clamped coordinates (a term
-// reaching outside the frame has its bit off).
+// The image term's gradient: the lookup and texture paths (0 at background pixels and past the
+// frame's end, where the smoothness pass adds its part).
+kernel void uvopt_gradient(global const uchar* part, global const float2* pos, global const float4* image,
+                           global const float4* residual, global const float4* texture, global const float4* adjoint,
+                           constant int* tileOffsets, int pixels, int tile, int texWidth, float cImage,
+                           global float2* grad) {
+  const int i = get_global_id(0);
+  const int k = i < pixels ? part[i] : 0;
+  if (k == 0 || cImage == 0.0f) {
+    grad[i] = (float2)(0.0f);
+    return;
+  }
+  float2 f;
+  const int2 c0 = footprintAt(pos[i], tile, &f);
+  const int t0 = tileOffsets[k] + c0.y * texWidth + c0.x;
+  const int ts[4] = {t0, t0 + 1, t0 + texWidth, t0 + texWidth + 1};
+  const float dwdx[4] = {-(1.0f - f.y), 1.0f - f.y, -f.y, f.y};
+  const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
+  const float3 r = residual[i].xyz, I = image[i].xyz;
+  float2 g = (float2)(0.0f);
+  for (int n = 0; n < 4; ++n) {
+    // Lookup path, then texture path (see uvopt_bin_adjoint).
+    const float4 T = texture[ts[n]], A = adjoint[ts[n]];
+    const float sn = dot(r, T.xyz) + dot(A.xyz, I) - A.w;
+    g += (float2)(dwdx[n], dwdy[n]) * sn;
+  }
+  grad[i] = 2.0f * cImage * g;
+}
+
+// The smoothness terms read positions up to two pixels away. `padded` holds the frame's
+// positions with a margin of `margin` (>= two rows and two pixels) before and after, so that
+// those reads need no bounds tests: a term reaching past the frame (or wrapping round a row)
+// has its bit off. The two passes below are written with scalars and without branches, which
+// lets PoCL run a work-group's items as SIMD lanes (it does not vectorise float2 code); the
+// frame's buffers are padded to whole work-groups.
 typedef struct {
-  float2 c, l1, l2, r1, r2, u1, u2, d1, d2, ul, ur, dl, dr;
+  float c, l1, l2, r1, r2, u1, u2, d1, d2, ul, ur, dl, dr;
 } Neighbourhood;
 
-inline Neighbourhood neighbourhood(global const float2* pos, int w, int h, int x, int y) {
-  const int xl1 = max(x - 1, 0), xl2 = max(x - 2, 0), xr1 = min(x + 1, w - 1), xr2 = min(x + 2, w - 1);
-  const int yu1 = max(y - 1, 0), yu2 = max(y - 2, 0), yd1 = min(y + 1, h - 1), yd2 = min(y + 2, h - 1);
+// One coordinate (0: X, 1: Y) of the positions around pixel i.
+__attribute__((always_inline)) inline Neighbourhood neighbourhood(global const float* padded, int margin, int width, int i, int coordinate) {
+  global const float* p = padded + 2 * (margin + i) + coordinate;
+  const int row = 2 * width;
   Neighbourhood n;
-  n.c = pos[y * w + x];
-  n.l1 = pos[y * w + xl1];
-  n.l2 = pos[y * w + xl2];
-  n.r1 = pos[y * w + xr1];
-  n.r2 = pos[y * w + xr2];
-  n.u1 = pos[yu1 * w + x];
-  n.u2 = pos[yu2 * w + x];
-  n.d1 = pos[yd1 * w + x];
-  n.d2 = pos[yd2 * w + x];
-  n.ul = pos[yu1 * w + xl1];
-  n.ur = pos[yu1 * w + xr1];
-  n.dl = pos[yd1 * w + xl1];
-  n.dr = pos[yd1 * w + xr1];
+  n.c = p[0];
+  n.l1 = p[-2];
+  n.l2 = p[-4];
+  n.r1 = p[2];
+  n.r2 = p[4];
+  n.u1 = p[-row];
+  n.u2 = p[-2 * row];
+  n.d1 = p[row];
+  n.d2 = p[2 * row];
+  n.ul = p[-row - 2];
+  n.ur = p[-row + 2];
+  n.dl = p[row - 2];
+  n.dr = p[row + 2];
   return n;
 }
 
 inline float on(uint terms, int bit) { return (float)((terms >> bit) & 1u); }
 
-kernel void uvopt_gradient(global const uchar* part, global const ushort* terms, global const float2* pos,
-                           global const float4* image, global const float4* residual, global const float4* texture,
-                           global const float4* adjoint, constant int* tileOffsets, int width, int height, int tile,
-                           int texWidth, float cImage, Smoothness s, global float2* grad) {
-  const int i = get_global_id(0);
-  if (i >= width * height) return;
-  const int k = part[i];
-  if (k == 0) {
-    grad[i] = (float2)(0.0f);
-    return;
-  }
-  const int x = i % width, y = i / width;
-  float2 g = (float2)(0.0f);
-  if (cImage != 0.0f) {
-    float2 f;
-    const int2 c0 = footprintAt(pos[i], tile, &f);
-    const int t0 = tileOffsets[k] + c0.y * texWidth + c0.x;
-    const int ts[4] = {t0, t0 + 1, t0 + texWidth, t0 + texWidth + 1};
-    const float dwdx[4] = {-(1.0f - f.y), 1.0f - f.y, -f.y, f.y};
-    const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
-    const float3 r = residual[i].xyz, I = image[i].xyz;
-    for (int n = 0; n < 4; ++n) {
-      // Lookup path, then texture path (see uvopt_bin_adjoint).
-      const float4 T = texture[ts[n]], A = adjoint[ts[n]];
-      const float sn = dot(r, T.xyz) + dot(A.xyz, I) - A.w;
-      g += (float2)(dwdx[n], dwdy[n]) * sn;
-    }
-    g *= 2.0f * cImage;
-  }
-  const uint m = terms[i];
-  const Neighbourhood n = neighbourhood(pos, width, height, x, y);
+// dL/dp of the smoothness terms along one coordinate.
+__attribute__((always_inline)) inline float smoothnessGradient(uint m, Smoothness s, Neighbourhood n) {
+  float g = 0.0f;
   // First order: pairs (x - e, x) and (x, x + e).
   g -= 2.0f * s.k1x * on(m, PAIR_RIGHT) * (n.r1 - n.c);
   g += 2.0f * s.k1x * on(m, PAIR_LEFT) * (n.c - n.l1);
@@ -353,7 +367,25 @@ kernel void uvopt_gradient(global const uchar* part, global const ushort* terms,
   g -= 2.0f * s.k2xy * on(m, QUAD_LEFT) * (n.d1 - n.c - n.dl + n.l1);
   g -= 2.0f * s.k2xy * on(m, QUAD_UP) * (n.r1 - n.ur - n.c + n.u1);
   g += 2.0f * s.k2xy * on(m, QUAD_UP_LEFT) * (n.c - n.u1 - n.l1 + n.ul);
-  grad[i] = g;
+  return g;
+}
+
+kernel void uvopt_smoothness(global const ushort* terms, global const float* padded, int margin, int width,
+                             Smoothness s, global float* grad) {
+  const int i = get_global_id(0);
+  const uint m = terms[i];
+  grad[2 * i] += smoothnessGradient(m, s, neighbourhood(padded, margin, width, i, 0));
+  grad[2 * i + 1] += smoothnessGradient(m, s, neighbourhood(padded, margin, width, i, 1));
+}
+
+// The smoothness terms counted at pixel i (the pair, triples and quad that start there) along one
+// coordinate: (first order, second order).
+__attribute__((always_inline)) inline float2 smoothnessTerms(uint m, Smoothness s, Neighbourhood n) {
+  const float dx = n.r1 - n.c, dy = n.d1 - n.c;
+  const float xx = n.l1 - 2.0f * n.c + n.r1, yy = n.u1 - 2.0f * n.c + n.d1, xy = n.dr - n.r1 - n.d1 + n.c;
+  return (float2)(s.k1x * on(m, PAIR_RIGHT) * dx * dx + s.k1y * on(m, PAIR_DOWN) * dy * dy,
+                  s.k2x * on(m, XX_HERE) * xx * xx + s.k2y * on(m, YY_HERE) * yy * yy +
+                      s.k2xy * on(m, QUAD_HERE) * xy * xy);
 }
 
 // ------------------------------------------------------------------- updates
@@ -384,22 +416,18 @@ kernel void uvopt_adam(global const uchar* part, global const float2* grad, int 
 
 #define LOSS_GROUP 64  // work-group size of uvopt_loss
 
-kernel void uvopt_loss(global const uchar* part, global const ushort* terms, global const float2* pos,
-                       global const float4* residual, int width, int height, float cImage, Smoothness s,
+kernel void uvopt_loss(global const uchar* part, global const ushort* terms, global const float* padded, int margin,
+                       global const float4* residual, int pixels, int width, float cImage, Smoothness s,
                        global float4* partial) {
   local float4 sums[LOSS_GROUP];
   const int i = get_global_id(0), l = get_local_id(0);
   float4 e = (float4)(0.0f);  // (image, first, second, 0), each term counted at one pixel
-  if (i < width * height && part[i] != 0) {
+  if (i < pixels && part[i] != 0) {
     const float3 r = residual[i].xyz;
     e.x = cImage * dot(r, r);
     const uint m = terms[i];
-    const Neighbourhood n = neighbourhood(pos, width, height, i % width, i / width);
-    const float2 dx = n.r1 - n.c, dy = n.d1 - n.c;
-    e.y = s.k1x * on(m, PAIR_RIGHT) * dot(dx, dx) + s.k1y * on(m, PAIR_DOWN) * dot(dy, dy);
-    const float2 xx = n.l1 - 2.0f * n.c + n.r1, yy = n.u1 - 2.0f * n.c + n.d1, xy = n.dr - n.r1 - n.d1 + n.c;
-    e.z = s.k2x * on(m, XX_HERE) * dot(xx, xx) + s.k2y * on(m, YY_HERE) * dot(yy, yy) +
-          s.k2xy * on(m, QUAD_HERE) * dot(xy, xy);
+    e.yz = smoothnessTerms(m, s, neighbourhood(padded, margin, width, i, 0)) +
+           smoothnessTerms(m, s, neighbourhood(padded, margin, width, i, 1));
   }
   sums[l] = e;
   barrier(CLK_LOCAL_MEM_FENCE);

@@ -31,6 +31,7 @@ UvOptimizer::UvOptimizer(Device& device)
       adjoint_(device.kernel("uvopt.cl", "uvopt_bin_adjoint")),
       termBitsKernel_(device.kernel("uvopt.cl", "uvopt_terms")),
       gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
+      smoothness_Kernel_(device.kernel("uvopt.cl", "uvopt_smoothness")),
       descend_(device.kernel("uvopt.cl", "uvopt_descend")),
       adam_(device.kernel("uvopt.cl", "uvopt_adam")),
       loss_(device.kernel("uvopt.cl", "uvopt_loss")) {}
@@ -55,31 +56,46 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
     offsets[p] = r.y * texWidth_ + r.x;
   }
   cv::Mat image = problem.image.isContinuous() ? problem.image : problem.image.clone();
-  part_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n, part8_.data);
-  pos_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n * 8, pos32.data);
-  image_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * 16, image.data);
+  auto& q = device_.queue();
+  // The per-pixel buffers are padded to whole work-groups with background pixels, so that the
+  // pixel kernels need no bounds tests. The positions also have margins for the smoothness
+  // passes (see uvopt_smoothness); the other kernels see the frame alone, through a sub-buffer
+  // (whose start the device must align).
+  const size_t groups = roundUp(n, kLocal);
+  auto padded = [&](cl_mem_flags flags, size_t bytesPerPixel, const void* data) {
+    cl::Buffer b(ctx, flags, groups * bytesPerPixel);
+    q.enqueueFillBuffer(b, cl_uchar(0), 0, groups * bytesPerPixel);
+    if (data) q.enqueueWriteBuffer(b, CL_TRUE, 0, n * bytesPerPixel, data);
+    return b;
+  };
+  part_ = padded(CL_MEM_READ_ONLY, 1, part8_.data);
+  image_ = padded(CL_MEM_READ_ONLY, 16, image.data);
+  res_ = padded(CL_MEM_READ_WRITE, 16, nullptr);
+  grad_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
+  m_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
+  v_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
+  termBits_ = padded(CL_MEM_READ_WRITE, 2, nullptr);
+  const size_t align = std::max<size_t>(1, device_.device().getInfo<CL_DEVICE_MEM_BASE_ADDR_ALIGN>() / 64);
+  margin_ = static_cast<int>(roundUp(2 * static_cast<size_t>(width_) + 2, align));
+  posPadded_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, (2 * margin_ + groups) * 8);
+  q.enqueueFillBuffer(posPadded_, cl_float(0), 0, (2 * margin_ + groups) * 8);
+  const cl_buffer_region frame{static_cast<size_t>(margin_) * 8, groups * 8};
+  pos_ = posPadded_.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &frame);
+  q.enqueueWriteBuffer(pos_, CL_TRUE, 0, n * 8, pos32.data);
   offsets_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, offsets.size() * 4, offsets.data());
-  binsPerSide_ = (tile_ + kBin - 1) / kBin;
-  bins_ = problem.atlas.parts() * binsPerSide_ * binsPerSide_;
   tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
   adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  binsPerSide_ = (tile_ + kBin - 1) / kBin;
+  bins_ = problem.atlas.parts() * binsPerSide_ * binsPerSide_;
   binCounts_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_) * 4);
+  q.enqueueFillBuffer(binCounts_, cl_uint(0), 0, static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
   binStart_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_ + 1) * 4);
   memberBin_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   memberSlot_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   binPixels_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);  // up to four bins a pixel
-  res_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
-  grad_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
-  m_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
-  v_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 8);
-  partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, roundUp(n, kLocal) / kLocal * 16);
-  auto& q = device_.queue();
-  termBits_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 2);
+  partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, groups / kLocal * 16);
   setArgs(termBitsKernel_, part_, width_, height_, termBits_);
-  launch(q, termBitsKernel_, n, kLocal);
-  q.enqueueFillBuffer(binCounts_, cl_uint(0), 0, static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
-  q.enqueueFillBuffer(m_, cl_float(0), 0, n * 8);
-  q.enqueueFillBuffer(v_, cl_float(0), 0, n * 8);
+  launch(q, termBitsKernel_, groups, kLocal);
 
   // The terms' normalisations, as in the reference.
   const SmoothnessCounts c = countSmoothnessTerms(part);
@@ -103,20 +119,21 @@ void UvOptimizer::computeGradient() {
   launch(q, binScatter_, pixels, kLocal);
   setArgs(texture_, pos_, image_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, tex_);
   launch(q, texture_, bins_, kBinLocal);
-  setArgs(residual_, part_, pos_, image_, tex_, offsets_, pixels, tile_, texWidth_, res_);
+  setArgs(residual_, part_, pos_, image_, tex_, offsets_, tile_, texWidth_, res_);
   launch(q, residual_, pixels, kLocal);
   setArgs(adjoint_, pos_, res_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
   launch(q, adjoint_, bins_, kBinLocal);
-  setArgs(gradient_, part_, termBits_, pos_, image_, res_, tex_, adj_, offsets_, width_, height_, tile_, texWidth_, cImage_,
-          smoothness_, grad_);
+  setArgs(gradient_, part_, pos_, image_, res_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
   launch(q, gradient_, pixels, kLocal);
+  setArgs(smoothness_Kernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
+  launch(q, smoothness_Kernel_, pixels, kLocal);
 }
 
 ObjectiveValue UvOptimizer::loss() {
   // Uses the residuals of the last computeGradient().
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  setArgs(loss_, part_, termBits_, pos_, res_, width_, height_, cImage_, smoothness_, partial_);
+  setArgs(loss_, part_, termBits_, posPadded_, margin_, res_, pixels, width_, cImage_, smoothness_, partial_);
   launch(q, loss_, pixels, kLocal);
   const size_t groups = roundUp(pixels, kLocal) / kLocal;
   std::vector<cl_float4> partial(groups);

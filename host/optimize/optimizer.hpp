@@ -55,9 +55,11 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, descend_, adam_, loss_;
+  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, smoothness_Kernel_, descend_, adam_, loss_;
   cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;
-  cl::Buffer termBits_;  // the smoothness terms each pixel takes part in (uvopt_terms)
+  cl::Buffer termBits_;   // the smoothness terms each pixel takes part in (uvopt_terms)
+  cl::Buffer posPadded_;  // pos_ with margins of margin_ positions (uvopt_smoothness)
+  int margin_ = 0;
   // The pixels sorted into bins of texels (see uvopt.cl): per bin its count and first place,
   // per pixel its (up to four) bins and places in them, and the sorted pixel indices.
   cl::Buffer binCounts_, binStart_, memberBin_, memberSlot_, binPixels_;
