@@ -390,26 +390,27 @@ __attribute__((always_inline)) inline float2 smoothnessTerms(uint m, Smoothness 
 
 // ------------------------------------------------------------------- updates
 
-kernel void uvopt_descend(global const uchar* part, global const float2* grad, int pixels, float rate, float last,
-                          global float2* pos) {
-  const int i = get_global_id(0);
-  if (i >= pixels || part[i] == 0) return;
-  const float2 p = pos[i] - rate * grad[i];
-  pos[i] = (float2)(fmin(fmax(p.x, 0.0f), last), fmin(fmax(p.y, 0.0f), last));
+// One work-item per coordinate (X and Y of pixel j / 2), scalar and branch-free (SIMD lanes on
+// PoCL); background pixels keep their positions (and their m, v stay 0).
+kernel void uvopt_descend(global const uchar* part, global const float* grad, float rate, float last,
+                          global float* pos) {
+  const int j = get_global_id(0);
+  const float p = fmin(fmax(pos[j] - rate * grad[j], 0.0f), last);
+  pos[j] = part[j / 2] != 0 ? p : pos[j];
 }
 
-kernel void uvopt_adam(global const uchar* part, global const float2* grad, int pixels, float rate, float beta1,
-                       float beta2, float correction1, float correction2, float epsilon, float last,
-                       global float2* m, global float2* v, global float2* pos) {
-  const int i = get_global_id(0);
-  if (i >= pixels || part[i] == 0) return;
-  const float2 g = grad[i];
-  const float2 mi = beta1 * m[i] + (1.0f - beta1) * g;
-  const float2 vi = beta2 * v[i] + (1.0f - beta2) * g * g;
-  m[i] = mi;
-  v[i] = vi;
-  const float2 p = pos[i] - rate * (mi / correction1) / (sqrt(vi / correction2) + epsilon);
-  pos[i] = (float2)(fmin(fmax(p.x, 0.0f), last), fmin(fmax(p.y, 0.0f), last));
+kernel void uvopt_adam(global const uchar* part, global const float* grad, float rate, float beta1, float beta2,
+                       float correction1, float correction2, float epsilon, float last, global float* m,
+                       global float* v, global float* pos) {
+  const int j = get_global_id(0);
+  const bool fg = part[j / 2] != 0;
+  const float g = fg ? grad[j] : 0.0f;
+  const float mj = beta1 * m[j] + (1.0f - beta1) * g;
+  const float vj = beta2 * v[j] + (1.0f - beta2) * g * g;
+  m[j] = mj;
+  v[j] = vj;
+  const float p = fmin(fmax(pos[j] - rate * (mj / correction1) / (sqrt(vj / correction2) + epsilon), 0.0f), last);
+  pos[j] = fg ? p : pos[j];
 }
 
 // ------------------------------------------------------------------- the loss

@@ -149,17 +149,17 @@ ObjectiveValue UvOptimizer::loss() {
 
 void UvOptimizer::step(const OptimizeParams& params, int t) {
   auto& q = device_.queue();
-  const int pixels = width_ * height_;
+  const size_t coordinates = 2 * roundUp(static_cast<size_t>(width_) * height_, kLocal);
   const float last = static_cast<float>(tile_ - 1), rate = static_cast<float>(params.rate);
   if (params.method == "gd") {
-    setArgs(descend_, part_, grad_, pixels, rate, last, pos_);
-    launch(q, descend_, pixels, kLocal);
+    setArgs(descend_, part_, grad_, rate, last, pos_);
+    launch(q, descend_, coordinates, kLocal);
     return;
   }
   const double b1 = 0.9, b2 = 0.999;
-  setArgs(adam_, part_, grad_, pixels, rate, static_cast<float>(b1), static_cast<float>(b2),
+  setArgs(adam_, part_, grad_, rate, static_cast<float>(b1), static_cast<float>(b2),
           static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)), 1e-8f, last, m_, v_, pos_);
-  launch(q, adam_, pixels, kLocal);
+  launch(q, adam_, coordinates, kLocal);
 }
 
 cv::Mat UvOptimizer::downloadPositions() {
