@@ -139,17 +139,22 @@ typedef struct {
   int hits[PADDED * PADDED];
 } BinSums;
 
-inline void clearSums(BinSums* s) {
-  for (int j = 0; j < 4 * PADDED * PADDED; ++j) s->sum[j] = 0;
-  for (int j = 0; j < PADDED * PADDED; ++j) s->hits[j] = 0;
+// A bin with fewer members than this clears and lists only its members' footprints (a 256x256
+// frame in 200-texel tiles puts a few pixels in most bins); a fuller one clears all its sums
+// and scans them.
+#define SPARSE_BIN 64
+
+// The padded index of the top-left texel of the footprint at p, and its fractions.
+inline int paddedCorner(const Bin* bin, int tile, float2 p, float2* f) {
+  const int2 c = footprintAt(p, tile, f) - bin->origin + (int2)(1);
+  return c.y * PADDED + c.x;
 }
 
 // Adds w * value to the texels of the footprint at p: the footprint's two rows are each two
 // neighbouring texels, eight sums side by side, added as one vector.
 inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, BinSums* s) {
   float2 f;
-  const int2 c = footprintAt(p, tile, &f) - bin->origin + (int2)(1);
-  const int j = c.y * PADDED + c.x;
+  const int j = paddedCorner(bin, tile, p, &f);
   const float8 top = (float8)((1.0f - f.x) * (1.0f - f.y) * value, f.x * (1.0f - f.y) * value);
   const float8 bottom = (float8)((1.0f - f.x) * f.y * value, f.x * f.y * value);
   vstore8(vload8(0, s->sum + 4 * j) + toFixed8(top), 0, s->sum + 4 * j);
@@ -158,17 +163,63 @@ inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, BinSum
   vstore2(vload2(0, s->hits + j + PADDED) + (int2)(1), 0, s->hits + j + PADDED);
 }
 
-// Texel (x, y) of the bin in the padded sums.
-inline int paddedIndex(int x, int y) { return (y + 1) * PADDED + x + 1; }
+inline void clearFootprint(int j, BinSums* s) {
+  vstore8((long8)(0), 0, s->sum + 4 * j);
+  vstore8((long8)(0), 0, s->sum + 4 * (j + PADDED));
+  vstore2((int2)(0), 0, s->hits + j);
+  vstore2((int2)(0), 0, s->hits + j + PADDED);
+}
 
-// The sums over bin b's member pixels of w * (value.xyz, 1).
-inline void sumBin(const Bin* bin, int b, global const uint* binStart, global const int* binPixels,
-                   global const float2* pos, global const float4* values, int tile, BinSums* s) {
-  clearSums(s);
-  for (uint j = binStart[b]; j < binStart[b + 1]; ++j) {
+// The sums over bin b's member pixels (binPixels[first, end)) of w * (value.xyz, 1).
+inline void sumBin(const Bin* bin, uint first, uint end, global const int* binPixels, global const float2* pos,
+                   global const float4* values, int tile, BinSums* s) {
+  float2 f;
+  if (end - first < SPARSE_BIN) {
+    for (uint j = first; j < end; ++j) clearFootprint(paddedCorner(bin, tile, pos[binPixels[j]], &f), s);
+  } else {
+    for (int j = 0; j < 4 * PADDED * PADDED; ++j) s->sum[j] = 0;
+    for (int j = 0; j < PADDED * PADDED; ++j) s->hits[j] = 0;
+  }
+  for (uint j = first; j < end; ++j) {
     const int i = binPixels[j];
     gatherPixel(bin, tile, pos[i], (float4)(values[i].xyz, 1.0f), s);
   }
+}
+
+inline bool inBin(const Bin* bin, int j) {
+  const int x = j % PADDED - 1, y = j / PADDED - 1;
+  return x >= 0 && y >= 0 && x < bin->size.x && y < bin->size.y;
+}
+
+// The bin's own texels that some member's footprint touched, each once (padded indices into
+// list); returns how many.
+inline int touchedTexels(const Bin* bin, uint first, uint end, global const int* binPixels, global const float2* pos,
+                         int tile, BinSums* s, int* list) {
+  int n = 0;
+  if (end - first < SPARSE_BIN) {
+    for (uint m = first; m < end; ++m) {
+      float2 f;
+      const int c = paddedCorner(bin, tile, pos[binPixels[m]], &f);
+      const int corners[4] = {c, c + 1, c + PADDED, c + PADDED + 1};
+      for (int k = 0; k < 4; ++k)
+        if (s->hits[corners[k]] != 0 && inBin(bin, corners[k])) {
+          list[n++] = corners[k];
+          s->hits[corners[k]] = 0;
+        }
+    }
+  } else {
+    for (int y = 0; y < bin->size.y; ++y)
+      for (int x = 0; x < bin->size.x; ++x) {
+        const int j = (y + 1) * PADDED + x + 1;
+        if (s->hits[j] != 0) list[n++] = j;
+      }
+  }
+  return n;
+}
+
+// Texel j (padded) of the bin in the atlas.
+inline int atlasTexel(const Bin* bin, int j, constant int* tileOffsets, int texWidth) {
+  return tileOffsets[bin->part] + (bin->origin.y + j / PADDED - 1) * texWidth + bin->origin.x + j % PADDED - 1;
 }
 
 // texture[t] = (T.b, T.g, T.r, D) at the texels the bin's pixels cover.
@@ -179,17 +230,15 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
   if (b >= bins || binStart[b + 1] == binStart[b]) return;
   const Bin bin = binAt(b, binsPerSide, tile);
   BinSums s;
-  sumBin(&bin, b, binStart, binPixels, pos, image, tile, &s);
-  global float4* out = texture + tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
-  for (int y = 0; y < bin.size.y; ++y)
-    for (int x = 0; x < bin.size.x; ++x) {
-      const int j = paddedIndex(x, y);
-      if (s.hits[j] == 0) continue;
-      const long* sum = s.sum + 4 * j;
-      const float d = fromFixed(sum[3]);
-      out[y * texWidth + x] =
-          d > 0.0f ? (float4)((float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / d, d) : (float4)(0.0f);
-    }
+  sumBin(&bin, binStart[b], binStart[b + 1], binPixels, pos, image, tile, &s);
+  int list[BIN * BIN];
+  const int n = touchedTexels(&bin, binStart[b], binStart[b + 1], binPixels, pos, tile, &s, list);
+  for (int k = 0; k < n; ++k) {
+    const long* sum = s.sum + 4 * list[k];
+    const float d = fromFixed(sum[3]);
+    texture[atlasTexel(&bin, list[k], tileOffsets, texWidth)] =
+        d > 0.0f ? (float4)((float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / d, d) : (float4)(0.0f);
+  }
 }
 
 // The footprint along one coordinate: the first texel of the two, and the fraction.
@@ -231,19 +280,17 @@ kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* res
   if (b >= bins || binStart[b + 1] == binStart[b]) return;
   const Bin bin = binAt(b, binsPerSide, tile);
   BinSums s;
-  sumBin(&bin, b, binStart, binPixels, pos, residual, tile, &s);
-  const int first = tileOffsets[bin.part] + bin.origin.y * texWidth + bin.origin.x;
-  for (int y = 0; y < bin.size.y; ++y)
-    for (int x = 0; x < bin.size.x; ++x) {
-      const int j = paddedIndex(x, y);
-      if (s.hits[j] == 0) continue;
-      const long* sum = s.sum + 4 * j;
-      const int t = first + y * texWidth + x;
-      const float4 T = texture[t];
-      const float3 h =
-          T.w > 0.0f ? (float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / T.w : (float3)(0.0f);
-      adjoint[t] = (float4)(h, dot(h, T.xyz));
-    }
+  sumBin(&bin, binStart[b], binStart[b + 1], binPixels, pos, residual, tile, &s);
+  int list[BIN * BIN];
+  const int n = touchedTexels(&bin, binStart[b], binStart[b + 1], binPixels, pos, tile, &s, list);
+  for (int k = 0; k < n; ++k) {
+    const long* sum = s.sum + 4 * list[k];
+    const int t = atlasTexel(&bin, list[k], tileOffsets, texWidth);
+    const float4 T = texture[t];
+    const float3 h =
+        T.w > 0.0f ? (float3)(fromFixed(sum[0]), fromFixed(sum[1]), fromFixed(sum[2])) / T.w : (float3)(0.0f);
+    adjoint[t] = (float4)(h, dot(h, T.xyz));
+  }
 }
 
 // ------------------------------------------------------------------- smoothness stencils

@@ -14,9 +14,7 @@ namespace {
 constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
 constexpr int kBin = 16;       // texels per side of a bin (BIN in uvopt.cl)
 constexpr int kBinRun = 16;    // pixels per work-item of uvopt_bin_count (BIN_RUN)
-// One bin a work-group: PoCL runs a work-group's items as one loop, and bins whose pixel lists
-// differ in length made that loop slower (measured: 4.6 against 2.6 ms for the texture pass of
-// an all-foreground 256x256 frame with 8 bins a group).
+// One bin a work-group (4 or 16 measured no faster; a bin's cost varies with its pixels).
 constexpr size_t kBinLocal = 1;
 
 }  // namespace
