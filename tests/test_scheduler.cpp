@@ -145,7 +145,8 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
     done = 0;
     if (fs::exists(dir / "out"))
-      for (const auto& e : fs::directory_iterator(dir / "out")) done += e.path().extension() == ".png";
+      for (const auto& e : fs::directory_iterator(dir / "out"))  // a temporary keeps the extension: not counted
+        done += e.path().extension() == ".png" && e.path().filename().string().rfind(".tuv-tmp-", 0) != 0;
   }
   kill(pid, SIGKILL);
   int status = 0;

@@ -240,6 +240,25 @@ UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLa
                             std::vector<LossRecord>* curve) {
   if (params.method != "adam" && params.method != "gd")
     throw UsageError("--method must be adam or gd, not '" + params.method + "'");
+  // Background pixels take part in no term, so only the foreground's bounding box is optimised:
+  // the pixel passes then skip the rest of the frame. The box starts on a multiple of the
+  // coarsest level's block, so that the pyramid groups the same 2x2 blocks as on the frame.
+  cv::Rect box = cv::boundingRect(uv.part);
+  if (box.empty()) box = cv::Rect(0, 0, uv.width(), uv.height());
+  const int block = 1 << std::clamp(params.levels - 1, 0, 16);
+  box = cv::Rect(cv::Point(box.x / block * block, box.y / block * block), box.br()) & cv::Rect(0, 0, uv.width(), uv.height());
+  UvMap inBox;
+  inBox.part = uv.part(box).clone();
+  inBox.uv = uv.uv(box).clone();
+  const UvMap optimized = optimizeBox(image(box).clone(), inBox, atlas, params, curve);
+  UvMap result(uv.width(), uv.height());
+  uv.part.copyTo(result.part);
+  optimized.uv.copyTo(result.uv(box));
+  return result;
+}
+
+UvMap UvOptimizer::optimizeBox(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas,
+                               const OptimizeParams& params, std::vector<LossRecord>* curve) {
   std::vector<Level> pyramid{{image, uv.part, texelPositions(uv, atlas.tile)}};
   while (static_cast<int>(pyramid.size()) < params.levels && pyramid.back().part.cols >= 64 && pyramid.back().part.rows >= 64)
     pyramid.push_back(halve(pyramid.back()));

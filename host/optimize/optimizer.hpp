@@ -45,6 +45,9 @@ class UvOptimizer {
                           cv::Mat* gradient);
 
  private:
+  // optimize() on the foreground's bounding box.
+  UvMap optimizeBox(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
+                    std::vector<LossRecord>* curve);
   // `steps` steps from `positions` (CV_64FC2) on one image; returns the new positions.
   cv::Mat run(const UvProblem& problem, const cv::Mat& positions, const OptimizeParams& params,
               std::vector<LossRecord>* curve);
