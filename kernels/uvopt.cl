@@ -1,15 +1,16 @@
 // UV optimization (paper §4.2; P^o): the objective of host/optimize/objective.hpp, its
 // analytic gradient, and the update. Unknowns: each foreground pixel's texel position
-// p = (X, Y) inside its part's tile (float2); parts stay fixed. One step:
+// p = (X, Y) inside its part's tile (float2); parts stay fixed. Once a frame, uvopt_terms marks
+// the smoothness terms each pixel takes part in. One step:
 //   uvopt_bin_count, uvopt_bin_scan, uvopt_bin_scatter
-//                    sort the pixels into bins of BIN x BIN texels by the top-left texel of
-//                    their bilinear footprint (a counting sort)
+//                    sort the pixels into bins of BIN x BIN texels by the texels of their
+//                    bilinear footprint (a counting sort)
 //   uvopt_bin_texture   per bin: N(t) = sum w I, D(t) = sum w over the pixels that reach its
 //                    texels; T(t) = N / D, stored with D
 //   uvopt_residual   R(x) = sum_t w T, r = R - I
 //   uvopt_bin_adjoint   per bin: the adjoint G(t) = sum w r, stored as G / D and (G / D) . T
-//   uvopt_gradient   dL/dp: the lookup and texture paths of the image term, the stencils of
-//                    the smoothness terms (a gather: 13 points around each pixel)
+//   uvopt_gradient   dL/dp of the image term: its lookup and texture paths
+//   uvopt_smoothness adds dL/dp of the smoothness terms (13-point stencils)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
 //   uvopt_loss       the terms, summed per work-group (host adds the groups in order)
 // Reference: host/optimize/objective.cpp.
@@ -18,8 +19,10 @@
 // does) costs a locked instruction per texel and quantity, which bound the step on a CPU. A bin
 // instead gathers its pixels and sums in private memory, and is the only writer of its texels.
 // The order of the pixels inside a bin varies from run to run, so the sums are kept in 64-bit
-// fixed point, whose additions do not depend on the order: a run gives the same bits every time
-// on a device.
+// fixed point (2^-31 steps: each sample rounded by at most 2.3e-10), whose additions do not
+// depend on the order: a run gives the same bits every time on a device. The bins are laid out
+// for CPUs (one work-item a bin, its sums in private memory); on a GPU a work-group a bin with
+// the sums in local memory would suit better (not written: no GPU was at hand to measure it).
 #include "warp.cl"
 
 #define BIN 16  // texels per side of a bin (uvopt.cpp's kBin)
