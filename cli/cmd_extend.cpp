@@ -43,7 +43,7 @@ Command addExtendCommand(CLI::App& root) {
   app->add_option("--json", f->json, "write per-frame statistics (coverage, points, iterations, forces, times)");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
-  return {app, [f] {
+  return {app, [f, app] {
             ExtendJob job;
             job.frames = f->frames;
             job.iuv = f->iuv;
@@ -62,6 +62,7 @@ Command addExtendCommand(CLI::App& root) {
             job.blackRawIsSpill = f->blackSpill;
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
+            job.record = outputRecord(*app);
             const ExtendReport r = runExtendJob(job);
             double before = 0, after = 0, iters = 0;
             size_t points = 0;

@@ -48,7 +48,7 @@ Command addOptimizeCommand(CLI::App& root) {
   app->add_option("--json", f->json, "write a summary (loss before/after, steps, time per frame)");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
-  return {app, [f] {
+  return {app, [f, app] {
             OptimizeJob job;
             job.frames = f->frames;
             job.iuv = f->iuv;
@@ -66,6 +66,7 @@ Command addOptimizeCommand(CLI::App& root) {
             job.plot = f->plot;
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
+            job.record = outputRecord(*app);
             if (!(f->rate > 0) || f->tile < 2) throw UsageError("--rate must be > 0 and --tile >= 2");
             const OptimizeReport r = runOptimizeJob(job);
             double before = 0, after = 0;

@@ -73,7 +73,7 @@ Command addRelocateCommand(CLI::App& root) {
   app->add_option("--json", f->json, "write a summary (per frame: texels by source, time per step; T_o coverage)");
   addMaskFlags(*app, f->mask);
   addDeviceFlags(*app, f->device);
-  return {app, [f] {
+  return {app, [f, app] {
             RelocateJob job;
             job.frames = f->frames;
             job.iuv = f->iuv;
@@ -98,6 +98,7 @@ Command addRelocateCommand(CLI::App& root) {
             job.png = f->png;
             job.devices = f->device.devices;
             job.shard = Shard::parse(f->device.shard);
+            job.record = outputRecord(*app);
             if (!(f->threshold > 0) || !(f->legThreshold > 0) || f->margin < 0 || !(f->prior >= 0) || !(f->flowSmoothing >= 0) ||
                 !(f->smoothing >= 0) || !(f->referenceCheck >= 0))
               throw UsageError("thresholds must be > 0; --margin, --match-prior and the smoothings >= 0");

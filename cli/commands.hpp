@@ -8,6 +8,7 @@
 
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
+#include "host/pipeline/output_record.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv::cli {
@@ -46,6 +47,9 @@ struct MaskFlags {
 };
 void addMaskFlags(CLI::App& app, MaskFlags& flags);
 MaskOptions maskOptions(const MaskFlags& flags);
+
+// The command's flags as parsed, for claimOutputFolder (host/pipeline/output_record.hpp).
+OutputRecord outputRecord(const CLI::App& app);
 
 // --sampling bilinear|nearest, overridden by --compat (the official code's conventions).
 Sampling samplingFrom(const std::string& sampling, bool compat);

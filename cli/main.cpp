@@ -1,6 +1,7 @@
 // tuv: the TemporalUV command line. Usage errors exit 2, run-time errors exit 1, each with one
 // line "tuv: error: <what>: <why>" on stderr.
 #include <cstdio>
+#include <set>
 #include <vector>
 
 #include "cli/commands.hpp"
@@ -44,6 +45,26 @@ MaskOptions maskOptions(const MaskFlags& flags) {
   for (const char* mode : modes)
     if (m.background == mode) return m;
   throw UsageError("--background must be auto, alpha, white, black or none, not '" + m.background + "'");
+}
+
+OutputRecord outputRecord(const CLI::App& app) {
+  // Flags that change no output: where it goes, which devices or shard, the summary file.
+  static const std::set<std::string> ignored = {"--help", "--help-all", "--out", "--devices", "--shard", "--json"};
+  OutputRecord record{app.get_name(), nlohmann::json::object()};
+  for (const CLI::Option* option : app.get_options()) {
+    const std::string name = option->get_name();
+    if (name.empty() || ignored.count(name)) continue;
+    std::string value = option->get_default_str();
+    if (option->count() > 0) {
+      value.clear();
+      for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
+    }
+    // A path as given depends on the folder the command ran from.
+    std::error_code ec;
+    if (!value.empty() && fs::exists(value, ec)) value = fs::weakly_canonical(fs::absolute(value), ec).string();
+    record.flags[name] = value;
+  }
+  return record;
 }
 
 Sampling samplingFrom(const std::string& sampling, bool compat) {

@@ -152,3 +152,53 @@ TEST_CASE("usage errors exit 2 with one line", "[cli][bad-input]") {
   expectError(runTuv(render, "TUV_DEVICES=gpu"), 2, {"gpu", "selects no device"});
   CHECK(filesIn(dir / "out") == 0);
 }
+
+TEST_CASE("a standalone stage's output folder refuses a rerun with other flags", "[cli][bad-input]") {
+  // The stages resume by keeping the frames already in OUT: with other flags, new frames would
+  // sit beside ones made the old way.
+  const fs::path dir = freshDir("output_record");
+  makeSynth(dir / "seq", 3, 64, 32);
+  const std::string out = (dir / "out").string();
+  const std::string base = "optimize --frames " + (dir / "seq" / "frames").string() + " --iuv " +
+                           (dir / "seq" / "iuv").string() + " --tile 32 --out " + out;
+  const CommandResult first = runTuv(base + " --steps 2");
+  REQUIRE(first.exitCode == 0);
+  CHECK(fs::exists(dir / "out" / ".tuv-flags.json"));
+  const size_t made = filesIn(dir / "out");
+
+  // The same flags (another device choice, a summary file) resume.
+  const CommandResult again = runTuv(base + " --steps 2 --devices 0 --json " + (dir / "summary.json").string());
+  CHECK(again.exitCode == 0);
+  CHECK_THAT(again.output, Catch::Contains("already there"));
+  // The same folder given another way (relative to another working folder) is the same flag.
+  const CommandResult relative = runTuv("optimize --frames frames --iuv iuv --tile 32 --steps 2 --out " + out,
+                                        "cd " + (dir / "seq").string() + " &&");
+  CHECK(relative.exitCode == 0);
+
+  // Other flags, or another command: one line naming the folder and what differs, exit 2,
+  // nothing written.
+  const CommandResult steps = runTuv(base + " --steps 3");
+  INFO(steps.output);
+  CHECK(steps.exitCode == 2);
+  CHECK_THAT(steps.output, Catch::StartsWith("tuv: error: " + out + ": made with --steps 2 (now 3)"));
+  const CommandResult plot = runTuv(base + " --steps 2 --plot");
+  CHECK(plot.exitCode == 2);
+  CHECK_THAT(plot.output, Catch::Contains("--plot (not given) (now true)"));
+  const CommandResult extend = runTuv("extend --frames " + (dir / "seq" / "frames").string() + " --iuv " +
+                                      (dir / "seq" / "iuv").string() + " --out " + out);
+  CHECK(extend.exitCode == 2);
+  CHECK_THAT(extend.output, Catch::Contains("made by `tuv optimize`, not `tuv extend`"));
+  CHECK(filesIn(dir / "out") == made);
+
+  // A folder that holds nothing yet takes the new flags.
+  const fs::path empty = dir / "empty";
+  fs::create_directories(empty / "loss");
+  writeFileAtomic(empty / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
+  CHECK(runTuv(base.substr(0, base.find(" --out ")) + " --out " + empty.string() + " --steps 2").exitCode == 0);
+
+  // A damaged record is bad input, named.
+  writeFileAtomic(dir / "out" / ".tuv-flags.json", "{ not json");
+  const CommandResult damaged = runTuv(base + " --steps 2");
+  CHECK(damaged.exitCode == 1);
+  CHECK_THAT(damaged.output, Catch::Contains(".tuv-flags.json: not a record"));
+}

@@ -352,6 +352,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   makeOutputFolder(job.out);
+  claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());

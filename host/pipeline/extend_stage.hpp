@@ -22,6 +22,7 @@
 #include "host/io/frames.hpp"
 #include "host/io/uvmap.hpp"
 #include "host/orchestrator/scheduler.hpp"
+#include "host/pipeline/output_record.hpp"
 
 namespace tuv {
 
@@ -69,6 +70,7 @@ struct ExtendJob {
   bool blackRawIsSpill = false;
   std::string devices;  // only checked: extension runs on the CPU
   Shard shard;
+  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
   bool quiet = false;
 };
 

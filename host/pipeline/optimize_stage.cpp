@@ -80,6 +80,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   // A shard's frames only: with --shard, the stage before may have made only those.
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));
   makeOutputFolder(job.out);
+  claimOutputFolder(job.out, job.record);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
   makeOutputFolder(job.out / "loss");
   if (job.png) makeOutputFolder(job.out / "png");

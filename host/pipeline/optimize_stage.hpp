@@ -9,6 +9,7 @@
 #include "host/io/frames.hpp"
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
+#include "host/pipeline/output_record.hpp"
 
 namespace tuv {
 
@@ -20,6 +21,7 @@ struct OptimizeJob {
   bool png = false, plot = false;
   std::string devices;
   Shard shard;
+  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
   bool quiet = false;
 };
 

@@ -137,6 +137,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   const cv::Mat reference = to.texture.clone();
 
   makeOutputFolder(job.out);
+  claimOutputFolder(job.out, job.record);
   makeOutputFolder(job.out / "stats");
   makeOutputFolder(job.out / "texture");
   if (job.png) makeOutputFolder(job.out / "png");

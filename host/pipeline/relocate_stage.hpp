@@ -15,6 +15,7 @@
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/relocate/relocation.hpp"
+#include "host/pipeline/output_record.hpp"
 
 namespace tuv {
 
@@ -34,6 +35,7 @@ struct RelocateJob {
   bool png = false;             // also OUT/png/<frame>_IUV.png and <frame>_sources.png (sourcesPicture)
   std::string devices;
   Shard shard;
+  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
   bool quiet = false;
 };
 

@@ -1,0 +1,68 @@
+#include "host/pipeline/output_record.hpp"
+
+#include <set>
+
+#include "host/common/errors.hpp"
+
+namespace tuv {
+
+namespace {
+std::string shown(const nlohmann::json& value) {
+  if (value.is_null() || value == "") return "(not given)";
+  return value.is_string() ? value.get<std::string>() : value.dump();
+}
+
+// "--steps 300 (now 100)" for the first flag, in name order, whose value differs.
+std::string firstDifference(const nlohmann::json& before, const nlohmann::json& now) {
+  std::set<std::string> names;
+  for (auto it = before.begin(); it != before.end(); ++it) names.insert(it.key());
+  for (auto it = now.begin(); it != now.end(); ++it) names.insert(it.key());
+  for (const std::string& name : names) {
+    const nlohmann::json a = before.contains(name) ? before[name] : nlohmann::json();
+    const nlohmann::json b = now.contains(name) ? now[name] : nlohmann::json();
+    if (a != b) return name + " " + shown(a) + " (now " + shown(b) + ")";
+  }
+  return "other flags";
+}
+
+// Whether any file besides the record is in the folder (a run that failed on its input leaves
+// only empty subfolders).
+bool holdsOutputs(const fs::path& out, const fs::path& record) {
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(out, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec))
+    if (it->is_regular_file(ec) && it->path() != record) return true;
+  return false;
+}
+}  // namespace
+
+void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
+  if (record.flags.is_null()) return;
+  const fs::path file = out / ".tuv-flags.json";
+  const nlohmann::json now = {{"command", record.command}, {"flags", record.flags}};
+  std::error_code ec;
+  if (!fs::exists(file, ec)) {
+    writeFileAtomic(file, now.dump(2) + "\n");
+    return;
+  }
+  nlohmann::json before;
+  try {
+    before = nlohmann::json::parse(readFile(file));
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(file.string(), "not a record of the flags that made this folder; remove it to go on");
+  }
+  if (before == now || !holdsOutputs(out, file)) {
+    if (before != now) writeFileAtomic(file, now.dump(2) + "\n");  // nothing made the old way yet
+    return;
+  }
+  const std::string command = before.value("command", std::string("?"));
+  const std::string why = command != record.command
+                              ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"
+                              : "made with " + firstDifference(before.value("flags", nlohmann::json::object()),
+                                                               record.flags);
+  throw UsageError(out.string() + ": " + why +
+                   "; its frames would be kept beside new ones: give another --out, or remove the folder to start "
+                   "again");
+}
+
+}  // namespace tuv

@@ -1,0 +1,25 @@
+#pragma once
+// What made a standalone command's output folder: the command and its flags, kept in
+// OUT/.tuv-flags.json from the first run on. The per-frame stages resume by keeping the frames
+// already in OUT, so a rerun with other flags would put new frames beside ones made the old
+// way; instead it is refused, naming the first flag that differs. A folder that holds nothing
+// yet (a run that failed on its input) takes the new flags. (`tuv run` keys its stages
+// itself and keeps no record.)
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "host/common/files.hpp"
+
+namespace tuv {
+
+struct OutputRecord {
+  std::string command;   // "optimize"
+  nlohmann::json flags;  // flag -> value as given (paths made absolute); null: keep no record
+};
+
+// Call once OUT exists and before anything is written into it. Throws UsageError when OUT holds
+// files made with another command or other flags; otherwise (re)writes the record.
+void claimOutputFolder(const fs::path& out, const OutputRecord& record);
+
+}  // namespace tuv
