@@ -11,6 +11,8 @@
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "tests/helpers.hpp"
+#include <sys/wait.h>
+#include <unistd.h>
 
 using namespace tuv;
 using namespace tuv::test;
@@ -208,4 +210,25 @@ TEST_CASE("masks from the alpha channel, a mask folder and a white backdrop", "[
     CHECK(cv::countNonZero(white) > 1.1 * support);  // the dress beyond the body
     CHECK(cv::countNonZero(white) < 0.5 * frame.total());
   }
+}
+
+TEST_CASE("an output folder keeps the temporaries of a running writer and drops those of one that ended",
+          "[io]") {
+  // Shards of one job write into one folder at once: a shard starting up must not delete the
+  // file another is writing.
+  const fs::path dir = freshDir("temporaries");
+  const fs::path live = temporaryFor(dir / "frame1.npy");  // this process: running
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);  // an ended process
+  const std::string liveName = live.filename().string();
+  const std::string deadName = ".tuv-tmp-" + std::to_string(child) + liveName.substr(liveName.find('~'));
+  const std::string elsewhere = ".tuv-tmp-" + std::to_string(child) + "~another-machine~frame3.npy";
+  for (const std::string& name : {liveName, deadName, elsewhere, std::string(".tuv-tmp-123-frame4.npy")})
+    writeFileAtomic(dir / name, "partial");
+  makeOutputFolder(dir);
+  CHECK(fs::exists(live));
+  CHECK_FALSE(fs::exists(dir / deadName));
+  CHECK(fs::exists(dir / elsewhere));                     // another machine's writer may still be running
+  CHECK_FALSE(fs::exists(dir / ".tuv-tmp-123-frame4.npy"));  // an older build's name
 }

@@ -1,6 +1,8 @@
 // tuv run: the pipeline in one resumable run folder, stage keys, the report, bad configs.
 #include <catch2/catch.hpp>
 
+#include <thread>
+
 #include <nlohmann/json.hpp>
 
 #include "host/common/errors.hpp"
@@ -89,6 +91,39 @@ TEST_CASE("tuv run --shard: each shard does its frames up to optimize, an unshar
   }
   for (int t = 0; t < 6; ++t) CHECK(fs::exists(dir / "run" / "optimize" / ("frame" + std::to_string(t) + ".npy")));
   cfg.shard = Shard{};
+  const auto s = statusOf(runPipeline(cfg));
+  CHECK(s.at("optimize") == "resumed");
+  CHECK(s.at("eval") == "done");
+}
+
+TEST_CASE("tuv run --shard: shards started together on a fresh folder share its stages", "[run][scheduler]") {
+  // They take turns at each stage's folder: none clears what another began, one makes the
+  // synthetic input for both.
+  const fs::path dir = freshDir("run_shards_together");
+  testDevice();  // OpenCL set up before the threads (shards are processes in real use)
+  std::vector<std::map<std::string, std::string>> status(2);
+  std::vector<std::string> errors(2);
+  std::vector<std::thread> shards;
+  for (int i = 0; i < 2; ++i)
+    shards.emplace_back([&, i] {
+      RunConfig cfg = smallRun(dir / "run");
+      cfg.synthParams.frames = 6;
+      cfg.shard = Shard::parse(std::to_string(i) + "/2");
+      try {
+        status[i] = statusOf(runPipeline(cfg));
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    });
+  for (auto& t : shards) t.join();
+  CHECK(errors[0] == "");
+  CHECK(errors[1] == "");
+  REQUIRE(status[0].size() == status[1].size());
+  CHECK(status[0].at("synth") != status[1].at("synth"));  // one "done", the other "up to date"
+  for (int i = 0; i < 2; ++i) CHECK(status[i].at("relocate") == "waiting for other shards");
+  for (int t = 0; t < 6; ++t) CHECK(fs::exists(dir / "run" / "optimize" / ("frame" + std::to_string(t) + ".npy")));
+  RunConfig cfg = smallRun(dir / "run");
+  cfg.synthParams.frames = 6;
   const auto s = statusOf(runPipeline(cfg));
   CHECK(s.at("optimize") == "resumed");
   CHECK(s.at("eval") == "done");

@@ -1,7 +1,13 @@
 #include "host/common/files.hpp"
 
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -58,12 +64,36 @@ std::string frameKey(const fs::path& path) {
 }
 
 namespace {
+// A temporary is named .tuv-tmp-<pid>~<host>~<file>: shards of one job may write into one
+// folder at once (from several machines sharing it), so a temporary is only stale when its
+// writer, on this machine, has ended.
 const std::string kTempPrefix = ".tuv-tmp-";
+
+std::string hostName() {
+  char name[256] = {0};
+  if (gethostname(name, sizeof name - 1) != 0) return "unknown";
+  std::string h = name;
+  for (char& c : h)
+    if (c == '~' || c == '/') c = '_';
+  return h;
+}
+
+// Whether the temporary `name` may still be written to by a running process.
+bool inFlight(const std::string& name) {
+  const size_t pidEnd = name.find('~', kTempPrefix.size());
+  if (pidEnd == std::string::npos) return false;  // an older build's name: stale
+  const size_t hostEnd = name.find('~', pidEnd + 1);
+  if (hostEnd == std::string::npos) return false;
+  if (name.compare(pidEnd + 1, hostEnd - pidEnd - 1, hostName()) != 0) return true;  // another machine's
+  const pid_t pid = static_cast<pid_t>(std::atol(name.substr(kTempPrefix.size(), pidEnd - kTempPrefix.size()).c_str()));
+  return pid > 0 && (::kill(pid, 0) == 0 || errno == EPERM);
+}
 }  // namespace
 
 fs::path temporaryFor(const fs::path& path) {
   // Keep the extension: OpenCV picks the encoder from it.
-  return path.parent_path() / (kTempPrefix + std::to_string(::getpid()) + "-" + path.filename().string());
+  return path.parent_path() /
+         (kTempPrefix + std::to_string(::getpid()) + "~" + hostName() + "~" + path.filename().string());
 }
 
 void renameIntoPlace(const fs::path& tmp, const fs::path& path) {
@@ -110,7 +140,8 @@ void removeStaleTemporaries(const fs::path& folder) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) return;
   for (const auto& entry : fs::directory_iterator(folder, ec)) {
-    if (entry.path().filename().string().rfind(kTempPrefix, 0) == 0) fs::remove(entry.path(), ec);
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(kTempPrefix, 0) == 0 && !inFlight(name)) fs::remove(entry.path(), ec);
   }
 }
 
@@ -145,6 +176,21 @@ std::string readFile(const fs::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+FileLock::FileLock(const fs::path& file) {
+  fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(file.string(), std::string("cannot open lock file: ") + std::strerror(errno));
+  while (::flock(fd_, LOCK_EX) != 0) {
+    if (errno == EINTR) continue;
+    const int e = errno;
+    ::close(fd_);
+    throw InputError(file.string(), std::string("cannot lock: ") + std::strerror(e));
+  }
+}
+
+FileLock::~FileLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing releases the lock
 }
 
 }  // namespace tuv

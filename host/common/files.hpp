@@ -31,7 +31,8 @@ void writeImageAtomic(const fs::path& path, const cv::Mat& image);
 // renameIntoPlace(tmp, path), which removes the temporary and throws if the rename fails.
 fs::path temporaryFor(const fs::path& path);
 void renameIntoPlace(const fs::path& tmp, const fs::path& path);
-// Removes temporaries an interrupted run left behind in a folder.
+// Removes temporaries an interrupted run left behind in a folder (not those a running process
+// on this machine, or any process on another machine, may still be writing).
 void removeStaleTemporaries(const fs::path& folder);
 // Creates an output folder (and its parents) and clears stale temporaries; InputError if it cannot.
 void makeOutputFolder(const fs::path& folder);
@@ -42,5 +43,18 @@ uint64_t fnv1a64(const std::string& s, uint64_t seed = 1469598103934665603ull);
 std::string hex64(uint64_t v);
 
 std::string readFile(const fs::path& path);  // throws InputError
+
+// An exclusive advisory lock (flock) on `file`, created if need be, held while the object
+// lives: processes sharing a folder (the shards of one `tuv run`) take turns with it.
+class FileLock {
+ public:
+  explicit FileLock(const fs::path& file);  // waits for the lock; InputError if the file cannot be opened
+  ~FileLock();
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace tuv

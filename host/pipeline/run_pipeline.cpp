@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <variant>
@@ -504,6 +505,10 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
   for (const auto& stage : stages) {
     const size_t k = indexOf(stage, "");
     const fs::path dir = dirOf(stage);
+    // Shards started together take turns at deciding a stage's folder (one would otherwise
+    // clear what another just began), and one of them makes the synthetic input for all.
+    std::optional<FileLock> lock;
+    lock.emplace(cfg.out / ".run.lock");
     StageState state = readState(dir);
     if (k < first) {
       if (state.key != keys[stage] || !state.complete)
@@ -534,6 +539,7 @@ RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std
                    outcome.status == "resumed" ? ": resuming" : "", keys[stage].c_str());
     makeOutputFolder(dir);
     writeState(dir, StageState{keys[stage], false, 0}, params[stage]);
+    if (stage != "synth") lock.reset();
     const auto start = std::chrono::steady_clock::now();
     bool complete = true;
     if (stage == "synth") {
