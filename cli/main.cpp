@@ -1,6 +1,7 @@
 // tuv: the TemporalUV command line. Usage errors exit 2, run-time errors exit 1, each with one
 // line "tuv: error: <what>: <why>" on stderr.
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <vector>
 
@@ -50,6 +51,9 @@ MaskOptions maskOptions(const MaskFlags& flags) {
 OutputRecord outputRecord(const CLI::App& app) {
   // Flags that change no output: where it goes, which devices or shard, the summary file.
   static const std::set<std::string> ignored = {"--help", "--help-all", "--out", "--devices", "--shard", "--json"};
+  // Flags that name files or folders: compared as absolute paths (a path as given depends on
+  // the folder the command ran from).
+  static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels"};
   OutputRecord record{app.get_name(), nlohmann::json::object()};
   for (const CLI::Option* option : app.get_options()) {
     const std::string name = option->get_name();
@@ -59,10 +63,16 @@ OutputRecord outputRecord(const CLI::App& app) {
       value.clear();
       for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
     }
-    // A path as given depends on the folder the command ran from.
     std::error_code ec;
-    if (!value.empty() && fs::exists(value, ec)) value = fs::weakly_canonical(fs::absolute(value), ec).string();
-    record.flags[name] = value;
+    char* end = nullptr;
+    const double number = std::strtod(value.c_str(), &end);
+    if (paths.count(name) && !value.empty()) {
+      record.flags[name] = fs::weakly_canonical(fs::absolute(value), ec).string();
+    } else if (!value.empty() && end && *end == '\0') {
+      record.flags[name] = number;  // 0.05 and 0.050 are the same rate
+    } else {
+      record.flags[name] = value;
+    }
   }
   return record;
 }

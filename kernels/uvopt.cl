@@ -19,8 +19,8 @@
 // does) costs a locked instruction per texel and quantity, which bound the step on a CPU. A bin
 // instead gathers its pixels and sums in private memory, and is the only writer of its texels.
 // The order of the pixels inside a bin varies from run to run, so the sums are kept in 64-bit
-// fixed point (2^-31 steps: each sample rounded by at most 2.3e-10), whose additions do not
-// depend on the order: a run gives the same bits every time on a device. The bins are laid out
+// fixed point (2^-31 steps; each sample keeps float precision, the sums are exact), whose
+// additions do not depend on the order: a run gives the same bits every time on a device. The bins are laid out
 // for CPUs (one work-item a bin, its sums in private memory); on a GPU a work-group a bin with
 // the sums in local memory would suit better (not written: no GPU was at hand to measure it).
 #include "warp.cl"
@@ -252,8 +252,8 @@ inline int cornerAt(float p, int tile, float* f) {
   return c;
 }
 
-// Written with scalars and without branches (background pixels read texels of tile 0's corner
-// and store 0): PoCL then runs a work-group's items as SIMD lanes.
+// Written with scalars and without branches (background pixels read texels of tile 0's corner,
+// which may be stale, and store 0): PoCL then runs a work-group's items as SIMD lanes.
 kernel void uvopt_residual(global const uchar* part, global const float* pos, global const float* image,
                            global const float* texture, constant int* tileOffsets, int tile, int texWidth,
                            global float* residual) {
@@ -264,11 +264,10 @@ kernel void uvopt_residual(global const uchar* part, global const float* pos, gl
   global const float* T = texture + 4 * (tileOffsets[k] + cy * texWidth + cx);
   const int right = 4, down = 4 * texWidth;
   const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
-  const float fg = k != 0 ? 1.0f : 0.0f;
 #define REBUILT(c) (w00 * T[c] + w10 * T[right + c] + w01 * T[down + c] + w11 * T[down + right + c])
-  residual[4 * i] = fg * (REBUILT(0) - image[4 * i]);
-  residual[4 * i + 1] = fg * (REBUILT(1) - image[4 * i + 1]);
-  residual[4 * i + 2] = fg * (REBUILT(2) - image[4 * i + 2]);
+  residual[4 * i] = k != 0 ? REBUILT(0) - image[4 * i] : 0.0f;
+  residual[4 * i + 1] = k != 0 ? REBUILT(1) - image[4 * i + 1] : 0.0f;
+  residual[4 * i + 2] = k != 0 ? REBUILT(2) - image[4 * i + 2] : 0.0f;
 #undef REBUILT
   residual[4 * i + 3] = 0.0f;
 }

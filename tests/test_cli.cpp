@@ -170,6 +170,7 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   const CommandResult again = runTuv(base + " --steps 2 --devices 0 --json " + (dir / "summary.json").string());
   CHECK(again.exitCode == 0);
   CHECK_THAT(again.output, Catch::Contains("already there"));
+  CHECK(runTuv(base + " --steps 2 --rate 0.050").exitCode == 0);  // the default 0.05, written otherwise
   // The same folder given another way (relative to another working folder) is the same flag.
   const CommandResult relative = runTuv("optimize --frames frames --iuv iuv --tile 32 --steps 2 --out " + out,
                                         "cd " + (dir / "seq").string() + " &&");

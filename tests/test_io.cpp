@@ -1,6 +1,7 @@
 // File formats, frame sequences, masks and name pairing (host/io).
 #include <catch2/catch.hpp>
 
+#include <chrono>
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -224,11 +225,14 @@ TEST_CASE("an output folder keeps the temporaries of a running writer and drops 
   const std::string liveName = live.filename().string();
   const std::string deadName = ".tuv-tmp-" + std::to_string(child) + liveName.substr(liveName.find('~'));
   const std::string elsewhere = ".tuv-tmp-" + std::to_string(child) + "~another-machine~frame3.npy";
-  for (const std::string& name : {liveName, deadName, elsewhere, std::string(".tuv-tmp-123-frame4.npy")})
+  const std::string abandoned = ".tuv-tmp-" + std::to_string(child) + "~another-machine~frame5.npy";
+  for (const std::string& name : {liveName, deadName, elsewhere, abandoned, std::string(".tuv-tmp-123-frame4.npy")})
     writeFileAtomic(dir / name, "partial");
+  fs::last_write_time(dir / abandoned, fs::file_time_type::clock::now() - std::chrono::hours(48));
   makeOutputFolder(dir);
   CHECK(fs::exists(live));
   CHECK_FALSE(fs::exists(dir / deadName));
   CHECK(fs::exists(dir / elsewhere));                     // another machine's writer may still be running
+  CHECK_FALSE(fs::exists(dir / abandoned));               // ... unless untouched for two days
   CHECK_FALSE(fs::exists(dir / ".tuv-tmp-123-frame4.npy"));  // an older build's name
 }

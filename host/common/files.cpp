@@ -1,6 +1,7 @@
 #include "host/common/files.hpp"
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -72,19 +73,25 @@ const std::string kTempPrefix = ".tuv-tmp-";
 std::string hostName() {
   char name[256] = {0};
   if (gethostname(name, sizeof name - 1) != 0) return "unknown";
-  std::string h = name;
+  std::string h = std::string(name).substr(0, 32);  // names stay well under the 255-byte limit
   for (char& c : h)
     if (c == '~' || c == '/') c = '_';
   return h;
 }
 
-// Whether the temporary `name` may still be written to by a running process.
-bool inFlight(const std::string& name) {
+// Whether the temporary `path` may still be written to by a running process. Another machine's
+// is presumed running unless untouched for a day.
+bool inFlight(const fs::path& path) {
+  const std::string name = path.filename().string();
   const size_t pidEnd = name.find('~', kTempPrefix.size());
   if (pidEnd == std::string::npos) return false;  // an older build's name: stale
   const size_t hostEnd = name.find('~', pidEnd + 1);
   if (hostEnd == std::string::npos) return false;
-  if (name.compare(pidEnd + 1, hostEnd - pidEnd - 1, hostName()) != 0) return true;  // another machine's
+  if (name.compare(pidEnd + 1, hostEnd - pidEnd - 1, hostName()) != 0) {
+    std::error_code ec;
+    const auto touched = fs::last_write_time(path, ec);
+    return !ec && fs::file_time_type::clock::now() - touched < std::chrono::hours(24);
+  }
   const pid_t pid = static_cast<pid_t>(std::atol(name.substr(kTempPrefix.size(), pidEnd - kTempPrefix.size()).c_str()));
   return pid > 0 && (::kill(pid, 0) == 0 || errno == EPERM);
 }
@@ -141,7 +148,7 @@ void removeStaleTemporaries(const fs::path& folder) {
   if (!fs::is_directory(folder, ec)) return;
   for (const auto& entry : fs::directory_iterator(folder, ec)) {
     const std::string name = entry.path().filename().string();
-    if (name.rfind(kTempPrefix, 0) == 0 && !inFlight(name)) fs::remove(entry.path(), ec);
+    if (name.rfind(kTempPrefix, 0) == 0 && !inFlight(entry.path())) fs::remove(entry.path(), ec);
   }
 }
 

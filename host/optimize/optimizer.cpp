@@ -241,12 +241,11 @@ UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLa
   if (params.method != "adam" && params.method != "gd")
     throw UsageError("--method must be adam or gd, not '" + params.method + "'");
   // Background pixels take part in no term, so only the foreground's bounding box is optimised:
-  // the pixel passes then skip the rest of the frame. The box starts on a multiple of the
-  // coarsest level's block, so that the pyramid groups the same 2x2 blocks as on the frame.
-  cv::Rect box = cv::boundingRect(uv.part);
+  // the pixel passes then skip the rest of the frame (the UVs come out the same; the recorded
+  // losses may differ in their last bits, summed in other groups). With coarse levels the whole
+  // frame is kept: the pyramid's levels and blocks depend on the frame's size.
+  cv::Rect box = params.levels > 1 ? cv::Rect() : cv::boundingRect(uv.part);
   if (box.empty()) box = cv::Rect(0, 0, uv.width(), uv.height());
-  const int block = 1 << std::clamp(params.levels - 1, 0, 16);
-  box = cv::Rect(cv::Point(box.x / block * block, box.y / block * block), box.br()) & cv::Rect(0, 0, uv.width(), uv.height());
   UvMap inBox;
   inBox.part = uv.part(box).clone();
   inBox.uv = uv.uv(box).clone();

@@ -1,5 +1,6 @@
 #include "host/pipeline/output_record.hpp"
 
+#include <cstdio>
 #include <set>
 
 #include "host/common/errors.hpp"
@@ -9,6 +10,11 @@ namespace tuv {
 namespace {
 std::string shown(const nlohmann::json& value) {
   if (value.is_null() || value == "") return "(not given)";
+  if (value.is_number()) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", value.get<double>());
+    return buf;
+  }
   return value.is_string() ? value.get<std::string>() : value.dump();
 }
 
@@ -25,19 +31,21 @@ std::string firstDifference(const nlohmann::json& before, const nlohmann::json& 
   return "other flags";
 }
 
-// Whether any file besides the record is in the folder (a run that failed on its input leaves
-// only empty subfolders).
-bool holdsOutputs(const fs::path& out, const fs::path& record) {
+// Whether any output is in the folder (a run that failed on its input leaves only empty
+// subfolders).
+bool holdsOutputs(const fs::path& out) {
   std::error_code ec;
   for (auto it = fs::recursive_directory_iterator(out, ec); !ec && it != fs::recursive_directory_iterator();
        it.increment(ec))
-    if (it->is_regular_file(ec) && it->path() != record) return true;
+    if (it->is_regular_file(ec) && it->path().filename().string().rfind(".tuv-", 0) != 0)
+      return true;  // not the record, its lock, or a crashed writer's temporary
   return false;
 }
 }  // namespace
 
 void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (record.flags.is_null()) return;
+  const FileLock lock(out / ".tuv-flags.lock");  // shards started together check one at a time
   const fs::path file = out / ".tuv-flags.json";
   const nlohmann::json now = {{"command", record.command}, {"flags", record.flags}};
   std::error_code ec;
@@ -51,7 +59,7 @@ void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   } catch (const nlohmann::json::exception&) {
     throw InputError(file.string(), "not a record of the flags that made this folder; remove it to go on");
   }
-  if (before == now || !holdsOutputs(out, file)) {
+  if (before == now || !holdsOutputs(out)) {
     if (before != now) writeFileAtomic(file, now.dump(2) + "\n");  // nothing made the old way yet
     return;
   }
