@@ -173,6 +173,7 @@ EvalReport runEvalJob(const EvalJob& job) {
     csv << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
     cv::Mat prevOut, prevRef;
     UvMap prevUv;
+    TexelPositions prevPositions, curPositions;  // T-diff's, of frames i - 1 and i
     for (size_t i = 0; i < frames.size(); ++i) {
       FrameInput in;
       cv::Mat out;
@@ -216,7 +217,8 @@ EvalReport runEvalJob(const EvalJob& job) {
         tof = temporalFlowError(prevOut, out, prevRef, ref);
         m.tof += tof / (frames.size() - 1);
         if (isUv) {
-          td = temporalDifference(warp, prevUv, in.uv, prevOut, out, render.atlas).mean;
+          curPositions = texelPositionsOf(warp, in.uv, render.atlas);
+          td = temporalDifference(warp, prevPositions, curPositions, in.uv, prevOut, out, render.atlas).mean;
           tdiff += td;
           ++tdiffPairs;
           if (!gt.empty()) {
@@ -227,9 +229,11 @@ EvalReport runEvalJob(const EvalJob& job) {
         }
       }
       csv << frames.name(i) << ',' << pf << ',' << pa << ',' << s << ',' << tof << ',' << td << ',' << cov << '\n';
+      if (isUv && i == 0) curPositions = texelPositionsOf(warp, in.uv, render.atlas);
       prevOut = out;
       prevRef = ref;
       prevUv = in.uv;
+      prevPositions = curPositions;
     }
     m.psnrForeground = fgFrames ? m.psnrForeground / fgFrames : NAN;
     if (isUv) {

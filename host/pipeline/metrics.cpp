@@ -80,22 +80,33 @@ double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const 
   return cv::mean(mag)[0];
 }
 
-TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
-                         const cv::Mat& renderCur8, const AtlasLayout& atlas) {
-  CV_Assert(uvPrev.size() == uvCur.size() && renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
-  cv::Mat coords(uvCur.size(), CV_32FC4);
+TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasLayout& atlas) {
+  cv::Mat coords(uv.size(), CV_32FC4);
   for (int y = 0; y < coords.rows; ++y)
     for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
+  TexelPositions p;
+  p.positions = denseTexture(warp, coords, uv, atlas);
+  cv::Mat weight;
+  cv::extractChannel(p.positions, weight, 3);
+  p.seen = weight >= 1;
+  fillHoles(p.positions, atlas);
+  return p;
+}
+
+TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
+                         const cv::Mat& renderCur8, const AtlasLayout& atlas) {
+  CV_Assert(uvPrev.size() == uvCur.size());
+  return temporalDifference(warp, texelPositionsOf(warp, uvPrev, atlas), texelPositionsOf(warp, uvCur, atlas), uvCur,
+                            renderPrev8, renderCur8, atlas);
+}
+
+TDiff temporalDifference(WarpKernels& warp, const TexelPositions& texelsPrev, const TexelPositions& texelsCur,
+                         const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
+                         const AtlasLayout& atlas) {
+  CV_Assert(renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
   // Texels seen in both frames; the others' motion is unknown (a part coming into view).
-  cv::Mat seenPrev, seenCur;
-  auto positions = [&](const UvMap& uv, cv::Mat& seen) {
-    cv::Mat t = denseTexture(warp, coords, uv, atlas);
-    cv::extractChannel(t, seen, 3);
-    fillHoles(t, atlas);
-    return t;
-  };
-  cv::Mat motion = positions(uvCur, seenCur) - positions(uvPrev, seenPrev);
-  const cv::Mat seenBoth = (seenCur >= 1) & (seenPrev >= 1);
+  cv::Mat motion = texelsCur.positions - texelsPrev.positions;
+  const cv::Mat seenBoth = texelsCur.seen & texelsPrev.seen;
   std::vector<cv::Mat> ch;
   cv::split(motion, ch);
   ch[3] = cv::Mat::ones(motion.size(), CV_32F);  // every texel counts fully

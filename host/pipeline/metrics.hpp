@@ -64,5 +64,16 @@ struct TDiff {
 };
 TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
                          const cv::Mat& renderCur8, const AtlasLayout& atlas);
+// The same from each frame's texel positions (what T-diff's motion is made of: each texel's
+// pixel position through a UV map, holes filled, and which texels the frame saw), so that a
+// sequence computes each frame's once rather than for both of its pairs.
+struct TexelPositions {
+  cv::Mat positions;  // CV_32FC4 atlas: (x, y, 0, weight)
+  cv::Mat seen;       // CV_8UC1 atlas: 255 where the frame's pixels covered the texel
+};
+TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasLayout& atlas);
+TDiff temporalDifference(WarpKernels& warp, const TexelPositions& texelsPrev, const TexelPositions& texelsCur,
+                         const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
+                         const AtlasLayout& atlas);
 
 }  // namespace tuv
