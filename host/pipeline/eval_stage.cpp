@@ -138,6 +138,11 @@ EvalReport runEvalJob(const EvalJob& job) {
   WarpKernels warp(*devices.front());
   EvalReport report;
   report.lpipsAvailable = lpips != nullptr;
+  // tOF's flows between consecutive input frames, the same for every variant: kept after the
+  // first variant unless they would take over 1 GiB (a long high-resolution sequence).
+  std::vector<cv::Mat> inputFlows(frames.size());
+  const cv::Size frameSize = frames.read(0).size();
+  const bool keepInputFlows = double(frames.size()) * frameSize.area() * 8 <= double(1 << 30);
   for (size_t vi = 0; vi < job.variants.size(); ++vi) {
     const EvalVariant& v = job.variants[vi];
     const auto start = std::chrono::steady_clock::now();
@@ -214,7 +219,9 @@ EvalReport runEvalJob(const EvalJob& job) {
         }
       }
       if (i > 0) {
-        tof = temporalFlowError(prevOut, out, prevRef, ref);
+        cv::Mat inputFlow = inputFlows[i].empty() ? tofFlow(prevRef, ref) : inputFlows[i];
+        if (keepInputFlows) inputFlows[i] = inputFlow;
+        tof = flowDistance(tofFlow(prevOut, out), inputFlow);
         m.tof += tof / (frames.size() - 1);
         if (isUv) {
           curPositions = texelPositionsOf(warp, in.uv, render.atlas);

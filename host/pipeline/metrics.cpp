@@ -62,22 +62,29 @@ double ssim(const cv::Mat& a8, const cv::Mat& b8) {
   return (m[0] + m[1] + m[2]) / 3;
 }
 
-double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const cv::Mat& refPrev8,
-                         const cv::Mat& refCur8) {
+cv::Mat tofFlow(const cv::Mat& prev8, const cv::Mat& cur8) {
   auto grey = [](const cv::Mat& m) {
     cv::Mat g;
     cv::cvtColor(bgrOf(m), g, cv::COLOR_BGR2GRAY);
     return g;
   };
-  cv::Mat flowOut, flowRef;
-  cv::calcOpticalFlowFarneback(grey(outPrev8), grey(outCur8), flowOut, 0.5, 3, 15, 3, 5, 1.2, 0);
-  cv::calcOpticalFlowFarneback(grey(refPrev8), grey(refCur8), flowRef, 0.5, 3, 15, 3, 5, 1.2, 0);
-  cv::Mat d = flowOut - flowRef;
+  cv::Mat flow;
+  cv::calcOpticalFlowFarneback(grey(prev8), grey(cur8), flow, 0.5, 3, 15, 3, 5, 1.2, 0);
+  return flow;
+}
+
+double flowDistance(const cv::Mat& flowA, const cv::Mat& flowB) {
+  cv::Mat d = flowA - flowB;
   std::vector<cv::Mat> c;
   cv::split(d, c);
   cv::Mat mag;
   cv::magnitude(c[0], c[1], mag);
   return cv::mean(mag)[0];
+}
+
+double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const cv::Mat& refPrev8,
+                         const cv::Mat& refCur8) {
+  return flowDistance(tofFlow(outPrev8, outCur8), tofFlow(refPrev8, refCur8));
 }
 
 TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasLayout& atlas) {

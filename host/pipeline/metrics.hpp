@@ -48,6 +48,10 @@ double ssim(const cv::Mat& a8, const cv::Mat& b8);
 // pixels of the distance between the two flows, in pixels. Any number of channels, 8-bit.
 double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const cv::Mat& refPrev8,
                          const cv::Mat& refCur8);
+// Its parts: the flow between two frames, and the mean distance between two flows (so that a
+// sequence measured for several variants finds the reference frames' flows once).
+cv::Mat tofFlow(const cv::Mat& prev8, const cv::Mat& cur8);
+double flowDistance(const cv::Mat& flowA, const cv::Mat& flowB);
 
 // T-diff (the paper's supplement): the motion from frame t to t+1 as the UV maps give it, and
 // how well it explains the rendered frames. Through uvPrev and uvCur the pixel coordinates of
