@@ -49,8 +49,10 @@ MaskOptions maskOptions(const MaskFlags& flags) {
 }
 
 OutputRecord outputRecord(const CLI::App& app) {
-  // Flags that change no output: where it goes, which devices or shard, the summary file.
-  static const std::set<std::string> ignored = {"--help", "--help-all", "--out", "--devices", "--shard", "--json"};
+  // Flags that change none of the frames' outputs: where they go, which devices or shard, the
+  // summary file, the extra pictures (`tuv extend --png` on a rerun draws the missing ones).
+  static const std::set<std::string> ignored = {"--help",  "--help-all", "--out", "--devices",
+                                                "--shard", "--json",     "--png", "--plot"};
   // Flags that name files or folders: compared as absolute paths (a path as given depends on
   // the folder the command ran from).
   static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels"};

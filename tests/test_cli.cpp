@@ -182,9 +182,10 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   INFO(steps.output);
   CHECK(steps.exitCode == 2);
   CHECK_THAT(steps.output, Catch::StartsWith("tuv: error: " + out + ": made with --steps 2 (now 3)"));
-  const CommandResult plot = runTuv(base + " --steps 2 --plot");
-  CHECK(plot.exitCode == 2);
-  CHECK_THAT(plot.output, Catch::Contains("--plot (not given) (now true)"));
+  const CommandResult tolerance = runTuv(base + " --steps 2 --tolerance 0.01");
+  CHECK(tolerance.exitCode == 2);
+  CHECK_THAT(tolerance.output, Catch::Contains("--tolerance 0 (now 0.01)"));
+  CHECK(runTuv(base + " --steps 2 --plot").exitCode == 0);  // extra pictures change no frame
   const CommandResult extend = runTuv("extend --frames " + (dir / "seq" / "frames").string() + " --iuv " +
                                       (dir / "seq" / "iuv").string() + " --out " + out);
   CHECK(extend.exitCode == 2);
