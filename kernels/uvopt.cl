@@ -220,6 +220,17 @@ inline int touchedTexels(const Bin* bin, uint first, uint end, global const int*
   return n;
 }
 
+// Bin b's sums over its members and the texels they touched (list); returns how many, 0 for a
+// bin without members (whose texels no pixel reads).
+inline int sumTouchedTexels(int b, int binsPerSide, int tile, global const uint* binStart,
+                            global const int* binPixels, global const float2* pos, global const float4* values,
+                            Bin* bin, BinSums* s, int* list) {
+  if (binStart[b + 1] == binStart[b]) return 0;
+  *bin = binAt(b, binsPerSide, tile);
+  sumBin(bin, binStart[b], binStart[b + 1], binPixels, pos, values, tile, s);
+  return touchedTexels(bin, binStart[b], binStart[b + 1], binPixels, pos, tile, s, list);
+}
+
 // Texel j (padded) of the bin in the atlas.
 inline int atlasTexel(const Bin* bin, int j, constant int* tileOffsets, int texWidth) {
   return tileOffsets[bin->part] + (bin->origin.y + j / PADDED - 1) * texWidth + bin->origin.x + j % PADDED - 1;
@@ -230,12 +241,11 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
                               global const int* binPixels, constant int* tileOffsets, int bins, int binsPerSide,
                               int tile, int texWidth, global float4* texture) {
   const int b = get_global_id(0);
-  if (b >= bins || binStart[b + 1] == binStart[b]) return;
-  const Bin bin = binAt(b, binsPerSide, tile);
+  if (b >= bins) return;
+  Bin bin;
   BinSums s;
-  sumBin(&bin, binStart[b], binStart[b + 1], binPixels, pos, image, tile, &s);
   int list[BIN * BIN];
-  const int n = touchedTexels(&bin, binStart[b], binStart[b + 1], binPixels, pos, tile, &s, list);
+  const int n = sumTouchedTexels(b, binsPerSide, tile, binStart, binPixels, pos, image, &bin, &s, list);
   for (int k = 0; k < n; ++k) {
     const long* sum = s.sum + 4 * list[k];
     const float d = fromFixed(sum[3]);
@@ -279,12 +289,11 @@ kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* res
                               global const uint* binStart, global const int* binPixels, constant int* tileOffsets,
                               int bins, int binsPerSide, int tile, int texWidth, global float4* adjoint) {
   const int b = get_global_id(0);
-  if (b >= bins || binStart[b + 1] == binStart[b]) return;
-  const Bin bin = binAt(b, binsPerSide, tile);
+  if (b >= bins) return;
+  Bin bin;
   BinSums s;
-  sumBin(&bin, binStart[b], binStart[b + 1], binPixels, pos, residual, tile, &s);
   int list[BIN * BIN];
-  const int n = touchedTexels(&bin, binStart[b], binStart[b + 1], binPixels, pos, tile, &s, list);
+  const int n = sumTouchedTexels(b, binsPerSide, tile, binStart, binPixels, pos, residual, &bin, &s, list);
   for (int k = 0; k < n; ++k) {
     const long* sum = s.sum + 4 * list[k];
     const int t = atlasTexel(&bin, list[k], tileOffsets, texWidth);

@@ -45,7 +45,6 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   texWidth_ = problem.atlas.width();
   texels_ = problem.atlas.size().area();
   const size_t n = part.total();
-  part8_ = part.clone();
   cv::Mat pos32;
   positions.convertTo(pos32, CV_32FC2);
   std::vector<cl_int> offsets(problem.atlas.parts() + 1, 0);
@@ -66,7 +65,7 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
     if (data) q.enqueueWriteBuffer(b, CL_TRUE, 0, n * bytesPerPixel, data);
     return b;
   };
-  part_ = padded(CL_MEM_READ_ONLY, 1, part8_.data);
+  part_ = padded(CL_MEM_READ_ONLY, 1, part.data);
   image_ = padded(CL_MEM_READ_ONLY, 16, image.data);
   res_ = padded(CL_MEM_READ_WRITE, 16, nullptr);
   grad_ = padded(CL_MEM_READ_WRITE, 8, nullptr);

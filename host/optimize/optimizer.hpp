@@ -71,7 +71,6 @@ class UvOptimizer {
   struct Smoothness {  // the kernels' Smoothness struct: k1x, k1y, k2x, k2y, k2xy
     cl_float k[5] = {0, 0, 0, 0, 0};
   } smoothness_;
-  cv::Mat part8_;
 };
 
 }  // namespace tuv
