@@ -31,28 +31,60 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernels"
   VERBATIM)
 
-# --- core library: everything but the command line ----------------------------
-file(GLOB TUV_HOST_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/host/*/*.cpp ${CMAKE_SOURCE_DIR}/solvers/*.cpp)
-add_library(tuvcore STATIC ${TUV_HOST_SOURCES} ${TUV_EMBEDDED})
-target_include_directories(tuvcore PUBLIC ${CMAKE_SOURCE_DIR})
-target_compile_definitions(tuvcore PUBLIC
+# --- the layers, each its own library (docs/ARCHITECTURE.md) -----------------
+# A library links only the layers below it, and the build checks that no file includes a
+# header of a layer above its own (cmake/check_layers.cmake).
+set(TUV_LAYER_STAMP ${CMAKE_BINARY_DIR}/generated/layers.ok)
+file(GLOB_RECURSE TUV_LAYERED_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/host/*.?pp ${CMAKE_SOURCE_DIR}/solvers/*.?pp ${CMAKE_SOURCE_DIR}/cli/*.?pp)
+add_custom_command(
+  OUTPUT ${TUV_LAYER_STAMP}
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -DSTAMP=${TUV_LAYER_STAMP}
+          -P ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  DEPENDS ${TUV_LAYERED_SOURCES} ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMENT "Checking the layer rule"
+  VERBATIM)
+add_custom_target(tuv_layers DEPENDS ${TUV_LAYER_STAMP})
+
+# tuv_library(NAME DIRS... [LINKS ...]): the .cpp files of those folders as one static library.
+function(tuv_library name)
+  cmake_parse_arguments(ARG "" "" "DIRS;LINKS;EXTRA" ${ARGN})
+  set(sources ${ARG_EXTRA})
+  foreach(dir ${ARG_DIRS})
+    file(GLOB dir_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${dir}/*.cpp)
+    list(APPEND sources ${dir_sources})
+  endforeach()
+  add_library(${name} STATIC ${sources})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_LINKS})
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  add_dependencies(${name} tuv_layers)
+endfunction()
+
+tuv_library(tuv_core DIRS host/core LINKS opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(tuv_core PUBLIC
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS
   CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(tuvcore PUBLIC OpenCL::OpenCL ${OpenCV_LIBS} nlohmann_json::nlohmann_json
-  Threads::Threads Ceres::ceres)
-target_compile_options(tuvcore PRIVATE -Wall -Wextra)
+tuv_library(tuv_runtime DIRS host/runtime EXTRA ${TUV_EMBEDDED} LINKS tuv_core OpenCL::OpenCL)
+tuv_library(tuv_io DIRS host/io LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+tuv_library(tuv_algorithms
+  DIRS host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz solvers
+  LINKS tuv_runtime tuv_io Ceres::ceres opencv_video opencv_dnn)
+tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
+tuv_library(tuv_pipeline DIRS host/pipeline LINKS tuv_algorithms tuv_orchestrator)
+# cli/main.cpp is the program; the commands and their flags are a library, so the tests can
+# parse flags in-process.
+file(GLOB TUV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/cmd_*.cpp ${CMAKE_SOURCE_DIR}/cli/flags.cpp)
+tuv_library(tuv_cli EXTRA ${TUV_CLI_SOURCES} LINKS tuv_pipeline CLI11::CLI11)
 
 add_executable(tuv ${CMAKE_SOURCE_DIR}/cli/main.cpp)
-file(GLOB TUV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/cmd_*.cpp)
-target_sources(tuv PRIVATE ${TUV_CLI_SOURCES})
-target_link_libraries(tuv PRIVATE tuvcore CLI11::CLI11)
+target_link_libraries(tuv PRIVATE tuv_cli)
 
 # --- tests ------------------------------------------------------------------
 enable_testing()
 file(GLOB TUV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
 add_executable(tuv_tests ${TUV_TEST_SOURCES})
-target_link_libraries(tuv_tests PRIVATE tuvcore Catch2::Catch2)
+target_link_libraries(tuv_tests PRIVATE tuv_cli Catch2::Catch2)
 target_include_directories(tuv_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tuv_tests PRIVATE
   TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUV_BINARY="${CMAKE_BINARY_DIR}/tuv")
@@ -61,10 +93,10 @@ include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
 
 # --- benchmarks ---------------------------------------------------------------
 add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp)
-target_link_libraries(tuv_bench_warp PRIVATE tuvcore benchmark::benchmark)
+target_link_libraries(tuv_bench_warp PRIVATE tuv_pipeline benchmark::benchmark)
 add_executable(tuv_bench_extend ${CMAKE_SOURCE_DIR}/benchmarks/bench_extend.cpp)
-target_link_libraries(tuv_bench_extend PRIVATE tuvcore benchmark::benchmark)
+target_link_libraries(tuv_bench_extend PRIVATE tuv_pipeline benchmark::benchmark)
 target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(tuv_bench_uvopt ${CMAKE_SOURCE_DIR}/benchmarks/bench_uvopt.cpp)
-target_link_libraries(tuv_bench_uvopt PRIVATE tuvcore)
+target_link_libraries(tuv_bench_uvopt PRIVATE tuv_pipeline)
 target_compile_definitions(tuv_bench_uvopt PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

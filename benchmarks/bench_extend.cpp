@@ -15,7 +15,7 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/extend_stage.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 
 using namespace tuv;
 namespace fs = std::filesystem;

@@ -4,8 +4,8 @@
 // foreground (the heaviest case), and the synthetic sequences' patterned atlas.
 #include <cmath>
 
-#include "host/io/uvmap.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/core/uvmap.hpp"
+#include "host/synth/synth.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv::bench {

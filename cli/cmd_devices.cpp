@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 #include "host/runtime/opencl.hpp"
 
 namespace tuv::cli {

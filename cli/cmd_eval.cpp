@@ -2,7 +2,7 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/pipeline/eval_stage.hpp"
 
 namespace tuv::cli {

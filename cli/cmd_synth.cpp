@@ -1,11 +1,11 @@
-// tuv synth: a synthetic clothed-person sequence with ground truth (host/pipeline/synth.hpp).
+// tuv synth: a synthetic clothed-person sequence with ground truth (host/synth/synth.hpp).
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "host/common/errors.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/core/errors.hpp"
+#include "host/pipeline/synth_stage.hpp"
 
 namespace tuv::cli {
 

@@ -8,7 +8,7 @@
 
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/output_record.hpp"
+#include "host/io/output_record.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv::cli {
@@ -48,7 +48,7 @@ struct MaskFlags {
 void addMaskFlags(CLI::App& app, MaskFlags& flags);
 MaskOptions maskOptions(const MaskFlags& flags);
 
-// The command's flags as parsed, for claimOutputFolder (host/pipeline/output_record.hpp).
+// The command's flags as parsed, for claimOutputFolder (host/io/output_record.hpp).
 OutputRecord outputRecord(const CLI::App& app);
 
 // --sampling bilinear|nearest, overridden by --compat (the official code's conventions).

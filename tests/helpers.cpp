@@ -1,6 +1,6 @@
 #include "tests/helpers.hpp"
 
-#include "host/pipeline/synth.hpp"
+#include "host/pipeline/synth_stage.hpp"
 
 #include <array>
 #include <cstdio>

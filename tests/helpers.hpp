@@ -6,7 +6,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 #include "host/runtime/opencl.hpp"
 
 namespace tuv::test {

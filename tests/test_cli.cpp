@@ -4,11 +4,11 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/frames.hpp"
-#include "host/pipeline/synth.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/synth/synth.hpp"
+#include "host/texture/texture.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;

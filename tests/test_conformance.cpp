@@ -9,7 +9,7 @@
 
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/metrics.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 

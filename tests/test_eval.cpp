@@ -3,9 +3,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 #include "host/pipeline/eval_stage.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;

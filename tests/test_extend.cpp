@@ -7,7 +7,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
 #include "host/pipeline/extend_stage.hpp"

@@ -7,8 +7,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "host/common/errors.hpp"
-#include "host/common/files.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "tests/helpers.hpp"

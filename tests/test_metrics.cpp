@@ -1,9 +1,9 @@
-// The quality measures (host/pipeline/metrics.hpp) on inputs with a known answer.
+// The quality measures (host/metrics/metrics.hpp) on inputs with a known answer.
 #include <catch2/catch.hpp>
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/pipeline/metrics.hpp"
+#include "host/metrics/metrics.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;

@@ -6,9 +6,9 @@
 #include "host/io/iuv_io.hpp"
 #include "host/optimize/objective.hpp"
 #include "host/optimize/optimizer.hpp"
-#include "host/pipeline/metrics.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/warp/warp.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 #include <opencv2/imgcodecs.hpp>
 #include <limits>
 #include "tests/helpers.hpp"

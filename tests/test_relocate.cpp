@@ -4,15 +4,15 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
 #include "host/pipeline/extend_stage.hpp"
 #include "host/pipeline/optimize_stage.hpp"
 #include "host/pipeline/relocate_stage.hpp"
-#include "host/pipeline/synth.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/synth/synth.hpp"
+#include "host/texture/texture.hpp"
 #include "host/relocate/relocation.hpp"
 #include "tests/helpers.hpp"
 

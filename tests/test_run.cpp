@@ -5,8 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "host/common/errors.hpp"
-#include "host/common/files.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
 #include "host/pipeline/run_pipeline.hpp"
 #include "tests/helpers.hpp"
 

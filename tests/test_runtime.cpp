@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "host/common/errors.hpp"
-#include "host/common/files.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
 #include "host/runtime/kernel_sources.hpp"
 #include "host/runtime/opencl.hpp"
 #include "tests/helpers.hpp"

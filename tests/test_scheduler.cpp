@@ -8,12 +8,12 @@
 #include <thread>
 #include <unistd.h>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 #include "host/pipeline/jobs.hpp"
 #include "tests/helpers.hpp"
 

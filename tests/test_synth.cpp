@@ -6,15 +6,15 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/flow_io.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
-#include "host/pipeline/metrics.hpp"
-#include "host/pipeline/synth.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/metrics/metrics.hpp"
+#include "host/pipeline/synth_stage.hpp"
+#include "host/texture/texture.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 

@@ -3,8 +3,8 @@
 
 #include <fstream>
 
-#include "host/common/errors.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/core/errors.hpp"
+#include "host/texture/texture.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;

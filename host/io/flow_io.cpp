@@ -4,7 +4,7 @@
 
 #include <cstring>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

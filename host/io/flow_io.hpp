@@ -3,7 +3,7 @@
 // width, height, then (dx, dy) float32 pairs, row-major.
 #include <opencv2/core.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 namespace tuv {
 

@@ -6,7 +6,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 namespace tuv {
 

@@ -3,7 +3,7 @@
 // through here, so a missing, truncated or undecodable file always fails the same way.
 #include <opencv2/core.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 namespace tuv {
 

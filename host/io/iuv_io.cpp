@@ -4,7 +4,7 @@
 #include <regex>
 
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/image_file.hpp"
 
 namespace tuv {

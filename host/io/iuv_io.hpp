@@ -4,8 +4,8 @@
 // `numpy.load` opens in one line. Every reader names the file in its errors.
 #include <string>
 
-#include "host/common/files.hpp"
-#include "host/io/uvmap.hpp"
+#include "host/core/files.hpp"
+#include "host/core/uvmap.hpp"
 
 namespace tuv {
 

@@ -2,7 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 
@@ -33,13 +33,6 @@ void VideoFile::finish() {
   writer_.release();
   renameIntoPlace(tmp_, path_);
   finished_ = true;
-}
-
-cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label) {
-  cv::Mat out(bgr8.rows + 22, bgr8.cols, CV_8UC3, cv::Scalar::all(255));
-  bgr8.copyTo(out(cv::Rect(0, 22, bgr8.cols, bgr8.rows)));
-  cv::putText(out, label, {5, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  return out;
 }
 
 }  // namespace tuv

@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 namespace tuv {
 
@@ -25,8 +25,5 @@ class VideoFile {
   cv::Size size_;
   bool finished_ = false;
 };
-
-// An image with its label on a white strip above it: a panel of a side-by-side picture or video.
-cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label);
 
 }  // namespace tuv

@@ -16,7 +16,7 @@
 // through both the lookup and the texture.
 #include <opencv2/core.hpp>
 
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 
 namespace tuv {
 

@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

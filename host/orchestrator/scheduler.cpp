@@ -10,7 +10,7 @@
 #include <thread>
 #include <unistd.h>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

@@ -8,9 +8,10 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/synth_stage.hpp"
 #include "host/pipeline/optimize_stage.hpp"
 #include "host/pipeline/relocate_stage.hpp"
-#include "host/pipeline/frame_input.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/pipeline/jobs.hpp"
 
 namespace tuv {

@@ -5,10 +5,10 @@
 // coverage, and texel drift against the true motion.
 #include <string>
 
-#include "host/common/files.hpp"
-#include "host/pipeline/metrics.hpp"
+#include "host/core/files.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/io/frames.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {

@@ -9,15 +9,15 @@
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
-#include "host/common/files.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
 #include "host/io/flow_io.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/io/video_file.hpp"
-#include "host/pipeline/frame_input.hpp"
-#include "host/pipeline/render_stage.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/viz/panels.hpp"
+#include "host/io/frame_input.hpp"
+#include "host/texture/render.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 
@@ -261,10 +261,10 @@ EvalReport runEvalJob(const EvalJob& job) {
   if (!job.video.empty()) {
     // Input | each UV variant (through the re-texturing atlas, or its own texture) | ...
     if (job.video.has_parent_path()) makeOutputFolder(job.video.parent_path());
-    VideoFile video(job.video, job.fps);
+    SideBySideVideo video(job.video, job.fps);
     for (size_t i = 0; i < frames.size(); ++i) {
       const cv::Mat image8 = frames.read(i);
-      std::vector<cv::Mat> panels{labelledPanel(toBgr8(toFloat4(image8)), "input " + frames.name(i))};
+      Panels panels{{toBgr8(toFloat4(image8)), "input " + frames.name(i)}};
       for (size_t vi = 0; vi < job.variants.size(); ++vi) {
         if (job.variants[vi].iuv.empty()) continue;
         const EvalVariant& v = job.variants[vi];
@@ -279,11 +279,9 @@ EvalReport runEvalJob(const EvalJob& job) {
           render.background = "frames";
           out = renderVariant(warp, in, retexture, render);
         }
-        panels.push_back(labelledPanel(out, v.name));
+        panels.emplace_back(out, v.name);
       }
-      cv::Mat row;
-      cv::hconcat(panels, row);
-      video.write(row);
+      const cv::Mat row = video.write(panels);
       if (i == frames.size() / 2) {
         writeImageAtomic(job.video.parent_path() / (job.video.stem().string() + ".png"), row);
       }

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "host/io/frames.hpp"
-#include "host/pipeline/metrics.hpp"
+#include "host/metrics/metrics.hpp"
 
 namespace tuv {
 

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/video_file.hpp"
 

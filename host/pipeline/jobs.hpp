@@ -8,8 +8,8 @@
 
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/render_stage.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/render.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 

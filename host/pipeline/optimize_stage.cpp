@@ -8,9 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
+#include "host/viz/plot.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/frame_input.hpp"
+#include "host/io/frame_input.hpp"
 
 namespace tuv {
 
@@ -28,48 +29,13 @@ std::string csvOf(const std::vector<LossRecord>& curve) {
 }  // namespace
 
 cv::Mat plotLossCurve(const std::vector<LossRecord>& curve, const std::string& title) {
-  const int w = 640, h = 360, left = 70, right = 20, top = 30, bottom = 40;
-  cv::Mat img(h, w, CV_8UC3, cv::Scalar::all(255));
-  cv::putText(img, title, {left, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  if (curve.size() < 2) return img;
-  double lo = INFINITY, hi = 0;
-  for (const auto& r : curve)
-    for (double v : {r.value.total(), r.value.image, r.value.first + r.value.second})
-      if (v > 0) lo = std::min(lo, v), hi = std::max(hi, v);
-  if (!(hi > lo)) hi = lo * 10;
-  const double l0 = std::floor(std::log10(lo)), l1 = std::ceil(std::log10(hi));
-  const int last = curve.back().step;
-  auto at = [&](int step, double v) {
-    const double fx = last > 0 ? double(step) / last : 0, fy = (std::log10(std::max(v, lo)) - l0) / (l1 - l0);
-    return cv::Point(left + static_cast<int>(fx * (w - left - right)), h - bottom - static_cast<int>(fy * (h - top - bottom)));
-  };
-  cv::rectangle(img, {left, top}, {w - right, h - bottom}, cv::Scalar(0, 0, 0));
-  for (double d = l0; d <= l1; ++d) {
-    const cv::Point p = at(0, std::pow(10.0, d));
-    cv::line(img, p, {w - right, p.y}, cv::Scalar(220, 220, 220));
-    cv::putText(img, "1e" + std::to_string(static_cast<int>(d)), {8, p.y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  std::vector<CurveSeries> series{{"total", {0, 0, 0}, {}}, {"image", {200, 80, 0}, {}}, {"smoothness", {0, 120, 220}, {}}};
+  for (const LossRecord& r : curve) {
+    series[0].points.emplace_back(r.step, r.value.total());
+    series[1].points.emplace_back(r.step, r.value.image);
+    series[2].points.emplace_back(r.step, r.value.first + r.value.second);
   }
-  cv::putText(img, "step " + std::to_string(last), {w - right - 80, h - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
-              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  const struct {
-    const char* name;
-    cv::Scalar colour;
-    int which;
-  } series[] = {{"total", {0, 0, 0}, 0}, {"image", {200, 80, 0}, 1}, {"smoothness", {0, 120, 220}, 2}};
-  int legendY = top + 15;
-  for (const auto& s : series) {
-    for (size_t i = 1; i < curve.size(); ++i) {
-      auto value = [&](const LossRecord& r) {
-        return s.which == 0 ? r.value.total() : s.which == 1 ? r.value.image : r.value.first + r.value.second;
-      };
-      cv::line(img, at(curve[i - 1].step, value(curve[i - 1])), at(curve[i].step, value(curve[i])), s.colour, 2,
-               cv::LINE_AA);
-    }
-    cv::putText(img, s.name, {w - right - 90, legendY}, cv::FONT_HERSHEY_SIMPLEX, 0.45, s.colour, 1, cv::LINE_AA);
-    legendY += 16;
-  }
-  return img;
+  return plotCurves(series, title);
 }
 
 OptimizeReport runOptimizeJob(const OptimizeJob& job) {

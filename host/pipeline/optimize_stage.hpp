@@ -9,7 +9,7 @@
 #include "host/io/frames.hpp"
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/output_record.hpp"
+#include "host/io/output_record.hpp"
 
 namespace tuv {
 

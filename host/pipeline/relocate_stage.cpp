@@ -7,11 +7,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/frame_input.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/pipeline/jobs.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 

@@ -15,7 +15,7 @@
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/relocate/relocation.hpp"
-#include "host/pipeline/output_record.hpp"
+#include "host/io/output_record.hpp"
 
 namespace tuv {
 

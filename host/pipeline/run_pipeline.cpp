@@ -10,16 +10,19 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/io/video_file.hpp"
 #include "host/pipeline/eval_stage.hpp"
 #include "host/pipeline/jobs.hpp"
 #include "host/pipeline/optimize_stage.hpp"
 #include "host/pipeline/relocate_stage.hpp"
-#include "host/pipeline/render_stage.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/render.hpp"
+#include "host/pipeline/synth_stage.hpp"
+#include "host/texture/texture.hpp"
+#include "host/viz/colours.hpp"
+#include "host/viz/grid_atlas.hpp"
+#include "host/viz/panels.hpp"
 
 namespace tuv {
 
@@ -289,11 +292,6 @@ void writeRunReport(const RunConfig& cfg, const fs::path& framesPath, const Mask
 
   const FrameSequence frames = FrameSequence::open(framesPath);
   const size_t n = frames.size();
-  std::vector<size_t> picks;
-  for (size_t k = 0; k < 4; ++k) {
-    const size_t i = n <= 1 ? 0 : k * (n - 1) / 3;
-    if (picks.empty() || picks.back() != i) picks.push_back(i);
-  }
   for (const auto& m : report.rows) {
     fs::path iuv;
     if (m.name == "true") iuv = cfg.out / "synth" / "gt" / "iuv";
@@ -301,24 +299,15 @@ void writeRunReport(const RunConfig& cfg, const fs::path& framesPath, const Mask
     else iuv = cfg.out / (m.name == "extended" ? "extend" : m.name == "optimized" ? "optimize" : "relocate");
     const std::vector<fs::path> files = pairIuvFiles(frames.names(), iuv);
     std::vector<cv::Mat> rows;
-    for (size_t i : picks) {
+    for (size_t i : contactFrames(n)) {
       const cv::Mat image8 = frames.read(i);
       const cv::Mat mask = computeMask(image8, frames.name(i), frames.source(i), masks);
       const cv::Mat input = toBgr8(toFloat4(image8));
       const cv::Mat rebuilt = readImage(cfg.out / "eval" / m.name / "render" / (frames.name(i) + ".png"));
       UvMap uv = readIuv(files[i]);
       uv.keepInside(mask);
-      cv::Mat error;
-      cv::absdiff(rebuilt, input, error);
-      error.convertTo(error, CV_8UC3, 4);
-      cv::cvtColor(error, error, cv::COLOR_BGR2GRAY);
-      cv::applyColorMap(error, error, cv::COLORMAP_INFERNO);
-      cv::Mat row;
-      cv::hconcat(std::vector<cv::Mat>{labelledPanel(input, "input " + frames.name(i)),
-                                       labelledPanel(rebuilt, m.name + " rebuilt"), labelledPanel(iuvColours(uv), "UVs"),
-                                       labelledPanel(error, "error x4")},
-                  row);
-      rows.push_back(row);
+      rows.push_back(panelRow({{input, "input " + frames.name(i)}, {rebuilt, m.name + " rebuilt"},
+                               {iuvColours(uv), "UVs"}, {errorColours(rebuilt, input), "error x4"}}));
     }
     cv::Mat sheet;
     cv::vconcat(rows, sheet);
@@ -326,16 +315,13 @@ void writeRunReport(const RunConfig& cfg, const fs::path& framesPath, const Mask
   }
 
   // input | raw | final | re-textured
-  VideoFile video(dir / "side_by_side.mp4", cfg.fps);
+  SideBySideVideo video(dir / "side_by_side.mp4", cfg.fps);
   for (size_t i = 0; i < n; ++i) {
     const std::string name = frames.name(i) + ".png";
-    cv::Mat row;
-    cv::hconcat(std::vector<cv::Mat>{labelledPanel(toBgr8(toFloat4(frames.read(i))), "input " + frames.name(i)),
-                                     labelledPanel(readImage(cfg.out / "eval" / "raw" / "render" / name), "raw"),
-                                     labelledPanel(readImage(cfg.out / "render" / "final_frames" / name), "final (T_o)"),
-                                     labelledPanel(readImage(cfg.out / "render" / "retextured_frames" / name), "re-textured")},
-                row);
-    video.write(row);
+    video.write({{toBgr8(toFloat4(frames.read(i))), "input " + frames.name(i)},
+                 {readImage(cfg.out / "eval" / "raw" / "render" / name), "raw"},
+                 {readImage(cfg.out / "render" / "final_frames" / name), "final (T_o)"},
+                 {readImage(cfg.out / "render" / "retextured_frames" / name), "re-textured"}});
   }
   video.finish();
   const std::vector<LossRecord> curve = meanLossCurve(cfg.out / "optimize" / "loss");
@@ -389,23 +375,6 @@ void setRunConfigValue(const std::string& assignment, RunConfig& config) {
 const std::vector<std::string>& runStages() {
   static const std::vector<std::string> stages{"synth", "extend", "optimize", "relocate", "render", "eval"};
   return stages;
-}
-
-cv::Mat gridAtlas(const AtlasLayout& atlas) {
-  cv::Mat out(atlas.size(), CV_8UC3, cv::Scalar::all(235));
-  // Lines about a pixel wide at the usual 3-5 texels per pixel, 8 cells a tile.
-  const int step = std::max(4, atlas.tile / 8), width = std::max(1, atlas.tile / 40);
-  for (int p = 1; p <= atlas.parts(); ++p) {
-    const cv::Rect r = atlas.tileRect(p);
-    cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar((p * 37) % 180, 220, 200)), bgr;
-    cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
-    const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
-    for (int k = 0; k <= atlas.tile; k += step) {
-      cv::rectangle(out, {r.x + std::min(k, r.width - width), r.y, width, r.height}, cv::Scalar(c[0], c[1], c[2]), -1);
-      cv::rectangle(out, {r.x, r.y + std::min(k, r.height - width), r.width, width}, cv::Scalar(c[0], c[1], c[2]), -1);
-    }
-  }
-  return toFloat4(out);
 }
 
 RunResult runPipeline(const RunConfig& cfgIn, const std::string& from, const std::string& until) {

@@ -15,7 +15,7 @@
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/pipeline/extend_stage.hpp"
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 #include "host/relocate/relocation.hpp"
 
 namespace tuv {
@@ -70,8 +70,5 @@ struct RunResult {
 
 // Runs the stages `from`..`until` (empty: all). Everything is checked before anything starts.
 RunResult runPipeline(const RunConfig& config, const std::string& from = "", const std::string& until = "");
-
-// An atlas of coloured grid lines, one colour per part, for re-texturing (embedded default).
-cv::Mat gridAtlas(const AtlasLayout& atlas);
 
 }  // namespace tuv

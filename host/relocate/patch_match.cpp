@@ -8,7 +8,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/texture.hpp"
 #include "host/relocate/relocation.hpp"
 
 namespace tuv {

@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "host/common/errors.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/core/errors.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 

@@ -15,7 +15,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 
 namespace tuv {
 

@@ -9,8 +9,8 @@
 #include <functional>
 #include <sstream>
 
-#include "host/common/errors.hpp"
-#include "host/common/files.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
 #include "host/runtime/kernel_sources.hpp"
 
 namespace tuv {

@@ -1,6 +1,6 @@
 #include "host/warp/warp.hpp"
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

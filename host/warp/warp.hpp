@@ -4,7 +4,7 @@
 // in [0,1]; a texture's alpha is its coverage (1 = filled, 0 = hole).
 #include <opencv2/core.hpp>
 
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 #include "host/runtime/opencl.hpp"
 
 namespace tuv {

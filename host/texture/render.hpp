@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "host/io/uvmap.hpp"
-#include "host/pipeline/frame_input.hpp"
+#include "host/core/uvmap.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {

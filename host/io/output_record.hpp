@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 namespace tuv {
 

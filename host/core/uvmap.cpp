@@ -1,6 +1,6 @@
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

@@ -1,6 +1,6 @@
-#include "host/pipeline/frame_input.hpp"
+#include "host/io/frame_input.hpp"
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 
 namespace tuv {

@@ -4,7 +4,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {

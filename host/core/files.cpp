@@ -1,4 +1,4 @@
-#include "host/common/files.hpp"
+#include "host/core/files.hpp"
 
 #include <cerrno>
 #include <chrono>
@@ -13,7 +13,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

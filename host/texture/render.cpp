@@ -1,9 +1,9 @@
-#include "host/pipeline/render_stage.hpp"
+#include "host/texture/render.hpp"
 
 #include <map>
 #include <sstream>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

@@ -1,11 +1,11 @@
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/texture.hpp"
 
 #include <algorithm>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 

@@ -1,4 +1,4 @@
-#include "host/pipeline/metrics.hpp"
+#include "host/metrics/metrics.hpp"
 
 #include <cmath>
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 

@@ -4,7 +4,7 @@
 #include <string>
 
 #include "host/io/frames.hpp"
-#include "host/io/uvmap.hpp"
+#include "host/core/uvmap.hpp"
 
 namespace tuv {
 

@@ -1,21 +1,15 @@
-#include "host/pipeline/synth.hpp"
+#include "host/synth/synth.hpp"
 
-#include <chrono>
 #include <cmath>
-#include <mutex>
 #include <random>
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "host/common/errors.hpp"
-#include "host/io/flow_io.hpp"
+#include "host/core/errors.hpp"
+#include "host/viz/colours.hpp"
 #include "host/io/frames.hpp"
-#include "host/io/image_file.hpp"
-#include "host/io/iuv_io.hpp"
-#include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/texture_stage.hpp"
+#include "host/texture/texture.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {
@@ -34,7 +28,6 @@ void SynthParams::validate() const {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kPeriod = 48;  // frames per motion cycle
 
 // ------------------------------------------------------------------------ the scene model
 
@@ -180,7 +173,7 @@ Element strip(cv::Point2d origin, double angle0, double bend, double length, dou
 // The figure at frame t, back to front. Lengths are in units of the frame height.
 std::vector<Element> pose(const SynthParams& p, int t) {
   const double k = p.motion == "large" ? 2.0 : 1.0;
-  const double ph = 2 * kPi * t / kPeriod;
+  const double ph = 2 * kPi * t / kSynthMotionPeriod;
   const double H = p.height;
   const cv::Point2d hip(p.width / 2.0 + 0.015 * k * H * std::sin(ph), 0.55 * H);
   const double lean = 0.04 * k * std::sin(ph + 0.5);
@@ -275,12 +268,6 @@ double valueNoise(double x, double y, double cell, uint64_t seed) {
   return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
 }
 
-cv::Vec3d hueColour(double hue, double sat, double val) {
-  const double r = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * hue)));
-  const double g = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * (hue - 1.0 / 3))));
-  const double b = val * (1 - sat + sat * (0.5 + 0.5 * std::cos(2 * kPi * (hue - 2.0 / 3))));
-  return {b, g, r};
-}
 
 // The constant atlas: each tile (and each garment or hair region) has its own structured
 // pattern, so that optical flow and patch matching have something to hold on to.
@@ -500,125 +487,6 @@ void SynthScene::flow(int t, const SynthFrame& a, const SynthFrame& b, cv::Mat& 
           visible = b.element.at<uint8_t>(y0 + dy, x0 + dx) == id && b.truth.part.at<uint8_t>(y0 + dy, x0 + dx) == part;
       if (visible) occlusion.at<uint8_t>(y, x) = 0;
     }
-}
-
-// ------------------------------------------------------------------------ pictures
-
-cv::Mat iuvColours(const UvMap& uv) {
-  cv::Mat out(uv.size(), CV_8UC3, cv::Scalar::all(0));
-  for (int y = 0; y < uv.height(); ++y)
-    for (int x = 0; x < uv.width(); ++x) {
-      const int part = uv.part.at<uint8_t>(y, x);
-      if (!part) continue;
-      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
-      const cv::Vec3d c = hueColour((part * 7 % 24) / 24.0, 0.35 + 0.6 * t[0], 0.35 + 0.65 * t[1]);
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0] * 255), cv::saturate_cast<uint8_t>(c[1] * 255),
-                                          cv::saturate_cast<uint8_t>(c[2] * 255));
-    }
-  return out;
-}
-
-namespace {
-// A few frames, each as frame | raw IUV | ground-truth IUV, at most 256 px tall.
-cv::Mat contactSheet(const SynthScene& scene, const fs::path& framesDir) {
-  const SynthParams& p = scene.params();
-  std::vector<int> picks;
-  for (int i = 0; i < std::min(p.frames, 4); ++i) picks.push_back(p.frames == 1 ? 0 : i * (p.frames - 1) / std::max(1, std::min(p.frames, 4) - 1));
-  const double scale = std::min(1.0, 256.0 / p.height);
-  std::vector<cv::Mat> rows;
-  for (int t : picks) {
-    const SynthFrame f = scene.frame(t);
-    cv::Mat frame = readImage(framesDir / ("frame" + std::to_string(t) + ".png"));
-    cv::cvtColor(frame, frame, cv::COLOR_BGRA2BGR);
-    cv::Mat row;
-    cv::hconcat(std::vector<cv::Mat>{frame, iuvColours(f.raw), iuvColours(f.truth)}, row);
-    cv::resize(row, row, cv::Size(), scale, scale, cv::INTER_AREA);
-    cv::putText(row, "frame " + std::to_string(t), {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
-    rows.push_back(row);
-  }
-  cv::Mat sheet;
-  cv::vconcat(rows, sheet);
-  cv::Mat header(20, sheet.cols, CV_8UC3, cv::Scalar::all(255));
-  const int third = sheet.cols / 3;
-  cv::putText(header, "frame", {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(header, "raw IUV (iuv/)", {third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(header, "true IUV (gt/iuv/)", {2 * third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
-              cv::LINE_AA);
-  cv::vconcat(header, sheet, sheet);
-  return sheet;
-}
-
-nlohmann::json metaOf(const SynthParams& p) {
-  return {{"generator", "tuv synth"}, {"version", 1}, {"frames", p.frames}, {"width", p.width},
-          {"height", p.height}, {"seed", p.seed}, {"garment", p.garment}, {"motion", p.motion},
-          {"noise", p.noise}, {"tile", p.tile}, {"motion_period_frames", kPeriod},
-          {"layout", "DensePose atlas: 24 tiles, 6 rows x 4 columns, column-major"},
-          {"files", {{"frames", "frames/frameK.png: RGBA, alpha = foreground"},
-                     {"iuv", "iuv/frameK_IUV.png: raw DensePose-like IUV (B = I, G = U*255, R = V*255)"},
-                     {"gt_iuv", "gt/iuv/frameK.npy: true I, U, V, float32 H x W x 3"},
-                     {"gt_texture", "gt/texture.png: the constant atlas"},
-                     {"gt_flow", "gt/flow/frameK.flo: forward flow frame K -> K+1 (Middlebury)"},
-                     {"gt_occlusion", "gt/occlusion/frameK.png: 255 where frame K's pixel cannot be followed into K+1"}}}};
-}
-}  // namespace
-
-SynthReport runSynth(const SynthJob& job) {
-  const auto start = std::chrono::steady_clock::now();
-  job.params.validate();
-  selectDevices(listDevices(), effectiveDeviceSpec(job.devices));  // a bad --devices fails first
-  const SynthParams& p = job.params;
-  const fs::path out = job.out;
-  // A folder made with other parameters is not mixed with this sequence.
-  const std::string meta = metaOf(p).dump(2) + "\n";
-  if (fs::exists(out / "meta.json") && readFile(out / "meta.json") != meta)
-    throw InputError((out / "meta.json").string(),
-                     "this folder holds a sequence made with other parameters: choose another --out or remove it");
-  for (const char* dir : {"frames", "iuv", "gt/iuv", "gt/flow", "gt/occlusion"}) makeOutputFolder(out / dir);
-  writeFileAtomic(out / "meta.json", meta);
-  const SynthScene scene(p);
-  writeImageAtomic(out / "gt" / "texture.png", toBgr8(scene.texture()));
-
-  auto name = [](int t) { return "frame" + std::to_string(t); };
-  auto done = [&](int t) {
-    bool all = fs::exists(out / "frames" / (name(t) + ".png")) && fs::exists(out / "iuv" / (name(t) + "_IUV.png")) &&
-               fs::exists(out / "gt" / "iuv" / (name(t) + ".npy"));
-    if (t + 1 < p.frames)
-      all = all && fs::exists(out / "gt" / "flow" / (name(t) + ".flo")) &&
-            fs::exists(out / "gt" / "occlusion" / (name(t) + ".png"));
-    return all;
-  };
-  std::vector<size_t> pending;
-  for (int t = 0; t < p.frames; ++t)
-    if (!done(t)) pending.push_back(static_cast<size_t>(t));
-
-  SynthReport report;
-  std::mutex mutex;
-  auto process = [&](WarpKernels& warp, size_t frame) {
-    const int t = static_cast<int>(frame);
-    const SynthFrame f = scene.frame(t);
-    // The frame is the true texture seen through the true UVs, by the project's own gather.
-    const cv::Mat image = warp.gather(f.truth, scene.texture(), scene.atlas(), Sampling::Bilinear,
-                                      Background{nullptr, cv::Scalar(1, 1, 1, 0)});
-    writeImageAtomic(out / "frames" / (name(t) + ".png"), toBgra8(image));
-    writeIuvNpy(out / "gt" / "iuv" / (name(t) + ".npy"), f.truth);
-    writeIuvPng(out / "iuv" / (name(t) + "_IUV.png"), f.raw);
-    if (t + 1 < p.frames) {
-      cv::Mat flow, occlusion;
-      scene.flow(t, f, scene.frame(t + 1), flow, occlusion);
-      writeFlow(out / "gt" / "flow" / (name(t) + ".flo"), flow);
-      writeImageAtomic(out / "gt" / "occlusion" / (name(t) + ".png"), occlusion);
-    }
-    const double fg = cv::countNonZero(f.mask());
-    const double covered = cv::countNonZero((f.raw.part > 0) & f.mask());
-    std::lock_guard<std::mutex> lock(mutex);
-    if (report.rawCoverage.size() < static_cast<size_t>(p.frames)) report.rawCoverage.assign(p.frames, -1);
-    report.rawCoverage[t] = fg > 0 ? covered / fg : 0;
-  };
-  runOnDevices("synth", job.devices, job.quiet, pending, p.frames - pending.size(), workersWith<WarpKernels>(process));
-  writeImageAtomic(out / "contact_sheet.png", contactSheet(scene, out / "frames"));
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return report;
 }
 
 }  // namespace tuv

@@ -1,9 +1,9 @@
-#include "host/pipeline/output_record.hpp"
+#include "host/io/output_record.hpp"
 
 #include <cstdio>
 #include <set>
 
-#include "host/common/errors.hpp"
+#include "host/core/errors.hpp"
 
 namespace tuv {
 

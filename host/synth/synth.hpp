@@ -11,10 +11,12 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/common/files.hpp"
-#include "host/io/uvmap.hpp"
+#include "host/core/files.hpp"
+#include "host/core/uvmap.hpp"
 
 namespace tuv {
+
+constexpr int kSynthMotionPeriod = 48;  // frames per motion cycle
 
 struct SynthParams {
   int frames = 60;
@@ -54,26 +56,5 @@ class SynthScene {
   AtlasLayout atlas_;
   cv::Mat texture_;
 };
-
-// What `tuv synth` wrote and measured.
-struct SynthReport {
-  std::vector<double> rawCoverage;  // per frame: fraction of the foreground with a raw UV
-  double seconds = 0;
-};
-
-struct SynthJob {
-  SynthParams params;
-  fs::path out;
-  std::string devices;
-  bool quiet = false;
-};
-
-// Writes OUT/frames/, OUT/iuv/, OUT/gt/{texture.png,iuv/,flow/,occlusion/}, OUT/meta.json and
-// OUT/contact_sheet.png. Frames are drawn by the project's own gather kernel on the devices.
-SynthReport runSynth(const SynthJob& job);
-
-// A UV map as colours for people to look at: hue from the part, brightness and saturation from
-// U and V; black where there is no UV.
-cv::Mat iuvColours(const UvMap& uv);
 
 }  // namespace tuv

@@ -2,9 +2,9 @@
 // `tuv texture`: a frame and its UV map -> a texture atlas (image -> texture splat). Alpha is
 // the hole mask: 255 where the frame's pixels landed, 0 for a hole, and kFilledAlpha (about one
 // half) where --fill-holes interpolated a colour. Rendering treats alpha as a texel's weight.
-#include "host/common/files.hpp"
-#include "host/io/uvmap.hpp"
-#include "host/pipeline/frame_input.hpp"
+#include "host/core/files.hpp"
+#include "host/core/uvmap.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {

@@ -1,0 +1,37 @@
+#include "host/viz/panels.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+namespace tuv {
+
+cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label) {
+  cv::Mat out(bgr8.rows + 22, bgr8.cols, CV_8UC3, cv::Scalar::all(255));
+  bgr8.copyTo(out(cv::Rect(0, 22, bgr8.cols, bgr8.rows)));
+  cv::putText(out, label, {5, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return out;
+}
+
+cv::Mat panelRow(const Panels& panels) {
+  std::vector<cv::Mat> labelled;
+  for (const auto& [image, label] : panels) labelled.push_back(labelledPanel(image, label));
+  cv::Mat row;
+  cv::hconcat(labelled, row);
+  return row;
+}
+
+std::vector<size_t> contactFrames(size_t n, size_t count) {
+  std::vector<size_t> picks;
+  for (size_t k = 0; k < count; ++k) {
+    const size_t i = n <= 1 ? 0 : k * (n - 1) / (count - 1);
+    if (picks.empty() || picks.back() != i) picks.push_back(i);
+  }
+  return picks;
+}
+
+cv::Mat SideBySideVideo::write(const Panels& panels) {
+  const cv::Mat row = panelRow(panels);
+  video_.write(row);
+  return row;
+}
+
+}  // namespace tuv
