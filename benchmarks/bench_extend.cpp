@@ -14,7 +14,7 @@
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
 #include "host/synth/synth.hpp"
 
 using namespace tuv;

@@ -1,9 +1,9 @@
-// tuv eval: the paper's measures for variants of a sequence (host/pipeline/eval_stage.hpp).
+// tuv eval: the paper's measures for variants of a sequence (host/pipeline/eval_job.hpp).
 #include <cstdio>
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
-#include "host/pipeline/eval_stage.hpp"
+#include "host/pipeline/eval_job.hpp"
 
 namespace tuv::cli {
 

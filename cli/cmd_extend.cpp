@@ -1,9 +1,9 @@
-// tuv extend: raw UVs -> UVs covering the whole silhouette (host/pipeline/extend_stage.hpp).
+// tuv extend: raw UVs -> UVs covering the whole silhouette (host/pipeline/extend_job.hpp).
 #include <cstdio>
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
-#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
 
 namespace tuv::cli {
 

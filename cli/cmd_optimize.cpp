@@ -1,9 +1,9 @@
-// tuv optimize: UV optimization (P^o) on the devices (host/pipeline/optimize_stage.hpp).
+// tuv optimize: UV optimization (P^o) on the devices (host/pipeline/optimize_job.hpp).
 #include <cstdio>
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
-#include "host/pipeline/optimize_stage.hpp"
+#include "host/pipeline/optimize_job.hpp"
 
 namespace tuv::cli {
 

@@ -1,9 +1,9 @@
-// tuv relocate: temporal relocation into one constant texture (host/pipeline/relocate_stage.hpp).
+// tuv relocate: temporal relocation into one constant texture (host/pipeline/relocate_job.hpp).
 #include <cstdio>
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
-#include "host/pipeline/relocate_stage.hpp"
+#include "host/pipeline/relocate_job.hpp"
 
 namespace tuv::cli {
 

@@ -1,6 +1,7 @@
 // tuv render: IUV sequence + texture atlas -> PNG frames or an MP4.
 #include "cli/commands.hpp"
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
+#include "host/pipeline/texture_job.hpp"
 
 namespace tuv::cli {
 

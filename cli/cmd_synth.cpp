@@ -5,7 +5,7 @@
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
-#include "host/pipeline/synth_stage.hpp"
+#include "host/pipeline/synth_job.hpp"
 
 namespace tuv::cli {
 

@@ -1,6 +1,7 @@
 // tuv texture: frames + IUV -> texture atlas per frame, or one atlas from a chosen frame.
 #include "cli/commands.hpp"
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
+#include "host/pipeline/texture_job.hpp"
 
 namespace tuv::cli {
 

@@ -1,6 +1,6 @@
 #include "tests/helpers.hpp"
 
-#include "host/pipeline/synth_stage.hpp"
+#include "host/pipeline/synth_job.hpp"
 
 #include <array>
 #include <cstdio>

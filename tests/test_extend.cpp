@@ -10,7 +10,7 @@
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
-#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
 #include "solvers/mass_spring.hpp"
 #include "tests/helpers.hpp"
 

@@ -14,7 +14,8 @@
 #include "host/io/iuv_io.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/synth/synth.hpp"
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
+#include "host/pipeline/texture_job.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;

@@ -13,7 +13,7 @@
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
 #include "host/metrics/metrics.hpp"
-#include "host/pipeline/synth_stage.hpp"
+#include "host/pipeline/synth_job.hpp"
 #include "host/texture/texture.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"

@@ -7,12 +7,13 @@
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/extend_stage.hpp"
-#include "host/pipeline/synth_stage.hpp"
-#include "host/pipeline/optimize_stage.hpp"
-#include "host/pipeline/relocate_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
+#include "host/pipeline/synth_job.hpp"
+#include "host/pipeline/optimize_job.hpp"
+#include "host/pipeline/relocate_job.hpp"
 #include "host/io/frame_input.hpp"
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
+#include "host/pipeline/texture_job.hpp"
 
 namespace tuv {
 

@@ -14,7 +14,7 @@
 #include "host/io/frames.hpp"
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
 #include "host/synth/synth.hpp"
 #include "host/relocate/relocation.hpp"
 

@@ -1,4 +1,4 @@
-#include "host/pipeline/optimize_stage.hpp"
+#include "host/pipeline/optimize_job.hpp"
 
 #include <chrono>
 #include <cmath>

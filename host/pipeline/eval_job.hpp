@@ -18,6 +18,7 @@
 
 #include "host/io/frames.hpp"
 #include "host/metrics/metrics.hpp"
+#include "host/pipeline/job.hpp"
 
 namespace tuv {
 
@@ -31,7 +32,7 @@ struct EvalVariant {
 EvalVariant parseUvVariant(const std::string& spec);
 EvalVariant parseRenderVariant(const std::string& spec);
 
-struct EvalJob {
+struct EvalJob : SequenceJob {
   fs::path frames;
   MaskOptions masks;
   std::vector<EvalVariant> variants;
@@ -43,8 +44,6 @@ struct EvalJob {
   fs::path video, retexture;
   double fps = 25;
   int tile = 200;
-  std::string devices;
-  bool quiet = false;
 };
 
 struct VariantMetrics {

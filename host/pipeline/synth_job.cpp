@@ -1,4 +1,4 @@
-#include "host/pipeline/synth_stage.hpp"
+#include "host/pipeline/synth_job.hpp"
 
 #include <mutex>
 

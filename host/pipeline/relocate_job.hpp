@@ -16,10 +16,11 @@
 #include "host/orchestrator/scheduler.hpp"
 #include "host/relocate/relocation.hpp"
 #include "host/io/output_record.hpp"
+#include "host/pipeline/job.hpp"
 
 namespace tuv {
 
-struct RelocateJob {
+struct RelocateJob : SequenceJob {
   fs::path frames, iuv, out;  // iuv: P^o, usually `tuv optimize` output
   MaskOptions masks;
   RelocateParams params;
@@ -33,10 +34,6 @@ struct RelocateJob {
   bool progressive = true;
   bool chain = true;  // progressive only: also chain through the neighbour nearer the reference
   bool png = false;             // also OUT/png/<frame>_IUV.png and <frame>_sources.png (sourcesPicture)
-  std::string devices;
-  Shard shard;
-  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
-  bool quiet = false;
 };
 
 struct RelocateReport {

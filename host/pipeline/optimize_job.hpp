@@ -10,19 +10,16 @@
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/io/output_record.hpp"
+#include "host/pipeline/job.hpp"
 
 namespace tuv {
 
-struct OptimizeJob {
+struct OptimizeJob : SequenceJob {
   fs::path frames, iuv, out;
   MaskOptions masks;
   OptimizeParams params;
   int tile = 200;
   bool png = false, plot = false;
-  std::string devices;
-  Shard shard;
-  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
-  bool quiet = false;
 };
 
 struct OptimizeFrameStats {

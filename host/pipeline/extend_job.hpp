@@ -9,10 +9,11 @@
 #include "host/io/frames.hpp"
 #include "host/io/output_record.hpp"
 #include "host/orchestrator/scheduler.hpp"
+#include "host/pipeline/job.hpp"
 
 namespace tuv {
 
-struct ExtendJob {
+struct ExtendJob : SequenceJob {
   fs::path frames, iuv, out;
   MaskOptions masks;
   fs::path labels;  // optional folder of user label maps, paired by name
@@ -22,10 +23,6 @@ struct ExtendJob {
   // pixels, where DensePose overshoots): drop them and extend those pixels like uncovered ones,
   // on free texels, so their black does not mix into the body's texels.
   bool blackRawIsSpill = false;
-  std::string devices;  // only checked: extension runs on the CPU
-  Shard shard;
-  OutputRecord record;  // what made OUT (the CLI fills it; empty: no record)
-  bool quiet = false;
 };
 
 struct ExtendReport {

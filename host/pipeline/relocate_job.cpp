@@ -1,4 +1,4 @@
-#include "host/pipeline/relocate_stage.hpp"
+#include "host/pipeline/relocate_job.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -10,7 +10,8 @@
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/frame_input.hpp"
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
+#include "host/pipeline/texture_job.hpp"
 #include "host/texture/texture.hpp"
 
 namespace tuv {

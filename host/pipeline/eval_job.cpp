@@ -1,4 +1,4 @@
-#include "host/pipeline/eval_stage.hpp"
+#include "host/pipeline/eval_job.hpp"
 
 #include <chrono>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "host/pipeline/extend_stage.hpp"
+#include "host/pipeline/extend_job.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -6,6 +6,7 @@
 
 #include "host/core/files.hpp"
 #include "host/synth/synth.hpp"
+#include "host/pipeline/job.hpp"
 
 namespace tuv {
 
@@ -15,11 +16,9 @@ struct SynthReport {
   double seconds = 0;
 };
 
-struct SynthJob {
+struct SynthJob : SequenceJob {
   SynthParams params;
   fs::path out;
-  std::string devices;
-  bool quiet = false;
 };
 
 // Writes OUT/frames/, OUT/iuv/, OUT/gt/{texture.png,iuv/,flow/,occlusion/}, OUT/meta.json and

@@ -1,78 +1,16 @@
-#include "host/pipeline/jobs.hpp"
+#include "host/pipeline/render_job.hpp"
 
 #include <mutex>
 #include <optional>
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/video_file.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
-
-namespace {
-std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs) {
-  std::vector<size_t> pending;
-  for (size_t i : frames)
-    if (!fs::exists(outputs[i])) pending.push_back(i);
-  return pending;
-}
-
-}  // namespace
-
-size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag) {
-  for (size_t i = 0; i < frames.size(); ++i)
-    if (frames.name(i) == spec) return i;
-  if (!spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos) {
-    const size_t i = std::stoul(spec);
-    if (i < frames.size()) return i;
-  }
-  throw UsageError(flag + " " + spec + ": no such frame (give an index 0.." + std::to_string(frames.size() - 1) +
-                   " or a name such as " + frames.name(0) + ")");
-}
-
-// A bad --devices is a usage error: say so before reading inputs or creating folders.
-void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
-
-JobReport runTextureJob(const TextureJob& job) {
-  checkDeviceSpec(job.devices);
-  const FrameSequence frames = FrameSequence::open(job.frames);
-  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
-  JobReport report;
-  std::vector<fs::path> outputs(frames.size());
-  std::vector<size_t> selected;
-  if (!job.frame.empty()) {
-    const size_t k = findFrame(frames, job.frame);
-    const bool toFile = lowerExtension(job.out) == ".png";
-    if (!toFile) makeOutputFolder(job.out);
-    else if (job.out.has_parent_path()) makeOutputFolder(job.out.parent_path());
-    outputs[k] = toFile ? job.out : job.out / (frames.name(k) + ".png");
-    selected = {k};
-  } else {
-    if (lowerExtension(job.out) == ".png")
-      throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(frames.size()) +
-                       " atlases; give a folder, or --frame K for one atlas");
-    makeOutputFolder(job.out);
-    for (size_t i = 0; i < frames.size(); ++i) outputs[i] = job.out / (frames.name(i) + ".png");
-    selected = job.shard.select(frames.size());
-  }
-  report.frames = selected.size();
-  const std::vector<size_t> pending = pendingOf(selected, outputs);
-  std::mutex mutex;
-  auto process = [&](WarpKernels& warp, size_t i) {
-    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks, job.params.dropOutsideMask);
-    const cv::Mat texture = extractTexture(warp, in, job.params);
-    writeTexture(outputs[i], texture);
-    std::lock_guard<std::mutex> lock(mutex);
-    report.coverage[frames.name(i)] = textureCoverage(texture);
-  };
-  report.run = runOnDevices("texture", job.devices, job.quiet, pending, selected.size() - pending.size(),
-                            workersWith<WarpKernels>(process));
-  for (size_t i : selected) report.outputs.push_back(outputs[i]);
-  return report;
-}
 
 JobReport renderSequence(const RenderJob& job) {
   checkDeviceSpec(job.devices);
@@ -147,23 +85,6 @@ JobReport renderSequence(const RenderJob& job) {
     report.video = job.out;
   }
   return report;
-}
-
-void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report) {
-  nlohmann::json j;
-  j["command"] = command;
-  j["frames"] = report.frames;
-  j["processed"] = report.run.processed;
-  j["skipped"] = report.run.skipped;
-  j["seconds"] = report.run.seconds;
-  j["frames_per_device"] = report.run.framesPerDevice;
-  j["retired_devices"] = report.run.retired;
-  std::vector<std::string> outs;
-  for (const auto& o : report.outputs) outs.push_back(o.string());
-  j["outputs"] = outs;
-  if (!report.coverage.empty()) j["atlas_coverage"] = report.coverage;
-  if (!report.video.empty()) j["video"] = report.video.string();
-  writeFileAtomic(path, j.dump(2) + "\n");
 }
 
 }  // namespace tuv

@@ -1,0 +1,47 @@
+#include "host/pipeline/job.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "host/core/errors.hpp"
+
+namespace tuv {
+
+size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag) {
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (frames.name(i) == spec) return i;
+  if (!spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos) {
+    const size_t i = std::stoul(spec);
+    if (i < frames.size()) return i;
+  }
+  throw UsageError(flag + " " + spec + ": no such frame (give an index 0.." + std::to_string(frames.size() - 1) +
+                   " or a name such as " + frames.name(0) + ")");
+}
+
+// A bad --devices is a usage error: say so before reading inputs or creating folders.
+void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
+
+std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs) {
+  std::vector<size_t> pending;
+  for (size_t i : frames)
+    if (!fs::exists(outputs[i])) pending.push_back(i);
+  return pending;
+}
+
+void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report) {
+  nlohmann::json j;
+  j["command"] = command;
+  j["frames"] = report.frames;
+  j["processed"] = report.run.processed;
+  j["skipped"] = report.run.skipped;
+  j["seconds"] = report.run.seconds;
+  j["frames_per_device"] = report.run.framesPerDevice;
+  j["retired_devices"] = report.run.retired;
+  std::vector<std::string> outs;
+  for (const auto& o : report.outputs) outs.push_back(o.string());
+  j["outputs"] = outs;
+  if (!report.coverage.empty()) j["atlas_coverage"] = report.coverage;
+  if (!report.video.empty()) j["video"] = report.video.string();
+  writeFileAtomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace tuv

@@ -1,0 +1,47 @@
+#pragma once
+// What every sequence job shares. A job is one command's work over a sequence (`tuv extend`,
+// `tuv optimize`, ...): the inputs paired by name, this shard's frames, the frames whose outputs
+// exist skipped, the rest spread over the devices or cores, outputs written atomically. The CLI
+// fills a job from flags; `tuv run`'s stages, `tuv demo` and the tests fill them too.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "host/io/frames.hpp"
+#include "host/io/output_record.hpp"
+#include "host/orchestrator/scheduler.hpp"
+
+namespace tuv {
+
+// Where a job runs and how it reports: the same for every job.
+struct SequenceJob {
+  std::string devices;  // OpenCL devices (`tuv devices`); "" = $TUV_DEVICES, else all
+  Shard shard;          // this process's block of frames (--shard i/N)
+  OutputRecord record;  // the flags that made OUT (the CLI fills it; empty: no record kept)
+  bool quiet = false;   // no progress lines
+};
+
+struct JobReport {
+  size_t frames = 0;     // frames in this shard
+  RunSummary run;        // what the scheduler did
+  std::vector<fs::path> outputs;
+  std::map<std::string, double> coverage;  // texture jobs: per frame, fraction of atlas texels filled
+  fs::path video;        // render jobs with an .mp4 output
+};
+
+// Which frame `spec` names: an index into the sequence or a frame name; a UsageError names `flag`.
+size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag = "--frame");
+
+// A JSON summary (--json) of a job, written atomically.
+void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report);
+
+// A bad --devices is a usage error: say so before reading inputs or creating folders.
+void checkDeviceSpec(const std::string& devices);
+
+// The frames of `frames` whose output file does not exist yet.
+std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs);
+
+// A JSON summary (--json) of a job, written atomically.
+void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report);
+
+}  // namespace tuv

@@ -1,0 +1,21 @@
+#pragma once
+// `tuv render` over a sequence: IUV + atlas -> PNG frames or a video, with the try-on options.
+#include <string>
+
+#include "host/io/frames.hpp"
+#include "host/pipeline/job.hpp"
+#include "host/texture/render.hpp"
+
+namespace tuv {
+
+struct RenderJob : SequenceJob {
+  fs::path iuv, texture, out;
+  fs::path frames;  // optional: background and --keep-parts
+  MaskOptions masks;
+  RenderParams params;
+  int tile = 0;  // 0 = from the texture's size; otherwise it must agree
+  double fps = 25;
+};
+JobReport renderSequence(const RenderJob& job);
+
+}  // namespace tuv
