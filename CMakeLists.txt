@@ -71,7 +71,7 @@ tuv_library(tuv_algorithms
   DIRS host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz solvers
   LINKS tuv_runtime tuv_io Ceres::ceres opencv_video opencv_dnn)
 tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
-tuv_library(tuv_pipeline DIRS host/pipeline LINKS tuv_algorithms tuv_orchestrator)
+tuv_library(tuv_pipeline DIRS host/pipeline host/pipeline/stages LINKS tuv_algorithms tuv_orchestrator)
 # cli/main.cpp is the program; the commands and their flags are a library, so the tests can
 # parse flags in-process.
 file(GLOB TUV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/cmd_*.cpp ${CMAKE_SOURCE_DIR}/cli/flags.cpp)

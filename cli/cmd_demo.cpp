@@ -19,15 +19,15 @@ Command addDemoCommand(CLI::App& root) {
   struct Flags {
     std::string out = "demo-out";
     int frames = 24, size = 256;
-    DeviceFlags device;
+    std::string devices;
   };
   auto f = std::make_shared<Flags>();
   app->add_option("--out", f->out, "output folder")->capture_default_str();
   app->add_option("--frames", f->frames, "number of frames")->capture_default_str()->check(CLI::Range(2, 10000));
   app->add_option("--size", f->size, "frame width and height in pixels")->capture_default_str()->check(CLI::Range(64, 4096));
-  addDeviceFlags(*app, f->device, false);
+  addDeviceFlags(*app, f->devices);
   return {app, [f] {
-            const DemoResult r = runDemo(f->out, f->frames, f->size, f->device.devices, false);
+            const DemoResult r = runDemo(f->out, f->frames, f->size, f->devices, false);
             std::printf("\ndemo: %d frames of %dx%d from `tuv synth` (%s), texture from frame 0 (relocated:\n"
                         "      T_o), every frame rendered from it through its own UVs; drift against the true flow (texels, N = %d)\n\n",
                         f->frames, f->size, f->size, r.params.garment.c_str(), r.params.tile);

@@ -2,7 +2,9 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
+#include "host/core/atlas_params.hpp"
 #include "host/core/errors.hpp"
+#include "host/io/video_file.hpp"
 #include "host/pipeline/eval_job.hpp"
 
 namespace tuv::cli {
@@ -21,44 +23,33 @@ Command addEvalCommand(CLI::App& root) {
       "Example: tuv eval --frames seq/frames --uv raw=seq/iuv --uv optimized=opt \\\n"
       "           --uv relocated=rel,rel/texture/texture.png --out eval");
   struct Flags {
-    std::string frames, out, groundTruth, lpips, json, video, retexture;
-    double fps = 25;
+    EvalJob job;
+    ParamTable params;
     std::vector<std::string> uv, renders;
-    int tile = 200;
-    MaskFlags mask;
-    DeviceFlags device;
+    std::string json;
   };
   auto f = std::make_shared<Flags>();
-  app->add_option("--frames", f->frames, "the input frames (the reference every variant is measured against)")
+  EvalJob& job = f->job;
+  app->add_option("--frames", job.frames, "the input frames (the reference every variant is measured against)")
       ->required();
   app->add_option("--uv", f->uv, "a UV variant: NAME=DIR or NAME=DIR,TEXTURE (repeatable, in table order)");
   app->add_option("--renders", f->renders, "a rendered variant: NAME=DIR of frames named like the input (repeatable)");
-  app->add_option("--out", f->out, "output folder")->required();
-  app->add_option("--ground-truth", f->groundTruth, "a `tuv synth` folder whose gt/flow gives texel drift");
-  app->add_option("--lpips", f->lpips, "an LPIPS model (ONNX, inputs in0 and in1) for LPIPS and tLP");
-  app->add_option("--video", f->video,
+  app->add_option("--out", job.out, "output folder")->required();
+  app->add_option("--ground-truth", job.groundTruth, "a `tuv synth` folder whose gt/flow gives texel drift");
+  app->add_option("--lpips", job.lpips, "an LPIPS model (ONNX, inputs in0 and in1) for LPIPS and tLP");
+  app->add_option("--video", job.video,
                   "a side-by-side .mp4: input | each UV variant (re-textured with --retexture if given)");
-  app->add_option("--retexture", f->retexture, "an atlas to re-texture the UV variants with in --video (e.g. a grid)");
-  app->add_option("--fps", f->fps, "frame rate of --video")->capture_default_str();
-  app->add_option("--tile", f->tile, "atlas tile size N (for textures made from frame 0)")->capture_default_str();
+  app->add_option("--retexture", job.retexture, "an atlas to re-texture the UV variants with in --video (e.g. a grid)");
+  declareFps(f->params, job.fps);
+  declareTile(f->params, job.tile);
+  job.masks.declare(f->params);
+  addParamFlags(*app, f->params);
   app->add_option("--json", f->json, "also write the table's JSON here");
-  addMaskFlags(*app, f->mask);
-  addDeviceFlags(*app, f->device, false);
+  addDeviceFlags(*app, job.devices);
   return {app, [f] {
-            EvalJob job;
-            job.frames = f->frames;
-            job.masks = maskOptions(f->mask);
+            EvalJob& job = f->job;
             for (const auto& s : f->uv) job.variants.push_back(parseUvVariant(s));
             for (const auto& s : f->renders) job.variants.push_back(parseRenderVariant(s));
-            job.groundTruth = f->groundTruth;
-            job.lpips = f->lpips;
-            job.out = f->out;
-            job.tile = f->tile;
-            job.video = f->video;
-            job.retexture = f->retexture;
-            job.fps = f->fps;
-            job.devices = f->device.devices;
-            if (f->tile < 2) throw UsageError("--tile must be >= 2");
             const EvalReport r = runEvalJob(job);
             writeEvalOutputs(job.out, r);
             if (!f->json.empty()) writeFileAtomic(f->json, readFile(job.out / "eval.json"));

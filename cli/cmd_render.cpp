@@ -1,5 +1,6 @@
 // tuv render: IUV sequence + texture atlas -> PNG frames or an MP4.
 #include "cli/commands.hpp"
+#include "host/io/video_file.hpp"
 #include "host/pipeline/render_job.hpp"
 #include "host/pipeline/texture_job.hpp"
 
@@ -12,46 +13,39 @@ Command addRenderCommand(CLI::App& root) {
       "frames, or a re-textured video when the atlas is another garment or a grid.\n"
       "--out DIR writes DIR/<frame>.png; --out FILE.mp4 also keeps FILE_frames/ so a rerun resumes.");
   struct Flags {
-    std::string iuv, texture, out, frames, sampling = "bilinear", background, keepParts, json;
-    int tile = 0;
-    double fps = 25;
+    RenderJob job;
+    ParamTable params;
+    std::string sampling = "bilinear", background, keepParts, json, shard = "0/1";
     bool compat = false;
-    MaskFlags mask;
-    DeviceFlags device;
   };
   auto f = std::make_shared<Flags>();
-  app->add_option("--iuv", f->iuv, "folder (or one file) of IUV maps, DensePose PNG or .npy")->required();
-  app->add_option("--texture", f->texture, "the atlas (4N x 6N DensePose, or N x N single chart); alpha 0 = hole")
+  RenderJob& job = f->job;
+  app->add_option("--iuv", job.iuv, "folder (or one file) of IUV maps, DensePose PNG or .npy")->required();
+  app->add_option("--texture", job.texture, "the atlas (4N x 6N DensePose, or N x N single chart); alpha 0 = hole")
       ->required();
-  app->add_option("--out", f->out, "output folder, an .mp4, or a .png for one frame")->required();
-  app->add_option("--frames", f->frames, "the input frames: needed for --background frames and --keep-parts");
+  app->add_option("--out", job.out, "output folder, an .mp4, or a .png for one frame")->required();
+  app->add_option("--frames", job.frames, "the input frames: needed for --background frames and --keep-parts");
   app->add_option("--background", f->background,
                   "what shows where there is no UV: frames, white, black, transparent "
                   "(default: frames with --frames, else black)");
   app->add_option("--keep-parts", f->keepParts,
                   "parts taken from each frame's own texture, as try-on keeps face and hands: numbers "
                   "1..24 or names (head, hands, feet, torso, upper-arms, ...), comma separated");
-  app->add_option("--sampling", f->sampling, "bilinear or nearest")->capture_default_str();
+  declareSampling(f->params, f->sampling);
+  f->params.add("tile", job.tile, "expected tile size N, checked against the atlas (0: any)", Range::between(0, 2048));
+  declareFps(f->params, job.fps);
+  addParamFlags(*app, f->params);
   app->add_flag("--compat", f->compat, "the official code's conventions: nearest texel by truncation");
-  app->add_option("--tile", f->tile, "expected tile size N (checked against the atlas)");
-  app->add_option("--fps", f->fps, "frame rate of an .mp4 output")->capture_default_str();
   app->add_option("--json", f->json, "write a summary of the run to this file");
-  addDeviceFlags(*app, f->device);
-  app->add_option("--masks", f->mask.masks, "folder of masks, for --keep-parts");
+  addDeviceFlags(*app, job.devices);
+  addShardFlag(*app, f->shard);
+  app->add_option("--masks", job.masks.folder, "folder of masks, for --keep-parts");
   return {app, [f] {
-            RenderJob job;
-            job.iuv = f->iuv;
-            job.texture = f->texture;
-            job.out = f->out;
-            job.frames = f->frames;
-            job.masks = maskOptions(f->mask);
+            RenderJob& job = f->job;
             job.params.sampling = samplingFrom(f->sampling, f->compat);
-            job.params.background = !f->background.empty() ? f->background : f->frames.empty() ? "black" : "frames";
+            job.params.background = !f->background.empty() ? f->background : job.frames.empty() ? "black" : "frames";
             job.params.keepParts = parsePartList(f->keepParts);
-            job.tile = f->tile;
-            job.fps = f->fps;
-            job.devices = f->device.devices;
-            job.shard = Shard::parse(f->device.shard);
+            job.shard = Shard::parse(f->shard);
             const JobReport report = renderSequence(job);
             if (!f->json.empty()) writeJobJson(f->json, "render", report);
             return 0;

@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
-#include "host/core/errors.hpp"
 #include "host/pipeline/run_pipeline.hpp"
 
 namespace tuv::cli {
@@ -20,40 +19,43 @@ Command addRunCommand(CLI::App& root) {
           "Example config: {\"input\": {\"frames\": \"ubc/frames\", \"iuv\": \"ubc/iuv\", \"background\": \"white\"},\n"
           "                 \"optimize\": {\"steps\": 200}}");
   struct Flags {
-    std::string config, frames, iuv, out, from, until;
+    std::string config, from, until, shard = "0/1";
     std::vector<std::string> set;
-    bool synth = false;
-    int synthFrames = 0;
-    MaskFlags mask;
-    DeviceFlags device;
+    RunConfig flags;  // what the flags below say; only the flags given override the config
+    ParamTable params, synth;
   };
   auto f = std::make_shared<Flags>();
   app->add_option("--config", f->config, "a JSON config (keys below; paths relative to the file)");
   app->add_option("--set", f->set, "override one key: --set optimize.steps=100 (repeatable)");
-  app->add_option("--frames", f->frames, "input frames (input.frames)");
-  app->add_option("--iuv", f->iuv, "raw IUV maps (input.iuv)");
-  app->add_flag("--synth", f->synth, "generate the input with `tuv synth` (input.synth; 60 frames of 256x256)");
-  app->add_option("--synth-frames", f->synthFrames, "frames to generate (synth.frames)");
-  app->add_option("--out", f->out, "the run folder")->required();
+  app->add_option("--frames", f->flags.frames, "input frames (input.frames)");
+  app->add_option("--iuv", f->flags.iuv, "raw IUV maps (input.iuv)");
+  app->add_flag("--synth", f->flags.synth, "generate the input with `tuv synth` (input.synth; 60 frames of 256x256)");
+  f->flags.synthParams.declare(f->synth.section("synth"));
+  f->synth.setFlag("synth.frames", "--synth-frames");  // --frames is the input's
+  addParamFlags(*app, f->synth, {"synth.frames"});
+  f->flags.masks.declare(f->params);
+  addParamFlags(*app, f->params);
+  app->add_option("--out", f->flags.out, "the run folder")->required();
   app->add_option("--from", f->from, "first stage to run (those before must be done with these parameters; a stage\n"
-                                                    "already up to date is still skipped)");
+                                     "already up to date is still skipped)");
   app->add_option("--until", f->until, "last stage to run (e.g. --until synth on a cluster before the --shard jobs)");
-  addMaskFlags(*app, f->mask);
-  addDeviceFlags(*app, f->device);
+  addDeviceFlags(*app, f->flags.devices);
+  addShardFlag(*app, f->shard);
   return {app, [f, app] {
             RunConfig cfg;
             if (!f->config.empty()) loadRunConfig(f->config, cfg);
             for (const auto& s : f->set) setRunConfigValue(s, cfg);
-            if (!f->frames.empty()) cfg.frames = f->frames;
-            if (!f->iuv.empty()) cfg.iuv = f->iuv;
-            if (f->synth) cfg.synth = true;
-            if (f->synthFrames > 0) cfg.synthParams.frames = f->synthFrames;
-            if (app->count("--masks")) cfg.masks = f->mask.masks;
-            if (app->count("--background")) cfg.background = f->mask.background;
-            if (app->count("--black-is-background")) cfg.blackIsBackground = f->mask.blackIsBackground;
-            cfg.out = f->out;
-            if (app->count("--devices")) cfg.devices = f->device.devices;
-            cfg.shard = Shard::parse(f->device.shard);
+            const RunConfig& given = f->flags;
+            if (!given.frames.empty()) cfg.frames = given.frames;
+            if (!given.iuv.empty()) cfg.iuv = given.iuv;
+            if (given.synth) cfg.synth = true;
+            if (app->count("--synth-frames")) cfg.synthParams.frames = given.synthParams.frames;
+            if (app->count("--masks")) cfg.masks.folder = given.masks.folder;
+            if (app->count("--background")) cfg.masks.background = given.masks.background;
+            if (app->count("--black-is-background")) cfg.masks.blackIsBackground = given.masks.blackIsBackground;
+            cfg.out = given.out;
+            if (app->count("--devices")) cfg.devices = given.devices;
+            cfg.shard = Shard::parse(f->shard);
             const RunResult r = runPipeline(cfg, f->from, f->until);
             std::printf("\nrun: %s\n", cfg.out.string().c_str());
             for (const auto& s : r.stages) {

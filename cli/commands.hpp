@@ -1,11 +1,12 @@
 #pragma once
 // Each subcommand registers its flags on the root app and returns the action to run once the
-// command line has parsed. Flag names follow DESIGN §6, shared by every command.
+// command line has parsed. Flag names are shared by every command (docs/ARCHITECTURE.md, "Command line").
 #include <functional>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "host/core/params.hpp"
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/io/output_record.hpp"
@@ -34,24 +35,22 @@ Command addRunCommand(CLI::App& root);
 CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string& summary, const std::string& details = "");
 
 // Shared flags.
-struct DeviceFlags {
-  std::string devices;
-  std::string shard = "0/1";
-};
-void addDeviceFlags(CLI::App& app, DeviceFlags& flags, bool withShard = true);
+// --devices SPEC; --shard i/N, kept as text until the command runs (Shard::parse).
+void addDeviceFlags(CLI::App& app, std::string& devices);
+void addShardFlag(CLI::App& app, std::string& shard);
 
-struct MaskFlags {
-  std::string masks;
-  std::string background = "auto";
-  bool blackIsBackground = false;
-};
-void addMaskFlags(CLI::App& app, MaskFlags& flags);
-MaskOptions maskOptions(const MaskFlags& flags);
+// One flag per parameter of the table (host/core/params.hpp): --NAME VALUE, a switch for a
+// boolean (--no-NAME for one that is on by default). Every value is parsed and range-checked by
+// the table, as `tuv run`'s config and --set are; a refused value is a usage error naming the flag.
+// The table must outlive the app.
+// `only`: just these keys (empty: all).
+void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std::string>& only = {});
 
 // The command's flags as parsed, for claimOutputFolder (host/io/output_record.hpp).
 OutputRecord outputRecord(const CLI::App& app);
 
 // --sampling bilinear|nearest, overridden by --compat (the official code's conventions).
+void declareSampling(ParamTable& table, std::string& sampling);
 Sampling samplingFrom(const std::string& sampling, bool compat);
 
 }  // namespace tuv::cli

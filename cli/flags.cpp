@@ -13,36 +13,39 @@ CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string&
   return app;
 }
 
-void addDeviceFlags(CLI::App& app, DeviceFlags& flags, bool withShard) {
-  app.add_option("--devices", flags.devices,
+void addDeviceFlags(CLI::App& app, std::string& devices) {
+  app.add_option("--devices", devices,
                  "OpenCL devices: all, cpu, gpu, indices (0,2 or 0-1) or a name substring "
                  "(default: $TUV_DEVICES, else all; see `tuv devices`)");
-  if (withShard)
-    app.add_option("--shard", flags.shard,
-                   "i/N: process only the i-th of N equal blocks of frames (i from 0), e.g. one per cluster job")
-        ->capture_default_str();
 }
 
-void addMaskFlags(CLI::App& app, MaskFlags& flags) {
-  app.add_option("--masks", flags.masks, "folder of masks paired with frames by name (nonzero = person)");
-  app.add_option("--background", flags.background,
-                 "where the mask comes from without --masks: auto (alpha channel, else a white or black "
-                 "backdrop detected at the border), alpha, white, black, none")
+void addShardFlag(CLI::App& app, std::string& shard) {
+  app.add_option("--shard", shard,
+                 "i/N: process only the i-th of N equal blocks of frames (i from 0), e.g. one per cluster job")
       ->capture_default_str();
-  app.add_flag("--black-is-background", flags.blackIsBackground,
-               "pure black (0,0,0) pixels are background too (alpha-matted frames that zero faint edges; "
-               "what the official code does)");
 }
 
-MaskOptions maskOptions(const MaskFlags& flags) {
-  MaskOptions m;
-  m.folder = flags.masks;
-  m.background = flags.background;
-  m.blackIsBackground = flags.blackIsBackground;
-  static const char* modes[] = {"auto", "alpha", "white", "black", "none"};
-  for (const char* mode : modes)
-    if (m.background == mode) return m;
-  throw UsageError("--background must be auto, alpha, white, black or none, not '" + m.background + "'");
+void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std::string>& only) {
+  for (const Param& p : table.params()) {
+    if (!only.empty() && std::find(only.begin(), only.end(), p.key()) == only.end()) continue;
+    const std::string values = p.valuesText();
+    const std::string help = p.help() + (values.empty() ? "" : " (" + values + ")");
+    if (p.kind() == Param::Kind::Boolean) {
+      const bool on = p.defaultsOn();
+      app.add_flag_callback(p.flag(), [&p, on] { p.assign(!on, p.flag() + ":"); }, help);
+      continue;
+    }
+    const nlohmann::json value = p.value();
+    CLI::Option* option = app.add_option_function<std::string>(
+        p.flag(), [&p](const std::string& text) { p.assignText(text, p.flag() + ":"); }, help);
+    option->check(CLI::Validator(
+        [&p](std::string& text) {
+          const nlohmann::json v = p.parse(text);
+          return v.is_null() ? "must be " + p.typeName() + ", not '" + text + "'" : p.check(v);
+        },
+        "", ""));
+    option->default_str(value.is_string() ? value.get<std::string>() : value.dump());
+  }
 }
 
 OutputRecord outputRecord(const CLI::App& app) {
@@ -74,6 +77,10 @@ OutputRecord outputRecord(const CLI::App& app) {
     }
   }
   return record;
+}
+
+void declareSampling(ParamTable& table, std::string& sampling) {
+  table.add("sampling", sampling, "bilinear (normalised bilinear splat) or nearest lookups", {"bilinear", "nearest"});
 }
 
 Sampling samplingFrom(const std::string& sampling, bool compat) {

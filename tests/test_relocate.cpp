@@ -262,7 +262,7 @@ TEST_CASE("tuv relocate refuses bad input and bad flags before writing anything"
   const std::string iuv = (dir / "seq" / "iuv").string();
   expect(iuv + " --reference 5 --out " + (dir / "a").string(), "--reference 5: no such frame", 2);
   expect(iuv + " --shard 0/2 --out " + (dir / "b").string(), "--shard needs --independent", 2);
-  expect(iuv + " --flow lk --out " + (dir / "c").string(), "--flow must be dis or farneback", 2);
+  expect(iuv + " --flow lk --out " + (dir / "c").string(), "--flow: must be farneback or dis, not 'lk'", 2);
   // An IUV of the wrong size: named, exit 1, no output.
   fs::create_directories(dir / "iuv");
   writeIuvNpy(dir / "iuv" / "frame0.npy", readIuv(listIuvFiles(dir / "seq" / "iuv")[0]));

@@ -21,7 +21,7 @@ RunConfig smallRun(const fs::path& out) {
   c.synthParams.frames = 5;
   c.synthParams.width = c.synthParams.height = 96;
   c.tile = 32;
-  c.optimize.steps = 20;
+  c.optimize.params.steps = 20;
   c.out = out;
   c.quiet = true;
   return c;
@@ -142,15 +142,15 @@ TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts",
   };
   expect(R"({"optimize": {"stepz": 10}})", "unknown key 'optimize.stepz'");
   expect(R"({"optimise": {"steps": 10}})", "unknown key 'optimise'");
-  expect(R"({"optimize": {"steps": "many"}})", "'optimize.steps' must be an integer");
+  expect(R"({"optimize": {"steps": "many"}})", "optimize.steps must be an integer");
   expect(R"({"optimize": 3})", "'optimize' must be an object");
   expect(R"({"input": {"frames": "nowhere", "iuv": "nowhere_iuv"}})", "input.frames");
   expect(R"({"input": {"synth": true}, "relocate": {"flow": "lk"}})", "relocate.flow must be farneback or dis");
   expect(R"({"input": {"synth": true})", "not valid JSON");
-  expect(R"({"input": {"synth": true}, "optimize": {"steps": 0}})", "optimize.steps must be >= 1");
+  expect(R"({"input": {"synth": true}, "optimize": {"steps": 0}})", "optimize.steps must be 1..1000000, not 0");
   expect(R"({"input": {"synth": true, "background": "green"}})", "input.background must be");
   expect(R"({"input": {"synth": true}})", "unknown key 'optimize.nope'", " --set optimize.nope=1");
-  expect(R"({"input": {"synth": true}})", "--set optimize.rate: 'fast' is not a number", " --set optimize.rate=fast");
+  expect(R"({"input": {"synth": true}})", "--set optimize.rate must be a number, not 'fast'", " --set optimize.rate=fast");
 }
 
 TEST_CASE("the config reference lists every key with its type and default", "[run]") {

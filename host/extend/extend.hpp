@@ -16,6 +16,7 @@
 // parallel, so the output does not depend on the number of threads.
 #include <opencv2/core.hpp>
 
+#include "host/core/params.hpp"
 #include "host/core/uvmap.hpp"
 
 namespace tuv {
@@ -30,6 +31,10 @@ struct ExtendParams {
   // point) moves to the nearest free texel of its tile within this radius: room is opened at
   // the outline instead of piling new pixels onto the body's texels. 0 = off.
   int freeTexelRadius = 16;
+
+  // The parameters users set (`tuv extend`, `extend.*`); the tile is declared by the atlas.
+  void declare(ParamTable& table);
+  void validate() const { validateOptions(*this); }
 };
 
 struct ExtendStats {

@@ -263,3 +263,18 @@ std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, c
 }
 
 }  // namespace tuv
+
+namespace tuv {
+
+void MaskOptions::declare(ParamTable& t) {
+  t.add("masks", folder, "folder of masks paired with frames by name (nonzero = person)");
+  t.add("background", background,
+        "where the mask comes from without --masks: auto (alpha channel, else a white or black backdrop detected "
+        "at the border), alpha, white, black, none",
+        {"auto", "alpha", "white", "black", "none"});
+  t.add("black_is_background", blackIsBackground,
+        "pure black (0,0,0) pixels are background too (alpha-matted frames that zero faint edges; what the "
+        "official code does)");
+}
+
+}  // namespace tuv

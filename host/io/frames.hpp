@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "host/core/params.hpp"
 #include "host/core/files.hpp"
 
 namespace tuv {
@@ -39,6 +40,8 @@ struct MaskOptions {
   // Pure black (0, 0, 0) pixels are background too: alpha-matted frames often zero the colour
   // of faint edge pixels (the official sample does), and the official code drops them.
   bool blackIsBackground = false;
+  // The parameters users set (`--masks`, `--background`, ...; `input.*` in `tuv run`).
+  void declare(ParamTable& table);
 };
 
 // The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`.

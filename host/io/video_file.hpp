@@ -8,8 +8,14 @@
 #include <opencv2/videoio.hpp>
 
 #include "host/core/files.hpp"
+#include "host/core/params.hpp"
 
 namespace tuv {
+
+// The frame rate of the videos a command writes (`--fps`, `report.fps` in `tuv run`).
+inline Param& declareFps(ParamTable& table, double& fps) {
+  return table.add("fps", fps, "frame rate of the videos", {0, 1000, true});
+}
 
 class VideoFile {
  public:

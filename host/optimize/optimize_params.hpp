@@ -2,6 +2,7 @@
 // The parameters of UV optimization (`tuv optimize`, `optimize.*` in `tuv run`).
 #include <string>
 
+#include "host/core/params.hpp"
 #include "host/optimize/objective.hpp"
 
 namespace tuv {
@@ -21,6 +22,10 @@ struct OptimizeParams {
   // Coarse to fine: optimise first on 2x, 4x, ... smaller copies of the frame (each 2x2 block
   // one pixel of its most common part), `steps` steps each, and carry the moves down. 1 = off.
   int levels = 1;
+
+  // The parameters users set (`tuv optimize`, `optimize.*`).
+  void declare(ParamTable& table);
+  void validate() const { validateOptions(*this); }
 };
 
 }  // namespace tuv

@@ -23,6 +23,9 @@ struct ExtendJob : SequenceJob {
   // pixels, where DensePose overshoots): drop them and extend those pixels like uncovered ones,
   // on free texels, so their black does not mix into the body's texels.
   bool blackRawIsSpill = false;
+
+  // The stage's parameters (`tuv extend`, `extend.*`): the algorithm's and the job's own.
+  void declare(ParamTable& table);
 };
 
 struct ExtendReport {

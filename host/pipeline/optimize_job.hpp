@@ -20,6 +20,9 @@ struct OptimizeJob : SequenceJob {
   OptimizeParams params;
   int tile = 200;
   bool png = false, plot = false;
+
+  // The stage's parameters (`tuv optimize`, `optimize.*`).
+  void declare(ParamTable& table) { params.declare(table); }
 };
 
 struct OptimizeFrameStats {

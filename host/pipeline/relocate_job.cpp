@@ -114,7 +114,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   std::error_code ec;
   if (fs::exists(job.out, ec) && fs::equivalent(job.out, job.iuv, ec))
     throw UsageError("--out " + job.out.string() + " is the --iuv folder: P^f would overwrite P^o");
-  if (job.progressive && job.shard.count > 1)
+  if (!job.independent && job.shard.count > 1)
     throw UsageError("--shard needs --independent: progressive relocation goes through the frames in order");
   const FrameSequence frames = FrameSequence::open(job.frames);
   const size_t ref = findFrame(frames, job.reference, "--reference");
@@ -154,7 +154,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   const std::vector<size_t> order = nearestFirst(job.shard.select(frames.size()));
   std::vector<size_t> pending;
   size_t done = 0;
-  if (job.progressive) {
+  if (!job.independent) {
     // Frames done by an earlier run are replayed into T_o as long as they come first in the
     // order; after the first missing one, every frame is redone (it would see another T_o).
     while (done < order.size() && fs::exists(outputOf(order[done]))) ++done;
@@ -200,7 +200,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
     writeIuvNpy(outputOf(i), pf);  // last: its presence marks the frame done
     return pf;
   };
-  if (job.progressive) {
+  if (!job.independent) {
     // One frame after the other, each against T_o grown by the frames before it (the tiles of
     // a frame run in parallel).
     std::map<size_t, cv::Mat> textures{{ref, reference}};  // T_t of frames a later frame chains through
@@ -260,7 +260,7 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
       return report;
     }
   const auto start = std::chrono::steady_clock::now();
-  if (!job.progressive) {
+  if (job.independent) {
     std::vector<size_t> all(frames.size());
     std::iota(all.begin(), all.end(), size_t(0));
     for (size_t i : nearestFirst(all)) {

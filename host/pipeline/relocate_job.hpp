@@ -1,7 +1,7 @@
 #pragma once
 // `tuv relocate` over a sequence (paper 4.3; the per-frame work is host/relocate/relocation.hpp).
 // T_o starts as the reference frame's texture. Every frame's texture T_t is related to it and
-// its UVs composed, P^f_t = Q_t(P^o_t), resumable (see RelocateJob::progressive for the order):
+// its UVs composed, P^f_t = Q_t(P^o_t), resumable (see RelocateJob::independent for the order):
 //   OUT/<frame>.npy          P^f_t (lossless; OUT can be the next stage's --iuv)
 //   OUT/stats/<frame>.json   texels from flow / matching / into T_o holes / unresolved, timings
 // T_o's holes are filled from the other frames (nearest in time to the reference first, each
@@ -31,9 +31,12 @@ struct RelocateJob : SequenceJob {
   // frames before it have filled it (so regions the reference never saw still match from frame
   // to frame); sequential, tiles in parallel. Independent: every frame against the reference
   // frame's texture alone, frames in parallel on the devices, --shard allowed.
-  bool progressive = true;
+  bool independent = false;
   bool chain = true;  // progressive only: also chain through the neighbour nearer the reference
-  bool png = false;             // also OUT/png/<frame>_IUV.png and <frame>_sources.png (sourcesPicture)
+  bool png = false;   // also OUT/png/<frame>_IUV.png and <frame>_sources.png (sourcesPicture)
+
+  // The stage's parameters (`tuv relocate`, `relocate.*`): the algorithm's and the order's.
+  void declare(ParamTable& table);
 };
 
 struct RelocateReport {

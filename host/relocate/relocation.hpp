@@ -15,6 +15,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "host/core/params.hpp"
 #include "host/core/uvmap.hpp"
 
 namespace tuv {
@@ -48,6 +49,9 @@ struct RelocateParams {
   double smoothing = 1;      // the same for the final Q (after the check and the matching)
   PatchMatchParams match;
   double thresholdFor(int part) const { return part >= 7 && part <= 14 ? legThreshold : colourThreshold; }
+  // The parameters users set (`tuv relocate`, `relocate.*`).
+  void declare(ParamTable& table);
+  void validate() const { validateOptions(*this); }
 };
 
 // Where each texel's correspondence came from.

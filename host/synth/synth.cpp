@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "host/core/atlas_params.hpp"
 #include "host/core/errors.hpp"
 #include "host/viz/colours.hpp"
 #include "host/io/frames.hpp"
@@ -14,15 +15,22 @@
 
 namespace tuv {
 
+void SynthParams::declare(ParamTable& t) {
+  t.add("frames", frames, "frames to generate", Range::between(1, 100000));
+  t.add("width", width, "frame width", Range::between(64, 8192));
+  t.add("height", height, "frame height", Range::between(64, 8192));
+  t.add("seed", seed, "random seed (texture and raw-IUV defects)");
+  t.add("garment", garment, "skirt | dress | trousers | none", {"skirt", "dress", "trousers", "none"});
+  t.add("motion", motion, "small | large", {"small", "large"});
+  t.add("noise", noise, "scale of the raw IUV's defects, 0 (clean) to 4", Range::between(0, 4));
+}
+
 void SynthParams::validate() const {
-  if (frames < 1 || frames > 100000) throw UsageError("--frames must be 1..100000");
-  if (width < 64 || height < 64 || width > 8192 || height > 8192)
-    throw UsageError("--size must be between 64x64 and 8192x8192");
-  if (garment != "skirt" && garment != "dress" && garment != "trousers" && garment != "none")
-    throw UsageError("--garment must be skirt, dress, trousers or none, not '" + garment + "'");
-  if (motion != "small" && motion != "large") throw UsageError("--motion must be small or large, not '" + motion + "'");
-  if (!(noise >= 0 && noise <= 4)) throw UsageError("--noise must be between 0 and 4");
-  if (tile < 8 || tile > 2048) throw UsageError("--tile must be 8..2048");
+  SynthParams copy = *this;
+  ParamTable table;
+  copy.declare(table);
+  declareTile(table, copy.tile);
+  table.validate();
 }
 
 namespace {

@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "host/core/files.hpp"
+#include "host/core/params.hpp"
 #include "host/core/uvmap.hpp"
 
 namespace tuv {
@@ -25,8 +26,10 @@ struct SynthParams {
   std::string garment = "skirt";  // skirt | dress | trousers | none
   std::string motion = "small";   // small | large
   double noise = 1.0;             // scale of the raw IUV's defects; 0 = clean body UVs
-  int tile = 200;                 // atlas tile size N
-  void validate() const;          // throws UsageError
+  int tile = 200;                 // atlas tile size N (declared by the atlas, not here)
+  // The parameters users set (`tuv synth`, `synth.*`).
+  void declare(ParamTable& table);
+  void validate() const;  // throws UsageError naming the parameter
 };
 
 // One frame of the scene, rasterised.

@@ -1,0 +1,251 @@
+#include "host/core/params.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <iomanip>
+#include <sstream>
+
+#include "host/core/errors.hpp"
+
+namespace tuv {
+
+namespace {
+std::string number(double v) {
+  std::ostringstream s;
+  s << std::setprecision(12) << v;
+  return s.str();
+}
+
+// How a refused value is shown: as typed for text, as JSON otherwise ("nan", not "null").
+std::string shown(const nlohmann::json& v) {
+  if (v.is_string()) return "'" + v.get<std::string>() + "'";
+  if (v.is_number_float() && !std::isfinite(v.get<double>())) return number(v.get<double>());
+  return v.dump();
+}
+
+// The whole of `text` as a number; false if anything is left over or nothing was read.
+bool parseNumber(const std::string& text, double& out) {
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
+  char* end = nullptr;
+  errno = 0;
+  out = std::strtod(text.c_str(), &end);
+  return end && *end == '\0';
+}
+bool parseInteger(const std::string& text, long long& out) {
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
+  char* end = nullptr;
+  errno = 0;
+  out = std::strtoll(text.c_str(), &end, 10);
+  return end && *end == '\0' && errno == 0;
+}
+}  // namespace
+
+bool Range::contains(double v) const {
+  return std::isfinite(v) && (minExcluded ? v > min : v >= min) && v <= max;
+}
+
+std::string Range::describe() const {
+  const bool low = std::isfinite(min), high = std::isfinite(max);
+  if (low && high) return number(min) + ".." + number(max);
+  if (low) return (minExcluded ? "> " : ">= ") + number(min);
+  if (high) return "<= " + number(max);
+  return "";
+}
+
+std::string Param::flag() const {
+  if (!flag_.empty()) return flag_;
+  std::string f = name_;
+  for (char& c : f)
+    if (c == '_') c = '-';
+  return (defaultsOn() ? "--no-" : "--") + f;
+}
+
+std::string Param::typeName() const {
+  switch (kind_) {
+    case Kind::Integer: return "an integer";
+    case Kind::Unsigned: return "a non-negative integer";
+    case Kind::Number: return "a number";
+    case Kind::Boolean: return "true or false";
+    case Kind::Path: return "a path (string)";
+    default: return "a string";
+  }
+}
+
+std::string Param::valuesText() const {
+  if (!choices_.empty()) {
+    std::string s;
+    for (const auto& c : choices_) s += (s.empty() ? "" : " | ") + c;
+    return s;
+  }
+  return kind_ == Kind::Integer || kind_ == Kind::Unsigned || kind_ == Kind::Number ? range_.describe() : "";
+}
+
+std::string Param::check(const nlohmann::json& v) const {
+  bool typed = false;
+  switch (kind_) {
+    case Kind::Integer: typed = v.is_number_integer(); break;
+    case Kind::Unsigned: typed = v.is_number_unsigned(); break;
+    case Kind::Number: typed = v.is_number(); break;
+    case Kind::Boolean: typed = v.is_boolean(); break;
+    case Kind::Text:
+    case Kind::Path: typed = v.is_string(); break;
+  }
+  if (!typed) return "must be " + typeName() + ", not " + shown(v);
+  if (v.is_number() && !range_.contains(v.get<double>())) {
+    const std::string r = range_.describe();
+    return "must be " + (r.empty() ? "a finite number" : r) + ", not " + shown(v);
+  }
+  if (!choices_.empty()) {
+    for (const auto& c : choices_)
+      if (c == v.get<std::string>()) return "";
+    std::string list;
+    for (size_t i = 0; i < choices_.size(); ++i)
+      list += (i == 0 ? "" : i + 1 == choices_.size() ? " or " : ", ") + choices_[i];
+    return "must be " + list + ", not " + shown(v);
+  }
+  return "";
+}
+
+nlohmann::json Param::parse(const std::string& text) const {
+  double d = 0;
+  long long i = 0;
+  switch (kind_) {
+    case Kind::Integer:
+      if (parseInteger(text, i)) return i;
+      return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();  // refused as "not an integer"
+    case Kind::Unsigned:
+      if (parseInteger(text, i)) return i >= 0 ? nlohmann::json(static_cast<uint64_t>(i)) : nlohmann::json(i);
+      return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
+    case Kind::Number: return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
+    case Kind::Boolean:
+      if (text == "true" || text == "1") return true;
+      if (text == "false" || text == "0") return false;
+      return nlohmann::json();
+    default: return text;
+  }
+}
+
+void Param::assign(const nlohmann::json& v, const std::string& where, const fs::path& base) const {
+  const std::string why = check(v);
+  if (!why.empty()) throw UsageError(where + " " + why);
+  if (kind_ == Kind::Path && !base.empty()) {
+    const fs::path p = v.get<std::string>();
+    set_(p.empty() || p.is_absolute() ? p.string() : (base / p).string());
+    return;
+  }
+  set_(v);
+}
+
+void Param::assignText(const std::string& text, const std::string& where) const {
+  const nlohmann::json v = parse(text);
+  if (v.is_null()) throw UsageError(where + " must be " + typeName() + ", not '" + text + "'");
+  assign(v, where);
+}
+
+ParamTable& ParamTable::section(const std::string& name) {
+  section_ = name;
+  return *this;
+}
+
+Param& ParamTable::push(const std::string& key, Param::Kind kind, const std::string& help) {
+  Param& p = params_.emplace_back();
+  p.name_ = key;
+  p.key_ = section_.empty() ? key : section_ + "." + key;
+  p.kind_ = kind;
+  p.help_ = help;
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, int& value, const std::string& help, Range range) {
+  Param& p = push(key, Param::Kind::Integer, help);
+  p.range_ = Range{std::max(range.min, double(std::numeric_limits<int>::min())),
+                   std::min(range.max, double(std::numeric_limits<int>::max())), range.minExcluded};
+  p.get_ = [&value] { return nlohmann::json(value); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<int>(); };
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, uint64_t& value, const std::string& help, Range range) {
+  Param& p = push(key, Param::Kind::Unsigned, help);
+  p.range_ = Range{std::max(range.min, 0.0), range.max, range.minExcluded};
+  p.get_ = [&value] { return nlohmann::json(value); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<uint64_t>(); };
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, double& value, const std::string& help, Range range) {
+  Param& p = push(key, Param::Kind::Number, help);
+  p.range_ = range;
+  p.get_ = [&value] { return nlohmann::json(value); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<double>(); };
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, bool& value, const std::string& help) {
+  Param& p = push(key, Param::Kind::Boolean, help);
+  p.get_ = [&value] { return nlohmann::json(value); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<bool>(); };
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, fs::path& value, const std::string& help) {
+  Param& p = push(key, Param::Kind::Path, help);
+  p.get_ = [&value] { return nlohmann::json(value.string()); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<std::string>(); };
+  return p;
+}
+
+Param& ParamTable::add(const std::string& key, std::string& value, const std::string& help,
+                       std::vector<std::string> choices) {
+  Param& p = push(key, Param::Kind::Text, help);
+  p.choices_ = std::move(choices);
+  p.get_ = [&value] { return nlohmann::json(value); };
+  p.set_ = [&value](const nlohmann::json& j) { value = j.get<std::string>(); };
+  return p;
+}
+
+const Param* ParamTable::find(const std::string& key) const {
+  for (const Param& p : params_)
+    if (p.key() == key) return &p;
+  return nullptr;
+}
+
+const Param& ParamTable::at(const std::string& key, const std::string& where) const {
+  const Param* p = find(key);
+  if (!p) throw UsageError(where + ": unknown key '" + key + "'");
+  return *p;
+}
+
+void ParamTable::setFlag(const std::string& key, const std::string& flag) {
+  for (Param& p : params_)
+    if (p.key() == key) p.flag_ = flag;
+}
+
+void ParamTable::validate() const {
+  for (const Param& p : params_) {
+    const std::string why = p.check(p.value());
+    if (!why.empty()) throw UsageError(p.key() + " " + why);
+  }
+}
+
+nlohmann::json ParamTable::values(const std::vector<std::string>& prefixes) const {
+  nlohmann::json out = nlohmann::json::object();
+  for (const Param& p : params_)
+    for (const auto& prefix : prefixes)
+      if (p.key().rfind(prefix, 0) == 0) out[p.key()] = p.value();
+  return out;
+}
+
+std::string ParamTable::reference() const {
+  std::ostringstream s;
+  for (const Param& p : params_) {
+    const std::string& k = p.key();
+    const std::string values = p.valuesText();
+    s << "  " << k << std::string(k.size() < 28 ? 28 - k.size() : 1, ' ') << p.typeName() << ", default "
+      << p.value().dump() << (values.empty() ? "" : " (" + values + ")") << ": " << p.help() << "\n";
+  }
+  return s.str();
+}
+
+}  // namespace tuv

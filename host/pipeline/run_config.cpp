@@ -1,0 +1,94 @@
+#include "host/pipeline/run_config.hpp"
+
+#include "host/core/atlas_params.hpp"
+#include "host/core/errors.hpp"
+#include "host/io/video_file.hpp"
+
+namespace tuv {
+
+void RunConfig::declare(ParamTable& t) {
+  t.section("input");
+  t.add("frames", frames, "folder of frames (natural order), a video, or one image");
+  t.add("iuv", iuv, "raw IUV maps (DensePose PNG or .npy), paired with the frames by name");
+  masks.declare(t);
+  t.add("synth", synth, "generate the input with `tuv synth` (the synth.* keys) instead");
+  synthParams.declare(t.section("synth"));
+  declareTile(t.section(""), tile);
+  extend.declare(t.section("extend"));
+  optimize.declare(t.section("optimize"));
+  relocate.declare(t.section("relocate"));
+  t.section("report");
+  t.add("retexture", retexture, "atlas for the re-textured video (default: a generated grid)");
+  t.add("lpips", lpips, "LPIPS model (ONNX) for LPIPS and tLP");
+  declareFps(t, fps);
+}
+
+void RunConfig::validate() const {
+  validateOptions(*this);
+  for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
+    if (!path.empty() && !fs::is_regular_file(path))
+      throw UsageError(std::string(key) + ": " + path.string() + ": no such file");
+  if (synth) {
+    if (!frames.empty() || !iuv.empty())
+      throw UsageError("input.synth generates the input: input.frames and input.iuv must be empty");
+    return;
+  }
+  if (frames.empty() || iuv.empty())
+    throw UsageError("no input: give input.frames and input.iuv (--frames, --iuv), or input.synth (--synth)");
+  for (const auto& [key, path] : {std::pair{"input.frames", frames}, std::pair{"input.iuv", iuv}})
+    if (!fs::exists(path)) throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder");
+  if (!masks.folder.empty() && !fs::is_directory(masks.folder))
+    throw UsageError("input.masks: " + masks.folder.string() + ": no such folder");
+}
+
+namespace {
+// Sets the keys of one JSON object (a section, or the whole config) from `j`.
+void assignObject(const nlohmann::json& j, const std::string& prefix, const ParamTable& table, const fs::path& file) {
+  const std::string where = "config " + file.string() + ":";
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (const Param* p = table.find(key)) {
+      p->assign(it.value(), where + " " + key, file.parent_path());
+      continue;
+    }
+    bool section = false;
+    for (const Param& p : table.params()) section = section || p.key().rfind(key + ".", 0) == 0;
+    if (!section) throw UsageError(where + " unknown key '" + key + "'");
+    if (!it.value().is_object()) throw UsageError(where + " '" + key + "' must be an object");
+    assignObject(it.value(), key, table, file);
+  }
+}
+}  // namespace
+
+void loadRunConfig(const fs::path& file, RunConfig& config) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readFile(file));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw UsageError("config " + file.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!j.is_object()) throw UsageError("config " + file.string() + ": expected a JSON object");
+  ParamTable table;
+  config.declare(table);
+  assignObject(j, "", table, file);
+}
+
+void setRunConfigValue(const std::string& assignment, RunConfig& config) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos) throw UsageError("--set " + assignment + ": expected KEY=VALUE");
+  const std::string key = assignment.substr(0, eq);
+  ParamTable table;
+  config.declare(table);
+  const Param* p = table.find(key);
+  if (!p) throw UsageError("--set: unknown key '" + key + "' (tuv run --help lists them)");
+  p->assignText(assignment.substr(eq + 1), "--set " + key);
+}
+
+std::string runConfigReference() {
+  RunConfig config;
+  ParamTable table;
+  config.declare(table);
+  return table.reference();
+}
+
+}  // namespace tuv
