@@ -13,7 +13,9 @@
 //   uvopt_smoothness adds dL/dp of the smoothness terms (13-point stencils)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
 //   uvopt_loss       the terms, summed per work-group (host adds the groups in order)
-// Reference: host/optimize/objective.cpp.
+// Reference: host/optimize/objective.cpp. Host side: host/optimize/optimizer.cpp, which defines
+// the shared constants, passed as -D build options: BIN (texels per side of a bin), BIN_RUN
+// (pixels per work-item of uvopt_bin_count), LOSS_GROUP (work-group size of uvopt_loss).
 //
 // Why bins: scattering every pixel's four weighted samples with atomics (as the warp's splat
 // does) costs a locked instruction per texel and quantity, which bound the step on a CPU. A bin
@@ -25,7 +27,9 @@
 // the sums in local memory would suit better (not written: no GPU was at hand to measure it).
 #include "warp.cl"
 
-#define BIN 16  // texels per side of a bin (uvopt.cpp's kBin)
+#if !defined(BIN) || !defined(BIN_RUN) || !defined(LOSS_GROUP)
+#error "build uvopt.cl with the host's options: -DBIN -DBIN_RUN -DLOSS_GROUP (and warp.cl's)"
+#endif
 
 // Bilinear footprint at texel position p: the top-left texel (in-tile), fractions.
 inline int2 footprintAt(float2 p, int tile, float2* f) {
@@ -55,7 +59,6 @@ inline int4 membershipBins(int k, float2 p, int tile, int binsPerSide) {
 // cheaper than finding them again in the scatter). A work-item takes BIN_RUN consecutive pixels
 // and reserves the places of each stretch of them that share a bin (neighbouring pixels mostly
 // do) with one atomic.
-#define BIN_RUN 16
 
 inline void reservePlaces(volatile global uint* binCount, global const int* memberBin, global uint* memberSlot, int m,
                           int bin, int from, int to) {
@@ -472,8 +475,6 @@ kernel void uvopt_adam(global const uchar* part, global const float* grad, float
 }
 
 // ------------------------------------------------------------------- the loss
-
-#define LOSS_GROUP 64  // work-group size of uvopt_loss
 
 kernel void uvopt_loss(global const uchar* part, global const ushort* terms, global const float* padded, int margin,
                        global const float4* residual, int pixels, int width, float cImage, Smoothness s,

@@ -1,4 +1,4 @@
-// Warps between an image and a texture atlas (DESIGN §2).
+// Warps between an image and a texture atlas (docs/ARCHITECTURE.md, "Data conventions").
 //   gather: texture -> image, I'(x) = T(P(x)), bilinear or nearest, clamped to the part's tile.
 //   splat:  image -> texture, T(u) = sum w I / sum w over the pixels that land near u, plus the
 //           coverage (alpha 1 where a texel received weight, 0 for a hole).
@@ -15,9 +15,14 @@
 // word). Integer addition is order-free: the same bits on every run.
 #pragma OPENCL FP_CONTRACT OFF
 
-#define SAMPLE_BILINEAR 0
-#define SAMPLE_NEAREST 1   // nearest texel, rounded
-#define SAMPLE_TRUNCATE 2  // the official code's int() of the texel position (--compat)
+// Constants shared with the host are defined there, once, and passed as -D build options
+// (warpBuildOptions() in host/warp/warp.cpp):
+//   SAMPLE_BILINEAR, SAMPLE_NEAREST, SAMPLE_TRUNCATE   the Sampling modes: bilinear; nearest
+//                    texel, rounded; the official code's int() of the texel position (--compat)
+//   GATHER_RUN       pixels per work-item of gather
+#if !defined(SAMPLE_BILINEAR) || !defined(SAMPLE_NEAREST) || !defined(SAMPLE_TRUNCATE) || !defined(GATHER_RUN)
+#error "build warp.cl with the host's options: -DSAMPLE_BILINEAR -DSAMPLE_NEAREST -DSAMPLE_TRUNCATE -DGATHER_RUN"
+#endif
 
 #define FIXED_ONE 2147483648.0f  // 2^31
 
@@ -70,8 +75,10 @@ inline float4 lookup(global const float4* t, float px, float py, int tile, int t
 // Each work-item renders GATHER_RUN consecutive pixels, their texel positions computed as
 // float8 vectors. PoCL's own vectoriser (one lane per work-item) gives up on kernels that load
 // or store float4 pixels, so the vector arithmetic is written out; it made gather 1.5x faster
-// on a 2-core Xeon. On a GPU it is simply 8 pixels per thread.
-#define GATHER_RUN 8
+// on a 2-core Xeon. On a GPU it is simply GATHER_RUN pixels per thread.
+#if GATHER_RUN != 8
+#error "gather's vector code (vload16 of (U, V) pairs) takes 8 pixels a work-item"
+#endif
 
 kernel void gather(global const uchar* part, global const float* uv, global const float4* texture,
                    constant int* tileOffsets, global const float4* background, int backgroundIsImage,

@@ -1,4 +1,4 @@
-// OpenCL runtime: error names, device selection, and the program caches.
+// OpenCL runtime: error names, device selection, build options, and the program caches.
 #include <catch2/catch.hpp>
 
 #include <cstdlib>
@@ -8,6 +8,7 @@
 #include "host/core/files.hpp"
 #include "host/runtime/kernel_sources.hpp"
 #include "host/runtime/opencl.hpp"
+#include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -62,24 +63,27 @@ TEST_CASE("the on-disk program cache is written, and a corrupt entry is rebuilt"
   const fs::path dir = freshDir("program_cache");
   setenv("TUV_CACHE_DIR", dir.c_str(), 1);
   const std::string source = kernelSource("warp.cl");
+  const std::string options = warpBuildOptions();
   std::string entry;
   {
     auto devices = openDevices("0");  // a fresh Device: its per-process cache is empty
-    entry = program_cache::entryPath(devices[0]->info(), source, "");
+    entry = program_cache::entryPath(devices[0]->info(), source, options);
     REQUIRE(!entry.empty());
-    devices[0]->kernel("warp.cl", "gather");
+    devices[0]->kernel("warp.cl", "gather", options);
     REQUIRE(fs::exists(entry));
     CHECK(readFile(entry).compare(0, 8, "TUVCLBN1") == 0);
+    // The build options are part of the key: the same source without them is another entry.
+    CHECK(program_cache::entryPath(devices[0]->info(), source, "") != entry);
     // The per-process cache: asking again does not touch the disk.
     fs::remove(entry);
-    devices[0]->kernel("warp.cl", "splat_resolve");
+    devices[0]->kernel("warp.cl", "splat_resolve", options);
     CHECK_FALSE(fs::exists(entry));
   }
   const auto writeGarbage = [&](const std::string& bytes) { std::ofstream(entry, std::ios::binary) << bytes; };
   for (const std::string& garbage : {std::string("not a binary"), std::string("TUVCLBN1") + std::string(40, '\x01')}) {
     writeGarbage(garbage);
     auto devices = openDevices("0");
-    CHECK_NOTHROW(devices[0]->kernel("warp.cl", "gather"));
+    CHECK_NOTHROW(devices[0]->kernel("warp.cl", "gather", options));
     const std::string rewritten = readFile(entry);
     CHECK(rewritten.compare(0, 8, "TUVCLBN1") == 0);
     CHECK(rewritten.size() > 100);
@@ -87,6 +91,18 @@ TEST_CASE("the on-disk program cache is written, and a corrupt entry is rebuilt"
   // A valid entry is used: a binary for another key is rejected by its header, not loaded.
   const std::string other = program_cache::entryPath(openDevices("0")[0]->info(), source, "-DX=1");
   CHECK(other != entry);
+  unsetenv("TUV_CACHE_DIR");
+}
+
+TEST_CASE("the constants shared with the host come as build options; without them a kernel does not build",
+          "[runtime]") {
+  CHECK(buildOptions({{"BIN", 16}, {"LOSS_GROUP", 64}}) == "-DBIN=16 -DLOSS_GROUP=64");
+  CHECK(buildOptions({}).empty());
+  setenv("TUV_CACHE_DIR", "off", 1);
+  auto devices = openDevices("0");
+  CHECK_NOTHROW(devices[0]->kernel("warp.cl", "gather", warpBuildOptions()));
+  CHECK_THROWS_WITH(devices[0]->kernel("warp.cl", "gather"), Catch::Contains("GATHER_RUN"));
+  CHECK_THROWS_WITH(devices[0]->kernel("uvopt.cl", "uvopt_loss", warpBuildOptions()), Catch::Contains("LOSS_GROUP"));
   unsetenv("TUV_CACHE_DIR");
 }
 

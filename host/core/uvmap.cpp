@@ -10,6 +10,15 @@ void UvMap::keepInside(const cv::Mat& mask) {
   uv.setTo(cv::Scalar(0, 0), part == 0);
 }
 
+std::vector<int32_t> AtlasLayout::tileOffsetTable() const {
+  std::vector<int32_t> table(parts() + 1, 0);
+  for (int p = 1; p <= parts(); ++p) {
+    const cv::Rect r = tileRect(p);
+    table[p] = r.y * width() + r.x;
+  }
+  return table;
+}
+
 AtlasLayout AtlasLayout::fromAtlasSize(cv::Size size, const std::string& file) {
   // 4N wide and 6N tall is the DensePose atlas; a square image is a single chart.
   if (size.width > 0 && size.width % 4 == 0 && size.height == size.width / 4 * 6)

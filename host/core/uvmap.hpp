@@ -1,6 +1,9 @@
 #pragma once
-// The data model every stage shares (DESIGN §2): per-pixel UV maps and texture atlas layouts.
+// The data model every stage shares (docs/ARCHITECTURE.md, "Data conventions"): per-pixel UV maps and texture atlas layouts.
 #include <algorithm>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -52,6 +55,9 @@ struct AtlasLayout {
     const int p = part - 1;
     return {(p / tileRows) * tile, (p % tileRows) * tile, tile, tile};
   }
+  // The kernels' tile-offset table: entry p is the index (row-major, x contiguous) of the
+  // top-left texel of part p's tile in the atlas; entry 0 (background) is 0 and never read.
+  std::vector<int32_t> tileOffsetTable() const;
   // Where a UV points inside its tile, in texels (column U (N-1), row (1 - V)(N-1)), and back.
   cv::Point2f texelInTile(cv::Vec2f uv) const { return {uv[0] * (tile - 1), (1 - uv[1]) * (tile - 1)}; }
   cv::Vec2f uvOfTexel(cv::Point2f inTile) const { return {inTile.x / (tile - 1), 1 - inTile.y / (tile - 1)}; }

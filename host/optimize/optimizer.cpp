@@ -7,32 +7,33 @@
 #include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/warp/warp.hpp"
 
 namespace tuv {
 
 namespace {
-constexpr size_t kLocal = 64;  // also LOSS_GROUP in uvopt.cl
-constexpr int kBin = 16;       // texels per side of a bin (BIN in uvopt.cl)
-constexpr int kBinRun = 16;    // pixels per work-item of uvopt_bin_count (BIN_RUN)
+// Shared with kernels/uvopt.cl, which takes them as build options (uvoptBuildOptions).
+constexpr size_t kLocal = 64;  // the pixel kernels' work-group size; LOSS_GROUP
+constexpr int kBin = 16;       // texels per side of a bin; BIN
+constexpr int kBinRun = 16;    // pixels per work-item of uvopt_bin_count; BIN_RUN
 // One bin a work-group (4 or 16 measured no faster; a bin's cost varies with its pixels).
 constexpr size_t kBinLocal = 1;
 
+// uvopt.cl includes warp.cl, so it takes warp.cl's options too.
+std::string uvoptBuildOptions() {
+  return warpBuildOptions() + " " + buildOptions({{"BIN", kBin}, {"BIN_RUN", kBinRun}, {"LOSS_GROUP", kLocal}});
+}
 }  // namespace
 
-UvOptimizer::UvOptimizer(Device& device)
-    : device_(device),
-      binCount_(device.kernel("uvopt.cl", "uvopt_bin_count")),
-      binScan_(device.kernel("uvopt.cl", "uvopt_bin_scan")),
-      binScatter_(device.kernel("uvopt.cl", "uvopt_bin_scatter")),
-      texture_(device.kernel("uvopt.cl", "uvopt_bin_texture")),
-      residual_(device.kernel("uvopt.cl", "uvopt_residual")),
-      adjoint_(device.kernel("uvopt.cl", "uvopt_bin_adjoint")),
-      termBitsKernel_(device.kernel("uvopt.cl", "uvopt_terms")),
-      gradient_(device.kernel("uvopt.cl", "uvopt_gradient")),
-      smoothness_Kernel_(device.kernel("uvopt.cl", "uvopt_smoothness")),
-      descend_(device.kernel("uvopt.cl", "uvopt_descend")),
-      adam_(device.kernel("uvopt.cl", "uvopt_adam")),
-      loss_(device.kernel("uvopt.cl", "uvopt_loss")) {}
+UvOptimizer::UvOptimizer(Device& device) : device_(device) {
+  const std::pair<cl::Kernel*, const char*> kernels[] = {
+      {&binCount_, "uvopt_bin_count"}, {&binScan_, "uvopt_bin_scan"}, {&binScatter_, "uvopt_bin_scatter"},
+      {&texture_, "uvopt_bin_texture"}, {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
+      {&termBitsKernel_, "uvopt_terms"}, {&gradient_, "uvopt_gradient"}, {&smoothnessKernel_, "uvopt_smoothness"},
+      {&descend_, "uvopt_descend"}, {&adam_, "uvopt_adam"}, {&loss_, "uvopt_loss"}};
+  const std::string options = uvoptBuildOptions();
+  for (const auto& [kernel, name] : kernels) *kernel = device.kernel("uvopt.cl", name, options);
+}
 
 void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights) {
   const cv::Mat& part = problem.part;
@@ -47,11 +48,7 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   const size_t n = part.total();
   cv::Mat pos32;
   positions.convertTo(pos32, CV_32FC2);
-  std::vector<cl_int> offsets(problem.atlas.parts() + 1, 0);
-  for (int p = 1; p <= problem.atlas.parts(); ++p) {
-    const cv::Rect r = problem.atlas.tileRect(p);
-    offsets[p] = r.y * texWidth_ + r.x;
-  }
+  std::vector<int32_t> offsets = problem.atlas.tileOffsetTable();
   cv::Mat image = problem.image.isContinuous() ? problem.image : problem.image.clone();
   auto& q = device_.queue();
   // The per-pixel buffers are padded to whole work-groups with background pixels, so that the
@@ -122,8 +119,8 @@ void UvOptimizer::computeGradient() {
   launch(q, adjoint_, bins_, kBinLocal);
   setArgs(gradient_, part_, pos_, image_, res_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
   launch(q, gradient_, pixels, kLocal);
-  setArgs(smoothness_Kernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
-  launch(q, smoothness_Kernel_, pixels, kLocal);
+  setArgs(smoothnessKernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
+  launch(q, smoothnessKernel_, pixels, kLocal);
 }
 
 ObjectiveValue UvOptimizer::loss() {
@@ -157,6 +154,11 @@ void UvOptimizer::step(const OptimizeParams& params, int t) {
   setArgs(adam_, part_, grad_, rate, static_cast<float>(b1), static_cast<float>(b2),
           static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)), 1e-8f, last, m_, v_, pos_);
   launch(q, adam_, coordinates, kLocal);
+}
+
+void UvOptimizer::enqueueStep(const OptimizeParams& params, int t) {
+  computeGradient();
+  step(params, t);
 }
 
 cv::Mat UvOptimizer::downloadPositions() {

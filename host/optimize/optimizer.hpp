@@ -28,6 +28,10 @@ class UvOptimizer {
   ObjectiveValue evaluate(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights,
                           cv::Mat* gradient);
 
+  // Device-resident steps, for the benchmarks: load a problem once, then time the steps alone.
+  void load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights);
+  void enqueueStep(const OptimizeParams& params, int t);  // step t (from 1): the gradient passes and the update
+
  private:
   // optimize() on the foreground's bounding box.
   UvMap optimizeBox(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
@@ -35,14 +39,13 @@ class UvOptimizer {
   // `steps` steps from `positions` (CV_64FC2) on one image; returns the new positions.
   cv::Mat run(const UvProblem& problem, const cv::Mat& positions, const OptimizeParams& params,
               std::vector<LossRecord>* curve);
-  void load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights);
   void computeGradient();
   ObjectiveValue loss();
   void step(const OptimizeParams& params, int t);
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, smoothness_Kernel_, descend_, adam_, loss_;
+  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, smoothnessKernel_, descend_, adam_, loss_;
   cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;
   cl::Buffer termBits_;   // the smoothness terms each pixel takes part in (uvopt_terms)
   cl::Buffer posPadded_;  // pos_ with margins of margin_ positions (uvopt_smoothness)

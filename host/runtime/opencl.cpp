@@ -98,6 +98,13 @@ std::string kernelSource(const std::string& file) {
   return out;
 }
 
+std::string buildOptions(std::initializer_list<KernelDefine> defines) {
+  std::string options;
+  for (const KernelDefine& d : defines)
+    options += (options.empty() ? "-D" : " -D") + std::string(d.name) + "=" + std::to_string(d.value);
+  return options;
+}
+
 // ----------------------------------------------------------------------------- selection
 
 namespace {

@@ -3,6 +3,7 @@
 // in-order queue per device, and program builds through a per-process and an on-disk cache.
 #include <cstdint>
 #include <algorithm>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -68,6 +69,16 @@ std::string directory();
 // The file that holds (or would hold) the binary for this source and options on `device`.
 std::string entryPath(const DeviceInfo& device, const std::string& source, const std::string& options);
 }  // namespace program_cache
+
+// A constant that host and kernel share, defined once on the host and handed to the OpenCL
+// compiler as -DNAME=value (the kernels #error when one is missing).
+struct KernelDefine {
+  const char* name;
+  long value;
+};
+// The build options "-DNAME=value ..." for `defines`, in order. They are part of both program
+// caches' keys (Device::program), so a changed constant never picks up a stale binary.
+std::string buildOptions(std::initializer_list<KernelDefine> defines);
 
 // Round `n` up to a multiple of `multiple`.
 inline size_t roundUp(size_t n, size_t multiple) { return (n + multiple - 1) / multiple * multiple; }

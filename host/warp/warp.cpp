@@ -6,9 +6,7 @@ namespace tuv {
 
 namespace {
 constexpr size_t kLocal = 256;  // one fixed work-group size: PoCL compiles once per local size
-
-constexpr size_t kGatherRun = 8;  // pixels per work-item in gather (GATHER_RUN in warp.cl)
-
+constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
 
 // Parts beyond the atlas would index past the texture.
 void checkParts(const UvMap& uv, const AtlasLayout& atlas) {
@@ -26,13 +24,20 @@ cl_float4 toFloat4(const cv::Scalar& s) {
 }
 }  // namespace
 
+std::string warpBuildOptions() {
+  return buildOptions({{"GATHER_RUN", kGatherRun},
+                       {"SAMPLE_BILINEAR", static_cast<int>(Sampling::Bilinear)},
+                       {"SAMPLE_NEAREST", static_cast<int>(Sampling::Nearest)},
+                       {"SAMPLE_TRUNCATE", static_cast<int>(Sampling::Truncate)}});
+}
+
 WarpKernels::WarpKernels(Device& device)
     : device_(device),
-      gather_(device.kernel("warp.cl", "gather")),
-      splatAcc_(device.kernel("warp.cl", "splat_accumulate")),
-      splatResolve_(device.kernel("warp.cl", "splat_resolve")),
-      lastAcc_(device.kernel("warp.cl", "splat_last_accumulate")),
-      lastResolve_(device.kernel("warp.cl", "splat_last_resolve")) {}
+      gather_(device.kernel("warp.cl", "gather", warpBuildOptions())),
+      splatAcc_(device.kernel("warp.cl", "splat_accumulate", warpBuildOptions())),
+      splatResolve_(device.kernel("warp.cl", "splat_resolve", warpBuildOptions())),
+      lastAcc_(device.kernel("warp.cl", "splat_last_accumulate", warpBuildOptions())),
+      lastResolve_(device.kernel("warp.cl", "splat_last_resolve", warpBuildOptions())) {}
 
 void WarpKernels::ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes) {
   bytes = std::max<size_t>(bytes, 16);
@@ -45,12 +50,7 @@ cl::Buffer& WarpKernels::tileOffsets(const AtlasLayout& atlas) {
   if (offsetsFor_.tile == atlas.tile && offsetsFor_.tileRows == atlas.tileRows && offsetsFor_.tileCols == atlas.tileCols &&
       offsetsBytes_ > 0)
     return offsets_;
-  // Entry p: the index of the top-left texel of part p's tile (entry 0 is never read).
-  std::vector<cl_int> table(atlas.parts() + 1, 0);
-  for (int p = 1; p <= atlas.parts(); ++p) {
-    const cv::Rect r = atlas.tileRect(p);
-    table[p] = r.y * atlas.width() + r.x;
-  }
+  const std::vector<int32_t> table = atlas.tileOffsetTable();
   ensure(offsets_, offsetsBytes_, table.size() * sizeof(cl_int));
   device_.queue().enqueueWriteBuffer(offsets_, CL_TRUE, 0, table.size() * sizeof(cl_int), table.data());
   offsetsFor_ = atlas;

@@ -2,6 +2,8 @@
 // The warp kernel family (kernels/warp.cl): what it computes, how much memory traffic that is,
 // its plain C++ reference, and the OpenCL runner. Images and textures are CV_32FC4 (B, G, R, A)
 // in [0,1]; a texture's alpha is its coverage (1 = filled, 0 = hole).
+#include <string>
+
 #include <opencv2/core.hpp>
 
 #include "host/core/uvmap.hpp"
@@ -14,6 +16,10 @@ enum class Sampling : int {
   Nearest = 1,   // nearest texel (rounded); splat averages the pixels on a texel
   Truncate = 2,  // --compat: the official code's int() texel index; splat keeps the last pixel
 };
+
+// The build options of kernels/warp.cl (and of the kernel files that include it): the constants
+// it shares with the host, the Sampling values among them.
+std::string warpBuildOptions();
 
 // A texel is a hole unless the pixels splatted into it carry at least this much weight.
 constexpr float kMinSplatWeight = 1e-3f;
