@@ -1,7 +1,8 @@
 #pragma once
 // The objective of UV optimization (paper §4.2, supplement §B; P^o), in its plain C++
-// reference form: the definition the OpenCL kernels (to come, kernels/uvopt.cl) must match,
-// and the analytic gradient that the finite-difference tests check.
+// reference form: the definition the OpenCL kernels (kernels/uvopt.cl, run by
+// host/optimize/optimizer.cpp) must match, and the analytic gradient that the
+// finite-difference tests check.
 //
 // Unknowns: each foreground pixel's continuous texel position p = (X, Y) inside its part's tile
 // (X = U (N-1), Y = (1 - V)(N-1)); parts stay fixed. With bilinear weights w(x, t) of pixel x on
