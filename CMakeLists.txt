@@ -80,11 +80,20 @@ tuv_library(tuv_cli EXTRA ${TUV_CLI_SOURCES} LINKS tuv_pipeline CLI11::CLI11)
 add_executable(tuv ${CMAKE_SOURCE_DIR}/cli/main.cpp)
 target_link_libraries(tuv PRIVATE tuv_cli)
 
+# --- kernel test support ---------------------------------------------------------
+# What the kernel tests and benchmarks share (tests/support): inputs, the device fixture, and
+# one descriptor per kernel family.
+file(GLOB TUV_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/support/*.cpp)
+add_library(tuv_test_support STATIC ${TUV_TEST_SUPPORT_SOURCES})
+target_link_libraries(tuv_test_support PUBLIC tuv_algorithms)
+target_include_directories(tuv_test_support PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_options(tuv_test_support PRIVATE -Wall -Wextra)
+
 # --- tests ------------------------------------------------------------------
 enable_testing()
 file(GLOB TUV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
 add_executable(tuv_tests ${TUV_TEST_SOURCES})
-target_link_libraries(tuv_tests PRIVATE tuv_cli Catch2::Catch2)
+target_link_libraries(tuv_tests PRIVATE tuv_cli tuv_test_support Catch2::Catch2)
 target_include_directories(tuv_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tuv_tests PRIVATE
   TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUV_BINARY="${CMAKE_BINARY_DIR}/tuv")
@@ -92,11 +101,11 @@ add_dependencies(tuv_tests tuv)
 include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
 
 # --- benchmarks ---------------------------------------------------------------
-add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp)
-target_link_libraries(tuv_bench_warp PRIVATE tuv_pipeline benchmark::benchmark)
+add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
+target_link_libraries(tuv_bench_warp PRIVATE tuv_test_support benchmark::benchmark)
 add_executable(tuv_bench_extend ${CMAKE_SOURCE_DIR}/benchmarks/bench_extend.cpp)
 target_link_libraries(tuv_bench_extend PRIVATE tuv_pipeline benchmark::benchmark)
 target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_executable(tuv_bench_uvopt ${CMAKE_SOURCE_DIR}/benchmarks/bench_uvopt.cpp)
-target_link_libraries(tuv_bench_uvopt PRIVATE tuv_pipeline)
+add_executable(tuv_bench_uvopt ${CMAKE_SOURCE_DIR}/benchmarks/bench_uvopt.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
+target_link_libraries(tuv_bench_uvopt PRIVATE tuv_test_support benchmark::benchmark)
 target_compile_definitions(tuv_bench_uvopt PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

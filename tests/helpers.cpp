@@ -1,6 +1,7 @@
 #include "tests/helpers.hpp"
 
 #include "host/pipeline/synth_job.hpp"
+#include "tests/support/device_fixture.hpp"
 
 #include <array>
 #include <cstdio>
@@ -35,40 +36,8 @@ fs::path dataDir() {
   return fs::exists(p) ? fs::canonical(p) : fs::path();
 }
 
-namespace {
-std::vector<std::shared_ptr<Device>>& devices() {
-  static std::vector<std::shared_ptr<Device>> d = openDevices("all");
-  return d;
-}
-}  // namespace
-
-Device& testDevice(int which) { return *devices().at(which % devices().size()); }
-size_t testDeviceCount() { return devices().size(); }
-
-UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& rng, float step) {
-  UvMap uv(width, height);
-  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-  std::uniform_int_distribution<int> part(1, parts);
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x) {
-      if (unit(rng) >= fill) continue;
-      float u = unit(rng), v = unit(rng);
-      if (step > 0) {
-        u = std::round(u / step) * step;
-        v = std::round(v / step) * step;
-      }
-      uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part(rng));
-      uv.uv.at<cv::Vec2f>(y, x) = cv::Vec2f(u, v);
-    }
-  return uv;
-}
-
-cv::Mat randomImage(cv::Size size, std::mt19937& rng) {
-  cv::Mat m(size, CV_32FC4);
-  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-  for (auto it = m.begin<cv::Vec4f>(); it != m.end<cv::Vec4f>(); ++it) *it = cv::Vec4f(unit(rng), unit(rng), unit(rng), 1);
-  return m;
-}
+Device& testDevice(int which) { return support::fixtureDevice("all", which); }
+size_t testDeviceCount() { return support::fixtureDeviceCount("all"); }
 
 double maxAbsDiff(const cv::Mat& a, const cv::Mat& b) {
   CV_Assert(a.size() == b.size() && a.type() == b.type());

@@ -8,6 +8,7 @@
 
 #include "host/core/uvmap.hpp"
 #include "host/runtime/opencl.hpp"
+#include "tests/support/kernel_inputs.hpp"
 
 namespace tuv::test {
 
@@ -26,14 +27,13 @@ fs::path dataDir();
     return;                                                        \
   }
 
-// The first selected OpenCL device (tests run with POCL_DEVICES="pthread pthread").
+// Device `which` of all (tests run with POCL_DEVICES="pthread pthread"; tests/support).
 Device& testDevice(int which = 0);
 size_t testDeviceCount();
 
-// A random UV map: each pixel valid with probability `fill`, part uniform in 1..parts, U, V
-// uniform in [0,1] (quantised to multiples of `step` when step > 0).
-UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& rng, float step = 0);
-cv::Mat randomImage(cv::Size size, std::mt19937& rng);  // CV_32FC4 in [0,1], alpha 1
+// Random UV maps and images (tests/support/kernel_inputs.hpp).
+using support::randomImage;
+using support::randomUvMap;
 
 double maxAbsDiff(const cv::Mat& a, const cv::Mat& b);
 

@@ -3,42 +3,24 @@
 
 #include "host/optimize/objective.hpp"
 #include "tests/helpers.hpp"
+#include "tests/support/uvopt_routine.hpp"
 
 using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-// A small random problem: 3 parts in bands, positions away from texel edges and tile borders
-// (the bilinear weights are only piecewise smooth).
-struct Random {
-  UvProblem problem;
-  cv::Mat positions;
-};
+using support::UvOptInputs;
+using support::UvOptRoutine;
 
-Random randomProblem(uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> unit(0, 1);
-  Random r;
-  r.problem.atlas = AtlasLayout::densePose(8);
-  r.problem.part = cv::Mat(10, 12, CV_8UC1, cv::Scalar(0));
-  r.positions = cv::Mat(10, 12, CV_64FC2, cv::Scalar(0, 0));
-  for (int y = 0; y < 10; ++y)
-    for (int x = 0; x < 12; ++x) {
-      if (unit(rng) < 0.1) continue;  // a few holes
-      r.problem.part.at<uint8_t>(y, x) = static_cast<uint8_t>(1 + y / 4);
-      // Many pixels per texel, so the splatted texture really depends on several of them.
-      r.positions.at<cv::Vec2d>(y, x) =
-          cv::Vec2d(std::floor(1 + 5 * unit(rng)) + 0.1 + 0.8 * unit(rng), std::floor(1 + 5 * unit(rng)) + 0.1 + 0.8 * unit(rng));
-    }
-  r.problem.image = randomImage(r.problem.part.size(), rng);
-  return r;
-}
+// A small random problem: 3 parts in bands of 4 rows, many pixels per texel (so the splatted
+// texture really depends on several of them), positions away from texel edges and tile borders.
+UvOptInputs randomProblem(uint32_t seed) { return UvOptRoutine::randomInputs(seed, 12, 10, 8, 4); }
 
 double relativeError(const cv::Mat& analytic, const cv::Mat& numeric) {
   return cv::norm(analytic, numeric, cv::NORM_L2) / std::max(cv::norm(numeric, cv::NORM_L2), 1e-12);
 }
 
-cv::Mat finiteDifferences(const Random& r, const ObjectiveWeights& w) {
+cv::Mat finiteDifferences(const UvOptInputs& r, const ObjectiveWeights& w) {
   cv::Mat g(r.positions.size(), CV_64FC2, cv::Scalar(0, 0));
   const double h = 1e-6;
   cv::Mat p = r.positions.clone();
@@ -61,7 +43,7 @@ cv::Mat finiteDifferences(const Random& r, const ObjectiveWeights& w) {
 
 TEST_CASE("the objective's analytic gradient matches central finite differences, term by term", "[optimize][gradient]") {
   for (uint32_t seed : {1u, 2u, 3u}) {
-    const Random r = randomProblem(seed);
+    const UvOptInputs r = randomProblem(seed);
     const ObjectiveWeights imageOnly{1, 0, 0}, firstOnly{0, 100, 0}, secondOnly{0, 0, 10}, all{1, 100, 10};
     for (const auto& [name, w] : {std::pair{"image", imageOnly}, std::pair{"first order", firstOnly},
                                   std::pair{"second order", secondOnly}, std::pair{"together", all}}) {

@@ -1,4 +1,5 @@
-// UV optimization on the device (kernels/uvopt.cl) against the C++ reference objective.
+// UV optimization on the device (kernels/uvopt.cl) against the C++ reference objective, through
+// the family's descriptor (tests/support/uvopt_routine.hpp).
 #include <catch2/catch.hpp>
 
 #include "host/io/frames.hpp"
@@ -12,58 +13,39 @@
 #include <opencv2/imgcodecs.hpp>
 #include <limits>
 #include "tests/helpers.hpp"
+#include "tests/support/uvopt_routine.hpp"
 
 using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-struct Problem {
-  UvProblem problem;
-  cv::Mat positions;
-};
+using support::UvOptInputs;
+using support::UvOptRoutine;
 
-// Random positions, several pixels per texel, 3 parts, some holes; away from texel edges.
-Problem randomProblem(uint32_t seed, int w = 24, int h = 18, int tile = 10) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> unit(0, 1);
-  Problem r;
-  r.problem.atlas = AtlasLayout::densePose(tile);
-  r.problem.part = cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
-  r.positions = cv::Mat(h, w, CV_64FC2, cv::Scalar(0, 0));
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      if (unit(rng) < 0.1) continue;
-      r.problem.part.at<uint8_t>(y, x) = static_cast<uint8_t>(1 + 3 * y / h);
-      r.positions.at<cv::Vec2d>(y, x) = cv::Vec2d(std::floor(1 + (tile - 3) * unit(rng)) + 0.1 + 0.8 * unit(rng),
-                                                  std::floor(1 + (tile - 3) * unit(rng)) + 0.1 + 0.8 * unit(rng));
-    }
-  r.problem.image = randomImage(r.problem.part.size(), rng);
-  return r;
-}
-// `steps` plain descent steps (rate 1e-4) on the device against the same steps of the C++
-// reference, compared as moves from the same (float) starting point, within 1e-5 texels.
-void checkDescentSteps(UvOptimizer& opt, const Problem& r, const ObjectiveWeights& w, int steps) {
-  const double rate = 1e-4, last = r.problem.atlas.tile - 1;
-  cv::Mat expected = r.positions.clone();
-  for (int k = 0; k < steps; ++k) {
-    cv::Mat g;
-    evaluateObjective(r.problem, expected, w, &g);
-    expected -= rate * g;
-    expected.forEach<cv::Vec2d>([&](cv::Vec2d& p, const int*) {
-      p = cv::Vec2d(std::clamp(p[0], 0.0, last), std::clamp(p[1], 0.0, last));
-    });
+// The device's objective and gradient against the reference: each term, and the gradient.
+void checkObjective(UvOptimizer& opt, const UvOptInputs& r, const ObjectiveWeights& w, bool allTerms) {
+  cv::Mat refGrad, devGrad;
+  const ObjectiveValue ref = UvOptRoutine::reference(r, w, &refGrad);
+  const ObjectiveValue dev = UvOptRoutine::run(opt, r, w, &devGrad);
+  const double err = cv::norm(devGrad, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2);
+  INFO("weights " << w.image << "/" << w.alpha1 << "/" << w.alpha2 << ": L ref " << ref.total() << " device "
+                  << dev.total() << ", gradient relative error " << err);
+  const double eps = UvOptRoutine::kTermEpsilon, margin = UvOptRoutine::kTermMargin;
+  CHECK(dev.image == Approx(ref.image).epsilon(eps).margin(margin));
+  if (allTerms) {
+    CHECK(dev.first == Approx(ref.first).epsilon(eps).margin(margin));
+    CHECK(dev.second == Approx(ref.second).epsilon(eps).margin(margin));
   }
-  OptimizeParams params;
-  params.weights = w;
-  params.method = "gd";
-  params.rate = rate;
-  params.steps = steps;
-  params.lossEvery = 0;
-  const UvMap start = fromTexelPositions(r.positions, r.problem.part, r.problem.atlas.tile);
-  const cv::Mat from = texelPositions(start, r.problem.atlas.tile);
-  const cv::Mat got = texelPositions(opt.optimize(r.problem.image, start, r.problem.atlas, params), r.problem.atlas.tile);
-  cv::Mat moved = got - from, want = expected - r.positions;
-  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= 1e-5);
+  CHECK(err <= UvOptRoutine::kGradientError);
+}
+
+// `steps` plain descent steps (rate 1e-4) on the device against the same steps of the C++
+// reference, compared as moves from the same (float) starting point.
+void checkDescentSteps(UvOptimizer& opt, const UvOptInputs& r, const ObjectiveWeights& w, int steps) {
+  const double rate = 1e-4;
+  const cv::Mat want = UvOptRoutine::descentMovesReference(r, w, steps, rate);
+  const cv::Mat moved = UvOptRoutine::descentMoves(opt, r, w, steps, rate);
+  CHECK(cv::norm(moved, want, cv::NORM_INF, r.problem.part) <= UvOptRoutine::kMoveError);
   CHECK(cv::norm(want, cv::NORM_INF, r.problem.part) > 1e-4);  // the steps are not trivially zero
 }
 }  // namespace
@@ -71,20 +53,10 @@ void checkDescentSteps(UvOptimizer& opt, const Problem& r, const ObjectiveWeight
 TEST_CASE("the device objective and gradient equal the C++ reference", "[optimize]") {
   UvOptimizer opt(testDevice());
   for (uint32_t seed : {4u, 5u}) {
-    const Problem r = randomProblem(seed);
+    const UvOptInputs r = UvOptRoutine::randomInputs(seed);
     for (const ObjectiveWeights& w : {ObjectiveWeights{1, 0, 0}, ObjectiveWeights{0, 100, 10}, ObjectiveWeights{1, 100, 10}}) {
-      cv::Mat refGrad, devGrad;
-      const ObjectiveValue ref = evaluateObjective(r.problem, r.positions, w, &refGrad);
-      const ObjectiveValue dev = opt.evaluate(r.problem, r.positions, w, &devGrad);
-      cv::Mat devGrad64;
-      devGrad.convertTo(devGrad64, CV_64FC2);
-      const double err = cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2);
-      INFO("seed " << seed << " weights " << w.image << "/" << w.alpha1 << "/" << w.alpha2 << ": L ref " << ref.total()
-                   << " device " << dev.total() << ", gradient relative error " << err);
-      CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
-      CHECK(dev.first == Approx(ref.first).epsilon(1e-4).margin(1e-6));
-      CHECK(dev.second == Approx(ref.second).epsilon(1e-4).margin(1e-6));
-      CHECK(err <= 1e-4);
+      INFO("seed " << seed);
+      checkObjective(opt, r, w, true);
     }
   }
 }
@@ -92,14 +64,9 @@ TEST_CASE("the device objective and gradient equal the C++ reference", "[optimiz
 namespace {
 // The device's objective and gradient against the reference at the problem's positions, then
 // three descent steps (each step's bins must be rebuilt from the moved pixels).
-void checkAgainstReference(UvOptimizer& opt, const Problem& r) {
+void checkAgainstReference(UvOptimizer& opt, const UvOptInputs& r) {
   const ObjectiveWeights w{1, 100, 10};
-  cv::Mat refGrad, devGrad, devGrad64;
-  const ObjectiveValue ref = evaluateObjective(r.problem, r.positions, w, &refGrad);
-  const ObjectiveValue dev = opt.evaluate(r.problem, r.positions, w, &devGrad);
-  devGrad.convertTo(devGrad64, CV_64FC2);
-  CHECK(dev.image == Approx(ref.image).epsilon(1e-4).margin(1e-6));
-  CHECK(cv::norm(devGrad64, refGrad, cv::NORM_L2) / cv::norm(refGrad, cv::NORM_L2) <= 1e-4);
+  checkObjective(opt, r, w, false);
   checkDescentSteps(opt, r, w, 3);
 }
 }  // namespace
@@ -108,7 +75,7 @@ TEST_CASE("a frame covering little of the atlas (most bins empty) matches the re
   // 24 x 18 pixels in 64-texel tiles (4 x 4 bins a tile): most bins have no pixel, and a bin
   // writes only the texels its pixels touch.
   UvOptimizer opt(testDevice());
-  checkAgainstReference(opt, randomProblem(9, 24, 18, 64));
+  checkAgainstReference(opt, UvOptRoutine::randomInputs(9, 24, 18, 64));
 }
 
 TEST_CASE("many pixels a bin, footprints across bin edges: the reference again, and the same bits every run",
@@ -116,15 +83,15 @@ TEST_CASE("many pixels a bin, footprints across bin edges: the reference again, 
   // 64 x 48 pixels in 40-texel tiles (bins of 16, 16 and 8 texels): about 100 pixels a bin, and
   // one in eight footprints straddles two or four bins.
   UvOptimizer opt(testDevice());
-  checkAgainstReference(opt, randomProblem(10, 64, 48, 40));
+  checkAgainstReference(opt, UvOptRoutine::randomInputs(10, 64, 48, 40));
   // The order of a bin's pixels varies with the atomics of the threads (on a larger frame, so
   // that they run at once); the sums must not.
-  const Problem r = randomProblem(11, 512, 384, 40);
+  const UvOptInputs r = UvOptRoutine::randomInputs(11, 512, 384, 40);
   const ObjectiveWeights w{1, 100, 10};
   cv::Mat first, again;
-  const ObjectiveValue a = opt.evaluate(r.problem, r.positions, w, &first);
+  const ObjectiveValue a = UvOptRoutine::run(opt, r, w, &first);
   for (int k = 0; k < 5; ++k) {
-    const ObjectiveValue b = opt.evaluate(r.problem, r.positions, w, &again);
+    const ObjectiveValue b = UvOptRoutine::run(opt, r, w, &again);
     CHECK(b.total() == a.total());
     CHECK(cv::norm(first, again, cv::NORM_INF) == 0);
   }
@@ -132,7 +99,7 @@ TEST_CASE("many pixels a bin, footprints across bin edges: the reference again, 
 
 TEST_CASE("one device descent step equals the reference step within 1e-5", "[optimize]") {
   UvOptimizer opt(testDevice());
-  checkDescentSteps(opt, randomProblem(6), ObjectiveWeights{1, 100, 10}, 1);
+  checkDescentSteps(opt, UvOptRoutine::randomInputs(6), ObjectiveWeights{1, 100, 10}, 1);
 }
 
 TEST_CASE("official sample: the loss falls monotonically at the default settings and PSNR rises", "[optimize][data]") {

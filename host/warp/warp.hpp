@@ -1,7 +1,8 @@
 #pragma once
-// The warp kernel family (kernels/warp.cl): what it computes, how much memory traffic that is,
-// its plain C++ reference, and the OpenCL runner. Images and textures are CV_32FC4 (B, G, R, A)
-// in [0,1]; a texture's alpha is its coverage (1 = filled, 0 = hole).
+// The warp kernel family (kernels/warp.cl): its plain C++ reference and the OpenCL runner (the
+// family's descriptor, with the work a call does, is tests/support/warp_routine.hpp). Images
+// and textures are CV_32FC4 (B, G, R, A) in [0,1]; a texture's alpha is its coverage (1 =
+// filled, 0 = hole).
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -27,12 +28,6 @@ constexpr float kMinSplatWeight = 1e-3f;
 struct Background {
   const cv::Mat* image = nullptr;           // CV_32FC4 of the image size: copied where no UV
   cv::Scalar color = cv::Scalar(0, 0, 0, 0);  // used when image is null (B, G, R, A in [0,1])
-};
-
-// Bytes a kernel reads and writes for `pixels` pixels, for the benchmarks' GB/s.
-struct WarpTraffic {
-  static double gatherBytes(size_t pixels, size_t validPixels, Sampling s);
-  static double splatBytes(size_t pixels, size_t validPixels, size_t texels, Sampling s);
 };
 
 // ----------------------------------------------------------------- C++ reference

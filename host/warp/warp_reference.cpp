@@ -117,18 +117,4 @@ cv::Mat splatReference(const cv::Mat& image, const UvMap& uv, const AtlasLayout&
   return texture;
 }
 
-double WarpTraffic::gatherBytes(size_t pixels, size_t valid, Sampling s) {
-  const double texelReads = s == Sampling::Bilinear ? 4.0 : 1.0;
-  // part (1 B) + output (16 B) per pixel; uv (8 B) + texels (16 B each) per valid pixel.
-  return pixels * (1.0 + 16.0) + valid * (8.0 + 16.0 * texelReads);
-}
-
-double WarpTraffic::splatBytes(size_t pixels, size_t valid, size_t texels, Sampling s) {
-  const double touched = s == Sampling::Bilinear ? 4.0 : 1.0;
-  // part per pixel; uv + colour per valid pixel; 4 fixed-point read-modify-writes (8 B each way)
-  // per touched texel; then the resolve reads the 32 B of accumulators, zeroes them (32 B) and
-  // writes the 16 B texel.
-  return pixels * 1.0 + valid * (8.0 + 16.0 + touched * 4 * 8.0) + texels * (32.0 + 32.0 + 16.0);
-}
-
 }  // namespace tuv
