@@ -39,7 +39,7 @@ Scene torsoInSkirt() {
 }  // namespace
 
 TEST_CASE("the spring solve reaches force balance on configurations with a known equilibrium", "[extend][solver]") {
-  const MassSpringSolver solver;
+  MassSpringSolver solver;
   // Four equal springs at the corners of a square: balance at its centre.
   const std::vector<Spring> square = {{{10, 0}, 10}, {{-10, 0}, 10}, {{0, 10}, 10}, {{0, -10}, 10}};
   const SpringSolution a = solver.solve({3, -2}, square, SpringPhase::Pull);

@@ -30,7 +30,7 @@ class Extender {
 
   // Extrapolation, then the spring solve, for new pixel q of part k. Reads only pixels that
   // already have UVs (the raw ones and earlier fronts).
-  PointResult solve(cv::Point q, int k, const MassSpringSolver& solver) const {
+  PointResult solve(cv::Point q, int k, MassSpringSolver& solver) const {
     PointResult out;
     const auto t0 = Clock::now();
     const cv::Rect frame(0, 0, uv_.width(), uv_.height());
@@ -205,7 +205,7 @@ UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, con
   for (const auto& front : fronts) {
     std::vector<PointResult> results(front.size());
     cv::parallel_for_(cv::Range(0, static_cast<int>(front.size())), [&](const cv::Range& range) {
-      const MassSpringSolver solver(solverOptions);  // one per thread
+      MassSpringSolver solver(solverOptions);  // one per thread: it keeps its buffers from point to point
       for (int i = range.start; i < range.end; ++i)
         results[i] = extender.solve(front[i], uv.part.at<uint8_t>(front[i]), solver);
     });
