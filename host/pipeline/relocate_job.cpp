@@ -1,13 +1,15 @@
 #include "host/pipeline/relocate_job.hpp"
 
-#include <chrono>
+#include <algorithm>
 #include <cstdio>
+#include <map>
 #include <numeric>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/pipeline/render_job.hpp"
@@ -50,10 +52,6 @@ RelocateStats statsFrom(const fs::path& file) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file.string(), std::string("not a relocation stats file: ") + e.what());
   }
-}
-
-double secondsSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
 // Marks the (up to four) texels a bilinear lookup of each UV reads.
@@ -106,9 +104,9 @@ struct GrowingTexture {
       }
   }
 };
-}  // namespace
 
-RelocateReport runRelocateJob(const RelocateJob& job) {
+// The checks that need no input read.
+void checkRelocateJob(const RelocateJob& job) {
   selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   if (job.tile < 2) throw UsageError("--tile must be >= 2");
   std::error_code ec;
@@ -116,178 +114,251 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
     throw UsageError("--out " + job.out.string() + " is the --iuv folder: P^f would overwrite P^o");
   if (job.progressive && job.shard.count > 1)
     throw UsageError("--shard needs --independent: progressive relocation goes through the frames in order");
-  const FrameSequence frames = FrameSequence::open(job.frames);
-  const size_t ref = findFrame(frames, job.reference, "--reference");
+}
+
+// Frames done, and frames still to do, in the order they are processed.
+struct FramesToDo {
+  size_t done = 0;
+  std::vector<size_t> pending;
+};
+
+// One run of the job: its inputs, T_o as it grows, and the steps in the order they run.
+class RelocateRun {
+ public:
+  explicit RelocateRun(const RelocateJob& job)
+      : job_(job),
+        frames_(FrameSequence::open(job.frames)),
+        ref_(findFrame(frames_, job.reference, "--reference")),
+        iuvFiles_(pairIuvFiles(frames_.names(), job.iuv, neededFrames())),
+        atlas_(AtlasLayout::densePose(job.tile)),
+        devices_(openDevices(effectiveDeviceSpec(job.devices))),
+        mainWarp_(*devices_.front()),
+        to_(referenceTexture(), atlas_),
+        reference_(to_.texture.clone()) {}
+
+  RelocateReport run() {
+    makeOutputFolders();
+    // Frames nearest in time to the reference first: the order T_o grows in.
+    const std::vector<size_t> order = nearestFirst(job_.shard.select(frames_.size()));
+    const FramesToDo todo = job_.progressive ? resumeInOrder(order) : skipDone(order);
+    RelocateReport report;
+    report.frames = order.size();
+    report.run = job_.progressive ? relocateInOrder(todo) : relocateIndependently(todo);
+    readStats(report);
+    writeFramesCsv(report);
+    // T_o needs every frame's P^f: with shards, the last one to finish (or a rerun) writes it.
+    if (allFramesDone()) finishTexture(report);
+    return report;
+  }
+
+ private:
   // This shard's frames and the reference: with --shard, the stage before may have made only those.
-  std::vector<size_t> needed = job.shard.select(frames.size());
-  if (std::find(needed.begin(), needed.end(), ref) == needed.end()) needed.push_back(ref);
-  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, needed);
-  const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
-  auto load = [&](size_t i, const fs::path& iuv) {
-    FrameInput in = loadFrameInput(frames, i, iuv, job.masks);
+  std::vector<size_t> neededFrames() const {
+    std::vector<size_t> needed = job_.shard.select(frames_.size());
+    if (std::find(needed.begin(), needed.end(), ref_) == needed.end()) needed.push_back(ref_);
+    return needed;
+  }
+
+  FrameInput load(size_t i, const fs::path& iuv) const {
+    FrameInput in = loadFrameInput(frames_, i, iuv, job_.masks);
     checkUvRange(in.uv, iuv);
     if (in.uv.validCount() == 0) throw InputError(iuv.string(), "no UV inside the mask");
     return in;
-  };
+  }
 
   // T_o before any filling: the reference frame's own (densified) texture.
-  const auto devices = openDevices(effectiveDeviceSpec(job.devices));
-  WarpKernels mainWarp(*devices.front());
-  const FrameInput referenceInput = load(ref, iuvFiles[ref]);
-  GrowingTexture to(denseTexture(mainWarp, referenceInput.image, referenceInput.uv, atlas), atlas);
-  const cv::Mat reference = to.texture.clone();
+  cv::Mat referenceTexture() {
+    const FrameInput in = load(ref_, iuvFiles_[ref_]);
+    return denseTexture(mainWarp_, in.image, in.uv, atlas_);
+  }
 
-  makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
-  makeOutputFolder(job.out / "stats");
-  makeOutputFolder(job.out / "texture");
-  if (job.png) makeOutputFolder(job.out / "png");
-  auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
-  auto statsOf = [&](size_t i) { return job.out / "stats" / (frames.name(i) + ".json"); };
-  // Frames nearest in time to the reference first: the order T_o grows in.
-  auto nearestFirst = [ref](std::vector<size_t> v) {
+  fs::path outputOf(size_t i) const { return job_.out / (frames_.name(i) + ".npy"); }
+  fs::path statsOf(size_t i) const { return job_.out / "stats" / (frames_.name(i) + ".json"); }
+
+  void makeOutputFolders() const {
+    makeOutputFolder(job_.out);
+    claimOutputFolder(job_.out, job_.record);
+    makeOutputFolder(job_.out / "stats");
+    makeOutputFolder(job_.out / "texture");
+    if (job_.png) makeOutputFolder(job_.out / "png");
+  }
+
+  std::vector<size_t> nearestFirst(std::vector<size_t> v) const {
+    const size_t ref = ref_;
     std::stable_sort(v.begin(), v.end(), [ref](size_t a, size_t b) {
       return (a > ref ? a - ref : ref - a) < (b > ref ? b - ref : ref - b);
     });
     return v;
-  };
-  const std::vector<size_t> order = nearestFirst(job.shard.select(frames.size()));
-  std::vector<size_t> pending;
-  size_t done = 0;
-  if (job.progressive) {
-    // Frames done by an earlier run are replayed into T_o as long as they come first in the
-    // order; after the first missing one, every frame is redone (it would see another T_o).
-    while (done < order.size() && fs::exists(outputOf(order[done]))) ++done;
-    for (size_t k = 0; k < done; ++k) {
-      const FrameInput in = load(order[k], outputOf(order[k]));
-      markLookups(in.uv, atlas, to.used);
-      if (job.fillFromOthers && order[k] != ref) to.fill(denseTexture(mainWarp, in.image, in.uv, atlas));
-    }
-    pending.assign(order.begin() + done, order.end());
-  } else {
-    for (size_t i : order)
-      if (!fs::exists(outputOf(i))) pending.push_back(i);
-    done = order.size() - pending.size();
   }
 
-  RelocateReport report;
-  report.frames = order.size();
+  // Frame i's P^f (in `in`) joins T_o: the texels it looks up, and its colours where T_o has none.
+  void grow(size_t i, const FrameInput& in) {
+    markLookups(in.uv, atlas_, to_.used);
+    if (job_.fillFromOthers && i != ref_) to_.fill(denseTexture(mainWarp_, in.image, in.uv, atlas_));
+  }
+
+  // Frames done by an earlier run are replayed into T_o as long as they come first in the
+  // order; after the first missing one, every frame is redone (it would see another T_o).
+  FramesToDo resumeInOrder(const std::vector<size_t>& order) {
+    FramesToDo todo;
+    while (todo.done < order.size() && fs::exists(outputOf(order[todo.done]))) ++todo.done;
+    for (size_t k = 0; k < todo.done; ++k) grow(order[k], load(order[k], outputOf(order[k])));
+    todo.pending.assign(order.begin() + todo.done, order.end());
+    return todo;
+  }
+
+  FramesToDo skipDone(const std::vector<size_t>& order) const {
+    FramesToDo todo;
+    for (size_t i : order)
+      if (!fs::exists(outputOf(i))) todo.pending.push_back(i);
+    todo.done = order.size() - todo.pending.size();
+    return todo;
+  }
+
   // One frame: T_t against `against` (and through `via`), P^f written; returns P^f, and T_t in
   // `textureOut` when given.
-  auto relocateFrame = [&](WarpKernels& warp, size_t i, const cv::Mat& against, const FrameInput& in,
-                           const ChainLink* via, cv::Mat* textureOut) {
+  UvMap relocateFrame(WarpKernels& warp, size_t i, const cv::Mat& against, const FrameInput& in, const ChainLink* via,
+                      cv::Mat* textureOut) const {
     RelocateStats s;
-    auto start = std::chrono::steady_clock::now();
-    const cv::Mat texture = denseTexture(warp, in.image, in.uv, atlas);
+    auto start = Clock::now();
+    const cv::Mat texture = denseTexture(warp, in.image, in.uv, atlas_);
     if (textureOut) *textureOut = texture;
     const double textureSeconds = secondsSince(start);
     Correspondence c;
-    if (i == ref) {  // T_t is T_o: Q is the identity
-      c = Correspondence::identity(atlas.size(), texture);
+    if (i == ref_) {  // T_t is T_o: Q is the identity
+      c = Correspondence::identity(atlas_.size(), texture);
       s.count(c);
     } else {
-      c = relocate(texture, against, atlas, job.params, texelsPerPixel(in.uv, atlas), &s, via);
+      c = relocate(texture, against, atlas_, job_.params, texelsPerPixel(in.uv, atlas_), &s, via);
     }
     s.textureSeconds = textureSeconds;
-    start = std::chrono::steady_clock::now();
-    const UvMap pf = composeUv(in.uv, c, atlas);
+    start = Clock::now();
+    const UvMap pf = composeUv(in.uv, c, atlas_);
     s.composeSeconds = secondsSince(start);
-    if (job.png) {
-      writeIuvPng(job.out / "png" / (frames.name(i) + "_IUV.png"), pf);
-      writeImageAtomic(job.out / "png" / (frames.name(i) + "_sources.png"), sourcesPicture(c));
+    if (job_.png) {
+      writeIuvPng(job_.out / "png" / (frames_.name(i) + "_IUV.png"), pf);
+      writeImageAtomic(job_.out / "png" / (frames_.name(i) + "_sources.png"), sourcesPicture(c));
     }
     writeFileAtomic(statsOf(i), statsJson(s).dump(2) + "\n");
     writeIuvNpy(outputOf(i), pf);  // last: its presence marks the frame done
     return pf;
-  };
-  if (job.progressive) {
-    // One frame after the other, each against T_o grown by the frames before it (the tiles of
-    // a frame run in parallel).
-    std::map<size_t, cv::Mat> textures{{ref, reference}};  // T_t of frames a later frame chains through
-    auto process = [&](size_t i) {
-      const FrameInput in = load(i, iuvFiles[i]);
-      ChainLink link;
-      if (job.chain && i != ref) {
-        // The neighbour nearer the reference is done: its texture (kept from a moment ago, or
-        // made again after a resume: the same bytes), and its Q rebuilt from its UVs (the T_o
-        // position P^f gives each of its pixels, splatted through P^o) even when it was found a
-        // moment ago, so that a resumed run computes the same bytes.
-        const size_t n = i > ref ? i - 1 : i + 1;
-        const FrameInput neighbour = load(n, iuvFiles[n]);
-        auto kept = textures.find(n);
-        link.texture = kept != textures.end() ? kept->second : denseTexture(mainWarp, neighbour.image, neighbour.uv, atlas);
-        if (n != ref) textures.erase(n);  // the reference's serves both sides
-        UvMap pf = readIuv(outputOf(n));
-        pf.keepInside(neighbour.mask);
-        link.q = denseTexture(mainWarp, atlasPositions(pf, atlas), neighbour.uv, atlas);
-      }
-      FrameInput out = in;
-      out.uv = relocateFrame(mainWarp, i, to.texture, in, link.texture.empty() ? nullptr : &link,
-                             job.chain ? &textures[i] : nullptr);
-      markLookups(out.uv, atlas, to.used);
-      if (job.fillFromOthers && i != ref) to.fill(denseTexture(mainWarp, out.image, out.uv, atlas));
-    };
-    report.run = runOnCpu("relocate", 1, job.quiet, pending, done, cpuWorkers(process));
-  } else {
-    auto process = [&](WarpKernels& warp, size_t i) {
-      relocateFrame(warp, i, reference, load(i, iuvFiles[i]), nullptr, nullptr);
-    };
-    report.run = runOnDevices("relocate", job.devices, job.quiet, pending, done, workersWith<WarpKernels>(process));
   }
 
-  for (size_t i = 0; i < frames.size(); ++i)
-    if (fs::exists(statsOf(i)) && fs::exists(outputOf(i))) report.stats[frames.name(i)] = statsFrom(statsOf(i));
-  {
+  // The link to frame i's neighbour nearer the reference, which is done: its texture (kept from a
+  // moment ago, or made again after a resume: the same bytes), and its Q rebuilt from its UVs (the
+  // T_o position P^f gives each of its pixels, splatted through P^o) even when it was found a
+  // moment ago, so that a resumed run computes the same bytes.
+  ChainLink chainLink(size_t i, std::map<size_t, cv::Mat>& textures) {
+    ChainLink link;
+    const size_t n = i > ref_ ? i - 1 : i + 1;
+    const FrameInput neighbour = load(n, iuvFiles_[n]);
+    auto kept = textures.find(n);
+    link.texture = kept != textures.end() ? kept->second : denseTexture(mainWarp_, neighbour.image, neighbour.uv, atlas_);
+    if (n != ref_) textures.erase(n);  // the reference's serves both sides
+    UvMap pf = readIuv(outputOf(n));
+    pf.keepInside(neighbour.mask);
+    link.q = denseTexture(mainWarp_, atlasPositions(pf, atlas_), neighbour.uv, atlas_);
+    return link;
+  }
+
+  // One frame after the other, each against T_o grown by the frames before it (the tiles of a
+  // frame run in parallel).
+  RunSummary relocateInOrder(const FramesToDo& todo) {
+    std::map<size_t, cv::Mat> textures{{ref_, reference_}};  // T_t of frames a later frame chains through
+    auto process = [&](size_t i) {
+      const FrameInput in = load(i, iuvFiles_[i]);
+      const ChainLink link = job_.chain && i != ref_ ? chainLink(i, textures) : ChainLink();
+      FrameInput out = in;
+      out.uv = relocateFrame(mainWarp_, i, to_.texture, in, link.texture.empty() ? nullptr : &link,
+                             job_.chain ? &textures[i] : nullptr);
+      grow(i, out);
+    };
+    return runOnCpu("relocate", 1, job_.quiet, todo.pending, todo.done, cpuWorkers(process));
+  }
+
+  // Every frame against the reference frame's texture alone, in parallel on the devices.
+  RunSummary relocateIndependently(const FramesToDo& todo) const {
+    auto process = [&](WarpKernels& warp, size_t i) {
+      relocateFrame(warp, i, reference_, load(i, iuvFiles_[i]), nullptr, nullptr);
+    };
+    return runOnDevices("relocate", job_.devices, job_.quiet, todo.pending, todo.done,
+                        workersWith<WarpKernels>(process));
+  }
+
+  void readStats(RelocateReport& report) const {
+    for (size_t i = 0; i < frames_.size(); ++i)
+      if (fs::exists(statsOf(i)) && fs::exists(outputOf(i))) report.stats[frames_.name(i)] = statsFrom(statsOf(i));
+  }
+
+  void writeFramesCsv(const RelocateReport& report) const {
     std::ostringstream csv;
     csv << "frame,texels,flow,matched,into_hole,unresolved,texture_s,flow_s,check_s,match_s,compose_s\n";
-    for (size_t i = 0; i < frames.size(); ++i) {
-      auto it = report.stats.find(frames.name(i));
+    for (size_t i = 0; i < frames_.size(); ++i) {
+      auto it = report.stats.find(frames_.name(i));
       if (it == report.stats.end()) continue;
       const RelocateStats& s = it->second;
-      csv << frames.name(i) << ',' << s.texels << ',' << s.flow << ',' << s.matched << ',' << s.intoHole << ','
+      csv << frames_.name(i) << ',' << s.texels << ',' << s.flow << ',' << s.matched << ',' << s.intoHole << ','
           << s.unresolved << ',' << s.textureSeconds << ',' << s.flowSeconds << ',' << s.checkSeconds << ','
           << s.matchSeconds << ',' << s.composeSeconds << '\n';
     }
-    writeFileAtomic(job.out / "stats" / "frames.csv", csv.str());
+    writeFileAtomic(job_.out / "stats" / "frames.csv", csv.str());
   }
 
-  // T_o needs every frame's P^f: with shards, the last one to finish (or a rerun) writes it.
-  for (size_t i = 0; i < frames.size(); ++i)
-    if (!fs::exists(outputOf(i))) {
-      if (!job.quiet)
-        std::fprintf(stderr, "relocate: texture waits for frames from other shards (%s missing)\n",
-                     frames.name(i).c_str());
-      return report;
-    }
-  const auto start = std::chrono::steady_clock::now();
-  if (!job.progressive) {
-    std::vector<size_t> all(frames.size());
-    std::iota(all.begin(), all.end(), size_t(0));
-    for (size_t i : nearestFirst(all)) {
-      const FrameInput in = load(i, outputOf(i));
-      markLookups(in.uv, atlas, to.used);
-      if (job.fillFromOthers && i != ref) to.fill(denseTexture(mainWarp, in.image, in.uv, atlas));
-    }
+  bool allFramesDone() const {
+    for (size_t i = 0; i < frames_.size(); ++i)
+      if (!fs::exists(outputOf(i))) {
+        if (!job_.quiet)
+          std::fprintf(stderr, "relocate: texture waits for frames from other shards (%s missing)\n",
+                       frames_.name(i).c_str());
+        return false;
+      }
+    return true;
   }
-  const double usedCount = std::max(1, cv::countNonZero(to.used));
-  report.coverageBefore = cv::countNonZero(to.used & to.fromReference) / usedCount;
-  report.coverageAfter = cv::countNonZero(to.used & (to.fromReference | to.fromOthers)) / usedCount;
-  cv::Mat texture = to.texture.clone();
-  fillHoles(texture, atlas);
-  report.texture = job.out / "texture" / "texture.png";
-  writeTexture(report.texture, texture);
-  cv::Mat coverage(atlas.size(), CV_8UC1, cv::Scalar(0));
-  coverage.setTo(128, to.fromOthers);
-  coverage.setTo(255, to.fromReference);
-  writeImageAtomic(job.out / "texture" / "coverage.png", coverage);
-  report.textureWritten = true;
-  if (!job.quiet)
-    std::fprintf(stderr,
-                 "relocate: texture T_o from frame %s (%.1fs): %.1f %% of the texels P^f looks up seen in it, "
-                 "%.1f %% after filling from the other frames\n",
-                 frames.name(ref).c_str(), secondsSince(start), 100 * report.coverageBefore,
-                 100 * report.coverageAfter);
-  return report;
+
+  // T_o filled from every frame (independent runs fill it only now), its holes interpolated, and
+  // its coverage picture.
+  void finishTexture(RelocateReport& report) {
+    const auto start = Clock::now();
+    if (!job_.progressive) {
+      std::vector<size_t> all(frames_.size());
+      std::iota(all.begin(), all.end(), size_t(0));
+      for (size_t i : nearestFirst(all)) grow(i, load(i, outputOf(i)));
+    }
+    const double usedCount = std::max(1, cv::countNonZero(to_.used));
+    report.coverageBefore = cv::countNonZero(to_.used & to_.fromReference) / usedCount;
+    report.coverageAfter = cv::countNonZero(to_.used & (to_.fromReference | to_.fromOthers)) / usedCount;
+    cv::Mat texture = to_.texture.clone();
+    fillHoles(texture, atlas_);
+    report.texture = job_.out / "texture" / "texture.png";
+    writeTexture(report.texture, texture);
+    cv::Mat coverage(atlas_.size(), CV_8UC1, cv::Scalar(0));
+    coverage.setTo(128, to_.fromOthers);
+    coverage.setTo(255, to_.fromReference);
+    writeImageAtomic(job_.out / "texture" / "coverage.png", coverage);
+    report.textureWritten = true;
+    if (!job_.quiet)
+      std::fprintf(stderr,
+                   "relocate: texture T_o from frame %s (%.1fs): %.1f %% of the texels P^f looks up seen in it, "
+                   "%.1f %% after filling from the other frames\n",
+                   frames_.name(ref_).c_str(), secondsSince(start), 100 * report.coverageBefore,
+                   100 * report.coverageAfter);
+  }
+
+  const RelocateJob& job_;
+  const FrameSequence frames_;
+  const size_t ref_;
+  const std::vector<fs::path> iuvFiles_;
+  const AtlasLayout atlas_;
+  const std::vector<std::shared_ptr<Device>> devices_;
+  WarpKernels mainWarp_;
+  GrowingTexture to_;
+  const cv::Mat reference_;  // T_o before any filling
+};
+}  // namespace
+
+RelocateReport runRelocateJob(const RelocateJob& job) {
+  checkRelocateJob(job);
+  return RelocateRun(job).run();
 }
 
 void writeRelocateJson(const fs::path& path, const RelocateReport& report) {
