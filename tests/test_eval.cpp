@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "host/core/files.hpp"
+#include "host/metrics/lpips.hpp"
 #include "host/pipeline/eval_job.hpp"
 #include "host/synth/synth.hpp"
 #include "tests/helpers.hpp"

@@ -1,23 +1,25 @@
 #include "host/pipeline/eval_job.hpp"
 
-#include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
+#include "host/core/timing.hpp"
 #include "host/io/flow_io.hpp"
 #include "host/io/image_file.hpp"
-#include "host/io/iuv_io.hpp"
-#include "host/viz/panels.hpp"
 #include "host/io/frame_input.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/metrics/lpips.hpp"
 #include "host/texture/render.hpp"
 #include "host/texture/texture.hpp"
+#include "host/viz/panels.hpp"
 
 namespace tuv {
 
@@ -68,227 +70,303 @@ EvalVariant parseRenderVariant(const std::string& spec) {
   return v;
 }
 
-struct LpipsModel::Impl {
-  cv::dnn::Net net;
-  std::string file;
-};
-
-LpipsModel::LpipsModel(const fs::path& file) : impl_(new Impl) {
-  impl_->file = file.string();
-  try {
-    impl_->net = cv::dnn::readNetFromONNX(file.string());
-  } catch (const cv::Exception& e) {
-    delete impl_;
-    throw InputError(file.string(), "not an ONNX model OpenCV can load: " + std::string(e.err));
-  }
-}
-LpipsModel::~LpipsModel() { delete impl_; }
-
-double LpipsModel::distance(const cv::Mat& a8, const cv::Mat& b8) {
-  // RGB in [-1, 1], as the lpips package expects; inputs named in0 and in1 (see the README).
-  auto blob = [](const cv::Mat& m) { return cv::dnn::blobFromImage(m, 1.0 / 127.5, {}, cv::Scalar::all(127.5), true); };
-  impl_->net.setInput(blob(a8), "in0");
-  impl_->net.setInput(blob(b8), "in1");
-  const double d = cv::mean(impl_->net.forward())[0];
-  if (!std::isfinite(d))
-    throw InputError(impl_->file, "the model gave " + std::to_string(d) +
-                                      " (OpenCV's ONNX importer mis-runs some reductions: see the README's export recipe)");
-  return d;
-}
-
-EvalReport runEvalJob(const EvalJob& job) {
+namespace {
+void checkVariantNames(const EvalJob& job) {
   if (job.variants.empty()) throw UsageError("nothing to evaluate: give --uv NAME=DIR and/or --renders NAME=DIR");
   for (size_t a = 0; a < job.variants.size(); ++a)
     for (size_t b = a + 1; b < job.variants.size(); ++b)
       if (job.variants[a].name == job.variants[b].name)
         throw UsageError("two variants are named " + job.variants[a].name);
-  const FrameSequence frames = FrameSequence::open(job.frames);
-  const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
-  // Ground truth for drift: an explicit synth folder, or the one --frames sits in.
+}
+
+// Ground truth for drift: an explicit synth folder, or the one --frames sits in; empty: none.
+fs::path groundTruthFolder(const EvalJob& job) {
   fs::path gt = job.groundTruth;
   if (gt.empty() && fs::exists(job.frames.parent_path() / "gt" / "flow")) gt = job.frames.parent_path();
   if (!gt.empty() && !fs::exists(gt / "gt" / "flow"))
     throw InputError(gt.string(), "no gt/flow folder: not a `tuv synth` output");
-  // Check every input before any work.
-  std::vector<std::vector<fs::path>> inputs;
+  return gt;
+}
+
+// A render variant's frame for each input frame, found by name.
+std::vector<fs::path> renderedFrames(const EvalVariant& v, const FrameSequence& frames) {
+  const FrameSequence renders = FrameSequence::open(v.renders);
+  std::vector<fs::path> files;
+  for (const auto& name : frames.names()) {
+    size_t k = 0;
+    while (k < renders.size() && renders.name(k) != name) ++k;
+    if (k == renders.size()) throw InputError(v.renders.string(), "no rendered frame named " + name);
+    files.push_back(renders.source(k));
+  }
+  return files;
+}
+
+// Everything a run reads, checked before any work.
+struct EvalInputs {
+  FrameSequence frames;
+  AtlasLayout atlas;  // of a --tile tile
+  fs::path gt;        // a `tuv synth` folder for drift, or empty
+  std::vector<std::vector<fs::path>> files;  // per variant, per frame: its IUV file or rendered frame
+  std::unique_ptr<LpipsModel> lpips;          // null: LPIPS and tLP unavailable
+  cv::Mat retexture;                          // the video's atlas, or empty
+};
+
+EvalInputs checkEvalInputs(const EvalJob& job) {
+  checkVariantNames(job);
+  EvalInputs in{FrameSequence::open(job.frames), AtlasLayout::densePose(job.tile), groundTruthFolder(job), {}, {}, {}};
   for (const auto& v : job.variants) {
     if (!v.iuv.empty()) {
-      inputs.push_back(pairIuvFiles(frames.names(), v.iuv));
+      in.files.push_back(pairIuvFiles(in.frames.names(), v.iuv));
       if (!v.texture.empty()) readTexture(v.texture);
     } else {
-      const FrameSequence renders = FrameSequence::open(v.renders);
-      std::vector<fs::path> files;
-      for (const auto& name : frames.names()) {
-        size_t k = 0;
-        while (k < renders.size() && renders.name(k) != name) ++k;
-        if (k == renders.size()) throw InputError(v.renders.string(), "no rendered frame named " + name);
-        files.push_back(renders.source(k));
-      }
-      inputs.push_back(files);
+      in.files.push_back(renderedFrames(v, in.frames));
     }
   }
-  std::unique_ptr<LpipsModel> lpips;
-  if (!job.lpips.empty()) lpips = std::make_unique<LpipsModel>(job.lpips);
-  const cv::Mat retexture = job.retexture.empty() ? cv::Mat() : readTexture(job.retexture);
+  if (!job.lpips.empty()) in.lpips = std::make_unique<LpipsModel>(job.lpips);
+  if (!job.retexture.empty()) in.retexture = readTexture(job.retexture);
   if (!job.video.empty() && lowerExtension(job.video) != ".mp4" && lowerExtension(job.video) != ".avi")
     throw UsageError("--video " + job.video.string() + ": give an .mp4 or .avi file");
-  makeOutputFolder(job.out);
+  return in;
+}
 
+// tOF's flows between consecutive input frames, the same for every variant: kept after the
+// first variant unless they would take over 1 GiB (a long high-resolution sequence).
+class InputFlows {
+ public:
+  explicit InputFlows(const FrameSequence& frames) : flows_(frames.size()) {
+    const cv::Size frameSize = frames.read(0).size();
+    keep_ = double(frames.size()) * frameSize.area() * 8 <= double(1 << 30);
+  }
+  // The flow from input frame i - 1 (`prev`) to frame i (`cur`).
+  cv::Mat into(size_t i, const cv::Mat& prev, const cv::Mat& cur) {
+    cv::Mat flow = flows_[i].empty() ? tofFlow(prev, cur) : flows_[i];
+    if (keep_) flows_[i] = flow;
+    return flow;
+  }
+
+ private:
+  std::vector<cv::Mat> flows_;
+  bool keep_ = false;
+};
+
+RenderParams renderFrom(const cv::Mat& atlasImage, const std::string& atlasName) {
+  RenderParams render;
+  render.atlas = AtlasLayout::fromAtlasSize(atlasImage.size(), atlasName);
+  render.background = "frames";
+  return render;
+}
+
+// Frame i of a UV variant, its UVs kept inside the mask.
+FrameInput loadUvFrame(const EvalJob& job, const EvalInputs& inputs, size_t vi, size_t i) {
+  FrameInput in = loadFrameInput(inputs.frames, i, inputs.files[vi][i], job.masks, false);
+  in.uv.keepInside(in.mask);
+  return in;
+}
+
+// Frame i of a render variant: the rendered frame (`out`, BGR) and the input frame and mask it
+// is measured against.
+FrameInput loadRenderedFrame(const EvalJob& job, const EvalInputs& inputs, size_t vi, size_t i, cv::Mat& out) {
+  const FrameSequence& frames = inputs.frames;
+  const fs::path& file = inputs.files[vi][i];
+  const cv::Mat image8 = frames.read(i);
+  FrameInput in;
+  in.image = toFloat4(image8);
+  in.mask = computeMask(image8, frames.name(i), frames.source(i), job.masks);
+  out = readImage(file);
+  if (out.size() != image8.size())
+    throw InputError(file.string(), "is " + std::to_string(out.cols) + "x" + std::to_string(out.rows) +
+                                        " but its frame " + frames.source(i) + " is " + std::to_string(image8.cols) +
+                                        "x" + std::to_string(image8.rows));
+  if (out.channels() == 4) cv::cvtColor(out, out, cv::COLOR_BGRA2BGR);
+  return in;
+}
+
+// One variant's measures, frame by frame in order: sums for the means in VariantMetrics, and
+// the per-frame CSV.
+class VariantMeter {
+ public:
+  VariantMeter(const EvalJob& job, EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, const std::string& name,
+               bool isUv, const AtlasLayout& atlas)
+      : inputs_(inputs), warp_(warp), flows_(flows), isUv_(isUv), atlas_(atlas), n_(inputs.frames.size()),
+        // Drift in texels of a --tile tile (UV units, whatever atlas a variant is rendered from),
+        // the part-change penalty a tenth of it.
+        drift_(DriftOptions{job.tile, job.tile / 10.0}) {
+    m_.name = name;
+    m_.frames = n_;
+    csv_ << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
+  }
+
+  // Frame i: `out` is the variant's frame, `in` the input frame (and, for a UV variant, its UVs).
+  void add(size_t i, const FrameInput& in, const cv::Mat& out) {
+    const cv::Mat ref = toBgr8(in.image);
+    const double pf = foregroundPsnr(out, ref, in.mask);
+    const double pa = foregroundPsnr(out, ref, cv::Mat(ref.size(), CV_8UC1, cv::Scalar(255)));
+    const double s = ssim(out, ref);
+    // Means over frames: a frame rebuilt exactly counts kPsnrCap, one with an empty mask not at all.
+    if (!std::isnan(pf)) m_.psnrForeground += std::min(pf, kPsnrCap), ++fgFrames_;
+    m_.psnr += std::min(pa, kPsnrCap) / n_;
+    m_.ssim += s / n_;
+    double tof = NAN, td = NAN, cov = NAN;
+    if (isUv_) {
+      cov = cv::countNonZero((in.uv.part > 0) & in.mask) / double(std::max(1, cv::countNonZero(in.mask)));
+      coverage_ += cov / n_;
+    }
+    if (inputs_.lpips) addLpips(i, out, ref);
+    if (i > 0) {
+      const cv::Mat inputFlow = flows_.into(i, prevRef_, ref);
+      tof = flowDistance(tofFlow(prevOut_, out), inputFlow);
+      m_.tof += tof / (n_ - 1);
+      if (isUv_) td = addTemporalDifference(i, in.uv, out);
+    }
+    csv_ << inputs_.frames.name(i) << ',' << pf << ',' << pa << ',' << s << ',' << tof << ',' << td << ',' << cov
+         << '\n';
+    if (isUv_ && i == 0) curPositions_ = texelPositionsOf(warp_, in.uv, atlas_);
+    prevOut_ = out;
+    prevRef_ = ref;
+    prevUv_ = in.uv;
+    prevPositions_ = curPositions_;
+  }
+
+  VariantMetrics finish() {
+    m_.psnrForeground = fgFrames_ ? m_.psnrForeground / fgFrames_ : NAN;
+    if (isUv_) {
+      m_.coverage = coverage_;
+      if (tdiffPairs_) m_.tdiff = tdiff_ / tdiffPairs_;
+      if (!inputs_.gt.empty()) m_.drift = drift_.stats();
+    }
+    if (inputs_.lpips) {
+      m_.lpips = lp_;
+      m_.tlp = tlp_;
+    }
+    return m_;
+  }
+
+  std::string csv() const { return csv_.str(); }
+
+ private:
+  void addLpips(size_t i, const cv::Mat& out, const cv::Mat& ref) {
+    LpipsModel& lpips = *inputs_.lpips;
+    const double dOut = lpips.distance(out, ref);
+    lp_ += dOut / n_;
+    if (i > 0) tlp_ += std::abs(lpips.distance(prevOut_, out) - lpips.distance(prevRef_, ref)) / (n_ - 1);
+  }
+
+  // T-diff between frames i - 1 and i, and the texel drift against the true flow; returns T-diff.
+  double addTemporalDifference(size_t i, const UvMap& uv, const cv::Mat& out) {
+    curPositions_ = texelPositionsOf(warp_, uv, atlas_);
+    const double td = temporalDifference(warp_, prevPositions_, curPositions_, uv, prevOut_, out, atlas_).mean;
+    tdiff_ += td;
+    ++tdiffPairs_;
+    if (!inputs_.gt.empty()) {
+      const fs::path gt = inputs_.gt / "gt";
+      const std::string flowName = inputs_.frames.name(i - 1);
+      drift_.add(prevUv_, uv, readFlow(gt / "flow" / (flowName + ".flo")),
+                 readImage(gt / "occlusion" / (flowName + ".png")));
+    }
+    return td;
+  }
+
+  EvalInputs& inputs_;
+  WarpKernels& warp_;
+  InputFlows& flows_;
+  const bool isUv_;
+  const AtlasLayout atlas_;  // the one the variant is rendered from
+  const size_t n_;           // frames
+  VariantMetrics m_;
+  double coverage_ = 0, tdiff_ = 0, lp_ = 0, tlp_ = 0;
+  size_t fgFrames_ = 0, tdiffPairs_ = 0;
+  DriftAccumulator drift_;
+  std::ostringstream csv_;
+  cv::Mat prevOut_, prevRef_;
+  UvMap prevUv_;
+  TexelPositions prevPositions_, curPositions_;  // T-diff's, of frames i - 1 and i
+};
+
+// A UV variant's texture: the one given, or (the constant-texture protocol) frame 0's texture
+// through these UVs, holes filled, written to `dir`.
+cv::Mat variantTexture(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, size_t vi, const fs::path& dir) {
+  const EvalVariant& v = job.variants[vi];
+  if (!v.texture.empty()) return readTexture(v.texture);
+  const FrameInput first = loadFrameInput(inputs.frames, 0, inputs.files[vi][0], job.masks);
+  cv::Mat texture = warp.splat(first.image, first.uv, inputs.atlas, Sampling::Bilinear);
+  fillHoles(texture, inputs.atlas);
+  writeTexture(dir / "texture.png", texture);
+  return texture;
+}
+
+// Variant vi over every frame: a UV variant's renders written to OUT/<variant>/render/, the
+// per-frame measures to OUT/<variant>/frames.csv.
+VariantMetrics measureVariant(const EvalJob& job, EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, size_t vi) {
+  const EvalVariant& v = job.variants[vi];
+  const auto start = Clock::now();
+  const bool isUv = !v.iuv.empty();
+  const fs::path dir = job.out / v.name;
+  makeOutputFolder(dir);
+  cv::Mat texture;
+  RenderParams render;
+  if (isUv) {
+    texture = variantTexture(job, inputs, warp, vi, dir);
+    makeOutputFolder(dir / "render");
+    render = renderFrom(texture, v.texture.empty() ? "texture" : v.texture.string());
+  }
+  VariantMeter meter(job, inputs, warp, flows, v.name, isUv, render.atlas);
+  for (size_t i = 0; i < inputs.frames.size(); ++i) {
+    cv::Mat out;
+    FrameInput in;
+    if (isUv) {
+      in = loadUvFrame(job, inputs, vi, i);
+      out = renderVariant(warp, in, texture, render);
+      writeImageAtomic(dir / "render" / (inputs.frames.name(i) + ".png"), out);
+    } else {
+      in = loadRenderedFrame(job, inputs, vi, i, out);
+    }
+    meter.add(i, in, out);
+  }
+  VariantMetrics m = meter.finish();
+  writeFileAtomic(dir / "frames.csv", meter.csv());
+  m.seconds = secondsSince(start);
+  if (!job.quiet) std::fprintf(stderr, "eval: %s, %zu frames in %.1fs\n", v.name.c_str(), m.frames, m.seconds);
+  return m;
+}
+
+// Input | each UV variant (through the re-texturing atlas, or its own texture) | ..., and the
+// middle frame's row as a PNG beside the video.
+void writeSideBySideVideo(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp) {
+  const FrameSequence& frames = inputs.frames;
+  if (job.video.has_parent_path()) makeOutputFolder(job.video.parent_path());
+  SideBySideVideo video(job.video, job.fps);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    Panels panels{{toBgr8(toFloat4(frames.read(i))), "input " + frames.name(i)}};
+    for (size_t vi = 0; vi < job.variants.size(); ++vi) {
+      const EvalVariant& v = job.variants[vi];
+      if (v.iuv.empty()) continue;
+      cv::Mat out;
+      if (inputs.retexture.empty()) {  // through its own texture: the render the metrics were taken on
+        out = readImage(job.out / v.name / "render" / (frames.name(i) + ".png"));
+      } else {
+        out = renderVariant(warp, loadUvFrame(job, inputs, vi, i), inputs.retexture,
+                            renderFrom(inputs.retexture, job.retexture.string()));
+      }
+      panels.emplace_back(out, v.name);
+    }
+    const cv::Mat row = video.write(panels);
+    if (i == frames.size() / 2) writeImageAtomic(job.video.parent_path() / (job.video.stem().string() + ".png"), row);
+  }
+  video.finish();
+  if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
+}
+}  // namespace
+
+EvalReport runEvalJob(const EvalJob& job) {
+  EvalInputs inputs = checkEvalInputs(job);
+  makeOutputFolder(job.out);
   const auto devices = openDevices(effectiveDeviceSpec(job.devices));
   WarpKernels warp(*devices.front());
   EvalReport report;
-  report.lpipsAvailable = lpips != nullptr;
-  // tOF's flows between consecutive input frames, the same for every variant: kept after the
-  // first variant unless they would take over 1 GiB (a long high-resolution sequence).
-  std::vector<cv::Mat> inputFlows(frames.size());
-  const cv::Size frameSize = frames.read(0).size();
-  const bool keepInputFlows = double(frames.size()) * frameSize.area() * 8 <= double(1 << 30);
-  for (size_t vi = 0; vi < job.variants.size(); ++vi) {
-    const EvalVariant& v = job.variants[vi];
-    const auto start = std::chrono::steady_clock::now();
-    const bool isUv = !v.iuv.empty();
-    const fs::path dir = job.out / v.name;
-    makeOutputFolder(dir);
-    cv::Mat texture;
-    if (isUv) {
-      if (!v.texture.empty()) {
-        texture = readTexture(v.texture);
-      } else {
-        // The constant-texture protocol: frame 0's texture through these UVs, holes filled.
-        const FrameInput first = loadFrameInput(frames, 0, inputs[vi][0], job.masks);
-        texture = warp.splat(first.image, first.uv, atlas, Sampling::Bilinear);
-        fillHoles(texture, atlas);
-        writeTexture(dir / "texture.png", texture);
-      }
-      makeOutputFolder(dir / "render");
-    }
-    RenderParams render;
-    if (isUv) render.atlas = AtlasLayout::fromAtlasSize(texture.size(), v.texture.empty() ? "texture" : v.texture.string());
-    render.background = "frames";
-    VariantMetrics m;
-    m.name = v.name;
-    m.frames = frames.size();
-    double coverage = 0, tdiff = 0, lp = 0, tlp = 0;
-    size_t fgFrames = 0;
-    size_t tdiffPairs = 0;
-    // Drift in texels of a --tile tile (UV units, whatever atlas a variant is rendered from),
-    // the part-change penalty a tenth of it.
-    DriftAccumulator drift(DriftOptions{job.tile, job.tile / 10.0});
-    std::ostringstream csv;
-    csv << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
-    cv::Mat prevOut, prevRef;
-    UvMap prevUv;
-    TexelPositions prevPositions, curPositions;  // T-diff's, of frames i - 1 and i
-    for (size_t i = 0; i < frames.size(); ++i) {
-      FrameInput in;
-      cv::Mat out;
-      if (isUv) {
-        in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
-        in.uv.keepInside(in.mask);
-        out = renderVariant(warp, in, texture, render);
-        writeImageAtomic(dir / "render" / (frames.name(i) + ".png"), out);
-      } else {
-        const cv::Mat image8 = frames.read(i);
-        in.image = toFloat4(image8);
-        in.mask = computeMask(image8, frames.name(i), frames.source(i), job.masks);
-        out = readImage(inputs[vi][i]);
-        if (out.size() != image8.size())
-          throw InputError(inputs[vi][i].string(), "is " + std::to_string(out.cols) + "x" + std::to_string(out.rows) +
-                                                       " but its frame " + frames.source(i) + " is " +
-                                                       std::to_string(image8.cols) + "x" + std::to_string(image8.rows));
-        if (out.channels() == 4) cv::cvtColor(out, out, cv::COLOR_BGRA2BGR);
-      }
-      const cv::Mat ref = toBgr8(in.image);
-      const double pf = foregroundPsnr(out, ref, in.mask);
-      const double pa = foregroundPsnr(out, ref, cv::Mat(ref.size(), CV_8UC1, cv::Scalar(255)));
-      const double s = ssim(out, ref);
-      // Means over frames: a frame rebuilt exactly counts kPsnrCap, one with an empty mask not at all.
-      if (!std::isnan(pf)) m.psnrForeground += std::min(pf, kPsnrCap), ++fgFrames;
-      m.psnr += std::min(pa, kPsnrCap) / frames.size();
-      m.ssim += s / frames.size();
-      double tof = NAN, td = NAN, cov = NAN;
-      if (isUv) {
-        cov = cv::countNonZero((in.uv.part > 0) & in.mask) / double(std::max(1, cv::countNonZero(in.mask)));
-        coverage += cov / frames.size();
-      }
-      if (lpips) {
-        const double dOut = lpips->distance(out, ref);
-        lp += dOut / frames.size();
-        if (i > 0) {
-          tlp += std::abs(lpips->distance(prevOut, out) - lpips->distance(prevRef, ref)) / (frames.size() - 1);
-        }
-      }
-      if (i > 0) {
-        cv::Mat inputFlow = inputFlows[i].empty() ? tofFlow(prevRef, ref) : inputFlows[i];
-        if (keepInputFlows) inputFlows[i] = inputFlow;
-        tof = flowDistance(tofFlow(prevOut, out), inputFlow);
-        m.tof += tof / (frames.size() - 1);
-        if (isUv) {
-          curPositions = texelPositionsOf(warp, in.uv, render.atlas);
-          td = temporalDifference(warp, prevPositions, curPositions, in.uv, prevOut, out, render.atlas).mean;
-          tdiff += td;
-          ++tdiffPairs;
-          if (!gt.empty()) {
-            const std::string flowName = frames.name(i - 1);
-            drift.add(prevUv, in.uv, readFlow(gt / "gt" / "flow" / (flowName + ".flo")),
-                      readImage(gt / "gt" / "occlusion" / (flowName + ".png")));
-          }
-        }
-      }
-      csv << frames.name(i) << ',' << pf << ',' << pa << ',' << s << ',' << tof << ',' << td << ',' << cov << '\n';
-      if (isUv && i == 0) curPositions = texelPositionsOf(warp, in.uv, render.atlas);
-      prevOut = out;
-      prevRef = ref;
-      prevUv = in.uv;
-      prevPositions = curPositions;
-    }
-    m.psnrForeground = fgFrames ? m.psnrForeground / fgFrames : NAN;
-    if (isUv) {
-      m.coverage = coverage;
-      if (tdiffPairs) m.tdiff = tdiff / tdiffPairs;
-      if (!gt.empty()) m.drift = drift.stats();
-    }
-    if (lpips) {
-      m.lpips = lp;
-      m.tlp = tlp;
-    }
-    writeFileAtomic(dir / "frames.csv", csv.str());
-    m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (!job.quiet)
-      std::fprintf(stderr, "eval: %s, %zu frames in %.1fs\n", v.name.c_str(), frames.size(), m.seconds);
-    report.rows.push_back(m);
-  }
-  if (!job.video.empty()) {
-    // Input | each UV variant (through the re-texturing atlas, or its own texture) | ...
-    if (job.video.has_parent_path()) makeOutputFolder(job.video.parent_path());
-    SideBySideVideo video(job.video, job.fps);
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const cv::Mat image8 = frames.read(i);
-      Panels panels{{toBgr8(toFloat4(image8)), "input " + frames.name(i)}};
-      for (size_t vi = 0; vi < job.variants.size(); ++vi) {
-        if (job.variants[vi].iuv.empty()) continue;
-        const EvalVariant& v = job.variants[vi];
-        cv::Mat out;
-        if (retexture.empty()) {  // through its own texture: the render the metrics were taken on
-          out = readImage(job.out / v.name / "render" / (frames.name(i) + ".png"));
-        } else {
-          FrameInput in = loadFrameInput(frames, i, inputs[vi][i], job.masks, false);
-          in.uv.keepInside(in.mask);
-          RenderParams render;
-          render.atlas = AtlasLayout::fromAtlasSize(retexture.size(), job.retexture.string());
-          render.background = "frames";
-          out = renderVariant(warp, in, retexture, render);
-        }
-        panels.emplace_back(out, v.name);
-      }
-      const cv::Mat row = video.write(panels);
-      if (i == frames.size() / 2) {
-        writeImageAtomic(job.video.parent_path() / (job.video.stem().string() + ".png"), row);
-      }
-    }
-    video.finish();
-    if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
-  }
+  report.lpipsAvailable = inputs.lpips != nullptr;
+  InputFlows flows(inputs.frames);
+  for (size_t vi = 0; vi < job.variants.size(); ++vi) report.rows.push_back(measureVariant(job, inputs, warp, flows, vi));
+  if (!job.video.empty()) writeSideBySideVideo(job, inputs, warp);
   return report;
 }
 

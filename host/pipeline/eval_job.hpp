@@ -64,17 +64,4 @@ EvalReport runEvalJob(const EvalJob& job);
 std::string evalMarkdown(const EvalReport& report);  // the table, for people
 void writeEvalOutputs(const fs::path& out, const EvalReport& report);  // eval.md, eval.json, eval.csv
 
-// An LPIPS model file (ONNX with two image inputs in [-1, 1], N x 3 x H x W, and the distance as
-// output), loaded with OpenCV's dnn module. Throws InputError naming the file.
-class LpipsModel {
- public:
-  explicit LpipsModel(const fs::path& file);
-  ~LpipsModel();
-  double distance(const cv::Mat& a8, const cv::Mat& b8);
-
- private:
-  struct Impl;
-  Impl* impl_;
-};
-
 }  // namespace tuv
