@@ -1,5 +1,5 @@
 #pragma once
-// Image-quality measures shared by the stages and `tuv eval` (DESIGN §4).
+// Image-quality measures shared by the stages and `tuv eval` (docs/ARCHITECTURE.md, "Metrics").
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -9,7 +9,7 @@
 
 namespace tuv {
 
-// Texel drift (DESIGN §4): for every pixel x of frame t that has a UV in `a` and can be followed
+// Texel drift (docs/ARCHITECTURE.md, "Metrics"): for every pixel x of frame t that has a UV in `a` and can be followed
 // into frame t+1 (occlusion == 0), the distance in texels of a tile of `tile` texels between
 // UV_t(x) and UV_{t+1}(x + flow(x)). The second map is sampled bilinearly over the (up to four)
 // pixels around x + flow(x) that carry x's part, renormalised. When none does (the part changed

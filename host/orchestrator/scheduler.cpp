@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
 
 namespace tuv {
 
@@ -54,14 +55,146 @@ struct TestHooks {
   }
 };
 
-std::string formatSeconds(double s) {
+// "12.3s", or "2m05s" from a minute on: ETAs and run times.
+std::string formatDuration(double s) {
+  if (s < 60) return formatSeconds(s) + "s";
   char buf[32];
-  if (s < 60)
-    std::snprintf(buf, sizeof buf, "%.1fs", s);
-  else
-    std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
   return buf;
 }
+
+using SlotFactoryFn = std::function<std::unique_ptr<FrameWorker>(size_t slot)>;
+
+// One run over the slots: a worker thread per slot pulls frames from one shared queue. A frame
+// whose slot throws goes back to the queue and the slot retires; bad input stops every slot.
+class SlotRun {
+ public:
+  SlotRun(const std::string& label, bool quiet, const std::vector<size_t>& frames,
+          const std::vector<std::string>& slotNames, const SlotFactoryFn& factory)
+      : label_(label), quiet_(quiet), live_(!quiet && ::isatty(2)), total_(frames.size()), slotNames_(slotNames),
+        factory_(factory), queue_(frames.begin(), frames.end()) {}
+
+  RunSummary run(size_t skipped) {
+    summary_.skipped = skipped;
+    std::vector<std::thread> threads;
+    for (size_t i = 0; i < slotNames_.size(); ++i) threads.emplace_back(&SlotRun::work, this, i);
+    for (auto& t : threads) t.join();
+    summary_.processed = done_;
+    summary_.seconds = secondsSince(start_);
+    if (live_) std::fprintf(stderr, "\n");
+    if (fatal_) std::rethrow_exception(fatal_);
+    if (!queue_.empty())
+      throw Error("every device failed (" + std::to_string(slotNames_.size()) + " tried), " +
+                  std::to_string(queue_.size()) + " frame(s) not done; last: " + lastDeviceError_);
+    if (!quiet_) {
+      std::fprintf(stderr, "%s: %zu frame(s) done, %zu already there, in %s on %zu device(s)\n", label_.c_str(),
+                   summary_.processed, summary_.skipped, formatDuration(summary_.seconds).c_str(),
+                   summary_.framesPerDevice.size());
+    }
+    return summary_;
+  }
+
+ private:
+  // A worker thread: its slot's worker, then frames until none is left (or the run stops).
+  void work(size_t slot) {
+    const std::string& deviceName = slotNames_[slot];
+    std::unique_ptr<FrameWorker> worker;
+    try {
+      worker = factory_(slot);
+    } catch (const InputError&) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopAll();
+      return;
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      retire(deviceName, describe(e));
+      return;
+    }
+    size_t frame = 0;
+    for (size_t mine = 0; take(frame); ++mine) {
+      try {
+        if (static_cast<int>(slot) == hooks_.failDevice && mine >= hooks_.failAfter)
+          throw Error("test hook TUV_TEST_FAIL_DEVICE: simulated device failure");
+        if (hooks_.delayMs > 0) std::this_thread::sleep_for(std::chrono::milliseconds(hooks_.delayMs));
+        worker->process(frame);
+        std::lock_guard<std::mutex> lock(mutex_);
+        --inFlight_;
+        ++done_;
+        ++summary_.framesPerDevice[deviceName];
+        printProgress();
+        changed_.notify_all();
+      } catch (const InputError&) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --inFlight_;
+        stopAll();
+        return;
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --inFlight_;
+        queue_.push_front(frame);  // another device takes it
+        retire(deviceName, "frame " + std::to_string(frame) + ": " + describe(e));
+        return;
+      }
+    }
+  }
+
+  // The next frame to process; false when the run is over for this slot.
+  bool take(size_t& frame) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    // Wait while others still hold frames: a failing device may hand its frame back.
+    changed_.wait(lock, [&] { return fatal_ || !queue_.empty() || inFlight_ == 0; });
+    if (fatal_ || queue_.empty()) return false;
+    frame = queue_.front();
+    queue_.pop_front();
+    ++inFlight_;
+    return true;
+  }
+
+  // Called in a catch block, holding the mutex: the exception being handled ends the run.
+  void stopAll() {
+    if (!fatal_) fatal_ = std::current_exception();
+    changed_.notify_all();
+  }
+
+  void retire(const std::string& deviceName, const std::string& why) {  // caller holds the mutex
+    summary_.retired.push_back(deviceName + ": " + why);
+    lastDeviceError_ = deviceName + ": " + why;
+    if (!quiet_)
+      std::fprintf(stderr, "%stuv: warning: device %s retired: %s\n", live_ ? "\n" : "", deviceName.c_str(),
+                   why.c_str());
+    changed_.notify_all();
+  }
+
+  void printProgress() {  // caller holds the mutex
+    if (!live_) return;
+    const auto now = Clock::now();
+    if (now - lastPrint_ < std::chrono::milliseconds(200)) return;
+    lastPrint_ = now;
+    const double elapsed = secondsSince(start_);
+    const double rate = elapsed > 0 ? done_ / elapsed : 0;
+    const double eta = rate > 0 ? (total_ - done_) / rate : 0;
+    std::fprintf(stderr, "\r%s: %zu/%zu frames  %.2f frames/s  ETA %s   ", label_.c_str(), done_, total_, rate,
+                 formatDuration(eta).c_str());
+    std::fflush(stderr);
+  }
+
+  const std::string& label_;
+  const bool quiet_, live_;
+  const size_t total_;
+  const std::vector<std::string>& slotNames_;
+  const SlotFactoryFn& factory_;
+  const TestHooks hooks_;
+  const Clock::time_point start_ = Clock::now();
+
+  std::mutex mutex_;  // guards everything below
+  std::condition_variable changed_;
+  std::deque<size_t> queue_;
+  size_t inFlight_ = 0, done_ = 0;
+  std::exception_ptr fatal_;  // bad input: stop everything
+  std::string lastDeviceError_;
+  RunSummary summary_;
+  Clock::time_point lastPrint_ = Clock::now() - std::chrono::seconds(1);
+};
 }  // namespace
 
 FrameScheduler::FrameScheduler(std::vector<std::shared_ptr<Device>> devices, std::string label, bool quiet)
@@ -87,114 +220,7 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const CpuWorke
 
 RunSummary FrameScheduler::runSlots(const std::vector<size_t>& frames, const std::vector<std::string>& slotNames,
                                     const SlotFactory& factory, size_t skipped) {
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  const bool live = !quiet_ && ::isatty(2);
-  const TestHooks hooks;
-
-  std::mutex mutex;
-  std::condition_variable changed;
-  std::deque<size_t> queue(frames.begin(), frames.end());
-  size_t inFlight = 0, done = 0;
-  std::exception_ptr fatal;  // bad input: stop everything
-  std::string lastDeviceError;
-  RunSummary summary;
-  summary.skipped = skipped;
-  auto lastPrint = Clock::now() - std::chrono::seconds(1);
-
-  auto printProgress = [&](bool force) {  // caller holds the mutex
-    if (!live) return;
-    const auto now = Clock::now();
-    if (!force && now - lastPrint < std::chrono::milliseconds(200)) return;
-    lastPrint = now;
-    const double elapsed = std::chrono::duration<double>(now - start).count();
-    const double rate = elapsed > 0 ? done / elapsed : 0;
-    const double eta = rate > 0 ? (frames.size() - done) / rate : 0;
-    std::fprintf(stderr, "\r%s: %zu/%zu frames  %.2f frames/s  ETA %s   ", label_.c_str(), done, frames.size(), rate,
-                 formatSeconds(eta).c_str());
-    std::fflush(stderr);
-  };
-
-  auto workerLoop = [&](size_t slot) {
-    const std::string& deviceName = slotNames[slot];
-    std::unique_ptr<FrameWorker> worker;
-    size_t mine = 0;
-    auto retire = [&](const std::string& why) {  // caller holds the mutex
-      summary.retired.push_back(deviceName + ": " + why);
-      lastDeviceError = deviceName + ": " + why;
-      if (!quiet_)
-        std::fprintf(stderr, "%stuv: warning: device %s retired: %s\n", live ? "\n" : "", deviceName.c_str(),
-                     why.c_str());
-      changed.notify_all();
-    };
-    try {
-      worker = factory(slot);
-    } catch (const InputError&) {
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!fatal) fatal = std::current_exception();
-      changed.notify_all();
-      return;
-    } catch (const std::exception& e) {
-      std::lock_guard<std::mutex> lock(mutex);
-      retire(describe(e));
-      return;
-    }
-    for (;;) {
-      size_t frame;
-      {
-        std::unique_lock<std::mutex> lock(mutex);
-        // Wait while others still hold frames: a failing device may hand its frame back.
-        changed.wait(lock, [&] { return fatal || !queue.empty() || inFlight == 0; });
-        if (fatal || queue.empty()) return;
-        frame = queue.front();
-        queue.pop_front();
-        ++inFlight;
-      }
-      try {
-        if (static_cast<int>(slot) == hooks.failDevice && mine >= hooks.failAfter)
-          throw Error("test hook TUV_TEST_FAIL_DEVICE: simulated device failure");
-        if (hooks.delayMs > 0) std::this_thread::sleep_for(std::chrono::milliseconds(hooks.delayMs));
-        worker->process(frame);
-        std::lock_guard<std::mutex> lock(mutex);
-        --inFlight;
-        ++done;
-        ++mine;
-        ++summary.framesPerDevice[deviceName];
-        printProgress(false);
-        changed.notify_all();
-      } catch (const InputError&) {
-        std::lock_guard<std::mutex> lock(mutex);
-        --inFlight;
-        if (!fatal) fatal = std::current_exception();
-        changed.notify_all();
-        return;
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(mutex);
-        --inFlight;
-        queue.push_front(frame);  // another device takes it
-        retire("frame " + std::to_string(frame) + ": " + describe(e));
-        return;
-      }
-    }
-  };
-
-  std::vector<std::thread> threads;
-  for (size_t i = 0; i < slotNames.size(); ++i) threads.emplace_back(workerLoop, i);
-  for (auto& t : threads) t.join();
-
-  summary.processed = done;
-  summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  if (live) std::fprintf(stderr, "\n");
-  if (fatal) std::rethrow_exception(fatal);
-  if (!queue.empty())
-    throw Error("every device failed (" + std::to_string(slotNames.size()) + " tried), " +
-                std::to_string(queue.size()) + " frame(s) not done; last: " + lastDeviceError);
-  if (!quiet_) {
-    std::fprintf(stderr, "%s: %zu frame(s) done, %zu already there, in %s on %zu device(s)\n", label_.c_str(),
-                 summary.processed, summary.skipped, formatSeconds(summary.seconds).c_str(),
-                 summary.framesPerDevice.size());
-  }
-  return summary;
+  return SlotRun(label_, quiet_, frames, slotNames, factory).run(skipped);
 }
 
 namespace {

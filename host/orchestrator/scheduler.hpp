@@ -1,9 +1,10 @@
 #pragma once
-// Splits a sequence's frames across devices (DESIGN §3). One worker thread per device, each
-// owning what it builds on that device; workers pull frame indices from one shared queue, so
-// fast and slow devices balance themselves. A frame whose device throws goes back to the queue
-// for another device and that device is retired; the run fails only when no device is left,
-// or at once on bad input (tuv::InputError), which no other device would process better.
+// Splits a sequence's frames across devices (docs/ARCHITECTURE.md, "Layers"). One worker thread
+// per device, each owning what it builds on that device; workers pull frame indices from one
+// shared queue, so fast and slow devices balance themselves. A frame whose device throws goes
+// back to the queue for another device and that device is retired; the run fails only when no
+// device is left, or at once on bad input (tuv::InputError), which no other device would
+// process better.
 #include <functional>
 #include <map>
 #include <memory>
