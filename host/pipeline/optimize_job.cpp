@@ -1,6 +1,5 @@
 #include "host/pipeline/optimize_job.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <mutex>
 #include <sstream>
@@ -9,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
 #include "host/viz/plot.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/frame_input.hpp"
@@ -61,7 +61,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   report.frames = selected.size();
   std::mutex mutex;
   auto process = [&](UvOptimizer& optimizer, size_t i) {
-    const auto start = std::chrono::steady_clock::now();
+    const auto start = Clock::now();
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);
     checkUvRange(in.uv, iuvFiles[i]);
     if (in.uv.validCount() == 0) throw InputError(iuvFiles[i].string(), "no UV inside the mask to optimise");
@@ -76,7 +76,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     s.lossBefore = curve.front().value.total();
     s.lossAfter = curve.back().value.total();
     s.steps = curve.back().step;
-    s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    s.seconds = secondsSince(start);
     std::lock_guard<std::mutex> lock(mutex);
     report.stats[name] = s;
   };

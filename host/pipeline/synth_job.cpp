@@ -63,7 +63,7 @@ nlohmann::json metaOf(const SynthParams& p) {
 }  // namespace
 
 SynthReport runSynth(const SynthJob& job) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = Clock::now();
   job.params.validate();
   selectDevices(listDevices(), effectiveDeviceSpec(job.devices));  // a bad --devices fails first
   const SynthParams& p = job.params;
@@ -116,7 +116,7 @@ SynthReport runSynth(const SynthJob& job) {
   };
   runOnDevices("synth", job.devices, job.quiet, pending, p.frames - pending.size(), workersWith<WarpKernels>(process));
   writeImageAtomic(out / "contact_sheet.png", contactSheet(scene, out / "frames"));
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.seconds = secondsSince(start);
   return report;
 }
 

@@ -1,12 +1,12 @@
 #include "host/relocate/relocation.hpp"
 
-#include <chrono>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
 #include "host/texture/texture.hpp"
 
 namespace tuv {
@@ -206,10 +206,6 @@ void smoothCorrespondence(const cv::Rect& tile, double sigma, Correspondence& c)
           std::clamp(tile.y + y + dy.at<float>(y, x) / n, float(tile.y), float(tile.y + tile.height - 1))};
     }
 }
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
 }  // namespace
 
 void flowTile(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, const RelocateParams& params,
@@ -312,7 +308,7 @@ Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const 
         fn(parts[i], atlas.tileRect(parts[i]), parts[i] < int(scales.size()) ? scales[parts[i]] : 1.0f);
     });
   };
-  auto start = std::chrono::steady_clock::now();
+  auto start = Clock::now();
   Correspondence chained;
   if (via) chained = Correspondence{c.q.clone(), c.source.clone()};
   overTiles([&](int p, const cv::Rect& tile, float k) {
@@ -326,8 +322,8 @@ Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const 
     }
   });
   RelocateStats s;
-  s.flowSeconds = seconds(start);
-  start = std::chrono::steady_clock::now();
+  s.flowSeconds = secondsSince(start);
+  start = Clock::now();
   overTiles([&](int p, const cv::Rect& tile, float k) {
     checkColours(textureT, textureO, tile, params.thresholdFor(p), k, c);
     if (!via) return;
@@ -335,13 +331,13 @@ Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const 
       checkColours(textureT, textureO, tile, params.referenceCheck * params.thresholdFor(p), k, chained);
     preferChained(chained, tile, c);
   });
-  s.checkSeconds = seconds(start);
-  start = std::chrono::steady_clock::now();
+  s.checkSeconds = secondsSince(start);
+  start = Clock::now();
   overTiles([&](int p, const cv::Rect& tile, float k) {
     matchPatches(textureT, textureO, tile, params.thresholdFor(p), params.match, k, 0x9E3779B97F4A7C15ull * p, c);
   });
   overTiles([&](int, const cv::Rect& tile, float k) { smoothCorrespondence(tile, params.smoothing * k, c); });
-  s.matchSeconds = seconds(start);
+  s.matchSeconds = secondsSince(start);
   s.count(c);
   if (stats) *stats = s;
   return c;
