@@ -146,11 +146,4 @@ void writeIuvNpy(const fs::path& path, const UvMap& uv) {
 
 UvMap readIuv(const fs::path& path) { return lowerExtension(path) == ".npy" ? readIuvNpy(path) : readIuvPng(path); }
 
-void writeIuv(const fs::path& path, const UvMap& uv) {
-  if (lowerExtension(path) == ".npy")
-    writeIuvNpy(path, uv);
-  else
-    writeIuvPng(path, uv);
-}
-
 }  // namespace tuv

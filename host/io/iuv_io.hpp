@@ -16,7 +16,6 @@ void writeIuvNpy(const fs::path& path, const UvMap& uv);  // atomic
 
 // By extension: .npy is lossless, anything else is read as a DensePose image.
 UvMap readIuv(const fs::path& path);
-void writeIuv(const fs::path& path, const UvMap& uv);
 
 bool isIuvFile(const fs::path& path);
 
