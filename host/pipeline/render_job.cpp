@@ -1,5 +1,6 @@
 #include "host/pipeline/render_job.hpp"
 
+#include <map>
 #include <mutex>
 #include <optional>
 
@@ -11,6 +12,42 @@
 #include "host/texture/texture.hpp"
 
 namespace tuv {
+
+namespace {
+// Frames, when given, pair with the IUV files by name: IUV file k renders over frame frameOf[k].
+std::optional<FrameSequence> pairFrames(const RenderJob& job, const RenderParams& params,
+                                        const std::vector<fs::path>& iuvFiles, const std::vector<std::string>& names,
+                                        std::vector<size_t>& frameOf) {
+  if (job.frames.empty()) {
+    if (params.background == "frames" || !params.keepParts.empty())
+      throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames" : "--background frames needs --frames");
+    return std::nullopt;
+  }
+  FrameSequence frames = FrameSequence::open(job.frames);
+  std::map<std::string, size_t> index;
+  for (size_t i = 0; i < frames.size(); ++i) index[frames.name(i)] = i;
+  for (size_t k = 0; k < names.size(); ++k) {
+    auto it = index.find(names[k]);
+    if (it == index.end())
+      throw InputError(job.frames.string(), "no frame named " + names[k] + " (for " + iuvFiles[k].string() + ")");
+    frameOf[k] = it->second;
+  }
+  return frames;
+}
+
+// The video, encoded from the rendered PNG frames.
+void encodeVideo(const RenderJob& job, const std::vector<fs::path>& frames) {
+  if (job.shard.count != 1)
+    throw UsageError("an .mp4 output needs every frame: render shards into a folder, then the video");
+  VideoFile video(job.out, job.fps);
+  for (const auto& f : frames) {
+    cv::Mat img = cv::imread(f.string());
+    if (img.empty()) throw InputError(f.string(), "cannot read rendered frame");
+    video.write(img);
+  }
+  video.finish();
+}
+}  // namespace
 
 JobReport renderSequence(const RenderJob& job) {
   checkDeviceSpec(job.devices);
@@ -24,22 +61,8 @@ JobReport renderSequence(const RenderJob& job) {
   std::vector<std::string> names;
   for (const auto& f : iuvFiles) names.push_back(frameKey(f));
 
-  // Frames, when given, pair with the IUV files by name.
-  std::optional<FrameSequence> frames;
   std::vector<size_t> frameOf(iuvFiles.size(), 0);
-  if (!job.frames.empty()) {
-    frames = FrameSequence::open(job.frames);
-    std::map<std::string, size_t> index;
-    for (size_t i = 0; i < frames->size(); ++i) index[frames->name(i)] = i;
-    for (size_t k = 0; k < names.size(); ++k) {
-      auto it = index.find(names[k]);
-      if (it == index.end())
-        throw InputError(job.frames.string(), "no frame named " + names[k] + " (for " + iuvFiles[k].string() + ")");
-      frameOf[k] = it->second;
-    }
-  } else if (params.background == "frames" || !params.keepParts.empty()) {
-    throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames" : "--background frames needs --frames");
-  }
+  const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
 
   const std::string ext = lowerExtension(job.out);
   const bool video = ext == ".mp4" || ext == ".avi";
@@ -73,15 +96,7 @@ JobReport renderSequence(const RenderJob& job) {
   for (size_t k : selected) report.outputs.push_back(outputs[k]);
 
   if (video) {
-    if (job.shard.count != 1)
-      throw UsageError("an .mp4 output needs every frame: render shards into a folder, then the video");
-    VideoFile video(job.out, job.fps);
-    for (const auto& f : outputs) {
-      cv::Mat img = cv::imread(f.string());
-      if (img.empty()) throw InputError(f.string(), "cannot read rendered frame");
-      video.write(img);
-    }
-    video.finish();
+    encodeVideo(job, outputs);
     report.video = job.out;
   }
   return report;
