@@ -49,7 +49,7 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
       {"extend", cli::addExtendCommand}, {"optimize", cli::addOptimizeCommand}, {"relocate", cli::addRelocateCommand},
       {"texture", cli::addTextureCommand}, {"eval", cli::addEvalCommand}, {"synth", cli::addSynthCommand},
       {"render", cli::addRenderCommand}, {"run", cli::addRunCommand}};
-  add.at(command)(root);
+  const cli::Command keep = add.at(command)(root);  // owns the flags' storage
   std::vector<std::string> argv{command};
   for (const auto& a : commandArgs().at(command)) argv.push_back(a);
   for (const auto& a : extra) argv.push_back(a);
@@ -57,7 +57,8 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
   try {
     root.parse(argv);
     return true;
-  } catch (const std::exception&) {
+  } catch (const std::exception& e) {
+    UNSCOPED_INFO("refused: " << e.what());
     return false;
   }
 }
@@ -124,8 +125,11 @@ bool setAccepts(const std::string& key, const std::string& text) {
 }
 
 bool jsonAccepts(const std::string& key, const nlohmann::json& value, const fs::path& dir) {
-  nlohmann::json j;
-  j[nlohmann::json::json_pointer("/" + std::string(key).replace(key.find('.') == std::string::npos ? key.size() : key.find('.'), key.find('.') == std::string::npos ? 0 : 1, "/"))] = value;
+  // "optimize.steps" -> {"optimize": {"steps": value}}; "tile" -> {"tile": value}
+  const size_t dot = key.find('.');
+  const nlohmann::json j = dot == std::string::npos
+                               ? nlohmann::json{{key, value}}
+                               : nlohmann::json{{key.substr(0, dot), {{key.substr(dot + 1), value}}}};
   writeFileAtomic(dir / "run.json", j.dump());
   RunConfig c;
   try {
