@@ -67,10 +67,12 @@ int main(int argc, char** argv) {
   const int cores = cv::getNumThreads();
   for (const auto& [name, c] : {std::pair{"synthetic_256x256", &small}, std::pair{"official_720x940", &sample}}) {
     benchmark::RegisterBenchmark((std::string("extend/") + name + "/1_thread").c_str(), extendBench, c, 1)
-        ->Unit(benchmark::kMillisecond)->UseRealTime();
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
     benchmark::RegisterBenchmark((std::string("extend/") + name + "/" + std::to_string(cores) + "_threads").c_str(),
                                  extendBench, c, cores)
-        ->Unit(benchmark::kMillisecond)->UseRealTime();
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

@@ -33,7 +33,8 @@ int runBenchmarks(int argc, char** argv, const std::function<void(const RunSecon
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   bool console = true;
   for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]).rfind("--benchmark_format=", 0) == 0 && std::string(argv[i]) != "--benchmark_format=console")
+    if (std::string(argv[i]).rfind("--benchmark_format=", 0) == 0 &&
+        std::string(argv[i]) != "--benchmark_format=console")
       console = false;
   SummaryReporter reporter(summary);
   benchmark::RunSpecifiedBenchmarks(console ? &reporter : nullptr);

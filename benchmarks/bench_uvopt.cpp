@@ -15,8 +15,8 @@
 #include <memory>
 #include <string>
 
-#include <opencv2/imgproc.hpp>
 #include <unistd.h>
+#include <opencv2/imgproc.hpp>
 
 #include "benchmarks/bench_report.hpp"
 #include "host/io/iuv_io.hpp"
@@ -123,9 +123,12 @@ int main(int argc, char** argv) {
   }
   for (const auto& [w, h] : kSizes) {
     benchmark::RegisterBenchmark(("uvopt_step/" + sizeName(w, h)).c_str(), stepBench, w, h)
-        ->UseManualTime()->Unit(benchmark::kMillisecond);
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("uvopt_torch/" + sizeName(w, h)).c_str(), torchBench, w, h)
-        ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+        ->UseManualTime()
+        ->Iterations(1)
+        ->Unit(benchmark::kMillisecond);
   }
   return bench::runBenchmarks(argc, argv, printComparison);
 }

@@ -96,9 +96,13 @@ int main(int argc, char** argv) {
   const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, Background{}};
   for (const Size& s : kSizes) {
     const std::string size = std::string("/") + s.name;
-    benchmark::RegisterBenchmark(("remap_cv" + size).c_str(), remapBench, s)->UseManualTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("remap_cv" + size).c_str(), remapBench, s)
+        ->UseManualTime()
+        ->Unit(benchmark::kMillisecond);
     for (const WarpRoutine& r : {gather, splat})
-      benchmark::RegisterBenchmark((r.name() + size).c_str(), kernelBench, r, s)->UseManualTime()->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark((r.name() + size).c_str(), kernelBench, r, s)
+          ->UseManualTime()
+          ->Unit(benchmark::kMillisecond);
   }
   return bench::runBenchmarks(argc, argv, printRatios);
 }

@@ -18,21 +18,22 @@ void printSummary(const ExtendReport& r) {
     points += s.pointsAdded;
   }
   if (!r.stats.empty())
-    std::printf("extend: %zu frame(s): coverage of the mask %.1f %% -> %.1f %%, %zu points added, %.1f solver "
-                "iterations per point, %.1f s\n",
-                r.stats.size(), 100 * before / r.stats.size(), 100 * after / r.stats.size(), points,
-                points ? iters / points : 0.0, r.seconds);
+    std::printf(
+        "extend: %zu frame(s): coverage of the mask %.1f %% -> %.1f %%, %zu points added, %.1f solver "
+        "iterations per point, %.1f s\n",
+        r.stats.size(), 100 * before / r.stats.size(), 100 * after / r.stats.size(), points,
+        points ? iters / points : 0.0, r.seconds);
 }
 }  // namespace
 
 Command addExtendCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "extend", "raw UVs -> UVs for the whole silhouette (P^e, mass springs)",
-      "UV extension (paper 4.1, P^e): give every foreground pixel (skirt, hair, sleeves) a part and a\n"
-      "UV. Raw UVs outside the mask are dropped; uncovered pixels are labelled from the nearest\n"
-      "body parts inside the mask (torso, arms, legs and head grow; hands and feet only where nothing\n"
-      "else reaches); each new pixel gets a linear extrapolation, then the equilibrium of springs to\n"
-      "its same-part neighbours in texture space (push, then pull; Ceres). Writes OUT/<frame>.npy.");
+  auto* app =
+      addCommand(root, "extend", "raw UVs -> UVs for the whole silhouette (P^e, mass springs)",
+                 "UV extension (paper 4.1, P^e): give every foreground pixel (skirt, hair, sleeves) a part and a\n"
+                 "UV. Raw UVs outside the mask are dropped; uncovered pixels are labelled from the nearest\n"
+                 "body parts inside the mask (torso, arms, legs and head grow; hands and feet only where nothing\n"
+                 "else reaches); each new pixel gets a linear extrapolation, then the equilibrium of springs to\n"
+                 "its same-part neighbours in texture space (push, then pull; Ceres). Writes OUT/<frame>.npy.");
   struct Flags {
     ExtendJob job;
     ParamTable params;

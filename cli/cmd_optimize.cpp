@@ -8,13 +8,13 @@
 namespace tuv::cli {
 
 Command addOptimizeCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "optimize", "UVs that rebuild each frame from its own texture (P^o, OpenCL)",
-      "UV optimization (paper 4.2, P^o): move each pixel's UV inside its tile to minimise\n"
-      "  255^2 mean (I - T_P(P))^2 + alpha1 mean |grad P|^2 + alpha2 mean |Hessian P|^2\n"
-      "where T_P is the frame splatted through P itself (so P is found that rebuilds the frame from\n"
-      "its own texture with smooth UVs). Gradient through both the lookup and the texture, on the\n"
-      "OpenCL devices, frames split across them. Writes OUT/<frame>.npy and OUT/loss/<frame>.csv.");
+  auto* app =
+      addCommand(root, "optimize", "UVs that rebuild each frame from its own texture (P^o, OpenCL)",
+                 "UV optimization (paper 4.2, P^o): move each pixel's UV inside its tile to minimise\n"
+                 "  255^2 mean (I - T_P(P))^2 + alpha1 mean |grad P|^2 + alpha2 mean |Hessian P|^2\n"
+                 "where T_P is the frame splatted through P itself (so P is found that rebuilds the frame from\n"
+                 "its own texture with smooth UVs). Gradient through both the lookup and the texture, on the\n"
+                 "OpenCL devices, frames split across them. Writes OUT/<frame>.npy and OUT/loss/<frame>.csv.");
   struct Flags {
     OptimizeJob job;
     ParamTable params;

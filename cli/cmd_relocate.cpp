@@ -13,23 +13,24 @@ void printSummary(const RelocateReport& r) {
   for (const auto& [name, s] : r.stats)
     texels += s.texels, flow += s.flow, matched += s.matched, hole += s.intoHole, unresolved += s.unresolved;
   if (texels > 0)
-    std::printf("relocate: %zu frame(s); texels from flow %.1f %%, matched %.1f %%, into T_o holes %.1f %%, "
-                "unresolved %.1f %%\n",
-                r.stats.size(), 100.0 * flow / texels, 100.0 * matched / texels, 100.0 * hole / texels,
-                100.0 * unresolved / texels);
+    std::printf(
+        "relocate: %zu frame(s); texels from flow %.1f %%, matched %.1f %%, into T_o holes %.1f %%, "
+        "unresolved %.1f %%\n",
+        r.stats.size(), 100.0 * flow / texels, 100.0 * matched / texels, 100.0 * hole / texels,
+        100.0 * unresolved / texels);
 }
 }  // namespace
 
 Command addRelocateCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "relocate", "UVs into one constant texture T_o for the whole sequence (P^f)",
-      "Temporal relocation (paper 4.3, P^f): each frame's UVs (usually `tuv optimize` output) map\n"
-      "the frame into its own texture T_t. Per tile, optical flow T_t -> T_o finds where each texel\n"
-      "sits in the reference texture T_o, a colour check rejects wrong flow, RGB patch matching\n"
-      "(PatchMatch, pulled towards what the neighbours predict) fills the rejected texels, and\n"
-      "P^f = Q(P^o). Then T_o's holes are filled from the other frames. Writes OUT/<frame>.npy,\n"
-      "OUT/texture/texture.png (+ coverage.png) and OUT/stats/. Render the result with\n"
-      "  tuv render --iuv OUT --texture OUT/texture/texture.png --out video.mp4");
+  auto* app =
+      addCommand(root, "relocate", "UVs into one constant texture T_o for the whole sequence (P^f)",
+                 "Temporal relocation (paper 4.3, P^f): each frame's UVs (usually `tuv optimize` output) map\n"
+                 "the frame into its own texture T_t. Per tile, optical flow T_t -> T_o finds where each texel\n"
+                 "sits in the reference texture T_o, a colour check rejects wrong flow, RGB patch matching\n"
+                 "(PatchMatch, pulled towards what the neighbours predict) fills the rejected texels, and\n"
+                 "P^f = Q(P^o). Then T_o's holes are filled from the other frames. Writes OUT/<frame>.npy,\n"
+                 "OUT/texture/texture.png (+ coverage.png) and OUT/stats/. Render the result with\n"
+                 "  tuv render --iuv OUT --texture OUT/texture/texture.png --out video.mp4");
   struct Flags {
     RelocateJob job;
     ParamTable params;

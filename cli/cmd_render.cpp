@@ -7,11 +7,11 @@
 namespace tuv::cli {
 
 Command addRenderCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "render", "IUV + atlas -> frames or an .mp4 (re-texturing, try-on)",
-      "Render frames from a texture atlas through UV maps (one lookup per pixel): the rebuilt\n"
-      "frames, or a re-textured video when the atlas is another garment or a grid.\n"
-      "--out DIR writes DIR/<frame>.png; --out FILE.mp4 also keeps FILE_frames/ so a rerun resumes.");
+  auto* app =
+      addCommand(root, "render", "IUV + atlas -> frames or an .mp4 (re-texturing, try-on)",
+                 "Render frames from a texture atlas through UV maps (one lookup per pixel): the rebuilt\n"
+                 "frames, or a re-textured video when the atlas is another garment or a grid.\n"
+                 "--out DIR writes DIR/<frame>.png; --out FILE.mp4 also keeps FILE_frames/ so a rerun resumes.");
   struct Flags {
     RenderJob job;
     ParamTable params;

@@ -36,8 +36,9 @@ Command addRunCommand(CLI::App& root) {
   f->flags.masks.declare(f->params);
   addParamFlags(*app, f->params);
   app->add_option("--out", f->flags.out, "the run folder")->required();
-  app->add_option("--from", f->from, "first stage to run (those before must be done with these parameters; a stage\n"
-                                     "already up to date is still skipped)");
+  app->add_option("--from", f->from,
+                  "first stage to run (those before must be done with these parameters; a stage\n"
+                  "already up to date is still skipped)");
   app->add_option("--until", f->until, "last stage to run (e.g. --until synth on a cluster before the --shard jobs)");
   addDeviceFlags(*app, f->flags.devices);
   addShardFlag(*app, f->shard);
@@ -59,8 +60,10 @@ Command addRunCommand(CLI::App& root) {
             const RunResult r = runPipeline(cfg, f->from, f->until);
             std::printf("\nrun: %s\n", cfg.out.string().c_str());
             for (const auto& s : r.stages) {
-              if (s.status == "up to date") std::printf("  %-9s %s\n", s.stage.c_str(), s.status.c_str());
-              else std::printf("  %-9s %-26s %.1f s\n", s.stage.c_str(), s.status.c_str(), s.seconds);
+              if (s.status == "up to date")
+                std::printf("  %-9s %s\n", s.stage.c_str(), s.status.c_str());
+              else
+                std::printf("  %-9s %-26s %.1f s\n", s.stage.c_str(), s.status.c_str(), s.seconds);
             }
             if (!r.table.empty()) std::printf("\n%s\nreport: %s/\n", r.table.c_str(), r.report.string().c_str());
             return 0;

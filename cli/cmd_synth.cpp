@@ -11,14 +11,14 @@
 namespace tuv::cli {
 
 Command addSynthCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "synth", "a synthetic clothed-person sequence with ground truth",
-      "Generate a synthetic sequence with ground truth: a figure of DensePose parts walking and\n"
-      "swaying in a loose garment and hair, textured from one atlas. Writes OUT/frames/ (RGBA),\n"
-      "OUT/iuv/ (raw DensePose-like IUV: body only, with jitter, part errors, folds, holes, spill),\n"
-      "OUT/gt/texture.png, OUT/gt/iuv/*.npy (true UVs of every foreground pixel), OUT/gt/flow/*.flo\n"
-      "(true forward flow), OUT/gt/occlusion/*.png, OUT/meta.json and OUT/contact_sheet.png.\n"
-      "The same arguments give the same bytes; a rerun completes an interrupted one.");
+  auto* app =
+      addCommand(root, "synth", "a synthetic clothed-person sequence with ground truth",
+                 "Generate a synthetic sequence with ground truth: a figure of DensePose parts walking and\n"
+                 "swaying in a loose garment and hair, textured from one atlas. Writes OUT/frames/ (RGBA),\n"
+                 "OUT/iuv/ (raw DensePose-like IUV: body only, with jitter, part errors, folds, holes, spill),\n"
+                 "OUT/gt/texture.png, OUT/gt/iuv/*.npy (true UVs of every foreground pixel), OUT/gt/flow/*.flo\n"
+                 "(true forward flow), OUT/gt/occlusion/*.png, OUT/meta.json and OUT/contact_sheet.png.\n"
+                 "The same arguments give the same bytes; a rerun completes an interrupted one.");
   struct Flags {
     SynthJob job;
     ParamTable params;
@@ -48,13 +48,15 @@ Command addSynthCommand(CLI::App& root) {
             int n = 0;
             for (double c : r.rawCoverage)
               if (c >= 0) sum += c, ++n;
-            if (n > 0) std::printf("synth: raw IUV covers %.1f %% of the foreground (mean over %d new frames)\n", 100 * sum / n, n);
+            if (n > 0)
+              std::printf("synth: raw IUV covers %.1f %% of the foreground (mean over %d new frames)\n", 100 * sum / n,
+                          n);
             const std::string out = f->job.out.string();
             std::printf("synth: %d frames of %dx%d in %s/ (%.1f s); see %s/contact_sheet.png\n", p.frames, p.width,
                         p.height, out.c_str(), r.seconds, out.c_str());
             if (!f->json.empty()) {
-              nlohmann::json j = {{"command", "synth"}, {"out", out}, {"seconds", r.seconds},
-                                  {"raw_coverage", r.rawCoverage}};
+              nlohmann::json j = {
+                  {"command", "synth"}, {"out", out}, {"seconds", r.seconds}, {"raw_coverage", r.rawCoverage}};
               writeFileAtomic(f->json, j.dump(2) + "\n");
             }
             return 0;

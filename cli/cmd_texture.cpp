@@ -7,11 +7,10 @@
 namespace tuv::cli {
 
 Command addTextureCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "texture", "frames + IUV -> texture atlases (alpha = hole mask)",
-      "Extract texture atlases: splat each frame through its UV map into the atlas (DensePose\n"
-      "layout: 24 tiles of N x N, 6 rows x 4 columns, column-major). Writes 8-bit BGRA PNGs whose\n"
-      "alpha is the hole mask (255 = filled, 0 = hole); outputs are named after the frames.");
+  auto* app = addCommand(root, "texture", "frames + IUV -> texture atlases (alpha = hole mask)",
+                         "Extract texture atlases: splat each frame through its UV map into the atlas (DensePose\n"
+                         "layout: 24 tiles of N x N, 6 rows x 4 columns, column-major). Writes 8-bit BGRA PNGs whose\n"
+                         "alpha is the hole mask (255 = filled, 0 = hole); outputs are named after the frames.");
   struct Flags {
     TextureJob job;
     ParamTable params;

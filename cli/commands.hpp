@@ -8,8 +8,8 @@
 
 #include "host/core/params.hpp"
 #include "host/io/frames.hpp"
-#include "host/orchestrator/scheduler.hpp"
 #include "host/io/output_record.hpp"
+#include "host/orchestrator/scheduler.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv::cli {
@@ -32,7 +32,8 @@ Command addRunCommand(CLI::App& root);
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.
-CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string& summary, const std::string& details = "");
+CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string& summary,
+                     const std::string& details = "");
 
 // Shared flags.
 // --devices SPEC; --shard i/N, kept as text until the command runs (Shard::parse).

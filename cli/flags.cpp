@@ -32,7 +32,8 @@ void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std
     const std::string help = p.help() + (values.empty() ? "" : " (" + values + ")");
     if (p.kind() == Param::Kind::Boolean) {
       const bool on = p.defaultsOn();
-      app.add_flag_callback(p.flag(), [&p, on] { p.assign(!on, p.flag() + ":"); }, help);
+      app.add_flag_callback(
+          p.flag(), [&p, on] { p.assign(!on, p.flag() + ":"); }, help);
       continue;
     }
     const nlohmann::json value = p.value();

@@ -225,9 +225,8 @@ inline int touchedTexels(const Bin* bin, uint first, uint end, global const int*
 
 // Bin b's sums over its members and the texels they touched (list); returns how many, 0 for a
 // bin without members (whose texels no pixel reads).
-inline int sumTouchedTexels(int b, int binsPerSide, int tile, global const uint* binStart,
-                            global const int* binPixels, global const float2* pos, global const float4* values,
-                            Bin* bin, BinSums* s, int* list) {
+inline int sumTouchedTexels(int b, int binsPerSide, int tile, global const uint* binStart, global const int* binPixels,
+                            global const float2* pos, global const float4* values, Bin* bin, BinSums* s, int* list) {
   if (binStart[b + 1] == binStart[b]) return 0;
   *bin = binAt(b, binsPerSide, tile);
   sumBin(bin, binStart[b], binStart[b + 1], binPixels, pos, values, tile, s);
@@ -311,9 +310,9 @@ kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* res
 
 // The smoothness terms' weights, already divided by their pair / triple / quad counts.
 typedef struct {
-  float k1x, k1y;   // first order, per direction
-  float k2x, k2y;   // p_xx, p_yy
-  float k2xy;       // p_xy (counted twice)
+  float k1x, k1y;  // first order, per direction
+  float k2x, k2y;  // p_xx, p_yy
+  float k2xy;      // p_xy (counted twice)
 } Smoothness;
 
 inline bool same(global const uchar* part, int w, int h, int x, int y, int k) {
@@ -324,10 +323,20 @@ inline bool same(global const uchar* part, int w, int h, int x, int y, int k) {
 // all its pixels are of one part). Parts stay fixed, so this is computed once a frame, and the
 // stencils below need no tests of their own: they weight every term by its bit, without branches.
 enum {
-  PAIR_RIGHT, PAIR_LEFT, PAIR_DOWN, PAIR_UP,  // first order: (x, x + e), (x - e, x)
-  XX_RIGHT, XX_HERE, XX_LEFT,                 // p_xx centred at x + 1, x, x - 1
-  YY_DOWN, YY_HERE, YY_UP,                    // p_yy centred at y + 1, y, y - 1
-  QUAD_HERE, QUAD_LEFT, QUAD_UP, QUAD_UP_LEFT // p_xy of the quads with top-left x, x - 1, ...
+  PAIR_RIGHT,
+  PAIR_LEFT,
+  PAIR_DOWN,
+  PAIR_UP,  // first order: (x, x + e), (x - e, x)
+  XX_RIGHT,
+  XX_HERE,
+  XX_LEFT,  // p_xx centred at x + 1, x, x - 1
+  YY_DOWN,
+  YY_HERE,
+  YY_UP,  // p_yy centred at y + 1, y, y - 1
+  QUAD_HERE,
+  QUAD_LEFT,
+  QUAD_UP,
+  QUAD_UP_LEFT  // p_xy of the quads with top-left x, x - 1, ...
 };
 
 kernel void uvopt_terms(global const uchar* part, int width, int height, global ushort* terms) {
@@ -386,7 +395,8 @@ typedef struct {
 } Neighbourhood;
 
 // One coordinate (0: X, 1: Y) of the positions around pixel i.
-__attribute__((always_inline)) inline Neighbourhood neighbourhood(global const float* padded, int margin, int width, int i, int coordinate) {
+__attribute__((always_inline)) inline Neighbourhood neighbourhood(global const float* padded, int margin, int width,
+                                                                  int i, int coordinate) {
   global const float* p = padded + 2 * (margin + i) + coordinate;
   const int row = 2 * width;
   Neighbourhood n;

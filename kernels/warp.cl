@@ -153,9 +153,7 @@ kernel void splat_accumulate(global const uchar* part, global const float2* uv, 
   addSample(acc + 8 * (t + dy + dx), c, f.x * f.y);
 }
 
-inline float fixedValue(global uint* lohi) {
-  return (float)lohi[1] * 2.0f + (float)lohi[0] * (1.0f / FIXED_ONE);
-}
+inline float fixedValue(global uint* lohi) { return (float)lohi[1] * 2.0f + (float)lohi[0] * (1.0f / FIXED_ONE); }
 
 // A texel is covered when it received at least minWeight (a fraction of one pixel's weight):
 // below that its colour would rest on pixels almost a texel away. The accumulators are zeroed

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <ceres/tiny_solver.h>
 #include <ceres/jet.h>
+#include <ceres/tiny_solver.h>
 
 namespace tuv {
 

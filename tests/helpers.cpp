@@ -3,11 +3,11 @@
 #include "host/pipeline/synth_job.hpp"
 #include "tests/support/device_fixture.hpp"
 
+#include <sys/wait.h>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
-#include <sys/wait.h>
 
 namespace tuv::test {
 

@@ -20,11 +20,11 @@ fs::path freshDir(const std::string& name);
 // ../shared/data from the source tree, or $TUV_DATA; empty when absent (tests then skip).
 fs::path dataDir();
 // dataDir(), with a warning that the calling test is skipped when it is absent.
-#define TUV_REQUIRE_DATA(var)                                      \
-  const fs::path var = ::tuv::test::dataDir();                    \
-  if (var.empty()) {                                               \
-    WARN("skipped: ../shared/data not found (set TUV_DATA)");      \
-    return;                                                        \
+#define TUV_REQUIRE_DATA(var)                                 \
+  const fs::path var = ::tuv::test::dataDir();                \
+  if (var.empty()) {                                          \
+    WARN("skipped: ../shared/data not found (set TUV_DATA)"); \
+    return;                                                   \
   }
 
 // Device `which` of all (tests run with POCL_DEVICES="pthread pthread"; tests/support).

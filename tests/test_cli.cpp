@@ -5,8 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "host/core/files.hpp"
-#include "host/io/iuv_io.hpp"
 #include "host/io/frames.hpp"
+#include "host/io/iuv_io.hpp"
 #include "host/synth/synth.hpp"
 #include "host/texture/texture.hpp"
 #include "tests/helpers.hpp"
@@ -104,25 +104,26 @@ TEST_CASE("bad input: one line naming the file and the problem, exit 1, no outpu
   fs::create_directories(dir / "cut");
   const std::string png = readFile(dir / "frames" / "frame0.png");
   writeFileAtomic(dir / "cut" / "frame0.png", png.substr(0, png.size() / 2));
-  expectError(runTuv("texture --frames " + (dir / "cut").string() + " --iuv " + iuv + " --tile 16 --out " + out.string()),
-              1, {"cut/frame0.png", "truncated"});
+  expectError(
+      runTuv("texture --frames " + (dir / "cut").string() + " --iuv " + iuv + " --tile 16 --out " + out.string()), 1,
+      {"cut/frame0.png", "truncated"});
   CHECK(filesIn(out) == 0);
 
   // An IUV whose size differs from its frame.
   fs::create_directories(dir / "small");
   writeIuvPng(dir / "small" / "frame0_IUV.png", UvMap(32, 32));
-  expectError(runTuv("texture --frames " + frames + " --iuv " + (dir / "small").string() + " --tile 16 --out " +
-                     out.string()),
-              1, {"small/frame0_IUV.png", "32x32", "64x64"});
+  expectError(
+      runTuv("texture --frames " + frames + " --iuv " + (dir / "small").string() + " --tile 16 --out " + out.string()),
+      1, {"small/frame0_IUV.png", "32x32", "64x64"});
   CHECK(filesIn(out) == 0);
 
   // A part index above 24.
   fs::create_directories(dir / "part");
   cv::Mat iuv25(64, 64, CV_8UC3, cv::Scalar(25, 10, 10));
   cv::imwrite((dir / "part" / "frame0_IUV.png").string(), iuv25);
-  expectError(runTuv("texture --frames " + frames + " --iuv " + (dir / "part").string() + " --tile 16 --out " +
-                     out.string()),
-              1, {"part/frame0_IUV.png", "above 24"});
+  expectError(
+      runTuv("texture --frames " + frames + " --iuv " + (dir / "part").string() + " --tile 16 --out " + out.string()),
+      1, {"part/frame0_IUV.png", "above 24"});
   CHECK(filesIn(out) == 0);
 
   // An empty folder.

@@ -13,19 +13,17 @@ using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-fs::path smallSynth(const fs::path& dir) {
-  return makeSynth(dir / "seq", 4, 96, 32);
-}
+fs::path smallSynth(const fs::path& dir) { return makeSynth(dir / "seq", 4, 96, 32); }
 }  // namespace
 
 TEST_CASE("tuv eval: true UVs beat raw ones on every measure, LPIPS is unavailable, files for Python", "[eval]") {
   const fs::path dir = freshDir("eval_table");
   const fs::path seq = smallSynth(dir);
-  const CommandResult r = runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv true=" +
-                                 (seq / "gt" / "iuv").string() + " --uv raw=" + (seq / "iuv").string() +
-                                 " --renders frames=" + (seq / "frames").string() + " --video " +
-                                 (dir / "out" / "side.mp4").string() + " --retexture " +
-                                 (seq / "gt" / "texture.png").string() + " --out " + (dir / "out").string());
+  const CommandResult r =
+      runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv true=" + (seq / "gt" / "iuv").string() +
+             " --uv raw=" + (seq / "iuv").string() + " --renders frames=" + (seq / "frames").string() + " --video " +
+             (dir / "out" / "side.mp4").string() + " --retexture " + (seq / "gt" / "texture.png").string() + " --out " +
+             (dir / "out").string());
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, Catch::Contains("| variant | coverage | PSNR fg (dB)") && Catch::Contains("unavailable"));
@@ -37,7 +35,7 @@ TEST_CASE("tuv eval: true UVs beat raw ones on every measure, LPIPS is unavailab
   CHECK(t["variant"] == "true");
   CHECK(t["psnr_fg"].get<double>() > raw["psnr_fg"].get<double>());
   CHECK(t["coverage"].get<double>() > raw["coverage"].get<double>());
-  CHECK(t["drift_mean"].get<double>() < 0.01);  // the true UVs are coherent
+  CHECK(t["drift_mean"].get<double>() < 0.01);   // the true UVs are coherent
   CHECK(raw["drift_mean"].get<double>() > 0.3);  // texels of a 32-texel tile
   CHECK(t["tof"].get<double>() < raw["tof"].get<double>());
   CHECK(t["lpips"].is_null());
@@ -64,9 +62,10 @@ TEST_CASE("tuv eval --lpips: a model with LPIPS's interface is loaded and fed RG
 
   const fs::path dir = freshDir("eval_lpips");
   const fs::path seq = smallSynth(dir);
-  const CommandResult r = runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv raw=" +
-                                 (seq / "iuv").string() + " --renders frames=" + (seq / "frames").string() +
-                                 " --lpips " + model.string() + " --out " + (dir / "out").string());
+  const CommandResult r =
+      runTuv("eval --frames " + (seq / "frames").string() + " --tile 32 --uv raw=" + (seq / "iuv").string() +
+             " --renders frames=" + (seq / "frames").string() + " --lpips " + model.string() + " --out " +
+             (dir / "out").string());
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, !Catch::Contains("unavailable"));
@@ -75,8 +74,9 @@ TEST_CASE("tuv eval --lpips: a model with LPIPS's interface is loaded and fed RG
   CHECK(j["variants"][1]["lpips"].get<double>() == Approx(0).margin(1e-7));
   CHECK(j["variants"][1]["tlp"].get<double>() == Approx(0).margin(1e-7));
   // Not a model: named, refused.
-  const CommandResult bad = runTuv("eval --frames " + (seq / "frames").string() + " --uv raw=" + (seq / "iuv").string() +
-                                   " --lpips " + (seq / "meta.json").string() + " --out " + (dir / "bad").string());
+  const CommandResult bad =
+      runTuv("eval --frames " + (seq / "frames").string() + " --uv raw=" + (seq / "iuv").string() + " --lpips " +
+             (seq / "meta.json").string() + " --out " + (dir / "bad").string());
   CHECK(bad.exitCode == 1);
   CHECK_THAT(bad.output, Catch::Contains("meta.json") && Catch::Contains("not an ONNX model"));
 }

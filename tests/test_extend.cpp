@@ -117,7 +117,7 @@ TEST_CASE("labels grow from torso, legs, arms and head, not from hands and feet"
   CHECK(e.part.at<uint8_t>(10, 15) == 2);  // the skirt continues the torso, though the hand is nearer
   CHECK(e.part.at<uint8_t>(30, 14) == 2);
   CHECK(e.part.at<uint8_t>(22, 13) == 2);  // two pixels from the hand, seven from the torso
-  CHECK(e.part.at<uint8_t>(22, 3) == 3);  // only the hand reaches there
+  CHECK(e.part.at<uint8_t>(22, 3) == 3);   // only the hand reaches there
   CHECK(partMayGrow(2));
   CHECK(partMayGrow(23));
   CHECK_FALSE(partMayGrow(3));

@@ -7,13 +7,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "tests/helpers.hpp"
-#include <sys/wait.h>
-#include <unistd.h>
 
 using namespace tuv;
 using namespace tuv::test;
@@ -23,9 +23,7 @@ bool sameUv(const UvMap& a, const UvMap& b) {
   return a.size() == b.size() && cv::countNonZero(a.part != b.part) == 0 && cv::norm(a.uv, b.uv, cv::NORM_INF) == 0;
 }
 
-void writeBytes(const fs::path& p, const std::string& bytes) {
-  std::ofstream(p, std::ios::binary) << bytes;
-}
+void writeBytes(const fs::path& p, const std::string& bytes) { std::ofstream(p, std::ios::binary) << bytes; }
 
 std::string python() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : ""; }
 
@@ -71,9 +69,9 @@ TEST_CASE("lossless .npy round-trips exactly and numpy opens it in one line", "[
   const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
   const std::string check = python() + " -c \"import numpy as np; a = np.load('" + (dir / "f.npy").string() +
                             "'); assert a.shape == (23, 41, 3) and a.dtype == np.float32; assert a[" +
-                            std::to_string(y) + "," + std::to_string(x) + ",0] == " +
-                            std::to_string(uv.part.at<uint8_t>(y, x)) + "; assert abs(a[" + std::to_string(y) + "," +
-                            std::to_string(x) + ",1] - " + std::to_string(t[0]) +
+                            std::to_string(y) + "," + std::to_string(x) +
+                            ",0] == " + std::to_string(uv.part.at<uint8_t>(y, x)) + "; assert abs(a[" +
+                            std::to_string(y) + "," + std::to_string(x) + ",1] - " + std::to_string(t[0]) +
                             ") < 1e-6; np.save('" + (dir / "py.npy").string() + "', a)\"";
   if (shell(python() + " -c 'import numpy' 2>/dev/null") != 0) {
     WARN("skipped the numpy check: numpy not installed for /usr/bin/python3");
@@ -128,7 +126,8 @@ TEST_CASE("frame names sort naturally and pair with IUV files by name", "[io]") 
   naturalSort(names);
   std::vector<std::string> got;
   for (auto& n : names) got.push_back(n.string());
-  CHECK(got == std::vector<std::string>{"a.png", "frame1.png", "frame2.png", "frame02.png", "frame10.png", "frame100.png"});
+  CHECK(got ==
+        std::vector<std::string>{"a.png", "frame1.png", "frame2.png", "frame02.png", "frame10.png", "frame100.png"});
   CHECK(naturalLess("x9_b", "x10_a"));
   CHECK_FALSE(naturalLess("x10", "x10"));
   CHECK(frameKey("dir/frame12_IUV.png") == "frame12");
@@ -152,7 +151,8 @@ TEST_CASE("frame sequences: folders, videos, single images, and empty folders", 
   const fs::path dir = freshDir("frames");
   fs::create_directories(dir / "seq");
   fs::create_directories(dir / "empty");
-  for (int i : {10, 2, 1}) cv::imwrite((dir / "seq" / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i)));
+  for (int i : {10, 2, 1})
+    cv::imwrite((dir / "seq" / ("f" + std::to_string(i) + ".png")).string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(i)));
   const FrameSequence seq = FrameSequence::open(dir / "seq");
   CHECK(seq.names() == std::vector<std::string>{"f1", "f2", "f10"});
   CHECK(seq.read(2).at<cv::Vec3b>(0, 0)[0] == 10);
@@ -207,14 +207,13 @@ TEST_CASE("masks from the alpha channel, a mask folder and a white backdrop", "[
                   << inside);
     // DensePose spills a little past the silhouette along the thin legs (3 % in frame100).
     CHECK(inside / support >= 0.95);
-    CHECK(cv::countNonZero(white.row(0)) == 0);  // the backdrop at the top is background
+    CHECK(cv::countNonZero(white.row(0)) == 0);      // the backdrop at the top is background
     CHECK(cv::countNonZero(white) > 1.1 * support);  // the dress beyond the body
     CHECK(cv::countNonZero(white) < 0.5 * frame.total());
   }
 }
 
-TEST_CASE("an output folder keeps the temporaries of a running writer and drops those of one that ended",
-          "[io]") {
+TEST_CASE("an output folder keeps the temporaries of a running writer and drops those of one that ended", "[io]") {
   // Shards of one job write into one folder at once: a shard starting up must not delete the
   // file another is writing.
   const fs::path dir = freshDir("temporaries");
@@ -232,7 +231,7 @@ TEST_CASE("an output folder keeps the temporaries of a running writer and drops 
   makeOutputFolder(dir);
   CHECK(fs::exists(live));
   CHECK_FALSE(fs::exists(dir / deadName));
-  CHECK(fs::exists(dir / elsewhere));                     // another machine's writer may still be running
-  CHECK_FALSE(fs::exists(dir / abandoned));               // ... unless untouched for two days
+  CHECK(fs::exists(dir / elsewhere));                        // another machine's writer may still be running
+  CHECK_FALSE(fs::exists(dir / abandoned));                  // ... unless untouched for two days
   CHECK_FALSE(fs::exists(dir / ".tuv-tmp-123-frame4.npy"));  // an older build's name
 }

@@ -96,8 +96,9 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
   CHECK(followed.mean < 2);
   CHECK(notFollowed.mean > 10 * followed.mean);
   // From each frame's texel positions (what a sequence computes once a frame): the same.
-  const TDiff fromPositions = temporalDifference(warp, texelPositionsOf(warp, still, atlas),
-                                                 texelPositionsOf(warp, moved, atlas), moved, render, renderMoved, atlas);
+  const TDiff fromPositions =
+      temporalDifference(warp, texelPositionsOf(warp, still, atlas), texelPositionsOf(warp, moved, atlas), moved,
+                         render, renderMoved, atlas);
   CHECK(fromPositions.mean == followed.mean);
   CHECK(fromPositions.pixels == followed.pixels);
   // A part that comes into view has no motion: its pixels are counted apart, not compared.

@@ -41,7 +41,8 @@ cv::Mat finiteDifferences(const UvOptInputs& r, const ObjectiveWeights& w) {
 }
 }  // namespace
 
-TEST_CASE("the objective's analytic gradient matches central finite differences, term by term", "[optimize][gradient]") {
+TEST_CASE("the objective's analytic gradient matches central finite differences, term by term",
+          "[optimize][gradient]") {
   for (uint32_t seed : {1u, 2u, 3u}) {
     const UvOptInputs r = randomProblem(seed);
     const ObjectiveWeights imageOnly{1, 0, 0}, firstOnly{0, 100, 0}, secondOnly{0, 0, 10}, all{1, 100, 10};

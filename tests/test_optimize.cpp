@@ -2,16 +2,16 @@
 // the family's descriptor (tests/support/uvopt_routine.hpp).
 #include <catch2/catch.hpp>
 
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/optimize/objective.hpp"
 #include "host/optimize/optimizer.hpp"
-#include "host/metrics/metrics.hpp"
-#include "host/warp/warp.hpp"
 #include "host/synth/synth.hpp"
-#include <opencv2/imgcodecs.hpp>
-#include <limits>
+#include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 #include "tests/support/uvopt_routine.hpp"
 
@@ -54,7 +54,8 @@ TEST_CASE("the device objective and gradient equal the C++ reference", "[optimiz
   UvOptimizer opt(testDevice());
   for (uint32_t seed : {4u, 5u}) {
     const UvOptInputs r = UvOptRoutine::randomInputs(seed);
-    for (const ObjectiveWeights& w : {ObjectiveWeights{1, 0, 0}, ObjectiveWeights{0, 100, 10}, ObjectiveWeights{1, 100, 10}}) {
+    for (const ObjectiveWeights& w :
+         {ObjectiveWeights{1, 0, 0}, ObjectiveWeights{0, 100, 10}, ObjectiveWeights{1, 100, 10}}) {
       INFO("seed " << seed);
       checkObjective(opt, r, w, true);
     }
@@ -126,15 +127,17 @@ TEST_CASE("official sample: the loss falls monotonically at the default settings
   auto rebuild = [&](const UvMap& m) {
     WarpKernels warp(testDevice());
     const cv::Mat t = warp.splat(image, m, atlas, Sampling::Bilinear);
-    return foregroundPsnr(toBgr8(warp.gather(m, t, atlas, Sampling::Bilinear, Background{nullptr, cv::Scalar(0, 0, 0, 1)})),
-                          toBgr8(image), mask);
+    return foregroundPsnr(
+        toBgr8(warp.gather(m, t, atlas, Sampling::Bilinear, Background{nullptr, cv::Scalar(0, 0, 0, 1)})),
+        toBgr8(image), mask);
   };
   const double before = rebuild(uv), after = rebuild(out);
   std::printf("official sample, 40 default steps from IUV_extrapolation.png: %.2f -> %.2f dB\n", before, after);
   CHECK(after > before + 3);
 }
 
-TEST_CASE("tuv optimize: two devices give the same bytes as one, and a rerun skips done frames", "[optimize][scheduler]") {
+TEST_CASE("tuv optimize: two devices give the same bytes as one, and a rerun skips done frames",
+          "[optimize][scheduler]") {
   const fs::path dir = freshDir("optimize_devices");
   makeSynth(dir / "seq", 6, 96, 32);
   const std::string args = "optimize --frames " + (dir / "seq" / "frames").string() + " --iuv " +
@@ -199,7 +202,8 @@ TEST_CASE("coarse to fine: the moves found on smaller copies carry down and the 
   params.levels = 3;
   std::vector<LossRecord> curve;
   const UvMap out = opt.optimize(image, start, scene.atlas(), params, &curve);
-  const ObjectiveValue before = evaluateObjective({scene.atlas(), image, start.part}, texelPositions(start, 64), params.weights);
+  const ObjectiveValue before =
+      evaluateObjective({scene.atlas(), image, start.part}, texelPositions(start, 64), params.weights);
   CHECK(curve.back().value.total() < before.total());
   CHECK(cv::countNonZero(out.part != start.part) == 0);  // parts stay fixed
   double lo, hi;

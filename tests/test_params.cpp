@@ -46,9 +46,10 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
   CLI::App root;
   using Add = cli::Command (*)(CLI::App&);
   static const std::map<std::string, Add> add{
-      {"extend", cli::addExtendCommand}, {"optimize", cli::addOptimizeCommand}, {"relocate", cli::addRelocateCommand},
-      {"texture", cli::addTextureCommand}, {"eval", cli::addEvalCommand}, {"synth", cli::addSynthCommand},
-      {"render", cli::addRenderCommand}, {"run", cli::addRunCommand}};
+      {"extend", cli::addExtendCommand},     {"optimize", cli::addOptimizeCommand},
+      {"relocate", cli::addRelocateCommand}, {"texture", cli::addTextureCommand},
+      {"eval", cli::addEvalCommand},         {"synth", cli::addSynthCommand},
+      {"render", cli::addRenderCommand},     {"run", cli::addRunCommand}};
   const cli::Command keep = add.at(command)(root);  // owns the flags' storage
   std::vector<std::string> argv{command};
   for (const auto& a : commandArgs().at(command)) argv.push_back(a);
@@ -67,10 +68,13 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
 // non-finite, of another type.
 std::vector<std::string> probesOf(const Param& p) {
   switch (p.kind()) {
-    case Param::Kind::Boolean: return {"true", "false", "yes", "2"};
-    case Param::Kind::Path: return {"some/folder"};
+    case Param::Kind::Boolean:
+      return {"true", "false", "yes", "2"};
+    case Param::Kind::Path:
+      return {"some/folder"};
     case Param::Kind::Text:
-      if (p.valuesText().empty()) return {"anything"};
+      if (p.valuesText().empty())
+        return {"anything"};
       else {
         std::vector<std::string> v{"bogus", ""};
         std::string choices = p.valuesText();
@@ -81,7 +85,8 @@ std::vector<std::string> probesOf(const Param& p) {
         }
         return v;
       }
-    default: break;
+    default:
+      break;
   }
   std::vector<std::string> v{p.value().dump(), "nan", "inf", "-inf", "1e999", "abc", "0.5", "-1", "0", "1", "1e3"};
   // The range's edges and one step past them, read back from its description.

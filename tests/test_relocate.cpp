@@ -11,9 +11,9 @@
 #include "host/pipeline/extend_job.hpp"
 #include "host/pipeline/optimize_job.hpp"
 #include "host/pipeline/relocate_job.hpp"
+#include "host/relocate/relocation.hpp"
 #include "host/synth/synth.hpp"
 #include "host/texture/texture.hpp"
-#include "host/relocate/relocation.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -95,7 +95,8 @@ TEST_CASE("relocation: a known shift per tile is recovered, tiles independently"
   for (auto [part, shift] : {std::pair{2, shiftA}, std::pair{9, shiftB}}) {
     const cv::Rect tile = kAtlas.tileRect(part);
     for (int y = 12; y < 52; ++y)
-      for (int x = 12; x < 52; ++x) t.at<cv::Vec4f>(tile.y + y, tile.x + x) = o.at<cv::Vec4f>(tile.y + y + shift.y, tile.x + x + shift.x);
+      for (int x = 12; x < 52; ++x)
+        t.at<cv::Vec4f>(tile.y + y, tile.x + x) = o.at<cv::Vec4f>(tile.y + y + shift.y, tile.x + x + shift.x);
   }
   RelocateParams params;
   params.smoothing = 0;
@@ -132,7 +133,8 @@ TEST_CASE("relocation: the colour check rejects planted wrong matches and spots 
   // The untouched texels keep their (right) identity match.
   int kept = 0, total = 0;
   for (int y = 10; y < 40; ++y)
-    for (int x = 0; x < 64; ++x, ++total) kept += c.source.at<uint8_t>(tile.y + y, tile.x + x) == uint8_t(TexelSource::Flow);
+    for (int x = 0; x < 64; ++x, ++total)
+      kept += c.source.at<uint8_t>(tile.y + y, tile.x + x) == uint8_t(TexelSource::Flow);
   CHECK(kept == total);
 }
 
@@ -154,13 +156,15 @@ TEST_CASE("relocation: patch matching finds a planted patch", "[relocate]") {
     for (int x = 0; x < 12; ++x) {
       const cv::Point u(tile.x + 10 + x, tile.y + 10 + y);
       const cv::Vec2f q = c.q.at<cv::Vec2f>(u);
-      found += c.source.at<uint8_t>(u) == uint8_t(TexelSource::Matched) && q[0] == tile.x + 40 + x && q[1] == tile.y + 30 + y;
+      found += c.source.at<uint8_t>(u) == uint8_t(TexelSource::Matched) && q[0] == tile.x + 40 + x &&
+               q[1] == tile.y + 30 + y;
     }
   INFO(found << " of 144 texels found their planted position");
   CHECK(found >= 0.9 * 144);
 }
 
-TEST_CASE("denseTexture fills the gaps between a small frame's pixels with their interpolation", "[relocate][texture]") {
+TEST_CASE("denseTexture fills the gaps between a small frame's pixels with their interpolation",
+          "[relocate][texture]") {
   // A 12 x 12 frame whose UVs spread each pixel over 4 texels; colour linear in x and y.
   UvMap uv(12, 12);
   cv::Mat image(12, 12, CV_32FC4);
@@ -215,9 +219,10 @@ TEST_CASE("tuv relocate on a synthetic skirt: less drift and a higher PSNR than 
   REQUIRE(r.textureWritten);
   const SequenceQuality po = measureOnSynth(seq, optimize.out, dir / "m_po", "", true);
   const SequenceQuality pf = measureOnSynth(seq, job.out, dir / "m_pf", "", true, r.texture);
-  std::printf("synthetic skirt, 8 frames: P^o PSNR %.2f dB drift %.3f -> P^f PSNR %.2f dB drift %.3f; T_o coverage "
-              "%.1f -> %.1f %%\n",
-              po.psnr, po.drift.mean, pf.psnr, pf.drift.mean, 100 * r.coverageBefore, 100 * r.coverageAfter);
+  std::printf(
+      "synthetic skirt, 8 frames: P^o PSNR %.2f dB drift %.3f -> P^f PSNR %.2f dB drift %.3f; T_o coverage "
+      "%.1f -> %.1f %%\n",
+      po.psnr, po.drift.mean, pf.psnr, pf.drift.mean, 100 * r.coverageBefore, 100 * r.coverageAfter);
   CHECK(pf.drift.mean <= 0.5 * po.drift.mean);  // the issue's acceptance
   CHECK(pf.psnr > po.psnr + 1);
   CHECK(r.coverageAfter > r.coverageBefore);

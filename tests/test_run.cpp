@@ -34,15 +34,16 @@ std::map<std::string, std::string> statusOf(const RunResult& r) {
 }
 }  // namespace
 
-TEST_CASE("tuv run: every stage, then nothing to redo; a changed parameter redoes its stage and the later ones", "[run]") {
+TEST_CASE("tuv run: every stage, then nothing to redo; a changed parameter redoes its stage and the later ones",
+          "[run]") {
   const fs::path dir = freshDir("run_keys");
   RunConfig cfg = smallRun(dir / "run");
   const RunResult first = runPipeline(cfg);
   REQUIRE(first.stages.size() == 6);
   for (const auto& s : first.stages) CHECK(s.status == "done");
   CHECK_THAT(first.table, Catch::Contains("| relocated |") && Catch::Contains("| true |"));
-  for (const char* f : {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4",
-                        "loss.png"})
+  for (const char* f :
+       {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4", "loss.png"})
     CHECK(fs::exists(dir / "run" / "report" / f));
   CHECK(fs::exists(dir / "run" / "render" / "final.mp4"));
 
@@ -133,7 +134,8 @@ TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts",
   const fs::path dir = freshDir("run_bad");
   auto expect = [&](const std::string& json, const std::string& what, const std::string& extra = "") {
     writeFileAtomic(dir / "run.json", json);
-    const CommandResult r = runTuv("run --config " + (dir / "run.json").string() + " --out " + (dir / "out").string() + extra);
+    const CommandResult r =
+        runTuv("run --config " + (dir / "run.json").string() + " --out " + (dir / "out").string() + extra);
     INFO(r.output);
     CHECK(r.exitCode == 2);
     CHECK_THAT(r.output, Catch::StartsWith("tuv: error: ") && Catch::Contains(what));
@@ -150,7 +152,8 @@ TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts",
   expect(R"({"input": {"synth": true}, "optimize": {"steps": 0}})", "optimize.steps must be 1..1000000, not 0");
   expect(R"({"input": {"synth": true, "background": "green"}})", "input.background must be");
   expect(R"({"input": {"synth": true}})", "unknown key 'optimize.nope'", " --set optimize.nope=1");
-  expect(R"({"input": {"synth": true}})", "--set optimize.rate must be a number, not 'fast'", " --set optimize.rate=fast");
+  expect(R"({"input": {"synth": true}})", "--set optimize.rate must be a number, not 'fast'",
+         " --set optimize.rate=fast");
 }
 
 TEST_CASE("the config reference lists every key with its type and default", "[run]") {

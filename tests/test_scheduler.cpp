@@ -1,21 +1,21 @@
 // The frame scheduler: frames split over two PoCL devices, a failing device, an interrupted run.
 #include <catch2/catch.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <atomic>
 #include <csignal>
 #include <mutex>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 
 #include "host/core/errors.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/synth/synth.hpp"
 #include "host/pipeline/render_job.hpp"
 #include "host/pipeline/texture_job.hpp"
+#include "host/synth/synth.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -30,7 +30,8 @@ fs::path makeSequence(const std::string& name, int frames = 40) {
   p.tile = 24;
   const SynthScene scene(p);
   fs::create_directories(dir / "iuv");
-  for (int f = 0; f < frames; ++f) writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(f) + ".npy"), scene.frame(f).truth);
+  for (int f = 0; f < frames; ++f)
+    writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(f) + ".npy"), scene.frame(f).truth);
   writeTexture(dir / "texture.png", scene.texture());
   return dir;
 }
@@ -92,12 +93,11 @@ TEST_CASE("two devices process 40 frames, each exactly once", "[scheduler]") {
   CHECK(again.run.skipped == 40);
 }
 
-TEST_CASE("a device that fails has its frame requeued and is retired; outputs equal a one-device run",
-          "[scheduler]") {
+TEST_CASE("a device that fails has its frame requeued and is retired; outputs equal a one-device run", "[scheduler]") {
   REQUIRE(testDeviceCount() >= 2);
   const fs::path dir = makeSequence("failing_device");
   const JobReport one = renderSequence(renderJob(dir, "one", "0"));
-  setenv("TUV_TEST_FAIL_DEVICE", "1:3", 1);  // the second device dies on its 4th frame
+  setenv("TUV_TEST_FAIL_DEVICE", "1:3", 1);    // the second device dies on its 4th frame
   setenv("TUV_TEST_FRAME_DELAY_MS", "20", 1);  // slow frames: both devices get their share
   const JobReport failed = renderSequence(renderJob(dir, "failed", "all"));
   unsetenv("TUV_TEST_FAIL_DEVICE");

@@ -11,8 +11,8 @@
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/pipeline/demo.hpp"
 #include "host/metrics/metrics.hpp"
+#include "host/pipeline/demo.hpp"
 #include "host/pipeline/synth_job.hpp"
 #include "host/texture/texture.hpp"
 #include "host/warp/warp.hpp"
@@ -22,7 +22,8 @@ using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-fs::path synthesize(const std::string& name, int frames, int w, int h, uint64_t seed = 1, const std::string& garment = "skirt") {
+fs::path synthesize(const std::string& name, int frames, int w, int h, uint64_t seed = 1,
+                    const std::string& garment = "skirt") {
   const fs::path dir = freshDir(name);
   SynthJob job;
   job.params.frames = frames;
@@ -181,7 +182,8 @@ TEST_CASE("synth sizes from 128x128 to 1920x1080, and every garment", "[synth]")
 
 TEST_CASE("tuv synth: bad arguments are usage errors", "[synth][cli][bad-input]") {
   const fs::path dir = freshDir("synth_cli");
-  for (const std::string& bad : {"--size 10x10", "--size big", "--garment cape", "--motion wild", "--noise -1", "--frames 0"}) {
+  for (const std::string& bad :
+       {"--size 10x10", "--size big", "--garment cape", "--motion wild", "--noise -1", "--frames 0"}) {
     const CommandResult r = runTuv("synth --out " + (dir / "x").string() + " " + bad);
     INFO(bad << ": " << r.output);
     CHECK(r.exitCode == 2);

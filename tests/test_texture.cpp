@@ -36,7 +36,7 @@ TEST_CASE("push-pull hole filling fills every hole of a tile from its own texels
       }
   }
   CHECK(cv::countNonZero(texture(atlas.tileRect(3)).reshape(1) != 0) == 0);  // nothing bled into part 3
-  CHECK(textureCoverage(texture) == Approx(textureCoverage(before)));         // coverage counts measured texels
+  CHECK(textureCoverage(texture) == Approx(textureCoverage(before)));        // coverage counts measured texels
 }
 
 TEST_CASE("an atlas PNG round-trips its colours and its hole mask", "[texture]") {
@@ -52,7 +52,8 @@ TEST_CASE("an atlas PNG round-trips its colours and its hole mask", "[texture]")
   CHECK(cv::norm(back, texture, cv::NORM_INF) <= 0.5 / 255 + 1e-6);
   CHECK(AtlasLayout::fromAtlasSize(back.size(), "atlas.png").tile == 8);
   CHECK(AtlasLayout::fromAtlasSize({32, 32}, "chart.png").parts() == 1);
-  CHECK_THROWS_WITH(AtlasLayout::fromAtlasSize({30, 40}, "odd.png"), Catch::Contains("odd.png") && Catch::Contains("4N x 6N"));
+  CHECK_THROWS_WITH(AtlasLayout::fromAtlasSize({30, 40}, "odd.png"),
+                    Catch::Contains("odd.png") && Catch::Contains("4N x 6N"));
   std::ofstream(dir / "bad.png") << "not a png";
   CHECK_THROWS_AS(readTexture(dir / "bad.png"), InputError);
 }

@@ -19,15 +19,15 @@ using support::WarpRoutine;
 
 namespace {
 bool sameBits(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() &&
-         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
+  return a.size() == b.size() && a.type() == b.type() && std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
 const WarpRoutine kGather{WarpDirection::Gather, Sampling::Bilinear, {}};
 const WarpRoutine kSplat{WarpDirection::Splat, Sampling::Bilinear, {}};
 
 // Every variant of one direction against the reference, on the same inputs.
-void checkAgainstReference(WarpKernels& warp, WarpDirection direction, const WarpInputs& in, const Background& bg = {}) {
+void checkAgainstReference(WarpKernels& warp, WarpDirection direction, const WarpInputs& in,
+                           const Background& bg = {}) {
   for (WarpRoutine routine : WarpRoutine::all()) {
     if (routine.direction != direction) continue;
     routine.background = bg;

@@ -1,5 +1,5 @@
 #pragma once
-// The three kinds of failure the command line tells apart (DESIGN §3, cli/):
+// The three kinds of failure the command line tells apart (cli/main.cpp):
 //   UsageError  - the user asked for something malformed (exit 2);
 //   InputError  - a file is missing or bad; the message names the file (exit 1);
 //   Error       - anything else at run time, e.g. an OpenCL failure (exit 1).
@@ -18,8 +18,7 @@ struct UsageError : Error {
 };
 
 struct InputError : Error {
-  InputError(const std::string& file, const std::string& problem)
-      : Error(file + ": " + problem), file(file) {}
+  InputError(const std::string& file, const std::string& problem) : Error(file + ": " + problem), file(file) {}
   std::string file;
 };
 

@@ -1,5 +1,8 @@
 #include "host/core/files.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -7,9 +10,6 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 

@@ -41,9 +41,7 @@ bool parseInteger(const std::string& text, long long& out) {
 }
 }  // namespace
 
-bool Range::contains(double v) const {
-  return std::isfinite(v) && (minExcluded ? v > min : v >= min) && v <= max;
-}
+bool Range::contains(double v) const { return std::isfinite(v) && (minExcluded ? v > min : v >= min) && v <= max; }
 
 std::string Range::describe() const {
   const bool low = std::isfinite(min), high = std::isfinite(max);
@@ -63,12 +61,18 @@ std::string Param::flag() const {
 
 std::string Param::typeName() const {
   switch (kind_) {
-    case Kind::Integer: return "an integer";
-    case Kind::Unsigned: return "a non-negative integer";
-    case Kind::Number: return "a number";
-    case Kind::Boolean: return "true or false";
-    case Kind::Path: return "a path (string)";
-    default: return "a string";
+    case Kind::Integer:
+      return "an integer";
+    case Kind::Unsigned:
+      return "a non-negative integer";
+    case Kind::Number:
+      return "a number";
+    case Kind::Boolean:
+      return "true or false";
+    case Kind::Path:
+      return "a path (string)";
+    default:
+      return "a string";
   }
 }
 
@@ -84,12 +88,22 @@ std::string Param::valuesText() const {
 std::string Param::check(const nlohmann::json& v) const {
   bool typed = false;
   switch (kind_) {
-    case Kind::Integer: typed = v.is_number_integer(); break;
-    case Kind::Unsigned: typed = v.is_number_unsigned(); break;
-    case Kind::Number: typed = v.is_number(); break;
-    case Kind::Boolean: typed = v.is_boolean(); break;
+    case Kind::Integer:
+      typed = v.is_number_integer();
+      break;
+    case Kind::Unsigned:
+      typed = v.is_number_unsigned();
+      break;
+    case Kind::Number:
+      typed = v.is_number();
+      break;
+    case Kind::Boolean:
+      typed = v.is_boolean();
+      break;
     case Kind::Text:
-    case Kind::Path: typed = v.is_string(); break;
+    case Kind::Path:
+      typed = v.is_string();
+      break;
   }
   if (!typed) return "must be " + typeName() + ", not " + shown(v);
   if (v.is_number() && !range_.contains(v.get<double>())) {
@@ -117,12 +131,14 @@ nlohmann::json Param::parse(const std::string& text) const {
     case Kind::Unsigned:
       if (parseInteger(text, i)) return i >= 0 ? nlohmann::json(static_cast<uint64_t>(i)) : nlohmann::json(i);
       return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
-    case Kind::Number: return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
+    case Kind::Number:
+      return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
     case Kind::Boolean:
       if (text == "true" || text == "1") return true;
       if (text == "false" || text == "0") return false;
       return nlohmann::json();
-    default: return text;
+    default:
+      return text;
   }
 }
 

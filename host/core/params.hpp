@@ -46,7 +46,7 @@ class Param {
   const std::string& help() const { return help_; }
   Kind kind() const { return kind_; }
   bool defaultsOn() const { return kind_ == Kind::Boolean && value().get<bool>(); }
-  std::string typeName() const;   // "an integer", "a number", ...
+  std::string typeName() const;    // "an integer", "a number", ...
   std::string valuesText() const;  // what is accepted: ">= 1", "adam | gd", "" for anything of its type
 
   nlohmann::json value() const { return get_(); }

@@ -21,8 +21,7 @@ std::vector<int32_t> AtlasLayout::tileOffsetTable() const {
 
 AtlasLayout AtlasLayout::fromAtlasSize(cv::Size size, const std::string& file) {
   // 4N wide and 6N tall is the DensePose atlas; a square image is a single chart.
-  if (size.width > 0 && size.width % 4 == 0 && size.height == size.width / 4 * 6)
-    return densePose(size.width / 4);
+  if (size.width > 0 && size.width % 4 == 0 && size.height == size.width / 4 * 6) return densePose(size.width / 4);
   if (size.width > 0 && size.width == size.height) return singleChart(size.width);
   throw InputError(file, "atlas is " + std::to_string(size.width) + "x" + std::to_string(size.height) +
                              ": expected 4N x 6N (DensePose, 24 tiles) or N x N (single chart)");

@@ -1,5 +1,6 @@
 #pragma once
-// The data model every stage shares (docs/ARCHITECTURE.md, "Data conventions"): per-pixel UV maps and texture atlas layouts.
+// The data model every stage shares (docs/ARCHITECTURE.md, "Data conventions"): per-pixel UV maps and texture atlas
+// layouts.
 #include <algorithm>
 #include <cstdint>
 #include <string>

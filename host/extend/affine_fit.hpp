@@ -19,7 +19,8 @@ struct AffineFit {
   }
 };
 
-inline bool fitAffine(const std::vector<cv::Point>& pts, const std::vector<cv::Vec2f>& uvs, cv::Point origin, AffineFit& fit) {
+inline bool fitAffine(const std::vector<cv::Point>& pts, const std::vector<cv::Vec2f>& uvs, cv::Point origin,
+                      AffineFit& fit) {
   if (pts.size() < 3) return false;
   cv::Matx33d m = cv::Matx33d::zeros();
   cv::Vec3d ru(0, 0, 0), rv(0, 0, 0);

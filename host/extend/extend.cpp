@@ -137,7 +137,8 @@ class TexelOccupancy {
   void mark(int part, cv::Vec2f uv) {
     const cv::Point2d p = position(uv);
     for (double x : {std::floor(p.x), std::floor(p.x + 0.5)})
-      for (double y : {std::floor(p.y), std::floor(p.y + 0.5)}) grid(part).at<uint8_t>(clampTexel(y), clampTexel(x)) = 1;
+      for (double y : {std::floor(p.y), std::floor(p.y + 0.5)})
+        grid(part).at<uint8_t>(clampTexel(y), clampTexel(x)) = 1;
   }
   // uv moved to the nearest free texel's centre, if it sits on a used one; false if it did not move.
   bool moveToFree(int part, cv::Vec2f& uv) {
@@ -145,7 +146,8 @@ class TexelOccupancy {
     const cv::Point2d p = position(uv);
     bool used = false;
     for (double x : {std::floor(p.x), std::floor(p.x + 0.5)})
-      for (double y : {std::floor(p.y), std::floor(p.y + 0.5)}) used = used || g.at<uint8_t>(clampTexel(y), clampTexel(x));
+      for (double y : {std::floor(p.y), std::floor(p.y + 0.5)})
+        used = used || g.at<uint8_t>(clampTexel(y), clampTexel(x));
     if (!used) return false;
     const cv::Point t(clampTexel(p.x + 0.5), clampTexel(p.y + 0.5));
     for (const cv::Point d : offsets_) {
@@ -167,7 +169,6 @@ class TexelOccupancy {
 };
 
 }  // namespace
-
 
 UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, const ExtendParams& params,
                ExtendStats* statsOut) {

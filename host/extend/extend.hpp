@@ -22,9 +22,9 @@
 namespace tuv {
 
 struct ExtendParams {
-  int tile = 200;         // atlas tile size N: springs live in texels
-  int window = 40;        // spring window, pixels (the paper's 40 x 40)
-  int stride = 2;         // springs to every stride-th pixel of the window (plus the 3x3 ring)
+  int tile = 200;            // atlas tile size N: springs live in texels
+  int window = 40;           // spring window, pixels (the paper's 40 x 40)
+  int stride = 2;            // springs to every stride-th pixel of the window (plus the 3x3 ring)
   bool singleChart = false;  // SMPL-style UVs: one chart, part 1, no labelling
   int maxIterations = 50;    // per solve
   // After its solve, a point that lands on a texel already used (by a raw pixel or an earlier

@@ -37,7 +37,8 @@ void growLabels(cv::Mat& part, const cv::Mat& mask, const cv::Mat& userLabels, b
       if (part.at<uint8_t>(y, x)) enqueueAround({x, y});
   while (!frontier.empty()) {
     // Row-major order: the fronts do not depend on how the frontier was found.
-    std::sort(frontier.begin(), frontier.end(), [](cv::Point a, cv::Point b) { return a.y != b.y ? a.y < b.y : a.x < b.x; });
+    std::sort(frontier.begin(), frontier.end(),
+              [](cv::Point a, cv::Point b) { return a.y != b.y ? a.y < b.y : a.x < b.x; });
     std::vector<std::pair<cv::Point, int>> assigned;
     for (const cv::Point p : frontier) {
       int votes[kMaxPart + 1] = {0};

@@ -19,8 +19,8 @@ cv::Mat readFlow(const fs::path& path) {
   std::memcpy(&h, head.data() + 8, 4);
   if (w <= 0 || h <= 0 || w > 65536 || h > 65536) throw InputError(path.string(), "bad .flo size");
   if (size != 12 + static_cast<uint64_t>(w) * h * 8)
-    throw InputError(path.string(), "truncated .flo: " + std::to_string(size) + " bytes for " + std::to_string(w) + "x" +
-                                        std::to_string(h));
+    throw InputError(path.string(), "truncated .flo: " + std::to_string(size) + " bytes for " + std::to_string(w) +
+                                        "x" + std::to_string(h));
   cv::Mat flow = cv::readOpticalFlow(path.string());
   if (flow.empty()) throw InputError(path.string(), "cannot read .flo");
   return flow;

@@ -3,8 +3,8 @@
 // UVs outside the mask dropped (raw UVs outside the silhouette are not trusted).
 #include <string>
 
-#include "host/io/frames.hpp"
 #include "host/core/uvmap.hpp"
+#include "host/io/frames.hpp"
 
 namespace tuv {
 

@@ -255,8 +255,8 @@ std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, c
   for (const auto& name : frameNames) {
     auto it = byKey.find(name);
     if (it == byKey.end())
-      throw InputError(iuv.string(), "no IUV for frame " + name + " (expected " + name + "_IUV.png or " + name +
-                                         ".npy)");
+      throw InputError(iuv.string(),
+                       "no IUV for frame " + name + " (expected " + name + "_IUV.png or " + name + ".npy)");
     out.push_back(it->second);
   }
   return out;

@@ -1,13 +1,13 @@
 #pragma once
-// Frames and masks (DESIGN §2, §6): a folder of images in natural order, a video file, or one
-// image; masks from a mask folder, the alpha channel, or a white/black background key.
+// Frames and masks (docs/ARCHITECTURE.md, "Data conventions" and "Command line"): a folder of images in natural order,
+// a video file, or one image; masks from a mask folder, the alpha channel, or a white/black background key.
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
-#include "host/core/params.hpp"
 #include "host/core/files.hpp"
+#include "host/core/params.hpp"
 
 namespace tuv {
 
@@ -33,7 +33,7 @@ class FrameSequence {
 
 struct MaskOptions {
   fs::path folder;                  // masks paired by name (nonzero = foreground); wins when given
-  std::string background = "auto"; // auto | alpha | white | black | none
+  std::string background = "auto";  // auto | alpha | white | black | none
   // A pixel within this of the key colour on every channel is background. Studio backdrops such
   // as UBC Fashion's are clean (almost all exactly 255); a wide tolerance eats soft edges.
   int keyTolerance = 8;

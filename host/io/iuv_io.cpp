@@ -3,7 +3,6 @@
 #include <cstring>
 #include <regex>
 
-
 #include "host/core/errors.hpp"
 #include "host/io/image_file.hpp"
 
@@ -16,8 +15,7 @@ void checkParts(const UvMap& uv, const fs::path& path) {
   cv::minMaxLoc(uv.part, nullptr, &maxPart, nullptr, &where);
   if (maxPart > kMaxPart)
     throw InputError(path.string(), "part index " + std::to_string(static_cast<int>(maxPart)) + " at (" +
-                                        std::to_string(where.x) + ", " + std::to_string(where.y) +
-                                        ") is above 24");
+                                        std::to_string(where.x) + ", " + std::to_string(where.y) + ") is above 24");
 }
 }  // namespace
 
@@ -50,8 +48,8 @@ void writeIuvPng(const fs::path& path, const UvMap& uv) {
       const uint8_t part = uv.part.at<uint8_t>(y, x);
       if (part == 0) continue;
       const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
-      img.at<cv::Vec3b>(y, x) = cv::Vec3b(part, cv::saturate_cast<uint8_t>(t[0] * 255.0f),
-                                          cv::saturate_cast<uint8_t>(t[1] * 255.0f));
+      img.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(part, cv::saturate_cast<uint8_t>(t[0] * 255.0f), cv::saturate_cast<uint8_t>(t[1] * 255.0f));
     }
   writeImageAtomic(path, img);
 }

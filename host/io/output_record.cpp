@@ -64,10 +64,10 @@ void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
     return;
   }
   const std::string command = before.value("command", std::string("?"));
-  const std::string why = command != record.command
-                              ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"
-                              : "made with " + firstDifference(before.value("flags", nlohmann::json::object()),
-                                                               record.flags);
+  const std::string why =
+      command != record.command
+          ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"
+          : "made with " + firstDifference(before.value("flags", nlohmann::json::object()), record.flags);
   throw UsageError(out.string() + ": " + why +
                    "; its frames would be kept beside new ones: give another --out, or remove the folder to start "
                    "again");

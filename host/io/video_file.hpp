@@ -20,7 +20,7 @@ inline Param& declareFps(ParamTable& table, double& fps) {
 class VideoFile {
  public:
   VideoFile(fs::path path, double fps);
-  ~VideoFile();  // without finish(): the temporary file is removed
+  ~VideoFile();                     // without finish(): the temporary file is removed
   void write(const cv::Mat& bgr8);  // throws InputError naming the video when it cannot be opened
   void finish();
 

@@ -31,8 +31,9 @@ double LpipsModel::distance(const cv::Mat& a8, const cv::Mat& b8) {
   impl_->net.setInput(blob(b8), "in1");
   const double d = cv::mean(impl_->net.forward())[0];
   if (!std::isfinite(d))
-    throw InputError(impl_->file, "the model gave " + std::to_string(d) +
-                                      " (OpenCV's ONNX importer mis-runs some reductions: see the README's export recipe)");
+    throw InputError(impl_->file,
+                     "the model gave " + std::to_string(d) +
+                         " (OpenCV's ONNX importer mis-runs some reductions: see the README's export recipe)");
   return d;
 }
 

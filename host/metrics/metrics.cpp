@@ -1,7 +1,7 @@
 #include "host/metrics/metrics.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>

@@ -35,8 +35,8 @@ UvMap fromTexelPositions(const cv::Mat& positions, const cv::Mat& part, int tile
 namespace {
 // The warp kernels' bilinear footprint at texel position p, and the weights' derivatives.
 struct Footprint {
-  int texel[4];          // atlas texel indices
-  double w[4];           // weights
+  int texel[4];  // atlas texel indices
+  double w[4];   // weights
   double dwdx[4], dwdy[4];
 };
 
@@ -157,8 +157,9 @@ double firstOrderTerm(const cv::Mat& part, const cv::Mat& positions, const Smoot
     const int dy = dir, dx = 1 - dir;
     if (!counts.pairs[dir]) continue;
     const StencilPoint pair[] = {{dy, dx, 1}, {0, 0, -1}};
-    addStencil(positions, pair, alpha1 / counts.pairs[dir],
-               [&](int y, int x) { return samePart(part, y, x, y + dy, x + dx); }, value, grad);
+    addStencil(
+        positions, pair, alpha1 / counts.pairs[dir], [&](int y, int x) { return samePart(part, y, x, y + dy, x + dx); },
+        value, grad);
   }
   return value;
 }
@@ -172,15 +173,19 @@ double secondOrderTerm(const cv::Mat& part, const cv::Mat& positions, const Smoo
     const int dy = dir, dx = 1 - dir;
     if (!counts.triples[dir]) continue;
     const StencilPoint triple[] = {{-dy, -dx, 1}, {0, 0, -2}, {dy, dx, 1}};
-    addStencil(positions, triple, alpha2 / counts.triples[dir], [&](int y, int x) {
-      return samePart(part, y, x, y - dy, x - dx) && samePart(part, y, x, y + dy, x + dx);
-    }, value, grad);
+    addStencil(
+        positions, triple, alpha2 / counts.triples[dir],
+        [&](int y, int x) { return samePart(part, y, x, y - dy, x - dx) && samePart(part, y, x, y + dy, x + dx); },
+        value, grad);
   }
   if (!counts.quads) return value;
   const StencilPoint quad[] = {{1, 1, 1}, {0, 1, -1}, {1, 0, -1}, {0, 0, 1}};
-  addStencil(positions, quad, 2 * alpha2 / counts.quads, [&](int y, int x) {
-    return samePart(part, y, x, y, x + 1) && samePart(part, y, x, y + 1, x) && samePart(part, y, x, y + 1, x + 1);
-  }, value, grad);
+  addStencil(
+      positions, quad, 2 * alpha2 / counts.quads,
+      [&](int y, int x) {
+        return samePart(part, y, x, y, x + 1) && samePart(part, y, x, y + 1, x) && samePart(part, y, x, y + 1, x + 1);
+      },
+      value, grad);
   return value;
 }
 }  // namespace

@@ -22,7 +22,7 @@
 namespace tuv {
 
 struct ObjectiveWeights {
-  double image = 1;   // 0 switches the image term off
+  double image = 1;  // 0 switches the image term off
   double alpha1 = 100;
   double alpha2 = 10;
 };

@@ -17,8 +17,8 @@ struct OptimizeParams {
   std::string method = "adam";  // adam | gd
   double rate = 0.05;           // texels per step (adam) or per unit of gradient (gd, the paper's 10)
   int steps = 300;
-  int lossEvery = 10;           // evaluate (and record) the loss every this many steps
-  double tolerance = 0;         // stop when the loss falls by less than this fraction over lossEvery steps
+  int lossEvery = 10;    // evaluate (and record) the loss every this many steps
+  double tolerance = 0;  // stop when the loss falls by less than this fraction over lossEvery steps
   // Coarse to fine: optimise first on 2x, 4x, ... smaller copies of the frame (each 2x2 block
   // one pixel of its most common part), `steps` steps each, and carry the moves down. 1 = off.
   int levels = 1;

@@ -27,10 +27,10 @@ std::string uvoptBuildOptions() {
 
 UvOptimizer::UvOptimizer(Device& device) : device_(device) {
   const std::pair<cl::Kernel*, const char*> kernels[] = {
-      {&binCount_, "uvopt_bin_count"}, {&binScan_, "uvopt_bin_scan"}, {&binScatter_, "uvopt_bin_scatter"},
-      {&texture_, "uvopt_bin_texture"}, {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
+      {&binCount_, "uvopt_bin_count"},   {&binScan_, "uvopt_bin_scan"},  {&binScatter_, "uvopt_bin_scatter"},
+      {&texture_, "uvopt_bin_texture"},  {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
       {&termBitsKernel_, "uvopt_terms"}, {&gradient_, "uvopt_gradient"}, {&smoothnessKernel_, "uvopt_smoothness"},
-      {&descend_, "uvopt_descend"}, {&adam_, "uvopt_adam"}, {&loss_, "uvopt_loss"}};
+      {&descend_, "uvopt_descend"},      {&adam_, "uvopt_adam"},         {&loss_, "uvopt_loss"}};
   const std::string options = uvoptBuildOptions();
   for (const auto& [kernel, name] : kernels) *kernel = device.kernel("uvopt.cl", name, options);
 }
@@ -169,8 +169,8 @@ cv::Mat UvOptimizer::downloadPositions() {
   return p;
 }
 
-ObjectiveValue UvOptimizer::evaluate(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights,
-                                     cv::Mat* gradient) {
+ObjectiveValue UvOptimizer::evaluate(const UvProblem& problem, const cv::Mat& positions,
+                                     const ObjectiveWeights& weights, cv::Mat* gradient) {
   load(problem, positions, weights);
   computeGradient();
   const ObjectiveValue v = loss();
@@ -222,13 +222,15 @@ Level halve(const Level& fine) {
       int votes[kMaxPart + 1] = {0};
       for (int dy = 0; dy < 2; ++dy)
         for (int dx = 0; dx < 2; ++dx)
-          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols) ++votes[fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx)];
+          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols)
+            ++votes[fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx)];
       const int k = static_cast<int>(std::max_element(votes + 1, votes + kMaxPart + 1) - votes);
       if (votes[k] == 0) continue;
       cv::Vec2d sum(0, 0);
       for (int dy = 0; dy < 2; ++dy)
         for (int dx = 0; dx < 2; ++dx)
-          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols && fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx) == k)
+          if (2 * y + dy < fine.part.rows && 2 * x + dx < fine.part.cols &&
+              fine.part.at<uint8_t>(2 * y + dy, 2 * x + dx) == k)
             sum += fine.positions.at<cv::Vec2d>(2 * y + dy, 2 * x + dx);
       c.part.at<uint8_t>(y, x) = static_cast<uint8_t>(k);
       c.positions.at<cv::Vec2d>(y, x) = sum / static_cast<double>(votes[k]);
@@ -237,8 +239,8 @@ Level halve(const Level& fine) {
 }
 }  // namespace
 
-UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, const OptimizeParams& params,
-                            std::vector<LossRecord>* curve) {
+UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas,
+                            const OptimizeParams& params, std::vector<LossRecord>* curve) {
   if (params.method != "adam" && params.method != "gd")
     throw UsageError("--method must be adam or gd, not '" + params.method + "'");
   // Background pixels take part in no term, so only the foreground's bounding box is optimised:
@@ -260,7 +262,8 @@ UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLa
 UvMap UvOptimizer::optimizeBox(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas,
                                const OptimizeParams& params, std::vector<LossRecord>* curve) {
   std::vector<Level> pyramid{{image, uv.part, texelPositions(uv, atlas.tile)}};
-  while (static_cast<int>(pyramid.size()) < params.levels && pyramid.back().part.cols >= 64 && pyramid.back().part.rows >= 64)
+  while (static_cast<int>(pyramid.size()) < params.levels && pyramid.back().part.cols >= 64 &&
+         pyramid.back().part.rows >= 64)
     pyramid.push_back(halve(pyramid.back()));
   // Coarsest first; each level's moves are carried to the pixels of the same part below it.
   const double last = atlas.tile - 1;

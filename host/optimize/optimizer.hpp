@@ -45,7 +45,8 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_, smoothnessKernel_, descend_, adam_, loss_;
+  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_,
+      smoothnessKernel_, descend_, adam_, loss_;
   cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;
   cl::Buffer termBits_;   // the smoothness terms each pixel takes part in (uvopt_terms)
   cl::Buffer posPadded_;  // pos_ with margins of margin_ positions (uvopt_smoothness)

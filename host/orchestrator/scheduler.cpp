@@ -1,5 +1,6 @@
 #include "host/orchestrator/scheduler.hpp"
 
+#include <unistd.h>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -8,7 +9,6 @@
 #include <exception>
 #include <mutex>
 #include <thread>
-#include <unistd.h>
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
@@ -27,8 +27,7 @@ Shard Shard::parse(const std::string& spec) {
   } catch (const std::exception&) {
     throw UsageError("--shard must be i/N (e.g. 0/4), not '" + spec + "'");
   }
-  if (s.count < 1 || s.index < 0 || s.index >= s.count)
-    throw UsageError("--shard " + spec + ": need 0 <= i < N");
+  if (s.count < 1 || s.index < 0 || s.index >= s.count) throw UsageError("--shard " + spec + ": need 0 <= i < N");
   return s;
 }
 
@@ -71,8 +70,13 @@ class SlotRun {
  public:
   SlotRun(const std::string& label, bool quiet, const std::vector<size_t>& frames,
           const std::vector<std::string>& slotNames, const SlotFactoryFn& factory)
-      : label_(label), quiet_(quiet), live_(!quiet && ::isatty(2)), total_(frames.size()), slotNames_(slotNames),
-        factory_(factory), queue_(frames.begin(), frames.end()) {}
+      : label_(label),
+        quiet_(quiet),
+        live_(!quiet && ::isatty(2)),
+        total_(frames.size()),
+        slotNames_(slotNames),
+        factory_(factory),
+        queue_(frames.begin(), frames.end()) {}
 
   RunSummary run(size_t skipped) {
     summary_.skipped = skipped;
@@ -209,13 +213,15 @@ RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const WorkerFa
   if (devices_.empty()) throw Error("this scheduler has CPU slots, not devices");
   std::vector<std::string> names;
   for (const auto& d : devices_) names.push_back(std::to_string(d->info().index) + ": " + d->info().name);
-  return runSlots(frames, names, [&](size_t slot) { return factory(*devices_[slot]); }, skipped);
+  return runSlots(
+      frames, names, [&](size_t slot) { return factory(*devices_[slot]); }, skipped);
 }
 
 RunSummary FrameScheduler::run(const std::vector<size_t>& frames, const CpuWorkerFactory& factory, size_t skipped) {
   std::vector<std::string> names;
   for (int i = 0; i < threads_; ++i) names.push_back("cpu thread " + std::to_string(i));
-  return runSlots(frames, names, [&](size_t) { return factory(); }, skipped);
+  return runSlots(
+      frames, names, [&](size_t) { return factory(); }, skipped);
 }
 
 RunSummary FrameScheduler::runSlots(const std::vector<size_t>& frames, const std::vector<std::string>& slotNames,

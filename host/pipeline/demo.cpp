@@ -4,15 +4,15 @@
 #include <cmath>
 
 #include "host/io/flow_io.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/extend_job.hpp"
-#include "host/pipeline/synth_job.hpp"
 #include "host/pipeline/optimize_job.hpp"
 #include "host/pipeline/relocate_job.hpp"
-#include "host/io/frame_input.hpp"
 #include "host/pipeline/render_job.hpp"
+#include "host/pipeline/synth_job.hpp"
 #include "host/pipeline/texture_job.hpp"
 
 namespace tuv {
@@ -78,7 +78,8 @@ std::vector<FrameRebuild> selfRebuild(const fs::path& framesPath, const fs::path
   for (size_t i = 0; i < std::min(maxFrames, frames.size()); ++i) {
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks, sampling != Sampling::Truncate);
     const cv::Mat texture = warp.splat(in.image, in.uv, atlas, sampling);
-    const cv::Mat rebuilt = toBgr8(warp.gather(in.uv, texture, atlas, sampling, Background{nullptr, cv::Scalar(0, 0, 0, 1)}));
+    const cv::Mat rebuilt =
+        toBgr8(warp.gather(in.uv, texture, atlas, sampling, Background{nullptr, cv::Scalar(0, 0, 0, 1)}));
     FrameRebuild r;
     r.name = in.name;
     r.psnr = foregroundPsnr(rebuilt, toBgr8(in.image), in.mask);

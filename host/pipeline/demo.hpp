@@ -1,13 +1,13 @@
 #pragma once
 // `tuv demo`: the README's main job on the embedded default, a `tuv synth` sequence. It runs
 // the stages that exist so far on it and prints what they achieve with the true and with the
-// raw UVs (and the raw UVs after `tuv extend`): texture from frame 0, every frame rendered from that one texture, foreground PSNR,
-// coverage, and texel drift against the true motion.
+// raw UVs (and the raw UVs after `tuv extend`): texture from frame 0, every frame rendered from that one texture,
+// foreground PSNR, coverage, and texel drift against the true motion.
 #include <string>
 
 #include "host/core/files.hpp"
-#include "host/metrics/metrics.hpp"
 #include "host/io/frames.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/synth/synth.hpp"
 #include "host/warp/warp.hpp"
 
@@ -17,7 +17,7 @@ struct SequenceQuality {
   double coverage = 0;  // mean over frames: fraction of the foreground with a UV
   double psnr = 0;      // mean over frames: foreground PSNR of the frame rebuilt from frame 0's texture
   double worstPsnr = 0;
-  DriftStats drift;     // against the true flow
+  DriftStats drift;  // against the true flow
 };
 
 // For a synth folder and one of its UV sequences (its gt/iuv or iuv, or any stage's output):

@@ -13,8 +13,8 @@
 #include "host/core/files.hpp"
 #include "host/core/timing.hpp"
 #include "host/io/flow_io.hpp"
-#include "host/io/image_file.hpp"
 #include "host/io/frame_input.hpp"
+#include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/metrics/lpips.hpp"
 #include "host/texture/render.hpp"
@@ -104,11 +104,11 @@ std::vector<fs::path> renderedFrames(const EvalVariant& v, const FrameSequence& 
 // Everything a run reads, checked before any work.
 struct EvalInputs {
   FrameSequence frames;
-  AtlasLayout atlas;  // of a --tile tile
-  fs::path gt;        // a `tuv synth` folder for drift, or empty
+  AtlasLayout atlas;                         // of a --tile tile
+  fs::path gt;                               // a `tuv synth` folder for drift, or empty
   std::vector<std::vector<fs::path>> files;  // per variant, per frame: its IUV file or rendered frame
-  std::unique_ptr<LpipsModel> lpips;          // null: LPIPS and tLP unavailable
-  cv::Mat retexture;                          // the video's atlas, or empty
+  std::unique_ptr<LpipsModel> lpips;         // null: LPIPS and tLP unavailable
+  cv::Mat retexture;                         // the video's atlas, or empty
 };
 
 EvalInputs checkEvalInputs(const EvalJob& job) {
@@ -187,7 +187,12 @@ class VariantMeter {
  public:
   VariantMeter(const EvalJob& job, EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, const std::string& name,
                bool isUv, const AtlasLayout& atlas)
-      : inputs_(inputs), warp_(warp), flows_(flows), isUv_(isUv), atlas_(atlas), n_(inputs.frames.size()),
+      : inputs_(inputs),
+        warp_(warp),
+        flows_(flows),
+        isUv_(isUv),
+        atlas_(atlas),
+        n_(inputs.frames.size()),
         // Drift in texels of a --tile tile (UV units, whatever atlas a variant is rendered from),
         // the part-change penalty a tenth of it.
         drift_(DriftOptions{job.tile, job.tile / 10.0}) {
@@ -284,7 +289,8 @@ class VariantMeter {
 
 // A UV variant's texture: the one given, or (the constant-texture protocol) frame 0's texture
 // through these UVs, holes filled, written to `dir`.
-cv::Mat variantTexture(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, size_t vi, const fs::path& dir) {
+cv::Mat variantTexture(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, size_t vi,
+                       const fs::path& dir) {
   const EvalVariant& v = job.variants[vi];
   if (!v.texture.empty()) return readTexture(v.texture);
   const FrameInput first = loadFrameInput(inputs.frames, 0, inputs.files[vi][0], job.masks);
@@ -365,7 +371,8 @@ EvalReport runEvalJob(const EvalJob& job) {
   EvalReport report;
   report.lpipsAvailable = inputs.lpips != nullptr;
   InputFlows flows(inputs.frames);
-  for (size_t vi = 0; vi < job.variants.size(); ++vi) report.rows.push_back(measureVariant(job, inputs, warp, flows, vi));
+  for (size_t vi = 0; vi < job.variants.size(); ++vi)
+    report.rows.push_back(measureVariant(job, inputs, warp, flows, vi));
   if (!job.video.empty()) writeSideBySideVideo(job, inputs, warp);
   return report;
 }
@@ -386,13 +393,14 @@ std::string evalMarkdown(const EvalReport& r) {
 }
 
 void writeEvalOutputs(const fs::path& out, const EvalReport& r) {
-  writeFileAtomic(out / "eval.md", evalMarkdown(r) +
-                                       "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
-                                       "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
-                                       "difference between a frame and its neighbour warped by the motion the UV maps "
-                                       "give. drift: texel drift against the true flow, in texels of a --tile tile "
-                                       "(tuv synth only). UV variants show the input frame outside the mask.\n" +
-                                       (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
+  writeFileAtomic(out / "eval.md",
+                  evalMarkdown(r) +
+                      "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
+                      "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
+                      "difference between a frame and its neighbour warped by the motion the UV maps "
+                      "give. drift: texel drift against the true flow, in texels of a --tile tile "
+                      "(tuv synth only). UV variants show the input frame outside the mask.\n" +
+                      (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream csv;
   csv << "variant,frames,coverage,psnr_fg,psnr,ssim,lpips,tof,tlp,tdiff,drift_mean,drift_p95,seconds\n";
@@ -414,12 +422,12 @@ void writeEvalOutputs(const fs::path& out, const EvalReport& r) {
                     {"seconds", m.seconds}});
     csv << m.name << ',' << m.frames << ',' << optCsv(m.coverage) << ',' << m.psnrForeground << ',' << m.psnr << ','
         << m.ssim << ',' << optCsv(m.lpips) << ',' << m.tof << ',' << optCsv(m.tlp) << ',' << optCsv(m.tdiff) << ','
-        << (m.drift ? std::to_string(m.drift->mean) : "") << ',' << (m.drift ? std::to_string(m.drift->p95) : "")
-        << ',' << m.seconds << '\n';
+        << (m.drift ? std::to_string(m.drift->mean) : "") << ',' << (m.drift ? std::to_string(m.drift->p95) : "") << ','
+        << m.seconds << '\n';
   }
-  writeFileAtomic(out / "eval.json",
-                  nlohmann::json{{"command", "eval"}, {"lpips_available", r.lpipsAvailable}, {"variants", rows}}.dump(2) +
-                      "\n");
+  writeFileAtomic(
+      out / "eval.json",
+      nlohmann::json{{"command", "eval"}, {"lpips_available", r.lpipsAvailable}, {"variants", rows}}.dump(2) + "\n");
   writeFileAtomic(out / "eval.csv", csv.str());
 }
 

@@ -61,7 +61,7 @@ struct EvalReport {
 };
 
 EvalReport runEvalJob(const EvalJob& job);
-std::string evalMarkdown(const EvalReport& report);  // the table, for people
+std::string evalMarkdown(const EvalReport& report);                    // the table, for people
 void writeEvalOutputs(const fs::path& out, const EvalReport& report);  // eval.md, eval.json, eval.csv
 
 }  // namespace tuv

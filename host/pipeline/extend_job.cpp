@@ -10,9 +10,9 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
-#include "host/io/frame_input.hpp"
 #include "host/runtime/opencl.hpp"
 #include "solvers/mass_spring.hpp"
 
@@ -80,8 +80,8 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     report.stats[frames.name(i)] = stats;
   };
   // Frames in parallel, one per core; a lone frame spreads its fronts over the cores instead.
-  const int threads = static_cast<int>(std::min<size_t>(std::max<size_t>(pending.size(), 1),
-                                                         std::max(1u, std::thread::hardware_concurrency())));
+  const int threads = static_cast<int>(
+      std::min<size_t>(std::max<size_t>(pending.size(), 1), std::max(1u, std::thread::hardware_concurrency())));
   report.processed = runOnCpu("extend", threads, job.quiet, pending, report.skipped, cpuWorkers(process)).processed;
   report.seconds = secondsSince(start);
   return report;
@@ -90,13 +90,19 @@ ExtendReport runExtendJob(const ExtendJob& job) {
 void writeExtendJson(const fs::path& path, const ExtendReport& report) {
   nlohmann::json frames = nlohmann::json::object();
   for (const auto& [name, s] : report.stats)
-    frames[name] = {{"coverage_before", s.coverageBefore}, {"coverage_after", s.coverageAfter},
-                    {"points_added", s.pointsAdded}, {"moved_to_free_texels", s.movedToFreeTexels}, {"fronts", s.fronts},
-                    {"solver_iterations_mean", s.meanIterations}, {"solver_iterations_max", s.maxIterations},
-                    {"force_mean", s.meanForce}, {"force_max", s.maxForce},
-                    {"seconds_labelling", s.labelSeconds}, {"cpu_seconds_extrapolation", s.extrapolateSeconds},
+    frames[name] = {{"coverage_before", s.coverageBefore},
+                    {"coverage_after", s.coverageAfter},
+                    {"points_added", s.pointsAdded},
+                    {"moved_to_free_texels", s.movedToFreeTexels},
+                    {"fronts", s.fronts},
+                    {"solver_iterations_mean", s.meanIterations},
+                    {"solver_iterations_max", s.maxIterations},
+                    {"force_mean", s.meanForce},
+                    {"force_max", s.maxForce},
+                    {"seconds_labelling", s.labelSeconds},
+                    {"cpu_seconds_extrapolation", s.extrapolateSeconds},
                     {"cpu_seconds_solve", s.solveSeconds}};
-  nlohmann::json j = {{"command", "extend"}, {"frames", report.frames}, {"processed", report.processed},
+  nlohmann::json j = {{"command", "extend"},       {"frames", report.frames},   {"processed", report.processed},
                       {"skipped", report.skipped}, {"seconds", report.seconds}, {"per_frame", frames}};
   writeFileAtomic(path, j.dump(2) + "\n");
 }

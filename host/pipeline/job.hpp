@@ -22,11 +22,11 @@ struct SequenceJob {
 };
 
 struct JobReport {
-  size_t frames = 0;     // frames in this shard
-  RunSummary run;        // what the scheduler did
+  size_t frames = 0;  // frames in this shard
+  RunSummary run;     // what the scheduler did
   std::vector<fs::path> outputs;
   std::map<std::string, double> coverage;  // texture jobs: per frame, fraction of atlas texels filled
-  fs::path video;        // render jobs with an .mp4 output
+  fs::path video;                          // render jobs with an .mp4 output
 };
 
 // Which frame `spec` names: an index into the sequence or a frame name; a UsageError names `flag`.

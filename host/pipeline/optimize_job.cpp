@@ -9,9 +9,9 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
-#include "host/viz/plot.hpp"
-#include "host/io/iuv_io.hpp"
 #include "host/io/frame_input.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/viz/plot.hpp"
 
 namespace tuv {
 
@@ -29,7 +29,8 @@ std::string csvOf(const std::vector<LossRecord>& curve) {
 }  // namespace
 
 cv::Mat plotLossCurve(const std::vector<LossRecord>& curve, const std::string& title) {
-  std::vector<CurveSeries> series{{"total", {0, 0, 0}, {}}, {"image", {200, 80, 0}, {}}, {"smoothness", {0, 120, 220}, {}}};
+  std::vector<CurveSeries> series{
+      {"total", {0, 0, 0}, {}}, {"image", {200, 80, 0}, {}}, {"smoothness", {0, 120, 220}, {}}};
   for (const LossRecord& r : curve) {
     series[0].points.emplace_back(r.step, r.value.total());
     series[1].points.emplace_back(r.step, r.value.image);
@@ -88,10 +89,15 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
 void writeOptimizeJson(const fs::path& path, const OptimizeReport& report) {
   nlohmann::json frames = nlohmann::json::object();
   for (const auto& [name, s] : report.stats)
-    frames[name] = {{"loss_before", s.lossBefore}, {"loss_after", s.lossAfter}, {"steps", s.steps}, {"seconds", s.seconds}};
-  nlohmann::json j = {{"command", "optimize"}, {"frames", report.frames}, {"processed", report.run.processed},
-                      {"skipped", report.run.skipped}, {"seconds", report.run.seconds},
-                      {"frames_per_device", report.run.framesPerDevice}, {"per_frame", frames}};
+    frames[name] = {
+        {"loss_before", s.lossBefore}, {"loss_after", s.lossAfter}, {"steps", s.steps}, {"seconds", s.seconds}};
+  nlohmann::json j = {{"command", "optimize"},
+                      {"frames", report.frames},
+                      {"processed", report.run.processed},
+                      {"skipped", report.run.skipped},
+                      {"seconds", report.run.seconds},
+                      {"frames_per_device", report.run.framesPerDevice},
+                      {"per_frame", frames}};
   writeFileAtomic(path, j.dump(2) + "\n");
 }
 

@@ -7,9 +7,9 @@
 #include <string>
 
 #include "host/io/frames.hpp"
+#include "host/io/output_record.hpp"
 #include "host/optimize/optimizer.hpp"
 #include "host/orchestrator/scheduler.hpp"
-#include "host/io/output_record.hpp"
 #include "host/pipeline/job.hpp"
 
 namespace tuv {

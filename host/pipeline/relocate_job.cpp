@@ -10,8 +10,8 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
-#include "host/io/iuv_io.hpp"
 #include "host/io/frame_input.hpp"
+#include "host/io/iuv_io.hpp"
 #include "host/pipeline/render_job.hpp"
 #include "host/pipeline/texture_job.hpp"
 #include "host/texture/texture.hpp"
@@ -253,7 +253,8 @@ class RelocateRun {
     const size_t n = i > ref_ ? i - 1 : i + 1;
     const FrameInput neighbour = load(n, iuvFiles_[n]);
     auto kept = textures.find(n);
-    link.texture = kept != textures.end() ? kept->second : denseTexture(mainWarp_, neighbour.image, neighbour.uv, atlas_);
+    link.texture =
+        kept != textures.end() ? kept->second : denseTexture(mainWarp_, neighbour.image, neighbour.uv, atlas_);
     if (n != ref_) textures.erase(n);  // the reference's serves both sides
     UvMap pf = readIuv(outputOf(n));
     pf.keepInside(neighbour.mask);

@@ -13,10 +13,10 @@
 #include <string>
 
 #include "host/io/frames.hpp"
-#include "host/orchestrator/scheduler.hpp"
-#include "host/relocate/relocation.hpp"
 #include "host/io/output_record.hpp"
+#include "host/orchestrator/scheduler.hpp"
 #include "host/pipeline/job.hpp"
+#include "host/relocate/relocation.hpp"
 
 namespace tuv {
 
@@ -43,7 +43,7 @@ struct RelocateReport {
   size_t frames = 0;
   RunSummary run;
   std::map<std::string, RelocateStats> stats;  // every frame whose stats are on disk
-  bool textureWritten = false;  // false while frames from other shards are missing
+  bool textureWritten = false;                 // false while frames from other shards are missing
   fs::path texture;
   // Of the texels the P^f sequence looks up: the fraction that hold colour measured in the
   // reference frame alone, and after filling from the other frames.

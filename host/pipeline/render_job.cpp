@@ -20,7 +20,8 @@ std::optional<FrameSequence> pairFrames(const RenderJob& job, const RenderParams
                                         std::vector<size_t>& frameOf) {
   if (job.frames.empty()) {
     if (params.background == "frames" || !params.keepParts.empty())
-      throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames" : "--background frames needs --frames");
+      throw UsageError(!params.keepParts.empty() ? "--keep-parts needs --frames"
+                                                 : "--background frames needs --frames");
     return std::nullopt;
   }
   FrameSequence frames = FrameSequence::open(job.frames);
@@ -55,8 +56,8 @@ JobReport renderSequence(const RenderJob& job) {
   RenderParams params = job.params;
   params.atlas = AtlasLayout::fromAtlasSize(texture.size(), job.texture.string());
   if (job.tile != 0 && job.tile != params.atlas.tile)
-    throw InputError(job.texture.string(), "atlas tile size is " + std::to_string(params.atlas.tile) + ", --tile says " +
-                                               std::to_string(job.tile));
+    throw InputError(job.texture.string(), "atlas tile size is " + std::to_string(params.atlas.tile) +
+                                               ", --tile says " + std::to_string(job.tile));
   const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
   std::vector<std::string> names;
   for (const auto& f : iuvFiles) names.push_back(frameKey(f));
@@ -71,7 +72,7 @@ JobReport renderSequence(const RenderJob& job) {
     throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(iuvFiles.size()) +
                      " frames; give a folder or an .mp4");
   // A video is encoded from PNG frames kept beside it: a rerun resumes where it stopped.
-  const fs::path folder = video ? job.out.parent_path() / (job.out.stem().string() + "_frames")
+  const fs::path folder = video    ? job.out.parent_path() / (job.out.stem().string() + "_frames")
                           : single ? (job.out.has_parent_path() ? job.out.parent_path() : fs::path("."))
                                    : job.out;
   makeOutputFolder(folder);

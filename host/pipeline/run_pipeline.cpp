@@ -66,7 +66,8 @@ size_t stageIndex(const std::string& name, const char* flag) {
   const auto& all = runStages();
   auto it = std::find(all.begin(), all.end(), name);
   if (it == all.end())
-    throw UsageError(std::string(flag) + " " + name + ": no such stage (synth, extend, optimize, relocate, render, eval)");
+    throw UsageError(std::string(flag) + " " + name +
+                     ": no such stage (synth, extend, optimize, relocate, render, eval)");
   return static_cast<size_t>(it - all.begin());
 }
 
@@ -127,7 +128,8 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
   if (cfg.synth) ctx.masks.background = "alpha";
   makeOutputFolder(cfg.out);
   RunResult result;
-  const size_t total = std::count_if(plan.begin(), plan.end(), [&](const auto& p) { return p.index >= first && p.index <= last; });
+  const size_t total =
+      std::count_if(plan.begin(), plan.end(), [&](const auto& p) { return p.index >= first && p.index <= last; });
   size_t shown = 0;
   for (PlannedStage& p : plan) {
     const std::string name = p.stage->name();
@@ -138,13 +140,15 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
     const StageState state = readStageState(ctx.dir(name));
     if (p.index < first) {
       if (state.key != p.key || !state.complete)
-        throw UsageError("--from " + from + ": stage " + name + " is not done with these parameters (run without --from)");
+        throw UsageError("--from " + from + ": stage " + name +
+                         " is not done with these parameters (run without --from)");
       continue;
     }
     if (p.index > last) break;
     ++shown;
     if (state.key == p.key && state.complete) {
-      if (!cfg.quiet) std::fprintf(stderr, "run: [%zu/%zu] %s: up to date (key %s)\n", shown, total, name.c_str(), p.key.c_str());
+      if (!cfg.quiet)
+        std::fprintf(stderr, "run: [%zu/%zu] %s: up to date (key %s)\n", shown, total, name.c_str(), p.key.c_str());
       result.stages.push_back({name, "up to date", 0});
       p.stage->upToDate(ctx, result);
       continue;

@@ -22,7 +22,8 @@ namespace {
 cv::Mat contactSheet(const SynthScene& scene, const fs::path& framesDir) {
   const SynthParams& p = scene.params();
   std::vector<int> picks;
-  for (int i = 0; i < std::min(p.frames, 4); ++i) picks.push_back(p.frames == 1 ? 0 : i * (p.frames - 1) / std::max(1, std::min(p.frames, 4) - 1));
+  for (int i = 0; i < std::min(p.frames, 4); ++i)
+    picks.push_back(p.frames == 1 ? 0 : i * (p.frames - 1) / std::max(1, std::min(p.frames, 4) - 1));
   const double scale = std::min(1.0, 256.0 / p.height);
   std::vector<cv::Mat> rows;
   for (int t : picks) {
@@ -41,7 +42,8 @@ cv::Mat contactSheet(const SynthScene& scene, const fs::path& framesDir) {
   cv::Mat header(20, sheet.cols, CV_8UC3, cv::Scalar::all(255));
   const int third = sheet.cols / 3;
   cv::putText(header, "frame", {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(header, "raw IUV (iuv/)", {third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(header, "raw IUV (iuv/)", {third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
   cv::putText(header, "true IUV (gt/iuv/)", {2 * third + 4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
               cv::LINE_AA);
   cv::vconcat(header, sheet, sheet);
@@ -49,16 +51,25 @@ cv::Mat contactSheet(const SynthScene& scene, const fs::path& framesDir) {
 }
 
 nlohmann::json metaOf(const SynthParams& p) {
-  return {{"generator", "tuv synth"}, {"version", 1}, {"frames", p.frames}, {"width", p.width},
-          {"height", p.height}, {"seed", p.seed}, {"garment", p.garment}, {"motion", p.motion},
-          {"noise", p.noise}, {"tile", p.tile}, {"motion_period_frames", kSynthMotionPeriod},
+  return {{"generator", "tuv synth"},
+          {"version", 1},
+          {"frames", p.frames},
+          {"width", p.width},
+          {"height", p.height},
+          {"seed", p.seed},
+          {"garment", p.garment},
+          {"motion", p.motion},
+          {"noise", p.noise},
+          {"tile", p.tile},
+          {"motion_period_frames", kSynthMotionPeriod},
           {"layout", "DensePose atlas: 24 tiles, 6 rows x 4 columns, column-major"},
-          {"files", {{"frames", "frames/frameK.png: RGBA, alpha = foreground"},
-                     {"iuv", "iuv/frameK_IUV.png: raw DensePose-like IUV (B = I, G = U*255, R = V*255)"},
-                     {"gt_iuv", "gt/iuv/frameK.npy: true I, U, V, float32 H x W x 3"},
-                     {"gt_texture", "gt/texture.png: the constant atlas"},
-                     {"gt_flow", "gt/flow/frameK.flo: forward flow frame K -> K+1 (Middlebury)"},
-                     {"gt_occlusion", "gt/occlusion/frameK.png: 255 where frame K's pixel cannot be followed into K+1"}}}};
+          {"files",
+           {{"frames", "frames/frameK.png: RGBA, alpha = foreground"},
+            {"iuv", "iuv/frameK_IUV.png: raw DensePose-like IUV (B = I, G = U*255, R = V*255)"},
+            {"gt_iuv", "gt/iuv/frameK.npy: true I, U, V, float32 H x W x 3"},
+            {"gt_texture", "gt/texture.png: the constant atlas"},
+            {"gt_flow", "gt/flow/frameK.flo: forward flow frame K -> K+1 (Middlebury)"},
+            {"gt_occlusion", "gt/occlusion/frameK.png: 255 where frame K's pixel cannot be followed into K+1"}}}};
 }
 }  // namespace
 

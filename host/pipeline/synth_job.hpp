@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "host/core/files.hpp"
-#include "host/synth/synth.hpp"
 #include "host/pipeline/job.hpp"
+#include "host/synth/synth.hpp"
 
 namespace tuv {
 

@@ -18,8 +18,10 @@ JobReport runTextureJob(const TextureJob& job) {
   if (!job.frame.empty()) {
     const size_t k = findFrame(frames, job.frame);
     const bool toFile = lowerExtension(job.out) == ".png";
-    if (!toFile) makeOutputFolder(job.out);
-    else if (job.out.has_parent_path()) makeOutputFolder(job.out.parent_path());
+    if (!toFile)
+      makeOutputFolder(job.out);
+    else if (job.out.has_parent_path())
+      makeOutputFolder(job.out.parent_path());
     outputs[k] = toFile ? job.out : job.out / (frames.name(k) + ".png");
     selected = {k};
   } else {

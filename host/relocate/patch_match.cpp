@@ -8,8 +8,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "host/texture/texture.hpp"
 #include "host/relocate/relocation.hpp"
+#include "host/texture/texture.hpp"
 
 namespace tuv {
 
@@ -24,9 +24,7 @@ struct TileMatcher {
   int stride;     // texels between patch samples: one pixel of the frame
   cv::Mat prior;  // CV_32FC2 tile-sized: predicted T_o position (atlas coordinates)
 
-  bool measuredO(int x, int y) const {
-    return tile.contains({x, y}) && o.at<cv::Vec4f>(y, x)[3] >= 1;
-  }
+  bool measuredO(int x, int y) const { return tile.contains({x, y}) && o.at<cv::Vec4f>(y, x)[3] >= 1; }
   // Mean squared colour difference (0..255 units) over the patch texels measured in both,
   // plus the pull towards the prior. Infinite when T_o has less than half of T_t's patch texels.
   float cost(int ux, int uy, int qx, int qy) const {
@@ -50,7 +48,8 @@ struct TileMatcher {
     if (both == 0 || 2 * both < inT) return kInfinite;
     const cv::Vec2f p = prior.at<cv::Vec2f>(uy - tile.y, ux - tile.x);
     const float ex = qx - p[0], ey = qy - p[1];
-    return sum / both * 255.0f * 255.0f + static_cast<float>(params.priorWeight) * (ex * ex + ey * ey) / (stride * stride);
+    return sum / both * 255.0f * 255.0f +
+           static_cast<float>(params.priorWeight) * (ex * ex + ey * ey) / (stride * stride);
   }
   float rmsColour(int ux, int uy, int qx, int qy) const {  // cost without the prior, as RMS 0..255
     PatchMatchParams plain = params;
@@ -94,9 +93,10 @@ void matchPatches(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Re
   // Current match (integer T_o texel) and its cost, per texel to do.
   cv::Mat match(tile.size(), CV_32SC2, cv::Scalar(-1, -1));
   cv::Mat best(tile.size(), CV_32FC1, cv::Scalar(kInfinite));
-  auto at = [&](cv::Mat& m2, cv::Point u) -> auto& { return m2.at<cv::Vec2i>(u.y - tile.y, u.x - tile.x); };
+  auto at = [&](cv::Mat & m2, cv::Point u) -> auto& { return m2.at<cv::Vec2i>(u.y - tile.y, u.x - tile.x); };
   auto clampToTile = [&](cv::Point q) {
-    return cv::Point(std::clamp(q.x, tile.x, tile.x + tile.width - 1), std::clamp(q.y, tile.y, tile.y + tile.height - 1));
+    return cv::Point(std::clamp(q.x, tile.x, tile.x + tile.width - 1),
+                     std::clamp(q.y, tile.y, tile.y + tile.height - 1));
   };
   auto tryMatch = [&](cv::Point u, cv::Point q) {
     q = clampToTile(q);

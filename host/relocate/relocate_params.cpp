@@ -3,9 +3,9 @@
 namespace tuv {
 
 void RelocateParams::declare(ParamTable& t) {
-  t.addChoice("flow", flow, "texture-to-texture optical flow: farneback (the official parameters) or dis (faster)",
-              std::vector<std::pair<std::string, FlowMethod>>{{"farneback", FlowMethod::Farneback},
-                                                              {"dis", FlowMethod::Dis}});
+  t.addChoice(
+      "flow", flow, "texture-to-texture optical flow: farneback (the official parameters) or dis (faster)",
+      std::vector<std::pair<std::string, FlowMethod>>{{"farneback", FlowMethod::Farneback}, {"dis", FlowMethod::Dis}});
   // 442 = the largest distance between two colours, |(255, 255, 255)|.
   t.add("colour_threshold", colourThreshold,
         "colour check: largest RGB distance (0..255) between T_t(u) and T_o(Q(u)), torso/head/arms", {0, 442, true});

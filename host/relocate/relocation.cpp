@@ -43,11 +43,20 @@ void RelocateStats::count(const Correspondence& c) {
   texels = flow = matched = intoHole = unresolved = 0;
   for (auto it = c.source.begin<uint8_t>(); it != c.source.end<uint8_t>(); ++it) {
     switch (TexelSource(*it)) {
-      case TexelSource::None: continue;
-      case TexelSource::Flow: ++flow; break;
-      case TexelSource::Matched: ++matched; break;
-      case TexelSource::IntoHole: ++intoHole; break;
-      case TexelSource::Unresolved: ++unresolved; break;
+      case TexelSource::None:
+        continue;
+      case TexelSource::Flow:
+        ++flow;
+        break;
+      case TexelSource::Matched:
+        ++matched;
+        break;
+      case TexelSource::IntoHole:
+        ++intoHole;
+        break;
+      case TexelSource::Unresolved:
+        ++unresolved;
+        break;
     }
     ++texels;
   }
@@ -262,8 +271,8 @@ void flowTile(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& 
     }
 }
 
-void checkColours(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold,
-                  float scale, Correspondence& c) {
+void checkColours(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold, float scale,
+                  Correspondence& c) {
   const float limit = static_cast<float>(threshold / 255.0);
   const cv::Mat blurT = blurredTile(textureT, tile, scale), blurO = blurredTile(textureO, tile, scale);
   const cv::Rect local(0, 0, tile.width, tile.height);

@@ -25,10 +25,10 @@ FlowMethod parseFlowMethod(const std::string& name);  // "dis" | "farneback"; th
 std::string flowMethodName(FlowMethod m);
 
 struct PatchMatchParams {
-  int patchRadius = 3;      // patches of (2r + 1)^2 texels
-  int searchRadius = 32;    // random search starts this many texels around the current match
-  int iterations = 4;       // propagation + random search sweeps
-  double priorWeight = 1;   // cost per squared pixel away from the predicted position (0..255 colour units^2)
+  int patchRadius = 3;     // patches of (2r + 1)^2 texels
+  int searchRadius = 32;   // random search starts this many texels around the current match
+  int iterations = 4;      // propagation + random search sweeps
+  double priorWeight = 1;  // cost per squared pixel away from the predicted position (0..255 colour units^2)
 };
 
 struct RelocateParams {
@@ -44,7 +44,7 @@ struct RelocateParams {
   // Checking against T_o keeps long sequences nearer the reference; the neighbour alone keeps
   // consecutive frames together, the relocation's purpose.
   double referenceCheck = 0;
-  int margin = 16;  // texels around a tile's used region that the flow also sees
+  int margin = 16;           // texels around a tile's used region that the flow also sees
   double flowSmoothing = 2;  // Gaussian sigma, in the frame's pixels, of the average over each tile's flow
   double smoothing = 1;      // the same for the final Q (after the check and the matching)
   PatchMatchParams match;
@@ -96,8 +96,8 @@ void flowTile(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& 
 // those that land where T_o has no colour become IntoHole; outside the tile -> None. Colours
 // are compared blurred over a pixel's footprint (`scale` texels), so that where a frame's
 // pixels happened to sample a stripe does not count as a mismatch.
-void checkColours(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold,
-                  float scale, Correspondence& c);
+void checkColours(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold, float scale,
+                  Correspondence& c);
 // Step 3: None texels of T_t in `tile` get the best patch of T_o's tile (Matched, when its RMS
 // colour distance is within `threshold`) or the predicted position (Unresolved). Patches are
 // sampled every `scale` texels (a patch spans (2r + 1)^2 of the frame's pixels). Deterministic.
@@ -117,8 +117,8 @@ struct ChainLink {
 // (Q = Q_n(Q'), Q' confirmed by T_n's colours, see referenceCheck) and each texel takes, in
 // this order of preference, the chained Q, the direct Q confirmed, the direct Q into a hole.
 Correspondence relocate(const cv::Mat& textureT, const cv::Mat& textureO, const AtlasLayout& atlas,
-                        const RelocateParams& params, const std::vector<float>& scales,
-                        RelocateStats* stats = nullptr, const ChainLink* via = nullptr);
+                        const RelocateParams& params, const std::vector<float>& scales, RelocateStats* stats = nullptr,
+                        const ChainLink* via = nullptr);
 
 // P^f(x) = Q(P^o(x)), Q interpolated bilinearly between the texels around P^o(x) that have a
 // correspondence; the part stays. UVs stay inside [0, 1].

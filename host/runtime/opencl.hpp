@@ -1,8 +1,8 @@
 #pragma once
 // A thin layer over the OpenCL C++ bindings: device discovery and selection, one context and
 // in-order queue per device, and program builds through a per-process and an on-disk cache.
-#include <cstdint>
 #include <algorithm>
+#include <cstdint>
 #include <initializer_list>
 #include <map>
 #include <memory>
@@ -18,13 +18,13 @@ namespace tuv {
 const char* clErrorName(int code);
 
 struct DeviceInfo {
-  int index = 0;          // position in the list of all devices, over all platforms
-  std::string platform;   // platform name
-  std::string name;       // device name
-  std::string type;       // "gpu", "cpu", "accelerator" or "other"
-  std::string driver;     // driver version
-  std::string version;    // OpenCL version of the device
-  std::string clcVersion; // OpenCL C version
+  int index = 0;           // position in the list of all devices, over all platforms
+  std::string platform;    // platform name
+  std::string name;        // device name
+  std::string type;        // "gpu", "cpu", "accelerator" or "other"
+  std::string driver;      // driver version
+  std::string version;     // OpenCL version of the device
+  std::string clcVersion;  // OpenCL C version
   unsigned computeUnits = 0;
   uint64_t globalMemory = 0;  // bytes
 };

@@ -8,9 +8,9 @@
 
 #include "host/core/atlas_params.hpp"
 #include "host/core/errors.hpp"
-#include "host/viz/colours.hpp"
 #include "host/io/frames.hpp"
 #include "host/texture/texture.hpp"
+#include "host/viz/colours.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {
@@ -65,8 +65,8 @@ Chart halves(int leftPart, int rightPart, UvRect rect) { return {0, 0, {}, leftP
 
 struct Element {
   enum class Kind { Ellipse, Strip } kind = Kind::Ellipse;
-  bool body = true;  // DensePose sees it (raw IUV); garments and hair are not body
-  bool limb = false; // arms and legs: where the raw IUV folds back on itself
+  bool body = true;   // DensePose sees it (raw IUV); garments and hair are not body
+  bool limb = false;  // arms and legs: where the raw IUV folds back on itself
   Chart chart;
   // Ellipse: centre, axis angle, half length a (along), half width b, superellipse exponent.
   cv::Point2d centre;
@@ -215,19 +215,19 @@ std::vector<Element> pose(const SynthParams& p, int t) {
     for (int side : {+1, -1}) {
       const Element& lower = out[side > 0 ? 2 : 5];
       const cv::Point2d knee = lower.centre - lower.a * along(lower.angle);
-      out.push_back(strip(knee, lower.angle, 0.12 * k * std::sin(ph - 1.0 + side), 0.20 * H, 0.036 * H, 0.075 * H,
-                          1.2, single(side < 0 ? 11 : 12, {0.55f, 0.95f, 0.1f, 0.9f})));
+      out.push_back(strip(knee, lower.angle, 0.12 * k * std::sin(ph - 1.0 + side), 0.20 * H, 0.036 * H, 0.075 * H, 1.2,
+                          single(side < 0 ? 11 : 12, {0.55f, 0.95f, 0.1f, 0.9f})));
     }
   }
   if (skirt) {
     // The skirt swings with a lag behind the hips: its top band continues the torso tile, its
     // lower halves the outer halves of the upper-leg tiles.
     const bool dress = p.garment == "dress";
-    out.push_back(strip(hip - 0.035 * H * along(lean), lean + 0.10 * k * std::sin(ph - 0.8),
-                        std::clamp(0.22 * k * std::sin(ph - 1.6), -0.45, 0.45), (dress ? 0.34 : 0.25) * H, 0.083 * H,
-                        (dress ? 0.19 : 0.16) * H, 1.3,
-                        {0.3f, 2, {0.05f, 0.95f, 0.05f, 0.38f}, 7, {0.55f, 0.95f, 0.1f, 0.9f}, 8,
-                         {0.55f, 0.95f, 0.1f, 0.9f}}));
+    out.push_back(
+        strip(hip - 0.035 * H * along(lean), lean + 0.10 * k * std::sin(ph - 0.8),
+              std::clamp(0.22 * k * std::sin(ph - 1.6), -0.45, 0.45), (dress ? 0.34 : 0.25) * H, 0.083 * H,
+              (dress ? 0.19 : 0.16) * H, 1.3,
+              {0.3f, 2, {0.05f, 0.95f, 0.05f, 0.38f}, 7, {0.55f, 0.95f, 0.1f, 0.9f}, 8, {0.55f, 0.95f, 0.1f, 0.9f}}));
   }
   // Arms, swinging against the legs.
   for (int side : {+1, -1}) {
@@ -235,7 +235,8 @@ std::vector<Element> pose(const SynthParams& p, int t) {
     const double upperAngle = lean + side * (0.2 + 0.12 * k * std::sin(ph + kPi));
     cv::Point2d elbow, wrist;
     out.push_back(limb(shoulder, upperAngle, 0.065 * H, 0.027 * H, single(side < 0 ? 16 : 15, kFull), &elbow));
-    out.push_back(limb(elbow, upperAngle + side * 0.15, 0.06 * H, 0.022 * H, single(side < 0 ? 20 : 19, kFull), &wrist));
+    out.push_back(
+        limb(elbow, upperAngle + side * 0.15, 0.06 * H, 0.022 * H, single(side < 0 ? 20 : 19, kFull), &wrist));
     out.push_back(limb(wrist, upperAngle + side * 0.2, 0.025 * H, 0.02 * H, single(side < 0 ? 3 : 4, kFull), nullptr));
   }
   out.push_back(ellipse(headCentre, 1.5 * lean, 0.07 * H, 0.056 * H, halves(23, 24, {0.1f, 0.9f, 0.35f, 0.95f})));
@@ -276,7 +277,6 @@ double valueNoise(double x, double y, double cell, uint64_t seed) {
   return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
 }
 
-
 // The constant atlas: each tile (and each garment or hair region) has its own structured
 // pattern, so that optical flow and patch matching have something to hold on to.
 cv::Mat makeTexture(const AtlasLayout& atlas, uint64_t seed) {
@@ -307,15 +307,19 @@ cv::Mat makeTexture(const AtlasLayout& atlas, uint64_t seed) {
           const double blob = valueNoise(x, y, 11 * scale, seed + 500 + (p == 2 ? 0 : 1));
           const double blob2 = valueNoise(x + 37, y + 11, 6 * scale, seed + 700);
           const double stripe = 0.85 + 0.15 * std::sin(2 * kPi * (x + y) / (7 * scale));
-          c = (blob > 0.62 ? cv::Vec3d(0.25, 0.2, 0.85) : blob2 > 0.6 ? cv::Vec3d(0.9, 0.85, 0.3) : cv::Vec3d(0.3, 0.55, 0.35)) *
+          c = (blob > 0.62   ? cv::Vec3d(0.25, 0.2, 0.85)
+               : blob2 > 0.6 ? cv::Vec3d(0.9, 0.85, 0.3)
+                             : cv::Vec3d(0.3, 0.55, 0.35)) *
               stripe;
         } else if (skin) {
-          c = cv::Vec3d(0.55, 0.66, 0.86) * (0.88 + 0.12 * grain) + cv::Vec3d(0, 0, 0.05) * valueNoise(x, y, 17 * scale, seed + 3);
+          c = cv::Vec3d(0.55, 0.66, 0.86) * (0.88 + 0.12 * grain) +
+              cv::Vec3d(0, 0, 0.05) * valueNoise(x, y, 17 * scale, seed + 3);
         } else {
           const cv::Vec3d a = hueColour(hue, 0.6, 0.85), b = hueColour(hue2, 0.7, 0.45);
           double m = 0;
           if (pattern == 0) m = ((x / int(10 * scale + 1)) + (y / int(10 * scale + 1))) % 2;
-          if (pattern == 1) m = std::sin(2 * kPi * stripeFreq * (x * std::cos(stripeAngle) + y * std::sin(stripeAngle))) > 0;
+          if (pattern == 1)
+            m = std::sin(2 * kPi * stripeFreq * (x * std::cos(stripeAngle) + y * std::sin(stripeAngle))) > 0;
           if (pattern == 2) {
             const double cx = std::fmod(x, 16 * scale) - 8 * scale, cy = std::fmod(y, 16 * scale) - 8 * scale;
             m = cx * cx + cy * cy < 16 * scale * scale;
@@ -454,8 +458,7 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
 
 // ------------------------------------------------------------------------ SynthScene
 
-SynthScene::SynthScene(const SynthParams& params)
-    : params_(params), atlas_(AtlasLayout::densePose(params.tile)) {
+SynthScene::SynthScene(const SynthParams& params) : params_(params), atlas_(AtlasLayout::densePose(params.tile)) {
   params_.validate();
   texture_ = makeTexture(atlas_, params_.seed);
 }

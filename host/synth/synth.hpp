@@ -34,10 +34,10 @@ struct SynthParams {
 
 // One frame of the scene, rasterised.
 struct SynthFrame {
-  UvMap truth;       // every foreground pixel: body, garment, hair
-  UvMap raw;         // what DensePose would give: the body only, with defects
-  cv::Mat element;   // CV_8UC1: 1 + index of the surface element seen at each pixel, 0 = background
-  cv::Mat local;     // CV_32FC2: that element's own coordinates (s, r) at each pixel
+  UvMap truth;      // every foreground pixel: body, garment, hair
+  UvMap raw;        // what DensePose would give: the body only, with defects
+  cv::Mat element;  // CV_8UC1: 1 + index of the surface element seen at each pixel, 0 = background
+  cv::Mat local;    // CV_32FC2: that element's own coordinates (s, r) at each pixel
   cv::Mat mask() const { return element > 0; }
 };
 

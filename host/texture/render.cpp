@@ -8,15 +8,27 @@
 namespace tuv {
 
 std::vector<int> parsePartList(const std::string& list) {
-  // DensePose numbering (DESIGN §2).
-  static const std::map<std::string, std::vector<int>> names = {
-      {"torso", {1, 2}},          {"right-hand", {3}},        {"left-hand", {4}},
-      {"hands", {3, 4}},          {"left-foot", {5}},         {"right-foot", {6}},
-      {"feet", {5, 6}},           {"right-upper-leg", {7, 9}}, {"left-upper-leg", {8, 10}},
-      {"upper-legs", {7, 8, 9, 10}}, {"right-lower-leg", {11, 13}}, {"left-lower-leg", {12, 14}},
-      {"lower-legs", {11, 12, 13, 14}}, {"left-upper-arm", {15, 17}}, {"right-upper-arm", {16, 18}},
-      {"upper-arms", {15, 16, 17, 18}}, {"left-lower-arm", {19, 21}}, {"right-lower-arm", {20, 22}},
-      {"lower-arms", {19, 20, 21, 22}}, {"head", {23, 24}}};
+  // DensePose numbering (docs/ARCHITECTURE.md, "Data conventions").
+  static const std::map<std::string, std::vector<int>> names = {{"torso", {1, 2}},
+                                                                {"right-hand", {3}},
+                                                                {"left-hand", {4}},
+                                                                {"hands", {3, 4}},
+                                                                {"left-foot", {5}},
+                                                                {"right-foot", {6}},
+                                                                {"feet", {5, 6}},
+                                                                {"right-upper-leg", {7, 9}},
+                                                                {"left-upper-leg", {8, 10}},
+                                                                {"upper-legs", {7, 8, 9, 10}},
+                                                                {"right-lower-leg", {11, 13}},
+                                                                {"left-lower-leg", {12, 14}},
+                                                                {"lower-legs", {11, 12, 13, 14}},
+                                                                {"left-upper-arm", {15, 17}},
+                                                                {"right-upper-arm", {16, 18}},
+                                                                {"upper-arms", {15, 16, 17, 18}},
+                                                                {"left-lower-arm", {19, 21}},
+                                                                {"right-lower-arm", {20, 22}},
+                                                                {"lower-arms", {19, 20, 21, 22}},
+                                                                {"head", {23, 24}}};
   std::vector<int> parts;
   std::stringstream ss(list);
   std::string item;
@@ -33,7 +45,8 @@ std::vector<int> parsePartList(const std::string& list) {
     } catch (const std::exception&) {
     }
     if (used != item.size() || p < 1 || p > kMaxPart)
-      throw UsageError("--keep-parts: '" + item + "' is neither a part number 1..24 nor a part name (head, hands, ...)");
+      throw UsageError("--keep-parts: '" + item +
+                       "' is neither a part number 1..24 nor a part name (head, hands, ...)");
     parts.push_back(p);
   }
   return parts;

@@ -25,8 +25,9 @@ cv::Mat iuvColours(const UvMap& uv) {
       if (!part) continue;
       const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
       const cv::Vec3d c = hueColour((part * 7 % 24) / 24.0, 0.35 + 0.6 * t[0], 0.35 + 0.65 * t[1]);
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0] * 255), cv::saturate_cast<uint8_t>(c[1] * 255),
-                                          cv::saturate_cast<uint8_t>(c[2] * 255));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uint8_t>(c[0] * 255), cv::saturate_cast<uint8_t>(c[1] * 255),
+                    cv::saturate_cast<uint8_t>(c[2] * 255));
     }
   return out;
 }

@@ -21,7 +21,8 @@ cv::Mat plotCurves(const std::vector<CurveSeries>& series, const std::string& ti
   const int last = series.front().points.back().first;
   auto at = [&](int step, double v) {
     const double fx = last > 0 ? double(step) / last : 0, fy = (std::log10(std::max(v, lo)) - l0) / (l1 - l0);
-    return cv::Point(left + static_cast<int>(fx * (w - left - right)), h - bottom - static_cast<int>(fy * (h - top - bottom)));
+    return cv::Point(left + static_cast<int>(fx * (w - left - right)),
+                     h - bottom - static_cast<int>(fy * (h - top - bottom)));
   };
   cv::rectangle(img, {left, top}, {w - right, h - bottom}, cv::Scalar(0, 0, 0));
   for (double d = l0; d <= l1; ++d) {

@@ -5,7 +5,7 @@
 namespace tuv {
 
 namespace {
-constexpr size_t kLocal = 256;  // one fixed work-group size: PoCL compiles once per local size
+constexpr size_t kLocal = 256;    // one fixed work-group size: PoCL compiles once per local size
 constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
 
 // Parts beyond the atlas would index past the texture.
@@ -47,8 +47,8 @@ void WarpKernels::ensure(cl::Buffer& buffer, size_t& capacity, size_t bytes) {
 }
 
 cl::Buffer& WarpKernels::tileOffsets(const AtlasLayout& atlas) {
-  if (offsetsFor_.tile == atlas.tile && offsetsFor_.tileRows == atlas.tileRows && offsetsFor_.tileCols == atlas.tileCols &&
-      offsetsBytes_ > 0)
+  if (offsetsFor_.tile == atlas.tile && offsetsFor_.tileRows == atlas.tileRows &&
+      offsetsFor_.tileCols == atlas.tileCols && offsetsBytes_ > 0)
     return offsets_;
   const std::vector<int32_t> table = atlas.tileOffsetTable();
   ensure(offsets_, offsetsBytes_, table.size() * sizeof(cl_int));

@@ -26,7 +26,7 @@ std::string warpBuildOptions();
 constexpr float kMinSplatWeight = 1e-3f;
 
 struct Background {
-  const cv::Mat* image = nullptr;           // CV_32FC4 of the image size: copied where no UV
+  const cv::Mat* image = nullptr;             // CV_32FC4 of the image size: copied where no UV
   cv::Scalar color = cv::Scalar(0, 0, 0, 0);  // used when image is null (B, G, R, A in [0,1])
 };
 
@@ -47,7 +47,7 @@ class WarpKernels {
 
   // Device-resident steps, for the benchmarks: upload once, then time the kernels alone.
   void uploadUv(const UvMap& uv);
-  void uploadImage(const cv::Mat& image);    // the frame to splat, or the background to gather over
+  void uploadImage(const cv::Mat& image);  // the frame to splat, or the background to gather over
   void uploadTexture(const cv::Mat& texture);
   cl::Event enqueueGather(const AtlasLayout& atlas, Sampling s, const Background& bg);  // -> output
   cl::Event enqueueSplat(const AtlasLayout& atlas, Sampling s);                         // -> texture

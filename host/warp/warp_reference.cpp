@@ -34,8 +34,7 @@ Footprint bilinearFootprint(TexelPos p, int tile) {
   const int y0 = std::clamp(static_cast<int>(std::floor(p.y)), 0, std::max(tile - 2, 0));
   const int x1 = std::min(x0 + 1, tile - 1), y1 = std::min(y0 + 1, tile - 1);
   const float fx = p.x - x0, fy = p.y - y0;
-  return {{{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}},
-          {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy}};
+  return {{{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}}, {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy}};
 }
 }  // namespace
 
@@ -45,8 +44,8 @@ cv::Mat gatherReference(const UvMap& uv, const cv::Mat& texture, const AtlasLayo
   cv::Mat out(uv.size(), CV_32FC4);
   for (int y = 0; y < uv.height(); ++y) {
     for (int x = 0; x < uv.width(); ++x) {
-      const cv::Vec4f back = bg.image ? bg.image->at<cv::Vec4f>(y, x)
-                                      : cv::Vec4f(bg.color[0], bg.color[1], bg.color[2], bg.color[3]);
+      const cv::Vec4f back =
+          bg.image ? bg.image->at<cv::Vec4f>(y, x) : cv::Vec4f(bg.color[0], bg.color[1], bg.color[2], bg.color[3]);
       const int part = uv.part.at<uint8_t>(y, x);
       cv::Vec4f& o = out.at<cv::Vec4f>(y, x);
       if (part == 0) {

@@ -27,7 +27,8 @@ UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& r
 cv::Mat randomImage(cv::Size size, std::mt19937& rng) {
   cv::Mat m(size, CV_32FC4);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
-  for (auto it = m.begin<cv::Vec4f>(); it != m.end<cv::Vec4f>(); ++it) *it = cv::Vec4f(unit(rng), unit(rng), unit(rng), 1);
+  for (auto it = m.begin<cv::Vec4f>(); it != m.end<cv::Vec4f>(); ++it)
+    *it = cv::Vec4f(unit(rng), unit(rng), unit(rng), 1);
   return m;
 }
 

@@ -34,7 +34,8 @@ UvOptInputs UvOptRoutine::benchmarkInputs(cv::Size frame) {
   return {{atlas, image, uv.part}, texelPositions(uv, atlas.tile)};
 }
 
-ObjectiveValue UvOptRoutine::run(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w, cv::Mat* gradient) {
+ObjectiveValue UvOptRoutine::run(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w,
+                                 cv::Mat* gradient) {
   cv::Mat grad32;
   const ObjectiveValue v = opt.evaluate(in.problem, in.positions, w, gradient ? &grad32 : nullptr);
   if (gradient) grad32.convertTo(*gradient, CV_64FC2);
@@ -67,9 +68,8 @@ cv::Mat UvOptRoutine::descentMovesReference(const UvOptInputs& in, const Objecti
     cv::Mat g;
     evaluateObjective(in.problem, p, w, &g);
     p -= rate * g;
-    p.forEach<cv::Vec2d>([&](cv::Vec2d& q, const int*) {
-      q = cv::Vec2d(std::clamp(q[0], 0.0, last), std::clamp(q[1], 0.0, last));
-    });
+    p.forEach<cv::Vec2d>(
+        [&](cv::Vec2d& q, const int*) { q = cv::Vec2d(std::clamp(q[0], 0.0, last), std::clamp(q[1], 0.0, last)); });
   }
   return p - in.positions;
 }

@@ -38,7 +38,8 @@ struct UvOptRoutine {
   // `steps` plain descent steps at `rate`: the moves (CV_64FC2) from the starting positions,
   // on the device (through UvOptimizer::optimize, from the UV map the positions give) and on
   // the reference. The largest difference allowed, in texels:
-  static cv::Mat descentMoves(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w, int steps, double rate);
+  static cv::Mat descentMoves(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w, int steps,
+                              double rate);
   static cv::Mat descentMovesReference(const UvOptInputs& in, const ObjectiveWeights& w, int steps, double rate);
   static constexpr double kMoveError = 1e-5;
 

@@ -14,9 +14,12 @@ std::vector<WarpRoutine> WarpRoutine::all() {
 std::string WarpRoutine::name() const {
   const std::string base = direction == WarpDirection::Gather ? "gather" : "splat";
   switch (sampling) {
-    case Sampling::Bilinear: return base;
-    case Sampling::Nearest: return base + "/nearest";
-    case Sampling::Truncate: return base + "/compat";
+    case Sampling::Bilinear:
+      return base;
+    case Sampling::Nearest:
+      return base + "/nearest";
+    case Sampling::Truncate:
+      return base + "/compat";
   }
   return base;
 }
@@ -29,7 +32,8 @@ WarpInputs WarpRoutine::randomInputs(const RandomWarpSpec& spec, std::mt19937& r
     return in;
   }
   in.texture = randomImage(in.atlas.size(), rng);
-  for (int i = 0; i < spec.holes; ++i) in.texture.at<cv::Vec4f>(rng() % in.texture.rows, rng() % in.texture.cols)[3] = 0;
+  for (int i = 0; i < spec.holes; ++i)
+    in.texture.at<cv::Vec4f>(rng() % in.texture.rows, rng() % in.texture.cols)[3] = 0;
   return in;
 }
 

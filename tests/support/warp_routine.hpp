@@ -26,9 +26,9 @@ struct RandomWarpSpec {
   cv::Size frame;
   AtlasLayout atlas;
   int parts = 24;
-  double fill = 1;  // the fraction of pixels with a UV
-  float uvStep = 0; // quantise U and V to this step (0: no)
-  int holes = 0;    // texels of the texture (gather) made holes, so coverage-aware paths run
+  double fill = 1;   // the fraction of pixels with a UV
+  float uvStep = 0;  // quantise U and V to this step (0: no)
+  int holes = 0;     // texels of the texture (gather) made holes, so coverage-aware paths run
 };
 
 enum class WarpDirection { Gather, Splat };

@@ -47,13 +47,13 @@ std::vector<LossRecord> meanLossCurve(const fs::path& folder) {
     for (const auto& c : curves) {
       auto it = c.upper_bound(step);  // the last record at or before `step`
       const ObjectiveValue& v = it == c.begin() ? c.begin()->second : std::prev(it)->second;
-      sum.image += v.image / curves.size(), sum.first += v.first / curves.size(), sum.second += v.second / curves.size();
+      sum.image += v.image / curves.size(), sum.first += v.first / curves.size(),
+          sum.second += v.second / curves.size();
     }
     mean.push_back({step, sum});
   }
   return mean;
 }
-
 
 void writeTable(const StageContext& ctx, const EvalReport& report, double evalSeconds) {
   const fs::path dir = ctx.dir("report");
@@ -63,8 +63,10 @@ void writeTable(const StageContext& ctx, const EvalReport& report, double evalSe
   for (const auto& stage : makeStages()) {
     const std::string s = stage->name();
     const StageState st = readStageState(ctx.dir(s));
-    if (s == "eval") md << "| eval | " << formatSeconds(evalSeconds) << " (the metrics; the report comes after) |\n";
-    else if (!st.key.empty()) md << "| " << s << " | " << formatSeconds(st.complete ? st.seconds : -1) << " |\n";
+    if (s == "eval")
+      md << "| eval | " << formatSeconds(evalSeconds) << " (the metrics; the report comes after) |\n";
+    else if (!st.key.empty())
+      md << "| " << s << " | " << formatSeconds(st.complete ? st.seconds : -1) << " |\n";
   }
   md << "\nContact sheets: contact_<variant>.png (input | rebuilt | UVs as colours | error x4). "
         "side_by_side.mp4: input | raw | final (from T_o) | re-textured. loss.png: mean loss of the "
@@ -83,8 +85,10 @@ void writeContactSheet(const StageContext& ctx, const FrameSequence& frames, con
     const cv::Mat rebuilt = readImage(ctx.dir("eval") / v.name / "render" / (frames.name(i) + ".png"));
     UvMap uv = readIuv(files[i]);
     uv.keepInside(mask);
-    rows.push_back(panelRow({{input, "input " + frames.name(i)}, {rebuilt, v.name + " rebuilt"},
-                             {iuvColours(uv), "UVs"}, {errorColours(rebuilt, input), "error x4"}}));
+    rows.push_back(panelRow({{input, "input " + frames.name(i)},
+                             {rebuilt, v.name + " rebuilt"},
+                             {iuvColours(uv), "UVs"},
+                             {errorColours(rebuilt, input), "error x4"}}));
   }
   cv::Mat sheet;
   cv::vconcat(rows, sheet);
