@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
-#include "host/core/atlas_params.hpp"
 #include "host/pipeline/extend_job.hpp"
 
 namespace tuv::cli {
@@ -46,9 +45,7 @@ Command addExtendCommand(CLI::App& root) {
   app->add_option("--out", job.out, "output folder")->required();
   app->add_option("--labels", job.labels,
                   "folder of part maps (8-bit, <frame>.png, 0 = automatic) that override the automatic labels");
-  job.declare(f->params);
-  declareTile(f->params, job.params.tile);
-  job.masks.declare(f->params);
+  declareJobFlags(f->params, job, job.params.tile);
   addParamFlags(*app, f->params);
   app->add_flag("--png", job.png, "also write DensePose PNGs to OUT/png/");
   app->add_option("--json", f->json, "write per-frame statistics (coverage, points, iterations, forces, times)");

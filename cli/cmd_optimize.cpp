@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
-#include "host/core/atlas_params.hpp"
 #include "host/pipeline/optimize_job.hpp"
 
 namespace tuv::cli {
@@ -26,9 +25,7 @@ Command addOptimizeCommand(CLI::App& root) {
   app->add_option("--iuv", job.iuv, "folder (or one file) of IUV maps to optimise, usually `tuv extend` output")
       ->required();
   app->add_option("--out", job.out, "output folder")->required();
-  job.declare(f->params);
-  declareTile(f->params, job.tile);
-  job.masks.declare(f->params);
+  declareJobFlags(f->params, job, job.tile);
   addParamFlags(*app, f->params);
   app->add_flag("--png", job.png, "also write DensePose PNGs (OUT/png/<frame>_IUV.png)");
   app->add_flag("--plot", job.plot, "also draw each frame's loss curve (OUT/loss/<frame>.png)");

@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "cli/commands.hpp"
-#include "host/core/atlas_params.hpp"
 #include "host/pipeline/relocate_job.hpp"
 
 namespace tuv::cli {
@@ -41,9 +40,7 @@ Command addRelocateCommand(CLI::App& root) {
   app->add_option("--frames", job.frames, "folder of frames (natural order), a video, or one image")->required();
   app->add_option("--iuv", job.iuv, "folder of per-frame UVs P^o, usually `tuv optimize` output")->required();
   app->add_option("--out", job.out, "output folder")->required();
-  job.declare(f->params);
-  declareTile(f->params, job.tile);
-  job.masks.declare(f->params);
+  declareJobFlags(f->params, job, job.tile);
   addParamFlags(*app, f->params);
   app->add_flag("--png", job.png,
                 "also write DensePose PNGs (OUT/png/<frame>_IUV.png) and where each texel's\n"

@@ -6,6 +6,7 @@
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
+#include "host/runtime/opencl.hpp"
 
 int main(int argc, char** argv) {
   using namespace tuv;

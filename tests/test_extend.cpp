@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/extend/labelling.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/demo.hpp"
 #include "host/pipeline/extend_job.hpp"

@@ -103,6 +103,27 @@ TEST_CASE("one device descent step equals the reference step within 1e-5", "[opt
   checkDescentSteps(opt, UvOptRoutine::randomInputs(6), ObjectiveWeights{1, 100, 10}, 1);
 }
 
+TEST_CASE("the device Adam update equals the reference update over three steps within 1e-5", "[optimize]") {
+  UvOptimizer opt(testDevice());
+  const UvOptInputs r = UvOptRoutine::randomInputs(7);
+  const ObjectiveWeights w{1, 100, 10};
+  const double rate = 0.05;
+  const int tile = r.problem.atlas.tile;
+  const std::vector<cv::Mat> device = UvOptRoutine::adamPositions(opt, r, w, 3, rate);
+  cv::Mat m, v;
+  for (int t = 1; t <= 3; ++t) {
+    // The device's gradient where its step t started, then the reference update from there.
+    UvOptInputs at = r;
+    at.positions = device[t - 1];
+    cv::Mat g;
+    UvOptRoutine::run(opt, at, w, &g);
+    const cv::Mat want = UvOptRoutine::adamStepReference(device[t - 1], g, r.problem.part, tile, t, rate, m, v);
+    INFO("step " << t);
+    CHECK(cv::norm(device[t], want, cv::NORM_INF, r.problem.part) <= UvOptRoutine::kMoveError);
+    CHECK(cv::norm(device[t], device[t - 1], cv::NORM_INF, r.problem.part) > 0.01);  // it moved
+  }
+}
+
 TEST_CASE("official sample: the loss falls monotonically at the default settings and PSNR rises", "[optimize][data]") {
   TUV_REQUIRE_DATA(data);
   const fs::path s = data / "temporaluv-sample";

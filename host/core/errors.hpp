@@ -22,7 +22,4 @@ struct InputError : Error {
   std::string file;
 };
 
-// A readable one-line description of any exception, OpenCL ones included.
-std::string describe(const std::exception& e);
-
 }  // namespace tuv

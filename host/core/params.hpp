@@ -91,7 +91,7 @@ class ParamTable {
 
   const std::deque<Param>& params() const { return params_; }  // a deque: flags keep pointers
   const Param* find(const std::string& key) const;
-  // Throws UsageError "`where`: unknown key 'x'" naming the table's keys' help command.
+  // Throws UsageError "`where`: unknown key 'x'".
   const Param& at(const std::string& key, const std::string& where) const;
   void setFlag(const std::string& key, const std::string& flag);
   // Every value against its range: UsageError "KEY must be ..., not ..." for the first refused.

@@ -34,7 +34,6 @@ struct ExtendParams {
 
   // The parameters users set (`tuv extend`, `extend.*`); the tile is declared by the atlas.
   void declare(ParamTable& table);
-  void validate() const { validateOptions(*this); }
 };
 
 struct ExtendStats {
@@ -53,8 +52,5 @@ struct ExtendStats {
 // entries override the automatic labels. Throws Error when no UV lies inside the mask.
 UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, const ExtendParams& params,
                ExtendStats* stats = nullptr);
-
-// Parts that may grow into uncovered foreground (loose clothing and hair continue them).
-bool partMayGrow(int part);
 
 }  // namespace tuv

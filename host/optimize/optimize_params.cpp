@@ -3,7 +3,8 @@
 namespace tuv {
 
 void OptimizeParams::declare(ParamTable& t) {
-  t.add("method", method, "adam, or gd (plain gradient descent, the paper's)", {"adam", "gd"});
+  t.addChoice("method", method, "adam, or gd (plain gradient descent, the paper's)",
+              std::vector<std::pair<std::string, Method>>{{"adam", Method::Adam}, {"gd", Method::GradientDescent}});
   t.add("rate", rate, "learning rate (adam: texels per step; gd: per unit of gradient, the paper's 10)",
         {0, 1e6, true});
   t.add("steps", steps, "steps per frame", Range::between(1, 1000000));

@@ -14,8 +14,11 @@ struct OptimizeParams {
   // 256x256 synthetic demo frames it runs away (texel drift 138.8 against 4.4): the terms are
   // means, so a descent step grows as the frame shrinks. Adam's steps are in texels whatever
   // the frame size, so it is the default.
-  std::string method = "adam";  // adam | gd
-  double rate = 0.05;           // texels per step (adam) or per unit of gradient (gd, the paper's 10)
+  enum class Method { Adam, GradientDescent };
+  Method method = Method::Adam;
+  // Adam's moment decays and epsilon (Kingma and Ba's defaults).
+  static constexpr double kAdamBeta1 = 0.9, kAdamBeta2 = 0.999, kAdamEpsilon = 1e-8;
+  double rate = 0.05;  // texels per step (adam) or per unit of gradient (gd, the paper's 10)
   int steps = 300;
   int lossEvery = 10;    // evaluate (and record) the loss every this many steps
   double tolerance = 0;  // stop when the loss falls by less than this fraction over lossEvery steps

@@ -145,14 +145,15 @@ void UvOptimizer::step(const OptimizeParams& params, int t) {
   auto& q = device_.queue();
   const size_t coordinates = 2 * roundUp(static_cast<size_t>(width_) * height_, kLocal);
   const float last = static_cast<float>(tile_ - 1), rate = static_cast<float>(params.rate);
-  if (params.method == "gd") {
+  if (params.method == OptimizeParams::Method::GradientDescent) {
     setArgs(descend_, part_, grad_, rate, last, pos_);
     launch(q, descend_, coordinates, kLocal);
     return;
   }
-  const double b1 = 0.9, b2 = 0.999;
+  const double b1 = OptimizeParams::kAdamBeta1, b2 = OptimizeParams::kAdamBeta2;
   setArgs(adam_, part_, grad_, rate, static_cast<float>(b1), static_cast<float>(b2),
-          static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)), 1e-8f, last, m_, v_, pos_);
+          static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)),
+          static_cast<float>(OptimizeParams::kAdamEpsilon), last, m_, v_, pos_);
   launch(q, adam_, coordinates, kLocal);
 }
 
@@ -241,8 +242,6 @@ Level halve(const Level& fine) {
 
 UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas,
                             const OptimizeParams& params, std::vector<LossRecord>* curve) {
-  if (params.method != "adam" && params.method != "gd")
-    throw UsageError("--method must be adam or gd, not '" + params.method + "'");
   // Background pixels take part in no term, so only the foreground's bounding box is optimised:
   // the pixel passes then skip the rest of the frame (the UVs come out the same; the recorded
   // losses may differ in their last bits, summed in other groups). With coarse levels the whole

@@ -1,5 +1,5 @@
 #pragma once
-// Splits a sequence's frames across devices (docs/ARCHITECTURE.md, "Layers"). One worker thread
+// Splits a sequence's frames across devices (docs/ARCHITECTURE.md, "A frame through the stages"). One worker thread
 // per device, each owning what it builds on that device; workers pull frame indices from one
 // shared queue, so fast and slow devices balance themselves. A frame whose device throws goes
 // back to the queue for another device and that device is retired; the run fails only when no

@@ -14,7 +14,6 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/runtime/opencl.hpp"
-#include "solvers/mass_spring.hpp"
 
 namespace tuv {
 
@@ -22,6 +21,7 @@ namespace tuv {
 
 ExtendReport runExtendJob(const ExtendJob& job) {
   const auto start = Clock::now();
+  validateJob(job, [](ExtendJob& j) -> int& { return j.params.tile; });
   if (!job.devices.empty()) selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);

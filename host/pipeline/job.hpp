@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "host/core/atlas_params.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/output_record.hpp"
 #include "host/orchestrator/scheduler.hpp"
@@ -32,8 +33,23 @@ struct JobReport {
 // Which frame `spec` names: an index into the sequence or a frame name; a UsageError names `flag`.
 size_t findFrame(const FrameSequence& frames, const std::string& spec, const std::string& flag = "--frame");
 
-// A JSON summary (--json) of a job, written atomically.
-void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report);
+// What a command's flags set on a job: the stage's own parameters (Job::declare), the atlas tile
+// and the masks.
+template <class Job>
+void declareJobFlags(ParamTable& table, Job& job, int& tile) {
+  job.declare(table);
+  declareTile(table, tile);
+  job.masks.declare(table);
+}
+// The same values checked, for a job filled in code rather than from flags: UsageError naming
+// the parameter. `tileOf` gives the job's tile.
+template <class Job, class TileOf>
+void validateJob(const Job& job, TileOf tileOf) {
+  Job copy = job;  // the table binds to what it declares
+  ParamTable table;
+  declareJobFlags(table, copy, tileOf(copy));
+  table.validate();
+}
 
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices);

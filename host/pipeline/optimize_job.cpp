@@ -41,8 +41,7 @@ cv::Mat plotLossCurve(const std::vector<LossRecord>& curve, const std::string& t
 
 OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
-  if (job.params.method != "adam" && job.params.method != "gd")
-    throw UsageError("--method must be adam or gd, not '" + job.params.method + "'");
+  validateJob(job, [](OptimizeJob& j) -> int& { return j.tile; });
   const FrameSequence frames = FrameSequence::open(job.frames);
   // A shard's frames only: with --shard, the stage before may have made only those.
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));

@@ -358,6 +358,7 @@ class RelocateRun {
 }  // namespace
 
 RelocateReport runRelocateJob(const RelocateJob& job) {
+  validateJob(job, [](RelocateJob& j) -> int& { return j.tile; });
   checkRelocateJob(job);
   return RelocateRun(job).run();
 }

@@ -65,9 +65,11 @@ std::vector<PlannedStage> planStages(const RunConfig& cfg) {
 size_t stageIndex(const std::string& name, const char* flag) {
   const auto& all = runStages();
   auto it = std::find(all.begin(), all.end(), name);
-  if (it == all.end())
-    throw UsageError(std::string(flag) + " " + name +
-                     ": no such stage (synth, extend, optimize, relocate, render, eval)");
+  if (it == all.end()) {
+    std::string names;
+    for (const auto& s : all) names += (names.empty() ? "" : ", ") + s;
+    throw UsageError(std::string(flag) + " " + name + ": no such stage (" + names + ")");
+  }
   return static_cast<size_t>(it - all.begin());
 }
 
@@ -86,11 +88,11 @@ bool runStage(PlannedStage& p, const StageContext& ctx, bool resumed, std::optio
   StageOutcome outcome{name, resumed ? "resumed" : "done", 0};
   const auto start = Clock::now();
   if (ctx.sharded() && p.stage->sharding() == Stage::Sharding::Unsharded) {
-    outcome.status = "waiting for other shards";  // T_o needs every frame
+    outcome.status = "waiting for other shards";  // e.g. T_o needs every frame
     result.stages.push_back(outcome);
     if (!cfg.quiet)
-      std::fprintf(stderr, "run: shard %d/%d done up to optimize; run again without --shard to finish\n",
-                   cfg.shard.index, cfg.shard.count);
+      std::fprintf(stderr, "run: shard %d/%d done; %s needs every frame: run again without --shard to finish\n",
+                   cfg.shard.index, cfg.shard.count, name.c_str());
     return false;
   }
   p.stage->run(ctx, result);

@@ -51,7 +51,6 @@ struct RelocateParams {
   double thresholdFor(int part) const { return part >= 7 && part <= 14 ? legThreshold : colourThreshold; }
   // The parameters users set (`tuv relocate`, `relocate.*`).
   void declare(ParamTable& table);
-  void validate() const { validateOptions(*this); }
 };
 
 // Where each texel's correspondence came from.

@@ -16,6 +16,9 @@ namespace tuv {
 
 // The name of an OpenCL error code, e.g. -5 -> "CL_OUT_OF_RESOURCES".
 const char* clErrorName(int code);
+// A readable one-line description of any exception, OpenCL ones included ("clFoo failed:
+// CL_OUT_OF_RESOURCES (-5)").
+std::string describe(const std::exception& e);
 
 struct DeviceInfo {
   int index = 0;           // position in the list of all devices, over all platforms

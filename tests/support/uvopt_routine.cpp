@@ -50,7 +50,7 @@ cv::Mat UvOptRoutine::descentMoves(UvOptimizer& opt, const UvOptInputs& in, cons
                                    double rate) {
   OptimizeParams params;
   params.weights = w;
-  params.method = "gd";
+  params.method = OptimizeParams::Method::GradientDescent;
   params.rate = rate;
   params.steps = steps;
   params.lossEvery = 0;
@@ -72,6 +72,44 @@ cv::Mat UvOptRoutine::descentMovesReference(const UvOptInputs& in, const Objecti
         [&](cv::Vec2d& q, const int*) { q = cv::Vec2d(std::clamp(q[0], 0.0, last), std::clamp(q[1], 0.0, last)); });
   }
   return p - in.positions;
+}
+
+std::vector<cv::Mat> UvOptRoutine::adamPositions(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w,
+                                                 int steps, double rate) {
+  const int tile = in.problem.atlas.tile;
+  const UvMap start = fromTexelPositions(in.positions, in.problem.part, tile);
+  std::vector<cv::Mat> after{texelPositions(start, tile)};
+  OptimizeParams params;
+  params.weights = w;
+  params.rate = rate;
+  params.lossEvery = 0;
+  for (int k = 1; k <= steps; ++k) {
+    params.steps = k;  // every run starts afresh (zero moments) from the same UVs
+    after.push_back(texelPositions(opt.optimize(in.problem.image, start, in.problem.atlas, params), tile));
+  }
+  return after;
+}
+
+cv::Mat UvOptRoutine::adamStepReference(const cv::Mat& positions, const cv::Mat& gradient, const cv::Mat& part,
+                                        int tile, int t, double rate, cv::Mat& m, cv::Mat& v) {
+  const double b1 = OptimizeParams::kAdamBeta1, b2 = OptimizeParams::kAdamBeta2;
+  const double c1 = 1 - std::pow(b1, t), c2 = 1 - std::pow(b2, t), last = tile - 1;
+  if (m.empty()) m = cv::Mat::zeros(positions.size(), CV_64FC2), v = cv::Mat::zeros(positions.size(), CV_64FC2);
+  cv::Mat p = positions.clone();
+  for (int y = 0; y < p.rows; ++y)
+    for (int x = 0; x < p.cols; ++x) {
+      if (!part.at<uint8_t>(y, x)) continue;
+      for (int c = 0; c < 2; ++c) {
+        const double g = gradient.at<cv::Vec2d>(y, x)[c];
+        double& mj = m.at<cv::Vec2d>(y, x)[c];
+        double& vj = v.at<cv::Vec2d>(y, x)[c];
+        mj = b1 * mj + (1 - b1) * g;
+        vj = b2 * vj + (1 - b2) * g * g;
+        double& q = p.at<cv::Vec2d>(y, x)[c];
+        q = std::clamp(q - rate * (mj / c1) / (std::sqrt(vj / c2) + OptimizeParams::kAdamEpsilon), 0.0, last);
+      }
+    }
+  return p;
 }
 
 void UvOptRoutine::load(UvOptimizer& opt, const UvOptInputs& in, const OptimizeParams& params) {

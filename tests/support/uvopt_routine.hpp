@@ -43,6 +43,15 @@ struct UvOptRoutine {
   static cv::Mat descentMovesReference(const UvOptInputs& in, const ObjectiveWeights& w, int steps, double rate);
   static constexpr double kMoveError = 1e-5;
 
+  // The Adam update (uvopt_adam) against its reference: the device's positions after each of
+  // `steps` Adam steps at `rate` (CV_64FC2, from optimize), and the reference update of
+  // step t (from 1) in double, applied to `positions` with the device's own gradient there
+  // (so only the update is compared); m and v are the moments, zero before step 1.
+  static std::vector<cv::Mat> adamPositions(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w,
+                                            int steps, double rate);
+  static cv::Mat adamStepReference(const cv::Mat& positions, const cv::Mat& gradient, const cv::Mat& part, int tile,
+                                   int t, double rate, cv::Mat& m, cv::Mat& v);
+
   // For the benchmarks: the inputs loaded once, then step t (from 1) of `params` enqueued alone.
   static void load(UvOptimizer& opt, const UvOptInputs& in, const OptimizeParams& params);
   static void enqueueStep(UvOptimizer& opt, const OptimizeParams& params, int t);
