@@ -1,6 +1,6 @@
+#include "host/core/timing.hpp"
 #include "host/pipeline/demo.hpp"
 
-#include <chrono>
 #include <cmath>
 
 #include "host/io/flow_io.hpp"
@@ -90,7 +90,7 @@ std::vector<FrameRebuild> selfRebuild(const fs::path& framesPath, const fs::path
 }
 
 DemoResult runDemo(const fs::path& out, int frames, int size, const std::string& devices, bool quiet) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = Clock::now();
   SynthJob synth;
   synth.params.frames = frames;
   synth.params.width = synth.params.height = size;
@@ -129,7 +129,7 @@ DemoResult runDemo(const fs::path& out, int frames, int size, const std::string&
   relocate.quiet = quiet;
   const RelocateReport relocated = runRelocateJob(relocate);
   r.relocated = measureOnSynth(synth.out, relocate.out, out / "relocated", devices, quiet, relocated.texture);
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.seconds = secondsSince(start);
   return r;
 }
 
