@@ -23,6 +23,12 @@ struct StageContext {
   MaskOptions masks;        // how the input frames' masks are found
   fs::path dir(const std::string& stage) const { return config.out / stage; }
   bool sharded() const { return config.shard.count > 1; }
+  // Where a stage's job runs and how it reports: the run's devices, shard and quiet.
+  void setRunOf(SequenceJob& job) const {
+    job.devices = config.devices;
+    job.shard = config.shard;
+    job.quiet = config.quiet;
+  }
 };
 
 class Stage {

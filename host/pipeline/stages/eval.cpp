@@ -30,8 +30,7 @@ class EvalStage : public Stage {
     job.lpips = cfg.lpips;
     job.out = ctx.dir(name());
     job.tile = cfg.tile;
-    job.devices = cfg.devices;
-    job.quiet = cfg.quiet;
+    ctx.setRunOf(job);
     const EvalReport report = runEvalJob(job);
     writeEvalOutputs(job.out, report);
     writeRunReport(ctx, job.variants, report, secondsSince(start));  // before the stage counts as done

@@ -18,9 +18,7 @@ class ExtendStage : public Stage {
     job.out = ctx.dir(name());
     job.masks = ctx.masks;
     job.params.tile = ctx.config.tile;
-    job.devices = ctx.config.devices;
-    job.shard = ctx.config.shard;
-    job.quiet = ctx.config.quiet;
+    ctx.setRunOf(job);
     runExtendJob(job);
   }
 };

@@ -17,9 +17,7 @@ class OptimizeStage : public Stage {
     job.out = ctx.dir(name());
     job.masks = ctx.masks;
     job.tile = ctx.config.tile;
-    job.devices = ctx.config.devices;
-    job.shard = ctx.config.shard;
-    job.quiet = ctx.config.quiet;
+    ctx.setRunOf(job);
     runOptimizeJob(job);
   }
 };

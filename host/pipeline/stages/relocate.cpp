@@ -16,8 +16,7 @@ class RelocateStage : public Stage {
     job.out = ctx.dir(name());
     job.masks = ctx.masks;
     job.tile = ctx.config.tile;
-    job.devices = ctx.config.devices;
-    job.quiet = ctx.config.quiet;
+    ctx.setRunOf(job);
     runRelocateJob(job);
   }
 };

@@ -28,8 +28,7 @@ class RenderStage : public Stage {
     job.masks = ctx.masks;
     job.params.background = "frames";
     job.fps = cfg.fps;
-    job.devices = cfg.devices;
-    job.quiet = cfg.quiet;
+    ctx.setRunOf(job);
     job.texture = ctx.dir("relocate") / "texture" / "texture.png";
     job.out = ctx.dir(name()) / "final.mp4";
     renderSequence(job);

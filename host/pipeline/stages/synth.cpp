@@ -15,8 +15,7 @@ class SynthStage : public Stage {
     job.params = ctx.config.synthParams;
     job.params.tile = ctx.config.tile;
     job.out = ctx.dir(name());
-    job.devices = ctx.config.devices;
-    job.quiet = ctx.config.quiet;
+    ctx.setRunOf(job);
     runSynth(job);
   }
 };
