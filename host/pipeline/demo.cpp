@@ -1,5 +1,5 @@
-#include "host/core/timing.hpp"
 #include "host/pipeline/demo.hpp"
+#include "host/core/timing.hpp"
 
 #include <cmath>
 
