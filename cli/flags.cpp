@@ -46,6 +46,8 @@ void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std
         },
         "", ""));
     option->default_str(value.is_string() ? value.get<std::string>() : value.dump());
+    static const char* const types[] = {"INT", "UINT", "NUMBER", "BOOL", "TEXT", "PATH"};
+    option->type_name(types[static_cast<int>(p.kind())]);
   }
 }
 

@@ -20,7 +20,7 @@ std::string number(double v) {
 // How a refused value is shown: as typed for text, as JSON otherwise ("nan", not "null").
 std::string shown(const nlohmann::json& v) {
   if (v.is_string()) return "'" + v.get<std::string>() + "'";
-  if (v.is_number_float() && !std::isfinite(v.get<double>())) return number(v.get<double>());
+  if (v.is_number_float()) return number(v.get<double>());
   return v.dump();
 }
 
@@ -45,7 +45,8 @@ bool Range::contains(double v) const { return std::isfinite(v) && (minExcluded ?
 
 std::string Range::describe() const {
   const bool low = std::isfinite(min), high = std::isfinite(max);
-  if (low && high) return number(min) + ".." + number(max);
+  if (low && high)
+    return minExcluded ? "> " + number(min) + " and <= " + number(max) : number(min) + ".." + number(max);
   if (low) return (minExcluded ? "> " : ">= ") + number(min);
   if (high) return "<= " + number(max);
   return "";
