@@ -64,6 +64,7 @@ OutputRecord outputRecord(const CLI::App& app) {
     const std::string name = option->get_name();
     if (name.empty() || ignored.count(name)) continue;
     std::string value = option->get_default_str();
+    if (option->count() == 0) record.atDefault.insert(name);
     if (option->count() > 0) {
       value.clear();
       for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;

@@ -193,6 +193,17 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   CHECK_THAT(extend.output, Catch::Contains("made by `tuv optimize`, not `tuv extend`"));
   CHECK(filesIn(dir / "out") == made);
 
+  // A record made by an older tuv lacks the flags added since: at their defaults they match
+  // (the older behaviour), given otherwise they differ.
+  nlohmann::json old = nlohmann::json::parse(readFile(dir / "out" / ".tuv-flags.json"));
+  REQUIRE(old["flags"].contains("--loss-every"));
+  old["flags"].erase("--loss-every");
+  writeFileAtomic(dir / "out" / ".tuv-flags.json", old.dump(2));
+  CHECK(runTuv(base + " --steps 2").exitCode == 0);
+  const CommandResult added = runTuv(base + " --steps 2 --loss-every 5");
+  CHECK(added.exitCode == 2);
+  CHECK_THAT(added.output, Catch::Contains("--loss-every (not given) (now 5)"));
+
   // A folder that holds nothing yet takes the new flags.
   const fs::path empty = dir / "empty";
   fs::create_directories(empty / "loss");

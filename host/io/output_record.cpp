@@ -59,6 +59,10 @@ void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   } catch (const nlohmann::json::exception&) {
     throw InputError(file.string(), "not a record of the flags that made this folder; remove it to go on");
   }
+  // Flags added to tuv after the folder was made, still at their defaults, change nothing.
+  if (before.contains("flags") && before["flags"].is_object())
+    for (const std::string& name : record.atDefault)
+      if (!before["flags"].contains(name) && record.flags.contains(name)) before["flags"][name] = record.flags.at(name);
   if (before == now || !holdsOutputs(out)) {
     if (before != now) writeFileAtomic(file, now.dump(2) + "\n");  // nothing made the old way yet
     return;

@@ -5,6 +5,7 @@
 // way; instead it is refused, naming the first flag that differs. A folder that holds nothing
 // yet (a run that failed on its input) takes the new flags. (`tuv run` keys its stages
 // itself and keeps no record.)
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,9 @@ namespace tuv {
 struct OutputRecord {
   std::string command;   // "optimize"
   nlohmann::json flags;  // flag -> value as given (paths made absolute); null: keep no record
+  // The flags left at their defaults. A record made by an older tuv lacks the flags added since;
+  // those still match while they are at their defaults (the older tuv's behaviour).
+  std::set<std::string> atDefault;
 };
 
 // Call once OUT exists and before anything is written into it. Throws UsageError when OUT holds
