@@ -14,7 +14,7 @@ Command addRunCommand(CLI::App& root) {
       "Each stage is keyed by a hash of its parameters, the stage before it and the input files:\n"
       "a rerun with nothing changed skips every stage; a changed parameter reruns its stage and\n"
       "those after it; an interrupted run resumes. Settings come from --config (JSON), then --set\n"
-      "KEY=VALUE overrides, then the flags. Keys (type, default):\n" +
+      "KEY=VALUE overrides, then the flags. Keys (type, default, values):\n" +
           runConfigReference() +
           "Example config: {\"input\": {\"frames\": \"ubc/frames\", \"iuv\": \"ubc/iuv\", \"background\": \"white\"},\n"
           "                 \"optimize\": {\"steps\": 200}}");
