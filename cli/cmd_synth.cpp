@@ -33,8 +33,10 @@ Command addSynthCommand(CLI::App& root) {
   app->add_option("--size", f->size, "frame size WxH: --width and --height at once (e.g. 256x256)");
   app->add_option("--json", f->json, "write a summary (raw IUV coverage per frame) to this file");
   addDeviceFlags(*app, job.devices);
-  return {app, [f] {
+  return {app, [f, app] {
             SynthParams& p = f->job.params;
+            if (!f->size.empty() && (app->count("--width") || app->count("--height")))
+              throw UsageError("--size sets --width and --height: give one or the other");
             if (!f->size.empty()) {
               int w = 0, h = 0;
               char x = 0, extra = 0;

@@ -32,53 +32,53 @@ void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std
     const std::string help = p.help() + (values.empty() ? "" : " (" + values + ")");
     if (p.kind() == Param::Kind::Boolean) {
       const bool on = p.defaultsOn();
+      // The help says what the parameter does; --no-NAME switches that off.
       app.add_flag_callback(
-          p.flag(), [&p, on] { p.assign(!on, p.flag() + ":"); }, help);
+          p.flag(), [&p, on] { p.assign(!on, p.flag() + ":"); }, on ? "switch off, on by default: " + help : help);
       continue;
     }
     const nlohmann::json value = p.value();
     CLI::Option* option = app.add_option_function<std::string>(
         p.flag(), [&p](const std::string& text) { p.assignText(text, p.flag() + ":"); }, help);
-    option->check(CLI::Validator(
-        [&p](std::string& text) {
-          const nlohmann::json v = p.parse(text);
-          return v.is_null() ? "must be " + p.typeName() + ", not '" + text + "'" : p.check(v);
-        },
-        "", ""));
+    option->check(CLI::Validator([&p](std::string& text) { return p.checkText(text); }, "", ""));
     option->default_str(value.is_string() ? value.get<std::string>() : value.dump());
     static const char* const types[] = {"INT", "UINT", "NUMBER", "BOOL", "TEXT", "PATH"};
     option->type_name(types[static_cast<int>(p.kind())]);
   }
 }
 
+namespace {
+// A flag's value as the record keeps it: paths absolute (a path as given depends on the folder
+// the command ran from), numbers as numbers (0.05 and 0.050 are the same rate), else the text.
+nlohmann::json recorded(const std::string& value, bool path) {
+  std::error_code ec;
+  char* end = nullptr;
+  const double number = std::strtod(value.c_str(), &end);
+  if (path && !value.empty()) return fs::weakly_canonical(fs::absolute(value), ec).string();
+  if (!value.empty() && end && *end == '\0') return number;
+  return value;
+}
+}  // namespace
+
 OutputRecord outputRecord(const CLI::App& app) {
   // Flags that change none of the frames' outputs: where they go, which devices or shard, the
   // summary file, the extra pictures (`tuv extend --png` on a rerun draws the missing ones).
   static const std::set<std::string> ignored = {"--help",  "--help-all", "--out", "--devices",
                                                 "--shard", "--json",     "--png", "--plot"};
-  // Flags that name files or folders: compared as absolute paths (a path as given depends on
-  // the folder the command ran from).
+  // Flags that name files or folders (compared as absolute paths).
   static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels"};
   OutputRecord record{app.get_name(), nlohmann::json::object()};
   for (const CLI::Option* option : app.get_options()) {
     const std::string name = option->get_name();
     if (name.empty() || ignored.count(name)) continue;
     std::string value = option->get_default_str();
-    if (option->count() == 0) record.atDefault.insert(name);
     if (option->count() > 0) {
       value.clear();
       for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
     }
-    std::error_code ec;
-    char* end = nullptr;
-    const double number = std::strtod(value.c_str(), &end);
-    if (paths.count(name) && !value.empty()) {
-      record.flags[name] = fs::weakly_canonical(fs::absolute(value), ec).string();
-    } else if (!value.empty() && end && *end == '\0') {
-      record.flags[name] = number;  // 0.05 and 0.050 are the same rate
-    } else {
-      record.flags[name] = value;
-    }
+    record.flags[name] = recorded(value, paths.count(name) > 0);
+    if (option->count() == 0 || record.flags[name] == recorded(option->get_default_str(), paths.count(name) > 0))
+      record.atDefault.insert(name);
   }
   return record;
 }

@@ -181,8 +181,8 @@ TEST_CASE("every parameter: its flags, --set and the JSON config accept and refu
 TEST_CASE("refused values: NaN, inf, out of range and other types, each named", "[params][bad-input]") {
   RunConfig c;
   CHECK_THROWS_WITH(setRunConfigValue("optimize.alpha1=nan", c), Catch::Contains("optimize.alpha1 must be"));
-  CHECK_THROWS_WITH(setRunConfigValue("optimize.rate=inf", c), Catch::Contains("not inf"));
-  CHECK_THROWS_WITH(setRunConfigValue("optimize.alpha1=-100", c), Catch::Contains("0..1000000000, not -100"));
+  CHECK_THROWS_WITH(setRunConfigValue("optimize.rate=inf", c), Catch::Contains("not 'inf'"));
+  CHECK_THROWS_WITH(setRunConfigValue("optimize.alpha1=-100", c), Catch::Contains("0..1000000000, not '-100'"));
   CHECK_THROWS_WITH(setRunConfigValue("optimize.loss_every=0", c), Catch::Contains("1..1000000"));
   CHECK_THROWS_WITH(setRunConfigValue("optimize.steps=2.5", c), Catch::Contains("must be an integer"));
   CHECK_THROWS_WITH(setRunConfigValue("tile=0", c), Catch::Contains("tile must be 8..2048"));
@@ -192,6 +192,10 @@ TEST_CASE("refused values: NaN, inf, out of range and other types, each named", 
   CHECK_FALSE(cliAccepts("optimize", {"--alpha1", "nan"}));
   CHECK_FALSE(cliAccepts("optimize", {"--image-weight", "nan"}));
   CHECK_FALSE(cliAccepts("render", {"--tile", "-1"}));
+  // Seeds take the whole 64-bit range; an integer too large for its type is out of range, as typed.
+  CHECK(cliAccepts("synth", {"--seed", "18446744073709551615"}));
+  CHECK_THROWS_WITH(setRunConfigValue("optimize.steps=99999999999999999999", c),
+                    Catch::Contains("1..1000000, not '99999999999999999999'"));
   // A value set in code (not parsed) is caught by validate(), naming the key.
   c = RunConfig{};
   c.optimize.params.weights.alpha2 = INFINITY;
@@ -213,6 +217,10 @@ TEST_CASE("the table gives each flag its name, default and range once", "[params
   CHECK(table.find("relocate.independent")->flag() == "--independent");
   const std::string ref = table.reference();
   CHECK_THAT(ref, Catch::Contains("optimize.levels") && Catch::Contains("default 1 (1..8)"));
+  // A key added after run folders existed stays out of the stage keys at its default.
+  CHECK_FALSE(table.values({"extend."}).contains("extend.layout"));
+  config.extend.params.singleChart = true;
+  CHECK(table.values({"extend."}).at("extend.layout") == "single");
   // Keys are unique.
   std::set<std::string> keys;
   for (const Param& p : table.params()) CHECK(keys.insert(p.key()).second);

@@ -32,12 +32,19 @@ bool parseNumber(const std::string& text, double& out) {
   out = std::strtod(text.c_str(), &end);
   return end && *end == '\0';
 }
+// The whole of `text` as a decimal integer; one too large for 64 bits comes back clamped (the
+// range then refuses it).
 bool parseInteger(const std::string& text, long long& out) {
   if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
   char* end = nullptr;
-  errno = 0;
   out = std::strtoll(text.c_str(), &end, 10);
-  return end && *end == '\0' && errno == 0;
+  return end && *end == '\0';
+}
+bool parseUnsigned(const std::string& text, unsigned long long& out) {
+  if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0]))) return false;
+  char* end = nullptr;
+  out = std::strtoull(text.c_str(), &end, 10);
+  return end && *end == '\0';
 }
 }  // namespace
 
@@ -107,7 +114,9 @@ std::string Param::check(const nlohmann::json& v) const {
       break;
   }
   if (!typed) return "must be " + typeName() + ", not " + shown(v);
-  if (v.is_number() && !range_.contains(v.get<double>())) {
+  const bool fitsInt = kind_ != Kind::Integer || (v.get<double>() >= std::numeric_limits<int>::min() &&
+                                                  v.get<double>() <= std::numeric_limits<int>::max());
+  if (v.is_number() && (!range_.contains(v.get<double>()) || !fitsInt)) {
     const std::string r = range_.describe();
     return "must be " + (r.empty() ? "a finite number" : r) + ", not " + shown(v);
   }
@@ -125,18 +134,20 @@ std::string Param::check(const nlohmann::json& v) const {
 nlohmann::json Param::parse(const std::string& text) const {
   double d = 0;
   long long i = 0;
+  unsigned long long u = 0;
   switch (kind_) {
     case Kind::Integer:
       if (parseInteger(text, i)) return i;
       return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();  // refused as "not an integer"
     case Kind::Unsigned:
-      if (parseInteger(text, i)) return i >= 0 ? nlohmann::json(static_cast<uint64_t>(i)) : nlohmann::json(i);
+      if (parseUnsigned(text, u)) return static_cast<uint64_t>(u);
+      if (parseInteger(text, i)) return i;  // negative: refused as "not a non-negative integer"
       return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
     case Kind::Number:
       return parseNumber(text, d) ? nlohmann::json(d) : nlohmann::json();
-    case Kind::Boolean:
-      if (text == "true" || text == "1") return true;
-      if (text == "false" || text == "0") return false;
+    case Kind::Boolean:  // as in JSON
+      if (text == "true") return true;
+      if (text == "false") return false;
       return nlohmann::json();
     default:
       return text;
@@ -155,9 +166,16 @@ void Param::assign(const nlohmann::json& v, const std::string& where, const fs::
 }
 
 void Param::assignText(const std::string& text, const std::string& where) const {
+  const std::string why = checkText(text);
+  if (!why.empty()) throw UsageError(where + " " + why);
+  assign(parse(text), where);
+}
+
+std::string Param::checkText(const std::string& text) const {
   const nlohmann::json v = parse(text);
-  if (v.is_null()) throw UsageError(where + " must be " + typeName() + ", not '" + text + "'");
-  assign(v, where);
+  const std::string why = v.is_null() ? "must be " + typeName() : check(v);
+  if (why.empty()) return "";
+  return why.substr(0, why.find(", not ")) + ", not '" + text + "'";  // as typed, not as read
 }
 
 ParamTable& ParamTable::section(const std::string& name) {
@@ -176,8 +194,7 @@ Param& ParamTable::push(const std::string& key, Param::Kind kind, const std::str
 
 Param& ParamTable::add(const std::string& key, int& value, const std::string& help, Range range) {
   Param& p = push(key, Param::Kind::Integer, help);
-  p.range_ = Range{std::max(range.min, double(std::numeric_limits<int>::min())),
-                   std::min(range.max, double(std::numeric_limits<int>::max())), range.minExcluded};
+  p.range_ = range;
   p.get_ = [&value] { return nlohmann::json(value); };
   p.set_ = [&value](const nlohmann::json& j) { value = j.get<int>(); };
   return p;
@@ -185,7 +202,7 @@ Param& ParamTable::add(const std::string& key, int& value, const std::string& he
 
 Param& ParamTable::add(const std::string& key, uint64_t& value, const std::string& help, Range range) {
   Param& p = push(key, Param::Kind::Unsigned, help);
-  p.range_ = Range{std::max(range.min, 0.0), range.max, range.minExcluded};
+  p.range_ = range;  // below 0 is refused as not of the type
   p.get_ = [&value] { return nlohmann::json(value); };
   p.set_ = [&value](const nlohmann::json& j) { value = j.get<uint64_t>(); };
   return p;
@@ -250,7 +267,8 @@ nlohmann::json ParamTable::values(const std::vector<std::string>& prefixes) cons
   nlohmann::json out = nlohmann::json::object();
   for (const Param& p : params_)
     for (const auto& prefix : prefixes)
-      if (p.key().rfind(prefix, 0) == 0) out[p.key()] = p.value();
+      if (p.key().rfind(prefix, 0) == 0 && !(!p.keyDefault_.is_null() && p.value() == p.keyDefault_))
+        out[p.key()] = p.value();
   return out;
 }
 

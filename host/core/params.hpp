@@ -50,6 +50,12 @@ class Param {
   std::string valuesText() const;  // what is accepted: ">= 1", "adam | gd", "" for anything of its type
 
   nlohmann::json value() const { return get_(); }
+  // A parameter added to a stage after run folders were made with it: stage keys leave it out
+  // while it holds its default, so those folders keep their keys.
+  Param& keyedOnlyWhenChanged() {
+    keyDefault_ = get_();
+    return *this;
+  }
   // "" when `v` is acceptable, else why not ("must be >= 1, not 0").
   std::string check(const nlohmann::json& v) const;
   // A value as typed on a command line or after --set KEY=: parsed as this parameter's type
@@ -60,6 +66,8 @@ class Param {
   // taken relative to `base` when `base` is not empty (a config file's folder).
   void assign(const nlohmann::json& v, const std::string& where, const fs::path& base = {}) const;
   void assignText(const std::string& text, const std::string& where) const;
+  // check() of a value as typed: "" or why not, showing the text as typed.
+  std::string checkText(const std::string& text) const;
 
  private:
   friend class ParamTable;
@@ -67,6 +75,7 @@ class Param {
   Kind kind_ = Kind::Text;
   Range range_;
   std::vector<std::string> choices_;  // Text: the values allowed (empty: any)
+  nlohmann::json keyDefault_;         // keyedOnlyWhenChanged(): the default left out of keys
   std::function<nlohmann::json()> get_;
   std::function<void(const nlohmann::json&)> set_;
 };
@@ -96,7 +105,8 @@ class ParamTable {
   void setFlag(const std::string& key, const std::string& flag);
   // Every value against its range: UsageError "KEY must be ..., not ..." for the first refused.
   void validate() const;
-  // The values of the keys that start with one of `prefixes`, as a JSON object (stage keys).
+  // The values of the keys that start with one of `prefixes`, as a JSON object (stage keys;
+  // without those keyedOnlyWhenChanged() at their default).
   nlohmann::json values(const std::vector<std::string>& prefixes) const;
   // One line per parameter, "  key   type, default v (range): help", for --help and the README.
   std::string reference() const;
