@@ -45,7 +45,11 @@ double maxAbsDiff(const cv::Mat& a, const cv::Mat& b) {
 }
 
 CommandResult runTuv(const std::string& args, const std::string& env) {
-  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(TUV_BINARY) + " " + args + " 2>&1";
+  return runShell(env + (env.empty() ? "" : " ") + std::string(TUV_BINARY) + " " + args);
+}
+
+CommandResult runShell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
   CommandResult r{-1, ""};
   if (!pipe) return r;

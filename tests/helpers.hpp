@@ -44,6 +44,8 @@ struct CommandResult {
   int exitCode;
   std::string output;  // stdout and stderr together
 };
+// Runs a shell command line, stdout and stderr together.
+CommandResult runShell(const std::string& command);
 // Runs build/tuv with `args` (a shell-quoted string), optional extra environment assignments.
 CommandResult runTuv(const std::string& args, const std::string& env = "");
 
