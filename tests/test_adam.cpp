@@ -79,6 +79,55 @@ TEST_CASE("adam: gradient-norm clipping scales every gradient by one factor, as 
   CHECK(differ);
 }
 
+TEST_CASE("adam: save -> load -> continue gives the same bits as never stopping", "[nn][checkpoint]") {
+  const fs::path dir = freshDir("adam_resume");
+  TensorPool pool(testDevice());
+  AdamOptions options;
+  options.rate = 1e-2;
+  options.clipNorm = 5;
+  auto gradient = [&](int t) { return Tensor::fromHost(pool, heNormal({6, 5}, 2, 0, 100 + t)); };
+  // Uninterrupted: four steps.
+  Tensor w = Tensor::fromHost(pool, heNormal({6, 5}, 5, 0.2, 9));
+  Adam adam(pool, options, {&w});
+  for (int t = 1; t <= 4; ++t) {
+    Tensor g = gradient(t);
+    adam.step({&g});
+  }
+  const std::vector<float> straight = w.download();
+  // Two steps, a checkpoint on disk, then a fresh optimizer from it for the other two.
+  Tensor w2 = Tensor::fromHost(pool, heNormal({6, 5}, 5, 0.2, 9));
+  {
+    Adam first(pool, options, {&w2});
+    for (int t = 1; t <= 2; ++t) {
+      Tensor g = gradient(t);
+      first.step({&g});
+    }
+    Checkpoint c;
+    c.tensors["w"] = w2.toHost();
+    first.save(c);
+    writeCheckpoint(dir / "ckpt.safetensors", c);
+  }
+  const Checkpoint c = readCheckpoint(dir / "ckpt.safetensors");
+  Tensor w3 = Tensor::fromHost(pool, c.tensors.at("w"));
+  Adam second(pool, options, {&w3});
+  second.load(c, dir / "ckpt.safetensors");
+  CHECK(second.steps() == 2);
+  for (int t = 3; t <= 4; ++t) {
+    Tensor g = gradient(t);
+    second.step({&g});
+  }
+  const std::vector<float> resumed = w3.download();
+  CHECK(std::memcmp(straight.data(), resumed.data(), straight.size() * 4) == 0);
+  // State for other parameters is refused, naming the file.
+  Tensor other(pool, {7});
+  Adam wrong(pool, options, {&other});
+  CHECK_THROWS_WITH(
+      wrong.load(c, dir / "ckpt.safetensors"),
+      Catch::Contains("ckpt.safetensors") && Catch::Contains("'adam.m.0' is missing or of another shape"));
+  Checkpoint noState;
+  CHECK_THROWS_WITH(wrong.load(noState, "x.safetensors"), Catch::Contains("holds no optimizer state"));
+}
+
 TEST_CASE("adam: gradients of another shape or number are refused", "[nn][bad-input]") {
   TensorPool pool(testDevice());
   Tensor w(pool, {4});

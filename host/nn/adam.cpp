@@ -72,6 +72,40 @@ void Adam::step(const std::vector<Tensor*>& gradients) {
 
 double Adam::lastGradientNorm() { return scale_.download()[1]; }
 
+void Adam::save(Checkpoint& c, const std::string& prefix) {
+  for (size_t i = 0; i < parameters_.size(); ++i) {
+    c.tensors[prefix + "m." + std::to_string(i)] = m_[i].toHost();
+    c.tensors[prefix + "v." + std::to_string(i)] = v_[i].toHost();
+  }
+  c.metadata[prefix + "steps"] = std::to_string(steps_);
+}
+
+void Adam::load(const Checkpoint& c, const fs::path& file, const std::string& prefix) {
+  const auto steps = c.metadata.find(prefix + "steps");
+  if (steps == c.metadata.end()) throw InputError(file.string(), "holds no optimizer state (" + prefix + "steps)");
+  int n = 0;
+  try {
+    n = std::stoi(steps->second);
+  } catch (const std::exception&) {
+    n = -1;
+  }
+  if (n < 0) throw InputError(file.string(), prefix + "steps is not a step count: '" + steps->second + "'");
+  std::vector<const HostTensor*> state;
+  for (size_t i = 0; i < parameters_.size(); ++i)
+    for (const char* which : {"m.", "v."}) {
+      const std::string name = prefix + which + std::to_string(i);
+      const auto it = c.tensors.find(name);
+      if (it == c.tensors.end() || it->second.shape != parameters_[i]->shape())
+        throw InputError(file.string(), "optimizer state '" + name + "' is missing or of another shape");
+      state.push_back(&it->second);
+    }
+  for (size_t i = 0; i < parameters_.size(); ++i) {
+    m_[i].upload(state[2 * i]->data);
+    v_[i].upload(state[2 * i + 1]->data);
+  }
+  steps_ = n;
+}
+
 void adamReference(std::vector<HostTensor>& w, const std::vector<HostTensor>& g, std::vector<HostTensor>& m,
                    std::vector<HostTensor>& v, int t, const AdamOptions& o, double* gradientNorm) {
   double sum = 0;

@@ -29,6 +29,13 @@ class Adam {
   // progress lines, not needed by step()).
   double lastGradientNorm();
 
+  // The optimizer's state in a checkpoint: "<prefix>m.<i>", "<prefix>v.<i>" for parameter i and
+  // the step count in the metadata ("<prefix>steps"), so that save -> load -> continue gives the
+  // same bits as never stopping. load() refuses a checkpoint whose state does not fit these
+  // parameters (InputError naming `file`).
+  void save(Checkpoint& checkpoint, const std::string& prefix = "adam.");
+  void load(const Checkpoint& checkpoint, const fs::path& file, const std::string& prefix = "adam.");
+
  private:
   TensorPool& pool_;
   AdamOptions options_;
