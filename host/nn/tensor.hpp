@@ -50,6 +50,7 @@ class Tensor {
   size_t count() const { return count_; }
   size_t bytes() const { return count_ * sizeof(float); }
   cl::Buffer& buffer() { return buffer_; }
+  const cl::Buffer& buffer() const { return buffer_; }
 
   void upload(const std::vector<float>& values);  // Error unless count() values
   std::vector<float> download();
