@@ -66,7 +66,7 @@ TEST_CASE("adam: three device steps equal the reference within 1e-5, the same bi
 TEST_CASE("adam: gradient-norm clipping scales every gradient by one factor, as the reference does", "[nn]") {
   AdamOptions options;
   options.rate = 1e-2;
-  options.clipNorm = 0.5;  // well under the gradients' norm (about 20)
+  options.clipNorm = 0.5;  // well under the gradients' norm (about 13)
   const AdamRun clipped = runAdam(testDevice(), options);
   CHECK(clipped.referenceNorm > 5);
   CHECK(clipped.worst <= 1e-5);
