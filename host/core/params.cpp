@@ -1,5 +1,6 @@
 #include "host/core/params.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -93,7 +94,7 @@ std::string Param::valuesText() const {
   return kind_ == Kind::Integer || kind_ == Kind::Unsigned || kind_ == Kind::Number ? range_.describe() : "";
 }
 
-std::string Param::check(const nlohmann::json& v) const {
+std::string Param::requirement(const nlohmann::json& v) const {
   bool typed = false;
   switch (kind_) {
     case Kind::Integer:
@@ -113,22 +114,25 @@ std::string Param::check(const nlohmann::json& v) const {
       typed = v.is_string();
       break;
   }
-  if (!typed) return "must be " + typeName() + ", not " + shown(v);
+  if (!typed) return "must be " + typeName();
   const bool fitsInt = kind_ != Kind::Integer || (v.get<double>() >= std::numeric_limits<int>::min() &&
                                                   v.get<double>() <= std::numeric_limits<int>::max());
   if (v.is_number() && (!range_.contains(v.get<double>()) || !fitsInt)) {
     const std::string r = range_.describe();
-    return "must be " + (r.empty() ? "a finite number" : r) + ", not " + shown(v);
+    return "must be " + (r.empty() ? "a finite number" : r);
   }
-  if (!choices_.empty()) {
-    for (const auto& c : choices_)
-      if (c == v.get<std::string>()) return "";
+  if (!choices_.empty() && std::find(choices_.begin(), choices_.end(), v.get<std::string>()) == choices_.end()) {
     std::string list;
     for (size_t i = 0; i < choices_.size(); ++i)
       list += (i == 0 ? "" : i + 1 == choices_.size() ? " or " : ", ") + choices_[i];
-    return "must be " + list + ", not " + shown(v);
+    return "must be " + list;
   }
   return "";
+}
+
+std::string Param::check(const nlohmann::json& v) const {
+  const std::string need = requirement(v);
+  return need.empty() ? "" : need + ", not " + shown(v);
 }
 
 nlohmann::json Param::parse(const std::string& text) const {
@@ -173,9 +177,8 @@ void Param::assignText(const std::string& text, const std::string& where) const 
 
 std::string Param::checkText(const std::string& text) const {
   const nlohmann::json v = parse(text);
-  const std::string why = v.is_null() ? "must be " + typeName() : check(v);
-  if (why.empty()) return "";
-  return why.substr(0, why.find(", not ")) + ", not '" + text + "'";  // as typed, not as read
+  const std::string need = v.is_null() ? "must be " + typeName() : requirement(v);
+  return need.empty() ? "" : need + ", not '" + text + "'";  // as typed, not as read
 }
 
 ParamTable& ParamTable::section(const std::string& name) {
@@ -195,31 +198,27 @@ Param& ParamTable::push(const std::string& key, Param::Kind kind, const std::str
 Param& ParamTable::add(const std::string& key, int& value, const std::string& help, Range range) {
   Param& p = push(key, Param::Kind::Integer, help);
   p.range_ = range;
-  p.get_ = [&value] { return nlohmann::json(value); };
-  p.set_ = [&value](const nlohmann::json& j) { value = j.get<int>(); };
+  bindTo(p, value);
   return p;
 }
 
 Param& ParamTable::add(const std::string& key, uint64_t& value, const std::string& help, Range range) {
   Param& p = push(key, Param::Kind::Unsigned, help);
   p.range_ = range;  // below 0 is refused as not of the type
-  p.get_ = [&value] { return nlohmann::json(value); };
-  p.set_ = [&value](const nlohmann::json& j) { value = j.get<uint64_t>(); };
+  bindTo(p, value);
   return p;
 }
 
 Param& ParamTable::add(const std::string& key, double& value, const std::string& help, Range range) {
   Param& p = push(key, Param::Kind::Number, help);
   p.range_ = range;
-  p.get_ = [&value] { return nlohmann::json(value); };
-  p.set_ = [&value](const nlohmann::json& j) { value = j.get<double>(); };
+  bindTo(p, value);
   return p;
 }
 
 Param& ParamTable::add(const std::string& key, bool& value, const std::string& help) {
   Param& p = push(key, Param::Kind::Boolean, help);
-  p.get_ = [&value] { return nlohmann::json(value); };
-  p.set_ = [&value](const nlohmann::json& j) { value = j.get<bool>(); };
+  bindTo(p, value);
   return p;
 }
 
@@ -234,8 +233,7 @@ Param& ParamTable::add(const std::string& key, std::string& value, const std::st
                        std::vector<std::string> choices) {
   Param& p = push(key, Param::Kind::Text, help);
   p.choices_ = std::move(choices);
-  p.get_ = [&value] { return nlohmann::json(value); };
-  p.set_ = [&value](const nlohmann::json& j) { value = j.get<std::string>(); };
+  bindTo(p, value);
   return p;
 }
 

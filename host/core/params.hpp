@@ -68,6 +68,8 @@ class Param {
   void assignText(const std::string& text, const std::string& where) const;
   // check() of a value as typed: "" or why not, showing the text as typed.
   std::string checkText(const std::string& text) const;
+  // What `v` fails to be ("must be >= 1"), without the value; "" when it is acceptable.
+  std::string requirement(const nlohmann::json& v) const;
 
  private:
   friend class ParamTable;
@@ -113,6 +115,12 @@ class ParamTable {
 
  private:
   Param& push(const std::string& key, Param::Kind kind, const std::string& help);
+  // The parameter reads and writes `value` (kept by reference: it must outlive the table).
+  template <class T>
+  static void bindTo(Param& p, T& value) {
+    p.get_ = [&value] { return nlohmann::json(value); };
+    p.set_ = [&value](const nlohmann::json& j) { value = j.get<T>(); };
+  }
   std::string section_;
   std::deque<Param> params_;
 };

@@ -27,14 +27,13 @@ std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vect
   return pending;
 }
 
+nlohmann::json summaryJson(const std::string& command, size_t frames, const RunSummary& run) {
+  return {{"command", command},     {"frames", frames},       {"processed", run.processed},
+          {"skipped", run.skipped}, {"seconds", run.seconds}, {"frames_per_device", run.framesPerDevice}};
+}
+
 void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report) {
-  nlohmann::json j;
-  j["command"] = command;
-  j["frames"] = report.frames;
-  j["processed"] = report.run.processed;
-  j["skipped"] = report.run.skipped;
-  j["seconds"] = report.run.seconds;
-  j["frames_per_device"] = report.run.framesPerDevice;
+  nlohmann::json j = summaryJson(command, report.frames, report.run);
   j["retired_devices"] = report.run.retired;
   std::vector<std::string> outs;
   for (const auto& o : report.outputs) outs.push_back(o.string());

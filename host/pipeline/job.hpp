@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "host/core/atlas_params.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/output_record.hpp"
@@ -57,7 +59,9 @@ void checkDeviceSpec(const std::string& devices);
 // The frames of `frames` whose output file does not exist yet.
 std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs);
 
-// A JSON summary (--json) of a job, written atomically.
+// What every --json summary starts with: the command, its frames, what the scheduler did.
+nlohmann::json summaryJson(const std::string& command, size_t frames, const RunSummary& run);
+// A JSON summary (--json) of a texture or render job, written atomically.
 void writeJobJson(const fs::path& path, const std::string& command, const JobReport& report);
 
 }  // namespace tuv

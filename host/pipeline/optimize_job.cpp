@@ -90,13 +90,8 @@ void writeOptimizeJson(const fs::path& path, const OptimizeReport& report) {
   for (const auto& [name, s] : report.stats)
     frames[name] = {
         {"loss_before", s.lossBefore}, {"loss_after", s.lossAfter}, {"steps", s.steps}, {"seconds", s.seconds}};
-  nlohmann::json j = {{"command", "optimize"},
-                      {"frames", report.frames},
-                      {"processed", report.run.processed},
-                      {"skipped", report.run.skipped},
-                      {"seconds", report.run.seconds},
-                      {"frames_per_device", report.run.framesPerDevice},
-                      {"per_frame", frames}};
+  nlohmann::json j = summaryJson("optimize", report.frames, report.run);
+  j["per_frame"] = frames;
   writeFileAtomic(path, j.dump(2) + "\n");
 }
 

@@ -366,16 +366,11 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
 void writeRelocateJson(const fs::path& path, const RelocateReport& report) {
   nlohmann::json frames = nlohmann::json::object();
   for (const auto& [name, s] : report.stats) frames[name] = statsJson(s);
-  nlohmann::json j = {{"command", "relocate"},
-                      {"frames", report.frames},
-                      {"processed", report.run.processed},
-                      {"skipped", report.run.skipped},
-                      {"seconds", report.run.seconds},
-                      {"frames_per_device", report.run.framesPerDevice},
-                      {"texture", report.textureWritten ? report.texture.string() : ""},
-                      {"coverage_before", report.coverageBefore},
-                      {"coverage_after", report.coverageAfter},
-                      {"per_frame", frames}};
+  nlohmann::json j = summaryJson("relocate", report.frames, report.run);
+  j["texture"] = report.textureWritten ? report.texture.string() : "";
+  j["coverage_before"] = report.coverageBefore;
+  j["coverage_after"] = report.coverageAfter;
+  j["per_frame"] = frames;
   writeFileAtomic(path, j.dump(2) + "\n");
 }
 

@@ -73,6 +73,15 @@ size_t stageIndex(const std::string& name, const char* flag) {
   return static_cast<size_t>(it - all.begin());
 }
 
+// The stages --from and --until pick, as indices into runStages().
+std::pair<size_t, size_t> stageRange(const RunConfig& cfg, const std::string& from, const std::string& until) {
+  const size_t first = from.empty() ? 0 : stageIndex(from, "--from");
+  const size_t last = until.empty() ? runStages().size() - 1 : stageIndex(until, "--until");
+  if (first > last) throw UsageError("--from " + from + " comes after --until " + until);
+  if (!cfg.synth && last == 0) throw UsageError("--until synth: there is no synth stage without input.synth (--synth)");
+  return {first, last};
+}
+
 // Runs one stage that is not up to date; false when it waits for other shards.
 bool runStage(PlannedStage& p, const StageContext& ctx, bool resumed, std::optional<FileLock>& lock,
               RunResult& result) {
@@ -117,10 +126,7 @@ const std::vector<std::string>& runStages() {
 RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::string& until) {
   // ---- everything checked before anything starts
   if (cfg.out.empty()) throw UsageError("no run folder: give --out");
-  const size_t first = from.empty() ? 0 : stageIndex(from, "--from");
-  const size_t last = until.empty() ? runStages().size() - 1 : stageIndex(until, "--until");
-  if (first > last) throw UsageError("--from " + from + " comes after --until " + until);
-  if (!cfg.synth && last == 0) throw UsageError("--until synth: there is no synth stage without input.synth (--synth)");
+  const auto [first, last] = stageRange(cfg, from, until);
   cfg.validate();
   selectDevices(listDevices(), effectiveDeviceSpec(cfg.devices));
   std::vector<PlannedStage> plan = planStages(cfg);
@@ -147,19 +153,19 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
       continue;
     }
     if (p.index > last) break;
-    ++shown;
-    if (state.key == p.key && state.complete) {
-      if (!cfg.quiet)
-        std::fprintf(stderr, "run: [%zu/%zu] %s: up to date (key %s)\n", shown, total, name.c_str(), p.key.c_str());
+    const bool upToDate = state.key == p.key && state.complete, resumed = state.key == p.key;
+    if (!cfg.quiet)
+      std::fprintf(stderr, "run: [%zu/%zu] %s%s (key %s)\n", ++shown, total, name.c_str(),
+                   upToDate  ? ": up to date"
+                   : resumed ? ": resuming"
+                             : "",
+                   p.key.c_str());
+    if (upToDate) {
       result.stages.push_back({name, "up to date", 0});
       p.stage->upToDate(ctx, result);
-      continue;
+    } else if (!runStage(p, ctx, resumed, lock, result)) {
+      break;
     }
-    const bool resumed = state.key == p.key;
-    if (!cfg.quiet)
-      std::fprintf(stderr, "run: [%zu/%zu] %s%s (key %s)\n", shown, total, name.c_str(), resumed ? ": resuming" : "",
-                   p.key.c_str());
-    if (!runStage(p, ctx, resumed, lock, result)) break;
   }
   return result;
 }
