@@ -102,4 +102,15 @@ inline cl::Event launch(cl::CommandQueue& queue, cl::Kernel& kernel, size_t n, s
   return done;
 }
 
+// The same over an n0 x n1 grid in groups of local0 x local1.
+inline cl::Event launch2d(cl::CommandQueue& queue, cl::Kernel& kernel, size_t n0, size_t n1, size_t local0,
+                          size_t local1) {
+  cl::Event done;
+  queue.enqueueNDRangeKernel(
+      kernel, cl::NullRange,
+      cl::NDRange(roundUp(std::max<size_t>(n0, 1), local0), roundUp(std::max<size_t>(n1, 1), local1)),
+      cl::NDRange(local0, local1), nullptr, &done);
+  return done;
+}
+
 }  // namespace tuv

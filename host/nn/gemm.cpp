@@ -1,0 +1,123 @@
+#include "host/nn/gemm.hpp"
+
+#include "host/core/errors.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr size_t kPackLocal = 64;
+// Row groups per work-group of the multiply: they share one column panel in cache.
+constexpr size_t kGroupsPerWorkGroup = 8;
+
+int64_t groupsOf(int64_t rows) { return (rows + kGemmTileRows - 1) / kGemmTileRows; }
+int64_t panelsOf(int64_t cols) { return (cols + kGemmPanel - 1) / kGemmPanel; }
+
+int checkedInt(int64_t n, const char* what) {
+  if (n < 0 || n > std::numeric_limits<int>::max()) throw Error(std::string("gemm: ") + what + " out of range");
+  return static_cast<int>(n);
+}
+
+void checkPacked(const Tensor& packed, size_t floats, const char* what) {
+  if (packed.count() < floats) throw Error(std::string("gemm: packed ") + what + " too small");
+}
+}  // namespace
+
+std::string gemmBuildOptions() {
+  return buildOptions({{"TILE_ROWS", kGemmTileRows}, {"TILE_VECTORS", kGemmTileVectors}, {"VECTOR", kGemmVector}});
+}
+
+MatrixView MatrixView::rowMajor(const cl::Buffer& buffer, int64_t cols, int64_t offset) {
+  MatrixView v;
+  v.buffer = &buffer;
+  v.offset = offset;
+  v.row = cols;
+  return v;
+}
+
+MatrixView MatrixView::transposeOf(const cl::Buffer& buffer, int64_t cols, int64_t offset) {
+  MatrixView v;
+  v.buffer = &buffer;
+  v.offset = offset;
+  v.row = 1;
+  v.col = cols;
+  return v;
+}
+
+MatrixView MatrixView::channelsByPixels(const cl::Buffer& buffer, int64_t channels, int64_t pixels, int64_t first) {
+  MatrixView v;
+  v.buffer = &buffer;
+  v.offset = first * channels * pixels;
+  v.row = pixels;
+  v.group = pixels;
+  v.groupStride = channels * pixels;
+  return v;
+}
+
+cl_uint setViewArgs(cl::Kernel& kernel, cl_uint index, const MatrixView& view) {
+  for (int64_t value : {view.offset, view.row, view.col, view.group, view.groupStride})
+    kernel.setArg(index++, static_cast<cl_long>(value));
+  return index;
+}
+
+PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool) {
+  Device& d = pool.device();
+  packRows_ = d.kernel("nn_gemm.cl", "nn_pack_rows", gemmBuildOptions());
+  packPanels_ = d.kernel("nn_gemm.cl", "nn_pack_panels", gemmBuildOptions());
+  multiply_ = d.kernel("nn_gemm.cl", "nn_gemm_packed", gemmBuildOptions());
+}
+
+size_t PackedGemm::packedRows(int64_t rows, int64_t depth) {
+  return static_cast<size_t>(groupsOf(rows) * depth * kGemmTileRows);
+}
+
+size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) {
+  return static_cast<size_t>(panelsOf(cols) * depth * kGemmPanel);
+}
+
+void PackedGemm::packRows(const MatrixView& a, int64_t rows, int64_t depth, Tensor& packed) {
+  checkPacked(packed, packedRows(rows, depth), "rows");
+  if (rows == 0 || depth == 0) return;
+  packRows_.setArg(0, *a.buffer);
+  const cl_uint next = setViewArgs(packRows_, 1, a);
+  packRows_.setArg(next, checkedInt(rows, "rows"));
+  packRows_.setArg(next + 1, checkedInt(depth, "depth"));
+  packRows_.setArg(next + 2, packed.buffer());
+  launch2d(pool_.device().queue(), packRows_, static_cast<size_t>(depth), static_cast<size_t>(groupsOf(rows)),
+           kPackLocal, 1);
+}
+
+void PackedGemm::packPanels(const MatrixView& b, int64_t depth, int64_t cols, Tensor& packed) {
+  checkPacked(packed, packedPanels(depth, cols), "panels");
+  if (cols == 0 || depth == 0) return;
+  packPanels_.setArg(0, *b.buffer);
+  const cl_uint next = setViewArgs(packPanels_, 1, b);
+  packPanels_.setArg(next, checkedInt(depth, "depth"));
+  packPanels_.setArg(next + 1, checkedInt(cols, "columns"));
+  packPanels_.setArg(next + 2, packed.buffer());
+  launch2d(pool_.device().queue(), packPanels_, static_cast<size_t>(depth), static_cast<size_t>(panelsOf(cols)),
+           kPackLocal, 1);
+}
+
+void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,
+                          const MatrixView& c, const Tensor* bias, bool accumulate) {
+  checkPacked(packedA, packedRows(rows, depth), "rows");
+  checkPacked(packedB, packedPanels(depth, cols), "panels");
+  if (rows == 0 || cols == 0) return;
+  cl_uint i = 0;
+  multiply_.setArg(i++, checkedInt(rows, "rows"));
+  multiply_.setArg(i++, checkedInt(cols, "columns"));
+  multiply_.setArg(i++, checkedInt(depth, "depth"));
+  multiply_.setArg(i++, packedA.buffer());
+  multiply_.setArg(i++, packedB.buffer());
+  multiply_.setArg(i++, *c.buffer);
+  i = setViewArgs(multiply_, i, c);
+  // An unused bias argument still needs a buffer: packedA stands in.
+  multiply_.setArg(i++, bias ? bias->buffer() : packedA.buffer());
+  multiply_.setArg(i++, bias ? 1 : 0);
+  multiply_.setArg(i++, accumulate ? 1 : 0);
+  const size_t groups = static_cast<size_t>(groupsOf(rows));
+  const size_t local = std::min(groups, kGroupsPerWorkGroup);
+  launch2d(pool_.device().queue(), multiply_, static_cast<size_t>(panelsOf(cols)), groups, 1, local);
+}
+
+}  // namespace tuv

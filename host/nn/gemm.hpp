@@ -1,0 +1,62 @@
+#pragma once
+// The packed GEMM of the network engine (issue 13, kernels/nn_gemm.cl): C (+)= A B (+ bias),
+// with A packed into row groups and B into column panels first, so that the multiply reads
+// memory in order and keeps its tile in registers. It is what Conv2d runs on CPU devices, where
+// it measures several times faster than clBLAST's untuned kernels (benchmarks/bench_conv.cpp).
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "host/nn/tensor.hpp"
+
+namespace tuv {
+
+// The register tile of a work-item: kGemmTileRows rows x kGemmPanel columns, the columns as
+// kGemmTileVectors vectors of kGemmVector floats (16: one AVX-512 register; PoCL splits it on
+// narrower CPUs). Passed to the kernels as -D options (gemmBuildOptions).
+constexpr int kGemmTileRows = 8;
+constexpr int kGemmTileVectors = 3;
+constexpr int kGemmVector = 16;
+constexpr int kGemmPanel = kGemmTileVectors * kGemmVector;
+std::string gemmBuildOptions();
+
+// A matrix on a device buffer: (i, j) is element offset + i*row + (j / group)*groupStride +
+// (j % group)*col. Row-major, transposed, and the channel x pixel matrices of NCHW tensors
+// whose columns run over several images are all views.
+struct MatrixView {
+  const cl::Buffer* buffer = nullptr;
+  int64_t offset = 0, row = 0, col = 1;
+  int64_t group = std::numeric_limits<int64_t>::max() / 2, groupStride = 0;
+
+  static MatrixView rowMajor(const cl::Buffer& buffer, int64_t cols, int64_t offset = 0);
+  // The transpose of a row-major rows x cols matrix: (i, j) = element j*cols + i.
+  static MatrixView transposeOf(const cl::Buffer& buffer, int64_t cols, int64_t offset = 0);
+  // An NCHW tensor of `channels` x `pixels` per image as channels x (images * pixels), from
+  // image `first` on.
+  static MatrixView channelsByPixels(const cl::Buffer& buffer, int64_t channels, int64_t pixels, int64_t first = 0);
+  int64_t index(int64_t i, int64_t j) const { return offset + i * row + (j / group) * groupStride + (j % group) * col; }
+};
+
+class PackedGemm {
+ public:
+  explicit PackedGemm(TensorPool& pool);
+  // Floats in a packed A (rows x depth) and a packed B (depth x cols): padded to whole tiles.
+  static size_t packedRows(int64_t rows, int64_t depth);
+  static size_t packedPanels(int64_t depth, int64_t cols);
+  // Packs rows x depth of `a` into `packed` (at least packedRows floats).
+  void packRows(const MatrixView& a, int64_t rows, int64_t depth, Tensor& packed);
+  // Packs depth x cols of `b` into `packed` (at least packedPanels floats).
+  void packPanels(const MatrixView& b, int64_t depth, int64_t cols, Tensor& packed);
+  // C(i, j) = sum_k A(i, k) B(k, j) [+ bias[i]] [+ C(i, j) when accumulate], i < rows, j < cols.
+  void multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,
+                const MatrixView& c, const Tensor* bias, bool accumulate);
+
+ private:
+  TensorPool& pool_;
+  cl::Kernel packRows_, packPanels_, multiply_;
+};
+
+// Sets a view's five kernel arguments from `index` on (nn_gemm.cl's VIEW); returns the next.
+cl_uint setViewArgs(cl::Kernel& kernel, cl_uint index, const MatrixView& view);
+
+}  // namespace tuv

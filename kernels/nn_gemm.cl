@@ -1,0 +1,101 @@
+// The packed GEMM of the network engine (host/nn/gemm.cpp, which holds the C++ reference):
+// C (+)= A B with A (M x depth) packed into row groups and B (depth x N) into column panels,
+// so that the inner loop reads both sequentially:
+//   Ap[group][k][TILE_ROWS]          rows group*TILE_ROWS ..., zero past M
+//   Bp[panel][k][PANEL]              columns panel*PANEL ..., zero past N; PANEL = TILE_VECTORS*VECTOR
+// Each work-item computes one TILE_ROWS x PANEL tile in registers: per k, TILE_VECTORS vector
+// loads of B, TILE_ROWS scalar broadcasts of A and TILE_ROWS * TILE_VECTORS vector FMAs, with no
+// barrier. That is the shape PoCL turns into a register-blocked AVX loop (explicit vectors,
+// fully unrolled tile); on a GPU, clBLAST is used instead (host/nn/conv2d.cpp).
+//
+// A matrix "view" maps (i, j) to the buffer index
+//   offset + i * rowStride + (j / group) * groupStride + (j % group) * colStride,
+// which covers row-major and transposed matrices and NCHW tensors whose columns run over the
+// pixels of several images (group = pixels per image, groupStride = elements per image).
+#if !defined(TILE_ROWS) || !defined(TILE_VECTORS) || !defined(VECTOR)
+#error "build nn_gemm.cl with the host's options: -DTILE_ROWS -DTILE_VECTORS -DVECTOR"
+#endif
+#define PANEL (TILE_VECTORS * VECTOR)
+#define CAT_(a, b) a##b
+#define CAT(a, b) CAT_(a, b)
+#define floatv CAT(float, VECTOR)
+#define vloadv CAT(vload, VECTOR)
+#define vstorev CAT(vstore, VECTOR)
+#define VIEW(name) long name##Offset, long name##Row, long name##Col, long name##Group, long name##GroupStride
+#define AT(name, i, j) \
+  (name##Offset + (i)*name##Row + ((j) / name##Group) * name##GroupStride + ((j) % name##Group) * name##Col)
+
+// One work-item per (k, group): the TILE_ROWS values of row group `group` at depth k.
+kernel void nn_pack_rows(global const float* src, VIEW(src), int rows, int depth, global float* Ap) {
+  const int k = get_global_id(0), group = get_global_id(1);
+  if (k >= depth) return;
+  global float* out = Ap + ((long)group * depth + k) * TILE_ROWS;
+  for (int r = 0; r < TILE_ROWS; ++r) {
+    const long i = (long)group * TILE_ROWS + r;
+    out[r] = i < rows ? src[AT(src, i, (long)k)] : 0.0f;
+  }
+}
+
+// One work-item per (k, panel): the PANEL values of column panel `panel` at depth k.
+kernel void nn_pack_panels(global const float* src, VIEW(src), int depth, int cols, global float* Bp) {
+  const int k = get_global_id(0), panel = get_global_id(1);
+  if (k >= depth) return;
+  global float* out = Bp + ((long)panel * depth + k) * PANEL;
+  for (int t = 0; t < PANEL; ++t) {
+    const long j = (long)panel * PANEL + t;
+    out[t] = j < cols ? src[AT(src, (long)k, j)] : 0.0f;
+  }
+}
+
+// Stores one vector of the tile (columns j .. j + VECTOR - 1 of row i) into the view C, adding
+// bias[i] when `bias` is set and C's old value when `accumulate` is. A vector that stays inside
+// one group with unit column stride is one store; one at an edge goes element by element.
+inline void storeVector(floatv v, long i, long j, int M, int N, global float* C, VIEW(c), global const float* bias,
+                        int hasBias, int accumulate) {
+  if (i >= M) return;
+  if (hasBias) v += (floatv)(bias[i]);
+  if (cCol == 1 && j + VECTOR <= N && j % cGroup + VECTOR <= cGroup) {
+    global float* p = C + AT(c, i, j);
+    if (accumulate) v += vloadv(0, p);
+    vstorev(v, 0, p);
+    return;
+  }
+  float values[VECTOR];
+  vstorev(v, 0, values);
+  for (int t = 0; t < VECTOR && j + t < N; ++t) {
+    global float* p = C + AT(c, i, j + t);
+    *p = accumulate ? *p + values[t] : values[t];
+  }
+}
+
+// gid0 = column panel, gid1 = row group (a work-group is several row groups of one panel, so
+// the panel stays in cache while they run one after another).
+kernel void nn_gemm_packed(int M, int N, int depth, global const float* Ap, global const float* Bp, global float* C,
+                           VIEW(c), global const float* bias, int hasBias, int accumulate) {
+  const int panel = get_global_id(0), group = get_global_id(1);
+  if ((long)panel * PANEL >= N || (long)group * TILE_ROWS >= M) return;
+  floatv acc[TILE_ROWS][TILE_VECTORS];
+#pragma unroll
+  for (int r = 0; r < TILE_ROWS; ++r)
+#pragma unroll
+    for (int c = 0; c < TILE_VECTORS; ++c) acc[r][c] = (floatv)(0.0f);
+  global const float* a = Ap + (long)group * depth * TILE_ROWS;
+  global const float* b = Bp + (long)panel * depth * PANEL;
+  for (int k = 0; k < depth; ++k) {
+    floatv bv[TILE_VECTORS];
+#pragma unroll
+    for (int c = 0; c < TILE_VECTORS; ++c) bv[c] = vloadv(0, b + k * PANEL + c * VECTOR);
+#pragma unroll
+    for (int r = 0; r < TILE_ROWS; ++r) {
+      const floatv av = (floatv)(a[k * TILE_ROWS + r]);
+#pragma unroll
+      for (int c = 0; c < TILE_VECTORS; ++c) acc[r][c] = fma(av, bv[c], acc[r][c]);
+    }
+  }
+#pragma unroll
+  for (int r = 0; r < TILE_ROWS; ++r)
+#pragma unroll
+    for (int c = 0; c < TILE_VECTORS; ++c)
+      storeVector(acc[r][c], (long)group * TILE_ROWS + r, (long)panel * PANEL + c * VECTOR, M, N, C, cOffset, cRow,
+                  cCol, cGroup, cGroupStride, bias, hasBias, accumulate);
+}
