@@ -1,0 +1,35 @@
+#pragma once
+// Element-wise tensor arithmetic of the network engine (issue 13) on the device
+// (kernels/nn_elementwise.cl), with the C++ reference in double: the residual add, the sum of
+// gradients where branches meet, and scaling by a constant. Tensors of any shape, all the same.
+//
+// Backward of add: y = a + b gives dL/da = dL/db = dL/dy, so there is no backward kernel; the
+// caller passes dy on to both branches (the same tensor, or accumulate() into each branch's
+// gradient). Backward of scale: dx = s dy, i.e. scale() again.
+#include <vector>
+
+#include "host/nn/tensor.hpp"
+
+namespace tuv {
+
+class Elementwise {
+ public:
+  explicit Elementwise(Device& device);
+  // y = a + b. y may be a or b.
+  void add(const Tensor& a, const Tensor& b, Tensor& y);
+  // dst += factor * src (factor 1: the gradients of two branches summed).
+  void accumulate(Tensor& dst, const Tensor& src, double factor = 1);
+  // y = factor * x. y may be x.
+  void scale(const Tensor& x, double factor, Tensor& y);
+
+ private:
+  Device& device_;
+  cl::Kernel add_, accumulate_, scale_;
+};
+
+// The reference, in double.
+std::vector<double> addReference(const std::vector<double>& a, const std::vector<double>& b);
+void accumulateReference(std::vector<double>& dst, const std::vector<double>& src, double factor);
+std::vector<double> scaleReference(const std::vector<double>& x, double factor);
+
+}  // namespace tuv

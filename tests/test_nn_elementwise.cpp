@@ -1,0 +1,69 @@
+// Element-wise arithmetic (host/nn/elementwise.hpp): the device against the C++ reference, and
+// the backward rules (identity for add, the factor for scale) against finite differences.
+#include <catch2/catch.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/nn/elementwise.hpp"
+#include "tests/helpers.hpp"
+#include "tests/nn_layer_checks.hpp"
+
+namespace tuv::test {
+
+TEST_CASE("elementwise: add, accumulate and scale on the device equal the reference within 1e-6", "[nn]") {
+  TensorPool pool(testDevice());
+  Elementwise ops(pool.device());
+  const std::vector<int64_t> shape{2, 3, 5, 7};  // 210 values: not a multiple of the group size
+  const std::vector<float> av = randomFloats(210, 1, -3, 3), bv = randomFloats(210, 2, -3, 3);
+  Tensor a(pool, shape), b(pool, shape), y(pool, shape);
+  a.upload(av);
+  b.upload(bv);
+  ops.add(a, b, y);
+  const std::vector<double> sum = addReference(toDouble(av), toDouble(bv));
+  const double worstAdd = worstRelative(y.download(), sum);
+
+  // Each step against the reference applied to the device's own inputs: one float rounding each.
+  const std::vector<float> yv = y.download();
+  std::vector<double> acc = toDouble(yv);  // y += -0.5 b, then b = 2.5 b in place
+  accumulateReference(acc, toDouble(bv), -0.5);
+  ops.accumulate(y, b, -0.5);
+  const std::vector<float> accumulated = y.download();
+  const double worstAccumulate = worstRelative(accumulated, acc);
+  ops.scale(b, 2.5, b);
+  const double worstScale = worstRelative(b.download(), scaleReference(toDouble(bv), 2.5));
+
+  ops.add(a, y, a);  // the output may be an input
+  const double worstInPlace = worstRelative(a.download(), addReference(toDouble(av), toDouble(accumulated)));
+  INFO("worst relative: add " << worstAdd << ", accumulate " << worstAccumulate << ", scale " << worstScale
+                              << ", add in place " << worstInPlace);
+  CHECK(worstAdd <= 1e-6);
+  CHECK(worstAccumulate <= 1e-6);
+  CHECK(worstScale <= 1e-6);
+  CHECK(worstInPlace <= 1e-6);
+}
+
+TEST_CASE("elementwise: add passes dy to both terms and scale multiplies it, as finite differences say", "[nn]") {
+  const std::vector<double> a = toDouble(randomFloats(30, 3)), b = toDouble(randomFloats(30, 4));
+  const std::vector<double> w = toDouble(randomFloats(30, 5));  // dL/dy of L = w . y
+  const auto lossA = [&](const std::vector<double>& x) { return dot(w, addReference(x, b)); };
+  const auto lossB = [&](const std::vector<double>& x) { return dot(w, addReference(a, x)); };
+  const auto lossScale = [&](const std::vector<double>& x) { return dot(w, scaleReference(x, -1.75)); };
+  const double worstA = worstRelative(numericGradient(lossA, a), w);
+  const double worstB = worstRelative(numericGradient(lossB, b), w);
+  const double worstScale = worstRelative(numericGradient(lossScale, a), scaleReference(w, -1.75));
+  INFO("worst relative: d/da " << worstA << ", d/db " << worstB << ", scale " << worstScale);
+  CHECK(worstA <= 1e-3);
+  CHECK(worstB <= 1e-3);
+  CHECK(worstScale <= 1e-3);
+}
+
+TEST_CASE("elementwise: tensors of other shapes are refused", "[nn][bad-input]") {
+  TensorPool pool(testDevice());
+  Elementwise ops(pool.device());
+  Tensor a(pool, {2, 3}), b(pool, {3, 2}), c(pool, {2, 3});
+  CHECK_THROWS_AS(ops.add(a, b, c), Error);
+  CHECK_THROWS_AS(ops.add(a, c, b), Error);
+  CHECK_THROWS_AS(ops.accumulate(a, b), Error);
+  CHECK_THROWS_WITH(ops.scale(a, 2, b), Catch::Contains("[3, 2]") && Catch::Contains("[2, 3]"));
+}
+
+}  // namespace tuv::test
