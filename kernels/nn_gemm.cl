@@ -37,7 +37,7 @@ kernel void nn_pack_rows(global const float* src, VIEW(src), int rows, int depth
 }
 
 // One work-item per (k, panel): the PANEL values of column panel `panel` at depth k.
-kernel void nn_pack_panels(global const float* src, VIEW(src), int depth, int cols, global float* Bp) {
+kernel void nn_pack_panels(global const float* src, VIEW(src), int cols, int depth, global float* Bp) {
   const int k = get_global_id(0), panel = get_global_id(1);
   if (k >= depth) return;
   global float* out = Bp + ((long)panel * depth + k) * PANEL;

@@ -74,28 +74,27 @@ size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) {
   return static_cast<size_t>(panelsOf(cols) * depth * kGemmPanel);
 }
 
+// Both packings: one work-item per (k, tile) of a depth x tiles grid; `extent` is the rows of A
+// or the columns of B.
+void PackedGemm::pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth, int64_t extent, int64_t tiles,
+                      Tensor& packed) {
+  if (extent == 0 || depth == 0) return;
+  kernel.setArg(0, *view.buffer);
+  const cl_uint next = setViewArgs(kernel, 1, view);
+  kernel.setArg(next, checkedInt(extent, "size"));
+  kernel.setArg(next + 1, checkedInt(depth, "depth"));
+  kernel.setArg(next + 2, packed.buffer());
+  launch2d(pool_.device().queue(), kernel, static_cast<size_t>(depth), static_cast<size_t>(tiles), kPackLocal, 1);
+}
+
 void PackedGemm::packRows(const MatrixView& a, int64_t rows, int64_t depth, Tensor& packed) {
   checkPacked(packed, packedRows(rows, depth), "rows");
-  if (rows == 0 || depth == 0) return;
-  packRows_.setArg(0, *a.buffer);
-  const cl_uint next = setViewArgs(packRows_, 1, a);
-  packRows_.setArg(next, checkedInt(rows, "rows"));
-  packRows_.setArg(next + 1, checkedInt(depth, "depth"));
-  packRows_.setArg(next + 2, packed.buffer());
-  launch2d(pool_.device().queue(), packRows_, static_cast<size_t>(depth), static_cast<size_t>(groupsOf(rows)),
-           kPackLocal, 1);
+  pack(packRows_, a, depth, rows, groupsOf(rows), packed);
 }
 
 void PackedGemm::packPanels(const MatrixView& b, int64_t depth, int64_t cols, Tensor& packed) {
   checkPacked(packed, packedPanels(depth, cols), "panels");
-  if (cols == 0 || depth == 0) return;
-  packPanels_.setArg(0, *b.buffer);
-  const cl_uint next = setViewArgs(packPanels_, 1, b);
-  packPanels_.setArg(next, checkedInt(depth, "depth"));
-  packPanels_.setArg(next + 1, checkedInt(cols, "columns"));
-  packPanels_.setArg(next + 2, packed.buffer());
-  launch2d(pool_.device().queue(), packPanels_, static_cast<size_t>(depth), static_cast<size_t>(panelsOf(cols)),
-           kPackLocal, 1);
+  pack(packPanels_, b, depth, cols, panelsOf(cols), packed);
 }
 
 void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,

@@ -52,6 +52,7 @@ class PackedGemm {
                 const MatrixView& c, const Tensor* bias, bool accumulate);
 
  private:
+  void pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth, int64_t extent, int64_t tiles, Tensor& packed);
   TensorPool& pool_;
   cl::Kernel packRows_, packPanels_, multiply_;
 };
