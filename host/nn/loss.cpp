@@ -1,0 +1,568 @@
+#include "host/nn/loss.hpp"
+
+#include <climits>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "host/core/errors.hpp"
+#include "host/core/uvmap.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr int kLossChunk = 256;         // terms per work-item of nn_loss_chunk_sums; LOSS_CHUNK
+constexpr int kClasses = kMaxPart + 1;  // background and the DensePose parts; PARTS
+constexpr size_t kLocal = 64;
+
+constexpr long smoothPartBits() {
+  long bits = 0;
+  for (int part : official_loss::kSmoothParts) bits |= 1L << part;
+  return bits;
+}
+
+std::string lossBuildOptions() {
+  return buildOptions({{"LOSS_CHUNK", kLossChunk},
+                       {"PARTS", kClasses},
+                       {"SMOOTH_PARTS", smoothPartBits()},
+                       {"EDGE_RADIUS", official_loss::kSmoothEdgeRadius}});
+}
+
+cl::Kernel lossKernel(Device& device, const char* name) {
+  return device.kernel("nn_loss.cl", name, lossBuildOptions());
+}
+
+std::string shapeText(const std::vector<int64_t>& shape) {
+  std::ostringstream s;
+  s << '[';
+  for (size_t i = 0; i < shape.size(); ++i) s << (i ? "," : "") << shape[i];
+  s << ']';
+  return s.str();
+}
+
+void requireShape(const char* loss, const char* what, const std::vector<int64_t>& shape,
+                  const std::vector<int64_t>& expected) {
+  if (shape != expected)
+    throw Error(std::string(loss) + ": " + what + " of shape " + shapeText(shape) + ", expected " +
+                shapeText(expected));
+}
+
+// Not empty, and at most INT_MAX elements (the kernels index with int).
+void requireCount(const char* loss, const char* what, const Tensor& t) {
+  if (t.count() == 0) throw Error(std::string(loss) + ": " + what + " is empty");
+  if (t.count() > INT_MAX) throw Error(std::string(loss) + ": " + what + " has more than 2^31 elements");
+}
+
+// An image tensor N x C x H x W, as requireCount.
+void requireImage(const char* loss, const char* what, const Tensor& t) {
+  if (t.shape().size() != 4)
+    throw Error(std::string(loss) + ": " + what + " must be N x C x H x W, not " + shapeText(t.shape()));
+  requireCount(loss, what, t);
+}
+
+std::vector<int64_t> withChannels(const std::vector<int64_t>& shape, int64_t channels) {
+  return {shape[0], channels, shape[2], shape[3]};
+}
+
+int accumulates(GradientMode mode) { return mode == GradientMode::Accumulate ? 1 : 0; }
+int asInt(size_t n) { return static_cast<int>(n); }
+int64_t planeOf(const std::vector<int64_t>& shape) { return shape[2] * shape[3]; }
+}  // namespace
+
+// ---- LossKernels ----------------------------------------------------------------------------
+
+LossKernels::LossKernels(TensorPool& pool, const char* termsKernel, const char* backwardKernel) : pool_(pool) {
+  Device& d = pool.device();
+  terms_ = lossKernel(d, termsKernel);
+  backward_ = lossKernel(d, backwardKernel);
+  chunkSums_ = lossKernel(d, "nn_loss_chunk_sums");
+  finish_ = lossKernel(d, "nn_loss_finish");
+}
+
+Tensor LossKernels::sumTerms(unsigned termsArg, size_t n, double scale) {
+  const size_t chunks = (n + kLossChunk - 1) / kLossChunk;
+  // terms and partial go back to the pool on return; the in-order queue runs these kernels before any later user
+  Tensor terms(pool_, {static_cast<int64_t>(n)}), partial(pool_, {static_cast<int64_t>(chunks)}), value(pool_, {1});
+  cl::CommandQueue& q = pool_.device().queue();
+  terms_.setArg(termsArg, terms.buffer());
+  launch(q, terms_, n, kLocal);
+  setArgs(chunkSums_, terms.buffer(), asInt(n), partial.buffer());
+  launch(q, chunkSums_, chunks, kLocal);
+  setArgs(finish_, partial.buffer(), asInt(chunks), static_cast<float>(scale), value.buffer());
+  launch(q, finish_, 1, 1);
+  return value;
+}
+
+void LossKernels::runBackward(size_t n) { launch(pool_.device().queue(), backward_, n, kLocal); }
+
+// ---- SoftmaxCrossEntropy --------------------------------------------------------------------
+
+namespace {
+// logits N x 25 x H x W and a per-pixel tensor (`what`) N x 1 x H x W.
+void checkClassLogits(const char* loss, const Tensor& logits, const char* what, const Tensor& perPixel) {
+  requireImage(loss, "logits", logits);
+  if (logits.shape()[1] != kClasses)
+    throw Error(std::string(loss) + ": logits of shape " + shapeText(logits.shape()) + " need " +
+                std::to_string(kClasses) + " channels");
+  requireShape(loss, what, perPixel.shape(), withChannels(logits.shape(), 1));
+}
+}  // namespace
+
+SoftmaxCrossEntropy::SoftmaxCrossEntropy(TensorPool& pool) : LossKernels(pool, "nn_ce_terms", "nn_ce_backward") {}
+
+Tensor SoftmaxCrossEntropy::forward(const Tensor& logits, const Tensor& target) {
+  checkClassLogits("cross-entropy", logits, "target", target);
+  const size_t pixels = target.count();
+  setArgs(terms_, logits.buffer(), target.buffer(), asInt(pixels), static_cast<int>(planeOf(logits.shape())));
+  return sumTerms(4, pixels, 1.0 / pixels);
+}
+
+void SoftmaxCrossEntropy::backward(const Tensor& logits, const Tensor& target, double weight, Tensor& dLogits,
+                                   GradientMode mode) {
+  checkClassLogits("cross-entropy", logits, "target", target);
+  requireShape("cross-entropy", "gradient", dLogits.shape(), logits.shape());
+  const size_t pixels = target.count();
+  setArgs(backward_, logits.buffer(), target.buffer(), asInt(pixels), static_cast<int>(planeOf(logits.shape())),
+          static_cast<float>(weight / pixels), accumulates(mode), dLogits.buffer());
+  runBackward(pixels);
+}
+
+// ---- BceWithLogits --------------------------------------------------------------------------
+
+namespace {
+void checkBce(const Tensor& logits, const Tensor* target, double label) {
+  requireCount("bce", "logits", logits);
+  if (target) requireShape("bce", "target", target->shape(), logits.shape());
+  if (!target && !(label >= 0 && label <= 1))
+    throw Error("bce: the label " + std::to_string(label) + " is outside [0, 1]");
+}
+}  // namespace
+
+BceWithLogits::BceWithLogits(TensorPool& pool) : LossKernels(pool, "nn_bce_terms", "nn_bce_backward") {}
+
+Tensor BceWithLogits::forward(const Tensor& logits, double label) { return forwardWith(logits, nullptr, label); }
+Tensor BceWithLogits::forward(const Tensor& logits, const Tensor& target) { return forwardWith(logits, &target, 0); }
+void BceWithLogits::backward(const Tensor& logits, double label, double weight, Tensor& dLogits, GradientMode mode) {
+  backwardWith(logits, nullptr, label, weight, dLogits, mode);
+}
+void BceWithLogits::backward(const Tensor& logits, const Tensor& target, double weight, Tensor& dLogits,
+                             GradientMode mode) {
+  backwardWith(logits, &target, 0, weight, dLogits, mode);
+}
+
+// Without a target tensor the kernels read the label; the logits stand in for the unused buffer.
+Tensor BceWithLogits::forwardWith(const Tensor& logits, const Tensor* target, double label) {
+  checkBce(logits, target, label);
+  const size_t n = logits.count();
+  setArgs(terms_, logits.buffer(), target ? target->buffer() : logits.buffer(), target ? 1 : 0,
+          static_cast<float>(label), asInt(n));
+  return sumTerms(5, n, 1.0 / n);
+}
+
+void BceWithLogits::backwardWith(const Tensor& logits, const Tensor* target, double label, double weight,
+                                 Tensor& dLogits, GradientMode mode) {
+  checkBce(logits, target, label);
+  requireShape("bce", "gradient", dLogits.shape(), logits.shape());
+  const size_t n = logits.count();
+  setArgs(backward_, logits.buffer(), target ? target->buffer() : logits.buffer(), target ? 1 : 0,
+          static_cast<float>(label), asInt(n), static_cast<float>(weight / n), accumulates(mode), dLogits.buffer());
+  runBackward(n);
+}
+
+// ---- DistanceLoss ---------------------------------------------------------------------------
+
+namespace {
+const char* distanceName(Distance kind) { return kind == Distance::L2 ? "l2" : "l1"; }
+
+// How the kernels index the mask: maskChannels 1 (a mask) or 0 (none); channels and plane of a
+// broadcast mask (for a full-shape one any equal pair does: 1, 1). The shapes are checked.
+struct MaskLayout {
+  int maskChannels = 0, channels = 1, plane = 1;
+};
+MaskLayout distanceMask(Distance kind, const Tensor& prediction, const Tensor& target, const Tensor* mask) {
+  const char* name = distanceName(kind);
+  requireCount(name, "prediction", prediction);
+  requireShape(name, "target", target.shape(), prediction.shape());
+  MaskLayout layout;
+  if (!mask) return layout;
+  const std::vector<int64_t>& shape = prediction.shape();
+  layout.maskChannels = 1;
+  if (mask->shape() == shape) return layout;
+  const bool image = shape.size() == 4;
+  if (!image || mask->shape() != withChannels(shape, 1))
+    throw Error(std::string(name) + ": mask of shape " + shapeText(mask->shape()) + ", expected " + shapeText(shape) +
+                (image ? " or " + shapeText(withChannels(shape, 1)) : ""));
+  layout.channels = static_cast<int>(shape[1]);
+  layout.plane = static_cast<int>(planeOf(shape));
+  return layout;
+}
+}  // namespace
+
+DistanceLoss::DistanceLoss(TensorPool& pool, Distance kind)
+    : LossKernels(pool, "nn_distance_terms", "nn_distance_backward"), kind_(kind) {}
+
+Tensor DistanceLoss::forward(const Tensor& prediction, const Tensor& target, const Tensor* mask) {
+  const MaskLayout m = distanceMask(kind_, prediction, target, mask);
+  const size_t n = prediction.count();
+  setArgs(terms_, prediction.buffer(), target.buffer(), mask ? mask->buffer() : prediction.buffer(), mask ? 1 : 0,
+          m.maskChannels, m.channels, m.plane, asInt(n), kind_ == Distance::L1 ? 1 : 0);
+  return sumTerms(9, n, 1.0 / n);
+}
+
+void DistanceLoss::backward(const Tensor& prediction, const Tensor& target, const Tensor* mask, double weight,
+                            Tensor& dPrediction, GradientMode mode) {
+  const MaskLayout m = distanceMask(kind_, prediction, target, mask);
+  requireShape(distanceName(kind_), "gradient", dPrediction.shape(), prediction.shape());
+  const size_t n = prediction.count();
+  setArgs(backward_, prediction.buffer(), target.buffer(), mask ? mask->buffer() : prediction.buffer(), mask ? 1 : 0,
+          m.maskChannels, m.channels, m.plane, asInt(n), kind_ == Distance::L1 ? 1 : 0, static_cast<float>(weight / n),
+          accumulates(mode), dPrediction.buffer());
+  runBackward(n);
+}
+
+// ---- UvGradientLoss and UvSmoothness (spatial) share nn_spatial_* ---------------------------
+
+namespace {
+constexpr unsigned kSpatialArgs = 9;  // what setSpatialArgs sets; the terms buffer or the scale next
+
+// Arguments 0..8 of nn_spatial_terms / nn_spatial_backward: u, target, hasTarget, mask, hasMask,
+// channels, h, w, n.
+void setSpatialArgs(cl::Kernel& k, const Tensor& u, const Tensor* target, const Tensor* mask) {
+  const std::vector<int64_t>& s = u.shape();
+  setArgs(k, u.buffer(), target ? target->buffer() : u.buffer(), target ? 1 : 0, mask ? mask->buffer() : u.buffer(),
+          mask ? 1 : 0, static_cast<int>(s[1]), static_cast<int>(s[2]), static_cast<int>(s[3]), asInt(u.count()));
+}
+
+// A backward kernel's last arguments from `first` on: scale, accumulate, gradient.
+void setGradientArgs(cl::Kernel& k, unsigned first, float scale, GradientMode mode, Tensor& gradient) {
+  k.setArg(first, scale);
+  k.setArg(first + 1, accumulates(mode));
+  k.setArg(first + 2, gradient.buffer());
+}
+
+void checkUvGradient(const Tensor& prediction, const Tensor& target) {
+  requireImage("uv gradient", "prediction", prediction);
+  requireShape("uv gradient", "target", target.shape(), prediction.shape());
+}
+}  // namespace
+
+UvGradientLoss::UvGradientLoss(TensorPool& pool) : LossKernels(pool, "nn_spatial_terms", "nn_spatial_backward") {}
+
+Tensor UvGradientLoss::forward(const Tensor& prediction, const Tensor& target) {
+  checkUvGradient(prediction, target);
+  setSpatialArgs(terms_, prediction, &target, nullptr);
+  return sumTerms(kSpatialArgs, prediction.count(), 1.0 / prediction.count());
+}
+
+void UvGradientLoss::backward(const Tensor& prediction, const Tensor& target, double weight, Tensor& dPrediction,
+                              GradientMode mode) {
+  checkUvGradient(prediction, target);
+  requireShape("uv gradient", "gradient", dPrediction.shape(), prediction.shape());
+  setSpatialArgs(backward_, prediction, &target, nullptr);
+  setGradientArgs(backward_, kSpatialArgs, static_cast<float>(weight / prediction.count()), mode, dPrediction);
+  runBackward(prediction.count());
+}
+
+// ---- UvSmoothness ---------------------------------------------------------------------------
+
+namespace {
+int orderOf(Smoothness kind) { return static_cast<int>(kind); }  // Spatial 0, Temporal 1, SecondOrder 2
+const char* termsKernelOf(Smoothness kind) {
+  return kind == Smoothness::Spatial ? "nn_spatial_terms" : "nn_temporal_terms";
+}
+const char* backwardKernelOf(Smoothness kind) {
+  return kind == Smoothness::Spatial ? "nn_spatial_backward" : "nn_temporal_backward";
+}
+}  // namespace
+
+UvSmoothness::UvSmoothness(TensorPool& pool, Smoothness kind, int frames)
+    : LossKernels(pool, termsKernelOf(kind), backwardKernelOf(kind)), kind_(kind), frames_(frames) {
+  if (frames < orderOf(kind) + 1)
+    throw Error("uv smoothness: " + std::to_string(frames) + " frames are too few for a difference of order " +
+                std::to_string(orderOf(kind)));
+}
+
+int64_t UvSmoothness::frameElements(const Tensor& uv, const Tensor* mask) const {
+  requireImage("uv smoothness", "uv", uv);
+  if (uv.shape()[0] % frames_ != 0)
+    throw Error("uv smoothness: a batch of " + std::to_string(uv.shape()[0]) + " is not " + std::to_string(frames_) +
+                " frames of equal batches");
+  if (mask) requireShape("uv smoothness", "mask", mask->shape(), withChannels(uv.shape(), 1));
+  return static_cast<int64_t>(uv.count()) / frames_;
+}
+
+// Arguments 0..7 of nn_temporal_terms / nn_temporal_backward.
+void UvSmoothness::setTemporalArgs(cl::Kernel& k, const Tensor& uv, const Tensor* mask, int64_t e) const {
+  setArgs(k, uv.buffer(), mask ? mask->buffer() : uv.buffer(), mask ? 1 : 0, static_cast<int>(uv.shape()[1]),
+          static_cast<int>(planeOf(uv.shape())), static_cast<int>(e), frames_, orderOf(kind_));
+}
+
+Tensor UvSmoothness::forward(const Tensor& uv, const Tensor* mask) {
+  const int64_t e = frameElements(uv, mask);
+  if (kind_ == Smoothness::Spatial) {
+    setSpatialArgs(terms_, uv, nullptr, mask);
+    return sumTerms(kSpatialArgs, uv.count(), 1.0 / e);
+  }
+  setTemporalArgs(terms_, uv, mask, e);
+  return sumTerms(kTemporalArgs, static_cast<size_t>((frames_ - orderOf(kind_)) * e), 1.0 / e);
+}
+
+void UvSmoothness::backward(const Tensor& uv, const Tensor* mask, double weight, Tensor& dUv, GradientMode mode) {
+  const int64_t e = frameElements(uv, mask);
+  requireShape("uv smoothness", "gradient", dUv.shape(), uv.shape());
+  const float scale = static_cast<float>(weight / e);
+  if (kind_ == Smoothness::Spatial) {
+    setSpatialArgs(backward_, uv, nullptr, mask);
+    setGradientArgs(backward_, kSpatialArgs, scale, mode, dUv);
+  } else {
+    setTemporalArgs(backward_, uv, mask, e);
+    setGradientArgs(backward_, kTemporalArgs, scale, mode, dUv);
+  }
+  runBackward(uv.count());
+}
+
+// ---- SmoothnessMask -------------------------------------------------------------------------
+
+SmoothnessMask::SmoothnessMask(Device& device) : device_(device) {
+  argmax_ = lossKernel(device, "nn_part_argmax");
+  mask_ = lossKernel(device, "nn_smooth_mask");
+}
+
+void SmoothnessMask::partsFromLogits(const Tensor& logits, Tensor& parts) {
+  checkClassLogits("smoothness mask", logits, "parts", parts);
+  setArgs(argmax_, logits.buffer(), asInt(parts.count()), static_cast<int>(planeOf(logits.shape())), parts.buffer());
+  launch(device_.queue(), argmax_, parts.count(), kLocal);
+}
+
+void SmoothnessMask::fromParts(const Tensor& parts, Tensor& mask) {
+  requireImage("smoothness mask", "parts", parts);
+  requireShape("smoothness mask", "parts", parts.shape(), withChannels(parts.shape(), 1));
+  requireShape("smoothness mask", "mask", mask.shape(), parts.shape());
+  const std::vector<int64_t>& s = parts.shape();
+  setArgs(mask_, parts.buffer(), static_cast<int>(s[2]), static_cast<int>(s[3]), asInt(parts.count()), mask.buffer());
+  launch(device_.queue(), mask_, parts.count(), kLocal);
+}
+
+// ---- the references -------------------------------------------------------------------------
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void clearGradient(std::vector<double>* gradient, size_t n) {
+  if (gradient) gradient->assign(n, 0.0);
+}
+
+// tf.image.image_gradients of one N x C x H x W tensor (dy, dx), the last row / column zero.
+struct Differences {
+  std::vector<double> dy, dx;
+};
+Differences imageGradients(const std::vector<int64_t>& shape, const std::vector<double>& u) {
+  const int64_t h = shape[2], w = shape[3];
+  Differences d{std::vector<double>(u.size(), 0.0), std::vector<double>(u.size(), 0.0)};
+  for (size_t i = 0; i < u.size(); ++i) {
+    const int64_t y = (i / w) % h, x = i % w;
+    if (y < h - 1) d.dy[i] = u[i + w] - u[i];
+    if (x < w - 1) d.dx[i] = u[i + 1] - u[i];
+  }
+  return d;
+}
+
+// gradient += the transpose of imageGradients applied to (gy, gx): d(sum gy dy + gx dx)/du.
+void addGradientsTransposed(const std::vector<int64_t>& shape, const Differences& g, std::vector<double>& gradient) {
+  const int64_t h = shape[2], w = shape[3];
+  for (size_t i = 0; i < gradient.size(); ++i) {
+    const int64_t y = (i / w) % h, x = i % w;
+    if (y < h - 1) {
+      gradient[i + w] += g.dy[i];
+      gradient[i] -= g.dy[i];
+    }
+    if (x < w - 1) {
+      gradient[i + 1] += g.dx[i];
+      gradient[i] -= g.dx[i];
+    }
+  }
+}
+
+// The one-channel mask's weight for element i of an N x C x H x W tensor (1 without a mask).
+double pixelMask(const RefTensor* mask, const std::vector<int64_t>& shape, size_t i) {
+  if (!mask) return 1.0;
+  const int64_t plane = shape[2] * shape[3];
+  return mask->data[(i / (shape[1] * plane)) * plane + i % plane];
+}
+}  // namespace
+
+// 0.training_with_UV.py, training graph: loss_I = tf.reduce_mean(tf.nn.softmax_cross_entropy_with_logits(
+// logits = IUV_fulfilled[:batch_size,:,:,:25], labels = out_col[:batch_size,:,:,:25])), the labels the
+// one-hot np.eye(25)[ref_I].
+double crossEntropyReference(const RefTensor& logits, const RefTensor& target, std::vector<double>* gradient) {
+  const int64_t plane = logits.shape[2] * logits.shape[3];
+  const size_t pixels = target.data.size();
+  clearGradient(gradient, logits.data.size());
+  double sum = 0;
+  for (size_t p = 0; p < pixels; ++p) {
+    const size_t base = (p / plane) * kClasses * plane + p % plane;
+    double m = -INFINITY;
+    for (int c = 0; c < kClasses; ++c) m = std::max(m, logits.data[base + c * plane]);
+    double z = 0;
+    for (int c = 0; c < kClasses; ++c) z += std::exp(logits.data[base + c * plane] - m);
+    const double t = target.data[p];
+    if (!(t >= 0 && t <= kMaxPart && t == std::floor(t))) {
+      sum = kNaN;
+      continue;
+    }
+    const int k = static_cast<int>(t);
+    sum += m + std::log(z) - logits.data[base + k * plane];
+    if (gradient)
+      for (int c = 0; c < kClasses; ++c)
+        (*gradient)[base + c * plane] = (std::exp(logits.data[base + c * plane] - m) / z - (c == k)) / pixels;
+  }
+  return sum / pixels;
+}
+
+// 0.training_with_UV.py: disc_loss_disc_UV / disc_loss_gen_UV / gen_GAN_loss_UV (and _temp) =
+// tf.reduce_mean(tf.nn.sigmoid_cross_entropy_with_logits(logits=..., labels=tf.ones_like / zeros_like)).
+double bceReference(const RefTensor& logits, const RefTensor* target, double label, std::vector<double>* gradient) {
+  const size_t n = logits.data.size();
+  clearGradient(gradient, n);
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double x = logits.data[i], t = target ? target->data[i] : label;
+    sum += std::max(x, 0.0) - x * t + std::log1p(std::exp(-std::abs(x)));
+    if (gradient) (*gradient)[i] = (1 / (1 + std::exp(-x)) - t) / n;
+  }
+  return sum / n;
+}
+
+// 0.training_with_UV.py: loss_l2 = tf.reduce_mean(tf.square(IUV_fulfilled_raw[:batch_size,:,:,25:] -
+// ref_IUV_tf_raw[:batch_size,:,:,25:])) (times 255*255); L1 and the mask are this project's.
+double distanceReference(Distance kind, const RefTensor& prediction, const RefTensor& target, const RefTensor* mask,
+                         std::vector<double>* gradient) {
+  const size_t n = prediction.data.size();
+  const bool broadcast = mask && mask->shape != prediction.shape;
+  clearGradient(gradient, n);
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double m = !mask ? 1.0 : broadcast ? pixelMask(mask, prediction.shape, i) : mask->data[i];
+    const double d = prediction.data[i] - target.data[i];
+    sum += m * (kind == Distance::L2 ? d * d : std::abs(d));
+    if (gradient) (*gradient)[i] = m * (kind == Distance::L2 ? 2 * d : double((d > 0) - (d < 0))) / n;
+  }
+  return sum / n;
+}
+
+// 0.training_with_UV.py: dx_gen_image, dy_gen_image = tf.image.image_gradients(IUV_fulfilled[:batch_size,:,:,25:]);
+// dx_image, dy_image = tf.image.image_gradients(out_col[:batch_size,:,:,25:]); loss_gradient =
+// (tf.reduce_mean(tf.square(dx_image-dx_gen_image)) + tf.reduce_mean(tf.square(dy_image-dy_gen_image))) * 2 / 10
+// (the 2 / 10 is the caller's weight here, official_loss::kUvGradient).
+double uvGradientReference(const RefTensor& prediction, const RefTensor& target, std::vector<double>* gradient) {
+  const size_t n = prediction.data.size();
+  const Differences p = imageGradients(prediction.shape, prediction.data);
+  const Differences t = imageGradients(target.shape, target.data);
+  double sy = 0, sx = 0;
+  Differences g{std::vector<double>(n), std::vector<double>(n)};
+  for (size_t i = 0; i < n; ++i) {
+    sy += (t.dy[i] - p.dy[i]) * (t.dy[i] - p.dy[i]);
+    sx += (t.dx[i] - p.dx[i]) * (t.dx[i] - p.dx[i]);
+    g.dy[i] = 2 * (p.dy[i] - t.dy[i]) / n;
+    g.dx[i] = 2 * (p.dx[i] - t.dx[i]) / n;
+  }
+  clearGradient(gradient, n);
+  if (gradient) addGradientsTransposed(prediction.shape, g, *gradient);
+  return sy / n + sx / n;
+}
+
+// 0.training_with_UV.py, use_TEMP_GAN: IUV_value_gen (the 3 frames' UV in 0..255, frame f in channels 2f, 2f+1)
+//   loss_uv_gradient_spatial = sum over f of tf.reduce_mean(tf.square(tf.multiply(dx_IUV[f], mask_f)))
+//                              + tf.reduce_mean(tf.square(tf.multiply(dy_IUV[f], mask_f)))
+//   loss_uv_gradient_temporal = tf.reduce_mean(tf.square(tf.multiply(uv_0 - uv_1, mask_12))) + (... uv_1 - uv_2,
+//   mask_23) loss_uv_second_gradient_temporal = tf.reduce_mean(tf.square(tf.multiply(uv_0 - 2*uv_1 + uv_2, mask_123)))
+// each mean over batch*H*W*2 = E. The official masks are 0/1, where square(d m) = m d^2; this
+// project weights linearly (m d^2) for any mask.
+double smoothnessReference(Smoothness kind, int frames, const RefTensor& uv, const RefTensor* mask,
+                           std::vector<double>* gradient) {
+  const size_t n = uv.data.size(), e = n / frames;
+  const std::vector<int64_t>& s = uv.shape;
+  clearGradient(gradient, n);
+  double sum = 0;
+  if (kind == Smoothness::Spatial) {
+    const Differences d = imageGradients(s, uv.data);
+    Differences g{std::vector<double>(n), std::vector<double>(n)};
+    for (size_t i = 0; i < n; ++i) {
+      const double m = pixelMask(mask, s, i);
+      sum += m * (d.dy[i] * d.dy[i] + d.dx[i] * d.dx[i]);
+      g.dy[i] = 2 * m * d.dy[i] / e;
+      g.dx[i] = 2 * m * d.dx[i] / e;
+    }
+    if (gradient) addGradientsTransposed(s, g, *gradient);
+    return sum / e;
+  }
+  for (int f = 0; f + orderOf(kind) < frames; ++f)
+    for (size_t i = 0; i < e; ++i) {
+      const size_t a = f * e + i, b = a + e, c = b + e;
+      if (kind == Smoothness::Temporal) {
+        const double w = pixelMask(mask, s, a) * pixelMask(mask, s, b), d = uv.data[a] - uv.data[b];
+        sum += w * d * d;
+        if (gradient) {
+          (*gradient)[a] += 2 * w * d / e;
+          (*gradient)[b] -= 2 * w * d / e;
+        }
+      } else {
+        const double w = pixelMask(mask, s, a) * pixelMask(mask, s, b) * pixelMask(mask, s, c);
+        const double d = uv.data[a] - 2 * uv.data[b] + uv.data[c];
+        sum += w * d * d;
+        if (gradient) {
+          (*gradient)[a] += 2 * w * d / e;
+          (*gradient)[b] -= 4 * w * d / e;
+          (*gradient)[c] += 2 * w * d / e;
+        }
+      }
+    }
+  return sum / e;
+}
+
+// 0.training_with_UV.py: I_value = the argmax of tf.nn.softmax(IUV_fulfilled[:,:,:,:25]).
+RefTensor partsFromLogitsReference(const RefTensor& logits) {
+  const std::vector<int64_t> shape = withChannels(logits.shape, 1);
+  const int64_t plane = planeOf(shape);
+  RefTensor parts{shape, std::vector<double>(shape[0] * plane)};
+  for (size_t p = 0; p < parts.data.size(); ++p) {
+    const size_t base = (p / plane) * kClasses * plane + p % plane;
+    int best = 0;
+    for (int c = 1; c < kClasses; ++c)
+      if (logits.data[base + c * plane] > logits.data[base + best * plane]) best = c;
+    parts.data[p] = best;
+  }
+  return parts;
+}
+
+// 0.training_with_UV.py, condition_1 (and _2, _3): dx_I_1, dy_I_1 = tf.image.image_gradients(I_value), then for x, y in
+// range(-3, 4): the gradients of tf.roll(I_value, [x, y], [1, 2]), dx_I_1 = tf.where(tf.greater(dx_I_1, dx_I_1_1),
+// dx_I_1, dx_I_1_1) (and dy); condition = dx_I_1 == 0 and dy_I_1 == 0 and I_value in {2, 9, 10}. Literally: roll,
+// differentiate, take the maximum.
+RefTensor smoothnessMaskReference(const RefTensor& parts) {
+  const std::vector<int64_t>& s = parts.shape;
+  const int64_t h = s[2], w = s[3], plane = h * w, r = official_loss::kSmoothEdgeRadius;
+  Differences most = imageGradients(s, parts.data);
+  for (int64_t ry = -r; ry <= r; ++ry)
+    for (int64_t rx = -r; rx <= r; ++rx) {
+      RefTensor rolled{s, std::vector<double>(parts.data.size())};
+      for (size_t i = 0; i < parts.data.size(); ++i) {  // tf.roll: out[y, x] = in[y - ry, x - rx], wrapping
+        const int64_t b = i / plane, y = (i % plane) / w, x = i % w;
+        rolled.data[i] = parts.data[b * plane + ((y - ry) % h + h) % h * w + ((x - rx) % w + w) % w];
+      }
+      const Differences d = imageGradients(s, rolled.data);
+      for (size_t i = 0; i < parts.data.size(); ++i) {
+        most.dy[i] = most.dy[i] > d.dy[i] ? most.dy[i] : d.dy[i];
+        most.dx[i] = most.dx[i] > d.dx[i] ? most.dx[i] : d.dx[i];
+      }
+    }
+  RefTensor mask{s, std::vector<double>(parts.data.size())};
+  for (size_t i = 0; i < parts.data.size(); ++i) {
+    bool kept = false;
+    for (int part : official_loss::kSmoothParts) kept = kept || parts.data[i] == part;
+    mask.data[i] = kept && most.dy[i] == 0 && most.dx[i] == 0 ? 1.0 : 0.0;
+  }
+  return mask;
+}
+
+}  // namespace tuv
