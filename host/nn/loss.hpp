@@ -113,7 +113,8 @@ class DistanceLoss : LossKernels {
 
 // The official gradient loss: differences of neighbouring pixels of prediction and target along y
 // and x compared by L2, mean((dy_t - dy_p)^2) + mean((dx_t - dx_p)^2), each mean over N*C*H*W.
-// No mask (the official one has none). Prediction and target N x C x H x W (UV: C = 2).
+// No mask (the official one has none). Prediction and target N x C x H x W (UV: C = 2). The
+// official code takes it, loss_l2 and loss_I on the first frame of each triplet only ([:batch_size]).
 class UvGradientLoss : LossKernels {
  public:
   explicit UvGradientLoss(TensorPool& pool);
@@ -127,6 +128,7 @@ class UvGradientLoss : LossKernels {
 // frame-major (items [0, N) frame t-1, [N, 2N) frame t, [2N, 3N) frame t+1), C channels (UV: 2).
 // The optional mask is frames * N x 1 x H x W, one weight per pixel of each frame; a term over
 // several frames takes the product of their masks (the official AND of mask_1, mask_2, mask_3).
+// The official masks: SmoothnessMask on each frame's predicted parts.
 // With E = N*C*H*W, the elements of one frame:
 //   Spatial      sum over frames f of sum(m_f (dy_f^2 + dx_f^2)) / E
 //   Temporal     sum over f < frames-1 of sum(m_f m_f+1 (u_f - u_f+1)^2) / E
@@ -150,8 +152,10 @@ class UvSmoothness : LossKernels {
 
 // The official smoothness mask (condition_1 .. condition_3): 1 where the predicted part is one of
 // official_loss::kSmoothParts and no forward difference of the part map within
-// kSmoothEdgeRadius pixels (wrapping round the image, as tf.roll does) is positive, else 0. No
-// gradient flows through it.
+// kSmoothEdgeRadius pixels (wrapping round the image, as tf.roll does) is positive, else 0. Only a
+// step up (to a higher part index, downward or rightward) clears it: the official code takes the
+// maximum of the signed differences, so a step down does not (kept as it is). No gradient flows
+// through it.
 class SmoothnessMask {
  public:
   explicit SmoothnessMask(Device& device);
