@@ -14,10 +14,6 @@ namespace tuv {
 // The work-group size of every structural layer's kernels (PoCL compiles once per size).
 constexpr size_t kLayerLocal = 64;
 
-// Whether parameter gradients replace what the tensors hold or are added to it (a layer applied
-// to several batches in one step, e.g. a discriminator on real and on fake, sums over them).
-enum class GradientMode { Overwrite, Accumulate };
-
 inline std::string shapeText(const std::vector<int64_t>& shape) {
   std::string s = "[";
   for (size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);

@@ -41,8 +41,6 @@ constexpr int kSmoothParts[] = {2, 9, 10};     // the parts the smoothness masks
 constexpr int kSmoothEdgeRadius = 3;           // no part edge within this many pixels (the tf.roll loop)
 }  // namespace official_loss
 
-enum class GradientMode { Overwrite, Accumulate };  // gradient = w g  |  gradient += w g
-
 // What every loss holds: a kernel writing its terms, one writing its gradient, and the fixed-order
 // sum of the terms.
 class LossKernels {

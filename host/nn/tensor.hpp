@@ -13,6 +13,11 @@
 
 namespace tuv {
 
+// Whether a backward pass replaces what a gradient tensor holds or adds to it: several losses
+// feeding one prediction, or a layer applied to several batches in one step (a discriminator on
+// real and on fake), sum into one gradient.
+enum class GradientMode { Overwrite, Accumulate };
+
 class TensorPool {
  public:
   explicit TensorPool(Device& device) : device_(device) {}
