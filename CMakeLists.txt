@@ -15,6 +15,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(CLBlast REQUIRED)
 find_package(Catch2 REQUIRED)
 find_package(benchmark REQUIRED)
 
@@ -69,7 +70,7 @@ tuv_library(tuv_runtime DIRS host/runtime EXTRA ${TUV_EMBEDDED} LINKS tuv_core O
 tuv_library(tuv_io DIRS host/io LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 tuv_library(tuv_algorithms
   DIRS host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn solvers
-  LINKS tuv_runtime tuv_io Ceres::ceres opencv_video opencv_dnn)
+  LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)
 tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
 tuv_library(tuv_pipeline DIRS host/pipeline host/pipeline/stages LINKS tuv_algorithms tuv_orchestrator)
 # cli/main.cpp is the program; the commands and their flags are a library, so the tests can

@@ -8,18 +8,11 @@
 #include "host/core/errors.hpp"
 #include "host/nn/gemm.hpp"
 #include "tests/helpers.hpp"
+#include "tests/nn_layer_checks.hpp"
 
 namespace tuv::test {
 
 namespace {
-std::vector<float> randomValues(size_t n, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1, 1);
-  std::vector<float> v(n);
-  for (float& x : v) x = u(rng);
-  return v;
-}
-
 // C(i, j) = sum_k A(i, k) B(k, j) [+ bias] [+ C] in double, through the views' index(), and
 // the sum of the terms' magnitudes: float rounding is relative to that, not to a result that
 // cancels to near zero.
@@ -59,8 +52,8 @@ TEST_CASE("gemm: packed product equals the double reference over row-major, tran
   for (bool transposedA : {false, true})
     for (bool accumulate : {false, true}) {
       INFO("transposed A " << transposedA << ", accumulate " << accumulate);
-      const std::vector<float> a = randomValues(rows * depth, 1), b = randomValues(depth * cols, 2),
-                               bias = randomValues(rows, 3), c0 = randomValues(rows * cols, 4);
+      const std::vector<float> a = randomFloats(rows * depth, 1), b = randomFloats(depth * cols, 2),
+                               bias = randomFloats(rows, 3), c0 = randomFloats(rows * cols, 4);
       Tensor ta(pool, {rows * depth}), tb(pool, {depth * cols}), tbias(pool, {rows}), tc(pool, {images, rows, pixels});
       ta.upload(a);
       tb.upload(b);

@@ -1,0 +1,298 @@
+#include "host/nn/conv2d.hpp"
+
+#include <clblast.h>
+
+#include "host/core/errors.hpp"
+#include "host/nn/gemm.hpp"
+#include "host/nn/init.hpp"
+#include "host/nn/layer_shapes.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr size_t kLocal = 64;
+
+void checkClBlast(clblast::StatusCode status, const char* what) {
+  if (status != clblast::StatusCode::kSuccess)
+    throw Error(std::string("conv2d: clBLAST ") + what + " failed with status " +
+                std::to_string(static_cast<int>(status)));
+}
+
+ConvAlgorithm resolve(ConvAlgorithm algorithm, const Device& device) {
+  if (algorithm != ConvAlgorithm::Auto) return algorithm;
+  return device.info().type == "cpu" ? ConvAlgorithm::Packed : ConvAlgorithm::ClBlast;
+}
+}  // namespace
+
+const char* convAlgorithmName(ConvAlgorithm algorithm) {
+  switch (algorithm) {
+    case ConvAlgorithm::Packed:
+      return "packed";
+    case ConvAlgorithm::ClBlast:
+      return "clblast";
+    default:
+      return "auto";
+  }
+}
+
+struct Conv2d::Geometry {
+  int n = 0, h = 0, w = 0, oh = 0, ow = 0;
+  int64_t plane = 0;  // output pixels per image
+  int64_t rows = 0;   // C K K
+  int chunk = 1;      // images per chunk of the packed path
+};
+
+Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& options)
+    : pool_(pool),
+      shape_(shape),
+      algorithm_(resolve(options.algorithm, pool.device())),
+      columnBudget_(options.columnBudget) {
+  if (shape.inChannels < 1 || shape.outChannels < 1 || shape.kernel < 1 || shape.stride < 1 || shape.pad < 0)
+    throw Error("conv2d: channels, kernel and stride must be at least 1 and the padding at least 0");
+  weight = Tensor(pool, {shape.outChannels, shape.inChannels, shape.kernel, shape.kernel});
+  dWeight = Tensor(pool, weight.shape());
+  bias = Tensor(pool, {shape.outChannels});
+  dBias = Tensor(pool, bias.shape());
+  bias.upload(std::vector<float>(bias.count(), 0.0f));
+  dBias.upload(std::vector<float>(bias.count(), 0.0f));
+  Device& d = pool.device();
+  const std::string build = gemmBuildOptions();
+  im2colPanels_ = d.kernel("nn_conv.cl", "nn_im2col_panels", build);
+  im2colRows_ = d.kernel("nn_conv.cl", "nn_im2col_rows", build);
+  col2im_ = d.kernel("nn_conv.cl", "nn_col2im", build);
+  biasGradient_ = d.kernel("nn_conv.cl", "nn_bias_gradient", build);
+  addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
+}
+
+void Conv2d::initialise(uint64_t seed, double slope) {
+  weight.upload(heNormal(weight.shape(), shape_.columnRows(), slope, seed).data);
+  bias.upload(std::vector<float>(bias.count(), 0.0f));
+}
+
+std::vector<Tensor*> Conv2d::parameters() {
+  if (shape_.bias) return {&weight, &bias};
+  return {&weight};
+}
+
+std::vector<Tensor*> Conv2d::gradients() {
+  if (shape_.bias) return {&dWeight, &dBias};
+  return {&dWeight};
+}
+
+Conv2d::Geometry Conv2d::geometryOf(const Tensor& x) const {
+  const Nchw s = nchwOf(x, "conv2d", "input");
+  if (s.c != shape_.inChannels)
+    throw Error("conv2d: input of shape " + shapeText(x.shape()) + " has not " + std::to_string(shape_.inChannels) +
+                " channels");
+  Geometry g;
+  g.n = s.n;
+  g.h = s.h;
+  g.w = s.w;
+  if (s.h + 2 * shape_.pad < shape_.kernel || s.w + 2 * shape_.pad < shape_.kernel)
+    throw Error("conv2d: input of shape " + shapeText(x.shape()) + " is smaller than the kernel");
+  g.oh = shape_.outputSize(s.h);
+  g.ow = shape_.outputSize(s.w);
+  g.plane = int64_t(g.oh) * g.ow;
+  g.rows = shape_.columnRows();
+  const size_t perImage = PackedGemm::packedPanels(g.rows, g.plane) * sizeof(float);
+  g.chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, std::max(g.n, 1)));
+  if (g.rows * g.plane * std::max(g.n, 1) >= INT_MAX || g.rows * g.plane * g.chunk >= INT_MAX)
+    throw Error("conv2d: input of shape " + shapeText(x.shape()) + " is too large for the kernels' int indices");
+  return g;
+}
+
+std::vector<int64_t> Conv2d::outputShape(const Tensor& x) const {
+  const Geometry g = geometryOf(x);
+  return {g.n, shape_.outChannels, g.oh, g.ow};
+}
+
+cl_uint Conv2d::setGeometryArgs(cl::Kernel& kernel, cl_uint index, const Geometry& g) {
+  for (int value : {shape_.inChannels, g.h, g.w, shape_.kernel, shape_.stride, shape_.pad, g.oh, g.ow})
+    kernel.setArg(index++, value);
+  return index;
+}
+
+void Conv2d::forward(const Tensor& x, Tensor& y) {
+  const Geometry g = geometryOf(x);
+  requireShape(y, {g.n, shape_.outChannels, g.oh, g.ow}, "conv2d", "output");
+  if (g.n == 0) return;
+  if (algorithm_ == ConvAlgorithm::Packed)
+    forwardPacked(x, y, g);
+  else
+    forwardClBlast(x, y, g);
+}
+
+void Conv2d::backward(const Tensor& x, const Tensor& dy, Tensor* dx, GradientMode mode) {
+  const Geometry g = geometryOf(x);
+  requireShape(dy, {g.n, shape_.outChannels, g.oh, g.ow}, "conv2d", "output gradient");
+  if (dx) requireShape(*dx, x.shape(), "conv2d", "input gradient");
+  const bool accumulate = mode == GradientMode::Accumulate;
+  if (g.n == 0) return;
+  if (shape_.bias) biasGradient(dy, g, accumulate);
+  if (algorithm_ == ConvAlgorithm::Packed)
+    backwardPacked(x, dy, dx, accumulate, g);
+  else
+    backwardClBlast(x, dy, dx, accumulate, g);
+}
+
+void Conv2d::biasGradient(const Tensor& dy, const Geometry& g, bool accumulate) {
+  setArgs(biasGradient_, dy.buffer(), g.n, shape_.outChannels, static_cast<int>(g.plane), accumulate ? 1 : 0,
+          dBias.buffer());
+  launch(pool_.device().queue(), biasGradient_, shape_.outChannels, kLocal);
+}
+
+// Sets a column kernel's arguments (input, first image, columns, geometry, output) and runs it
+// over an n0 x n1 grid.
+void Conv2d::runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Geometry& g,
+                             const cl::Buffer& out, size_t n0, size_t n1) {
+  setArgs(kernel, in, first, cols);
+  kernel.setArg(setGeometryArgs(kernel, 3, g), out);
+  launch2d(pool_.device().queue(), kernel, n0, n1, kLocal, 1);
+}
+
+namespace {
+size_t tiles(int64_t n, int64_t tile) { return static_cast<size_t>((n + tile - 1) / tile); }
+}  // namespace
+
+// y = W columns(x) + b, a chunk of images per multiply.
+void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
+  PackedGemm gemm(pool_);
+  const int64_t co = shape_.outChannels;
+  Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(co, g.rows))});
+  gemm.packRows(MatrixView::rowMajor(weight.buffer(), g.rows), co, g.rows, packedW);
+  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(g.rows, g.chunk * g.plane))});
+  for (int first = 0; first < g.n; first += g.chunk) {
+    const int cols = static_cast<int>(std::min(g.chunk, g.n - first) * g.plane);
+    runColumnKernel(im2colPanels_, x.buffer(), first, cols, g, columns.buffer(), g.rows, tiles(cols, kGemmPanel));
+    gemm.multiply(co, cols, g.rows, packedW, columns, MatrixView::channelsByPixels(y.buffer(), co, g.plane, first),
+                  shape_.bias ? &bias : nullptr, false);
+  }
+}
+
+// Per chunk: dW (+)= dy columns(x)^T, dcol = W^T dy, dx = col2im(dcol).
+void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g) {
+  PackedGemm gemm(pool_);
+  const int64_t co = shape_.outChannels, chunkCols = g.chunk * g.plane;
+  Tensor packedDy(pool_, {int64_t(PackedGemm::packedRows(co, chunkCols))});
+  Tensor columnsT(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, g.rows))});
+  Tensor packedWT, dyPanels, dcol;
+  if (dx) {
+    packedWT = Tensor(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
+    gemm.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
+    dyPanels = Tensor(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))});
+    dcol = Tensor(pool_, {g.rows * chunkCols});
+  }
+  for (int first = 0; first < g.n; first += g.chunk) {
+    const int images = std::min(g.chunk, g.n - first);
+    const int cols = static_cast<int>(images * g.plane);
+    const MatrixView dyView = MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first);
+    gemm.packRows(dyView, co, cols, packedDy);
+    runColumnKernel(im2colRows_, x.buffer(), first, cols, g, columnsT.buffer(), cols, tiles(g.rows, kGemmPanel));
+    gemm.multiply(co, g.rows, cols, packedDy, columnsT, MatrixView::rowMajor(dWeight.buffer(), g.rows), nullptr,
+                  accumulate || first > 0);
+    if (!dx) continue;
+    gemm.packPanels(dyView, co, cols, dyPanels);
+    gemm.multiply(g.rows, cols, co, packedWT, dyPanels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
+    const int count = images * shape_.inChannels * g.h * g.w;
+    setArgs(col2im_, dcol.buffer(), first, cols, count);
+    col2im_.setArg(setGeometryArgs(col2im_, 4, g), dx->buffer());
+    launch(pool_.device().queue(), col2im_, count, kLocal);
+  }
+}
+
+// clBLAST, image by image: Im2col into [C K K][OH OW], then Gemm, and Col2im for dx.
+void Conv2d::forwardClBlast(const Tensor& x, Tensor& y, const Geometry& g) {
+  cl_command_queue q = pool_.device().queue()();
+  const size_t co = shape_.outChannels, inImage = size_t(shape_.inChannels) * g.h * g.w, outImage = co * g.plane;
+  Tensor col(pool_, {g.rows * g.plane});
+  for (int n = 0; n < g.n; ++n) {
+    checkClBlast(clblast::Im2col<float>(clblast::KernelMode::kCrossCorrelation, shape_.inChannels, g.h, g.w,
+                                        shape_.kernel, shape_.kernel, shape_.pad, shape_.pad, shape_.stride,
+                                        shape_.stride, 1, 1, x.buffer()(), n * inImage, col.buffer()(), 0, &q),
+                 "Im2col");
+    checkClBlast(clblast::Gemm<float>(clblast::Layout::kRowMajor, clblast::Transpose::kNo, clblast::Transpose::kNo, co,
+                                      g.plane, g.rows, 1.0f, weight.buffer()(), 0, g.rows, col.buffer()(), 0, g.plane,
+                                      0.0f, y.buffer()(), n * outImage, g.plane, &q),
+                 "Gemm");
+  }
+  if (!shape_.bias) return;
+  const int count = static_cast<int>(y.count());
+  setArgs(addBias_, y.buffer(), bias.buffer(), shape_.outChannels, static_cast<int>(g.plane), count);
+  launch(pool_.device().queue(), addBias_, count, kLocal);
+}
+
+void Conv2d::backwardClBlast(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g) {
+  cl_command_queue q = pool_.device().queue()();
+  const size_t co = shape_.outChannels, inImage = size_t(shape_.inChannels) * g.h * g.w, outImage = co * g.plane;
+  Tensor col(pool_, {g.rows * g.plane});
+  if (dx) pool_.device().queue().enqueueFillBuffer(dx->buffer(), 0.0f, 0, dx->bytes());  // Col2im adds
+  for (int n = 0; n < g.n; ++n) {
+    checkClBlast(clblast::Im2col<float>(clblast::KernelMode::kCrossCorrelation, shape_.inChannels, g.h, g.w,
+                                        shape_.kernel, shape_.kernel, shape_.pad, shape_.pad, shape_.stride,
+                                        shape_.stride, 1, 1, x.buffer()(), n * inImage, col.buffer()(), 0, &q),
+                 "Im2col");
+    const float beta = accumulate || n > 0 ? 1.0f : 0.0f;
+    checkClBlast(clblast::Gemm<float>(clblast::Layout::kRowMajor, clblast::Transpose::kNo, clblast::Transpose::kYes, co,
+                                      g.rows, g.plane, 1.0f, dy.buffer()(), n * outImage, g.plane, col.buffer()(), 0,
+                                      g.plane, beta, dWeight.buffer()(), 0, g.rows, &q),
+                 "Gemm (dW)");
+    if (!dx) continue;
+    checkClBlast(clblast::Gemm<float>(clblast::Layout::kRowMajor, clblast::Transpose::kYes, clblast::Transpose::kNo,
+                                      g.rows, g.plane, co, 1.0f, weight.buffer()(), 0, g.rows, dy.buffer()(),
+                                      n * outImage, g.plane, 0.0f, col.buffer()(), 0, g.plane, &q),
+                 "Gemm (dx)");
+    checkClBlast(clblast::Col2im<float>(clblast::KernelMode::kCrossCorrelation, shape_.inChannels, g.h, g.w,
+                                        shape_.kernel, shape_.kernel, shape_.pad, shape_.pad, shape_.stride,
+                                        shape_.stride, 1, 1, col.buffer()(), 0, dx->buffer()(), n * inImage, &q),
+                 "Col2im");
+  }
+}
+
+// --- the reference -----------------------------------------------------------
+
+namespace {
+// Calls f(x index, weight index, y index) for every product term of the convolution.
+template <class F>
+void forEachTerm(int n, int h, int w, const Conv2dShape& s, F&& f) {
+  const int oh = s.outputSize(h), ow = s.outputSize(w), k = s.kernel;
+  for (int b = 0; b < n; ++b)
+    for (int o = 0; o < s.outChannels; ++o)
+      for (int oy = 0; oy < oh; ++oy)
+        for (int ox = 0; ox < ow; ++ox)
+          for (int c = 0; c < s.inChannels; ++c)
+            for (int ky = 0; ky < k; ++ky)
+              for (int kx = 0; kx < k; ++kx) {
+                const int iy = oy * s.stride + ky - s.pad, ix = ox * s.stride + kx - s.pad;
+                if (iy < 0 || iy >= h || ix < 0 || ix >= w) continue;
+                const size_t xi = ((size_t(b) * s.inChannels + c) * h + iy) * w + ix;
+                const size_t wi = ((size_t(o) * s.inChannels + c) * k + ky) * k + kx;
+                const size_t yi = ((size_t(b) * s.outChannels + o) * oh + oy) * ow + ox;
+                f(xi, wi, yi);
+              }
+}
+}  // namespace
+
+std::vector<double> conv2dReference(const std::vector<double>& x, int n, int h, int w, const Conv2dShape& s,
+                                    const std::vector<double>& weight, const std::vector<double>& bias) {
+  const size_t plane = size_t(s.outputSize(h)) * s.outputSize(w);
+  std::vector<double> y(size_t(n) * s.outChannels * plane, 0.0);
+  for (size_t i = 0; i < y.size(); ++i) y[i] = s.bias ? bias[i / plane % s.outChannels] : 0.0;
+  forEachTerm(n, h, w, s, [&](size_t xi, size_t wi, size_t yi) { y[yi] += weight[wi] * x[xi]; });
+  return y;
+}
+
+ConvGradients conv2dBackwardReference(const std::vector<double>& x, int n, int h, int w, const Conv2dShape& s,
+                                      const std::vector<double>& weight, const std::vector<double>& dy) {
+  const size_t plane = size_t(s.outputSize(h)) * s.outputSize(w);
+  ConvGradients g{std::vector<double>(x.size(), 0.0), std::vector<double>(weight.size(), 0.0),
+                  std::vector<double>(s.outChannels, 0.0)};
+  for (size_t i = 0; i < dy.size(); ++i) g.dBias[i / plane % s.outChannels] += dy[i];
+  forEachTerm(n, h, w, s, [&](size_t xi, size_t wi, size_t yi) {
+    g.dx[xi] += weight[wi] * dy[yi];
+    g.dWeight[wi] += x[xi] * dy[yi];
+  });
+  if (!s.bias) std::fill(g.dBias.begin(), g.dBias.end(), 0.0);
+  return g;
+}
+
+}  // namespace tuv

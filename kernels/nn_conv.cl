@@ -1,0 +1,90 @@
+// Conv2d's own kernels around the packed GEMM (host/nn/conv2d.cpp; the GEMM is nn_gemm.cl, built
+// with the same -D options). A convolution of x (N x C x H x W) with a kernel of K x K, stride S
+// and zero padding P is the product of the weights (Co x C K K) with the "columns" of x: row
+// r = (c, ky, kx), column j = a pixel (oy, ox) of output image n, value x[n, c, oy S + ky - P,
+// ox S + kx - P] (0 outside). The columns are never stored whole: they are written straight into
+// the GEMM's packed panels, for the images of one chunk (`first` on).
+//   nn_im2col_panels     columns as B (rows r, columns j): the forward and dW's transpose
+//   nn_im2col_rows       ... transposed (rows j, columns r), packed as dW's B
+//   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
+//   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
+//   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
+#if !defined(TILE_ROWS) || !defined(TILE_VECTORS) || !defined(VECTOR)
+#error "build nn_conv.cl with the host's options: -DTILE_ROWS -DTILE_VECTORS -DVECTOR"
+#endif
+#define PANEL (TILE_VECTORS * VECTOR)
+
+// The geometry every kernel takes, in this order.
+#define GEOMETRY int C, int H, int W, int K, int S, int P, int OH, int OW
+
+// Column value (r, j) of the chunk starting at image `first`.
+inline float columnValue(global const float* x, int first, int r, int j, GEOMETRY) {
+  const int plane = OH * OW;
+  const int n = first + j / plane, p = j % plane;
+  const int c = r / (K * K), ky = r / K % K, kx = r % K;
+  const int iy = p / OW * S + ky - P, ix = p % OW * S + kx - P;
+  if (iy < 0 || iy >= H || ix < 0 || ix >= W) return 0.0f;
+  return x[((long)n * C + c) * H * W + (long)iy * W + ix];
+}
+
+// Bp[panel][r][PANEL] for rows r < C K K and columns j < cols (zero past cols).
+kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETRY, global float* Bp) {
+  const int r = get_global_id(0), panel = get_global_id(1);
+  const int rows = C * K * K;
+  if (r >= rows) return;
+  global float* out = Bp + ((long)panel * rows + r) * PANEL;
+  for (int t = 0; t < PANEL; ++t) {
+    const int j = panel * PANEL + t;
+    out[t] = j < cols ? columnValue(x, first, r, j, C, H, W, K, S, P, OH, OW) : 0.0f;
+  }
+}
+
+// The transpose as panels: Bp[panel][j][PANEL], depth j < cols, panel columns r < C K K.
+kernel void nn_im2col_rows(global const float* x, int first, int cols, GEOMETRY, global float* Bp) {
+  const int j = get_global_id(0), panel = get_global_id(1);
+  const int rows = C * K * K;
+  if (j >= cols) return;
+  global float* out = Bp + ((long)panel * cols + j) * PANEL;
+  for (int t = 0; t < PANEL; ++t) {
+    const int r = panel * PANEL + t;
+    out[t] = r < rows ? columnValue(x, first, r, j, C, H, W, K, S, P, OH, OW) : 0.0f;
+  }
+}
+
+// dx[first + m, c, iy, ix] = sum over the (ky, kx) whose output pixel lands on a stride step.
+// dcol is C K K x cols, row-major; one work-item per dx value of the chunk (count values).
+kernel void nn_col2im(global const float* dcol, int first, int cols, int count, GEOMETRY, global float* dx) {
+  const int i = get_global_id(0);
+  if (i >= count) return;
+  const int ix = i % W, iy = i / W % H, c = i / (W * H) % C, m = i / (W * H * C);
+  float s = 0.0f;
+  for (int ky = 0; ky < K; ++ky) {
+    const int ty = iy + P - ky;
+    if (ty < 0 || ty % S != 0 || ty / S >= OH) continue;
+    for (int kx = 0; kx < K; ++kx) {
+      const int tx = ix + P - kx;
+      if (tx < 0 || tx % S != 0 || tx / S >= OW) continue;
+      const int r = (c * K + ky) * K + kx, j = (m * OH + ty / S) * OW + tx / S;
+      s += dcol[(long)r * cols + j];
+    }
+  }
+  dx[(long)first * C * H * W + i] = s;
+}
+
+// One work-item per output channel; the images and pixels in order (the same bits every run).
+kernel void nn_bias_gradient(global const float* dy, int images, int channels, int plane, int accumulate,
+                             global float* db) {
+  const int o = get_global_id(0);
+  if (o >= channels) return;
+  float s = 0.0f;
+  for (int n = 0; n < images; ++n) {
+    global const float* row = dy + ((long)n * channels + o) * plane;
+    for (int p = 0; p < plane; ++p) s += row[p];
+  }
+  db[o] = accumulate ? db[o] + s : s;
+}
+
+kernel void nn_add_bias(global float* y, global const float* b, int channels, int plane, int count) {
+  const int i = get_global_id(0);
+  if (i < count) y[i] += b[i / plane % channels];
+}
