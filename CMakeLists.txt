@@ -110,3 +110,6 @@ target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOUR
 add_executable(tuv_bench_uvopt ${CMAKE_SOURCE_DIR}/benchmarks/bench_uvopt.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
 target_link_libraries(tuv_bench_uvopt PRIVATE tuv_test_support benchmark::benchmark)
 target_compile_definitions(tuv_bench_uvopt PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(tuv_bench_conv ${CMAKE_SOURCE_DIR}/benchmarks/bench_conv.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
+target_link_libraries(tuv_bench_conv PRIVATE tuv_test_support benchmark::benchmark)
+target_compile_definitions(tuv_bench_conv PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -17,14 +17,43 @@
 // The geometry every kernel takes, in this order.
 #define GEOMETRY int C, int H, int W, int K, int S, int P, int OH, int OW
 
-// Column value (r, j) of the chunk starting at image `first`.
-inline float columnValue(global const float* x, int first, int r, int j, GEOMETRY) {
-  const int plane = OH * OW;
-  const int n = first + j / plane, p = j % plane;
-  const int c = r / (K * K), ky = r / K % K, kx = r % K;
-  const int iy = p / OW * S + ky - P, ix = p % OW * S + kx - P;
+// Speed on PoCL: integer division is slow there, and the column kernels once spent most of their
+// time on it (3x the GEMM's time, at 7 divisions per value), so each work-item splits its first
+// row and column once and steps the indices from there.
+
+// A column row r as (channel, kernel row, kernel column).
+typedef struct {
+  int c, ky, kx;
+} Tap;
+inline Tap tapOf(int r, int K) { return (Tap){r / (K * K), r / K % K, r % K}; }
+inline void nextTap(Tap* t, int K) {
+  if (++t->kx < K) return;
+  t->kx = 0;
+  if (++t->ky < K) return;
+  t->ky = 0;
+  ++t->c;
+}
+
+// A column j as (image, output row, output column).
+typedef struct {
+  int n, oy, ox;
+} Pixel;
+inline Pixel pixelOf(int first, int j, int OH, int OW) {
+  const int plane = OH * OW, p = j % plane;
+  return (Pixel){first + j / plane, p / OW, p % OW};
+}
+inline void nextPixel(Pixel* q, int OH, int OW) {
+  if (++q->ox < OW) return;
+  q->ox = 0;
+  if (++q->oy < OH) return;
+  q->oy = 0;
+  ++q->n;
+}
+
+inline float columnValue(global const float* x, Tap t, Pixel q, GEOMETRY) {
+  const int iy = q.oy * S + t.ky - P, ix = q.ox * S + t.kx - P;
   if (iy < 0 || iy >= H || ix < 0 || ix >= W) return 0.0f;
-  return x[((long)n * C + c) * H * W + (long)iy * W + ix];
+  return x[((long)q.n * C + t.c) * H * W + (long)iy * W + ix];
 }
 
 // Bp[panel][r][PANEL] for rows r < C K K and columns j < cols (zero past cols).
@@ -33,10 +62,11 @@ kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETR
   const int rows = C * K * K;
   if (r >= rows) return;
   global float* out = Bp + ((long)panel * rows + r) * PANEL;
-  for (int t = 0; t < PANEL; ++t) {
-    const int j = panel * PANEL + t;
-    out[t] = j < cols ? columnValue(x, first, r, j, C, H, W, K, S, P, OH, OW) : 0.0f;
-  }
+  const Tap t = tapOf(r, K);
+  const int j0 = panel * PANEL;
+  Pixel q = pixelOf(first, j0, OH, OW);
+  for (int i = 0; i < PANEL; ++i, nextPixel(&q, OH, OW))
+    out[i] = j0 + i < cols ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
 }
 
 // The transpose as panels: Bp[panel][j][PANEL], depth j < cols, panel columns r < C K K.
@@ -45,10 +75,11 @@ kernel void nn_im2col_rows(global const float* x, int first, int cols, GEOMETRY,
   const int rows = C * K * K;
   if (j >= cols) return;
   global float* out = Bp + ((long)panel * cols + j) * PANEL;
-  for (int t = 0; t < PANEL; ++t) {
-    const int r = panel * PANEL + t;
-    out[t] = r < rows ? columnValue(x, first, r, j, C, H, W, K, S, P, OH, OW) : 0.0f;
-  }
+  const Pixel q = pixelOf(first, j, OH, OW);
+  const int r0 = panel * PANEL;
+  Tap t = tapOf(r0, K);
+  for (int i = 0; i < PANEL; ++i, nextTap(&t, K))
+    out[i] = r0 + i < rows ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
 }
 
 // dx[first + m, c, iy, ix] = sum over the (ky, kx) whose output pixel lands on a stride step.
@@ -60,10 +91,10 @@ kernel void nn_col2im(global const float* dcol, int first, int cols, int count, 
   float s = 0.0f;
   for (int ky = 0; ky < K; ++ky) {
     const int ty = iy + P - ky;
-    if (ty < 0 || ty % S != 0 || ty / S >= OH) continue;
+    if (ty < 0 || (S > 1 && ty % S != 0) || ty / S >= OH) continue;
     for (int kx = 0; kx < K; ++kx) {
       const int tx = ix + P - kx;
-      if (tx < 0 || tx % S != 0 || tx / S >= OW) continue;
+      if (tx < 0 || (S > 1 && tx % S != 0) || tx / S >= OW) continue;
       const int r = (c * K + ky) * K + kx, j = (m * OH + ty / S) * OW + tx / S;
       s += dcol[(long)r * cols + j];
     }
