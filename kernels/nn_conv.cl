@@ -4,15 +4,15 @@
 // r = (c, ky, kx), column j = a pixel (oy, ox) of output image n, value x[n, c, oy S + ky - P,
 // ox S + kx - P] (0 outside). The columns are never stored whole: they are written straight into
 // the GEMM's packed panels, for the images of one chunk (`first` on).
-//   nn_im2col_panels     columns as B (rows r, columns j): the forward and dW's transpose
+//   nn_pad               a chunk of images with their zero border, so that the column kernels
+//                        need no bounds checks and read whole vectors (stride 1)
+//   nn_im2col_panels     columns as B (rows r, columns j): the forward, and dx at stride 1 (the
+//                        convolution of dy with the flipped kernel)
 //   nn_im2col_rows       ... transposed (rows j, columns r), packed as dW's B
 //   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
 //   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
 //   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
-#if !defined(TILE_ROWS) || !defined(TILE_VECTORS) || !defined(VECTOR)
-#error "build nn_conv.cl with the host's options: -DTILE_ROWS -DTILE_VECTORS -DVECTOR"
-#endif
-#define PANEL (TILE_VECTORS * VECTOR)
+#include "nn_vector.cl"
 
 // The geometry every kernel takes, in this order.
 #define GEOMETRY int C, int H, int W, int K, int S, int P, int OH, int OW
@@ -65,8 +65,19 @@ kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETR
   const Tap t = tapOf(r, K);
   const int j0 = panel * PANEL;
   Pixel q = pixelOf(first, j0, OH, OW);
-  for (int i = 0; i < PANEL; ++i, nextPixel(&q, OH, OW))
-    out[i] = j0 + i < cols ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
+  for (int i = 0; i < PANEL;) {
+    if (P == 0 && S == 1 && j0 + i + VECTOR <= cols && q.ox + VECTOR <= OW) {
+      // A padded input at stride 1: VECTOR pixels of one output row read one run of x.
+      const long at = (((long)q.n * C + t.c) * H + q.oy + t.ky) * W + q.ox + t.kx;
+      vstorev(vloadv(0, x + at), 0, out + i);
+      i += VECTOR;
+      q.ox += VECTOR - 1;
+    } else {
+      out[i] = j0 + i < cols ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
+      ++i;
+    }
+    nextPixel(&q, OH, OW);
+  }
 }
 
 // The transpose as panels: Bp[panel][j][PANEL], depth j < cols, panel columns r < C K K.
@@ -80,6 +91,16 @@ kernel void nn_im2col_rows(global const float* x, int first, int cols, GEOMETRY,
   Tap t = tapOf(r0, K);
   for (int i = 0; i < PANEL; ++i, nextTap(&t, K))
     out[i] = r0 + i < rows ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
+}
+
+// xp[m, c] = x[first + m, c] with P zeros around it; one work-item per value of xp (count).
+kernel void nn_pad(global const float* x, int first, int count, int C, int H, int W, int P, global float* xp) {
+  const int i = get_global_id(0);
+  if (i >= count) return;
+  const int PW = W + 2 * P, PH = H + 2 * P;
+  const int ix = i % PW - P, iy = i / PW % PH - P, plane = i / (PW * PH);
+  const bool inside = ix >= 0 && ix < W && iy >= 0 && iy < H;
+  xp[i] = inside ? x[((long)first * C + plane) * H * W + (long)iy * W + ix] : 0.0f;
 }
 
 // dx[first + m, c, iy, ix] = sum over the (ky, kx) whose output pixel lands on a stride step.

@@ -12,15 +12,7 @@
 //   offset + i * rowStride + (j / group) * groupStride + (j % group) * colStride,
 // which covers row-major and transposed matrices and NCHW tensors whose columns run over the
 // pixels of several images (group = pixels per image, groupStride = elements per image).
-#if !defined(TILE_ROWS) || !defined(TILE_VECTORS) || !defined(VECTOR)
-#error "build nn_gemm.cl with the host's options: -DTILE_ROWS -DTILE_VECTORS -DVECTOR"
-#endif
-#define PANEL (TILE_VECTORS * VECTOR)
-#define CAT_(a, b) a##b
-#define CAT(a, b) CAT_(a, b)
-#define floatv CAT(float, VECTOR)
-#define vloadv CAT(vload, VECTOR)
-#define vstorev CAT(vstore, VECTOR)
+#include "nn_vector.cl"
 #define VIEW(name) long name##Offset, long name##Row, long name##Col, long name##Group, long name##GroupStride
 #define AT(name, i, j) \
   (name##Offset + (i)*name##Row + ((j) / name##Group) * name##GroupStride + ((j) % name##Group) * name##Col)

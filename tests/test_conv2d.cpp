@@ -26,6 +26,9 @@ const Case kCases[] = {
     {"7x7 same (the generator's)", {2, 9, 7, 1, 3, true}, 2, 9, 10},
     {"1x1 without bias", {5, 3, 1, 1, 0, false}, 2, 4, 5},
     {"5x5 stride 3, no padding", {2, 4, 5, 3, 0, true}, 1, 11, 12},
+    // Output rows of 33: whole vectors of 16 pixels and a scalar tail (the column kernels' fast path).
+    {"3x3 same, rows wider than a vector", {3, 4, 3, 1, 1, true}, 2, 5, 33},
+    {"5x5 padding 1, rows of 16", {2, 3, 5, 1, 1, true}, 1, 6, 20},
 };
 }  // namespace
 

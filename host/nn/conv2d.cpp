@@ -62,6 +62,7 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   col2im_ = d.kernel("nn_conv.cl", "nn_col2im", build);
   biasGradient_ = d.kernel("nn_conv.cl", "nn_bias_gradient", build);
   addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
+  pad_ = d.kernel("nn_conv.cl", "nn_pad", build);
 }
 
 void Conv2d::initialise(uint64_t seed, double slope) {
@@ -106,12 +107,6 @@ std::vector<int64_t> Conv2d::outputShape(const Tensor& x) const {
   return {g.n, shape_.outChannels, g.oh, g.ow};
 }
 
-cl_uint Conv2d::setGeometryArgs(cl::Kernel& kernel, cl_uint index, const Geometry& g) {
-  for (int value : {shape_.inChannels, g.h, g.w, shape_.kernel, shape_.stride, shape_.pad, g.oh, g.ow})
-    kernel.setArg(index++, value);
-  return index;
-}
-
 void Conv2d::forward(const Tensor& x, Tensor& y) {
   const Geometry g = geometryOf(x);
   requireShape(y, {g.n, shape_.outChannels, g.oh, g.ow}, "conv2d", "output");
@@ -141,61 +136,136 @@ void Conv2d::biasGradient(const Tensor& dy, const Geometry& g, bool accumulate) 
   launch(pool_.device().queue(), biasGradient_, shape_.outChannels, kLocal);
 }
 
-// Sets a column kernel's arguments (input, first image, columns, geometry, output) and runs it
-// over an n0 x n1 grid.
-void Conv2d::runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Geometry& g,
-                             const cl::Buffer& out, size_t n0, size_t n1) {
-  setArgs(kernel, in, first, cols);
-  kernel.setArg(setGeometryArgs(kernel, 3, g), out);
-  launch2d(pool_.device().queue(), kernel, n0, n1, kLocal, 1);
-}
-
 namespace {
 size_t tiles(int64_t n, int64_t tile) { return static_cast<size_t>((n + tile - 1) / tile); }
 }  // namespace
 
-// y = W columns(x) + b, a chunk of images per multiply.
+// What the column kernels sample (nn_conv.cl's GEOMETRY): a tensor of c x h x w per image, the
+// kernel, stride and padding, and the output size.
+struct Conv2d::Sampling {
+  int c, h, w, k, s, p, oh, ow;
+  int64_t rows() const { return int64_t(c) * k * k; }
+  int64_t plane() const { return int64_t(oh) * ow; }
+  Sampling padded() const { return {c, h + 2 * p, w + 2 * p, k, s, 0, oh, ow}; }
+};
+
+// The forward's: x through the layer's kernel.
+Conv2d::Sampling Conv2d::forwardSampling(const Geometry& g) const {
+  return {shape_.inChannels, g.h, g.w, shape_.kernel, shape_.stride, shape_.pad, g.oh, g.ow};
+}
+
+// dx at stride 1 is a convolution too: of dy, padded by K - 1 - P, with the kernel flipped and
+// its channels swapped (inputGradientWeights).
+Conv2d::Sampling Conv2d::inputGradientSampling(const Geometry& g) const {
+  return {shape_.outChannels, g.oh, g.ow, shape_.kernel, 1, shape_.kernel - 1 - shape_.pad, g.h, g.w};
+}
+
+bool Conv2d::inputGradientIsConvolution() const { return shape_.stride == 1 && shape_.pad <= shape_.kernel - 1; }
+
+// W'(c, (o, q)) = W(o, c, K K - 1 - q): the weights of that convolution, as a view.
+MatrixView Conv2d::inputGradientWeights() const {
+  const int64_t taps = int64_t(shape_.kernel) * shape_.kernel;
+  MatrixView v;
+  v.buffer = &weight.buffer();
+  v.offset = taps - 1;
+  v.row = taps;
+  v.col = -1;
+  v.group = taps;
+  v.groupStride = shape_.inChannels * taps;
+  return v;
+}
+
+cl_uint Conv2d::setSamplingArgs(cl::Kernel& kernel, cl_uint index, const Sampling& s) {
+  for (int value : {s.c, s.h, s.w, s.k, s.s, s.p, s.oh, s.ow}) kernel.setArg(index++, value);
+  return index;
+}
+
+// The images [first, first + images) of `source` sampled by `s`: zero-padded into `padded` first
+// when s pads (then the column kernels need no bounds checks); returns what to read and how.
+std::pair<const cl::Buffer*, Conv2d::Sampling> Conv2d::padChunk(const Tensor& source, int first, int images,
+                                                                const Sampling& s, Tensor& padded) {
+  if (s.p == 0) return {&source.buffer(), s};
+  const Sampling p = s.padded();
+  const int count = images * p.c * p.h * p.w;
+  if (padded.count() < size_t(count)) padded = Tensor(pool_, {count});
+  setArgs(pad_, source.buffer(), first, count, s.c, s.h, s.w, s.p, padded.buffer());
+  launch(pool_.device().queue(), pad_, count, kLocal);
+  return {&padded.buffer(), p};
+}
+
+// A column kernel (nn_im2col_panels or _rows) over the chunk: input, first image, columns,
+// sampling, output, on an n0 x n1 grid.
+void Conv2d::runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Sampling& s,
+                             const cl::Buffer& out, size_t n0, size_t n1) {
+  setArgs(kernel, in, first, cols);
+  kernel.setArg(setSamplingArgs(kernel, 3, s), out);
+  launch2d(pool_.device().queue(), kernel, n0, n1, kLocal, 1);
+}
+
+// out = W' columns(source) (+ bias), chunk by chunk; W' is packed (rows x s.rows()).
+void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
+                            Tensor& out, const Tensor* outBias, int chunk) {
+  PackedGemm gemm(pool_);
+  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))}), padded;
+  for (int first = 0; first < images; first += chunk) {
+    const int n = std::min(chunk, images - first);
+    const int cols = static_cast<int>(n * s.plane());
+    const auto [in, sampled] = padChunk(source, first, n, s, padded);
+    runColumnKernel(im2colPanels_, *in, in == &source.buffer() ? first : 0, cols, sampled, columns.buffer(), s.rows(),
+                    tiles(cols, kGemmPanel));
+    gemm.multiply(rows, cols, s.rows(), packedW, columns,
+                  MatrixView::channelsByPixels(out.buffer(), rows, s.plane(), first), outBias, false);
+  }
+}
+
+// y = W columns(x) + b.
 void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
   PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels;
   Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(co, g.rows))});
   gemm.packRows(MatrixView::rowMajor(weight.buffer(), g.rows), co, g.rows, packedW);
-  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(g.rows, g.chunk * g.plane))});
-  for (int first = 0; first < g.n; first += g.chunk) {
-    const int cols = static_cast<int>(std::min(g.chunk, g.n - first) * g.plane);
-    runColumnKernel(im2colPanels_, x.buffer(), first, cols, g, columns.buffer(), g.rows, tiles(cols, kGemmPanel));
-    gemm.multiply(co, cols, g.rows, packedW, columns, MatrixView::channelsByPixels(y.buffer(), co, g.plane, first),
-                  shape_.bias ? &bias : nullptr, false);
-  }
+  convolvePacked(x, forwardSampling(g), g.n, packedW, co, y, shape_.bias ? &bias : nullptr, g.chunk);
 }
 
-// Per chunk: dW (+)= dy columns(x)^T, dcol = W^T dy, dx = col2im(dcol).
+// dW (+)= dy columns(x)^T chunk by chunk; dx as a convolution of dy at stride 1, else
+// dcol = W^T dy and dx = col2im(dcol).
 void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g) {
   PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels, chunkCols = g.chunk * g.plane;
+  const Sampling fs = forwardSampling(g);
   Tensor packedDy(pool_, {int64_t(PackedGemm::packedRows(co, chunkCols))});
-  Tensor columnsT(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, g.rows))});
-  Tensor packedWT, dyPanels, dcol;
-  if (dx) {
-    packedWT = Tensor(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
-    gemm.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
-    dyPanels = Tensor(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))});
-    dcol = Tensor(pool_, {g.rows * chunkCols});
-  }
+  Tensor columnsT(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, g.rows))}), padded;
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
     const int cols = static_cast<int>(images * g.plane);
-    const MatrixView dyView = MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first);
-    gemm.packRows(dyView, co, cols, packedDy);
-    runColumnKernel(im2colRows_, x.buffer(), first, cols, g, columnsT.buffer(), cols, tiles(g.rows, kGemmPanel));
+    gemm.packRows(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, packedDy);
+    const auto [in, sampled] = padChunk(x, first, images, fs, padded);
+    runColumnKernel(im2colRows_, *in, in == &x.buffer() ? first : 0, cols, sampled, columnsT.buffer(), cols,
+                    tiles(g.rows, kGemmPanel));
     gemm.multiply(co, g.rows, cols, packedDy, columnsT, MatrixView::rowMajor(dWeight.buffer(), g.rows), nullptr,
                   accumulate || first > 0);
-    if (!dx) continue;
-    gemm.packPanels(dyView, co, cols, dyPanels);
+  }
+  if (!dx) return;
+  if (inputGradientIsConvolution()) {
+    const Sampling ds = inputGradientSampling(g);
+    Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(shape_.inChannels, ds.rows()))});
+    gemm.packRows(inputGradientWeights(), shape_.inChannels, ds.rows(), packedW);
+    const size_t perImage = PackedGemm::packedPanels(ds.rows(), ds.plane()) * sizeof(float);
+    const int chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, g.n));
+    convolvePacked(dy, ds, g.n, packedW, shape_.inChannels, *dx, nullptr, chunk);
+    return;
+  }
+  Tensor packedWT(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
+  gemm.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
+  Tensor dyPanels(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
+  for (int first = 0; first < g.n; first += g.chunk) {
+    const int images = std::min(g.chunk, g.n - first);
+    const int cols = static_cast<int>(images * g.plane);
+    gemm.packPanels(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, dyPanels);
     gemm.multiply(g.rows, cols, co, packedWT, dyPanels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
     const int count = images * shape_.inChannels * g.h * g.w;
     setArgs(col2im_, dcol.buffer(), first, cols, count);
-    col2im_.setArg(setGeometryArgs(col2im_, 4, g), dx->buffer());
+    col2im_.setArg(setSamplingArgs(col2im_, 4, fs), dx->buffer());
     launch(pool_.device().queue(), col2im_, count, kLocal);
   }
 }

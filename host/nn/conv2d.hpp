@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "host/nn/gemm.hpp"
 #include "host/nn/tensor.hpp"
 
 namespace tuv {
@@ -60,21 +61,30 @@ class Conv2d {
 
  private:
   struct Geometry;
+  struct Sampling;
   Geometry geometryOf(const Tensor& x) const;
+  Sampling forwardSampling(const Geometry& g) const;
+  Sampling inputGradientSampling(const Geometry& g) const;
+  bool inputGradientIsConvolution() const;
+  MatrixView inputGradientWeights() const;
+  cl_uint setSamplingArgs(cl::Kernel& kernel, cl_uint index, const Sampling& s);
+  std::pair<const cl::Buffer*, Sampling> padChunk(const Tensor& source, int first, int images, const Sampling& s,
+                                                  Tensor& padded);
+  void runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Sampling& s,
+                       const cl::Buffer& out, size_t n0, size_t n1);
+  void convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
+                      Tensor& out, const Tensor* outBias, int chunk);
   void forwardPacked(const Tensor& x, Tensor& y, const Geometry& g);
   void backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g);
   void forwardClBlast(const Tensor& x, Tensor& y, const Geometry& g);
   void backwardClBlast(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g);
   void biasGradient(const Tensor& dy, const Geometry& g, bool accumulate);
-  cl_uint setGeometryArgs(cl::Kernel& kernel, cl_uint index, const Geometry& g);
-  void runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Geometry& g,
-                       const cl::Buffer& out, size_t n0, size_t n1);
 
   TensorPool& pool_;
   Conv2dShape shape_;
   ConvAlgorithm algorithm_;
   size_t columnBudget_;
-  cl::Kernel im2colPanels_, im2colRows_, col2im_, biasGradient_, addBias_;
+  cl::Kernel im2colPanels_, im2colRows_, col2im_, biasGradient_, addBias_, pad_;
 };
 
 // The reference in double: x is N x C x H x W, weight Co x C x K x K, y N x Co x OH x OW.
