@@ -7,7 +7,7 @@ namespace tuv {
 namespace {
 constexpr size_t kPackLocal = 64;
 // Row groups per work-group of the multiply: they share one column panel in cache.
-constexpr size_t kGroupsPerWorkGroup = 8;
+constexpr size_t kGroupsPerWorkGroup = 16;  // 1.18x over 8 at 128 x 2064 x 6272 on PoCL
 
 int64_t groupsOf(int64_t rows) { return (rows + kGemmTileRows - 1) / kGemmTileRows; }
 int64_t panelsOf(int64_t cols) { return (cols + kGemmPanel - 1) / kGemmPanel; }
