@@ -10,6 +10,10 @@ namespace {
 constexpr int kNormChunk = 256;  // gradient values per work-item of nn_sum_squares; NORM_CHUNK
 constexpr size_t kLocal = 64;
 
+std::string stateName(const std::string& prefix, const char* which, size_t i) {
+  return prefix + which + std::to_string(i);
+}
+
 std::string adamBuildOptions() { return buildOptions({{"NORM_CHUNK", kNormChunk}}); }
 size_t chunksOf(size_t n) { return (n + kNormChunk - 1) / kNormChunk; }
 }  // namespace
@@ -74,8 +78,8 @@ double Adam::lastGradientNorm() { return scale_.download()[1]; }
 
 void Adam::save(Checkpoint& c, const std::string& prefix) {
   for (size_t i = 0; i < parameters_.size(); ++i) {
-    c.tensors[prefix + "m." + std::to_string(i)] = m_[i].toHost();
-    c.tensors[prefix + "v." + std::to_string(i)] = v_[i].toHost();
+    c.tensors[stateName(prefix, "m.", i)] = m_[i].toHost();
+    c.tensors[stateName(prefix, "v.", i)] = v_[i].toHost();
   }
   c.metadata[prefix + "steps"] = std::to_string(steps_);
 }
@@ -93,7 +97,7 @@ void Adam::load(const Checkpoint& c, const fs::path& file, const std::string& pr
   std::vector<const HostTensor*> state;
   for (size_t i = 0; i < parameters_.size(); ++i)
     for (const char* which : {"m.", "v."}) {
-      const std::string name = prefix + which + std::to_string(i);
+      const std::string name = stateName(prefix, which, i);
       const auto it = c.tensors.find(name);
       if (it == c.tensors.end() || it->second.shape != parameters_[i]->shape())
         throw InputError(file.string(), "optimizer state '" + name + "' is missing or of another shape");
@@ -104,6 +108,13 @@ void Adam::load(const Checkpoint& c, const fs::path& file, const std::string& pr
     v_[i].upload(state[2 * i + 1]->data);
   }
   steps_ = n;
+}
+
+std::map<std::string, std::vector<int64_t>> Adam::stateShapes(const std::string& prefix) const {
+  std::map<std::string, std::vector<int64_t>> shapes;
+  for (size_t i = 0; i < parameters_.size(); ++i)
+    for (const char* which : {"m.", "v."}) shapes[stateName(prefix, which, i)] = parameters_[i]->shape();
+  return shapes;
 }
 
 void adamReference(std::vector<HostTensor>& w, const std::vector<HostTensor>& g, std::vector<HostTensor>& m,

@@ -35,6 +35,8 @@ class Adam {
   // parameters (InputError naming `file`).
   void save(Checkpoint& checkpoint, const std::string& prefix = "adam.");
   void load(const Checkpoint& checkpoint, const fs::path& file, const std::string& prefix = "adam.");
+  // The names and shapes save() writes, for checkCheckpointShapes.
+  std::map<std::string, std::vector<int64_t>> stateShapes(const std::string& prefix = "adam.") const;
 
  private:
   TensorPool& pool_;
