@@ -31,9 +31,10 @@
 //        (two 32-bit integer atomics with a carry, as warp.cl's splat): integer sums are
 //        order-free, the same bits every run. The scale is chosen per backward from the largest
 //        |dImage| (m) and the pixel count (n): 2^k with n m 2^k <= 2^61, so no texel's sum can
-//        overflow, and each contribution is rounded to 2^-k, i.e. about n m 2^-62 (1e-14 of m
-//        for 10^5 pixels); the sum itself is exact and rounded once to float. dImage must be
-//        finite (a NaN has no fixed-point value).
+//        overflow, and each contribution is rounded to a multiple of 2^-k, off by at most
+//        n m 2^-60 (under 1e-13 of m for 10^5 pixels); the sum itself is exact and rounded once
+//        to float. dImage must be finite (a NaN has no fixed-point value). The atomics are
+//        OpenCL 1.1's 32-bit atomic_add and atomic_max on global uint, which PoCL 3.1 has.
 #include <array>
 #include <vector>
 
