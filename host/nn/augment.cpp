@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "host/nn/init.hpp"
 #include "host/nn/layer_shapes.hpp"
 
 namespace tuv {
@@ -22,20 +23,6 @@ std::string augmentBuildOptions() {
                        {"AFFINE_ROTATE", static_cast<int>(AffineKind::Rotate)},
                        {"AFFINE_SHIFT", static_cast<int>(AffineKind::Shift)}});
 }
-
-// splitmix64 (as host/nn/init.cpp's): a sequence fixed by its definition, the same everywhere.
-struct SplitMix64 {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return (next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1), 53 bits
-  // numpy's randint(0, n): uniform in 0..n-1; 0 where n <= 0 (numpy refuses; the one choice).
-  int below(int n) { return n > 0 ? static_cast<int>(uniform() * n) : 0; }
-};
 
 // One axis of the official scaling: the resize's length int(length scale) (Python's int()
 // truncates) and the resize index output index 0 reads: the centre of a larger resize, a

@@ -7,18 +7,6 @@
 namespace tuv {
 
 namespace {
-// splitmix64: a small generator whose sequence is fixed by its definition.
-struct SplitMix64 {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return (next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1), 53 bits
-};
-
 HostTensor sized(const std::vector<int64_t>& shape, int64_t fanIn) {
   if (fanIn <= 0) throw Error("init: fan-in must be positive");
   HostTensor t{shape, {}};
