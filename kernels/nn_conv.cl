@@ -6,9 +6,8 @@
 // the GEMM's packed panels, for the images of one chunk (`first` on).
 //   nn_pad               a chunk of images with their zero border, so that the column kernels
 //                        need no bounds checks and read whole vectors (stride 1)
-//   nn_im2col_panels     columns as B (rows r, columns j): the forward, and dx at stride 1 (the
-//                        convolution of dy with the flipped kernel)
-//   nn_im2col_rows       ... transposed (rows j, columns r), packed as dW's B
+//   nn_im2col_panels     columns as B (rows r, columns j): the forward, dx at stride 1 (the
+//                        convolution of dy with the flipped kernel), and A of dW's transpose
 //   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
 //   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
 //   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
@@ -26,14 +25,6 @@ typedef struct {
   int c, ky, kx;
 } Tap;
 inline Tap tapOf(int r, int K) { return (Tap){r / (K * K), r / K % K, r % K}; }
-inline void nextTap(Tap* t, int K) {
-  if (++t->kx < K) return;
-  t->kx = 0;
-  if (++t->ky < K) return;
-  t->ky = 0;
-  ++t->c;
-}
-
 // A column j as (image, output row, output column).
 typedef struct {
   int n, oy, ox;
@@ -66,7 +57,7 @@ kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETR
   const int j0 = panel * PANEL;
   Pixel q = pixelOf(first, j0, OH, OW);
   for (int i = 0; i < PANEL;) {
-    if (P == 0 && S == 1 && j0 + i + VECTOR <= cols && q.ox + VECTOR <= OW) {
+    if (P == 0 && S == 1 && i + VECTOR <= PANEL && j0 + i + VECTOR <= cols && q.ox + VECTOR <= OW) {
       // A padded input at stride 1: VECTOR pixels of one output row read one run of x.
       const long at = (((long)q.n * C + t.c) * H + q.oy + t.ky) * W + q.ox + t.kx;
       vstorev(vloadv(0, x + at), 0, out + i);
@@ -80,27 +71,21 @@ kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETR
   }
 }
 
-// The transpose as panels: Bp[panel][j][PANEL], depth j < cols, panel columns r < C K K.
-kernel void nn_im2col_rows(global const float* x, int first, int cols, GEOMETRY, global float* Bp) {
-  const int j = get_global_id(0), panel = get_global_id(1);
-  const int rows = C * K * K;
-  if (j >= cols) return;
-  global float* out = Bp + ((long)panel * cols + j) * PANEL;
-  const Pixel q = pixelOf(first, j, OH, OW);
-  const int r0 = panel * PANEL;
-  Tap t = tapOf(r0, K);
-  for (int i = 0; i < PANEL; ++i, nextTap(&t, K))
-    out[i] = r0 + i < rows ? columnValue(x, t, q, C, H, W, K, S, P, OH, OW) : 0.0f;
-}
-
-// xp[m, c] = x[first + m, c] with P zeros around it; one work-item per value of xp (count).
-kernel void nn_pad(global const float* x, int first, int count, int C, int H, int W, int P, global float* xp) {
-  const int i = get_global_id(0);
-  if (i >= count) return;
+// xp[m, c] = x[first + m, c] with P zeros around it; one work-item per row of xp (rows of them),
+// so that the division stays out of the per-value loop.
+kernel void nn_pad(global const float* x, int first, int rows, int C, int H, int W, int P, global float* xp) {
+  const int row = get_global_id(0);
+  if (row >= rows) return;
   const int PW = W + 2 * P, PH = H + 2 * P;
-  const int ix = i % PW - P, iy = i / PW % PH - P, plane = i / (PW * PH);
-  const bool inside = ix >= 0 && ix < W && iy >= 0 && iy < H;
-  xp[i] = inside ? x[((long)first * C + plane) * H * W + (long)iy * W + ix] : 0.0f;
+  const int iy = row % PH - P, plane = row / PH;
+  global float* out = xp + (long)row * PW;
+  if (iy < 0 || iy >= H) {
+    for (int i = 0; i < PW; ++i) out[i] = 0.0f;
+    return;
+  }
+  global const float* in = x + ((long)first * C + plane) * H * W + (long)iy * W;
+  for (int i = 0; i < P; ++i) out[i] = out[PW - 1 - i] = 0.0f;
+  for (int i = 0; i < W; ++i) out[P + i] = in[i];
 }
 
 // dx[first + m, c, iy, ix] = sum over the (ky, kx) whose output pixel lands on a stride step.

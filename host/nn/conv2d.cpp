@@ -11,6 +11,10 @@ namespace tuv {
 
 namespace {
 constexpr size_t kLocal = 64;
+// dW's product is cut into depth slices until it has this many work-groups (a few per core on
+// a 16-core CPU), each slice at least kMinSliceDepth pixels deep.
+constexpr int64_t kMinWorkGroups = 32;
+constexpr int64_t kMinSliceDepth = 1024;
 
 void checkClBlast(clblast::StatusCode status, const char* what) {
   if (status != clblast::StatusCode::kSuccess)
@@ -58,7 +62,6 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   Device& d = pool.device();
   const std::string build = gemmBuildOptions();
   im2colPanels_ = d.kernel("nn_conv.cl", "nn_im2col_panels", build);
-  im2colRows_ = d.kernel("nn_conv.cl", "nn_im2col_rows", build);
   col2im_ = d.kernel("nn_conv.cl", "nn_col2im", build);
   biasGradient_ = d.kernel("nn_conv.cl", "nn_bias_gradient", build);
   addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
@@ -186,10 +189,10 @@ std::pair<const cl::Buffer*, Conv2d::Sampling> Conv2d::padChunk(const Tensor& so
                                                                 const Sampling& s, Tensor& padded) {
   if (s.p == 0) return {&source.buffer(), s};
   const Sampling p = s.padded();
-  const int count = images * p.c * p.h * p.w;
-  if (padded.count() < size_t(count)) padded = Tensor(pool_, {count});
-  setArgs(pad_, source.buffer(), first, count, s.c, s.h, s.w, s.p, padded.buffer());
-  launch(pool_.device().queue(), pad_, count, kLocal);
+  const int rows = images * p.c * p.h;
+  if (padded.count() < size_t(rows) * p.w) padded = Tensor(pool_, {int64_t(rows) * p.w});
+  setArgs(pad_, source.buffer(), first, rows, s.c, s.h, s.w, s.p, padded.buffer());
+  launch(pool_.device().queue(), pad_, rows, kLocal);
   return {&padded.buffer(), p};
 }
 
@@ -202,6 +205,15 @@ void Conv2d::runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first
   launch2d(pool_.device().queue(), kernel, n0, n1, kLocal, 1);
 }
 
+// The columns of images [first, first + images) of `source` into `columns` (panels).
+void Conv2d::columnsOf(const Tensor& source, const Sampling& s, int first, int images, Tensor& padded,
+                       Tensor& columns) {
+  const int cols = static_cast<int>(images * s.plane());
+  const auto [in, sampled] = padChunk(source, first, images, s, padded);
+  runColumnKernel(im2colPanels_, *in, in == &source.buffer() ? first : 0, cols, sampled, columns.buffer(), s.rows(),
+                  tiles(cols, kGemmPanel));
+}
+
 // out = W' columns(source) (+ bias), chunk by chunk; W' is packed (rows x s.rows()).
 void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
                             Tensor& out, const Tensor* outBias, int chunk) {
@@ -209,11 +221,8 @@ void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images,
   Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))}), padded;
   for (int first = 0; first < images; first += chunk) {
     const int n = std::min(chunk, images - first);
-    const int cols = static_cast<int>(n * s.plane());
-    const auto [in, sampled] = padChunk(source, first, n, s, padded);
-    runColumnKernel(im2colPanels_, *in, in == &source.buffer() ? first : 0, cols, sampled, columns.buffer(), s.rows(),
-                    tiles(cols, kGemmPanel));
-    gemm.multiply(rows, cols, s.rows(), packedW, columns,
+    columnsOf(source, s, first, n, padded, columns);
+    gemm.multiply(rows, n * s.plane(), s.rows(), packedW, columns,
                   MatrixView::channelsByPixels(out.buffer(), rows, s.plane(), first), outBias, false);
   }
 }
@@ -227,24 +236,30 @@ void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
   convolvePacked(x, forwardSampling(g), g.n, packedW, co, y, shape_.bias ? &bias : nullptr, g.chunk);
 }
 
-// dW (+)= dy columns(x)^T chunk by chunk; dx as a convolution of dy at stride 1, else
+// dW's transpose = columns(x) dy^T chunk by chunk (the columns as the forward makes them, taken
+// as A in panels), then transposed into dW; dx as a convolution of dy at stride 1, else
 // dcol = W^T dy and dx = col2im(dcol).
 void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g) {
   PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels, chunkCols = g.chunk * g.plane;
   const Sampling fs = forwardSampling(g);
-  Tensor packedDy(pool_, {int64_t(PackedGemm::packedRows(co, chunkCols))});
-  Tensor columnsT(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, g.rows))}), padded;
+  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(g.rows, chunkCols))}), padded;
+  // dW is a product of few tiles and a long depth (the pixels): the depth is cut into slices for
+  // enough work-groups, chosen from the shape alone so that the bits never depend on the device.
+  const int slices = static_cast<int>(std::clamp<int64_t>(
+      (kMinWorkGroups + PackedGemm::workGroups(g.rows, co) - 1) / PackedGemm::workGroups(g.rows, co), 1,
+      std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
+  const int64_t sliceStride = g.rows * co;
+  Tensor dyPanels(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, co))}), dWT(pool_, {slices * sliceStride});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
-    const int cols = static_cast<int>(images * g.plane);
-    gemm.packRows(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, packedDy);
-    const auto [in, sampled] = padChunk(x, first, images, fs, padded);
-    runColumnKernel(im2colRows_, *in, in == &x.buffer() ? first : 0, cols, sampled, columnsT.buffer(), cols,
-                    tiles(g.rows, kGemmPanel));
-    gemm.multiply(co, g.rows, cols, packedDy, columnsT, MatrixView::rowMajor(dWeight.buffer(), g.rows), nullptr,
-                  accumulate || first > 0);
+    const int64_t cols = images * g.plane;
+    columnsOf(x, fs, first, images, padded, columns);
+    gemm.packPanels(MatrixView::pixelsByChannels(dy.buffer(), co, g.plane, first), cols, co, dyPanels);
+    gemm.multiplyPanelsA(g.rows, co, cols, columns, dyPanels, MatrixView::rowMajor(dWT.buffer(), co), nullptr,
+                         first > 0, slices, sliceStride);
   }
+  gemm.copy(MatrixView::transposeOf(dWT.buffer(), co), co, g.rows, dWeight, accumulate, slices, sliceStride);
   if (!dx) return;
   if (inputGradientIsConvolution()) {
     const Sampling ds = inputGradientSampling(g);
@@ -257,12 +272,12 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
   }
   Tensor packedWT(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
   gemm.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
-  Tensor dyPanels(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
+  Tensor dyByPixels(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
     const int cols = static_cast<int>(images * g.plane);
-    gemm.packPanels(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, dyPanels);
-    gemm.multiply(g.rows, cols, co, packedWT, dyPanels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
+    gemm.packPanels(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, dyByPixels);
+    gemm.multiply(g.rows, cols, co, packedWT, dyByPixels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
     const int count = images * shape_.inChannels * g.h * g.w;
     setArgs(col2im_, dcol.buffer(), first, cols, count);
     col2im_.setArg(setSamplingArgs(col2im_, 4, fs), dx->buffer());

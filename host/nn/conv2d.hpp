@@ -72,6 +72,7 @@ class Conv2d {
                                                   Tensor& padded);
   void runColumnKernel(cl::Kernel& kernel, const cl::Buffer& in, int first, int cols, const Sampling& s,
                        const cl::Buffer& out, size_t n0, size_t n1);
+  void columnsOf(const Tensor& source, const Sampling& s, int first, int images, Tensor& padded, Tensor& columns);
   void convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
                       Tensor& out, const Tensor* outBias, int chunk);
   void forwardPacked(const Tensor& x, Tensor& y, const Geometry& g);
@@ -84,7 +85,7 @@ class Conv2d {
   Conv2dShape shape_;
   ConvAlgorithm algorithm_;
   size_t columnBudget_;
-  cl::Kernel im2colPanels_, im2colRows_, col2im_, biasGradient_, addBias_, pad_;
+  cl::Kernel im2colPanels_, col2im_, biasGradient_, addBias_, pad_;
 };
 
 // The reference in double: x is N x C x H x W, weight Co x C x K x K, y N x Co x OH x OW.

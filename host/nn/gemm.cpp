@@ -53,8 +53,20 @@ MatrixView MatrixView::channelsByPixels(const cl::Buffer& buffer, int64_t channe
   return v;
 }
 
+MatrixView MatrixView::pixelsByChannels(const cl::Buffer& buffer, int64_t channels, int64_t pixels, int64_t first) {
+  MatrixView v;
+  v.buffer = &buffer;
+  v.offset = first * channels * pixels;
+  v.row = 1;
+  v.rowGroup = pixels;
+  v.rowGroupStride = channels * pixels;
+  v.col = pixels;
+  return v;
+}
+
 cl_uint setViewArgs(cl::Kernel& kernel, cl_uint index, const MatrixView& view) {
-  for (int64_t value : {view.offset, view.row, view.col, view.group, view.groupStride})
+  for (int64_t value :
+       {view.offset, view.row, view.rowGroup, view.rowGroupStride, view.col, view.group, view.groupStride})
     kernel.setArg(index++, static_cast<cl_long>(value));
   return index;
 }
@@ -64,6 +76,8 @@ PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool) {
   packRows_ = d.kernel("nn_gemm.cl", "nn_pack_rows", gemmBuildOptions());
   packPanels_ = d.kernel("nn_gemm.cl", "nn_pack_panels", gemmBuildOptions());
   multiply_ = d.kernel("nn_gemm.cl", "nn_gemm_packed", gemmBuildOptions());
+  multiplyPanelsA_ = d.kernel("nn_gemm.cl", "nn_gemm_panels_a", gemmBuildOptions());
+  copy_ = d.kernel("nn_gemm.cl", "nn_copy", gemmBuildOptions());
 }
 
 size_t PackedGemm::packedRows(int64_t rows, int64_t depth) {
@@ -80,10 +94,8 @@ void PackedGemm::pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth,
                       Tensor& packed) {
   if (extent == 0 || depth == 0) return;
   kernel.setArg(0, *view.buffer);
-  const cl_uint next = setViewArgs(kernel, 1, view);
-  kernel.setArg(next, checkedInt(extent, "size"));
-  kernel.setArg(next + 1, checkedInt(depth, "depth"));
-  kernel.setArg(next + 2, packed.buffer());
+  setArgsFrom(kernel, setViewArgs(kernel, 1, view), checkedInt(extent, "size"), checkedInt(depth, "depth"),
+              packed.buffer());
   launch2d(pool_.device().queue(), kernel, static_cast<size_t>(depth), static_cast<size_t>(tiles), kPackLocal, 1);
 }
 
@@ -97,26 +109,55 @@ void PackedGemm::packPanels(const MatrixView& b, int64_t depth, int64_t cols, Te
   pack(packPanels_, b, depth, cols, panelsOf(cols), packed);
 }
 
+int64_t PackedGemm::workGroups(int64_t rows, int64_t cols) {
+  const int64_t groups = groupsOf(rows);
+  return panelsOf(cols) * ((groups + int64_t(kGroupsPerWorkGroup) - 1) / int64_t(kGroupsPerWorkGroup));
+}
+
+cl_uint PackedGemm::setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
+                                    const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate) {
+  checkPacked(packedB, packedPanels(depth, cols), "panels");
+  const cl_uint next = setArgsFrom(kernel, 0, checkedInt(rows, "rows"), checkedInt(cols, "columns"),
+                                   checkedInt(depth, "depth"), a.buffer(), packedB.buffer(), *c.buffer);
+  // An unused bias argument still needs a buffer: A stands in.
+  return setArgsFrom(kernel, setViewArgs(kernel, next, c), bias ? bias->buffer() : a.buffer(), bias ? 1 : 0,
+                     accumulate ? 1 : 0);
+}
+
 void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,
                           const MatrixView& c, const Tensor* bias, bool accumulate) {
   checkPacked(packedA, packedRows(rows, depth), "rows");
-  checkPacked(packedB, packedPanels(depth, cols), "panels");
+  setMultiplyArgs(multiply_, rows, cols, depth, packedA, packedB, c, bias, accumulate);
   if (rows == 0 || cols == 0) return;
-  cl_uint i = 0;
-  multiply_.setArg(i++, checkedInt(rows, "rows"));
-  multiply_.setArg(i++, checkedInt(cols, "columns"));
-  multiply_.setArg(i++, checkedInt(depth, "depth"));
-  multiply_.setArg(i++, packedA.buffer());
-  multiply_.setArg(i++, packedB.buffer());
-  multiply_.setArg(i++, *c.buffer);
-  i = setViewArgs(multiply_, i, c);
-  // An unused bias argument still needs a buffer: packedA stands in.
-  multiply_.setArg(i++, bias ? bias->buffer() : packedA.buffer());
-  multiply_.setArg(i++, bias ? 1 : 0);
-  multiply_.setArg(i++, accumulate ? 1 : 0);
   const size_t groups = static_cast<size_t>(groupsOf(rows));
-  const size_t local = std::min(groups, kGroupsPerWorkGroup);
-  launch2d(pool_.device().queue(), multiply_, static_cast<size_t>(panelsOf(cols)), groups, 1, local);
+  launch2d(pool_.device().queue(), multiply_, static_cast<size_t>(panelsOf(cols)), groups, 1,
+           std::min(groups, kGroupsPerWorkGroup));
+}
+
+void PackedGemm::multiplyPanelsA(int64_t rows, int64_t cols, int64_t depth, const Tensor& panelsA,
+                                 const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate,
+                                 int slices, int64_t sliceStride) {
+  checkPacked(panelsA, packedPanels(rows, depth), "panels of A");
+  if (slices < 1) throw Error("gemm: at least one slice");
+  const int64_t slice = (depth + slices - 1) / slices;
+  const int64_t sliceDepth = std::max<int64_t>(kGemmPanel, (slice + kGemmPanel - 1) / kGemmPanel * kGemmPanel);
+  setArgsFrom(multiplyPanelsA_,
+              setMultiplyArgs(multiplyPanelsA_, rows, cols, depth, panelsA, packedB, c, bias, accumulate),
+              checkedInt(sliceDepth, "slice"), static_cast<cl_long>(sliceStride));
+  if (rows == 0 || cols == 0) return;
+  const size_t groups = static_cast<size_t>(groupsOf(rows));
+  launch3d(pool_.device().queue(), multiplyPanelsA_, static_cast<size_t>(panelsOf(cols)), groups,
+           static_cast<size_t>(slices), 1, std::min(groups, kGroupsPerWorkGroup));
+}
+
+void PackedGemm::copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices,
+                      int64_t sliceStride) {
+  if (dst.count() < static_cast<size_t>(rows * cols)) throw Error("gemm: copy's destination too small");
+  if (rows == 0 || cols == 0) return;
+  copy_.setArg(0, *src.buffer);
+  setArgsFrom(copy_, setViewArgs(copy_, 1, src), slices, static_cast<cl_long>(sliceStride), checkedInt(rows, "rows"),
+              checkedInt(cols, "columns"), accumulate ? 1 : 0, dst.buffer());
+  launch2d(pool_.device().queue(), copy_, static_cast<size_t>(cols), static_cast<size_t>(rows), kPackLocal, 1);
 }
 
 }  // namespace tuv

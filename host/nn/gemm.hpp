@@ -20,21 +20,28 @@ constexpr int kGemmVector = 16;
 constexpr int kGemmPanel = kGemmTileVectors * kGemmVector;
 std::string gemmBuildOptions();
 
-// A matrix on a device buffer: (i, j) is element offset + i*row + (j / group)*groupStride +
-// (j % group)*col. Row-major, transposed, and the channel x pixel matrices of NCHW tensors
-// whose columns run over several images are all views.
+// A matrix on a device buffer: (i, j) is element
+//   offset + (i / rowGroup)*rowGroupStride + (i % rowGroup)*row + (j / group)*groupStride + (j % group)*col.
+// Row-major, transposed, and the channel x pixel matrices of NCHW tensors whose columns (or
+// rows) run over several images are all views.
 struct MatrixView {
+  static constexpr int64_t kWhole = std::numeric_limits<int64_t>::max() / 2;  // a "group" that never splits
   const cl::Buffer* buffer = nullptr;
-  int64_t offset = 0, row = 0, col = 1;
-  int64_t group = std::numeric_limits<int64_t>::max() / 2, groupStride = 0;
+  int64_t offset = 0;
+  int64_t row = 0, rowGroup = kWhole, rowGroupStride = 0;
+  int64_t col = 1, group = kWhole, groupStride = 0;
 
   static MatrixView rowMajor(const cl::Buffer& buffer, int64_t cols, int64_t offset = 0);
   // The transpose of a row-major rows x cols matrix: (i, j) = element j*cols + i.
   static MatrixView transposeOf(const cl::Buffer& buffer, int64_t cols, int64_t offset = 0);
   // An NCHW tensor of `channels` x `pixels` per image as channels x (images * pixels), from
-  // image `first` on.
+  // image `first` on; pixelsByChannels is its transpose.
   static MatrixView channelsByPixels(const cl::Buffer& buffer, int64_t channels, int64_t pixels, int64_t first = 0);
-  int64_t index(int64_t i, int64_t j) const { return offset + i * row + (j / group) * groupStride + (j % group) * col; }
+  static MatrixView pixelsByChannels(const cl::Buffer& buffer, int64_t channels, int64_t pixels, int64_t first = 0);
+  int64_t index(int64_t i, int64_t j) const {
+    return offset + (i / rowGroup) * rowGroupStride + (i % rowGroup) * row + (j / group) * groupStride +
+           (j % group) * col;
+  }
 };
 
 class PackedGemm {
@@ -50,14 +57,30 @@ class PackedGemm {
   // C(i, j) = sum_k A(i, k) B(k, j) [+ bias[i]] [+ C(i, j) when accumulate], i < rows, j < cols.
   void multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,
                 const MatrixView& c, const Tensor* bias, bool accumulate);
+  // The same with A (rows x depth) in column panels, A[k / kGemmPanel][i][k % kGemmPanel]: the
+  // layout of packPanels' output and of the column kernels (kernels/nn_conv.cl). With several
+  // `slices`, slice s of the depth goes into its own C at c.offset + s * sliceStride (for
+  // products of few tiles and a long depth: more work-groups); copy() adds them up.
+  void multiplyPanelsA(int64_t rows, int64_t cols, int64_t depth, const Tensor& panelsA, const Tensor& packedB,
+                       const MatrixView& c, const Tensor* bias, bool accumulate, int slices = 1,
+                       int64_t sliceStride = 0);
+  // Work-groups of a multiply of rows x cols: what `slices` is chosen against.
+  static int64_t workGroups(int64_t rows, int64_t cols);
+  // dst (rows x cols, row-major) = the sum of `slices` views src + s * sliceStride in order, or
+  // += it when accumulate: transposes, regroupings, slices.
+  void copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices = 1,
+            int64_t sliceStride = 0);
 
  private:
   void pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth, int64_t extent, int64_t tiles, Tensor& packed);
+  // Sets the multiply's arguments; returns the next index.
+  cl_uint setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
+                          const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate);
   TensorPool& pool_;
-  cl::Kernel packRows_, packPanels_, multiply_;
+  cl::Kernel packRows_, packPanels_, multiply_, multiplyPanelsA_, copy_;
 };
 
-// Sets a view's five kernel arguments from `index` on (nn_gemm.cl's VIEW); returns the next.
+// Sets a view's seven kernel arguments from `index` on (nn_gemm.cl's VIEW); returns the next.
 cl_uint setViewArgs(cl::Kernel& kernel, cl_uint index, const MatrixView& view);
 
 }  // namespace tuv

@@ -86,11 +86,17 @@ std::string buildOptions(std::initializer_list<KernelDefine> defines);
 // Round `n` up to a multiple of `multiple`.
 inline size_t roundUp(size_t n, size_t multiple) { return (n + multiple - 1) / multiple * multiple; }
 
+// Sets a kernel's arguments index, index + 1, ... in order; returns the next index.
+template <class... Args>
+cl_uint setArgsFrom(cl::Kernel& kernel, cl_uint index, const Args&... args) {
+  (kernel.setArg(index++, args), ...);
+  return index;
+}
+
 // Sets a kernel's arguments 0, 1, 2, ... in order.
 template <class... Args>
 void setArgs(cl::Kernel& kernel, const Args&... args) {
-  cl_uint index = 0;
-  (kernel.setArg(index++, args), ...);
+  setArgsFrom(kernel, 0, args...);
 }
 
 // Enqueues a 1D kernel over at least n work-items, in groups of `local` (a fixed size: PoCL
@@ -110,6 +116,17 @@ inline cl::Event launch2d(cl::CommandQueue& queue, cl::Kernel& kernel, size_t n0
       kernel, cl::NullRange,
       cl::NDRange(roundUp(std::max<size_t>(n0, 1), local0), roundUp(std::max<size_t>(n1, 1), local1)),
       cl::NDRange(local0, local1), nullptr, &done);
+  return done;
+}
+
+// The same over an n0 x n1 x n2 grid in groups of local0 x local1 x 1.
+inline cl::Event launch3d(cl::CommandQueue& queue, cl::Kernel& kernel, size_t n0, size_t n1, size_t n2, size_t local0,
+                          size_t local1) {
+  cl::Event done;
+  queue.enqueueNDRangeKernel(
+      kernel, cl::NullRange,
+      cl::NDRange(roundUp(std::max<size_t>(n0, 1), local0), roundUp(std::max<size_t>(n1, 1), local1), n2),
+      cl::NDRange(local0, local1, 1), nullptr, &done);
   return done;
 }
 
