@@ -4,14 +4,17 @@
 // r = (c, ky, kx), column j = a pixel (oy, ox) of output image n, value x[n, c, oy S + ky - P,
 // ox S + kx - P] (0 outside). The columns are never stored whole: they are written straight into
 // the GEMM's packed panels, for the images of one chunk (`first` on).
+//   nn_conv_implicit     the convolution at stride 1 with output rows of whole vectors, its
+//                        GEMM reading x itself (no columns): the forward, and dx as the
+//                        convolution of dy with the flipped kernel
 //   nn_pad               a chunk of images with their zero border, so that the column kernels
 //                        need no bounds checks and read whole vectors (stride 1)
-//   nn_im2col_panels     columns as B (rows r, columns j): the forward, dx at stride 1 (the
-//                        convolution of dy with the flipped kernel), and A of dW's transpose
+//   nn_im2col_panels     columns as B (rows r, columns j) for the other convolutions, and as A
+//                        of dW's transpose
 //   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
 //   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
 //   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
-#include "nn_vector.cl"
+#include "nn_tile.cl"
 
 // The geometry every kernel takes, in this order.
 #define GEOMETRY int C, int H, int W, int K, int S, int P, int OH, int OW
@@ -69,6 +72,37 @@ kernel void nn_im2col_panels(global const float* x, int first, int cols, GEOMETR
     }
     nextPixel(&q, OH, OW);
   }
+}
+
+// out = W' x at stride 1 as an implicit GEMM, no columns: each vector of the tile's B is VECTOR
+// pixels of one output row (OW a multiple of VECTOR), which are one run of an input row, read
+// straight from x (padded: no bounds). Ap holds the weights packed in row groups, depth
+// channels x K x K in (c, ky, kx) order. gid0 = panel of output pixels, gid1 = row group.
+kernel void nn_conv_implicit(int M, int N, global const float* Ap, global const float* x, int first, int channels,
+                             int H, int W, int K, int OH, int OW, global float* C, VIEW(c), global const float* bias,
+                             int hasBias, int accumulate) {
+  const int panel = get_global_id(0), group = get_global_id(1);
+  if ((long)panel * PANEL >= N || (long)group * TILE_ROWS >= M) return;
+  long pixel[TILE_VECTORS];  // where each vector's first pixel reads x at tap (0, 0, 0)
+  _Pragma("unroll") for (int v = 0; v < TILE_VECTORS; ++v) {
+    const int j = panel * PANEL + v * VECTOR;
+    const Pixel q = pixelOf(first, min(j, N - 1), OH, OW);
+    pixel[v] = j < N ? ((long)q.n * channels * H + q.oy) * W + q.ox : 0;  // past N: any valid address
+  }
+  floatv acc[TILE_ROWS][TILE_VECTORS];
+  TILE_ZERO(acc);
+  global const float* a = Ap + (long)group * channels * K * K * TILE_ROWS;
+  int k = 0;
+  for (int ch = 0; ch < channels; ++ch)
+    for (int ky = 0; ky < K; ++ky) {
+      global const float* row = x + ((long)ch * H + ky) * W;
+      for (int kx = 0; kx < K; ++kx, ++k) {
+#define IMPLICIT_A(r) a[k * TILE_ROWS + (r)]
+#define IMPLICIT_B(c) vloadv(0, row + kx + pixel[c])
+        TILE_STEP(acc, IMPLICIT_B, IMPLICIT_A);
+      }
+    }
+  TILE_STORE(acc);
 }
 
 // xp[m, c] = x[first + m, c] with P zeros around it; one work-item per row of xp (rows of them),

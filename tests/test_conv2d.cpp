@@ -28,7 +28,9 @@ const Case kCases[] = {
     {"5x5 stride 3, no padding", {2, 4, 5, 3, 0, true}, 1, 11, 12},
     // Output rows of 33: whole vectors of 16 pixels and a scalar tail (the column kernels' fast path).
     {"3x3 same, rows wider than a vector", {3, 4, 3, 1, 1, true}, 2, 5, 33},
-    {"5x5 padding 1, rows of 16", {2, 3, 5, 1, 1, true}, 1, 6, 20},
+    // Output rows of whole vectors: the implicit GEMM (the forward; for 3x3 same dx too).
+    {"5x5 padding 1, output rows of 16", {2, 3, 5, 1, 1, true}, 1, 6, 18},
+    {"3x3 same, rows of 32", {3, 5, 3, 1, 1, true}, 2, 4, 32},
     // 3200 pixels: dW's depth in three slices (kMinSliceDepth 1024).
     {"3x3 same, dW in depth slices", {2, 3, 3, 1, 1, true}, 2, 40, 40},
 };

@@ -3,8 +3,8 @@
 benchmarks/bench_conv.cpp to print beside tuv's Conv2d, measured in the same run.
 
   /usr/bin/python3 conv_torch.py --batch 32 --in 128 --out 128 --kernel 7 --size 32 --threads 2
-prints "ms_per_pass <t>" (the median of --repeats passes after one warm-up). Needs Debian's
-python3-torch.
+prints "ms_per_pass <t>": the median of at least --repeats passes and at least --seconds of
+them, after one warm-up. Needs Debian's python3-torch.
 """
 import argparse
 import statistics
@@ -22,7 +22,8 @@ def main():
     p.add_argument("--stride", type=int, default=1)
     p.add_argument("--size", type=int, required=True)
     p.add_argument("--threads", type=int, required=True)
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=2.0)
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
@@ -37,7 +38,7 @@ def main():
 
     one_pass()
     times = []
-    for _ in range(a.repeats):
+    while len(times) < a.repeats or sum(times) < a.seconds:
         t0 = time.perf_counter()
         one_pass()
         times.append(time.perf_counter() - t0)

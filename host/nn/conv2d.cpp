@@ -66,6 +66,7 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   biasGradient_ = d.kernel("nn_conv.cl", "nn_bias_gradient", build);
   addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
   pad_ = d.kernel("nn_conv.cl", "nn_pad", build);
+  implicit_ = d.kernel("nn_conv.cl", "nn_conv_implicit", build);
 }
 
 void Conv2d::initialise(uint64_t seed, double slope) {
@@ -214,16 +215,30 @@ void Conv2d::columnsOf(const Tensor& source, const Sampling& s, int first, int i
                   tiles(cols, kGemmPanel));
 }
 
-// out = W' columns(source) (+ bias), chunk by chunk; W' is packed (rows x s.rows()).
+// out = W' columns(source) (+ bias), chunk by chunk; W' is packed (rows x s.rows()). At stride
+// 1 with output rows of whole vectors the GEMM reads the padded source itself (nn_conv_implicit).
 void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
                             Tensor& out, const Tensor* outBias, int chunk) {
   PackedGemm gemm(pool_);
-  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))}), padded;
+  const bool implicit = s.s == 1 && s.ow % kGemmVector == 0;
+  Tensor columns, padded;
+  if (!implicit) columns = Tensor(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))});
   for (int first = 0; first < images; first += chunk) {
     const int n = std::min(chunk, images - first);
-    columnsOf(source, s, first, n, padded, columns);
-    gemm.multiply(rows, n * s.plane(), s.rows(), packedW, columns,
-                  MatrixView::channelsByPixels(out.buffer(), rows, s.plane(), first), outBias, false);
+    const int64_t cols = n * s.plane();
+    const MatrixView view = MatrixView::channelsByPixels(out.buffer(), rows, s.plane(), first);
+    if (!implicit) {
+      columnsOf(source, s, first, n, padded, columns);
+      gemm.multiply(rows, cols, s.rows(), packedW, columns, view, outBias, false);
+      continue;
+    }
+    const auto [in, p] = padChunk(source, first, n, s, padded);
+    const cl_uint next =
+        setArgsFrom(implicit_, 0, static_cast<int>(rows), static_cast<int>(cols), packedW.buffer(), *in,
+                    in == &source.buffer() ? first : 0, p.c, p.h, p.w, p.k, p.oh, p.ow, out.buffer());
+    setArgsFrom(implicit_, setViewArgs(implicit_, next, view), outBias ? outBias->buffer() : packedW.buffer(),
+                outBias ? 1 : 0, 0);
+    gemm.launchMultiply(implicit_, rows, cols);
   }
 }
 

@@ -128,9 +128,13 @@ void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tenso
                           const MatrixView& c, const Tensor* bias, bool accumulate) {
   checkPacked(packedA, packedRows(rows, depth), "rows");
   setMultiplyArgs(multiply_, rows, cols, depth, packedA, packedB, c, bias, accumulate);
+  launchMultiply(multiply_, rows, cols);
+}
+
+void PackedGemm::launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols) {
   if (rows == 0 || cols == 0) return;
   const size_t groups = static_cast<size_t>(groupsOf(rows));
-  launch2d(pool_.device().queue(), multiply_, static_cast<size_t>(panelsOf(cols)), groups, 1,
+  launch2d(pool_.device().queue(), kernel, static_cast<size_t>(panelsOf(cols)), groups, 1,
            std::min(groups, kGroupsPerWorkGroup));
 }
 

@@ -64,6 +64,9 @@ class PackedGemm {
   void multiplyPanelsA(int64_t rows, int64_t cols, int64_t depth, const Tensor& panelsA, const Tensor& packedB,
                        const MatrixView& c, const Tensor* bias, bool accumulate, int slices = 1,
                        int64_t sliceStride = 0);
+  // Runs a kernel whose arguments are set over the multiply's grid (column panels x row groups,
+  // row groups sharing a panel per work-group): for kernels of the same tile elsewhere.
+  void launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols);
   // Work-groups of a multiply of rows x cols: what `slices` is chosen against.
   static int64_t workGroups(int64_t rows, int64_t cols);
   // dst (rows x cols, row-major) = the sum of `slices` views src + s * sliceStride in order, or
