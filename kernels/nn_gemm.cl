@@ -9,15 +9,32 @@
 // fully unrolled tile); on a GPU, clBLAST is used instead (host/nn/conv2d.cpp).
 // Matrices are "views" (nn_tile.cl).
 #include "nn_tile.cl"
+// A run of a view's indices along one dimension, stepped without dividing (a 64-bit division
+// per value made the packing kernels 10x slower on PoCL): `at` is the index's share of the
+// buffer offset, from position `i` on, for that dimension's stride, group and group stride.
+typedef struct {
+  long at, inGroup;
+  long stride, group, groupStride;
+} ViewRun;
+inline ViewRun viewRun(long i, long stride, long group, long groupStride) {
+  const long inGroup = i % group;
+  return (ViewRun){(i / group) * groupStride + inGroup * stride, inGroup, stride, group, groupStride};
+}
+inline void nextInRun(ViewRun* r) {
+  r->at += r->stride;
+  if (++r->inGroup < r->group) return;
+  r->inGroup = 0;
+  r->at += r->groupStride - r->group * r->stride;
+}
+
 // One work-item per (k, group): the TILE_ROWS values of row group `group` at depth k.
 kernel void nn_pack_rows(global const float* src, VIEW(src), int rows, int depth, global float* Ap) {
   const int k = get_global_id(0), group = get_global_id(1);
   if (k >= depth) return;
   global float* out = Ap + ((long)group * depth + k) * TILE_ROWS;
-  for (int r = 0; r < TILE_ROWS; ++r) {
-    const long i = (long)group * TILE_ROWS + r;
-    out[r] = i < rows ? src[AT(src, i, (long)k)] : 0.0f;
-  }
+  const long column = srcOffset + (k / srcGroup) * srcGroupStride + (k % srcGroup) * srcCol;
+  ViewRun i = viewRun((long)group * TILE_ROWS, srcRow, srcRowGroup, srcRowGroupStride);
+  for (int r = 0; r < TILE_ROWS; ++r, nextInRun(&i)) out[r] = group * TILE_ROWS + r < rows ? src[column + i.at] : 0.0f;
 }
 
 // One work-item per (k, panel): the PANEL values of column panel `panel` at depth k.
@@ -25,10 +42,9 @@ kernel void nn_pack_panels(global const float* src, VIEW(src), int cols, int dep
   const int k = get_global_id(0), panel = get_global_id(1);
   if (k >= depth) return;
   global float* out = Bp + ((long)panel * depth + k) * PANEL;
-  for (int t = 0; t < PANEL; ++t) {
-    const long j = (long)panel * PANEL + t;
-    out[t] = j < cols ? src[AT(src, (long)k, j)] : 0.0f;
-  }
+  const long row = srcOffset + (k / srcRowGroup) * srcRowGroupStride + (k % srcRowGroup) * srcRow;
+  ViewRun j = viewRun((long)panel * PANEL, srcCol, srcGroup, srcGroupStride);
+  for (int t = 0; t < PANEL; ++t, nextInRun(&j)) out[t] = panel * PANEL + t < cols ? src[row + j.at] : 0.0f;
 }
 
 // dst (rows x cols, row-major) = or += the sum of `slices` views src + s * sliceStride, added in
