@@ -9,8 +9,8 @@
 //                        convolution of dy with the flipped kernel
 //   nn_pad               a chunk of images with their zero border, so that the column kernels
 //                        need no bounds checks and read whole vectors (stride 1)
-//   nn_im2col_panels     columns as B (rows r, columns j) for the other convolutions, and as A
-//                        of dW's transpose
+//   nn_im2col_panels     columns as B (rows r, columns j) for the other convolutions
+//   nn_conv_weight_gradient  dW's transpose, its GEMM reading x itself
 //   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
 //   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
 //   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
@@ -102,6 +102,45 @@ kernel void nn_conv_implicit(int M, int N, global const float* Ap, global const 
         TILE_STEP(acc, IMPLICIT_B, IMPLICIT_A);
       }
     }
+  TILE_STORE(acc);
+}
+
+// dW's transpose (taps x output channels) = columns(x) dy^T as an implicit GEMM: the tile's A
+// (rows = taps (c, ky, kx), depth = output pixels) read from the padded input itself, B = dy's
+// transposed panels (nn_pack_panels). Any stride. gid0 = panel of output channels, gid1 = row
+// group of taps, gid2 = slice of the pixels (`slice` each, into C at cOffset + gid2 *
+// sliceStride, added up by nn_copy).
+kernel void nn_conv_weight_gradient(int M, int N, int depth, global const float* Bp, global const float* x, int first,
+                                    int channels, int H, int W, int K, int S, int OH, int OW, global float* C, VIEW(c),
+                                    global const float* bias, int hasBias, int accumulate, int slice,
+                                    long sliceStride) {
+  const int panel = get_global_id(0), group = get_global_id(1);
+  if ((long)panel * PANEL >= N || (long)group * TILE_ROWS >= M) return;
+  const int begin = get_global_id(2) * slice, end = min(depth, begin + slice);
+  cOffset += get_global_id(2) * sliceStride;
+  long tap[TILE_ROWS];  // where each row's tap reads x, from its pixel's corner
+  _Pragma("unroll") for (int r = 0; r < TILE_ROWS; ++r) {
+    const Tap t = tapOf(min(group * TILE_ROWS + r, M - 1), K);
+    tap[r] = ((long)t.c * H + t.ky) * W + t.kx;
+  }
+  floatv acc[TILE_ROWS][TILE_VECTORS];
+  TILE_ZERO(acc);
+  global const float* b = Bp + (long)panel * depth * PANEL;
+  Pixel q = pixelOf(first, begin, OH, OW);
+  for (int j = begin; j < end;) {
+    // A run of pixels along one output row: x steps by S.
+    const int run = min(OW - q.ox, end - j);
+    global const float* corner = x + ((long)q.n * channels * H + q.oy * S) * W + q.ox * S;
+    global const float* bk = b + (long)j * PANEL;
+    for (int t = 0; t < run; ++t) {
+#define DW_A(r) corner[tap[r] + t * S]
+#define DW_B(c) vloadv(0, bk + t * PANEL + (c)*VECTOR)
+      TILE_STEP(acc, DW_B, DW_A);
+    }
+    j += run;
+    q.ox += run - 1;
+    nextPixel(&q, OH, OW);
+  }
   TILE_STORE(acc);
 }
 

@@ -48,7 +48,7 @@ kernel void nn_pack_panels(global const float* src, VIEW(src), int cols, int dep
 }
 
 // dst (rows x cols, row-major) = or += the sum of `slices` views src + s * sliceStride, added in
-// order: transposes, regroupings, and the slices of nn_gemm_panels_a. One value per work-item.
+// order: transposes, regroupings, and the depth slices of dW's product (nn_conv.cl). One value per work-item.
 kernel void nn_copy(global const float* src, VIEW(src), int slices, long sliceStride, int rows, int cols,
                     int accumulate, global float* dst) {
   const int j = get_global_id(0), i = get_global_id(1);
@@ -73,33 +73,5 @@ kernel void nn_gemm_packed(int M, int N, int depth, global const float* Ap, glob
 #define PACKED_A(r) a[k * TILE_ROWS + (r)]
 #define PACKED_B(c) vloadv(0, b + k * PANEL + (c)*VECTOR)
   for (int k = 0; k < depth; ++k) TILE_STEP(acc, PACKED_B, PACKED_A);
-  TILE_STORE(acc);
-}
-
-// The same with A (M x depth) in column panels, Ap[k / PANEL][i][k % PANEL]: the layout the
-// column kernels write (nn_im2col_panels), so that dW's transpose can take x's columns as they
-// are. A row group past M reads row M - 1 instead (its results are not stored). gid2 splits the
-// depth into slices of `slice` (a multiple of PANEL), each into its own C at cOffset + gid2 *
-// sliceStride, for products too small to keep the cores busy otherwise (nn_copy adds them up).
-kernel void nn_gemm_panels_a(int M, int N, int depth, global const float* Ap, global const float* Bp, global float* C,
-                             VIEW(c), global const float* bias, int hasBias, int accumulate, int slice,
-                             long sliceStride) {
-  const int panel = get_global_id(0), group = get_global_id(1);
-  if ((long)panel * PANEL >= N || (long)group * TILE_ROWS >= M) return;
-  const int begin = get_global_id(2) * slice, end = min(depth, begin + slice);
-  cOffset += get_global_id(2) * sliceStride;
-  floatv acc[TILE_ROWS][TILE_VECTORS];
-  TILE_ZERO(acc);
-  const int i0 = group * TILE_ROWS;
-  int rowOffset[TILE_ROWS];
-  _Pragma("unroll") for (int r = 0; r < TILE_ROWS; ++r) rowOffset[r] = min(i0 + r, M - 1) * PANEL;
-  global const float* b = Bp + (long)panel * depth * PANEL;
-  for (int k0 = begin; k0 < end; k0 += PANEL) {
-    global const float* a = Ap + (long)(k0 / PANEL) * M * PANEL;
-    const int run = min(PANEL, end - k0);
-#define PANEL_A(r) a[rowOffset[r] + kk]
-#define PANEL_B(c) vloadv(0, b + (k0 + kk) * PANEL + (c)*VECTOR)
-    for (int kk = 0; kk < run; ++kk) TILE_STEP(acc, PANEL_B, PANEL_A);
-  }
   TILE_STORE(acc);
 }

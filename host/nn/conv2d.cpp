@@ -67,6 +67,7 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
   pad_ = d.kernel("nn_conv.cl", "nn_pad", build);
   implicit_ = d.kernel("nn_conv.cl", "nn_conv_implicit", build);
+  weightGradient_ = d.kernel("nn_conv.cl", "nn_conv_weight_gradient", build);
 }
 
 void Conv2d::initialise(uint64_t seed, double slope) {
@@ -258,21 +259,26 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
   PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels, chunkCols = g.chunk * g.plane;
   const Sampling fs = forwardSampling(g);
-  Tensor columns(pool_, {int64_t(PackedGemm::packedPanels(g.rows, chunkCols))}), padded;
   // dW is a product of few tiles and a long depth (the pixels): the depth is cut into slices for
   // enough work-groups, chosen from the shape alone so that the bits never depend on the device.
   const int slices = static_cast<int>(std::clamp<int64_t>(
       (kMinWorkGroups + PackedGemm::workGroups(g.rows, co) - 1) / PackedGemm::workGroups(g.rows, co), 1,
       std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
   const int64_t sliceStride = g.rows * co;
-  Tensor dyPanels(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, co))}), dWT(pool_, {slices * sliceStride});
+  Tensor padded, dyPanels(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, co))});
+  Tensor dWT(pool_, {slices * sliceStride});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
     const int64_t cols = images * g.plane;
-    columnsOf(x, fs, first, images, padded, columns);
+    const auto [in, p] = padChunk(x, first, images, fs, padded);
     gemm.packPanels(MatrixView::pixelsByChannels(dy.buffer(), co, g.plane, first), cols, co, dyPanels);
-    gemm.multiplyPanelsA(g.rows, co, cols, columns, dyPanels, MatrixView::rowMajor(dWT.buffer(), co), nullptr,
-                         first > 0, slices, sliceStride);
+    const cl_uint next = setArgsFrom(weightGradient_, 0, static_cast<int>(g.rows), static_cast<int>(co),
+                                     static_cast<int>(cols), dyPanels.buffer(), *in, in == &x.buffer() ? first : 0, p.c,
+                                     p.h, p.w, p.k, p.s, p.oh, p.ow, dWT.buffer());
+    setArgsFrom(weightGradient_, setViewArgs(weightGradient_, next, MatrixView::rowMajor(dWT.buffer(), co)),
+                dWT.buffer(), 0, first > 0 ? 1 : 0, static_cast<int>((cols + slices - 1) / slices),
+                static_cast<cl_long>(sliceStride));
+    gemm.launchMultiply(weightGradient_, g.rows, co, slices);
   }
   gemm.copy(MatrixView::transposeOf(dWT.buffer(), co), co, g.rows, dWeight, accumulate, slices, sliceStride);
   if (!dx) return;

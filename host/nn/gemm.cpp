@@ -76,7 +76,6 @@ PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool) {
   packRows_ = d.kernel("nn_gemm.cl", "nn_pack_rows", gemmBuildOptions());
   packPanels_ = d.kernel("nn_gemm.cl", "nn_pack_panels", gemmBuildOptions());
   multiply_ = d.kernel("nn_gemm.cl", "nn_gemm_packed", gemmBuildOptions());
-  multiplyPanelsA_ = d.kernel("nn_gemm.cl", "nn_gemm_panels_a", gemmBuildOptions());
   copy_ = d.kernel("nn_gemm.cl", "nn_copy", gemmBuildOptions());
 }
 
@@ -131,27 +130,11 @@ void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tenso
   launchMultiply(multiply_, rows, cols);
 }
 
-void PackedGemm::launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols) {
+void PackedGemm::launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols, int slices) {
   if (rows == 0 || cols == 0) return;
   const size_t groups = static_cast<size_t>(groupsOf(rows));
-  launch2d(pool_.device().queue(), kernel, static_cast<size_t>(panelsOf(cols)), groups, 1,
+  launch3d(pool_.device().queue(), kernel, static_cast<size_t>(panelsOf(cols)), groups, static_cast<size_t>(slices), 1,
            std::min(groups, kGroupsPerWorkGroup));
-}
-
-void PackedGemm::multiplyPanelsA(int64_t rows, int64_t cols, int64_t depth, const Tensor& panelsA,
-                                 const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate,
-                                 int slices, int64_t sliceStride) {
-  checkPacked(panelsA, packedPanels(rows, depth), "panels of A");
-  if (slices < 1) throw Error("gemm: at least one slice");
-  const int64_t slice = (depth + slices - 1) / slices;
-  const int64_t sliceDepth = std::max<int64_t>(kGemmPanel, (slice + kGemmPanel - 1) / kGemmPanel * kGemmPanel);
-  setArgsFrom(multiplyPanelsA_,
-              setMultiplyArgs(multiplyPanelsA_, rows, cols, depth, panelsA, packedB, c, bias, accumulate),
-              checkedInt(sliceDepth, "slice"), static_cast<cl_long>(sliceStride));
-  if (rows == 0 || cols == 0) return;
-  const size_t groups = static_cast<size_t>(groupsOf(rows));
-  launch3d(pool_.device().queue(), multiplyPanelsA_, static_cast<size_t>(panelsOf(cols)), groups,
-           static_cast<size_t>(slices), 1, std::min(groups, kGroupsPerWorkGroup));
 }
 
 void PackedGemm::copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices,

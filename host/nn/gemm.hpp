@@ -57,16 +57,10 @@ class PackedGemm {
   // C(i, j) = sum_k A(i, k) B(k, j) [+ bias[i]] [+ C(i, j) when accumulate], i < rows, j < cols.
   void multiply(int64_t rows, int64_t cols, int64_t depth, const Tensor& packedA, const Tensor& packedB,
                 const MatrixView& c, const Tensor* bias, bool accumulate);
-  // The same with A (rows x depth) in column panels, A[k / kGemmPanel][i][k % kGemmPanel]: the
-  // layout of packPanels' output and of the column kernels (kernels/nn_conv.cl). With several
-  // `slices`, slice s of the depth goes into its own C at c.offset + s * sliceStride (for
-  // products of few tiles and a long depth: more work-groups); copy() adds them up.
-  void multiplyPanelsA(int64_t rows, int64_t cols, int64_t depth, const Tensor& panelsA, const Tensor& packedB,
-                       const MatrixView& c, const Tensor* bias, bool accumulate, int slices = 1,
-                       int64_t sliceStride = 0);
   // Runs a kernel whose arguments are set over the multiply's grid (column panels x row groups,
-  // row groups sharing a panel per work-group): for kernels of the same tile elsewhere.
-  void launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols);
+  // row groups sharing a panel per work-group) x `slices` of the depth: for kernels of the same
+  // tile elsewhere (the implicit convolutions, kernels/nn_conv.cl).
+  void launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols, int slices = 1);
   // Work-groups of a multiply of rows x cols: what `slices` is chosen against.
   static int64_t workGroups(int64_t rows, int64_t cols);
   // dst (rows x cols, row-major) = the sum of `slices` views src + s * sliceStride in order, or
@@ -80,7 +74,7 @@ class PackedGemm {
   cl_uint setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
                           const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate);
   TensorPool& pool_;
-  cl::Kernel packRows_, packPanels_, multiply_, multiplyPanelsA_, copy_;
+  cl::Kernel packRows_, packPanels_, multiply_, copy_;
 };
 
 // Sets a view's seven kernel arguments from `index` on (nn_gemm.cl's VIEW); returns the next.
