@@ -12,7 +12,7 @@
 //   nn_im2col_panels     columns as B (rows r, columns j) for the other convolutions
 //   nn_conv_weight_gradient  dW's transpose, its GEMM reading x itself
 //   nn_col2im            dx from dcol (C K K x pixels), each dx value a gather: no write races
-//   nn_bias_gradient     db[o] = sum over images and pixels of dy[n, o]
+//   nn_bias_partial, nn_bias_gradient  db[o] = sum over images and pixels of dy[n, o]
 //   nn_add_bias          y[n, o, p] += b[o] (for the clBLAST path)
 #include "nn_tile.cl"
 
@@ -181,16 +181,22 @@ kernel void nn_col2im(global const float* dcol, int first, int cols, int count, 
   dx[(long)first * C * H * W + i] = s;
 }
 
-// One work-item per output channel; the images and pixels in order (the same bits every run).
-kernel void nn_bias_gradient(global const float* dy, int images, int channels, int plane, int accumulate,
-                             global float* db) {
+// db in two steps, each in a fixed order (the same bits every run): one work-item per (image,
+// output channel) sums its pixels, then one per output channel sums the images.
+kernel void nn_bias_partial(global const float* dy, int images, int channels, int plane, global float* partial) {
+  const int i = get_global_id(0);
+  if (i >= images * channels) return;
+  global const float* row = dy + (long)i * plane;
+  float s = 0.0f;
+  for (int p = 0; p < plane; ++p) s += row[p];
+  partial[i] = s;
+}
+
+kernel void nn_bias_gradient(global const float* partial, int images, int channels, int accumulate, global float* db) {
   const int o = get_global_id(0);
   if (o >= channels) return;
   float s = 0.0f;
-  for (int n = 0; n < images; ++n) {
-    global const float* row = dy + ((long)n * channels + o) * plane;
-    for (int p = 0; p < plane; ++p) s += row[p];
-  }
+  for (int n = 0; n < images; ++n) s += partial[n * channels + o];
   db[o] = accumulate ? db[o] + s : s;
 }
 

@@ -63,6 +63,7 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   const std::string build = gemmBuildOptions();
   im2colPanels_ = d.kernel("nn_conv.cl", "nn_im2col_panels", build);
   col2im_ = d.kernel("nn_conv.cl", "nn_col2im", build);
+  biasPartial_ = d.kernel("nn_conv.cl", "nn_bias_partial", build);
   biasGradient_ = d.kernel("nn_conv.cl", "nn_bias_gradient", build);
   addBias_ = d.kernel("nn_conv.cl", "nn_add_bias", build);
   pad_ = d.kernel("nn_conv.cl", "nn_pad", build);
@@ -136,9 +137,12 @@ void Conv2d::backward(const Tensor& x, const Tensor& dy, Tensor* dx, GradientMod
 }
 
 void Conv2d::biasGradient(const Tensor& dy, const Geometry& g, bool accumulate) {
-  setArgs(biasGradient_, dy.buffer(), g.n, shape_.outChannels, static_cast<int>(g.plane), accumulate ? 1 : 0,
-          dBias.buffer());
-  launch(pool_.device().queue(), biasGradient_, shape_.outChannels, kLocal);
+  const int co = shape_.outChannels;
+  Tensor partial(pool_, {int64_t(g.n) * co});
+  setArgs(biasPartial_, dy.buffer(), g.n, co, static_cast<int>(g.plane), partial.buffer());
+  launch(pool_.device().queue(), biasPartial_, size_t(g.n) * co, kLocal);
+  setArgs(biasGradient_, partial.buffer(), g.n, co, accumulate ? 1 : 0, dBias.buffer());
+  launch(pool_.device().queue(), biasGradient_, co, kLocal);
 }
 
 namespace {

@@ -85,7 +85,7 @@ class Conv2d {
   Conv2dShape shape_;
   ConvAlgorithm algorithm_;
   size_t columnBudget_;
-  cl::Kernel im2colPanels_, col2im_, biasGradient_, addBias_, pad_, implicit_, weightGradient_;
+  cl::Kernel im2colPanels_, col2im_, biasPartial_, biasGradient_, addBias_, pad_, implicit_, weightGradient_;
 };
 
 // The reference in double: x is N x C x H x W, weight Co x C x K x K, y N x Co x OH x OW.
