@@ -169,7 +169,7 @@ void printComparison(const bench::RunSeconds& seconds) {
     };
     const std::string name = c.name;
     const double packed = rateOf("conv_packed/" + name + "/manual_time");
-    const double clblast = rateOf("conv_clblast/" + name + "/manual_time");
+    const double clblast = rateOf("conv_clblast/" + name + "/iterations:1/manual_time");
     const double torch = rateOf("conv_torch/" + name + "/iterations:1/manual_time");
     std::printf("%-32s %8.1f %8.1f %8.1f %13.2fx\n", c.name, packed, clblast, torch, torch > 0 ? packed / torch : 0.0);
   }
