@@ -1,0 +1,72 @@
+#pragma once
+// The TemporalUV generator G (issue 14; the official tools/net.py `generator`): raw IUV in,
+// coherent IUV out. Input N x (25 one-hot parts + U + V) x H x W; a K x K convolution to C
+// channels and LeakyReLU; B residual blocks (conv - LeakyReLU - conv - LeakyReLU, plus the
+// block's input, no normalisation); a K x K convolution to 25 part logits and 2 channels whose
+// tanh is added to the input's U, V. Fully convolutional: any H, W.
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "host/nn/activation.hpp"
+#include "host/nn/channels.hpp"
+#include "host/nn/conv2d.hpp"
+#include "host/nn/elementwise.hpp"
+#include "host/nn/model.hpp"
+
+namespace tuv {
+
+struct GeneratorShape {
+  int parts = 25;      // one-hot part channels in, part logits out
+  int channels = 128;  // C
+  int blocks = 30;     // B (the official 20 for SMPL input)
+  int kernel = 7;      // K, every convolution (padding K / 2: the size is kept)
+  double slope = 0.2;  // LeakyReLU's
+  int inputChannels() const { return parts + 2; }
+  int outputChannels() const { return parts + 2; }
+  int64_t parameterCount() const;
+  // The paper's: 128 channels, 30 blocks, 7 x 7. The CPU preset trains on 2 cores: 32 channels,
+  // 6 blocks, 5 x 5 (about 17 GFLOP per step of 8 crops of 32 x 32, forward and backward).
+  static GeneratorShape paper();
+  static GeneratorShape cpu();
+};
+
+class Generator : public Model {
+ public:
+  Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t seed);
+
+  // out (N x outputChannels x H x W) = G(in); keeps what backward() needs.
+  void forward(const Tensor& in, Tensor& out);
+  // The parameters' gradients (overwritten) from dOut, for the last forward's input; dIn when
+  // given (the gradient through the skip to the input's U, V included).
+  void backward(const Tensor& dOut, Tensor* dIn);
+
+  std::vector<std::pair<std::string, Tensor*>> namedParameters() override;
+  std::vector<Tensor*> gradients() override;
+  const GeneratorShape& shape() const { return shape_; }
+
+ private:
+  struct Block {
+    std::unique_ptr<Conv2d> first, second;
+    Tensor a1, b1, a2;  // the forward's pre-activations and first activation, for backward
+  };
+  std::vector<int64_t> withChannels(const Tensor& like, int channels) const;
+
+  TensorPool& pool_;
+  GeneratorShape shape_;
+  std::unique_ptr<Conv2d> input_, output_;
+  std::vector<Block> blocks_;
+  ActivationLayer leaky_, tanh_;
+  Channels channels_;
+  Elementwise add_;
+  const Tensor* in_ = nullptr;    // the last forward's input
+  Tensor a0_;                     // input conv's pre-activation
+  std::vector<Tensor> features_;  // the blocks' inputs, then the output conv's input
+  Tensor z_, zParts_, zUv_;       // output conv and its split
+};
+
+// The forward in double, for the tests: `weights` in namedParameters() order, x N x 27 x H x W.
+std::vector<double> generatorReference(const GeneratorShape& shape, const std::vector<std::vector<double>>& weights,
+                                       const std::vector<double>& x, int n, int h, int w);
+
+}  // namespace tuv

@@ -1,0 +1,119 @@
+// The generator (host/networks/generator.hpp): its size against the official formula, its output
+// (logits, and tanh added to the input's U, V), its forward against the double reference, and
+// its backward against directional central differences of that reference (weights and input).
+#include <catch2/catch.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/networks/generator.hpp"
+#include "tests/helpers.hpp"
+#include "tests/nn_layer_checks.hpp"
+
+namespace tuv::test {
+
+namespace {
+GeneratorShape tinyShape() {
+  GeneratorShape s;
+  s.channels = 4;
+  s.blocks = 2;
+  s.kernel = 3;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("generator: the paper preset has the official number of weights", "[nn]") {
+  // tools/net.py's count: 7*7*27*128 + 128, 30 x 2 x (7*7*128*128 + 128), 7*7*128*27 + 27.
+  CHECK(GeneratorShape::paper().parameterCount() == 48515483);
+  TensorPool pool(testDevice());
+  Generator g(pool, tinyShape(), 1);
+  int64_t count = 0;
+  for (Tensor* p : g.parameters()) count += static_cast<int64_t>(p->count());
+  CHECK(count == tinyShape().parameterCount());
+  CHECK(g.parameters().size() == g.gradients().size());
+}
+
+TEST_CASE("generator: with a zero output layer the parts are 0 and U, V are the input's", "[nn]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, tinyShape(), 2);
+  const std::vector<std::pair<std::string, Tensor*>> params = g.namedParameters();
+  for (const auto& [name, t] : params)
+    if (name.rfind("output.", 0) == 0) t->upload(std::vector<float>(t->count(), 0.0f));
+  Tensor x(pool, {2, 27, 5, 6}), out(pool, {2, 27, 5, 6});
+  const std::vector<float> xv = randomFloats(x.count(), 3, 0, 1);
+  x.upload(xv);
+  g.forward(x, out);
+  const std::vector<float> ov = out.download();
+  const size_t plane = 30;
+  for (size_t n = 0; n < 2; ++n)
+    for (size_t c = 0; c < 27; ++c)
+      for (size_t p = 0; p < plane; ++p) {
+        const size_t i = (n * 27 + c) * plane + p;
+        INFO("image " << n << " channel " << c << " pixel " << p);
+        REQUIRE(ov[i] == (c < 25 ? 0.0f : xv[i]));
+      }
+}
+
+TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
+  TensorPool pool(testDevice());
+  const GeneratorShape shape = tinyShape();
+  Generator g(pool, shape, 4);
+  const int n = 2, h = 6, w = 7;
+  Tensor x(pool, {n, 27, h, w});
+  const std::vector<double> xv = toDouble(randomFloats(x.count(), 5));
+  x.upload(std::vector<float>(xv.begin(), xv.end()));
+  const std::vector<double> r = toDouble(randomFloats(x.count(), 6));  // dOut (out has x's shape)
+  Tensor out(pool, x.shape()), dOut(pool, x.shape()), dIn(pool, x.shape());
+  g.forward(x, out);
+  dOut.upload(std::vector<float>(r.begin(), r.end()));
+  g.backward(dOut, &dIn);
+
+  std::vector<std::vector<double>> weights;
+  for (Tensor* p : g.parameters()) weights.push_back(toDouble(p->download()));
+  const double forwardError = worstNormRelative(out.download(), generatorReference(shape, weights, xv, n, h, w));
+  INFO("forward: worst norm-relative error " << forwardError);
+  CHECK(forwardError <= 1e-5);
+
+  // L = sum(G(x) r) along a random direction of all the weights, and of the input, in double.
+  const std::vector<Tensor*> grads = g.gradients();
+  std::vector<std::vector<double>> direction;
+  double analytic = 0;
+  for (size_t i = 0; i < weights.size(); ++i) {
+    direction.push_back(toDouble(randomFloats(weights[i].size(), 100 + uint32_t(i))));
+    analytic += dot(toDouble(grads[i]->download()), direction.back());
+  }
+  const double step = 1e-6;
+  auto along = [&](double t) {
+    std::vector<std::vector<double>> moved = weights;
+    for (size_t i = 0; i < moved.size(); ++i)
+      for (size_t k = 0; k < moved[i].size(); ++k) moved[i][k] += t * direction[i][k];
+    return dot(generatorReference(shape, moved, xv, n, h, w), r);
+  };
+  const double numeric = (along(step) - along(-step)) / (2 * step);
+  INFO("weights: device " << analytic << ", central difference " << numeric);
+  CHECK(std::abs(analytic - numeric) <= 1e-4 * std::abs(numeric));
+
+  const std::vector<double> dx = toDouble(randomFloats(x.count(), 7));
+  auto alongInput = [&](double t) {
+    std::vector<double> moved = xv;
+    for (size_t k = 0; k < moved.size(); ++k) moved[k] += t * dx[k];
+    return dot(generatorReference(shape, weights, moved, n, h, w), r);
+  };
+  const double analyticIn = dot(toDouble(dIn.download()), dx);
+  const double numericIn = (alongInput(step) - alongInput(-step)) / (2 * step);
+  INFO("input: device " << analyticIn << ", central difference " << numericIn);
+  CHECK(std::abs(analyticIn - numericIn) <= 1e-4 * std::abs(numericIn));
+}
+
+TEST_CASE("generator: inputs of another shape and a backward before any forward are refused", "[nn][bad-input]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, tinyShape(), 1);
+  Tensor dOut(pool, {1, 27, 4, 4});
+  CHECK_THROWS_WITH(g.backward(dOut, nullptr), Catch::Contains("before forward"));
+  Tensor wrong(pool, {1, 26, 4, 4}), out(pool, {1, 27, 4, 4});
+  CHECK_THROWS_WITH(g.forward(wrong, out), Catch::Contains("27 channels"));
+  GeneratorShape even = tinyShape();
+  even.kernel = 4;
+  CHECK_THROWS_AS(Generator(pool, even, 1), Error);
+}
+
+}  // namespace tuv::test
