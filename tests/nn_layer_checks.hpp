@@ -79,4 +79,27 @@ inline std::vector<double> numericGradient(const std::function<double(const std:
   return g;
 }
 
+// A network's gradient along one random direction: the device's (gradient . direction) and the
+// central difference of `loss` (a double reference) at point +- step * direction. Checks the
+// whole backward at once where a per-value check would take a forward per weight.
+struct Directional {
+  double analytic = 0, numeric = 0;
+};
+using Tensors = std::vector<std::vector<double>>;
+inline Directional directionalCheck(const std::function<double(const Tensors&)>& loss, const Tensors& point,
+                                    const Tensors& gradient, uint32_t seed, double step = 1e-6) {
+  Tensors direction, up = point, down = point;
+  Directional d;
+  for (size_t i = 0; i < point.size(); ++i) {
+    direction.push_back(toDouble(randomFloats(point[i].size(), seed + uint32_t(i))));
+    d.analytic += dot(gradient[i], direction[i]);
+    for (size_t k = 0; k < point[i].size(); ++k) {
+      up[i][k] += step * direction[i][k];
+      down[i][k] -= step * direction[i][k];
+    }
+  }
+  d.numeric = (loss(up) - loss(down)) / (2 * step);
+  return d;
+}
+
 }  // namespace tuv::test

@@ -74,34 +74,20 @@ TEST_CASE("generator: device forward and backward against the double reference a
   CHECK(forwardError <= 1e-5);
 
   // L = sum(G(x) r) along a random direction of all the weights, and of the input, in double.
+  // L = sum(out r) along a random direction of all the weights, and of the input.
   const std::vector<Tensor*> grads = g.gradients();
-  std::vector<std::vector<double>> direction;
-  double analytic = 0;
-  for (size_t i = 0; i < weights.size(); ++i) {
-    direction.push_back(toDouble(randomFloats(weights[i].size(), 100 + uint32_t(i))));
-    analytic += dot(toDouble(grads[i]->download()), direction.back());
-  }
-  const double step = 1e-6;
-  auto along = [&](double t) {
-    std::vector<std::vector<double>> moved = weights;
-    for (size_t i = 0; i < moved.size(); ++i)
-      for (size_t k = 0; k < moved[i].size(); ++k) moved[i][k] += t * direction[i][k];
-    return dot(generatorReference(shape, moved, xv, n, h, w), r);
-  };
-  const double numeric = (along(step) - along(-step)) / (2 * step);
-  INFO("weights: device " << analytic << ", central difference " << numeric);
-  CHECK(std::abs(analytic - numeric) <= 1e-4 * std::abs(numeric));
-
-  const std::vector<double> dx = toDouble(randomFloats(x.count(), 7));
-  auto alongInput = [&](double t) {
-    std::vector<double> moved = xv;
-    for (size_t k = 0; k < moved.size(); ++k) moved[k] += t * dx[k];
-    return dot(generatorReference(shape, weights, moved, n, h, w), r);
-  };
-  const double analyticIn = dot(toDouble(dIn.download()), dx);
-  const double numericIn = (alongInput(step) - alongInput(-step)) / (2 * step);
-  INFO("input: device " << analyticIn << ", central difference " << numericIn);
-  CHECK(std::abs(analyticIn - numericIn) <= 1e-4 * std::abs(numericIn));
+  Tensors weightGradients;
+  for (Tensor* g : grads) weightGradients.push_back(toDouble(g->download()));
+  const Directional dw =
+      directionalCheck([&](const Tensors& moved) { return dot(generatorReference(shape, moved, xv, n, h, w), r); },
+                       weights, weightGradients, 100);
+  INFO("weights: device " << dw.analytic << ", central difference " << dw.numeric);
+  CHECK(std::abs(dw.analytic - dw.numeric) <= 1e-4 * std::abs(dw.numeric));
+  const Directional din = directionalCheck(
+      [&](const Tensors& moved) { return dot(generatorReference(shape, weights, moved[0], n, h, w), r); }, {xv},
+      {toDouble(dIn.download())}, 300);
+  INFO("input: device " << din.analytic << ", central difference " << din.numeric);
+  CHECK(std::abs(din.analytic - din.numeric) <= 1e-4 * std::abs(din.numeric));
 }
 
 TEST_CASE("generator: inputs of another shape and a backward before any forward are refused", "[nn][bad-input]") {
