@@ -5,6 +5,9 @@
 
 #include "host/core/errors.hpp"
 #include "host/networks/generator.hpp"
+#include "host/nn/adam.hpp"
+#include "host/nn/loss.hpp"
+#include "host/nn/onehot.hpp"
 #include "tests/helpers.hpp"
 #include "tests/nn_layer_checks.hpp"
 
@@ -88,6 +91,62 @@ TEST_CASE("generator: device forward and backward against the double reference a
       {toDouble(dIn.download())}, 300);
   INFO("input: device " << din.analytic << ", central difference " << din.numeric);
   CHECK(std::abs(din.analytic - din.numeric) <= 1e-4 * std::abs(din.numeric));
+}
+
+TEST_CASE("generator: learns a part map and a UV correction (cross-entropy and L2 fall 10x)", "[nn]") {
+  // Raw IUV in (random parts, random U, V); the target keeps the parts and moves U, V by a
+  // smooth field: the supervised half of the paper's phase 1 (L2 on U, V and the parts' CE).
+  TensorPool pool(testDevice());
+  GeneratorShape shape = tinyShape();
+  shape.channels = 32;
+  shape.blocks = 1;
+  Generator g(pool, shape, 9);
+  const int n = 2, h = 12, w = 12, plane = h * w;
+  std::vector<float> parts(n * plane), uv(n * 2 * plane), targetUv(n * 2 * plane);
+  const std::vector<float> noise = randomFloats(n * plane * 3, 10, 0, 1);
+  for (int i = 0; i < n * plane; ++i) parts[i] = std::floor(noise[i] * 25);
+  for (int m = 0; m < n; ++m)
+    for (int c = 0; c < 2; ++c)
+      for (int p = 0; p < plane; ++p) {
+        const size_t at = (m * 2 + c) * plane + p;
+        uv[at] = noise[n * plane + at];
+        targetUv[at] = uv[at] + 0.05f * std::sin(0.5f * (p % w) + c);
+      }
+  Tensor partIndex(pool, {n, 1, h, w}), uvIn(pool, {n, 2, h, w}), uvTarget(pool, {n, 2, h, w});
+  partIndex.upload(parts);
+  uvIn.upload(uv);
+  uvTarget.upload(targetUv);
+  Tensor oneHot(pool, {n, 25, h, w}), x(pool, {n, 27, h, w});
+  OneHot(pool.device()).forward(partIndex, oneHot);
+  Channels channels(pool.device());
+  channels.concat({&oneHot, &uvIn}, x);
+
+  AdamOptions options;
+  options.rate = 3e-3;
+  options.beta1 = 0.9;
+  Adam adam(pool, options, g.parameters());
+  SoftmaxCrossEntropy crossEntropy(pool);
+  DistanceLoss l2(pool, Distance::L2);
+  Tensor out(pool, x.shape()), logits(pool, oneHot.shape()), uvOut(pool, uvIn.shape());
+  Tensor dLogits(pool, logits.shape()), dUv(pool, uvOut.shape()), dOut(pool, out.shape());
+  double firstCe = 0, firstL2 = 0, ce = 0, l2Value = 0;
+  for (int step = 0; step < 300; ++step) {
+    g.forward(x, out);
+    channels.split(out, {&logits, &uvOut});
+    ce = crossEntropy.forward(logits, partIndex).download()[0];
+    l2Value = l2.forward(uvOut, uvTarget).download()[0];
+    if (step == 0) firstCe = ce, firstL2 = l2Value;
+    if (ce <= firstCe / 10 && l2Value <= firstL2 / 10) break;
+    crossEntropy.backward(logits, partIndex, 1, dLogits);
+    l2.backward(uvOut, uvTarget, nullptr, 100, dUv);  // U, V errors are small: weighted up
+    channels.concat({&dLogits, &dUv}, dOut);
+    g.backward(dOut, nullptr);
+    adam.step(g.gradients());
+  }
+  INFO("cross-entropy " << firstCe << " -> " << ce << ", L2 " << firstL2 << " -> " << l2Value << " after "
+                        << adam.steps() << " steps");
+  CHECK(ce <= firstCe / 10);
+  CHECK(l2Value <= firstL2 / 10);
 }
 
 TEST_CASE("generator: inputs of another shape and a backward before any forward are refused", "[nn][bad-input]") {
