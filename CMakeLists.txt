@@ -113,3 +113,5 @@ target_compile_definitions(tuv_bench_uvopt PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURC
 add_executable(tuv_bench_conv ${CMAKE_SOURCE_DIR}/benchmarks/bench_conv.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
 target_link_libraries(tuv_bench_conv PRIVATE tuv_test_support benchmark::benchmark)
 target_compile_definitions(tuv_bench_conv PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(tuv_bench_generator ${CMAKE_SOURCE_DIR}/benchmarks/bench_generator.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
+target_link_libraries(tuv_bench_generator PRIVATE tuv_test_support benchmark::benchmark)
