@@ -1,5 +1,6 @@
 #include "host/nn/tensor.hpp"
 
+#include <algorithm>
 #include <limits>
 #include <string>
 
@@ -100,6 +101,10 @@ void Tensor::upload(const std::vector<float>& values) {
   if (count_ > 0) pool_->device().queue().enqueueWriteBuffer(buffer_, CL_TRUE, 0, bytes(), values.data());
 }
 
+void Tensor::fill(float value) {
+  if (count_ > 0) pool_->device().queue().enqueueFillBuffer(buffer_, value, 0, bytes());
+}
+
 std::vector<float> Tensor::download() {
   std::vector<float> values(count_);
   if (count_ > 0) pool_->device().queue().enqueueReadBuffer(buffer_, CL_TRUE, 0, bytes(), values.data());
@@ -110,6 +115,20 @@ Tensor Tensor::fromHost(TensorPool& pool, const HostTensor& host) {
   Tensor t(pool, host.shape);
   t.upload(host.data);
   return t;
+}
+
+void copyItems(const Tensor& src, int64_t srcFirst, Tensor& dst, int64_t dstFirst, int64_t count) {
+  const std::vector<int64_t>& a = src.shape();
+  const std::vector<int64_t>& b = dst.shape();
+  if (a.empty() || b.empty() || !std::equal(a.begin() + 1, a.end(), b.begin() + 1, b.end()))
+    throw Error("tensor: items of another shape to copy");
+  if (count < 0 || srcFirst < 0 || dstFirst < 0 || srcFirst + count > a[0] || dstFirst + count > b[0])
+    throw Error("tensor: items to copy out of range");
+  if (count == 0 || a[0] == 0) return;
+  const size_t item = src.bytes() / static_cast<size_t>(a[0]);
+  if (item == 0) return;
+  // The destination's queue: both tensors live on one device.
+  dst.queue().enqueueCopyBuffer(src.buffer(), dst.buffer(), srcFirst * item, dstFirst * item, count * item);
 }
 
 }  // namespace tuv

@@ -56,8 +56,10 @@ class Tensor {
   size_t bytes() const { return count_ * sizeof(float); }
   cl::Buffer& buffer() { return buffer_; }
   const cl::Buffer& buffer() const { return buffer_; }
+  cl::CommandQueue& queue() const { return pool_->device().queue(); }  // its device's
 
   void upload(const std::vector<float>& values);  // Error unless count() values
+  void fill(float value);                         // every value, on the device
   std::vector<float> download();
   HostTensor toHost() { return {shape_, download()}; }
   static Tensor fromHost(TensorPool& pool, const HostTensor& host);
@@ -68,5 +70,10 @@ class Tensor {
   size_t count_ = 0;
   cl::Buffer buffer_;
 };
+
+// Copies `count` items (along the first dimension) of src from item srcFirst into dst from item
+// dstFirst, on the device: the frames of a frame-major batch. Error unless the items are alike and
+// in range.
+void copyItems(const Tensor& src, int64_t srcFirst, Tensor& dst, int64_t dstFirst, int64_t count);
 
 }  // namespace tuv

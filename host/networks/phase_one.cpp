@@ -1,0 +1,163 @@
+#include "host/networks/phase_one.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "host/core/errors.hpp"
+#include "host/nn/layer_shapes.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr int kScheduleEvery = 2000;  // the official decay_step
+constexpr int kParts = 25;
+namespace ol = official_loss;
+}  // namespace
+
+PhaseOneSchedule PhaseOneSchedule::atStep(int step) {
+  const int updates = std::max(step, 0) / kScheduleEvery;
+  PhaseOneSchedule s;
+  s.l2 = s.gradient = s.uv = std::max(0.3, std::pow(0.99, updates));
+  s.temporal = s.smoothness = std::min(1.0, 0.1 * std::pow(1.1, updates));
+  return s;
+}
+
+PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal,
+                   const AdamOptions& options, Variant variant)
+    : pool_(pool),
+      g_(g),
+      spatial_(spatial),
+      temporal_(temporal),
+      variant_(variant),
+      adamG_(pool, options, g.parameters()),
+      adamSpatial_(pool, options, spatial.parameters()),
+      adamTemporal_(pool, options, temporal.parameters()),
+      channels_(pool.device()),
+      elementwise_(pool.device()),
+      crossEntropy_(pool),
+      l2_(pool, Distance::L2),
+      gradient_(pool),
+      spatialSmooth_(pool, Smoothness::Spatial),
+      temporalSmooth_(pool, Smoothness::Temporal),
+      secondSmooth_(pool, Smoothness::SecondOrder),
+      mask_(pool.device()),
+      bce_(pool) {
+  if (g.shape().parts != kParts) throw Error("phase one: a generator of the 25 DensePose parts expected");
+  if (spatial.shape().inputChannels != 2 || temporal.shape().inputChannels != 6)
+    throw Error("phase one: D_s takes 2 channels (U, V) and D_t 6 (a triplet of U, V)");
+}
+
+Tensor PhaseOne::adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx,
+                           GradientMode mode) {
+  Tensor logits(pool_, d.outputShape(x)), dLogits(pool_, d.outputShape(x));
+  d.forward(x, logits);
+  Tensor loss = bce_.forward(logits, label);
+  bce_.backward(logits, label, weight, dLogits);
+  d.backward(dLogits, dx, mode);
+  return loss;
+}
+
+void PhaseOne::triplet(const Tensor& frames, double scale, Tensor& out) {
+  const int64_t b = frames.shape()[0] / 3;
+  std::vector<int64_t> one = frames.shape();
+  one[0] = b;
+  Tensor f0(pool_, one), f1(pool_, one), f2(pool_, one);
+  copyItems(frames, 0, f0, 0, b);
+  copyItems(frames, b, f1, 0, b);
+  copyItems(frames, 2 * b, f2, 0, b);
+  channels_.concat({&f0, &f1, &f2}, out);
+  elementwise_.scale(out, scale, out);
+}
+
+void PhaseOne::untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames) {
+  const int64_t b = dTriplet.shape()[0];
+  std::vector<int64_t> one = dFrames.shape();
+  one[0] = b;
+  Tensor d0(pool_, one), d1(pool_, one), d2(pool_, one), frame(pool_, one);
+  channels_.split(dTriplet, {&d0, &d1, &d2});
+  const Tensor* pieces[] = {&d0, &d1, &d2};
+  for (int k = 0; k < 3; ++k) {
+    copyItems(dFrames, k * b, frame, 0, b);
+    elementwise_.accumulate(frame, *pieces[k], scale);
+    copyItems(frame, 0, dFrames, k * b, b);
+  }
+}
+
+void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule) {
+  const Nchw s = nchwOf(batch.input, "phase one", "input");
+  if (s.n % 3 != 0 || s.n == 0) throw Error("phase one: a batch of whole triplets (3B items) expected");
+  const int64_t b = s.n / 3;
+  auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
+  requireShape(batch.parts, shaped(s.n, 1), "phase one", "target parts");
+  requireShape(batch.uv, shaped(s.n, 2), "phase one", "target U, V");
+  requireShape(batch.real, shaped(s.n, 3), "phase one", "real triplets");
+
+  Tensor out(pool_, shaped(s.n, kParts + 2)), logits(pool_, shaped(s.n, kParts)), uv(pool_, shaped(s.n, 2));
+  g_.forward(batch.input, out);
+  channels_.split(out, {&logits, &uv});
+
+  // The supervised terms and D_s: the first frame of each triplet, as the official [:batch_size].
+  Tensor uv0(pool_, shaped(b, 2)), target0(pool_, shaped(b, 2)), logits0(pool_, shaped(b, kParts));
+  Tensor parts0(pool_, shaped(b, 1));
+  copyItems(uv, 0, uv0, 0, b);
+  copyItems(batch.uv, 0, target0, 0, b);
+  copyItems(logits, 0, logits0, 0, b);
+  copyItems(batch.parts, 0, parts0, 0, b);
+  Tensor dUv0(pool_, uv0.shape()), dGan0(pool_, uv0.shape()), dLogits0(pool_, logits0.shape());
+  const double scale2 = ol::kUvScale * ol::kUvScale;
+  losses_.l2 = l2_.forward(uv0, target0);
+  l2_.backward(uv0, target0, nullptr, ol::kUvL2 * schedule.l2, dUv0);
+  losses_.gradient = gradient_.forward(uv0, target0);
+  gradient_.backward(uv0, target0, ol::kUvGradient * scale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
+  losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
+  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
+  losses_.ganSpatial = adversary(spatial_, uv0, 1, ol::kGan * schedule.uv, &dGan0, GradientMode::Overwrite);
+  elementwise_.accumulate(dUv0, dGan0);
+  // D_s's own loss, from the same weights: the target real, G's output fake.
+  Tensor real = adversary(spatial_, target0, 1, 1, nullptr, GradientMode::Overwrite);
+  Tensor fake = adversary(spatial_, uv0, 0, 1, nullptr, GradientMode::Accumulate);
+  losses_.discSpatial = Tensor(pool_, real.shape());
+  elementwise_.add(real, fake, losses_.discSpatial);
+
+  Tensor dUv(pool_, uv.shape()), dLogits(pool_, logits.shape());
+  dUv.fill(0);
+  dLogits.fill(0);
+  copyItems(dUv0, 0, dUv, 0, b);
+  copyItems(dLogits0, 0, dLogits, 0, b);
+
+  if (variant_ != Variant::V1) {
+    // The smoothness terms on all three frames, masked as the official (G's own parts).
+    Tensor predicted(pool_, shaped(s.n, 1)), mask(pool_, shaped(s.n, 1));
+    mask_.partsFromLogits(logits, predicted);
+    mask_.fromParts(predicted, mask);
+    const double w = scale2 * schedule.smoothness;
+    losses_.spatialSmoothness = spatialSmooth_.forward(uv, &mask);
+    spatialSmooth_.backward(uv, &mask, ol::kSpatialSmoothness * w, dUv, GradientMode::Accumulate);
+    losses_.temporalSmoothness = temporalSmooth_.forward(uv, &mask);
+    temporalSmooth_.backward(uv, &mask, ol::kTemporalSmoothness * w, dUv, GradientMode::Accumulate);
+    losses_.secondOrderSmoothness = secondSmooth_.forward(uv, &mask);
+    secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
+    // D_t on the triplet's U, V in 0..255, as the official feeds it.
+    Tensor fakeTriplet(pool_, shaped(b, 6)), dFake(pool_, shaped(b, 6)), realTriplet(pool_, shaped(b, 6));
+    triplet(uv, ol::kUvScale, fakeTriplet);
+    losses_.ganTemporal =
+        adversary(temporal_, fakeTriplet, 1, ol::kGan * schedule.temporal, &dFake, GradientMode::Overwrite);
+    untriplet(dFake, ol::kUvScale, dUv);
+    Tensor realParts(pool_, shaped(s.n, 1)), realUv(pool_, shaped(s.n, 2));
+    channels_.split(batch.real, {&realParts, &realUv});
+    triplet(realUv, ol::kUvScale, realTriplet);
+    Tensor realT = adversary(temporal_, realTriplet, 1, 1, nullptr, GradientMode::Overwrite);
+    Tensor fakeT = adversary(temporal_, fakeTriplet, 0, 1, nullptr, GradientMode::Accumulate);
+    losses_.discTemporal = Tensor(pool_, realT.shape());
+    elementwise_.add(realT, fakeT, losses_.discTemporal);
+  }
+
+  Tensor dOut(pool_, out.shape());
+  channels_.concat({&dLogits, &dUv}, dOut);
+  g_.backward(dOut, nullptr);
+  adamG_.step(g_.gradients());
+  adamSpatial_.step(spatial_.gradients());
+  if (variant_ != Variant::V1) adamTemporal_.step(temporal_.gradients());
+}
+
+}  // namespace tuv

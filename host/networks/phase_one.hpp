@@ -1,0 +1,84 @@
+#pragma once
+// Phase 1 of TemporalUV's training (issue 14; the official 5.model_training/0.training_with_UV.py):
+// G on the three frames of each triplet, its supervised losses on the first frame, the UV
+// smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's,
+// each discriminator updated in the same step from the same weights, as the official runs all
+// optimizers in one session call.
+//
+// Scales as the official: the U, V that G sees and outputs are 0..1; its L2 term is on them times
+// 255^2; the gradient loss, the smoothness terms and D_t are on U, V times 255 (D_t's input is
+// scaled by 255; the quadratic terms' weights carry 255^2); D_s takes 0..1.
+#include <memory>
+
+#include "host/networks/discriminator.hpp"
+#include "host/networks/generator.hpp"
+#include "host/nn/adam.hpp"
+#include "host/nn/channels.hpp"
+#include "host/nn/elementwise.hpp"
+#include "host/nn/loss.hpp"
+
+namespace tuv {
+
+// The paper's ablations (section 5): V1 = L2 + the spatial adversary; V2 = V1 + the smoothness
+// terms and the temporal adversary; V3 = V2 here (its image terms come in phase 3). The
+// supervised terms (L2, gradient loss, part cross-entropy) are in all three.
+enum class Variant { V1, V2, V3 };
+
+// B triplets, frame-major (items [0, B) frame t-1, [B, 2B) frame t, [2B, 3B) frame t+1).
+struct TripletBatch {
+  Tensor input;  // 3B x 27 x h x w: one-hot raw parts, raw U, V
+  Tensor parts;  // 3B x 1 x h x w: the target's part index
+  Tensor uv;     // 3B x 2 x h x w: the target's U, V
+  Tensor real;   // 3B x 3 x h x w: "real" triplets (x, f(x), f(f(x))) of one target frame, I, U, V
+                 // (Augment::realTriplets)
+};
+
+// The loss weights' schedule, the official factors: every 2000 steps L2, gradient and D_s x0.99
+// (down to 0.3), D_t and smoothness x1.1 (up to 1).
+struct PhaseOneSchedule {
+  double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
+  static PhaseOneSchedule atStep(int step);  // the factors in force at `step` (from 1)
+};
+
+// Each loss as a 1-element device tensor of the last step (download to read: progress lines).
+struct PhaseOneLosses {
+  Tensor l2, gradient, crossEntropy, spatialSmoothness, temporalSmoothness, secondOrderSmoothness;
+  Tensor ganSpatial, ganTemporal;    // G's adversarial terms
+  Tensor discSpatial, discTemporal;  // the discriminators' own (real + fake)
+};
+
+class PhaseOne {
+ public:
+  // G, D_s (2 channels in) and D_t (6 channels in); each gets its own Adam.
+  PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal, const AdamOptions& options,
+           Variant variant);
+  // One step on `batch`: every network's gradients and one Adam step each.
+  void step(const TripletBatch& batch, const PhaseOneSchedule& schedule);
+  const PhaseOneLosses& losses() const { return losses_; }
+
+ private:
+  // d(BCE(D(x), label)) / dx times weight into dx, and D's loss; D's gradients are left as the
+  // pass leaves them (overwritten, or added to with Accumulate).
+  Tensor adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx, GradientMode mode);
+  // B x 6 x h x w: frames t-1, t, t+1 of a frame-major 3B x 2 x h x w, side by side, times scale.
+  void triplet(const Tensor& frames, double scale, Tensor& out);
+  // The reverse for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
+  void untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames);
+
+  TensorPool& pool_;
+  Generator& g_;
+  Discriminator &spatial_, &temporal_;
+  Variant variant_;
+  Adam adamG_, adamSpatial_, adamTemporal_;
+  Channels channels_;
+  Elementwise elementwise_;
+  SoftmaxCrossEntropy crossEntropy_;
+  DistanceLoss l2_;
+  UvGradientLoss gradient_;
+  UvSmoothness spatialSmooth_, temporalSmooth_, secondSmooth_;
+  SmoothnessMask mask_;
+  BceWithLogits bce_;
+  PhaseOneLosses losses_;
+};
+
+}  // namespace tuv

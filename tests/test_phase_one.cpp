@@ -1,0 +1,193 @@
+// Phase 1 of training (host/networks/phase_one.hpp): the official schedule, the same bits from
+// the same seeds, progress of the supervised terms with the adversaries on, V1 leaving D_t alone,
+// refusals.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "host/core/errors.hpp"
+#include "host/networks/phase_one.hpp"
+#include "host/nn/onehot.hpp"
+#include "tests/helpers.hpp"
+#include "tests/nn_layer_checks.hpp"
+
+namespace tuv::test {
+
+namespace {
+constexpr int kTriplets = 2, kItems = 3 * kTriplets, kSize = 16;
+
+// Raw parts and U, V at random; the target keeps the parts and moves U, V by a smooth field;
+// the "real" triplets are the target itself (enough for the mechanics).
+TripletBatch syntheticBatch(TensorPool& pool) {
+  const int plane = kSize * kSize;
+  const std::vector<float> noise = randomFloats(size_t(kItems) * plane * 3, 21, 0, 1);
+  std::vector<float> parts(kItems * plane), uv(kItems * 2 * plane), target(kItems * 2 * plane);
+  std::vector<float> real(kItems * 3 * plane);
+  for (int i = 0; i < kItems * plane; ++i) parts[i] = std::floor(noise[i] * 25);
+  for (int m = 0; m < kItems; ++m)
+    for (int c = 0; c < 2; ++c)
+      for (int p = 0; p < plane; ++p) {
+        const size_t at = (size_t(m) * 2 + c) * plane + p;
+        uv[at] = noise[kItems * plane + at];
+        target[at] = uv[at] + 0.05f * std::sin(0.5f * (p % kSize) + c + m);
+        real[(size_t(m) * 3 + 1 + c) * plane + p] = target[at];
+        real[size_t(m) * 3 * plane + p] = parts[m * plane + p];
+      }
+  const std::vector<int64_t> shape1{kItems, 1, kSize, kSize}, shape2{kItems, 2, kSize, kSize};
+  Tensor partIndex(pool, shape1), uvIn(pool, shape2), oneHot(pool, {kItems, 25, kSize, kSize});
+  partIndex.upload(parts);
+  uvIn.upload(uv);
+  OneHot(pool.device()).forward(partIndex, oneHot);
+  TripletBatch b;
+  b.input = Tensor(pool, {kItems, 27, kSize, kSize});
+  Channels(pool.device()).concat({&oneHot, &uvIn}, b.input);
+  b.parts = Tensor(pool, shape1);
+  b.parts.upload(parts);
+  b.uv = Tensor(pool, shape2);
+  b.uv.upload(target);
+  b.real = Tensor(pool, {kItems, 3, kSize, kSize});
+  b.real.upload(real);
+  return b;
+}
+
+struct Networks {
+  Generator g;
+  Discriminator spatial, temporal;
+  Networks(TensorPool& pool, uint64_t seed)
+      : g(pool, smallGenerator(), seed),
+        spatial(pool, smallDiscriminator(2), seed + 100),
+        temporal(pool, smallDiscriminator(6), seed + 200) {}
+  static GeneratorShape smallGenerator() {
+    GeneratorShape s;
+    s.channels = 32;
+    s.blocks = 1;
+    s.kernel = 3;
+    return s;
+  }
+  static DiscriminatorShape smallDiscriminator(int channels) {
+    DiscriminatorShape s;
+    s.inputChannels = channels;
+    s.channels = 8;
+    s.blocks = 2;
+    return s;
+  }
+};
+
+AdamOptions testAdam() {
+  AdamOptions o;
+  o.rate = 1e-3;
+  return o;
+}
+
+std::vector<std::vector<float>> weightsOf(Model& m) {
+  std::vector<std::vector<float>> w;
+  for (Tensor* p : m.parameters()) w.push_back(p->download());
+  return w;
+}
+
+float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
+}  // namespace
+
+TEST_CASE("phase one: the official loss schedule", "[nn]") {
+  const PhaseOneSchedule first = PhaseOneSchedule::atStep(1);
+  CHECK(first.l2 == 1);
+  CHECK(first.temporal == Approx(0.1));
+  const PhaseOneSchedule second = PhaseOneSchedule::atStep(2000);
+  CHECK(second.l2 == Approx(0.99));
+  CHECK(second.smoothness == Approx(0.11));
+  CHECK(PhaseOneSchedule::atStep(3999).l2 == Approx(0.99));
+  CHECK(PhaseOneSchedule::atStep(50000).temporal == 1);  // 0.1 x 1.1^25 capped
+  CHECK(PhaseOneSchedule::atStep(240000).l2 == 0.3);     // 0.99^120 = 0.299, floored
+}
+
+TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
+  TensorPool pool(testDevice());
+  const TripletBatch batch = syntheticBatch(pool);
+  std::vector<std::vector<float>> runs[2];
+  for (auto& run : runs) {
+    Networks n(pool, 5);
+    PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
+    for (int step = 1; step <= 3; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+    run = weightsOf(n.g);
+    for (auto& w : weightsOf(n.temporal)) run.push_back(w);
+  }
+  CHECK(runs[0] == runs[1]);
+}
+
+TEST_CASE("phase one: the supervised terms fall with both adversaries on; V1 leaves D_t alone", "[nn]") {
+  TensorPool pool(testDevice());
+  const TripletBatch batch = syntheticBatch(pool);
+  for (Variant variant : {Variant::V1, Variant::V2}) {
+    INFO("variant V" << (variant == Variant::V1 ? 1 : 2));
+    Networks n(pool, 7);
+    const std::vector<std::vector<float>> temporalBefore = weightsOf(n.temporal);
+    PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), variant);
+    double firstL2 = 0, firstCe = 0;
+    for (int step = 1; step <= 60; ++step) {
+      phase.step(batch, PhaseOneSchedule::atStep(step));
+      if (step == 1) firstL2 = valueOf(phase.losses().l2), firstCe = valueOf(phase.losses().crossEntropy);
+    }
+    const PhaseOneLosses& l = phase.losses();
+    const double l2 = valueOf(l.l2), ce = valueOf(l.crossEntropy);
+    INFO("L2 " << firstL2 << " -> " << l2 << ", CE " << firstCe << " -> " << ce << ", D_s " << valueOf(l.discSpatial)
+               << ", G vs D_s " << valueOf(l.ganSpatial));
+    // With the official weights the U, V terms (x 255^2) dominate the first steps: L2 falls fast,
+    // the parts' cross-entropy slowly.
+    CHECK(l2 <= firstL2 / 10);
+    CHECK(ce <= 0.9 * firstCe);
+    CHECK(std::isfinite(valueOf(l.discSpatial)));
+    if (variant == Variant::V1) {
+      CHECK(weightsOf(n.temporal) == temporalBefore);
+    } else {
+      INFO("D_t " << valueOf(l.discTemporal) << ", smoothness " << valueOf(l.spatialSmoothness) << " "
+                  << valueOf(l.temporalSmoothness) << " " << valueOf(l.secondOrderSmoothness));
+      CHECK(weightsOf(n.temporal) != temporalBefore);
+      CHECK(std::isfinite(valueOf(l.discTemporal)));
+    }
+  }
+}
+
+TEST_CASE("phase one: each adversary alone moves G's U, V outputs", "[nn]") {
+  // With the L2 and gradient terms off, only an adversary reaches the output layer's U, V rows
+  // (the parts' cross-entropy reaches only the other 25): they move exactly when it is on.
+  TensorPool pool(testDevice());
+  const TripletBatch batch = syntheticBatch(pool);
+  struct Case {
+    Variant variant;
+    double uv, temporal;
+    bool moves;
+  };
+  for (const Case& c : {Case{Variant::V1, 0, 0, false}, Case{Variant::V1, 1, 0, true}, Case{Variant::V2, 0, 0, false},
+                        Case{Variant::V2, 0, 1, true}}) {
+    INFO("D_s weight " << c.uv << ", D_t weight " << c.temporal);
+    Networks n(pool, 11);
+    Tensor* out = nullptr;
+    for (const auto& [name, t] : n.g.namedParameters())
+      if (name == "output.weight") out = t;
+    REQUIRE(out);
+    const std::vector<float> before = out->download();
+    PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), c.variant);
+    PhaseOneSchedule schedule;
+    schedule.l2 = schedule.gradient = schedule.smoothness = 0;
+    schedule.uv = c.uv;
+    schedule.temporal = c.temporal;
+    phase.step(batch, schedule);
+    const std::vector<float> after = out->download();
+    const size_t uvRows = before.size() / 27 * 25;  // rows 25 and 26 of 27
+    const bool moved = !std::equal(before.begin() + uvRows, before.end(), after.begin() + uvRows);
+    CHECK(moved == c.moves);
+    CHECK(!std::equal(before.begin(), before.begin() + uvRows, after.begin()));  // the parts' rows: CE
+  }
+}
+
+TEST_CASE("phase one: a batch of no whole triplets and discriminators of other inputs are refused", "[nn][bad-input]") {
+  TensorPool pool(testDevice());
+  Networks n(pool, 1);
+  CHECK_THROWS_AS(PhaseOne(pool, n.g, n.temporal, n.spatial, testAdam(), Variant::V2), Error);
+  PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
+  TripletBatch bad;
+  bad.input = Tensor(pool, {4, 27, kSize, kSize});
+  CHECK_THROWS_WITH(phase.step(bad, PhaseOneSchedule::atStep(1)), Catch::Contains("whole triplets"));
+}
+
+}  // namespace tuv::test
