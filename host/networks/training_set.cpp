@@ -1,0 +1,78 @@
+#include "host/networks/training_set.hpp"
+
+#include "host/core/errors.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/nn/channels.hpp"
+#include "host/nn/onehot.hpp"
+
+namespace tuv {
+
+namespace {
+// The frames' I, U, V planes, every k-th pixel, frames x 3 x h x w; InputError for a file of
+// another size than the first.
+HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height, int& width) {
+  HostTensor t;
+  for (const fs::path& file : files) {
+    const UvMap m = readIuv(file);
+    const int h = (m.height() + every - 1) / every, w = (m.width() + every - 1) / every;
+    if (t.data.empty()) {
+      height = h;
+      width = w;
+    } else if (h != height || w != width) {
+      throw InputError(file.string(), "is " + std::to_string(m.width()) + "x" + std::to_string(m.height()) +
+                                          ", the first frame another size");
+    }
+    const size_t at = t.data.size();
+    t.data.resize(at + size_t(3) * h * w);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const size_t p = size_t(y) * w + x;
+        const cv::Vec2f uv = m.uv.at<cv::Vec2f>(y * every, x * every);
+        t.data[at + p] = m.part.at<uint8_t>(y * every, x * every);
+        t.data[at + size_t(h) * w + p] = uv[0];
+        t.data[at + 2 * size_t(h) * w + p] = uv[1];
+      }
+  }
+  t.shape = {int64_t(files.size()), 3, height, width};
+  return t;
+}
+}  // namespace
+
+TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target,
+                         int every)
+    : pool_(pool), augment_(pool) {
+  if (every < 1) throw UsageError("training set: keep every k-th pixel with k >= 1");
+  if (raw.size() != target.size()) throw UsageError("training set: one target IUV per raw IUV");
+  if (raw.size() < 3) throw UsageError("training set: at least 3 frames (one triplet)");
+  int h = 0, w = 0;
+  const HostTensor rawHost = loadFrames(raw, every, height_, width_);
+  const HostTensor targetHost = loadFrames(target, every, h, w);
+  if (h != height_ || w != width_) throw InputError(target[0].string(), "is not the size of the raw IUV");
+  frames_ = static_cast<int>(raw.size());
+  raw_ = Tensor::fromHost(pool, rawHost);
+  target_ = Tensor::fromHost(pool, targetHost);
+}
+
+TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
+  const std::vector<TripletDraw> draws = drawTriplets(seed, triplets, frames_, height_, width_, crop, crop);
+  const int64_t items = 3 * int64_t(triplets);
+  auto shaped = [&](int channels) { return std::vector<int64_t>{items, channels, crop, crop}; };
+  Tensor raw(pool_, shaped(3)), target(pool_, shaped(3));
+  augment_.cropTriplets(raw_, draws, raw);
+  augment_.cropTriplets(target_, draws, target);
+  Channels channels(pool_.device());
+  Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2)), oneHot(pool_, shaped(25));
+  channels.split(raw, {&rawParts, &rawUv});
+  OneHot(pool_.device()).forward(rawParts, oneHot);
+  TripletBatch b;
+  b.input = Tensor(pool_, shaped(27));
+  channels.concat({&oneHot, &rawUv}, b.input);
+  b.parts = Tensor(pool_, shaped(1));
+  b.uv = Tensor(pool_, shaped(2));
+  channels.split(target, {&b.parts, &b.uv});
+  b.real = Tensor(pool_, shaped(3));
+  augment_.realTriplets(target_, draws, b.real);
+  return b;
+}
+
+}  // namespace tuv

@@ -1,0 +1,34 @@
+#pragma once
+// The frames a generator trains on, on the device (issue 14): each frame's raw IUV (the
+// network's input) and its target IUV (P^f), and batches of triplets drawn from a seed as the
+// official next_train_batch draws them (host/nn/augment.hpp: one window and start frame per
+// triplet, the real triplets from the target by the random f).
+#include <vector>
+
+#include "host/core/files.hpp"
+#include "host/networks/phase_one.hpp"
+#include "host/nn/augment.hpp"
+
+namespace tuv {
+
+class TrainingSet {
+ public:
+  // raw[i] and target[i]: frame i's IUV files (PNG or .npy, readIuv), all of one size, at least
+  // 3 frames. `every`: keep every k-th pixel in both directions (the official trains on every
+  // 4th; nearest, so the parts stay whole). InputError naming the file that does not fit.
+  TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1);
+
+  int frames() const { return frames_; }
+  int height() const { return height_; }
+  int width() const { return width_; }
+  // `triplets` triplets of crop x crop pixels from `seed`: the same seed, the same batch.
+  TripletBatch batch(uint64_t seed, int triplets, int crop);
+
+ private:
+  TensorPool& pool_;
+  int frames_ = 0, height_ = 0, width_ = 0;
+  Tensor raw_, target_;  // frames x 3 x H x W: I, U, V
+  Augment augment_;
+};
+
+}  // namespace tuv

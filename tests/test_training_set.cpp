@@ -1,0 +1,72 @@
+// The training set (host/networks/training_set.hpp) on a synthetic sequence: batches are the
+// frames' pixels at the drawn windows (raw one-hot and U, V in, the target's parts and U, V
+// out), the same seed gives the same batch, bad sets are refused naming the file.
+#include <catch2/catch.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/io/frames.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/networks/training_set.hpp"
+#include "tests/helpers.hpp"
+
+namespace tuv::test {
+
+namespace {
+struct SynthFiles {
+  std::vector<fs::path> raw, target;
+};
+SynthFiles synthFiles(const std::string& name, int frames) {
+  const fs::path dir = makeSynth(freshDir(name), frames, 64);
+  return {listIuvFiles(dir / "iuv"), listIuvFiles(dir / "gt" / "iuv")};
+}
+}  // namespace
+
+TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows", "[nn]") {
+  const SynthFiles files = synthFiles("training_set_batch", 5);
+  REQUIRE(files.raw.size() == 5);
+  TensorPool pool(testDevice());
+  TrainingSet set(pool, files.raw, files.target, 2);
+  CHECK(set.height() == 32);
+  CHECK(set.width() == 32);
+  const int triplets = 2, crop = 12;
+  TripletBatch batch = set.batch(9, triplets, crop);
+  CHECK(batch.input.shape() == std::vector<int64_t>{6, 27, crop, crop});
+  const std::vector<float> input = batch.input.download(), parts = batch.parts.download(), uv = batch.uv.download();
+  const std::vector<TripletDraw> draws = drawTriplets(9, triplets, 5, 32, 32, crop, crop);
+  const size_t plane = size_t(crop) * crop;
+  for (int b = 0; b < triplets; ++b)
+    for (int t = 0; t < 3; ++t) {
+      const CropWindow& win = draws[b].window;
+      const UvMap raw = readIuv(files.raw[win.source + t]), target = readIuv(files.target[win.source + t]);
+      const size_t item = size_t(t) * triplets + b;
+      for (int y = 0; y < crop; ++y)
+        for (int x = 0; x < crop; ++x) {
+          const int sy = 2 * (win.y + y), sx = 2 * (win.x + x);
+          const size_t p = size_t(y) * crop + x;
+          const int part = raw.part.at<uint8_t>(sy, sx);
+          INFO("triplet " << b << " frame " << t << " pixel " << x << "," << y);
+          for (int k = 0; k < 25; ++k) REQUIRE(input[(item * 27 + k) * plane + p] == (k == part ? 1.0f : 0.0f));
+          REQUIRE(input[(item * 27 + 25) * plane + p] == raw.uv.at<cv::Vec2f>(sy, sx)[0]);
+          REQUIRE(input[(item * 27 + 26) * plane + p] == raw.uv.at<cv::Vec2f>(sy, sx)[1]);
+          REQUIRE(parts[item * plane + p] == target.part.at<uint8_t>(sy, sx));
+          REQUIRE(uv[(item * 2 + 1) * plane + p] == target.uv.at<cv::Vec2f>(sy, sx)[1]);
+        }
+    }
+  TripletBatch again = set.batch(9, triplets, crop), other = set.batch(10, triplets, crop);
+  CHECK(again.input.download() == input);
+  CHECK(again.real.download() == batch.real.download());
+  CHECK(other.input.download() != input);
+}
+
+TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {
+  const SynthFiles files = synthFiles("training_set_bad", 3);
+  TensorPool pool(testDevice());
+  CHECK_THROWS_AS(TrainingSet(pool, {files.raw[0], files.raw[1]}, {files.target[0], files.target[1]}), UsageError);
+  const fs::path small = freshDir("training_set_small") / "frame.npy";
+  writeIuvNpy(small, UvMap(32, 32));
+  std::vector<fs::path> raw = files.raw;
+  raw[2] = small;
+  CHECK_THROWS_WITH(TrainingSet(pool, raw, files.target), Catch::Contains("frame.npy"));
+}
+
+}  // namespace tuv::test
