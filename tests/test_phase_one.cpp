@@ -180,6 +180,34 @@ TEST_CASE("phase one: each adversary alone moves G's U, V outputs", "[nn]") {
   }
 }
 
+TEST_CASE("phase one: save -> load -> continue gives the same bits as never stopping", "[nn]") {
+  TensorPool pool(testDevice());
+  const TripletBatch batch = syntheticBatch(pool);
+  const fs::path file = freshDir("phase_one_resume") / "step2.safetensors";
+  Networks straight(pool, 13);
+  PhaseOne once(pool, straight.g, straight.spatial, straight.temporal, testAdam(), Variant::V2);
+  for (int step = 1; step <= 4; ++step) once.step(batch, PhaseOneSchedule::atStep(step));
+  {
+    Networks first(pool, 13);
+    PhaseOne phase(pool, first.g, first.spatial, first.temporal, testAdam(), Variant::V2);
+    for (int step = 1; step <= 2; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+    Checkpoint c;
+    phase.save(c);
+    writeCheckpoint(file, c);
+  }
+  Networks resumed(pool, 77);  // other initial weights
+  PhaseOne phase(pool, resumed.g, resumed.spatial, resumed.temporal, testAdam(), Variant::V2);
+  phase.load(readCheckpoint(file), file);
+  CHECK(phase.steps() == 2);
+  for (int step = 3; step <= 4; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+  CHECK(weightsOf(resumed.g) == weightsOf(straight.g));
+  CHECK(weightsOf(resumed.spatial) == weightsOf(straight.spatial));
+  CHECK(weightsOf(resumed.temporal) == weightsOf(straight.temporal));
+  Checkpoint missing = readCheckpoint(file);
+  missing.tensors.erase("dt.dense.bias");
+  CHECK_THROWS_WITH(phase.load(missing, file), Catch::Contains("dt.dense.bias"));
+}
+
 TEST_CASE("phase one: a batch of no whole triplets and discriminators of other inputs are refused", "[nn][bad-input]") {
   TensorPool pool(testDevice());
   Networks n(pool, 1);

@@ -160,4 +160,32 @@ void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule)
   if (variant_ != Variant::V1) adamTemporal_.step(temporal_.gradients());
 }
 
+namespace {
+const char* const kPrefixes[] = {"g.", "ds.", "dt."};
+}  // namespace
+
+void PhaseOne::save(Checkpoint& checkpoint) {
+  Model* models[] = {&g_, &spatial_, &temporal_};
+  Adam* adams[] = {&adamG_, &adamSpatial_, &adamTemporal_};
+  for (int i = 0; i < 3; ++i) {
+    saveWeights(*models[i], checkpoint, kPrefixes[i]);
+    adams[i]->save(checkpoint, std::string("adam.") + kPrefixes[i]);
+  }
+}
+
+void PhaseOne::load(const Checkpoint& checkpoint, const fs::path& file) {
+  Model* models[] = {&g_, &spatial_, &temporal_};
+  Adam* adams[] = {&adamG_, &adamSpatial_, &adamTemporal_};
+  std::map<std::string, std::vector<int64_t>> expected;
+  for (int i = 0; i < 3; ++i) {
+    expected.merge(weightShapes(*models[i], kPrefixes[i]));
+    expected.merge(adams[i]->stateShapes(std::string("adam.") + kPrefixes[i]));
+  }
+  checkCheckpointShapes(file, checkpoint, expected);
+  for (int i = 0; i < 3; ++i) {
+    adams[i]->load(checkpoint, file, std::string("adam.") + kPrefixes[i]);
+    loadWeights(*models[i], checkpoint, file, kPrefixes[i]);
+  }
+}
+
 }  // namespace tuv

@@ -55,6 +55,13 @@ class PhaseOne {
   // One step on `batch`: every network's gradients and one Adam step each.
   void step(const TripletBatch& batch, const PhaseOneSchedule& schedule);
   const PhaseOneLosses& losses() const { return losses_; }
+  int steps() const { return adamG_.steps(); }
+
+  // Every network's weights ("g.", "ds.", "dt.") and Adam state ("adam.g.", ...) in a checkpoint
+  // and back: load() refuses missing, extra or other-shaped tensors (InputError naming `file`),
+  // and changes nothing then.
+  void save(Checkpoint& checkpoint);
+  void load(const Checkpoint& checkpoint, const fs::path& file);
 
  private:
   // d(BCE(D(x), label)) / dx times weight into dx, and D's loss; D's gradients are left as the
