@@ -12,6 +12,7 @@ namespace {
 constexpr int kScheduleEvery = 2000;  // the official decay_step
 constexpr int kParts = 25;
 namespace ol = official_loss;
+constexpr double kUvScale2 = ol::kUvScale * ol::kUvScale;  // the 0..255 terms are quadratic in U, V
 }  // namespace
 
 PhaseOneSchedule PhaseOneSchedule::atStep(int step) {
@@ -83,6 +84,61 @@ void PhaseOne::untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames) 
   }
 }
 
+// D's adversarial term for G (into dx) and D's own loss from the same weights (real 1, fake 0),
+// the latter into `discLoss`; D's gradients are then its own loss's.
+Tensor PhaseOne::adversaries(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, double weight,
+                             Tensor& dFake, Tensor& discLoss) {
+  Tensor gan = adversary(d, fakeInput, 1, weight, &dFake, GradientMode::Overwrite);
+  Tensor real = adversary(d, realInput, 1, 1, nullptr, GradientMode::Overwrite);
+  Tensor fake = adversary(d, fakeInput, 0, 1, nullptr, GradientMode::Accumulate);
+  discLoss = Tensor(pool_, real.shape());
+  elementwise_.add(real, fake, discLoss);
+  return gan;
+}
+
+// The supervised terms and D_s on the first frame of each triplet (the official [:batch_size]):
+// into dUv0 and dLogits0 (B items).
+void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
+                               const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0) {
+  losses_.l2 = l2_.forward(uv0, target0);
+  l2_.backward(uv0, target0, nullptr, ol::kUvL2 * schedule.l2, dUv0);
+  losses_.gradient = gradient_.forward(uv0, target0);
+  gradient_.backward(uv0, target0, ol::kUvGradient * kUvScale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
+  losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
+  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
+  Tensor dGan(pool_, uv0.shape());
+  losses_.ganSpatial = adversaries(spatial_, target0, uv0, ol::kGan * schedule.uv, dGan, losses_.discSpatial);
+  elementwise_.accumulate(dUv0, dGan);
+}
+
+// V2/V3: the smoothness terms on all three frames, masked as the official (from G's own parts),
+// and D_t on the triplet's U, V in 0..255, as the official feeds it; into dUv (3B items).
+void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor& real,
+                            const PhaseOneSchedule& schedule, Tensor& dUv) {
+  std::vector<int64_t> one = uv.shape(), six = uv.shape();
+  one[1] = 1;
+  six[0] /= 3;
+  six[1] = 6;
+  Tensor predicted(pool_, one), mask(pool_, one);
+  mask_.partsFromLogits(logits, predicted);
+  mask_.fromParts(predicted, mask);
+  const double w = kUvScale2 * schedule.smoothness;
+  losses_.spatialSmoothness = spatialSmooth_.forward(uv, &mask);
+  spatialSmooth_.backward(uv, &mask, ol::kSpatialSmoothness * w, dUv, GradientMode::Accumulate);
+  losses_.temporalSmoothness = temporalSmooth_.forward(uv, &mask);
+  temporalSmooth_.backward(uv, &mask, ol::kTemporalSmoothness * w, dUv, GradientMode::Accumulate);
+  losses_.secondOrderSmoothness = secondSmooth_.forward(uv, &mask);
+  secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
+  Tensor fakeTriplet(pool_, six), dFake(pool_, six), realTriplet(pool_, six), realParts(pool_, one);
+  Tensor realUv(pool_, uv.shape());
+  triplet(uv, ol::kUvScale, fakeTriplet);
+  channels_.split(real, {&realParts, &realUv});
+  triplet(realUv, ol::kUvScale, realTriplet);
+  losses_.ganTemporal =
+      adversaries(temporal_, realTriplet, fakeTriplet, ol::kGan * schedule.temporal, dFake, losses_.discTemporal);
+  untriplet(dFake, ol::kUvScale, dUv);
+}
+
 void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule) {
   const Nchw s = nchwOf(batch.input, "phase one", "input");
   if (s.n % 3 != 0 || s.n == 0) throw Error("phase one: a batch of whole triplets (3B items) expected");
@@ -96,61 +152,20 @@ void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule)
   g_.forward(batch.input, out);
   channels_.split(out, {&logits, &uv});
 
-  // The supervised terms and D_s: the first frame of each triplet, as the official [:batch_size].
   Tensor uv0(pool_, shaped(b, 2)), target0(pool_, shaped(b, 2)), logits0(pool_, shaped(b, kParts));
-  Tensor parts0(pool_, shaped(b, 1));
+  Tensor parts0(pool_, shaped(b, 1)), dUv0(pool_, shaped(b, 2)), dLogits0(pool_, shaped(b, kParts));
   copyItems(uv, 0, uv0, 0, b);
   copyItems(batch.uv, 0, target0, 0, b);
   copyItems(logits, 0, logits0, 0, b);
   copyItems(batch.parts, 0, parts0, 0, b);
-  Tensor dUv0(pool_, uv0.shape()), dGan0(pool_, uv0.shape()), dLogits0(pool_, logits0.shape());
-  const double scale2 = ol::kUvScale * ol::kUvScale;
-  losses_.l2 = l2_.forward(uv0, target0);
-  l2_.backward(uv0, target0, nullptr, ol::kUvL2 * schedule.l2, dUv0);
-  losses_.gradient = gradient_.forward(uv0, target0);
-  gradient_.backward(uv0, target0, ol::kUvGradient * scale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
-  losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
-  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
-  losses_.ganSpatial = adversary(spatial_, uv0, 1, ol::kGan * schedule.uv, &dGan0, GradientMode::Overwrite);
-  elementwise_.accumulate(dUv0, dGan0);
-  // D_s's own loss, from the same weights: the target real, G's output fake.
-  Tensor real = adversary(spatial_, target0, 1, 1, nullptr, GradientMode::Overwrite);
-  Tensor fake = adversary(spatial_, uv0, 0, 1, nullptr, GradientMode::Accumulate);
-  losses_.discSpatial = Tensor(pool_, real.shape());
-  elementwise_.add(real, fake, losses_.discSpatial);
+  firstFrameTerms(uv0, target0, logits0, parts0, schedule, dUv0, dLogits0);
 
   Tensor dUv(pool_, uv.shape()), dLogits(pool_, logits.shape());
   dUv.fill(0);
   dLogits.fill(0);
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
-
-  if (variant_ != Variant::V1) {
-    // The smoothness terms on all three frames, masked as the official (G's own parts).
-    Tensor predicted(pool_, shaped(s.n, 1)), mask(pool_, shaped(s.n, 1));
-    mask_.partsFromLogits(logits, predicted);
-    mask_.fromParts(predicted, mask);
-    const double w = scale2 * schedule.smoothness;
-    losses_.spatialSmoothness = spatialSmooth_.forward(uv, &mask);
-    spatialSmooth_.backward(uv, &mask, ol::kSpatialSmoothness * w, dUv, GradientMode::Accumulate);
-    losses_.temporalSmoothness = temporalSmooth_.forward(uv, &mask);
-    temporalSmooth_.backward(uv, &mask, ol::kTemporalSmoothness * w, dUv, GradientMode::Accumulate);
-    losses_.secondOrderSmoothness = secondSmooth_.forward(uv, &mask);
-    secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
-    // D_t on the triplet's U, V in 0..255, as the official feeds it.
-    Tensor fakeTriplet(pool_, shaped(b, 6)), dFake(pool_, shaped(b, 6)), realTriplet(pool_, shaped(b, 6));
-    triplet(uv, ol::kUvScale, fakeTriplet);
-    losses_.ganTemporal =
-        adversary(temporal_, fakeTriplet, 1, ol::kGan * schedule.temporal, &dFake, GradientMode::Overwrite);
-    untriplet(dFake, ol::kUvScale, dUv);
-    Tensor realParts(pool_, shaped(s.n, 1)), realUv(pool_, shaped(s.n, 2));
-    channels_.split(batch.real, {&realParts, &realUv});
-    triplet(realUv, ol::kUvScale, realTriplet);
-    Tensor realT = adversary(temporal_, realTriplet, 1, 1, nullptr, GradientMode::Overwrite);
-    Tensor fakeT = adversary(temporal_, fakeTriplet, 0, 1, nullptr, GradientMode::Accumulate);
-    losses_.discTemporal = Tensor(pool_, realT.shape());
-    elementwise_.add(realT, fakeT, losses_.discTemporal);
-  }
+  if (variant_ != Variant::V1) tripletTerms(uv, logits, batch.real, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);

@@ -67,6 +67,12 @@ class PhaseOne {
   // d(BCE(D(x), label)) / dx times weight into dx, and D's loss; D's gradients are left as the
   // pass leaves them (overwritten, or added to with Accumulate).
   Tensor adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx, GradientMode mode);
+  Tensor adversaries(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, double weight, Tensor& dFake,
+                     Tensor& discLoss);
+  void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
+                       const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
+  void tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor& real, const PhaseOneSchedule& schedule,
+                    Tensor& dUv);
   // B x 6 x h x w: frames t-1, t, t+1 of a frame-major 3B x 2 x h x w, side by side, times scale.
   void triplet(const Tensor& frames, double scale, Tensor& out);
   // The reverse for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
