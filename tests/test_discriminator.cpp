@@ -6,18 +6,13 @@
 #include "host/core/errors.hpp"
 #include "host/networks/discriminator.hpp"
 #include "tests/helpers.hpp"
+#include "tests/networks_checks.hpp"
 #include "tests/nn_layer_checks.hpp"
 
 namespace tuv::test {
 
 namespace {
-DiscriminatorShape tinyShape() {
-  DiscriminatorShape s;
-  s.inputChannels = 6;  // a triplet of U, V, as D_t
-  s.channels = 4;
-  s.blocks = 2;
-  return s;
-}
+DiscriminatorShape tinyShape() { return smallDiscriminator(6, 4); }  // a triplet of U, V, as D_t
 }  // namespace
 
 TEST_CASE("discriminator: a 32 x 32 crop gives the official 2 x 2 logits", "[nn]") {

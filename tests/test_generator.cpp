@@ -9,18 +9,13 @@
 #include "host/nn/loss.hpp"
 #include "host/nn/onehot.hpp"
 #include "tests/helpers.hpp"
+#include "tests/networks_checks.hpp"
 #include "tests/nn_layer_checks.hpp"
 
 namespace tuv::test {
 
 namespace {
-GeneratorShape tinyShape() {
-  GeneratorShape s;
-  s.channels = 4;
-  s.blocks = 2;
-  s.kernel = 3;
-  return s;
-}
+GeneratorShape tinyShape() { return smallGenerator(4, 2); }
 
 }  // namespace
 
@@ -97,10 +92,7 @@ TEST_CASE("generator: learns a part map and a UV correction (cross-entropy and L
   // Raw IUV in (random parts, random U, V); the target keeps the parts and moves U, V by a
   // smooth field: the supervised half of the paper's phase 1 (L2 on U, V and the parts' CE).
   TensorPool pool(testDevice());
-  GeneratorShape shape = tinyShape();
-  shape.channels = 32;
-  shape.blocks = 1;
-  Generator g(pool, shape, 9);
+  Generator g(pool, smallGenerator(32, 1), 9);
   const int n = 2, h = 12, w = 12, plane = h * w;
   std::vector<float> parts(n * plane), uv(n * 2 * plane), targetUv(n * 2 * plane);
   const std::vector<float> noise = randomFloats(n * plane * 3, 10, 0, 1);
@@ -112,14 +104,11 @@ TEST_CASE("generator: learns a part map and a UV correction (cross-entropy and L
         uv[at] = noise[n * plane + at];
         targetUv[at] = uv[at] + 0.05f * std::sin(0.5f * (p % w) + c);
       }
-  Tensor partIndex(pool, {n, 1, h, w}), uvIn(pool, {n, 2, h, w}), uvTarget(pool, {n, 2, h, w});
+  Tensor partIndex(pool, {n, 1, h, w}), uvTarget(pool, {n, 2, h, w});
   partIndex.upload(parts);
-  uvIn.upload(uv);
   uvTarget.upload(targetUv);
-  Tensor oneHot(pool, {n, 25, h, w}), x(pool, {n, 27, h, w});
-  OneHot(pool.device()).forward(partIndex, oneHot);
+  const Tensor x = rawInput(pool, parts, uv, n, h, w);
   Channels channels(pool.device());
-  channels.concat({&oneHot, &uvIn}, x);
 
   AdamOptions options;
   options.rate = 3e-3;
@@ -127,7 +116,7 @@ TEST_CASE("generator: learns a part map and a UV correction (cross-entropy and L
   Adam adam(pool, options, g.parameters());
   SoftmaxCrossEntropy crossEntropy(pool);
   DistanceLoss l2(pool, Distance::L2);
-  Tensor out(pool, x.shape()), logits(pool, oneHot.shape()), uvOut(pool, uvIn.shape());
+  Tensor out(pool, x.shape()), logits(pool, {n, 25, h, w}), uvOut(pool, {n, 2, h, w});
   Tensor dLogits(pool, logits.shape()), dUv(pool, uvOut.shape()), dOut(pool, out.shape());
   double firstCe = 0, firstL2 = 0, ce = 0, l2Value = 0;
   for (int step = 0; step < 300; ++step) {

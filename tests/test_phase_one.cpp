@@ -7,8 +7,8 @@
 
 #include "host/core/errors.hpp"
 #include "host/networks/phase_one.hpp"
-#include "host/nn/onehot.hpp"
 #include "tests/helpers.hpp"
+#include "tests/networks_checks.hpp"
 #include "tests/nn_layer_checks.hpp"
 
 namespace tuv::test {
@@ -34,13 +34,8 @@ TripletBatch syntheticBatch(TensorPool& pool) {
         real[size_t(m) * 3 * plane + p] = parts[m * plane + p];
       }
   const std::vector<int64_t> shape1{kItems, 1, kSize, kSize}, shape2{kItems, 2, kSize, kSize};
-  Tensor partIndex(pool, shape1), uvIn(pool, shape2), oneHot(pool, {kItems, 25, kSize, kSize});
-  partIndex.upload(parts);
-  uvIn.upload(uv);
-  OneHot(pool.device()).forward(partIndex, oneHot);
   TripletBatch b;
-  b.input = Tensor(pool, {kItems, 27, kSize, kSize});
-  Channels(pool.device()).concat({&oneHot, &uvIn}, b.input);
+  b.input = rawInput(pool, parts, uv, kItems, kSize, kSize);
   b.parts = Tensor(pool, shape1);
   b.parts.upload(parts);
   b.uv = Tensor(pool, shape2);

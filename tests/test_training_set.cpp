@@ -3,6 +3,8 @@
 // out), the same seed gives the same batch, bad sets are refused naming the file.
 #include <catch2/catch.hpp>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "host/core/errors.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
@@ -13,11 +15,14 @@ namespace tuv::test {
 
 namespace {
 struct SynthFiles {
-  std::vector<fs::path> raw, target;
+  std::vector<fs::path> raw, target, frames;
 };
 SynthFiles synthFiles(const std::string& name, int frames) {
   const fs::path dir = makeSynth(freshDir(name), frames, 64);
-  return {listIuvFiles(dir / "iuv"), listIuvFiles(dir / "gt" / "iuv")};
+  SynthFiles f{listIuvFiles(dir / "iuv"), listIuvFiles(dir / "gt" / "iuv"), {}};
+  for (const auto& e : fs::directory_iterator(dir / "frames")) f.frames.push_back(e.path());
+  naturalSort(f.frames);
+  return f;
 }
 }  // namespace
 
@@ -26,18 +31,21 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   REQUIRE(files.raw.size() == 5);
   TensorPool pool(testDevice());
   TrainingSet set(pool, files.raw, files.target, 2);
+  set.addFrames(files.frames);
   CHECK(set.height() == 32);
   CHECK(set.width() == 32);
   const int triplets = 2, crop = 12;
   TripletBatch batch = set.batch(9, triplets, crop);
   CHECK(batch.input.shape() == std::vector<int64_t>{6, 27, crop, crop});
   const std::vector<float> input = batch.input.download(), parts = batch.parts.download(), uv = batch.uv.download();
+  const std::vector<float> colours = batch.image.download();
   const std::vector<TripletDraw> draws = drawTriplets(9, triplets, 5, 32, 32, crop, crop);
   const size_t plane = size_t(crop) * crop;
   for (int b = 0; b < triplets; ++b)
     for (int t = 0; t < 3; ++t) {
       const CropWindow& win = draws[b].window;
       const UvMap raw = readIuv(files.raw[win.source + t]), target = readIuv(files.target[win.source + t]);
+      const cv::Mat frame = cv::imread(files.frames[win.source + t].string(), cv::IMREAD_COLOR);
       const size_t item = size_t(t) * triplets + b;
       for (int y = 0; y < crop; ++y)
         for (int x = 0; x < crop; ++x) {
@@ -50,6 +58,7 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
           REQUIRE(input[(item * 27 + 26) * plane + p] == raw.uv.at<cv::Vec2f>(sy, sx)[1]);
           REQUIRE(parts[item * plane + p] == target.part.at<uint8_t>(sy, sx));
           REQUIRE(uv[(item * 2 + 1) * plane + p] == target.uv.at<cv::Vec2f>(sy, sx)[1]);
+          REQUIRE(colours[(item * 3 + 2) * plane + p] == frame.at<cv::Vec3b>(sy, sx)[2] / 255.0f);
         }
     }
   TripletBatch again = set.batch(9, triplets, crop), other = set.batch(10, triplets, crop);

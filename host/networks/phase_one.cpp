@@ -58,16 +58,16 @@ Tensor PhaseOne::adversary(Discriminator& d, const Tensor& x, double label, doub
   return loss;
 }
 
-void PhaseOne::triplet(const Tensor& frames, double scale, Tensor& out) {
+void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tensor& out) {
   const int64_t b = frames.shape()[0] / 3;
   std::vector<int64_t> one = frames.shape();
   one[0] = b;
-  Tensor f0(pool_, one), f1(pool_, one), f2(pool_, one);
+  Tensor f0(pool, one), f1(pool, one), f2(pool, one);
   copyItems(frames, 0, f0, 0, b);
   copyItems(frames, b, f1, 0, b);
   copyItems(frames, 2 * b, f2, 0, b);
-  channels_.concat({&f0, &f1, &f2}, out);
-  elementwise_.scale(out, scale, out);
+  Channels(pool.device()).concat({&f0, &f1, &f2}, out);
+  Elementwise(pool.device()).scale(out, scale, out);
 }
 
 void PhaseOne::untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames) {
@@ -131,9 +131,9 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor
   secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
   Tensor fakeTriplet(pool_, six), dFake(pool_, six), realTriplet(pool_, six), realParts(pool_, one);
   Tensor realUv(pool_, uv.shape());
-  triplet(uv, ol::kUvScale, fakeTriplet);
+  framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
   channels_.split(real, {&realParts, &realUv});
-  triplet(realUv, ol::kUvScale, realTriplet);
+  framesSideBySide(pool_, realUv, ol::kUvScale, realTriplet);
   losses_.ganTemporal =
       adversaries(temporal_, realTriplet, fakeTriplet, ol::kGan * schedule.temporal, dFake, losses_.discTemporal);
   untriplet(dFake, ol::kUvScale, dUv);

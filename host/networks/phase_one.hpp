@@ -31,7 +31,13 @@ struct TripletBatch {
   Tensor uv;     // 3B x 2 x h x w: the target's U, V
   Tensor real;   // 3B x 3 x h x w: "real" triplets (x, f(x), f(f(x))) of one target frame, I, U, V
                  // (Augment::realTriplets)
+  Tensor image;  // 3B x 3 x h x w: the frames' colours (B, G, R in 0..1); empty without frames
 };
+
+// B x (3 C) x h x w: the three frames of a frame-major 3B x C x h x w batch side by side along
+// the channels (t-1, t, t+1, as the official reshapes them for the triplet discriminators),
+// times `scale`.
+void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tensor& out);
 
 // The loss weights' schedule, the official factors: every 2000 steps L2, gradient and D_s x0.99
 // (down to 0.3), D_t and smoothness x1.1 (up to 1).
@@ -73,9 +79,7 @@ class PhaseOne {
                        const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
   void tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor& real, const PhaseOneSchedule& schedule,
                     Tensor& dUv);
-  // B x 6 x h x w: frames t-1, t, t+1 of a frame-major 3B x 2 x h x w, side by side, times scale.
-  void triplet(const Tensor& frames, double scale, Tensor& out);
-  // The reverse for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
+  // The reverse of framesSideBySide for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
   void untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames);
 
   TensorPool& pool_;

@@ -1,6 +1,9 @@
 #include "host/networks/training_set.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 #include "host/core/errors.hpp"
+#include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/onehot.hpp"
@@ -49,8 +52,30 @@ TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, con
   const HostTensor targetHost = loadFrames(target, every, h, w);
   if (h != height_ || w != width_) throw InputError(target[0].string(), "is not the size of the raw IUV");
   frames_ = static_cast<int>(raw.size());
+  every_ = every;
   raw_ = Tensor::fromHost(pool, rawHost);
   target_ = Tensor::fromHost(pool, targetHost);
+}
+
+void TrainingSet::addFrames(const std::vector<fs::path>& frames) {
+  if (frames.size() != size_t(frames_)) throw UsageError("training set: one frame per IUV");
+  HostTensor t{{frames_, 3, height_, width_}, {}};
+  const size_t plane = size_t(height_) * width_;
+  t.data.resize(frames.size() * 3 * plane);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    cv::Mat image = readImage(frames[i]);
+    if (image.depth() != CV_8U) throw InputError(frames[i].string(), "is not an 8-bit image");
+    if (image.channels() != 3)
+      cv::cvtColor(image, image, image.channels() == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
+    if ((image.rows + every_ - 1) / every_ != height_ || (image.cols + every_ - 1) / every_ != width_)
+      throw InputError(frames[i].string(), "is not the size of its IUV");
+    for (int y = 0; y < height_; ++y)
+      for (int x = 0; x < width_; ++x) {
+        const cv::Vec3b c = image.at<cv::Vec3b>(y * every_, x * every_);
+        for (int k = 0; k < 3; ++k) t.data[(i * 3 + k) * plane + size_t(y) * width_ + x] = c[k] / 255.0f;
+      }
+  }
+  images_ = Tensor::fromHost(pool_, t);
 }
 
 TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
@@ -72,6 +97,10 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
   channels.split(target, {&b.parts, &b.uv});
   b.real = Tensor(pool_, shaped(3));
   augment_.realTriplets(target_, draws, b.real);
+  if (images_.count() > 0) {
+    b.image = Tensor(pool_, shaped(3));
+    augment_.cropTriplets(images_, draws, b.image);
+  }
   return b;
 }
 

@@ -17,6 +17,9 @@ class TrainingSet {
   // 3 frames. `every`: keep every k-th pixel in both directions (the official trains on every
   // 4th; nearest, so the parts stay whole). InputError naming the file that does not fit.
   TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1);
+  // The frames' colours too (images of the IUVs' size; B, G, R in 0..1), for the image terms:
+  // TripletBatch::image.
+  void addFrames(const std::vector<fs::path>& frames);
 
   int frames() const { return frames_; }
   int height() const { return height_; }
@@ -27,7 +30,9 @@ class TrainingSet {
  private:
   TensorPool& pool_;
   int frames_ = 0, height_ = 0, width_ = 0;
+  int every_ = 1;
   Tensor raw_, target_;  // frames x 3 x H x W: I, U, V
+  Tensor images_;        // frames x 3 x H x W: B, G, R (empty without addFrames)
   Augment augment_;
 };
 

@@ -1,0 +1,101 @@
+// Phase 2 of training (host/networks/phase_two.hpp): D_img learns while G stays as it is; the
+// fake triplet is T_o rendered through G's parts and U, V, zero where the real frames are black;
+// D_img's loss falls; a batch without the frames' colours is refused.
+#include <catch2/catch.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/networks/phase_two.hpp"
+#include "tests/helpers.hpp"
+#include "tests/networks_checks.hpp"
+#include "tests/nn_layer_checks.hpp"
+
+namespace tuv::test {
+
+namespace {
+constexpr int kTriplets = 2, kItems = 3 * kTriplets, kSize = 16;
+
+// Random raw IUV in; frames of a flat colour with a little noise (the random texture's render
+// looks different), black in the top-left quarter of every frame.
+TripletBatch batchWithFrames(TensorPool& pool) {
+  const int plane = kSize * kSize;
+  const std::vector<float> noise = randomFloats(size_t(kItems) * plane * 3, 31, 0, 1);
+  std::vector<float> parts(kItems * plane), uv(kItems * 2 * plane);
+  for (int i = 0; i < kItems * plane; ++i) parts[i] = 1 + std::floor(noise[i] * 24);
+  for (size_t i = 0; i < uv.size(); ++i) uv[i] = noise[kItems * plane + i];
+  std::vector<float> image = randomFloats(size_t(kItems) * 3 * plane, 32, 0.65f, 0.75f);
+  for (int m = 0; m < kItems; ++m)
+    for (int c = 0; c < 3; ++c)
+      for (int y = 0; y < kSize / 2; ++y)
+        for (int x = 0; x < kSize / 2; ++x) image[(size_t(m) * 3 + c) * plane + y * kSize + x] = 0;
+  TripletBatch b;
+  b.input = rawInput(pool, parts, uv, kItems, kSize, kSize);
+  b.image = Tensor(pool, {kItems, 3, kSize, kSize});
+  b.image.upload(image);
+  return b;
+}
+
+std::vector<std::vector<float>> weightsOf(Model& m) {
+  std::vector<std::vector<float>> w;
+  for (Tensor* p : m.parameters()) w.push_back(p->download());
+  return w;
+}
+}  // namespace
+
+TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the real frames; G stays", "[nn]") {
+  TensorPool pool(testDevice());
+  const AtlasLayout atlas = AtlasLayout::densePose(8);
+  Tensor texture(pool, {3, atlas.height(), atlas.width()});
+  texture.upload(randomFloats(texture.count(), 33, 0, 1));
+  Generator g(pool, smallGenerator(8, 1), 3);
+  Discriminator d(pool, smallDiscriminator(9), 4);
+  const std::vector<std::vector<float>> gBefore = weightsOf(g), dBefore = weightsOf(d);
+  AdamOptions options;
+  options.rate = 1e-3;
+  PhaseTwo phase(pool, g, d, texture, atlas, options);
+  const TripletBatch batch = batchWithFrames(pool);
+  phase.step(batch);
+  const float first = const_cast<Tensor&>(phase.loss()).download()[0];
+  CHECK(weightsOf(g) == gBefore);
+  CHECK(weightsOf(d) != dBefore);
+
+  // The fake triplet: the render of G's output x 255 where the real frames are not black.
+  Tensor out(pool, batch.input.shape()), logits(pool, {kItems, 25, kSize, kSize}), uv(pool, {kItems, 2, kSize, kSize});
+  Tensor parts(pool, {kItems, 1, kSize, kSize}), rendered(pool, {kItems, 3, kSize, kSize});
+  g.forward(batch.input, out);
+  Channels(pool.device()).split(out, {&logits, &uv});
+  SmoothnessMask(pool.device()).partsFromLogits(logits, parts);
+  Render(pool, atlas).forward(uv, parts, texture, rendered);
+  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(phase.rendered()).download();
+  const int plane = kSize * kSize;
+  for (int b = 0; b < kTriplets; ++b)
+    for (int t = 0; t < 3; ++t)
+      for (int c = 0; c < 3; ++c)
+        for (int p = 0; p < plane; ++p) {
+          const bool black = p / kSize < kSize / 2 && p % kSize < kSize / 2;
+          const float want = black ? 0.0f : 255.0f * expect[((size_t(t) * kTriplets + b) * 3 + c) * plane + p];
+          INFO("triplet " << b << " frame " << t << " channel " << c << " pixel " << p);
+          REQUIRE(fake[((size_t(b) * 9) + t * 3 + c) * plane + p] == want);
+        }
+
+  for (int step = 2; step <= 40; ++step) phase.step(batch);
+  const float last = const_cast<Tensor&>(phase.loss()).download()[0];
+  INFO("D_img loss " << first << " -> " << last);
+  // Slowly: batch norm on the real and the fake batch apart (as the official) hides their means.
+  CHECK(last < 0.9 * first);
+}
+
+TEST_CASE("phase two: a batch without the frames' colours is refused", "[nn][bad-input]") {
+  TensorPool pool(testDevice());
+  const AtlasLayout atlas = AtlasLayout::densePose(8);
+  Tensor texture(pool, {3, atlas.height(), atlas.width()});
+  Generator g(pool, smallGenerator(8, 1), 1);
+  Discriminator d(pool, smallDiscriminator(9), 2);
+  PhaseTwo phase(pool, g, d, texture, atlas, {});
+  TripletBatch batch = batchWithFrames(pool);
+  batch.image = Tensor();
+  CHECK_THROWS_WITH(phase.step(batch), Catch::Contains("colours"));
+  Discriminator wrong(pool, {6, 8, 2, 4}, 3);
+  CHECK_THROWS_AS(PhaseTwo(pool, g, wrong, texture, atlas, {}), Error);
+}
+
+}  // namespace tuv::test
