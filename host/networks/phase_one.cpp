@@ -84,16 +84,22 @@ void PhaseOne::untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames) 
   }
 }
 
-// D's adversarial term for G (into dx) and D's own loss from the same weights (real 1, fake 0),
-// the latter into `discLoss`; D's gradients are then its own loss's.
-Tensor PhaseOne::adversaries(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, double weight,
-                             Tensor& dFake, Tensor& discLoss) {
-  Tensor gan = adversary(d, fakeInput, 1, weight, &dFake, GradientMode::Overwrite);
+// D's own loss (real 1, fake 0) into `loss`, and D's gradients of it.
+void PhaseOne::discriminatorLoss(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, Tensor& loss) {
   Tensor real = adversary(d, realInput, 1, 1, nullptr, GradientMode::Overwrite);
   Tensor fake = adversary(d, fakeInput, 0, 1, nullptr, GradientMode::Accumulate);
-  discLoss = Tensor(pool_, real.shape());
-  elementwise_.add(real, fake, discLoss);
-  return gan;
+  loss = Tensor(pool_, real.shape());
+  elementwise_.add(real, fake, loss);
+}
+
+// The real triplets for D_t: the U, V of batch.real side by side, in 0..255.
+void PhaseOne::realTriplets(const Tensor& real, Tensor& out) {
+  std::vector<int64_t> one = real.shape(), two = real.shape();
+  one[1] = 1;
+  two[1] = 2;
+  Tensor parts(pool_, one), uv(pool_, two);
+  channels_.split(real, {&parts, &uv});
+  framesSideBySide(pool_, uv, ol::kUvScale, out);
 }
 
 // The supervised terms and D_s on the first frame of each triplet (the official [:batch_size]):
@@ -107,14 +113,15 @@ void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const T
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
   crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
   Tensor dGan(pool_, uv0.shape());
-  losses_.ganSpatial = adversaries(spatial_, target0, uv0, ol::kGan * schedule.uv, dGan, losses_.discSpatial);
+  losses_.ganSpatial = adversary(spatial_, uv0, 1, ol::kGan * schedule.uv, &dGan, GradientMode::Overwrite);
   elementwise_.accumulate(dUv0, dGan);
+  discriminatorLoss(spatial_, target0, uv0, losses_.discSpatial);  // the official updates D_s with G
 }
 
 // V2/V3: the smoothness terms on all three frames, masked as the official (from G's own parts),
-// and D_t on the triplet's U, V in 0..255, as the official feeds it; into dUv (3B items).
-void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor& real,
-                            const PhaseOneSchedule& schedule, Tensor& dUv) {
+// and D_t's adversarial term on the triplet's U, V in 0..255, as the official feeds it; into dUv
+// (3B items).
+void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const PhaseOneSchedule& schedule, Tensor& dUv) {
   std::vector<int64_t> one = uv.shape(), six = uv.shape();
   one[1] = 1;
   six[0] /= 3;
@@ -129,13 +136,10 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor
   temporalSmooth_.backward(uv, &mask, ol::kTemporalSmoothness * w, dUv, GradientMode::Accumulate);
   losses_.secondOrderSmoothness = secondSmooth_.forward(uv, &mask);
   secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
-  Tensor fakeTriplet(pool_, six), dFake(pool_, six), realTriplet(pool_, six), realParts(pool_, one);
-  Tensor realUv(pool_, uv.shape());
+  Tensor fakeTriplet(pool_, six), dFake(pool_, six);
   framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
-  channels_.split(real, {&realParts, &realUv});
-  framesSideBySide(pool_, realUv, ol::kUvScale, realTriplet);
   losses_.ganTemporal =
-      adversaries(temporal_, realTriplet, fakeTriplet, ol::kGan * schedule.temporal, dFake, losses_.discTemporal);
+      adversary(temporal_, fakeTriplet, 1, ol::kGan * schedule.temporal, &dFake, GradientMode::Overwrite);
   untriplet(dFake, ol::kUvScale, dUv);
 }
 
@@ -165,14 +169,22 @@ void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule)
   dLogits.fill(0);
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
-  if (variant_ != Variant::V1) tripletTerms(uv, logits, batch.real, schedule, dUv);
+  if (variant_ != Variant::V1) tripletTerms(uv, logits, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);
   g_.backward(dOut, nullptr);
   adamG_.step(g_.gradients());
   adamSpatial_.step(spatial_.gradients());
-  if (variant_ != Variant::V1) adamTemporal_.step(temporal_.gradients());
+  if (variant_ == Variant::V1) return;
+  // The official updates D_t in a session call of its own, after G's: on the new G's output.
+  g_.forward(batch.input, out);
+  channels_.split(out, {&logits, &uv});
+  Tensor fakeTriplet(pool_, shaped(b, 6)), realTriplet(pool_, shaped(b, 6));
+  framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
+  realTriplets(batch.real, realTriplet);
+  discriminatorLoss(temporal_, realTriplet, fakeTriplet, losses_.discTemporal);
+  adamTemporal_.step(temporal_.gradients());
 }
 
 namespace {

@@ -1,9 +1,9 @@
 #pragma once
 // Phase 1 of TemporalUV's training (issue 14; the official 5.model_training/0.training_with_UV.py):
 // G on the three frames of each triplet, its supervised losses on the first frame, the UV
-// smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's,
-// each discriminator updated in the same step from the same weights, as the official runs all
-// optimizers in one session call.
+// smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's.
+// As the official's session calls: G and D_s are updated from the same weights, then D_t on the
+// updated G's output (a second forward of G).
 //
 // Scales as the official: the U, V that G sees and outputs are 0..1; its L2 term is on them times
 // 255^2; the gradient loss, the smoothness terms and D_t are on U, V times 255 (D_t's input is
@@ -73,12 +73,11 @@ class PhaseOne {
   // d(BCE(D(x), label)) / dx times weight into dx, and D's loss; D's gradients are left as the
   // pass leaves them (overwritten, or added to with Accumulate).
   Tensor adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx, GradientMode mode);
-  Tensor adversaries(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, double weight, Tensor& dFake,
-                     Tensor& discLoss);
+  void discriminatorLoss(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, Tensor& loss);
+  void realTriplets(const Tensor& real, Tensor& out);
   void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
                        const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
-  void tripletTerms(const Tensor& uv, const Tensor& logits, const Tensor& real, const PhaseOneSchedule& schedule,
-                    Tensor& dUv);
+  void tripletTerms(const Tensor& uv, const Tensor& logits, const PhaseOneSchedule& schedule, Tensor& dUv);
   // The reverse of framesSideBySide for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
   void untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames);
 
