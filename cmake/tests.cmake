@@ -1,6 +1,8 @@
 # Every Catch2 test case becomes its own CTest test, so `ctest -j2` spreads them over the cores.
 include(Catch)
-catch_discover_tests(tuv_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+# --warn NoTests: a CTest test whose name selects no Catch2 test fails instead of passing empty
+# (CTest splits names at ';', so such a name once ran nothing and passed).
+catch_discover_tests(tuv_tests WORKING_DIRECTORY ${CMAKE_BINARY_DIR} EXTRA_ARGS --warn NoTests)
 
 # The layer rule (cmake/check_layers.cmake), on fixtures: an upward include is refused, naming
 # the file and both layers; a same-layer and a downward include pass.

@@ -138,7 +138,7 @@ TEST_CASE("adam: gradients of another shape or number are refused", "[nn][bad-in
   CHECK_THROWS_AS(adam.step({}), Error);
 }
 
-TEST_CASE("init: the same seed gives the same bits; He and Xavier have their variances", "[nn]") {
+TEST_CASE("init: the same seed gives the same bits, and He and Xavier have their variances", "[nn]") {
   const HostTensor a = heNormal({128, 128, 7, 7}, 128 * 49, 0.2, 7), b = heNormal({128, 128, 7, 7}, 128 * 49, 0.2, 7);
   CHECK(std::memcmp(a.data.data(), b.data.data(), a.data.size() * 4) == 0);
   const HostTensor c = heNormal({128, 128, 7, 7}, 128 * 49, 0.2, 8);

@@ -60,7 +60,7 @@ void expectRefused(const fs::path& file, const std::string& bytes, const std::st
 }
 }  // namespace
 
-TEST_CASE("checkpoint: write, read, the same bits; the same bytes every time", "[nn][checkpoint]") {
+TEST_CASE("checkpoint: write, read, the same bits, and the same bytes every time", "[nn][checkpoint]") {
   const fs::path dir = freshDir("checkpoint_roundtrip");
   const Checkpoint c = sampleCheckpoint();
   writeCheckpoint(dir / "a.safetensors", c);

@@ -236,7 +236,8 @@ TEST_CASE("loss: L2 and L1, without a mask, with a full mask and with one broadc
     }
 }
 
-TEST_CASE("loss: a masked mean divides by the element count, not by the mask's sum; L1's gradient at 0 is 0", "[nn]") {
+TEST_CASE("loss: a masked mean divides by the element count, not by the mask's sum, and L1's gradient at 0 is 0",
+          "[nn]") {
   TensorPool pool(testDevice());
   // p - t = 1 everywhere, the mask 1 on half the pixels: 0.5 (the mask's sum would give 1)
   const std::vector<int64_t> shape{2, 2, 4, 4};

@@ -75,7 +75,7 @@ TEST_CASE("channels: pieces that do not make up the whole are refused", "[nn][ba
   CHECK_NOTHROW(channels.split(whole, {&a, &b}));
 }
 
-TEST_CASE("onehot: part indices 0..24 on the device give the reference; other values an all-zero pixel", "[nn]") {
+TEST_CASE("onehot: part indices 0..24 on the device give the reference, and other values an all-zero pixel", "[nn]") {
   TensorPool pool(testDevice());
   OneHot oneHot(pool.device());
   std::vector<float> index(kN * kPlane);

@@ -183,7 +183,7 @@ TEST_CASE("render: the forward equals the warp's bilinear gather of the same atl
   CHECK(worstWarpReference <= 1e-6);
 }
 
-TEST_CASE("render: the backward gives the same bits every run; Accumulate adds", "[nn]") {
+TEST_CASE("render: the backward gives the same bits every run, and Accumulate adds", "[nn]") {
   TensorPool pool(testDevice());
   // One 8 x 8 chart under 2 x 32 x 32 pixels: about 32 pixels add into each texel.
   const AtlasLayout atlas = AtlasLayout::singleChart(8);

@@ -109,7 +109,7 @@ TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
   CHECK(runs[0] == runs[1]);
 }
 
-TEST_CASE("phase one: the supervised terms fall with both adversaries on; V1 leaves D_t alone", "[nn]") {
+TEST_CASE("phase one: the supervised terms fall with both adversaries on, and V1 leaves D_t alone", "[nn]") {
   TensorPool pool(testDevice());
   const TripletBatch batch = syntheticBatch(pool);
   for (Variant variant : {Variant::V1, Variant::V2}) {

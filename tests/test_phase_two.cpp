@@ -41,7 +41,7 @@ std::vector<std::vector<float>> weightsOf(Model& m) {
 }
 }  // namespace
 
-TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the real frames; G stays", "[nn]") {
+TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the real frames, and G stays", "[nn]") {
   TensorPool pool(testDevice());
   const AtlasLayout atlas = AtlasLayout::densePose(8);
   Tensor texture(pool, {3, atlas.height(), atlas.width()});

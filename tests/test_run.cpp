@@ -34,7 +34,7 @@ std::map<std::string, std::string> statusOf(const RunResult& r) {
 }
 }  // namespace
 
-TEST_CASE("tuv run: every stage, then nothing to redo; a changed parameter redoes its stage and the later ones",
+TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter redoes its stage and the later ones",
           "[run]") {
   const fs::path dir = freshDir("run_keys");
   RunConfig cfg = smallRun(dir / "run");

@@ -94,7 +94,7 @@ TEST_CASE("the on-disk program cache is written, and a corrupt entry is rebuilt"
   unsetenv("TUV_CACHE_DIR");
 }
 
-TEST_CASE("the constants shared with the host come as build options; without them a kernel does not build",
+TEST_CASE("the constants shared with the host come as build options, and without them a kernel does not build",
           "[runtime]") {
   CHECK(buildOptions({{"BIN", 16}, {"LOSS_GROUP", 64}}) == "-DBIN=16 -DLOSS_GROUP=64");
   CHECK(buildOptions({}).empty());

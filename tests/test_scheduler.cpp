@@ -93,7 +93,8 @@ TEST_CASE("two devices process 40 frames, each exactly once", "[scheduler]") {
   CHECK(again.run.skipped == 40);
 }
 
-TEST_CASE("a device that fails has its frame requeued and is retired; outputs equal a one-device run", "[scheduler]") {
+TEST_CASE("a device that fails has its frame requeued and is retired, and outputs equal a one-device run",
+          "[scheduler]") {
   REQUIRE(testDeviceCount() >= 2);
   const fs::path dir = makeSequence("failing_device");
   const JobReport one = renderSequence(renderJob(dir, "one", "0"));

@@ -10,7 +10,7 @@
 
 namespace tuv::test {
 
-TEST_CASE("tensor: upload and download give the same bits on every device; NCHW strides", "[nn]") {
+TEST_CASE("tensor: upload and download give the same bits on every device, and NCHW strides", "[nn]") {
   std::mt19937 rng(3);
   std::normal_distribution<float> n(0, 1);
   for (size_t d = 0; d < testDeviceCount(); ++d) {
