@@ -104,6 +104,7 @@ include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
 # --- benchmarks ---------------------------------------------------------------
 add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
 target_link_libraries(tuv_bench_warp PRIVATE tuv_test_support benchmark::benchmark)
+target_compile_definitions(tuv_bench_warp PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(tuv_bench_extend ${CMAKE_SOURCE_DIR}/benchmarks/bench_extend.cpp)
 target_link_libraries(tuv_bench_extend PRIVATE tuv_pipeline benchmark::benchmark)
 target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -115,3 +116,4 @@ target_link_libraries(tuv_bench_conv PRIVATE tuv_test_support benchmark::benchma
 target_compile_definitions(tuv_bench_conv PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(tuv_bench_generator ${CMAKE_SOURCE_DIR}/benchmarks/bench_generator.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
 target_link_libraries(tuv_bench_generator PRIVATE tuv_test_support benchmark::benchmark)
+target_compile_definitions(tuv_bench_generator PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -7,9 +7,6 @@
 //   build/tuv_bench_conv [--benchmark_filter=...] [--benchmark_format=json]
 // Shapes: the paper's generator layer (128 -> 128, 7x7, 32x32, batch 32) and a CPU preset
 // (32 -> 32, 3x3, 32x32, batch 32).
-#include <cstdio>
-#include <memory>
-
 #include "benchmarks/bench_report.hpp"
 #include "host/nn/conv2d.hpp"
 #include "host/nn/gemm.hpp"
@@ -57,19 +54,12 @@ void convBench(benchmark::State& state, const ConvCase& c, ConvAlgorithm algorit
 // PyTorch's forward + backward, its own median time reported as the time.
 void torchBench(benchmark::State& state, const ConvCase& c) {
   const unsigned threads = bench::benchDevice().info().computeUnits;
-  const std::string cmd = "/usr/bin/python3 " + std::string(TUV_SOURCE_DIR) +
-                          "/benchmarks/reference/conv_torch.py --batch " + std::to_string(c.batch) + " --in " +
-                          std::to_string(c.shape.inChannels) + " --out " + std::to_string(c.shape.outChannels) +
-                          " --kernel " + std::to_string(c.shape.kernel) + " --size " + std::to_string(c.size) +
-                          " --threads " + std::to_string(threads) + " 2>&1";
-  double ms = -1;
-  {
-    std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-    char line[512];
-    while (pipe && fgets(line, sizeof line, pipe.get()))
-      if (std::sscanf(line, "ms_per_pass %lf", &ms) != 1 && std::string(line).find("Error") != std::string::npos)
-        std::fprintf(stderr, "torch: %s", line);
-  }
+  const double ms = bench::pythonReference(
+      "conv_torch.py",
+      "--batch " + std::to_string(c.batch) + " --in " + std::to_string(c.shape.inChannels) + " --out " +
+          std::to_string(c.shape.outChannels) + " --kernel " + std::to_string(c.shape.kernel) + " --size " +
+          std::to_string(c.size) + " --threads " + std::to_string(threads),
+      "ms_per_pass");
   for (auto _ : state) {
     if (ms <= 0) {
       state.SkipWithError("PyTorch reference unavailable (python3-torch)");

@@ -1,5 +1,7 @@
 #include "benchmarks/bench_report.hpp"
 
+#include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,19 @@ class SummaryReporter : public benchmark::ConsoleReporter {
   RunSeconds seconds_;
 };
 }  // namespace
+
+double pythonReference(const std::string& script, const std::string& arguments, const std::string& key) {
+  const std::string cmd =
+      "/usr/bin/python3 " + std::string(TUV_SOURCE_DIR) + "/benchmarks/reference/" + script + " " + arguments + " 2>&1";
+  const std::string format = key + " %lf";
+  double value = -1;
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  char line[512];
+  while (pipe && fgets(line, sizeof line, pipe.get()))
+    if (std::sscanf(line, format.c_str(), &value) != 1 && std::string(line).find("Error") != std::string::npos)
+      std::fprintf(stderr, "%s: %s", script.c_str(), line);
+  return value;
+}
 
 int runBenchmarks(int argc, char** argv, const std::function<void(const RunSeconds&)>& summary) {
   benchmark::Initialize(&argc, argv);

@@ -34,6 +34,11 @@ inline void rate(benchmark::State& state, const char* name, double amount) {
   state.counters[name] = benchmark::Counter(amount, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// Runs a reference script with Debian's /usr/bin/python3 (arguments after the script, shell-
+// quoted by the caller) and returns the number on its "<key> <value>" line, or a negative number
+// when it could not run (python3-torch missing, say); its error lines go to stderr.
+double pythonReference(const std::string& script, const std::string& arguments, const std::string& key);
+
 // Seconds per iteration of each run (the median when repetitions are asked for), by run name
 // ("gather/256x256/manual_time").
 using RunSeconds = std::map<std::string, double>;

@@ -68,17 +68,10 @@ double torchMsPerStep(const UvOptInputs& in, int steps) {
   cv::cvtColor(in.problem.image, bgr, cv::COLOR_BGRA2BGR);
   writeFloatNpy(dir / "image.npy", bgr);
   writeFloatNpy(dir / "iuv.npy", iuv);
-  const std::string script = std::string(TUV_SOURCE_DIR) + "/benchmarks/reference/uvopt_torch.py";
-  const std::string cmd = "/usr/bin/python3 " + script + " --image " + (dir / "image.npy").string() + " --iuv " +
-                          (dir / "iuv.npy").string() + " --steps " + std::to_string(steps) + " 2>&1";
-  double ms = -1;
-  {
-    std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-    char line[512];
-    while (pipe && fgets(line, sizeof line, pipe.get()))
-      if (std::sscanf(line, "ms_per_step %lf", &ms) != 1 && std::string(line).find("Error") != std::string::npos)
-        std::fprintf(stderr, "torch: %s", line);
-  }
+  const double ms = bench::pythonReference("uvopt_torch.py",
+                                           "--image " + (dir / "image.npy").string() + " --iuv " +
+                                               (dir / "iuv.npy").string() + " --steps " + std::to_string(steps),
+                                           "ms_per_step");
   fs::remove_all(dir);
   return ms;
 }

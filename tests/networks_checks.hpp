@@ -1,12 +1,14 @@
 #pragma once
 // Shared by the networks' tests (tests/test_generator.cpp, test_discriminator.cpp,
 // test_phase_*.cpp): small shapes, and the generator's input from parts and U, V.
+#include <cmath>
 #include <vector>
 
 #include "host/networks/discriminator.hpp"
 #include "host/networks/generator.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/onehot.hpp"
+#include "tests/nn_layer_checks.hpp"
 
 namespace tuv::test {
 
@@ -35,6 +37,18 @@ inline Tensor rawInput(TensorPool& pool, const std::vector<float>& parts, const 
   OneHot(pool.device()).forward(index, oneHot);
   Channels(pool.device()).concat({&oneHot, &planes}, input);
   return input;
+}
+
+// Raw parts in firstPart..24 and U, V in 0..1 at random, `items` of size x size, from `seed`.
+struct RawIuv {
+  std::vector<float> parts, uv;  // items x size x size, items x 2 x size x size
+};
+inline RawIuv randomRawIuv(int items, int size, uint32_t seed, int firstPart) {
+  const size_t pixels = size_t(items) * size * size;
+  const std::vector<float> noise = randomFloats(pixels * 3, seed, 0, 1);
+  RawIuv r{std::vector<float>(pixels), std::vector<float>(noise.begin() + pixels, noise.end())};
+  for (size_t i = 0; i < pixels; ++i) r.parts[i] = firstPart + std::floor(noise[i] * (25 - firstPart));
+  return r;
 }
 
 }  // namespace tuv::test

@@ -20,15 +20,13 @@ constexpr int kTriplets = 2, kItems = 3 * kTriplets, kSize = 16;
 // the "real" triplets are the target itself (enough for the mechanics).
 TripletBatch syntheticBatch(TensorPool& pool) {
   const int plane = kSize * kSize;
-  const std::vector<float> noise = randomFloats(size_t(kItems) * plane * 3, 21, 0, 1);
-  std::vector<float> parts(kItems * plane), uv(kItems * 2 * plane), target(kItems * 2 * plane);
-  std::vector<float> real(kItems * 3 * plane);
-  for (int i = 0; i < kItems * plane; ++i) parts[i] = std::floor(noise[i] * 25);
+  const RawIuv raw = randomRawIuv(kItems, kSize, 21, 0);
+  const std::vector<float>&parts = raw.parts, &uv = raw.uv;
+  std::vector<float> target(kItems * 2 * plane), real(kItems * 3 * plane);
   for (int m = 0; m < kItems; ++m)
     for (int c = 0; c < 2; ++c)
       for (int p = 0; p < plane; ++p) {
         const size_t at = (size_t(m) * 2 + c) * plane + p;
-        uv[at] = noise[kItems * plane + at];
         target[at] = uv[at] + 0.05f * std::sin(0.5f * (p % kSize) + c + m);
         real[(size_t(m) * 3 + 1 + c) * plane + p] = target[at];
         real[size_t(m) * 3 * plane + p] = parts[m * plane + p];

@@ -18,17 +18,14 @@ constexpr int kTriplets = 2, kItems = 3 * kTriplets, kSize = 16;
 // looks different), black in the top-left quarter of every frame.
 TripletBatch batchWithFrames(TensorPool& pool) {
   const int plane = kSize * kSize;
-  const std::vector<float> noise = randomFloats(size_t(kItems) * plane * 3, 31, 0, 1);
-  std::vector<float> parts(kItems * plane), uv(kItems * 2 * plane);
-  for (int i = 0; i < kItems * plane; ++i) parts[i] = 1 + std::floor(noise[i] * 24);
-  for (size_t i = 0; i < uv.size(); ++i) uv[i] = noise[kItems * plane + i];
+  const RawIuv raw = randomRawIuv(kItems, kSize, 31, 1);  // no background: every pixel renders
   std::vector<float> image = randomFloats(size_t(kItems) * 3 * plane, 32, 0.65f, 0.75f);
   for (int m = 0; m < kItems; ++m)
     for (int c = 0; c < 3; ++c)
       for (int y = 0; y < kSize / 2; ++y)
         for (int x = 0; x < kSize / 2; ++x) image[(size_t(m) * 3 + c) * plane + y * kSize + x] = 0;
   TripletBatch b;
-  b.input = rawInput(pool, parts, uv, kItems, kSize, kSize);
+  b.input = rawInput(pool, raw.parts, raw.uv, kItems, kSize, kSize);
   b.image = Tensor(pool, {kItems, 3, kSize, kSize});
   b.image.upload(image);
   return b;

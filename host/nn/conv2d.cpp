@@ -50,7 +50,8 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
     : pool_(pool),
       shape_(shape),
       algorithm_(resolve(options.algorithm, pool.device())),
-      columnBudget_(options.columnBudget) {
+      columnBudget_(options.columnBudget),
+      gemm_(pool) {
   if (shape.inChannels < 1 || shape.outChannels < 1 || shape.kernel < 1 || shape.stride < 1 || shape.pad < 0)
     throw Error("conv2d: channels, kernel and stride must be at least 1 and the padding at least 0");
   weight = Tensor(pool, {shape.outChannels, shape.inChannels, shape.kernel, shape.kernel});
@@ -224,7 +225,6 @@ void Conv2d::columnsOf(const Tensor& source, const Sampling& s, int first, int i
 // 1 with output rows of whole vectors the GEMM reads the padded source itself (nn_conv_implicit).
 void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
                             Tensor& out, const Tensor* outBias, int chunk) {
-  PackedGemm gemm(pool_);
   const bool implicit = s.s == 1 && s.ow % kGemmVector == 0;
   Tensor columns, padded;
   if (!implicit) columns = Tensor(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))});
@@ -234,7 +234,7 @@ void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images,
     const MatrixView view = MatrixView::channelsByPixels(out.buffer(), rows, s.plane(), first);
     if (!implicit) {
       columnsOf(source, s, first, n, padded, columns);
-      gemm.multiply(rows, cols, s.rows(), packedW, columns, view, outBias, false);
+      gemm_.multiply(rows, cols, s.rows(), packedW, columns, view, outBias, false);
       continue;
     }
     const auto [in, p] = padChunk(source, first, n, s, padded);
@@ -243,16 +243,15 @@ void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images,
                     in == &source.buffer() ? first : 0, p.c, p.h, p.w, p.k, p.oh, p.ow, out.buffer());
     setArgsFrom(implicit_, setViewArgs(implicit_, next, view), outBias ? outBias->buffer() : packedW.buffer(),
                 outBias ? 1 : 0, 0);
-    gemm.launchMultiply(implicit_, rows, cols);
+    gemm_.launchMultiply(implicit_, rows, cols);
   }
 }
 
 // y = W columns(x) + b.
 void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
-  PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels;
   Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(co, g.rows))});
-  gemm.packRows(MatrixView::rowMajor(weight.buffer(), g.rows), co, g.rows, packedW);
+  gemm_.packRows(MatrixView::rowMajor(weight.buffer(), g.rows), co, g.rows, packedW);
   convolvePacked(x, forwardSampling(g), g.n, packedW, co, y, shape_.bias ? &bias : nullptr, g.chunk);
 }
 
@@ -260,7 +259,6 @@ void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
 // as A in panels), then transposed into dW; dx as a convolution of dy at stride 1, else
 // dcol = W^T dy and dx = col2im(dcol).
 void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool accumulate, const Geometry& g) {
-  PackedGemm gemm(pool_);
   const int64_t co = shape_.outChannels, chunkCols = g.chunk * g.plane;
   const Sampling fs = forwardSampling(g);
   // dW is a product of few tiles and a long depth (the pixels): the depth is cut into slices for
@@ -275,34 +273,34 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
     const int images = std::min(g.chunk, g.n - first);
     const int64_t cols = images * g.plane;
     const auto [in, p] = padChunk(x, first, images, fs, padded);
-    gemm.packPanels(MatrixView::pixelsByChannels(dy.buffer(), co, g.plane, first), cols, co, dyPanels);
+    gemm_.packPanels(MatrixView::pixelsByChannels(dy.buffer(), co, g.plane, first), cols, co, dyPanels);
     const cl_uint next = setArgsFrom(weightGradient_, 0, static_cast<int>(g.rows), static_cast<int>(co),
                                      static_cast<int>(cols), dyPanels.buffer(), *in, in == &x.buffer() ? first : 0, p.c,
                                      p.h, p.w, p.k, p.s, p.oh, p.ow, dWT.buffer());
     setArgsFrom(weightGradient_, setViewArgs(weightGradient_, next, MatrixView::rowMajor(dWT.buffer(), co)),
                 dWT.buffer(), 0, first > 0 ? 1 : 0, static_cast<int>((cols + slices - 1) / slices),
                 static_cast<cl_long>(sliceStride));
-    gemm.launchMultiply(weightGradient_, g.rows, co, slices);
+    gemm_.launchMultiply(weightGradient_, g.rows, co, slices);
   }
-  gemm.copy(MatrixView::transposeOf(dWT.buffer(), co), co, g.rows, dWeight, accumulate, slices, sliceStride);
+  gemm_.copy(MatrixView::transposeOf(dWT.buffer(), co), co, g.rows, dWeight, accumulate, slices, sliceStride);
   if (!dx) return;
   if (inputGradientIsConvolution()) {
     const Sampling ds = inputGradientSampling(g);
     Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(shape_.inChannels, ds.rows()))});
-    gemm.packRows(inputGradientWeights(), shape_.inChannels, ds.rows(), packedW);
+    gemm_.packRows(inputGradientWeights(), shape_.inChannels, ds.rows(), packedW);
     const size_t perImage = PackedGemm::packedPanels(ds.rows(), ds.plane()) * sizeof(float);
     const int chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, g.n));
     convolvePacked(dy, ds, g.n, packedW, shape_.inChannels, *dx, nullptr, chunk);
     return;
   }
   Tensor packedWT(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
-  gemm.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
+  gemm_.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
   Tensor dyByPixels(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
     const int cols = static_cast<int>(images * g.plane);
-    gemm.packPanels(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, dyByPixels);
-    gemm.multiply(g.rows, cols, co, packedWT, dyByPixels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
+    gemm_.packPanels(MatrixView::channelsByPixels(dy.buffer(), co, g.plane, first), co, cols, dyByPixels);
+    gemm_.multiply(g.rows, cols, co, packedWT, dyByPixels, MatrixView::rowMajor(dcol.buffer(), cols), nullptr, false);
     const int count = images * shape_.inChannels * g.h * g.w;
     setArgs(col2im_, dcol.buffer(), first, cols, count);
     col2im_.setArg(setSamplingArgs(col2im_, 4, fs), dx->buffer());

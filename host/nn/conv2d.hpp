@@ -85,6 +85,7 @@ class Conv2d {
   Conv2dShape shape_;
   ConvAlgorithm algorithm_;
   size_t columnBudget_;
+  PackedGemm gemm_;
   cl::Kernel im2colPanels_, col2im_, biasPartial_, biasGradient_, addBias_, pad_, implicit_, weightGradient_;
 };
 
