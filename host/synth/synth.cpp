@@ -302,13 +302,14 @@ UvMap chartMap(const std::vector<Element>& elements, const cv::Mat& element, con
   return uv;
 }
 
-// DensePose-like raw UVs: the body only, with the defects real estimates have.
-UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, const Raster& r, const cv::Mat& fg) {
-  std::mt19937_64 rng(p.seed * 1000003ull + static_cast<uint64_t>(t) * 7919ull + 1);
+using Rng = std::mt19937_64;
+using Unit = std::uniform_real_distribution<double>;
+
+// The body's UVs with a per-frame, per-part offset and wobble that no motion explains, and folds
+// (near one edge of a limb the estimate runs back over UVs it already used).
+UvMap bodyUvs(const SynthParams& p, const std::vector<Element>& elements, const Raster& r, Rng& rng, Unit& unit) {
   std::normal_distribution<double> gauss(0, 1);
-  std::uniform_real_distribution<double> unit(0, 1);
   const double q = p.noise;
-  // Per frame and part: an offset and a wobble of the UVs that no motion explains.
   std::vector<cv::Vec4d> jitter(kMaxPart + 1);
   for (auto& j : jitter) j = cv::Vec4d(0.010 * q * gauss(rng), 0.010 * q * gauss(rng), 0.006 * q, 2 * kPi * unit(rng));
   UvMap uv(r.element.cols, r.element.rows);
@@ -318,7 +319,6 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
       if (!id) continue;
       const Element& e = elements[id - 1];
       cv::Vec2f sr = r.bodyLocal.at<cv::Vec2f>(y, x);
-      // Folds: near one edge of a limb, the estimate runs back over UVs it already used.
       if (e.limb && q > 0 && sr[1] > 0.6f) sr[1] = 1.2f - sr[1];
       int part;
       cv::Vec2f t2;
@@ -330,8 +330,11 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
       uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(part);
       uv.uv.at<cv::Vec2f>(y, x) = t2;
     }
-  if (q <= 0) return uv;
-  // Part-boundary errors: near an edge between two parts, labels bleed across.
+  return uv;
+}
+
+// Part-boundary errors: near an edge between two parts, labels bleed across.
+void bleedLabels(UvMap& uv, double q, Rng& rng, Unit& unit) {
   const UvMap clean = uv.clone();
   const double bleed = std::min(1.0, 0.4 * q);
   for (int y = 1; y + 1 < uv.height(); ++y)
@@ -344,9 +347,11 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
           if (other && other != own && unit(rng) < bleed / 4) uv.part.at<uint8_t>(y, x) = static_cast<uint8_t>(other);
         }
     }
-  // Small holes.
-  const int fgArea = cv::countNonZero(fg);
-  const int holes = static_cast<int>(std::round(q * fgArea / 3000.0));
+}
+
+// Small holes, about one per 3000 foreground pixels at noise 1.
+void punchHoles(UvMap& uv, double q, const cv::Mat& fg, Rng& rng) {
+  const int holes = static_cast<int>(std::round(q * cv::countNonZero(fg) / 3000.0));
   std::vector<cv::Point> bodyPixels;
   cv::findNonZero(uv.part, bodyPixels);
   for (int h = 0; h < holes && !bodyPixels.empty(); ++h) {
@@ -354,7 +359,10 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
     const int radius = 1 + static_cast<int>(rng() % 3);
     cv::circle(uv.part, c, radius, cv::Scalar(0), cv::FILLED);
   }
-  // Spill: along about half of the outline, the estimate runs up to 2 px past the silhouette.
+}
+
+// Spill: along about half of the outline, the estimate runs up to 2 px past the silhouette.
+void spillPastOutline(UvMap& uv, const cv::Mat& fg, Rng& rng, Unit& unit) {
   const double f1 = 0.05 + 0.1 * unit(rng), f2 = 0.05 + 0.1 * unit(rng), p1 = 7 * unit(rng), p2 = 7 * unit(rng);
   for (int pass = 0; pass < 2; ++pass) {
     const UvMap before = uv.clone();
@@ -371,6 +379,17 @@ UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, 
         }
       }
   }
+}
+
+// DensePose-like raw UVs: the body only, with the defects real estimates have.
+UvMap rawMap(const SynthParams& p, int t, const std::vector<Element>& elements, const Raster& r, const cv::Mat& fg) {
+  Rng rng(p.seed * 1000003ull + static_cast<uint64_t>(t) * 7919ull + 1);
+  Unit unit(0, 1);
+  UvMap uv = bodyUvs(p, elements, r, rng, unit);
+  if (p.noise <= 0) return uv;
+  bleedLabels(uv, p.noise, rng, unit);
+  punchHoles(uv, p.noise, fg, rng);
+  spillPastOutline(uv, fg, rng, unit);
   uv.uv.setTo(cv::Scalar(0, 0), uv.part == 0);
   return uv;
 }

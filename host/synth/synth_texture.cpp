@@ -28,6 +28,69 @@ double valueNoise(double x, double y, double cell, uint64_t seed) {
   return (a * (1 - sx) + b * sx) * (1 - sy) + (c * (1 - sx) + d * sx) * sy;
 }
 
+// One part's tile: its look and the values drawn for it.
+struct TileLook {
+  int part;
+  uint64_t seed;
+  double scale;  // tile / 200: patterns keep their size in UV when the tile size changes
+  double hue, hue2, stripeAngle, stripeFreq;
+};
+
+// Strands running down the hair, dark brown.
+cv::Vec3d hairColour(const TileLook& l, int x, int y, double u) {
+  const double strand = 0.5 + 0.5 * std::sin(2 * kPi * u * 28 + 3 * valueNoise(x, y, 9 * l.scale, l.seed + 99));
+  return cv::Vec3d(0.10, 0.16, 0.28) * (0.6 + 0.4 * strand);
+}
+
+// A floral print: three colours from thresholded noise over a fine stripe.
+cv::Vec3d printColour(const TileLook& l, int x, int y) {
+  const double blob = valueNoise(x, y, 11 * l.scale, l.seed + 500 + (l.part == 2 ? 0 : 1));
+  const double blob2 = valueNoise(x + 37, y + 11, 6 * l.scale, l.seed + 700);
+  const double stripe = 0.85 + 0.15 * std::sin(2 * kPi * (x + y) / (7 * l.scale));
+  return (blob > 0.62   ? cv::Vec3d(0.25, 0.2, 0.85)
+          : blob2 > 0.6 ? cv::Vec3d(0.9, 0.85, 0.3)
+                        : cv::Vec3d(0.3, 0.55, 0.35)) *
+         stripe;
+}
+
+// Two colours of the part's hue in one of four patterns (by part): checks, stripes, dots, blots.
+cv::Vec3d patternColour(const TileLook& l, int x, int y, double grain) {
+  const cv::Vec3d a = hueColour(l.hue, 0.6, 0.85), b = hueColour(l.hue2, 0.7, 0.45);
+  const double scale = l.scale;
+  double m = 0;
+  switch (l.part % 4) {
+    case 0:
+      m = ((x / int(10 * scale + 1)) + (y / int(10 * scale + 1))) % 2;
+      break;
+    case 1:
+      m = std::sin(2 * kPi * l.stripeFreq * (x * std::cos(l.stripeAngle) + y * std::sin(l.stripeAngle))) > 0;
+      break;
+    case 2: {
+      const double cx = std::fmod(x, 16 * scale) - 8 * scale, cy = std::fmod(y, 16 * scale) - 8 * scale;
+      m = cx * cx + cy * cy < 16 * scale * scale;
+      break;
+    }
+    default:
+      m = valueNoise(x, y, 8 * scale, l.seed + 40 + l.part) > 0.55;
+  }
+  cv::Vec3d c = a * (1 - m) + b * m;
+  c *= 0.85 + 0.15 * grain;
+  return c;
+}
+
+cv::Vec3d texelColour(const TileLook& l, int x, int y, int n) {
+  const int p = l.part;
+  const double u = x / double(n - 1), v = 1 - y / double(n - 1);
+  const double grain = valueNoise(x, y, 3 * l.scale, l.seed + p);
+  const bool skin = p == 3 || p == 4 || p == 5 || p == 6 || p == 23 || p == 24;
+  if ((p == 23 || p == 24) && v < 0.32) return hairColour(l, x, y, u);
+  if (((p == 7 || p == 8 || p == 11 || p == 12) && u > 0.5) || (p == 2 && v < 0.4)) return printColour(l, x, y);
+  if (skin)
+    return cv::Vec3d(0.55, 0.66, 0.86) * (0.88 + 0.12 * grain) +
+           cv::Vec3d(0, 0, 0.05) * valueNoise(x, y, 17 * l.scale, l.seed + 3);
+  return patternColour(l, x, y, grain);
+}
+
 }  // namespace
 
 cv::Mat synthTexture(const AtlasLayout& atlas, uint64_t seed) {
@@ -35,50 +98,17 @@ cv::Mat synthTexture(const AtlasLayout& atlas, uint64_t seed) {
   std::mt19937_64 rng(seed * 7919 + 17);
   std::uniform_real_distribution<double> unit(0, 1);
   const int n = atlas.tile;
-  const double scale = n / 200.0;  // patterns keep their size in UV when the tile size changes
+  const double scale = n / 200.0;
   for (int p = 1; p <= atlas.parts(); ++p) {
     const cv::Rect r = atlas.tileRect(p);
-    const double hue = unit(rng), hue2 = unit(rng);
-    const double stripeAngle = unit(rng) * kPi, stripeFreq = (6 + 10 * unit(rng)) / (200.0 * scale);
-    const int pattern = p % 4;
-    const bool skin = p == 3 || p == 4 || p == 5 || p == 6 || p == 23 || p == 24;
+    TileLook look{p, seed, scale, 0, 0, 0, 0};
+    look.hue = unit(rng);
+    look.hue2 = unit(rng);
+    look.stripeAngle = unit(rng) * kPi;
+    look.stripeFreq = (6 + 10 * unit(rng)) / (200.0 * scale);
     for (int y = 0; y < n; ++y)
       for (int x = 0; x < n; ++x) {
-        const double u = x / double(n - 1), v = 1 - y / double(n - 1);
-        const double grain = valueNoise(x, y, 3 * scale, seed + p);
-        cv::Vec3d c;
-        const bool hairBand = (p == 23 || p == 24) && v < 0.32;
-        const bool garmentBand = ((p == 7 || p == 8 || p == 11 || p == 12) && u > 0.5) || (p == 2 && v < 0.4);
-        if (hairBand) {
-          // Strands running down the hair, dark brown.
-          const double strand = 0.5 + 0.5 * std::sin(2 * kPi * u * 28 + 3 * valueNoise(x, y, 9 * scale, seed + 99));
-          c = cv::Vec3d(0.10, 0.16, 0.28) * (0.6 + 0.4 * strand);
-        } else if (garmentBand) {
-          // A floral print: three colours from thresholded noise over a fine stripe.
-          const double blob = valueNoise(x, y, 11 * scale, seed + 500 + (p == 2 ? 0 : 1));
-          const double blob2 = valueNoise(x + 37, y + 11, 6 * scale, seed + 700);
-          const double stripe = 0.85 + 0.15 * std::sin(2 * kPi * (x + y) / (7 * scale));
-          c = (blob > 0.62   ? cv::Vec3d(0.25, 0.2, 0.85)
-               : blob2 > 0.6 ? cv::Vec3d(0.9, 0.85, 0.3)
-                             : cv::Vec3d(0.3, 0.55, 0.35)) *
-              stripe;
-        } else if (skin) {
-          c = cv::Vec3d(0.55, 0.66, 0.86) * (0.88 + 0.12 * grain) +
-              cv::Vec3d(0, 0, 0.05) * valueNoise(x, y, 17 * scale, seed + 3);
-        } else {
-          const cv::Vec3d a = hueColour(hue, 0.6, 0.85), b = hueColour(hue2, 0.7, 0.45);
-          double m = 0;
-          if (pattern == 0) m = ((x / int(10 * scale + 1)) + (y / int(10 * scale + 1))) % 2;
-          if (pattern == 1)
-            m = std::sin(2 * kPi * stripeFreq * (x * std::cos(stripeAngle) + y * std::sin(stripeAngle))) > 0;
-          if (pattern == 2) {
-            const double cx = std::fmod(x, 16 * scale) - 8 * scale, cy = std::fmod(y, 16 * scale) - 8 * scale;
-            m = cx * cx + cy * cy < 16 * scale * scale;
-          }
-          if (pattern == 3) m = valueNoise(x, y, 8 * scale, seed + 40 + p) > 0.55;
-          c = a * (1 - m) + b * m;
-          c *= 0.85 + 0.15 * grain;
-        }
+        const cv::Vec3d c = texelColour(look, x, y, n);
         auto& texel = t.at<cv::Vec4f>(r.y + y, r.x + x);
         for (int ch = 0; ch < 3; ++ch)
           texel[ch] = static_cast<float>(std::round(std::clamp(c[ch], 0.0, 1.0) * 255) / 255);
