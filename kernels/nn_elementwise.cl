@@ -16,3 +16,10 @@ kernel void nn_scale(global const float* x, float factor, int n, global float* y
   const int i = get_global_id(0);
   if (i < n) y[i] = factor * x[i];
 }
+
+// x[i] = 0 where |x[i]| < threshold (phase 3's gradients of the image terms, as the official
+// tf.where(tf.less(tf.abs(g), 1e2), 0, g)).
+kernel void nn_zero_below(global float* x, float threshold, int n) {
+  const int i = get_global_id(0);
+  if (i < n && fabs(x[i]) < threshold) x[i] = 0.0f;
+}

@@ -66,4 +66,30 @@ TEST_CASE("elementwise: tensors of other shapes are refused", "[nn][bad-input]")
   CHECK_THROWS_WITH(ops.scale(a, 2, b), Catch::Contains("[3, 2]") && Catch::Contains("[2, 3]"));
 }
 
+TEST_CASE("elementwise: zeroBelow clears exactly the values under the threshold, as the reference", "[nn]") {
+  TensorPool pool(testDevice());
+  Elementwise ops(pool.device());
+  std::vector<float> v = randomFloats(300, 3, -200, 200);
+  v[0] = 100;  // at the threshold: kept (the official tf.less)
+  v[1] = -100;
+  v[2] = 99.99f;
+  Tensor x(pool, {3, 100});
+  x.upload(v);
+  ops.zeroBelow(x, 100);
+  std::vector<double> expected = toDouble(v);
+  zeroBelowReference(expected, 100);
+  const std::vector<float> got = x.download();
+  size_t zeros = 0, differ = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    zeros += got[i] == 0;
+    differ += got[i] != static_cast<float>(expected[i]);
+  }
+  INFO(zeros << " of 300 cleared");
+  CHECK(differ == 0);
+  CHECK(zeros > 100);  // about half of a uniform -200..200
+  CHECK(zeros < 200);
+  CHECK(got[0] == 100);
+  CHECK(got[2] == 0);
+}
+
 }  // namespace tuv::test

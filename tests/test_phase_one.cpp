@@ -82,15 +82,15 @@ float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 
 TEST_CASE("phase one: the official loss schedule", "[nn]") {
-  const PhaseOneSchedule first = PhaseOneSchedule::atStep(1);
+  const LossSchedule first = LossSchedule::atStep(1);
   CHECK(first.l2 == 1);
   CHECK(first.temporal == Approx(0.1));
-  const PhaseOneSchedule second = PhaseOneSchedule::atStep(2000);
+  const LossSchedule second = LossSchedule::atStep(2000);
   CHECK(second.l2 == Approx(0.99));
   CHECK(second.smoothness == Approx(0.11));
-  CHECK(PhaseOneSchedule::atStep(3999).l2 == Approx(0.99));
-  CHECK(PhaseOneSchedule::atStep(50000).temporal == 1);  // 0.1 x 1.1^25 capped
-  CHECK(PhaseOneSchedule::atStep(240000).l2 == 0.3);     // 0.99^120 = 0.299, floored
+  CHECK(LossSchedule::atStep(3999).l2 == Approx(0.99));
+  CHECK(LossSchedule::atStep(50000).temporal == 1);  // 0.1 x 1.1^25 capped
+  CHECK(LossSchedule::atStep(240000).l2 == 0.3);     // 0.99^120 = 0.299, floored
 }
 
 TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
@@ -100,7 +100,7 @@ TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
   for (auto& run : runs) {
     Networks n(pool, 5);
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
-    for (int step = 1; step <= 3; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+    for (int step = 1; step <= 3; ++step) phase.step(batch, LossSchedule::atStep(step));
     run = weightsOf(n.g);
     for (auto& w : weightsOf(n.temporal)) run.push_back(w);
   }
@@ -117,7 +117,7 @@ TEST_CASE("phase one: the supervised terms fall with both adversaries on, and V1
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), variant);
     double firstL2 = 0, firstCe = 0;
     for (int step = 1; step <= 60; ++step) {
-      phase.step(batch, PhaseOneSchedule::atStep(step));
+      phase.step(batch, LossSchedule::atStep(step));
       if (step == 1) firstL2 = valueOf(phase.losses().l2), firstCe = valueOf(phase.losses().crossEntropy);
     }
     const PhaseOneLosses& l = phase.losses();
@@ -160,7 +160,7 @@ TEST_CASE("phase one: each adversary alone moves G's U, V outputs", "[nn]") {
     REQUIRE(out);
     const std::vector<float> before = out->download();
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), c.variant);
-    PhaseOneSchedule schedule;
+    LossSchedule schedule;
     schedule.l2 = schedule.gradient = schedule.smoothness = 0;
     schedule.uv = c.uv;
     schedule.temporal = c.temporal;
@@ -179,11 +179,11 @@ TEST_CASE("phase one: save -> load -> continue gives the same bits as never stop
   const fs::path file = freshDir("phase_one_resume") / "step2.safetensors";
   Networks straight(pool, 13);
   PhaseOne once(pool, straight.g, straight.spatial, straight.temporal, testAdam(), Variant::V2);
-  for (int step = 1; step <= 4; ++step) once.step(batch, PhaseOneSchedule::atStep(step));
+  for (int step = 1; step <= 4; ++step) once.step(batch, LossSchedule::atStep(step));
   {
     Networks first(pool, 13);
     PhaseOne phase(pool, first.g, first.spatial, first.temporal, testAdam(), Variant::V2);
-    for (int step = 1; step <= 2; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+    for (int step = 1; step <= 2; ++step) phase.step(batch, LossSchedule::atStep(step));
     Checkpoint c;
     phase.save(c);
     writeCheckpoint(file, c);
@@ -192,7 +192,7 @@ TEST_CASE("phase one: save -> load -> continue gives the same bits as never stop
   PhaseOne phase(pool, resumed.g, resumed.spatial, resumed.temporal, testAdam(), Variant::V2);
   phase.load(readCheckpoint(file), file);
   CHECK(phase.steps() == 2);
-  for (int step = 3; step <= 4; ++step) phase.step(batch, PhaseOneSchedule::atStep(step));
+  for (int step = 3; step <= 4; ++step) phase.step(batch, LossSchedule::atStep(step));
   CHECK(weightsOf(resumed.g) == weightsOf(straight.g));
   CHECK(weightsOf(resumed.spatial) == weightsOf(straight.spatial));
   CHECK(weightsOf(resumed.temporal) == weightsOf(straight.temporal));
@@ -208,7 +208,7 @@ TEST_CASE("phase one: a batch of no whole triplets and discriminators of other i
   PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
   TripletBatch bad;
   bad.input = Tensor(pool, {4, 27, kSize, kSize});
-  CHECK_THROWS_WITH(phase.step(bad, PhaseOneSchedule::atStep(1)), Catch::Contains("whole triplets"));
+  CHECK_THROWS_WITH(phase.step(bad, LossSchedule::atStep(1)), Catch::Contains("whole triplets"));
 }
 
 }  // namespace tuv::test

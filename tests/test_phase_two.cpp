@@ -48,10 +48,11 @@ TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the re
   const std::vector<std::vector<float>> gBefore = weightsOf(g), dBefore = weightsOf(d);
   AdamOptions options;
   options.rate = 1e-3;
-  PhaseTwo phase(pool, g, d, texture, atlas, options);
+  ImageTerms image(pool, d, texture, atlas, options);
+  PhaseTwo phase(pool, g, image);
   const TripletBatch batch = batchWithFrames(pool);
   phase.step(batch);
-  const float first = const_cast<Tensor&>(phase.loss()).download()[0];
+  const float first = const_cast<Tensor&>(image.discriminatorLoss()).download()[0];
   CHECK(weightsOf(g) == gBefore);
   CHECK(weightsOf(d) != dBefore);
 
@@ -62,7 +63,7 @@ TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the re
   Channels(pool.device()).split(out, {&logits, &uv});
   SmoothnessMask(pool.device()).partsFromLogits(logits, parts);
   Render(pool, atlas).forward(uv, parts, texture, rendered);
-  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(phase.rendered()).download();
+  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(image.rendered()).download();
   const int plane = kSize * kSize;
   for (int b = 0; b < kTriplets; ++b)
     for (int t = 0; t < 3; ++t)
@@ -75,7 +76,7 @@ TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the re
         }
 
   for (int step = 2; step <= 40; ++step) phase.step(batch);
-  const float last = const_cast<Tensor&>(phase.loss()).download()[0];
+  const float last = const_cast<Tensor&>(image.discriminatorLoss()).download()[0];
   INFO("D_img loss " << first << " -> " << last);
   // Slowly: batch norm on the real and the fake batch apart (as the official) hides their means.
   CHECK(last < 0.9 * first);
@@ -87,12 +88,13 @@ TEST_CASE("phase two: a batch without the frames' colours is refused", "[nn][bad
   Tensor texture(pool, {3, atlas.height(), atlas.width()});
   Generator g(pool, smallGenerator(8, 1), 1);
   Discriminator d(pool, smallDiscriminator(9), 2);
-  PhaseTwo phase(pool, g, d, texture, atlas, {});
+  ImageTerms image(pool, d, texture, atlas, {});
+  PhaseTwo phase(pool, g, image);
   TripletBatch batch = batchWithFrames(pool);
   batch.image = Tensor();
   CHECK_THROWS_WITH(phase.step(batch), Catch::Contains("colours"));
   Discriminator wrong(pool, {6, 8, 2, 4}, 3);
-  CHECK_THROWS_AS(PhaseTwo(pool, g, wrong, texture, atlas, {}), Error);
+  CHECK_THROWS_AS(ImageTerms(pool, wrong, texture, atlas, {}), Error);
 }
 
 }  // namespace tuv::test

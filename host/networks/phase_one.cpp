@@ -15,11 +15,21 @@ namespace ol = official_loss;
 constexpr double kUvScale2 = ol::kUvScale * ol::kUvScale;  // the 0..255 terms are quadratic in U, V
 }  // namespace
 
-PhaseOneSchedule PhaseOneSchedule::atStep(int step) {
+LossSchedule LossSchedule::atStep(int step) {
   const int updates = std::max(step, 0) / kScheduleEvery;
-  PhaseOneSchedule s;
+  LossSchedule s;
   s.l2 = s.gradient = s.uv = std::max(0.3, std::pow(0.99, updates));
   s.temporal = s.smoothness = std::min(1.0, 0.1 * std::pow(1.1, updates));
+  return s;
+}
+
+LossSchedule LossSchedule::phaseThreeAtStep(int step) {
+  const int updates = std::max(step, 0) / kScheduleEvery;
+  LossSchedule s;
+  s.l2 = s.gradient = s.uv = std::max(0.3, 0.8 * std::pow(0.99, updates));
+  s.temporal = s.image = s.imageL2 = std::min(1.0, 0.8 * std::pow(1.1, updates));
+  s.smoothness = 0;  // the official factor_uv_gradient = 0.0, multiplied by 1.1
+  s.gan = 30;
   return s;
 }
 
@@ -42,20 +52,10 @@ PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discr
       temporalSmooth_(pool, Smoothness::Temporal),
       secondSmooth_(pool, Smoothness::SecondOrder),
       mask_(pool.device()),
-      bce_(pool) {
+      adversary_(pool) {
   if (g.shape().parts != kParts) throw Error("phase one: a generator of the 25 DensePose parts expected");
   if (spatial.shape().inputChannels != 2 || temporal.shape().inputChannels != 6)
     throw Error("phase one: D_s takes 2 channels (U, V) and D_t 6 (a triplet of U, V)");
-}
-
-Tensor PhaseOne::adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx,
-                           GradientMode mode) {
-  Tensor logits(pool_, d.outputShape(x)), dLogits(pool_, d.outputShape(x));
-  d.forward(x, logits);
-  Tensor loss = bce_.forward(logits, label);
-  bce_.backward(logits, label, weight, dLogits);
-  d.backward(dLogits, dx, mode);
-  return loss;
 }
 
 void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tensor& out) {
@@ -70,26 +70,19 @@ void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tens
   Elementwise(pool.device()).scale(out, scale, out);
 }
 
-void PhaseOne::untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames) {
+void accumulateFramesApart(TensorPool& pool, const Tensor& dTriplet, double scale, Tensor& dFrames) {
   const int64_t b = dTriplet.shape()[0];
   std::vector<int64_t> one = dFrames.shape();
   one[0] = b;
-  Tensor d0(pool_, one), d1(pool_, one), d2(pool_, one), frame(pool_, one);
-  channels_.split(dTriplet, {&d0, &d1, &d2});
+  Tensor d0(pool, one), d1(pool, one), d2(pool, one), frame(pool, one);
+  Channels(pool.device()).split(dTriplet, {&d0, &d1, &d2});
+  Elementwise elementwise(pool.device());
   const Tensor* pieces[] = {&d0, &d1, &d2};
   for (int k = 0; k < 3; ++k) {
     copyItems(dFrames, k * b, frame, 0, b);
-    elementwise_.accumulate(frame, *pieces[k], scale);
+    elementwise.accumulate(frame, *pieces[k], scale);
     copyItems(frame, 0, dFrames, k * b, b);
   }
-}
-
-// D's own loss (real 1, fake 0) into `loss`, and D's gradients of it.
-void PhaseOne::discriminatorLoss(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, Tensor& loss) {
-  Tensor real = adversary(d, realInput, 1, 1, nullptr, GradientMode::Overwrite);
-  Tensor fake = adversary(d, fakeInput, 0, 1, nullptr, GradientMode::Accumulate);
-  loss = Tensor(pool_, real.shape());
-  elementwise_.add(real, fake, loss);
 }
 
 // The real triplets for D_t: the U, V of batch.real side by side, in 0..255.
@@ -105,7 +98,7 @@ void PhaseOne::realTriplets(const Tensor& real, Tensor& out) {
 // The supervised terms and D_s on the first frame of each triplet (the official [:batch_size]):
 // into dUv0 and dLogits0 (B items).
 void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                               const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0) {
+                               const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0) {
   losses_.l2 = l2_.forward(uv0, target0);
   l2_.backward(uv0, target0, nullptr, ol::kUvL2 * schedule.l2, dUv0);
   losses_.gradient = gradient_.forward(uv0, target0);
@@ -113,15 +106,15 @@ void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const T
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
   crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
   Tensor dGan(pool_, uv0.shape());
-  losses_.ganSpatial = adversary(spatial_, uv0, 1, ol::kGan * schedule.uv, &dGan, GradientMode::Overwrite);
+  losses_.ganSpatial = adversary_.term(spatial_, uv0, 1, schedule.gan * schedule.uv, &dGan);
   elementwise_.accumulate(dUv0, dGan);
-  discriminatorLoss(spatial_, target0, uv0, losses_.discSpatial);  // the official updates D_s with G
+  adversary_.discriminatorLoss(spatial_, target0, uv0, losses_.discSpatial);  // the official updates D_s with G
 }
 
 // V2/V3: the smoothness terms on all three frames, masked as the official (from G's own parts),
 // and D_t's adversarial term on the triplet's U, V in 0..255, as the official feeds it; into dUv
 // (3B items).
-void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const PhaseOneSchedule& schedule, Tensor& dUv) {
+void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSchedule& schedule, Tensor& dUv) {
   std::vector<int64_t> one = uv.shape(), six = uv.shape();
   one[1] = 1;
   six[0] /= 3;
@@ -138,12 +131,16 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const PhaseO
   secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
   Tensor fakeTriplet(pool_, six), dFake(pool_, six);
   framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
-  losses_.ganTemporal =
-      adversary(temporal_, fakeTriplet, 1, ol::kGan * schedule.temporal, &dFake, GradientMode::Overwrite);
-  untriplet(dFake, ol::kUvScale, dUv);
+  losses_.ganTemporal = adversary_.term(temporal_, fakeTriplet, 1, schedule.gan * schedule.temporal, &dFake);
+  accumulateFramesApart(pool_, dFake, ol::kUvScale, dUv);
 }
 
-void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule) {
+void PhaseOne::step(const TripletBatch& batch, const LossSchedule& schedule) {
+  generatorStep(batch, schedule);
+  temporalStep(batch);
+}
+
+void PhaseOne::generatorStep(const TripletBatch& batch, const LossSchedule& schedule) {
   const Nchw s = nchwOf(batch.input, "phase one", "input");
   if (s.n % 3 != 0 || s.n == 0) throw Error("phase one: a batch of whole triplets (3B items) expected");
   const int64_t b = s.n / 3;
@@ -176,14 +173,21 @@ void PhaseOne::step(const TripletBatch& batch, const PhaseOneSchedule& schedule)
   g_.backward(dOut, nullptr);
   adamG_.step(g_.gradients());
   adamSpatial_.step(spatial_.gradients());
+}
+
+void PhaseOne::temporalStep(const TripletBatch& batch) {
   if (variant_ == Variant::V1) return;
   // The official updates D_t in a session call of its own, after G's: on the new G's output.
+  const Nchw s = nchwOf(batch.input, "phase one", "input");
+  const int64_t b = s.n / 3;
+  auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
+  Tensor out(pool_, shaped(s.n, kParts + 2)), logits(pool_, shaped(s.n, kParts)), uv(pool_, shaped(s.n, 2));
   g_.forward(batch.input, out);
   channels_.split(out, {&logits, &uv});
   Tensor fakeTriplet(pool_, shaped(b, 6)), realTriplet(pool_, shaped(b, 6));
   framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
   realTriplets(batch.real, realTriplet);
-  discriminatorLoss(temporal_, realTriplet, fakeTriplet, losses_.discTemporal);
+  adversary_.discriminatorLoss(temporal_, realTriplet, fakeTriplet, losses_.discTemporal);
   adamTemporal_.step(temporal_.gradients());
 }
 

@@ -10,6 +10,7 @@
 // scaled by 255; the quadratic terms' weights carry 255^2); D_s takes 0..1.
 #include <memory>
 
+#include "host/networks/adversary.hpp"
 #include "host/networks/discriminator.hpp"
 #include "host/networks/generator.hpp"
 #include "host/nn/adam.hpp"
@@ -38,12 +39,21 @@ struct TripletBatch {
 // the channels (t-1, t, t+1, as the official reshapes them for the triplet discriminators),
 // times `scale`.
 void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tensor& out);
+// Its reverse for gradients: dFrames (3B x C) += scale times the pieces of dTriplet (B x 3C).
+void accumulateFramesApart(TensorPool& pool, const Tensor& dTriplet, double scale, Tensor& dFrames);
 
-// The loss weights' schedule, the official factors: every 2000 steps L2, gradient and D_s x0.99
-// (down to 0.3), D_t and smoothness x1.1 (up to 1).
-struct PhaseOneSchedule {
+// The loss weights' schedule, the official factors, updated every 2000 steps of a phase.
+// Phase 1 (0.training_with_UV.py): L2, gradient and D_s from 1, x0.99 (down to 0.3); D_t and the
+// smoothness terms from 0.1, x1.1 (up to 1); the adversarial terms x10.
+// Phase 3 (2.trianing_with_UV_img.py): L2, gradient and D_s from 0.8, x0.99 (down to 0.3); D_t
+// and the image terms from 0.8, x1.1 (up to 1); the smoothness factor starts at 0 there (so it
+// stays 0: no smoothness terms); the UV adversarial terms x30, D_img's x10.
+struct LossSchedule {
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
-  static PhaseOneSchedule atStep(int step);  // the factors in force at `step` (from 1)
+  double gan = official_loss::kGan;                // G's UV adversarial terms (D_s, D_t)
+  double image = 0, imageL2 = 0;                   // phase 3: D_img's term and the image L2 term
+  static LossSchedule atStep(int step);            // phase 1's factors at `step` (from 1)
+  static LossSchedule phaseThreeAtStep(int step);  // phase 3's at its step `step` (from 1)
 };
 
 // Each loss as a 1-element device tensor of the last step (download to read: progress lines).
@@ -58,11 +68,20 @@ class PhaseOne {
   // G, D_s (2 channels in) and D_t (6 channels in); each gets its own Adam.
   PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal, const AdamOptions& options,
            Variant variant);
-  // One step on `batch`: every network's gradients and one Adam step each.
-  void step(const TripletBatch& batch, const PhaseOneSchedule& schedule);
+  // One step on `batch`: every network's gradients and one Adam step each; generatorStep() then
+  // temporalStep().
+  void step(const TripletBatch& batch, const LossSchedule& schedule);
+  // G and D_s from the same weights (the official's first session call).
+  void generatorStep(const TripletBatch& batch, const LossSchedule& schedule);
+  // D_t on the current G's output (its own session call); nothing for V1.
+  void temporalStep(const TripletBatch& batch);
   const PhaseOneLosses& losses() const { return losses_; }
   int steps() const { return adamG_.steps(); }
 
+  // Its optimizers by checkpoint prefix: "g.", "ds.", "dt.".
+  std::vector<std::pair<std::string, Adam*>> optimizers() {
+    return {{"g.", &adamG_}, {"ds.", &adamSpatial_}, {"dt.", &adamTemporal_}};
+  }
   // Every network's weights ("g.", "ds.", "dt.") and Adam state ("adam.g.", ...) in a checkpoint
   // and back: load() refuses missing, extra or other-shaped tensors (InputError naming `file`),
   // and changes nothing then.
@@ -70,16 +89,10 @@ class PhaseOne {
   void load(const Checkpoint& checkpoint, const fs::path& file);
 
  private:
-  // d(BCE(D(x), label)) / dx times weight into dx, and D's loss; D's gradients are left as the
-  // pass leaves them (overwritten, or added to with Accumulate).
-  Tensor adversary(Discriminator& d, const Tensor& x, double label, double weight, Tensor* dx, GradientMode mode);
-  void discriminatorLoss(Discriminator& d, const Tensor& realInput, const Tensor& fakeInput, Tensor& loss);
   void realTriplets(const Tensor& real, Tensor& out);
   void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                       const PhaseOneSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
-  void tripletTerms(const Tensor& uv, const Tensor& logits, const PhaseOneSchedule& schedule, Tensor& dUv);
-  // The reverse of framesSideBySide for gradients: dFrames (3B x 2) += scale times the triplet's pieces.
-  void untriplet(const Tensor& dTriplet, double scale, Tensor& dFrames);
+                       const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
+  void tripletTerms(const Tensor& uv, const Tensor& logits, const LossSchedule& schedule, Tensor& dUv);
 
   TensorPool& pool_;
   Generator& g_;
@@ -93,7 +106,7 @@ class PhaseOne {
   UvGradientLoss gradient_;
   UvSmoothness spatialSmooth_, temporalSmooth_, secondSmooth_;
   SmoothnessMask mask_;
-  BceWithLogits bce_;
+  Adversary adversary_;
   PhaseOneLosses losses_;
 };
 

@@ -8,12 +8,13 @@ namespace tuv {
 namespace {
 constexpr int kParts = 25;
 constexpr double kColourScale = 255;  // the official images and T_o are 0..255
+constexpr double kImageL2 = 1e-2;     // img_loss * 1e-2
+constexpr double kImageGan = 10;      // gen_GAN_loss_img * 10
 }  // namespace
 
-PhaseTwo::PhaseTwo(TensorPool& pool, Generator& g, Discriminator& image, const Tensor& texture,
-                   const AtlasLayout& atlas, const AdamOptions& options)
+ImageTerms::ImageTerms(TensorPool& pool, Discriminator& image, const Tensor& texture, const AtlasLayout& atlas,
+                       const AdamOptions& options)
     : pool_(pool),
-      g_(g),
       d_(image),
       texture_(texture),
       render_(pool, atlas),
@@ -21,48 +22,74 @@ PhaseTwo::PhaseTwo(TensorPool& pool, Generator& g, Discriminator& image, const T
       channels_(pool.device()),
       elementwise_(pool.device()),
       parts_(pool.device()),
-      bce_(pool) {
+      adversary_(pool),
+      l2_(pool, Distance::L2),
+      temporal_(pool, Smoothness::Temporal) {
   if (image.shape().inputChannels != 3 * kRenderChannels)
-    throw Error("phase two: D_img takes 9 channels (a triplet of B, G, R)");
+    throw Error("image terms: D_img takes 9 channels (a triplet of B, G, R)");
   mask_ = pool.device().kernel("nn_phase_two.cl", "nn_mask_by_real");
+}
+
+void ImageTerms::mask(Tensor& x) {
+  const Nchw s = nchwOf(real_, "image terms", "real triplet");
+  const int count = static_cast<int>(s.n * s.h * s.w);
+  setArgs(mask_, real_.buffer(), 3 * kRenderChannels, static_cast<int>(s.h * s.w), count, x.buffer());
+  launch(pool_.device().queue(), mask_, count, kLayerLocal);
+}
+
+void ImageTerms::render(const TripletBatch& batch, const Tensor& out) {
+  const Nchw s = nchwOf(batch.input, "image terms", "input");
+  if (s.n % 3 != 0 || s.n == 0) throw Error("image terms: a batch of whole triplets (3B items) expected");
+  if (batch.image.count() == 0) throw Error("image terms: a batch with the frames' colours expected (addFrames)");
+  requireShape(batch.image, {s.n, kRenderChannels, s.h, s.w}, "image terms", "frames");
+  requireShape(out, {s.n, kParts + 2, s.h, s.w}, "image terms", "G's output");
+  auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
+  Tensor logits(pool_, shaped(s.n, kParts));
+  uv_ = Tensor(pool_, shaped(s.n, 2));
+  partMap_ = Tensor(pool_, shaped(s.n, 1));
+  frames_ = Tensor(pool_, shaped(s.n, kRenderChannels));
+  channels_.split(out, {&logits, &uv_});
+  parts_.partsFromLogits(logits, partMap_);
+  render_.forward(uv_, partMap_, texture_, frames_);
+  real_ = Tensor(pool_, shaped(s.n / 3, 3 * kRenderChannels));
+  fake_ = Tensor(pool_, real_.shape());
+  framesSideBySide(pool_, batch.image, kColourScale, real_);
+  framesSideBySide(pool_, frames_, kColourScale, fake_);
+  mask(fake_);
+}
+
+void ImageTerms::generatorGradient(const LossSchedule& schedule, Tensor& dUv) {
+  const double l2Weight = kImageL2 * schedule.imageL2;
+  // The masked triplet against the real one, and the unmasked renders of consecutive frames.
+  Tensor dFake(pool_, fake_.shape());
+  imageL2_ = l2_.forward(fake_, real_);
+  l2_.backward(fake_, real_, nullptr, l2Weight, dFake);
+  Tensor dGan(pool_, fake_.shape());
+  ganImage_ = adversary_.term(d_, fake_, 1, kImageGan * schedule.image, &dGan);
+  elementwise_.accumulate(dFake, dGan);
+  mask(dFake);  // fake = mask * render: no gradient where the real frames are black
+  // dRendered (3B x 3, 0..1 units): the triplet's pieces times 255, plus the temporal term's.
+  Tensor scaled(pool_, frames_.shape()), dFrames(pool_, frames_.shape());
+  elementwise_.scale(frames_, kColourScale, scaled);
+  Tensor temporal = temporal_.forward(scaled);
+  temporal_.backward(scaled, nullptr, l2Weight * kColourScale, dFrames);
+  elementwise_.accumulate(imageL2_, temporal);
+  accumulateFramesApart(pool_, dFake, kColourScale, dFrames);
+  Tensor dTexture(pool_, texture_.shape());  // T_o is fixed
+  render_.backward(uv_, partMap_, texture_, dFrames, dUv, dTexture);
+}
+
+void ImageTerms::discriminatorStep() {
+  adversary_.discriminatorLoss(d_, real_, fake_, loss_);
+  adam_.step(d_.gradients());
 }
 
 void PhaseTwo::step(const TripletBatch& batch) {
   const Nchw s = nchwOf(batch.input, "phase two", "input");
-  if (s.n % 3 != 0 || s.n == 0) throw Error("phase two: a batch of whole triplets (3B items) expected");
-  if (batch.image.count() == 0) throw Error("phase two: a batch with the frames' colours expected (addFrames)");
-  requireShape(batch.image, {s.n, kRenderChannels, s.h, s.w}, "phase two", "frames");
-  const int64_t b = s.n / 3;
-  auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
-  Tensor out(pool_, shaped(s.n, kParts + 2)), logits(pool_, shaped(s.n, kParts)), uv(pool_, shaped(s.n, 2));
-  Tensor parts(pool_, shaped(s.n, 1)), rendered(pool_, shaped(s.n, kRenderChannels));
+  Tensor out(pool_, {s.n, kParts + 2, s.h, s.w});
   g_.forward(batch.input, out);
-  channels_.split(out, {&logits, &uv});
-  parts_.partsFromLogits(logits, parts);
-  render_.forward(uv, parts, texture_, rendered);
-
-  Tensor real(pool_, shaped(b, 3 * kRenderChannels));
-  fake_ = Tensor(pool_, real.shape());
-  framesSideBySide(pool_, batch.image, kColourScale, real);
-  framesSideBySide(pool_, rendered, kColourScale, fake_);
-  const int count = static_cast<int>(b * s.h * s.w);
-  setArgs(mask_, real.buffer(), 3 * kRenderChannels, s.h * s.w, count, fake_.buffer());
-  launch(pool_.device().queue(), mask_, count, kLayerLocal);
-
-  // D_img's loss: real 1, fake 0, from the same weights.
-  Tensor logitsReal(pool_, d_.outputShape(real)), logitsFake(pool_, d_.outputShape(real));
-  Tensor dReal(pool_, logitsReal.shape()), dFake(pool_, logitsFake.shape());
-  d_.forward(real, logitsReal);
-  Tensor lossReal = bce_.forward(logitsReal, 1);
-  bce_.backward(logitsReal, 1, 1, dReal);
-  d_.backward(dReal, nullptr, GradientMode::Overwrite);
-  d_.forward(fake_, logitsFake);
-  Tensor lossFake = bce_.forward(logitsFake, 0);
-  bce_.backward(logitsFake, 0, 1, dFake);
-  d_.backward(dFake, nullptr, GradientMode::Accumulate);
-  loss_ = Tensor(pool_, lossReal.shape());
-  elementwise_.add(lossReal, lossFake, loss_);
-  adam_.step(d_.gradients());
+  image_.render(batch, out);
+  image_.discriminatorStep();
 }
 
 }  // namespace tuv

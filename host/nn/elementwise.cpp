@@ -1,5 +1,7 @@
 #include "host/nn/elementwise.hpp"
 
+#include <cmath>
+
 #include "host/nn/layer_shapes.hpp"
 
 namespace tuv {
@@ -17,6 +19,7 @@ Elementwise::Elementwise(Device& device) : device_(device) {
   add_ = device.kernel("nn_elementwise.cl", "nn_add");
   accumulate_ = device.kernel("nn_elementwise.cl", "nn_accumulate");
   scale_ = device.kernel("nn_elementwise.cl", "nn_scale");
+  zeroBelow_ = device.kernel("nn_elementwise.cl", "nn_zero_below");
 }
 
 void Elementwise::add(const Tensor& a, const Tensor& b, Tensor& y) {
@@ -41,6 +44,13 @@ void Elementwise::scale(const Tensor& x, double factor, Tensor& y) {
   launch(device_.queue(), scale_, n, kLayerLocal);
 }
 
+void Elementwise::zeroBelow(Tensor& x, double threshold) {
+  const int n = sameCount(x, x, "tensor");
+  if (n == 0) return;
+  setArgs(zeroBelow_, x.buffer(), static_cast<float>(threshold), n);
+  launch(device_.queue(), zeroBelow_, n, kLayerLocal);
+}
+
 std::vector<double> addReference(const std::vector<double>& a, const std::vector<double>& b) {
   if (a.size() != b.size()) throw Error("addReference: terms of different sizes");
   std::vector<double> y(a.size());
@@ -57,6 +67,11 @@ std::vector<double> scaleReference(const std::vector<double>& x, double factor) 
   std::vector<double> y(x.size());
   for (size_t i = 0; i < x.size(); ++i) y[i] = factor * x[i];
   return y;
+}
+
+void zeroBelowReference(std::vector<double>& x, double threshold) {
+  for (double& v : x)
+    if (std::abs(v) < threshold) v = 0;
 }
 
 }  // namespace tuv

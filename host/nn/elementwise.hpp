@@ -21,15 +21,18 @@ class Elementwise {
   void accumulate(Tensor& dst, const Tensor& src, double factor = 1);
   // y = factor * x. y may be x.
   void scale(const Tensor& x, double factor, Tensor& y);
+  // x = 0 where |x| < threshold (NaN kept).
+  void zeroBelow(Tensor& x, double threshold);
 
  private:
   Device& device_;
-  cl::Kernel add_, accumulate_, scale_;
+  cl::Kernel add_, accumulate_, scale_, zeroBelow_;
 };
 
 // The reference, in double.
 std::vector<double> addReference(const std::vector<double>& a, const std::vector<double>& b);
 void accumulateReference(std::vector<double>& dst, const std::vector<double>& src, double factor);
 std::vector<double> scaleReference(const std::vector<double>& x, double factor);
+void zeroBelowReference(std::vector<double>& x, double threshold);
 
 }  // namespace tuv

@@ -1,0 +1,42 @@
+#include "host/networks/phase_three.hpp"
+
+#include "host/nn/layer_shapes.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr int kParts = 25;
+}
+
+PhaseThree::PhaseThree(TensorPool& pool, Generator& g, PhaseOne& one, ImageTerms& image, const AdamOptions& options,
+                       double gradientFloor)
+    : pool_(pool),
+      g_(g),
+      one_(one),
+      image_(image),
+      adamImage_(pool, options, g.parameters()),
+      gradientFloor_(gradientFloor),
+      channels_(pool.device()),
+      elementwise_(pool.device()) {}
+
+void PhaseThree::step(const TripletBatch& batch, const LossSchedule& schedule) {
+  one_.generatorStep(batch, schedule);
+
+  const Nchw s = nchwOf(batch.input, "phase three", "input");
+  auto shaped = [&](int channels) { return std::vector<int64_t>{s.n, channels, s.h, s.w}; };
+  Tensor out(pool_, shaped(kParts + 2)), dLogits(pool_, shaped(kParts)), dUv(pool_, shaped(2));
+  Tensor dOut(pool_, out.shape());
+  g_.forward(batch.input, out);
+  image_.render(batch, out);
+  image_.generatorGradient(schedule, dUv);
+  dLogits.fill(0);  // the parts are an argmax: no gradient (see ImageTerms)
+  channels_.concat({&dLogits, &dUv}, dOut);
+  g_.backward(dOut, nullptr);
+  for (Tensor* gradient : g_.gradients()) elementwise_.zeroBelow(*gradient, gradientFloor_);
+  adamImage_.step(g_.gradients());
+  image_.discriminatorStep();
+
+  one_.temporalStep(batch);
+}
+
+}  // namespace tuv
