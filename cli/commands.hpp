@@ -29,6 +29,8 @@ Command addOptimizeCommand(CLI::App& root);
 Command addRelocateCommand(CLI::App& root);
 Command addEvalCommand(CLI::App& root);
 Command addRunCommand(CLI::App& root);
+Command addTrainCommand(CLI::App& root);
+Command addInferCommand(CLI::App& root);
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.

@@ -20,11 +20,11 @@ int main(int argc, char** argv) {
       "tuv run does it all in one resumable run folder (tuv run --synth --out run for a generated\n"
       "sequence); `tuv <command> --help` describes each.");
   app.set_help_all_flag("--help-all", "help for every command");
-  const std::vector<cli::Command> commands = {cli::addDevicesCommand(app),  cli::addTextureCommand(app),
-                                              cli::addRenderCommand(app),   cli::addSynthCommand(app),
-                                              cli::addExtendCommand(app),   cli::addOptimizeCommand(app),
-                                              cli::addRelocateCommand(app), cli::addEvalCommand(app),
-                                              cli::addRunCommand(app),      cli::addDemoCommand(app)};
+  const std::vector<cli::Command> commands = {
+      cli::addDevicesCommand(app),  cli::addTextureCommand(app), cli::addRenderCommand(app),
+      cli::addSynthCommand(app),    cli::addExtendCommand(app),  cli::addOptimizeCommand(app),
+      cli::addRelocateCommand(app), cli::addEvalCommand(app),    cli::addRunCommand(app),
+      cli::addTrainCommand(app),    cli::addInferCommand(app),   cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

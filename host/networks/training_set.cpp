@@ -58,17 +58,28 @@ TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, con
 }
 
 void TrainingSet::addFrames(const std::vector<fs::path>& frames) {
-  if (frames.size() != size_t(frames_)) throw UsageError("training set: one frame per IUV");
+  std::vector<cv::Mat> images;
+  std::vector<std::string> names;
+  for (const fs::path& f : frames) {
+    images.push_back(readImage(f));
+    names.push_back(f.string());
+  }
+  addFrames(images, names);
+}
+
+void TrainingSet::addFrames(const std::vector<cv::Mat>& images, const std::vector<std::string>& names) {
+  if (images.size() != size_t(frames_) || names.size() != images.size())
+    throw UsageError("training set: one frame per IUV");
   HostTensor t{{frames_, 3, height_, width_}, {}};
   const size_t plane = size_t(height_) * width_;
-  t.data.resize(frames.size() * 3 * plane);
-  for (size_t i = 0; i < frames.size(); ++i) {
-    cv::Mat image = readImage(frames[i]);
-    if (image.depth() != CV_8U) throw InputError(frames[i].string(), "is not an 8-bit image");
+  t.data.resize(images.size() * 3 * plane);
+  for (size_t i = 0; i < images.size(); ++i) {
+    cv::Mat image = images[i];
+    if (image.depth() != CV_8U) throw InputError(names[i], "is not an 8-bit image");
     if (image.channels() != 3)
       cv::cvtColor(image, image, image.channels() == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
     if ((image.rows + every_ - 1) / every_ != height_ || (image.cols + every_ - 1) / every_ != width_)
-      throw InputError(frames[i].string(), "is not the size of its IUV");
+      throw InputError(names[i], "is not the size of its IUV");
     for (int y = 0; y < height_; ++y)
       for (int x = 0; x < width_; ++x) {
         const cv::Vec3b c = image.at<cv::Vec3b>(y * every_, x * every_);

@@ -3,7 +3,10 @@
 // network's input) and its target IUV (P^f), and batches of triplets drawn from a seed as the
 // official next_train_batch draws them (host/nn/augment.hpp: one window and start frame per
 // triplet, the real triplets from the target by the random f).
+#include <string>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "host/core/files.hpp"
 #include "host/networks/phase_one.hpp"
@@ -20,6 +23,9 @@ class TrainingSet {
   // The frames' colours too (images of the IUVs' size; B, G, R in 0..1), for the image terms:
   // TripletBatch::image.
   void addFrames(const std::vector<fs::path>& frames);
+  // The same from images in memory (8-bit, B, G, R or B, G, R, A; the alpha is dropped), one per
+  // frame; `names` name them in errors.
+  void addFrames(const std::vector<cv::Mat>& images, const std::vector<std::string>& names);
 
   int frames() const { return frames_; }
   int height() const { return height_; }

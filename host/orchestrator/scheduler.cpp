@@ -54,14 +54,6 @@ struct TestHooks {
   }
 };
 
-// "12.3s", or "2m05s" from a minute on: ETAs and run times.
-std::string formatDuration(double s) {
-  if (s < 60) return formatSeconds(s) + "s";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  return buf;
-}
-
 using SlotFactoryFn = std::function<std::unique_ptr<FrameWorker>(size_t slot)>;
 
 // One run over the slots: a worker thread per slot pulls frames from one shared queue. A frame

@@ -1,5 +1,7 @@
 #include "host/pipeline/run_config.hpp"
 
+#include <fstream>
+
 #include "host/core/atlas_params.hpp"
 #include "host/core/errors.hpp"
 #include "host/io/video_file.hpp"
@@ -89,6 +91,42 @@ std::string runConfigReference() {
   ParamTable table;
   config.declare(table);
   return table.reference();
+}
+
+namespace {
+nlohmann::json masksJson(const MaskOptions& masks) {
+  MaskOptions copy = masks;
+  ParamTable t;
+  copy.declare(t);
+  return t.values({""});
+}
+}  // namespace
+
+void writeRunInput(const fs::path& run, const RunInput& input) {
+  const nlohmann::json j{{"frames", fs::absolute(input.frames).lexically_normal().string()},
+                         {"iuv", fs::absolute(input.iuv).lexically_normal().string()},
+                         {"masks", masksJson(input.masks)}};
+  writeFileAtomic(run / "run.json", j.dump(2) + "\n");
+}
+
+RunInput readRunInput(const fs::path& run) {
+  const fs::path file = run / "run.json";
+  if (!fs::exists(run)) throw InputError(run.string(), "no such run folder");
+  if (!fs::exists(file))
+    throw InputError(file.string(), "missing (a run made by an older tuv?): give the run's --frames and --iuv");
+  RunInput in;
+  try {
+    std::ifstream s(file);
+    const nlohmann::json j = nlohmann::json::parse(s);
+    in.frames = j.at("frames").get<std::string>();
+    in.iuv = j.at("iuv").get<std::string>();
+    ParamTable t;
+    in.masks.declare(t);
+    for (const auto& [key, value] : j.at("masks").items()) t.at(key, file.string()).assign(value, file.string());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string(), std::string("not a run input record: ") + e.what());
+  }
+  return in;
 }
 
 }  // namespace tuv

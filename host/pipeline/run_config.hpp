@@ -44,6 +44,14 @@ struct RunConfig {
 // Reads a JSON config into `config` (paths relative to the config file's folder). Throws
 // UsageError "config FILE: ..." naming an unknown key or a value the key does not take.
 void loadRunConfig(const fs::path& file, RunConfig& config);
+// Where a run folder's input is (RUN/run.json), written by `tuv run`.
+struct RunInput {
+  fs::path frames, iuv;
+  MaskOptions masks;
+};
+void writeRunInput(const fs::path& run, const RunInput& input);
+RunInput readRunInput(const fs::path& run);  // InputError naming RUN/run.json
+
 // One "key=value" override (--set optimize.steps=100), parsed and checked as the key's type.
 void setRunConfigValue(const std::string& assignment, RunConfig& config);
 // The keys with their types, defaults and ranges, for --help and the README.

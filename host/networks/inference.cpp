@@ -1,0 +1,83 @@
+#include "host/networks/inference.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "host/core/errors.hpp"
+
+namespace tuv {
+
+namespace {
+constexpr int kParts = 25;
+
+struct Grid {
+  int oy, ox, every, h, w;  // sub-grid pixel (y, x) is map pixel (oy + y every, ox + x every)
+};
+
+// Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w.
+HostTensor inputOf(const UvMap& raw, const Grid& g, int y0, int y1, int x0, int x1) {
+  const int h = y1 - y0, w = x1 - x0;
+  const size_t plane = size_t(h) * w;
+  HostTensor t{{1, kParts + 2, h, w}, std::vector<float>(plane * (kParts + 2), 0.0f)};
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int my = g.oy + (y0 + y) * g.every, mx = g.ox + (x0 + x) * g.every;
+      const size_t p = size_t(y) * w + x;
+      const int part = raw.part.at<uint8_t>(my, mx);
+      if (part < kParts) t.data[size_t(part) * plane + p] = 1;
+      const cv::Vec2f uv = raw.uv.at<cv::Vec2f>(my, mx);
+      t.data[kParts * plane + p] = uv[0];
+      t.data[(kParts + 1) * plane + p] = uv[1];
+    }
+  return t;
+}
+
+// G's output for the input rows [iy0, iy1) x [ix0, ix1) written to the map where the sub-grid's
+// rows [y0, y1) x [x0, x1) fall.
+void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1, int ix0, int ix1, int y0, int y1,
+                 int x0, int x1, UvMap& map) {
+  const int w = ix1 - ix0;
+  const size_t plane = size_t(iy1 - iy0) * w;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const size_t p = size_t(y - iy0) * w + (x - ix0);
+      int best = 0;
+      for (int c = 1; c < kParts; ++c)
+        if (out[c * plane + p] > out[best * plane + p]) best = c;
+      const int my = g.oy + y * g.every, mx = g.ox + x * g.every;
+      map.part.at<uint8_t>(my, mx) = static_cast<uint8_t>(best);
+      const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f), v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);
+      map.uv.at<cv::Vec2f>(my, mx) = best == 0 ? cv::Vec2f(0, 0) : cv::Vec2f(u, v);
+    }
+}
+}  // namespace
+
+int receptiveRadius(const GeneratorShape& shape) { return (shape.kernel / 2) * (2 * shape.blocks + 2); }
+
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options) {
+  if (options.every < 1) throw UsageError("inference: every must be >= 1");
+  const int halo = receptiveRadius(g.shape());
+  UvMap map(raw.width(), raw.height());
+  for (int oy = 0; oy < std::min(options.every, raw.height()); ++oy)
+    for (int ox = 0; ox < std::min(options.every, raw.width()); ++ox) {
+      const Grid grid{oy, ox, options.every, (raw.height() - oy + options.every - 1) / options.every,
+                      (raw.width() - ox + options.every - 1) / options.every};
+      // Square tiles of `side` output pixels (the whole sub-grid when it fits).
+      int side = std::max(grid.h, grid.w);
+      if (int64_t(grid.h) * grid.w > options.tilePixels) side = static_cast<int>(std::sqrt(double(options.tilePixels)));
+      if (side < 1) throw UsageError("inference: a tile of under one pixel");
+      for (int y0 = 0; y0 < grid.h; y0 += side)
+        for (int x0 = 0; x0 < grid.w; x0 += side) {
+          const int y1 = std::min(grid.h, y0 + side), x1 = std::min(grid.w, x0 + side);
+          const int iy0 = std::max(0, y0 - halo), iy1 = std::min(grid.h, y1 + halo);
+          const int ix0 = std::max(0, x0 - halo), ix1 = std::min(grid.w, x1 + halo);
+          Tensor in = Tensor::fromHost(pool, inputOf(raw, grid, iy0, iy1, ix0, ix1));
+          Tensor out(pool, in.shape());
+          g.forward(in, out);
+          writeOutput(out.download(), grid, iy0, iy1, ix0, ix1, y0, y1, x0, x1, map);
+        }
+    }
+  return map;
+}
+
+}  // namespace tuv

@@ -1,0 +1,25 @@
+#pragma once
+// P^g: the generator on whole raw IUV maps (issue 14). G learnt at every k-th pixel
+// (TrainOptions::every), so it runs on each of the k x k sub-grids of a map (offset oy, ox) apart:
+// every pixel gets its own prediction, at the scale G learnt, and the sub-grids are woven back
+// into the full map. A sub-grid larger than `tilePixels` runs in tiles with a halo of G's
+// receptive radius, cut at the map's border as the whole map would be padded, so the tiles give
+// what the whole sub-grid would (up to the rounding of a different summation path).
+#include "host/core/uvmap.hpp"
+#include "host/networks/generator.hpp"
+
+namespace tuv {
+
+struct InferenceOptions {
+  int every = 1;
+  int64_t tilePixels = int64_t(1) << 18;  // output pixels per forward, halo not counted
+};
+
+// Pixels of the input that reach one output pixel, on each side: (kernel / 2) (2 blocks + 2).
+int receptiveRadius(const GeneratorShape& shape);
+
+// G's IUV for `raw` (the network input: its parts one-hot, its U, V): parts the argmax of the
+// logits (0 = background, U, V = 0 there), U, V clamped to [0, 1].
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options);
+
+}  // namespace tuv

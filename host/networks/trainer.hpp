@@ -1,0 +1,95 @@
+#pragma once
+// TemporalUV's training schedule (issue 14): the three phases one after another, as the
+// official three scripts run them, over one TrainingSet.
+//   phase 1  G, D_s, D_t (PhaseOne; Adam at `rate`)
+//   phase 2  D_img alone, G frozen (PhaseTwo; Adam at `rate`)
+//   phase 3  everything, at `phase3_rate` (PhaseThree; fresh Adams, as the official restores
+//            only the weights)
+// V1 and V2 train phase 1 alone (their losses have no image terms); V3 all three.
+// Step s (from 1) draws its batch from a seed that depends on (seed, s) alone, and every kernel
+// gives the same bits every run, so a run resumed from a checkpoint continues exactly as one
+// never stopped (Trainer::save / load).
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "host/core/params.hpp"
+#include "host/networks/phase_three.hpp"
+#include "host/networks/training_set.hpp"
+
+namespace tuv {
+
+// Every constant of training. The ones that are 0 by default come from the preset:
+//            channels blocks kernel d_channels triplets phase1 phase2 phase3
+//   paper       128     30     7       128        32    50000  50000 100000
+//   cpu          32      6     5        32         8     2000    300    700
+struct TrainOptions {
+  std::string preset = "cpu";  // cpu | paper
+  Variant variant = Variant::V3;
+  int channels = 0, blocks = 0, kernel = 0;  // G
+  int discriminatorChannels = 0;
+  int discriminatorBlocks = 4;  // 32 x 32 crops -> 2 x 2 logits, as the official
+  int triplets = 0;             // per batch
+  int crop = 32;
+  int every = 1;  // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
+  int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
+  AdamOptions adam;                        // phases 1 and 2
+  double phase3Rate = 1e-6;
+  double imageGradientFloor = PhaseThree::kOfficialGradientFloor;
+  uint64_t seed = 1;
+
+  void declare(ParamTable& table);
+  // A copy with the preset's values where this has 0; UsageError for an unknown preset.
+  TrainOptions resolved() const;
+  GeneratorShape generatorShape() const;  // of a resolved() copy
+  DiscriminatorShape discriminatorShape(int inputChannels) const;
+  int totalSteps() const;  // V1, V2: phase 1's
+  // The phase of step `step` (1, 2 or 3) and its step within the phase (from 1).
+  std::pair<int, int> phaseOf(int step) const;
+  bool usesImages() const { return variant == Variant::V3; }
+};
+
+class Trainer {
+ public:
+  // `options` resolved; `data` with its frames when options.usesImages(), and then `texture`
+  // (T_o, 3 x TH x TW in `atlas`'s layout) too. All must outlive the trainer.
+  Trainer(TensorPool& pool, const TrainOptions& options, TrainingSet& data, const Tensor* texture,
+          const AtlasLayout& atlas);
+  ~Trainer();
+
+  void step();  // step steps() + 1
+  int steps() const { return steps_; }
+  int phase() const { return phase_; }
+  // The last step's losses by column (lossColumns() order); NaN for a term of another phase.
+  std::vector<double> losses();
+  static const std::vector<std::string>& lossColumns();
+
+  // Every network's weights ("g.", "ds.", "dt.", "dimg.") and the Adam state of the phase in
+  // progress ("adam.*"), with the step in the metadata. load() refuses a checkpoint of another
+  // shape (InputError naming `file`: "another preset?") and changes nothing then.
+  void save(Checkpoint& checkpoint);
+  void load(const Checkpoint& checkpoint, const fs::path& file);
+
+  Generator& generator() { return *g_; }
+
+ private:
+  void enterPhase(int phase);  // the phase's objects, with fresh Adams
+  std::vector<std::pair<std::string, Adam*>> optimizers();
+  std::vector<std::pair<std::string, Model*>> models();
+
+  TensorPool& pool_;
+  TrainOptions options_;
+  TrainingSet& data_;
+  const Tensor* texture_;
+  AtlasLayout atlas_;
+  std::unique_ptr<Generator> g_;
+  std::unique_ptr<Discriminator> spatial_, temporal_, image_;
+  std::unique_ptr<PhaseOne> one_;
+  std::unique_ptr<ImageTerms> imageTerms_;
+  std::unique_ptr<PhaseTwo> two_;
+  std::unique_ptr<PhaseThree> three_;
+  int steps_ = 0, phase_ = 0;
+};
+
+}  // namespace tuv

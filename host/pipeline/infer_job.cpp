@@ -1,0 +1,72 @@
+#include "host/pipeline/infer_job.hpp"
+
+#include "host/core/errors.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/networks/inference.hpp"
+#include "host/pipeline/train_job.hpp"
+
+namespace tuv {
+
+void InferJob::declare(ParamTable& t) {
+  t.add("tile_pixels", tilePixels,
+        "output pixels per forward of G (larger frames go in tiles; the memory G needs grows with it)",
+        Range::between(1024, 1e9));
+}
+
+namespace {
+// Per device: G with the model's weights, and what to do with a frame.
+template <class Fn>
+WorkerFactory generatorWorkers(const GeneratorShape& shape, const fs::path& model, Fn fn) {
+  struct Worker : FrameWorker {
+    TensorPool pool;
+    Generator g;
+    Fn fn;
+    Worker(Device& d, const GeneratorShape& s, const fs::path& m, Fn f) : pool(d), g(pool, s, 0), fn(std::move(f)) {
+      loadGenerator(m, g);
+    }
+    void process(size_t frame) override { fn(pool, g, frame); }
+  };
+  return [shape, model, fn](Device& d) -> std::unique_ptr<FrameWorker> {
+    return std::make_unique<Worker>(d, shape, model, fn);
+  };
+}
+}  // namespace
+
+JobReport runInferJob(const InferJob& job) {
+  {
+    InferJob copy = job;
+    ParamTable t;
+    copy.declare(t);
+    t.validate();
+  }
+  checkDeviceSpec(job.devices);
+  const TrainedModel model = readTrainedModel(job.model);
+  {  // a corrupt or foreign generator is refused before any output is made
+    const auto devices = openDevices(effectiveDeviceSpec(job.devices));
+    TensorPool pool(*devices.front());
+    Generator probe(pool, model.options.generatorShape(), 0);
+    loadGenerator(job.model, probe);
+  }
+  const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
+  makeOutputFolder(job.out);
+  claimOutputFolder(job.out, job.record);
+  if (job.png) makeOutputFolder(job.out / "png");
+  std::vector<fs::path> outputs;
+  for (const fs::path& f : iuvFiles) outputs.push_back(job.out / (frameKey(f) + ".npy"));
+  const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
+  const std::vector<size_t> pending = pendingOf(selected, outputs);
+  const InferenceOptions inference{model.options.every, job.tilePixels};
+  auto process = [&](TensorPool& pool, Generator& g, size_t k) {
+    const UvMap generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
+    if (job.png) writeIuvPng(job.out / "png" / (frameKey(iuvFiles[k]) + "_IUV.png"), generated);
+    writeIuvNpy(outputs[k], generated);  // last: its presence marks the frame done
+  };
+  JobReport report;
+  report.frames = selected.size();
+  report.run = runOnDevices("infer", job.devices, job.quiet, pending, selected.size() - pending.size(),
+                            generatorWorkers(model.options.generatorShape(), job.model, process));
+  for (size_t k : selected) report.outputs.push_back(outputs[k]);
+  return report;
+}
+
+}  // namespace tuv

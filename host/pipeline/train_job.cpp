@@ -1,0 +1,436 @@
+#include "host/pipeline/train_job.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
+#include "host/io/frame_input.hpp"
+#include "host/io/image_file.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/networks/inference.hpp"
+#include "host/texture/texture.hpp"
+#include "host/viz/colours.hpp"
+#include "host/viz/panels.hpp"
+#include "host/viz/plot.hpp"
+#include "host/warp/warp.hpp"
+
+namespace tuv {
+
+void TrainJob::declare(ParamTable& t) {
+  options.declare(t);
+  t.add("first", first, "the first frame trained on (index)", Range::atLeast(0));
+  t.add("count", count, "frames trained on from --first (0 = to the end)", Range::atLeast(0));
+}
+
+void TrainJob::declareOutputs(ParamTable& t) {
+  t.add("checkpoint_every", checkpointEvery, "write a checkpoint every N steps (and at the end)",
+        Range::between(1, 10000000));
+  t.add("sample_every", sampleEvery, "write sample renders every N steps (and at the end)",
+        Range::between(1, 10000000));
+  t.add("log_every", logEvery, "a loss row (loss.csv) and a progress line every N steps", Range::between(1, 10000000));
+}
+
+// ----------------------------------------------------------------- the model folder
+namespace {
+constexpr const char* kModelFormat = "tuv-temporaluv-generator";
+constexpr int kKeepCheckpoints = 2;
+
+nlohmann::json optionsJson(const TrainOptions& options) {
+  TrainOptions copy = options;
+  ParamTable t;
+  copy.declare(t);
+  return t.values({""});
+}
+
+TrainOptions optionsFrom(const nlohmann::json& j, const fs::path& file) {
+  TrainOptions o;
+  ParamTable t;
+  o.declare(t);
+  for (const auto& [key, value] : j.items()) t.at(key, file.string()).assign(value, file.string());
+  return o;
+}
+
+fs::path checkpointPath(const fs::path& model, int step) {
+  char name[64];
+  std::snprintf(name, sizeof name, "step-%08d.safetensors", step);
+  return model / "checkpoints" / name;
+}
+
+// The checkpoints' steps, in order.
+std::vector<int> checkpointSteps(const fs::path& model) {
+  std::vector<int> steps;
+  if (!fs::exists(model / "checkpoints")) return steps;
+  for (const auto& e : fs::directory_iterator(model / "checkpoints")) {
+    int step = 0;
+    const std::string name = e.path().filename().string();
+    if (std::sscanf(name.c_str(), "step-%d.safetensors", &step) == 1 && name == checkpointPath(model, step).filename())
+      steps.push_back(step);
+  }
+  std::sort(steps.begin(), steps.end());
+  return steps;
+}
+
+// What the model learns from: the files, the frames' size, T_o.
+struct TrainingInputs {
+  FrameSequence frames;
+  std::vector<size_t> selected;
+  std::vector<fs::path> raw, target;
+  MaskOptions masks;
+  fs::path texture;
+  int width = 0, height = 0, tile = 0;
+};
+
+TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
+  RunInput in{job.frames, job.iuv, job.masks};
+  if (job.frames.empty() != job.iuv.empty()) throw UsageError("train: give both --frames and --iuv, or neither");
+  if (job.frames.empty()) in = readRunInput(job.run);
+  const fs::path relocated = job.run / "relocate";
+  if (!fs::is_directory(relocated))
+    throw InputError(relocated.string(), "missing: the run has no relocation (P^f) yet; finish `tuv run` first");
+  TrainingInputs t{FrameSequence::open(in.frames), {}, {}, {}, in.masks, {}, 0, 0, 0};
+  const int n = static_cast<int>(t.frames.size());
+  const int end = job.count == 0 ? n : job.first + job.count;
+  if (job.first >= n || end > n)
+    throw UsageError("--first " + std::to_string(job.first) + " --count " + std::to_string(job.count) + ": the run has " +
+                     std::to_string(n) + " frames");
+  if (end - job.first < 3) throw UsageError("train: at least 3 frames (one triplet)");
+  for (int i = job.first; i < end; ++i) t.selected.push_back(i);
+  const std::vector<fs::path> raw = pairIuvFiles(t.frames.names(), in.iuv, t.selected);
+  for (size_t i : t.selected) {
+    t.raw.push_back(raw[i]);
+    const fs::path target = relocated / (t.frames.name(i) + ".npy");
+    if (!fs::exists(target))
+      throw InputError(target.string(), "missing: the relocation is not finished; finish `tuv run` first");
+    t.target.push_back(target);
+  }
+  const UvMap first = readIuv(t.raw.front());
+  t.width = first.width();
+  t.height = first.height();
+  if (options.usesImages()) {
+    t.texture = relocated / "texture" / "texture.png";
+    if (!fs::exists(t.texture))
+      throw InputError(t.texture.string(), "missing: T_o is written when the relocation finishes");
+  }
+  return t;
+}
+
+nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) {
+  nlohmann::json names = nlohmann::json::array();
+  for (size_t i : in.selected) names.push_back(in.frames.name(i));
+  return {{"format", kModelFormat}, {"version", 1},         {"options", optionsJson(options)},
+          {"frames", names},        {"width", in.width},    {"height", in.height},
+          {"tile", in.tile}};
+}
+
+// The same command resumes; another one is refused before anything is written.
+void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
+  const fs::path file = model / "model.json";
+  if (!fs::exists(file)) return;
+  nlohmann::json have;
+  try {
+    std::ifstream s(file);
+    have = nlohmann::json::parse(s);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string(), std::string("unreadable: ") + e.what());
+  }
+  if (have == wanted) return;
+  std::string why = "other settings";
+  for (const auto& [key, value] : wanted.items()) {
+    if (!have.contains(key)) continue;
+    if (key == "options") {
+      for (const auto& [k, v] : value.items())
+        if (have[key].value(k, nlohmann::json()) != v) {
+          why = "--" + k + " " + have[key].value(k, nlohmann::json()).dump() + ", not " + v.dump();
+          break;
+        }
+    } else if (have[key] != value) {
+      why = key + " " + have[key].dump().substr(0, 60) + ", not " + value.dump().substr(0, 60);
+    }
+    if (why != "other settings") break;
+  }
+  throw UsageError(model.string() + " holds a model trained with " + why +
+                   "; give another --out, or remove it to start again");
+}
+
+// loss.csv with the rows up to `step` (a resumed run writes the rest again, the same).
+void startLossCsv(const fs::path& file, int step) {
+  std::string kept = "step,phase";
+  for (const std::string& c : Trainer::lossColumns()) kept += "," + c;
+  kept += "\n";
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    int s = 0;
+    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s <= step && std::count(line.begin(), line.end(), ',') ==
+                                                                      long(Trainer::lossColumns().size()) + 1)
+      kept += line + "\n";
+  }
+  writeFileAtomic(file, kept);
+}
+
+std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& file) {
+  std::vector<std::pair<int, std::vector<double>>> rows;
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string cell;
+    std::vector<double> v;
+    while (std::getline(s, cell, ',')) v.push_back(cell == "nan" ? NAN : std::atof(cell.c_str()));
+    if (v.size() != Trainer::lossColumns().size() + 2) continue;
+    rows.emplace_back(int(v[0]), std::vector<double>(v.begin() + 2, v.end()));
+  }
+  return rows;
+}
+
+void plotLosses(const fs::path& model) {
+  const auto rows = readLossCsv(model / "loss.csv");
+  if (rows.empty()) return;
+  const std::vector<std::string>& columns = Trainer::lossColumns();
+  std::vector<CurveSeries> series;
+  for (size_t c = 0; c < columns.size(); ++c) {
+    CurveSeries s{columns[c], cv::Scalar(hueColour(double(c) / columns.size(), 0.9, 0.8) * 255), {}};
+    for (const auto& [step, v] : rows)
+      if (std::isfinite(v[c])) s.points.emplace_back(step, v[c]);
+    if (!s.points.empty()) series.push_back(std::move(s));
+  }
+  // The x axis runs to the first series' last step: put the longest first.
+  std::stable_sort(series.begin(), series.end(),
+                   [](const CurveSeries& a, const CurveSeries& b) { return a.points.back().first > b.points.back().first; });
+  writeImageAtomic(model / "loss.png", plotCurves(series, "tuv train: losses"));
+}
+
+std::string csvRow(int step, int phase, const std::vector<double>& losses) {
+  std::ostringstream s;
+  s.precision(7);
+  s << step << ',' << phase;
+  for (double v : losses) {
+    s << ',';
+    if (std::isfinite(v))
+      s << v;
+    else
+      s << "nan";
+  }
+  s << '\n';
+  return s.str();
+}
+
+// The frames (B, G, R, 8-bit) black outside their masks, as the official's matted frames.
+std::vector<cv::Mat> maskedFrames(const TrainingInputs& in) {
+  std::vector<cv::Mat> out;
+  for (size_t k = 0; k < in.selected.size(); ++k) {
+    const FrameInput f = loadFrameInput(in.frames, in.selected[k], in.raw[k], in.masks);
+    cv::Mat bgr = toBgr8(f.image), black(bgr.size(), bgr.type(), cv::Scalar::all(0));
+    bgr.copyTo(black, f.mask);
+    out.push_back(black);
+  }
+  return out;
+}
+
+// One row per sample frame: the frame | T_o through P^f | T_o through P^g | P^g's IUV.
+void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const TrainingInputs& in,
+                  const TrainOptions& options, const cv::Mat& texture) {
+  std::vector<cv::Mat> rows;
+  const AtlasLayout atlas = AtlasLayout::densePose(in.tile);
+  for (size_t k : contactFrames(in.selected.size(), 3)) {
+    const UvMap raw = readIuv(in.raw[k]), target = readIuv(in.target[k]);
+    const UvMap generated = generateIuv(pool, g, raw, {options.every});
+    Panels panels{{in.frames.read(in.selected[k]), in.frames.name(in.selected[k])}};
+    if (!texture.empty()) {
+      panels.emplace_back(toBgr8(gatherReference(target, texture, atlas, Sampling::Bilinear)), "T_o via P^f");
+      panels.emplace_back(toBgr8(gatherReference(generated, texture, atlas, Sampling::Bilinear)), "T_o via P^g");
+    }
+    panels.emplace_back(iuvColours(generated), "P^g");
+    for (auto& [image, label] : panels)
+      if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+    rows.push_back(panelRow(panels));
+  }
+  cv::Mat sheet;
+  cv::vconcat(rows, sheet);
+  writeImageAtomic(file, sheet);
+}
+
+class Progress {
+ public:
+  Progress(bool quiet, int total, int start)
+      : quiet_(quiet), live_(!quiet && ::isatty(2)), total_(total), start_(start), shown_(start) {}
+  // A live line on a terminal; otherwise a line each 1/20th of the run.
+  void show(int step, int phase, const std::vector<double>& losses) {
+    if (quiet_ || (!live_ && step != total_ && step - shown_ < std::max(1, total_ / 20))) return;
+    shown_ = step;
+    const double rate = (step - start_) / std::max(secondsSince(begin_), 1e-9);
+    std::string terms;
+    const std::vector<std::string>& names = Trainer::lossColumns();
+    for (size_t i = 0; i < losses.size(); ++i)
+      if (std::isfinite(losses[i]) && (i < 3 || i >= 6)) {  // the smoothness terms are in loss.csv
+        char buf[48];
+        std::snprintf(buf, sizeof buf, " %s %.3g", names[i].c_str(), losses[i]);
+        terms += buf;
+      }
+    std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.2f steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
+                 phase, terms.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
+                 live_ ? "   " : "\n");
+  }
+  void finish() {
+    if (live_) std::fprintf(stderr, "\n");
+  }
+  double seconds() const { return secondsSince(begin_); }
+
+ private:
+  bool quiet_, live_;
+  int total_, start_, shown_;
+  Clock::time_point begin_ = Clock::now();
+};
+
+// Keeps the newest kKeepCheckpoints.
+void pruneCheckpoints(const fs::path& model) {
+  std::vector<int> steps = checkpointSteps(model);
+  for (size_t i = 0; i + kKeepCheckpoints < steps.size(); ++i) fs::remove(checkpointPath(model, steps[i]));
+}
+}  // namespace
+
+TrainReport runTrainJob(const TrainJob& job) {
+  {
+    TrainJob copy = job;
+    ParamTable t;
+    copy.declare(t);
+    copy.declareOutputs(t);
+    t.validate();
+  }
+  if (job.out.empty()) throw UsageError("train: no model folder: give --out");
+  const TrainOptions options = job.options.resolved();
+  checkDeviceSpec(job.devices);
+  TrainingInputs in = findInputs(job, options);
+  cv::Mat textureImage;
+  if (options.usesImages()) {
+    textureImage = readTexture(in.texture);
+    if (textureImage.cols % 4 != 0 || textureImage.rows * 4 != textureImage.cols * 6)
+      throw InputError(in.texture.string(), "is not a DensePose atlas (4N x 6N texels)");
+    in.tile = textureImage.cols / 4;
+  }
+  const nlohmann::json model = modelJson(options, in);
+  claimModelFolder(job.out, model);
+
+  TrainReport report;
+  report.generator = job.out / "generator.safetensors";
+  if (fs::exists(report.generator) && fs::exists(job.out / "model.json")) {
+    report.alreadyDone = true;
+    report.steps = options.totalSteps();
+    if (!job.quiet) std::fprintf(stderr, "train: %s is trained (%d steps): nothing to do\n", job.out.string().c_str(), report.steps);
+    return report;
+  }
+
+  const auto devices = openDevices(effectiveDeviceSpec(job.devices));
+  if (devices.size() > 1 && !job.quiet)
+    std::fprintf(stderr, "train: one device trains (%s); data parallelism over several is not there yet\n",
+                 devices.front()->info().name.c_str());
+  TensorPool pool(*devices.front());
+  TrainingSet data(pool, in.raw, in.target, options.every);
+  if (data.height() < options.crop || data.width() < options.crop)
+    throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames at --every " +
+                     std::to_string(options.every) + " (" + std::to_string(data.width()) + "x" +
+                     std::to_string(data.height()) + ")");
+  std::unique_ptr<Tensor> texture;
+  const AtlasLayout atlas = AtlasLayout::densePose(std::max(in.tile, 8));
+  if (options.usesImages()) {
+    std::vector<std::string> names;
+    for (size_t i : in.selected) names.push_back(in.frames.source(i));
+    data.addFrames(maskedFrames(in), names);
+    HostTensor t{{3, textureImage.rows, textureImage.cols}, {}};
+    t.data.resize(size_t(3) * textureImage.rows * textureImage.cols);
+    for (int y = 0; y < textureImage.rows; ++y)
+      for (int x = 0; x < textureImage.cols; ++x) {
+        const cv::Vec4f c = textureImage.at<cv::Vec4f>(y, x);
+        for (int k = 0; k < 3; ++k) t.data[(size_t(k) * textureImage.rows + y) * textureImage.cols + x] = c[k];
+      }
+    texture = std::make_unique<Tensor>(Tensor::fromHost(pool, t));
+  }
+  Trainer trainer(pool, options, data, texture.get(), atlas);
+
+  makeOutputFolder(job.out);
+  makeOutputFolder(job.out / "checkpoints");
+  makeOutputFolder(job.out / "samples");
+  writeFileAtomic(job.out / "model.json", model.dump(2) + "\n");
+  const std::vector<int> saved = checkpointSteps(job.out);
+  if (!saved.empty()) {
+    const fs::path file = checkpointPath(job.out, saved.back());
+    trainer.load(readCheckpoint(file), file);
+    report.resumedFrom = trainer.steps();
+    if (!job.quiet) std::fprintf(stderr, "train: resuming from %s (step %d)\n", file.string().c_str(), trainer.steps());
+  }
+  startLossCsv(job.out / "loss.csv", trainer.steps());
+
+  const int total = options.totalSteps();
+  Progress progress(job.quiet, total, trainer.steps());
+  while (trainer.steps() < total) {
+    trainer.step();
+    const int s = trainer.steps();
+    if (s % job.logEvery == 0 || s == total) {
+      report.losses = trainer.losses();
+      std::ofstream(job.out / "loss.csv", std::ios::app) << csvRow(s, trainer.phase(), report.losses);
+      progress.show(s, trainer.phase(), report.losses);
+    }
+    if (s % job.sampleEvery == 0 || s == total) {
+      char name[48];
+      std::snprintf(name, sizeof name, "step-%08d.png", s);
+      writeSamples(job.out / "samples" / name, pool, trainer.generator(), in, options, textureImage);
+    }
+    if (s % job.checkpointEvery == 0 || s == total) {
+      Checkpoint c;
+      trainer.save(c);
+      c.metadata["model"] = model.dump();
+      writeCheckpoint(checkpointPath(job.out, s), c);
+      pruneCheckpoints(job.out);
+      plotLosses(job.out);
+    }
+  }
+  progress.finish();
+  Checkpoint g;
+  saveWeights(trainer.generator(), g);
+  g.metadata["model"] = model.dump();
+  writeCheckpoint(report.generator, g);  // last: its presence marks the model done
+  report.steps = total;
+  report.seconds = progress.seconds();
+  report.stepsPerSecond = (total - report.resumedFrom) / std::max(report.seconds, 1e-9);
+  return report;
+}
+
+TrainedModel readTrainedModel(const fs::path& model) {
+  const fs::path file = model / "model.json";
+  if (!fs::exists(model)) throw InputError(model.string(), "no such model folder");
+  if (!fs::exists(file)) throw InputError(file.string(), "missing: not a `tuv train` model folder");
+  TrainedModel m;
+  try {
+    std::ifstream s(file);
+    const nlohmann::json j = nlohmann::json::parse(s);
+    if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
+    m.options = optionsFrom(j.at("options"), file).resolved();
+    m.tile = j.at("tile").get<int>();
+    m.width = j.at("width").get<int>();
+    m.height = j.at("height").get<int>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string(), std::string("unreadable: ") + e.what());
+  }
+  if (!fs::exists(model / "generator.safetensors"))
+    throw InputError((model / "generator.safetensors").string(),
+                     "missing: training has not finished (run the same `tuv train` again to resume it)");
+  return m;
+}
+
+void loadGenerator(const fs::path& model, Generator& g) {
+  const fs::path file = model / "generator.safetensors";
+  const Checkpoint c = readCheckpoint(file);
+  checkCheckpointShapes(file, c, weightShapes(g));
+  loadWeights(g, c, file);
+}
+
+}  // namespace tuv
