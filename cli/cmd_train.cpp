@@ -9,17 +9,17 @@
 namespace tuv::cli {
 
 Command addTrainCommand(CLI::App& root) {
-  auto* app = addCommand(
-      root, "train", "train the generator G on a finished run: coherent UVs for frames never preprocessed",
-      "Trains TemporalUV's generator (paper section 4.4) on a `tuv run` folder: its input is each\n"
-      "frame's raw IUV, its target the relocated P^f (RUN/relocate/); with --variant v3 the image terms\n"
-      "render T_o (RUN/relocate/texture/texture.png) through G's UVs against the frames. Three phases\n"
-      "as the official scripts: G with D_s and D_t; D_img alone; everything at the lower rate.\n"
-      "Presets: cpu (a small G, about 25 minutes on 2 cores) and paper (30 blocks of 128 channels,\n"
-      "7x7; the paper's 200k steps: a GPU's work). Every constant has a flag; 0 takes the preset's.\n"
-      "Writes MODEL/model.json, loss.csv, loss.png, samples/, checkpoints/, and generator.safetensors\n"
-      "at the end. Interrupted (even by kill -9), the same command resumes from the last checkpoint\n"
-      "and ends with the same weights. Then: tuv infer --model MODEL --iuv RAW --out DIR");
+  auto* app =
+      addCommand(root, "train", "train the generator G on a finished run: coherent UVs for frames never preprocessed",
+                 "Trains TemporalUV's generator (paper section 4.4) on a `tuv run` folder: its input is each\n"
+                 "frame's raw IUV, its target the relocated P^f (RUN/relocate/); with --variant v3 the image terms\n"
+                 "render T_o (RUN/relocate/texture/texture.png) through G's UVs against the frames. Three phases\n"
+                 "as the official scripts: G with D_s and D_t; D_img alone; everything at the lower rate.\n"
+                 "Presets: cpu (a small G, about 25 minutes on 2 cores) and paper (30 blocks of 128 channels,\n"
+                 "7x7; the paper's 200k steps: a GPU's work). Every constant has a flag; 0 takes the preset's.\n"
+                 "Writes MODEL/model.json, loss.csv, loss.png, samples/, checkpoints/, and generator.safetensors\n"
+                 "at the end. Interrupted (even by kill -9), the same command resumes from the last checkpoint\n"
+                 "and ends with the same weights. Then: tuv infer --model MODEL --iuv RAW --out DIR");
   struct Flags {
     TrainJob job;
     ParamTable params;
@@ -39,8 +39,8 @@ Command addTrainCommand(CLI::App& root) {
   return {app, [f] {
             const TrainReport r = runTrainJob(f->job);
             if (r.alreadyDone) return 0;
-            std::printf("train: %d steps (%d resumed) in %.1f s, %.2f steps/s; %s\n", r.steps, r.resumedFrom,
-                        r.seconds, r.stepsPerSecond, r.generator.string().c_str());
+            std::printf("train: %d steps (%d resumed) in %.1f s, %.2f steps/s; %s\n", r.steps, r.resumedFrom, r.seconds,
+                        r.stepsPerSecond, r.generator.string().c_str());
             return 0;
           }};
 }

@@ -25,6 +25,8 @@ const std::map<std::string, std::vector<std::string>>& commandArgs() {
       {"eval", {"--frames", "f", "--out", "o"}},
       {"synth", {"--out", "o"}},
       {"render", {"--iuv", "i", "--texture", "t", "--out", "o"}},
+      {"train", {"--run", "r", "--out", "o"}},
+      {"infer", {"--model", "m", "--iuv", "i", "--out", "o"}},
       {"run", {"--out", "o"}}};
   return args;
 }
@@ -37,8 +39,9 @@ std::vector<std::string> commandsOf(const std::string& key) {
   }
   if (key == "tile") return {"extend", "optimize", "relocate", "texture", "eval", "synth"};
   if (key == "report.fps") return {"eval", "render"};
-  if (key.rfind("report.", 0) == 0) return {};  // the report's files: plain path options
-  return {key.substr(0, key.find('.'))};        // synth.*, extend.*, optimize.*, relocate.*
+  if (key.rfind("report.", 0) == 0) return {};                      // the report's files: plain path options
+  if (key == "train.enabled" || key == "infer.enabled") return {};  // `tuv run`'s stage switches
+  return {key.substr(0, key.find('.'))};  // synth.*, extend.*, optimize.*, relocate.*, train.*, infer.*
 }
 
 // Parses `tuv COMMAND ARGS...` in-process: true when the flags are accepted.
@@ -46,10 +49,10 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
   CLI::App root;
   using Add = cli::Command (*)(CLI::App&);
   static const std::map<std::string, Add> add{
-      {"extend", cli::addExtendCommand},     {"optimize", cli::addOptimizeCommand},
-      {"relocate", cli::addRelocateCommand}, {"texture", cli::addTextureCommand},
-      {"eval", cli::addEvalCommand},         {"synth", cli::addSynthCommand},
-      {"render", cli::addRenderCommand},     {"run", cli::addRunCommand}};
+      {"extend", cli::addExtendCommand},   {"optimize", cli::addOptimizeCommand}, {"relocate", cli::addRelocateCommand},
+      {"texture", cli::addTextureCommand}, {"eval", cli::addEvalCommand},         {"synth", cli::addSynthCommand},
+      {"render", cli::addRenderCommand},   {"run", cli::addRunCommand},           {"train", cli::addTrainCommand},
+      {"infer", cli::addInferCommand}};
   const cli::Command keep = add.at(command)(root);  // owns the flags' storage
   std::vector<std::string> argv{command};
   for (const auto& a : commandArgs().at(command)) argv.push_back(a);

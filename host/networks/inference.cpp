@@ -46,7 +46,8 @@ void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1,
         if (out[c * plane + p] > out[best * plane + p]) best = c;
       const int my = g.oy + y * g.every, mx = g.ox + x * g.every;
       map.part.at<uint8_t>(my, mx) = static_cast<uint8_t>(best);
-      const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f), v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);
+      const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f),
+                  v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);
       map.uv.at<cv::Vec2f>(my, mx) = best == 0 ? cv::Vec2f(0, 0) : cv::Vec2f(u, v);
     }
 }

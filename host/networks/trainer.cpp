@@ -15,7 +15,7 @@ struct Preset {
 const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
   static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000}},
-                                               {"cpu", {32, 6, 5, 32, 8, 2000, 300, 700}}};
+                                               {"cpu", {32, 6, 5, 32, 8, 1500, 200, 500}}};
   return p;
 }
 void orPreset(int& value, int preset) {
@@ -24,9 +24,9 @@ void orPreset(int& value, int preset) {
 }  // namespace
 
 void TrainOptions::declare(ParamTable& t) {
-  t.add("preset", preset, "network sizes and steps: cpu (2 cores, minutes) or paper (the paper's)",
-        {"cpu", "paper"});
-  t.addChoice("variant", variant, "the paper's ablations: v1 = L2 + D_s; v2 = v1 + smoothness + D_t; v3 = all, image terms",
+  t.add("preset", preset, "network sizes and steps: cpu (2 cores, minutes) or paper (the paper's)", {"cpu", "paper"});
+  t.addChoice("variant", variant,
+              "the paper's ablations: v1 = L2 + D_s; v2 = v1 + smoothness + D_t; v3 = all, image terms",
               {{"v3", Variant::V3}, {"v2", Variant::V2}, {"v1", Variant::V1}});
   const std::string fromPreset = " (0 = the preset's)";
   t.add("channels", channels, "G's channels" + fromPreset, Range::between(0, 1024));
@@ -140,21 +140,27 @@ void Trainer::step() {
 }
 
 const std::vector<std::string>& Trainer::lossColumns() {
-  static const std::vector<std::string> c{"l2",     "gradient", "cross_entropy", "smooth_spatial", "smooth_temporal",
-                                          "smooth_second", "gan_s", "gan_t", "d_s", "d_t", "image_l2", "gan_img",
-                                          "d_img"};
+  static const std::vector<std::string> c{
+      "l2",    "gradient", "cross_entropy", "smooth_spatial", "smooth_temporal", "smooth_second", "gan_s",
+      "gan_t", "d_s",      "d_t",           "image_l2",       "gan_img",         "d_img"};
   return c;
 }
 
 std::vector<double> Trainer::losses() {
   std::vector<double> v(lossColumns().size(), NAN);
-  auto read = [](const Tensor& t) {
-    return t.count() == 0 ? NAN : double(const_cast<Tensor&>(t).download()[0]);
-  };
+  auto read = [](const Tensor& t) { return t.count() == 0 ? NAN : double(const_cast<Tensor&>(t).download()[0]); };
   if (one_ && one_->steps() > 0) {
     const PhaseOneLosses& l = one_->losses();
-    const Tensor* terms[] = {&l.l2,       &l.gradient,    &l.crossEntropy, &l.spatialSmoothness, &l.temporalSmoothness,
-                             &l.secondOrderSmoothness, &l.ganSpatial, &l.ganTemporal, &l.discSpatial, &l.discTemporal};
+    const Tensor* terms[] = {&l.l2,
+                             &l.gradient,
+                             &l.crossEntropy,
+                             &l.spatialSmoothness,
+                             &l.temporalSmoothness,
+                             &l.secondOrderSmoothness,
+                             &l.ganSpatial,
+                             &l.ganTemporal,
+                             &l.discSpatial,
+                             &l.discTemporal};
     for (size_t i = 0; i < 10; ++i) v[i] = read(*terms[i]);
   }
   if (imageTerms_) {

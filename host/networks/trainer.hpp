@@ -23,7 +23,7 @@ namespace tuv {
 // Every constant of training. The ones that are 0 by default come from the preset:
 //            channels blocks kernel d_channels triplets phase1 phase2 phase3
 //   paper       128     30     7       128        32    50000  50000 100000
-//   cpu          32      6     5        32         8     2000    300    700
+//   cpu          32      6     5        32         8     1500    200    500
 struct TrainOptions {
   std::string preset = "cpu";  // cpu | paper
   Variant variant = Variant::V3;
@@ -32,7 +32,7 @@ struct TrainOptions {
   int discriminatorBlocks = 4;  // 32 x 32 crops -> 2 x 2 logits, as the official
   int triplets = 0;             // per batch
   int crop = 32;
-  int every = 1;  // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
+  int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2
   double phase3Rate = 1e-6;

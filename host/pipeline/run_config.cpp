@@ -19,6 +19,10 @@ void RunConfig::declare(ParamTable& t) {
   extend.declare(t.section("extend"));
   optimize.declare(t.section("optimize"));
   relocate.declare(t.section("relocate"));
+  t.section("train").add("enabled", trainEnabled, "train the generator on the run after relocate (`tuv train`)");
+  train.declare(t);
+  t.section("infer").add("enabled", inferEnabled, "P^g for every frame from its raw IUV (`tuv infer`; needs train)");
+  infer.declare(t);
   t.section("report");
   t.add("retexture", retexture, "atlas for the re-textured video (default: a generated grid)");
   t.add("lpips", lpips, "LPIPS model (ONNX) for LPIPS and tLP");
@@ -27,6 +31,7 @@ void RunConfig::declare(ParamTable& t) {
 
 void RunConfig::validate() const {
   validateOptions(*this);
+  if (inferEnabled && !trainEnabled) throw UsageError("infer.enabled needs train.enabled (the model it runs)");
   for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
     if (!path.empty() && !fs::is_regular_file(path))
       throw UsageError(std::string(key) + ": " + path.string() + ": no such file");

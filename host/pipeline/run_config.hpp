@@ -8,8 +8,10 @@
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/pipeline/extend_job.hpp"
+#include "host/pipeline/infer_job.hpp"
 #include "host/pipeline/optimize_job.hpp"
 #include "host/pipeline/relocate_job.hpp"
+#include "host/pipeline/train_job.hpp"
 #include "host/synth/synth.hpp"
 
 namespace tuv {
@@ -25,6 +27,9 @@ struct RunConfig {
   ExtendJob extend;
   OptimizeJob optimize;
   RelocateJob relocate;
+  bool trainEnabled = false, inferEnabled = false;  // the generator: trained on the run, run on its frames
+  TrainJob train;
+  InferJob infer;
   fs::path retexture;  // report: atlas for the re-textured video (empty: a generated grid)
   fs::path lpips;      // eval: LPIPS model
   double fps = 25;

@@ -49,7 +49,7 @@ std::vector<PlannedStage> planStages(const RunConfig& cfg) {
       cfg.synth ? "" : fingerprint(cfg.frames) + "|" + fingerprint(cfg.iuv) + "|" + fingerprint(cfg.masks.folder);
   std::vector<std::unique_ptr<Stage>> stages = makeStages();
   for (size_t k = 0; k < stages.size(); ++k) {
-    if (stages[k]->name() == "synth" && !cfg.synth) continue;
+    if (!stages[k]->enabled(cfg)) continue;
     nlohmann::json parameters = table.values(stages[k]->keyInputs());
     PlannedStage s{std::move(stages[k]), k, "", std::move(parameters)};
     for (const auto& [name, path] : s.stage->keyFiles(cfg)) s.parameters[name] = fingerprint(path);

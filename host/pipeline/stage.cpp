@@ -10,6 +10,8 @@ std::vector<std::unique_ptr<Stage>> makeStages() {
   stages.push_back(makeExtendStage());
   stages.push_back(makeOptimizeStage());
   stages.push_back(makeRelocateStage());
+  stages.push_back(makeTrainStage());
+  stages.push_back(makeInferStage());
   stages.push_back(makeRenderStage());
   stages.push_back(makeEvalStage());
   return stages;

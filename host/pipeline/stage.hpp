@@ -1,9 +1,9 @@
 #pragma once
 // The stages of `tuv run`: synth (only for a generated input) -> extend -> optimize -> relocate
-// -> render -> eval. Each stage writes RUN/<stage>/ and is keyed by a hash of its parameters
-// (the config keys it names), the key of the stage before it and, for the first, the input
-// files (host/pipeline/run_pipeline.cpp). A stage is a small adapter: it fills its job from the
-// config and the folders of the stages before it, and runs it. One file each, in stages/.
+// -> train -> infer (both only when enabled) -> render -> eval. Each stage writes RUN/<stage>/ and is keyed by a hash
+// of its parameters (the config keys it names), the key of the stage before it and, for the first, the input files
+// (host/pipeline/run_pipeline.cpp). A stage is a small adapter: it fills its job from the config and the folders of the
+// stages before it, and runs it. One file each, in stages/.
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,6 +37,9 @@ class Stage {
   virtual std::string name() const = 0;
   // The config keys (or prefixes such as "optimize.") the stage's outputs depend on.
   virtual std::vector<std::string> keyInputs() const = 0;
+  // Whether this run has the stage (synth: a generated input; train, infer: when asked for). A
+  // stage left out is not in the chain of keys, so the stages after it keep theirs.
+  virtual bool enabled(const RunConfig&) const { return true; }
   // Bumped when the stage's algorithm changes its outputs for the same parameters, so that runs
   // made by an older tuv redo it (and the stages after it) instead of keeping stale results.
   virtual int version() const { return 1; }

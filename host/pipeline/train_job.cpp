@@ -2,9 +2,12 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,6 +18,7 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/networks/inference.hpp"
+#include "host/pipeline/run_config.hpp"
 #include "host/texture/texture.hpp"
 #include "host/viz/colours.hpp"
 #include "host/viz/panels.hpp"
@@ -98,8 +102,8 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
   const int n = static_cast<int>(t.frames.size());
   const int end = job.count == 0 ? n : job.first + job.count;
   if (job.first >= n || end > n)
-    throw UsageError("--first " + std::to_string(job.first) + " --count " + std::to_string(job.count) + ": the run has " +
-                     std::to_string(n) + " frames");
+    throw UsageError("--first " + std::to_string(job.first) + " --count " + std::to_string(job.count) +
+                     ": the run has " + std::to_string(n) + " frames");
   if (end - job.first < 3) throw UsageError("train: at least 3 frames (one triplet)");
   for (int i = job.first; i < end; ++i) t.selected.push_back(i);
   const std::vector<fs::path> raw = pairIuvFiles(t.frames.names(), in.iuv, t.selected);
@@ -124,8 +128,8 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
 nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) {
   nlohmann::json names = nlohmann::json::array();
   for (size_t i : in.selected) names.push_back(in.frames.name(i));
-  return {{"format", kModelFormat}, {"version", 1},         {"options", optionsJson(options)},
-          {"frames", names},        {"width", in.width},    {"height", in.height},
+  return {{"format", kModelFormat}, {"version", 1},      {"options", optionsJson(options)},
+          {"frames", names},        {"width", in.width}, {"height", in.height},
           {"tile", in.tile}};
 }
 
@@ -169,8 +173,8 @@ void startLossCsv(const fs::path& file, int step) {
   std::getline(in, line);
   while (std::getline(in, line)) {
     int s = 0;
-    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s <= step && std::count(line.begin(), line.end(), ',') ==
-                                                                      long(Trainer::lossColumns().size()) + 1)
+    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s <= step &&
+        std::count(line.begin(), line.end(), ',') == long(Trainer::lossColumns().size()) + 1)
       kept += line + "\n";
   }
   writeFileAtomic(file, kept);
@@ -204,8 +208,9 @@ void plotLosses(const fs::path& model) {
     if (!s.points.empty()) series.push_back(std::move(s));
   }
   // The x axis runs to the first series' last step: put the longest first.
-  std::stable_sort(series.begin(), series.end(),
-                   [](const CurveSeries& a, const CurveSeries& b) { return a.points.back().first > b.points.back().first; });
+  std::stable_sort(series.begin(), series.end(), [](const CurveSeries& a, const CurveSeries& b) {
+    return a.points.back().first > b.points.back().first;
+  });
   writeImageAtomic(model / "loss.png", plotCurves(series, "tuv train: losses"));
 }
 
@@ -325,7 +330,8 @@ TrainReport runTrainJob(const TrainJob& job) {
   if (fs::exists(report.generator) && fs::exists(job.out / "model.json")) {
     report.alreadyDone = true;
     report.steps = options.totalSteps();
-    if (!job.quiet) std::fprintf(stderr, "train: %s is trained (%d steps): nothing to do\n", job.out.string().c_str(), report.steps);
+    if (!job.quiet)
+      std::fprintf(stderr, "train: %s is trained (%d steps): nothing to do\n", job.out.string().c_str(), report.steps);
     return report;
   }
 
@@ -371,7 +377,10 @@ TrainReport runTrainJob(const TrainJob& job) {
 
   const int total = options.totalSteps();
   Progress progress(job.quiet, total, trainer.steps());
+  // Test hook: TUV_TEST_STEP_DELAY_MS slows every step, so that a test can kill a run half-way.
+  const char* delay = std::getenv("TUV_TEST_STEP_DELAY_MS");
   while (trainer.steps() < total) {
+    if (delay && *delay) std::this_thread::sleep_for(std::chrono::milliseconds(std::atoi(delay)));
     trainer.step();
     const int s = trainer.steps();
     if (s % job.logEvery == 0 || s == total) {

@@ -20,7 +20,6 @@
 #include "host/io/frames.hpp"
 #include "host/networks/trainer.hpp"
 #include "host/pipeline/job.hpp"
-#include "host/pipeline/run_config.hpp"
 
 namespace tuv {
 

@@ -27,6 +27,8 @@ class EvalStage : public Stage {
     job.variants.push_back({"extended", ctx.dir("extend"), {}, {}});
     job.variants.push_back({"optimized", ctx.dir("optimize"), {}, {}});
     job.variants.push_back({"relocated", ctx.dir("relocate"), ctx.dir("relocate") / "texture" / "texture.png", {}});
+    if (cfg.inferEnabled)  // P^g from T_o, as P^f
+      job.variants.push_back({"generated", ctx.dir("infer"), ctx.dir("relocate") / "texture" / "texture.png", {}});
     job.lpips = cfg.lpips;
     job.out = ctx.dir(name());
     job.tile = cfg.tile;

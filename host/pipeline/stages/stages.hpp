@@ -10,6 +10,8 @@ std::unique_ptr<Stage> makeSynthStage();
 std::unique_ptr<Stage> makeExtendStage();
 std::unique_ptr<Stage> makeOptimizeStage();
 std::unique_ptr<Stage> makeRelocateStage();
+std::unique_ptr<Stage> makeTrainStage();
+std::unique_ptr<Stage> makeInferStage();
 std::unique_ptr<Stage> makeRenderStage();
 std::unique_ptr<Stage> makeEvalStage();
 

@@ -8,6 +8,7 @@ namespace {
 class SynthStage : public Stage {
  public:
   std::string name() const override { return "synth"; }
+  bool enabled(const RunConfig& config) const override { return config.synth; }
   std::vector<std::string> keyInputs() const override { return {"synth.", "tile"}; }
   Sharding sharding() const override { return Sharding::Whole; }
   void run(const StageContext& ctx, RunResult&) override {

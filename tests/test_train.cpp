@@ -1,0 +1,213 @@
+// `tuv train` and `tuv infer` through the command line (host/pipeline/train_job.hpp,
+// infer_job.hpp) on a small `tuv run --synth`: kill -9 then the same command gives the files of
+// a run never stopped; another command into the same model folder, a run without relocation, a
+// corrupt or foreign generator and a bad flag are refused in one line with nothing overwritten;
+// inference on IUVs of another size than training only changes the tiling.
+#include <catch2/catch.hpp>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "host/core/files.hpp"
+#include "host/io/iuv_io.hpp"
+#include "tests/helpers.hpp"
+
+namespace tuv::test {
+
+namespace {
+// A finished 6-frame synthetic run of 96 x 96 frames (made once per test process, in a folder
+// of the test's own: ctest runs the tests in parallel).
+fs::path smallRun() {
+  static const fs::path run = [] {
+    const std::string test = Catch::getResultCapture().getCurrentTestName();
+    const fs::path dir = freshDir("train_run_" + std::to_string(fnv1a64(test) % 100000)) / "run";
+    const CommandResult r =
+        runTuv("run --synth --synth-frames 6 --set synth.width=96 --set synth.height=96 --set tile=32 --out " +
+               dir.string() + " --until relocate 2>&1");
+    REQUIRE(r.exitCode == 0);
+    return dir;
+  }();
+  return run;
+}
+
+// A tiny network and schedule: 4 + 2 + 3 steps, a checkpoint every 2.
+std::string tinyFlags() {
+  return " --channels 8 --blocks 1 --kernel 3 --d-channels 8 --d-blocks 2 --triplets 2 --crop 16 --phase1 4"
+         " --phase2 2 --phase3 3 --rate 1e-3 --phase3-rate 1e-4 --image-gradient-floor 0.01 --log-every 1"
+         " --checkpoint-every 2 --sample-every 3";
+}
+std::string trainArgs(const fs::path& model) {
+  return "train --run " + smallRun().string() + " --out " + model.string() + tinyFlags();
+}
+}  // namespace
+
+TEST_CASE("tuv train: killed with -9, the same command ends with the files of a run never stopped", "[train]") {
+  const fs::path dir = freshDir("train_kill");
+  const CommandResult straight = runTuv(trainArgs(dir / "straight") + " --quiet");
+  REQUIRE(straight.exitCode == 0);
+
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setenv("TUV_TEST_STEP_DELAY_MS", "150", 1);
+    const std::string cmd =
+        "exec " + std::string(TUV_BINARY) + " " + trainArgs(dir / "killed") + " --quiet 2>/dev/null";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), nullptr);
+    _exit(127);
+  }
+  const fs::path checkpoint = dir / "killed" / "checkpoints" / "step-00000004.safetensors";
+  for (int i = 0; i < 3000 && !fs::exists(checkpoint); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  REQUIRE(fs::exists(checkpoint));
+  CHECK_FALSE(fs::exists(dir / "killed" / "generator.safetensors"));  // killed before the end
+
+  const CommandResult resumed = runTuv(trainArgs(dir / "killed"));
+  REQUIRE(resumed.exitCode == 0);
+  CHECK_THAT(resumed.output, Catch::Contains("resuming from") && Catch::Contains("step 4"));
+  for (const char* file : {"generator.safetensors", "loss.csv", "model.json", "checkpoints/step-00000009.safetensors",
+                           "samples/step-00000009.png"}) {
+    INFO(file);
+    CHECK(readFile(dir / "killed" / file) == readFile(dir / "straight" / file));
+  }
+  const CommandResult again = runTuv(trainArgs(dir / "killed"));
+  CHECK(again.exitCode == 0);
+  CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+}
+
+TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generator", "[train]") {
+  const fs::path dir = freshDir("train_infer");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const CommandResult r = runTuv("infer --model " + (dir / "model").string() + " --iuv " +
+                                 (smallRun() / "synth" / "iuv").string() + " --out " + (dir / "pg").string());
+  REQUIRE(r.exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
+    CHECK(m.width() == 96);
+  }
+  // Frames larger than the training's: only the tiling changes.
+  UvMap big(150, 120);
+  big.part.setTo(2);
+  big.uv.setTo(cv::Scalar(0.3, 0.6));
+  makeOutputFolder(dir / "big");
+  writeIuvNpy(dir / "big" / "wide.npy", big);
+  const CommandResult wide = runTuv("infer --model " + (dir / "model").string() + " --iuv " + (dir / "big").string() +
+                                    " --out " + (dir / "pg_big").string() + " --tile-pixels 1024");
+  REQUIRE(wide.exitCode == 0);
+  CHECK(readIuvNpy(dir / "pg_big" / "wide.npy").width() == 150);
+}
+
+TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
+  const fs::path dir = freshDir("train_bad");
+  auto oneLine = [](const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; };
+
+  // A run folder without relocation.
+  fs::create_directories(dir / "norelocate");
+  writeFileAtomic(dir / "norelocate" / "run.json", readFile(smallRun() / "run.json"));
+  const CommandResult noRelocation =
+      runTuv("train --run " + (dir / "norelocate").string() + " --out " + (dir / "m0").string() + tinyFlags());
+  CHECK(noRelocation.exitCode == 1);
+  CHECK(oneLine(noRelocation));
+  CHECK_THAT(noRelocation.output, Catch::Contains("relocate") && Catch::Contains("missing"));
+  CHECK_FALSE(fs::exists(dir / "m0"));
+
+  // Another command into a model folder: refused, the model kept.
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const std::string generator = readFile(dir / "model" / "generator.safetensors");
+  const CommandResult other = runTuv(trainArgs(dir / "model") + " --seed 7");
+  CHECK(other.exitCode == 2);
+  CHECK(oneLine(other));
+  CHECK_THAT(other.output, Catch::Contains("--seed 1, not 7"));
+  CHECK(readFile(dir / "model" / "generator.safetensors") == generator);
+
+  // A bad numeric flag.
+  const CommandResult nanRate = runTuv(trainArgs(dir / "m1") + " --rate nan");
+  CHECK(nanRate.exitCode == 2);
+  CHECK_THAT(nanRate.output, Catch::Contains("--rate"));
+  CHECK_FALSE(fs::exists(dir / "m1"));
+
+  // A corrupt generator, and one of another preset, for infer.
+  const std::string iuv = (smallRun() / "synth" / "iuv").string();
+  fs::copy(dir / "model", dir / "corrupt", fs::copy_options::recursive);
+  writeFileAtomic(dir / "corrupt" / "generator.safetensors", generator.substr(0, generator.size() / 2));
+  const CommandResult corrupt =
+      runTuv("infer --model " + (dir / "corrupt").string() + " --iuv " + iuv + " --out " + (dir / "pg1").string());
+  CHECK(corrupt.exitCode == 1);
+  CHECK(oneLine(corrupt));
+  CHECK_THAT(corrupt.output, Catch::Contains("generator.safetensors"));
+  CHECK_FALSE(fs::exists(dir / "pg1"));
+
+  fs::copy(dir / "model", dir / "foreign", fs::copy_options::recursive);
+  std::string json = readFile(dir / "foreign" / "model.json");
+  json.replace(json.find("\"channels\": 8"), 13, "\"channels\": 16");
+  writeFileAtomic(dir / "foreign" / "model.json", json);
+  const CommandResult foreign =
+      runTuv("infer --model " + (dir / "foreign").string() + " --iuv " + iuv + " --out " + (dir / "pg2").string());
+  CHECK(foreign.exitCode == 1);
+  CHECK(oneLine(foreign));
+  CHECK_THAT(foreign.output, Catch::Contains("generator.safetensors"));
+  CHECK_FALSE(fs::exists(dir / "pg2"));
+
+  // An unfinished model.
+  fs::copy(dir / "model", dir / "unfinished", fs::copy_options::recursive);
+  fs::remove(dir / "unfinished" / "generator.safetensors");
+  const CommandResult unfinished =
+      runTuv("infer --model " + (dir / "unfinished").string() + " --iuv " + iuv + " --out " + (dir / "pg3").string());
+  CHECK(unfinished.exitCode == 1);
+  CHECK_THAT(unfinished.output, Catch::Contains("not finished"));
+}
+
+}  // namespace tuv::test
+
+namespace tuv::test {
+
+TEST_CASE("tuv run: the train and infer stages, off by default, then keyed like the others", "[train][run]") {
+  const fs::path dir = freshDir("train_stages");
+  const std::string base = "run --synth --synth-frames 6 --set synth.width=96 --set synth.height=96 --set tile=32";
+  const CommandResult plain = runTuv(base + " --out " + (dir / "plain").string() + " 2>&1");
+  REQUIRE(plain.exitCode == 0);
+  CHECK_FALSE(fs::exists(dir / "plain" / "train"));
+  std::string tiny;
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{{"channels", "8"},
+                                                                                   {"blocks", "1"},
+                                                                                   {"kernel", "3"},
+                                                                                   {"d_channels", "8"},
+                                                                                   {"d_blocks", "2"},
+                                                                                   {"triplets", "2"},
+                                                                                   {"crop", "16"},
+                                                                                   {"phase1", "3"},
+                                                                                   {"phase2", "1"},
+                                                                                   {"phase3", "2"}})
+    tiny += " --set train." + key + "=" + value;
+  const std::string trained = base + " --set train.enabled=true --set infer.enabled=true" + tiny;
+  const CommandResult both = runTuv(trained + " --out " + (dir / "both").string() + " 2>&1");
+  INFO(both.output);
+  REQUIRE(both.exitCode == 0);
+  CHECK(fs::exists(dir / "both" / "train" / "generator.safetensors"));
+  CHECK(fs::exists(dir / "both" / "infer" / "frame5.npy"));
+  CHECK_THAT(readFile(dir / "both" / "eval" / "eval.md"), Catch::Contains("generated"));
+  // The stages before train keep their keys; the ones after depend on it.
+  auto key = [&](const char* run, const char* stage) {
+    return nlohmann::json::parse(readFile(dir / run / stage / "stage.json")).at("key").get<std::string>();
+  };
+  CHECK(key("both", "relocate") == key("plain", "relocate"));
+  CHECK(key("both", "render") != key("plain", "render"));
+  // Up to date on a rerun; another train.* value redoes train, infer and what follows.
+  const CommandResult again = runTuv(trained + " --out " + (dir / "both").string() + " 2>&1");
+  CHECK_THAT(again.output, Catch::Contains("train: up to date") && Catch::Contains("infer: up to date"));
+  const CommandResult other = runTuv(trained + " --set train.seed=2 --out " + (dir / "both").string() + " 2>&1");
+  CHECK(other.exitCode == 0);
+  CHECK_THAT(other.output, Catch::Contains("relocate: up to date"));
+  CHECK_THAT(other.output, !Catch::Contains("train: up to date"));
+  const CommandResult noTrain = runTuv(base + " --set infer.enabled=true --out " + (dir / "x").string() + " 2>&1");
+  CHECK(noTrain.exitCode == 2);
+  CHECK_THAT(noTrain.output, Catch::Contains("infer.enabled needs train.enabled"));
+}
+
+}  // namespace tuv::test

@@ -1,0 +1,225 @@
+// The training schedule (host/networks/trainer.hpp) and P^g on whole maps
+// (host/networks/inference.hpp): presets and phases; save -> load -> continue across the phase
+// boundaries gives the bits of a run never stopped; another shape is refused and changes nothing;
+// the sub-grids and tiles of inference give what one forward of each sub-grid gives; the
+// receptive radius is exact.
+#include <catch2/catch.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/io/frames.hpp"
+#include "host/networks/inference.hpp"
+#include "host/networks/trainer.hpp"
+#include "tests/helpers.hpp"
+#include "tests/networks_checks.hpp"
+#include "tests/nn_layer_checks.hpp"
+
+namespace tuv::test {
+
+namespace {
+constexpr int kTile = 8;
+
+TrainOptions tinyOptions() {
+  TrainOptions o;
+  o.channels = 8;
+  o.blocks = 1;
+  o.kernel = 3;
+  o.discriminatorChannels = 8;
+  o.discriminatorBlocks = 2;
+  o.triplets = 2;
+  o.crop = 16;
+  o.every = 2;
+  o.phase1 = 3;
+  o.phase2 = 2;
+  o.phase3 = 3;
+  o.adam.rate = 1e-3;
+  o.phase3Rate = 1e-4;
+  o.imageGradientFloor = 0.01;  // the tiny net's image gradients are far under the official 100
+  return o.resolved();
+}
+
+struct Data {
+  fs::path dir;
+  std::vector<fs::path> raw, target, frames;
+  explicit Data(const std::string& name) : dir(makeSynth(freshDir(name), 5, 64, kTile)) {
+    raw = listIuvFiles(dir / "iuv");
+    target = listIuvFiles(dir / "gt" / "iuv");
+    for (const auto& e : fs::directory_iterator(dir / "frames")) frames.push_back(e.path());
+    naturalSort(frames);
+  }
+};
+
+struct Setup {
+  TensorPool& pool;
+  TrainingSet set;
+  Tensor texture;
+  AtlasLayout atlas = AtlasLayout::densePose(kTile);
+  Setup(TensorPool& p, const Data& d)
+      : pool(p),
+        set(p, d.raw, d.target, 2),
+        texture(p, {3, AtlasLayout::densePose(kTile).height(), AtlasLayout::densePose(kTile).width()}) {
+    set.addFrames(d.frames);
+    texture.upload(randomFloats(texture.count(), 5, 0, 1));
+  }
+};
+
+std::vector<float> weightsOf(Model& m) {
+  std::vector<float> w;
+  for (Tensor* p : m.parameters())
+    for (float v : p->download()) w.push_back(v);
+  return w;
+}
+}  // namespace
+
+TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "[nn]") {
+  TrainOptions o;
+  const TrainOptions cpu = o.resolved();
+  CHECK(cpu.channels == 32);
+  CHECK(cpu.blocks == 6);
+  o.preset = "paper";
+  o.blocks = 3;
+  const TrainOptions paper = o.resolved();
+  CHECK(paper.channels == 128);
+  CHECK(paper.blocks == 3);  // a flag wins over the preset
+  CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
+  CHECK(paper.phaseOf(50000) == std::pair{1, 50000});
+  CHECK(paper.phaseOf(50001) == std::pair{2, 1});
+  CHECK(paper.phaseOf(100001) == std::pair{3, 1});
+  o.variant = Variant::V2;
+  CHECK(o.resolved().totalSteps() == 50000);  // no image terms: phase 1 alone
+  o.preset = "gpu";
+  CHECK_THROWS_AS(o.resolved(), UsageError);
+  o.preset = "cpu";
+  o.kernel = 4;
+  CHECK_THROWS_WITH(o.resolved(), Catch::Contains("odd"));
+}
+
+TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of a run never stopped", "[nn]") {
+  const Data data("trainer_resume");
+  TensorPool pool(testDevice());
+  const TrainOptions o = tinyOptions();
+  std::vector<float> straight;
+  {
+    Setup s(pool, data);
+    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    while (t.steps() < o.totalSteps()) t.step();
+    CHECK(t.phase() == 3);
+    straight = weightsOf(t.generator());
+    const std::vector<double> losses = t.losses();
+    CHECK(std::isfinite(losses[0]));   // l2
+    CHECK(std::isfinite(losses[12]));  // d_img
+  }
+  // Stopped after each step in turn, even at the ends of phases 1 and 2.
+  for (int stop = 1; stop < o.totalSteps(); ++stop) {
+    Checkpoint c;
+    {
+      Setup s(pool, data);
+      Trainer t(pool, o, s.set, &s.texture, s.atlas);
+      while (t.steps() < stop) t.step();
+      t.save(c);
+    }
+    Setup s(pool, data);
+    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    t.load(c, "memory");
+    CHECK(t.steps() == stop);
+    while (t.steps() < o.totalSteps()) t.step();
+    INFO("stopped after step " << stop);
+    CHECK(weightsOf(t.generator()) == straight);
+  }
+}
+
+TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing", "[nn][bad-input]") {
+  const Data data("trainer_refuse");
+  TensorPool pool(testDevice());
+  TrainOptions o = tinyOptions();
+  Checkpoint c;
+  {
+    Setup s(pool, data);
+    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    t.step();
+    t.save(c);
+  }
+  o.channels = 16;
+  Setup s(pool, data);
+  Trainer t(pool, o, s.set, &s.texture, s.atlas);
+  const std::vector<float> before = weightsOf(t.generator());
+  CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("old.safetensors"));
+  CHECK(weightsOf(t.generator()) == before);
+  CHECK(t.steps() == 0);
+  c.metadata["step"] = "99";  // beyond the run's 8 steps
+  CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("step"));
+}
+
+TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-grid", "[nn]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, smallGenerator(8, 1), 3);
+  const int w = 37, h = 30, every = 2;  // odd sizes: the sub-grids differ in size
+  UvMap raw(w, h);
+  const std::vector<float> noise = randomFloats(size_t(3) * w * h, 4, 0, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t p = size_t(y) * w + x;
+      raw.part.at<uint8_t>(y, x) = static_cast<uint8_t>(noise[p] * 25);
+      raw.uv.at<cv::Vec2f>(y, x) = {noise[w * h + p], noise[2 * w * h + p]};
+    }
+  const UvMap whole = generateIuv(pool, g, raw, {every, 1 << 20});
+  // Sub-grid (1, 0) by hand: G on its pixels alone.
+  const int gh = h / 2, gw = (w + 1) / 2;
+  std::vector<float> parts(size_t(gh) * gw), uv(size_t(2) * gh * gw);
+  for (int y = 0; y < gh; ++y)
+    for (int x = 0; x < gw; ++x) {
+      parts[size_t(y) * gw + x] = raw.part.at<uint8_t>(1 + 2 * y, 2 * x);
+      const cv::Vec2f v = raw.uv.at<cv::Vec2f>(1 + 2 * y, 2 * x);
+      uv[size_t(y) * gw + x] = v[0];
+      uv[size_t(gh) * gw + size_t(y) * gw + x] = v[1];
+    }
+  Tensor in = rawInput(pool, parts, uv, 1, gh, gw), out(pool, {1, 27, gh, gw});
+  g.forward(in, out);
+  const std::vector<float> o = out.download();
+  const size_t plane = size_t(gh) * gw;
+  size_t wrong = 0;
+  for (int y = 0; y < gh; ++y)
+    for (int x = 0; x < gw; ++x) {
+      const size_t p = size_t(y) * gw + x;
+      int best = 0;
+      for (int c = 1; c < 25; ++c)
+        if (o[c * plane + p] > o[best * plane + p]) best = c;
+      const cv::Vec2f got = whole.uv.at<cv::Vec2f>(1 + 2 * y, 2 * x);
+      const float u = best == 0 ? 0 : std::clamp(o[25 * plane + p], 0.0f, 1.0f);
+      wrong += whole.part.at<uint8_t>(1 + 2 * y, 2 * x) != best || got[0] != u;
+    }
+  CHECK(wrong == 0);
+
+  // Tiles of 6 x 6 output pixels (with G's halo) against the whole sub-grids.
+  const UvMap tiled = generateIuv(pool, g, raw, {every, 36});
+  double worst = 0;
+  size_t partsDiffer = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      partsDiffer += tiled.part.at<uint8_t>(y, x) != whole.part.at<uint8_t>(y, x);
+      const cv::Vec2f a = tiled.uv.at<cv::Vec2f>(y, x), b = whole.uv.at<cv::Vec2f>(y, x);
+      worst = std::max({worst, double(std::abs(a[0] - b[0])), double(std::abs(a[1] - b[1]))});
+    }
+  INFO("tiled vs whole: worst U, V difference " << worst << ", parts differing " << partsDiffer);
+  CHECK(worst <= 1e-5);
+  CHECK(partsDiffer == 0);
+}
+
+TEST_CASE("inference: the receptive radius is where an input pixel stops reaching the output", "[nn]") {
+  TensorPool pool(testDevice());
+  GeneratorShape shape = smallGenerator(8, 2, 5);
+  Generator g(pool, shape, 6);
+  const int r = receptiveRadius(shape);  // 2 x (2 x 2 + 2) = 12
+  CHECK(r == 12);
+  const int w = 2 * r + 9, h = 5;
+  UvMap raw(w, h);
+  raw.part.setTo(3);
+  raw.uv.setTo(cv::Scalar(0.5, 0.5));
+  const UvMap before = generateIuv(pool, g, raw, {1, 1 << 20});
+  raw.uv.at<cv::Vec2f>(2, 0) = {0.9f, 0.1f};  // one pixel at the left edge changed
+  const UvMap after = generateIuv(pool, g, raw, {1, 1 << 20});
+  auto changed = [&](int x) { return after.uv.at<cv::Vec2f>(2, x) != before.uv.at<cv::Vec2f>(2, x); };
+  CHECK(changed(r));
+  CHECK_FALSE(changed(r + 1));
+}
+
+}  // namespace tuv::test
