@@ -31,6 +31,7 @@ Command addEvalCommand(CLI::App& root);
 Command addRunCommand(CLI::App& root);
 Command addTrainCommand(CLI::App& root);
 Command addInferCommand(CLI::App& root);
+Command addTryonCommand(CLI::App& root);
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.

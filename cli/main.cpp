@@ -16,7 +16,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "\nA sequence goes: tuv extend (raw IUV -> P^e), tuv optimize (-> P^o), tuv relocate (-> P^f, T_o),\n"
-      "then tuv render (re-texturing); tuv eval measures any of them.\n"
+      "then tuv render (re-texturing); tuv eval measures any of them. tuv train learns the generator\n"
+      "from a finished run; tuv infer gives P^g for frames never preprocessed, tuv tryon renders any\n"
+      "atlas through it in new poses.\n"
       "tuv run does it all in one resumable run folder (tuv run --synth --out run for a generated\n"
       "sequence); `tuv <command> --help` describes each.");
   app.set_help_all_flag("--help-all", "help for every command");
@@ -24,7 +26,8 @@ int main(int argc, char** argv) {
       cli::addDevicesCommand(app),  cli::addTextureCommand(app), cli::addRenderCommand(app),
       cli::addSynthCommand(app),    cli::addExtendCommand(app),  cli::addOptimizeCommand(app),
       cli::addRelocateCommand(app), cli::addEvalCommand(app),    cli::addRunCommand(app),
-      cli::addTrainCommand(app),    cli::addInferCommand(app),   cli::addDemoCommand(app)};
+      cli::addTrainCommand(app),    cli::addInferCommand(app),   cli::addTryonCommand(app),
+      cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

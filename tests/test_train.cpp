@@ -101,6 +101,20 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
                                     " --out " + (dir / "pg_big").string() + " --tile-pixels 1024");
   REQUIRE(wide.exitCode == 0);
   CHECK(readIuvNpy(dir / "pg_big" / "wide.npy").width() == 150);
+
+  // Try-on: P^g of the poses, then the atlas through it, head and hands from the frames.
+  const std::string tryon = "tryon --model " + (dir / "model").string() + " --iuv " +
+                            (smallRun() / "synth" / "iuv").string() + " --texture " +
+                            (smallRun() / "relocate" / "texture" / "texture.png").string();
+  const CommandResult video = runTuv(tryon + " --frames " + (smallRun() / "synth" / "frames").string() +
+                                     " --keep-parts head,hands --out " + (dir / "tryon.mp4").string());
+  REQUIRE(video.exitCode == 0);
+  CHECK(fs::file_size(dir / "tryon.mp4") > 0);
+  CHECK(readFile(dir / "tryon_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));  // the same P^g
+  const CommandResult noFrames = runTuv(tryon + " --keep-parts head --out " + (dir / "t2.mp4").string());
+  CHECK(noFrames.exitCode == 2);
+  CHECK_THAT(noFrames.output, Catch::Contains("--frames"));
+  CHECK_FALSE(fs::exists(dir / "t2_uv"));
 }
 
 TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritten", "[train][bad-input]") {

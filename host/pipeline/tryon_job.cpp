@@ -1,0 +1,41 @@
+#include "host/pipeline/tryon_job.hpp"
+
+#include "host/core/errors.hpp"
+#include "host/texture/texture.hpp"
+
+namespace tuv {
+
+TryonReport runTryon(const TryonJob& job) {
+  checkDeviceSpec(job.devices);
+  const std::vector<int> keep = parsePartList(job.keepParts);
+  if (!keep.empty() && job.frames.empty()) throw UsageError("--keep-parts takes the parts from --frames: give them");
+  if (job.out.empty()) throw UsageError("tryon: give --out (a video or a folder)");
+  readTexture(job.texture);  // a missing or unreadable atlas is refused before the long part
+  TryonReport report;
+  const fs::path base = job.out.has_extension() ? job.out.parent_path() / job.out.stem() : job.out;
+  report.uv = base.string() + "_uv";
+
+  InferJob infer = job.infer;
+  infer.out = report.uv;
+  infer.devices = job.devices;
+  infer.shard = job.shard;
+  infer.quiet = job.quiet;
+  report.infer = runInferJob(infer);
+
+  RenderJob render;
+  render.iuv = report.uv;
+  render.texture = job.texture;
+  render.out = job.out;
+  render.frames = job.frames;
+  render.masks = job.masks;
+  render.params.background = !job.background.empty() ? job.background : job.frames.empty() ? "black" : "frames";
+  render.params.keepParts = keep;
+  render.fps = job.fps;
+  render.devices = job.devices;
+  render.shard = job.shard;
+  render.quiet = job.quiet;
+  report.render = renderSequence(render);
+  return report;
+}
+
+}  // namespace tuv
