@@ -8,16 +8,16 @@
 namespace tuv::cli {
 
 Command addTryonCommand(CLI::App& root) {
-  auto* app =
-      addCommand(root, "tryon", "virtual try-on: the trained garment in the poses of any raw IUV, with any atlas",
-                 "Runs the generator `tuv train` made on every raw IUV map of --iuv (poses from any video, or\n"
-                 "`tuv synth`'s) and renders --texture through the generated UVs: T_o re-renders the learnt\n"
-                 "garment and person, a new pattern in T_o's layout dresses them in it (a grid: `tuv texture\n"
-                 "--grid`). With --frames (the driving video) --keep-parts keeps the head and hands from them\n"
-                 "and the frames show behind; without, the generated part map is the mask.\n"
-                 "Writes --out (an .mp4 with OUT_frames/ beside it, or a folder of PNGs) and OUT_uv/ (P^g).\n"
-                 "Example: tuv tryon --model model --iuv other/iuv --frames other/frames --texture\n"
-                 "         run/relocate/texture/texture.png --keep-parts head,hands --out tryon.mp4");
+  auto* app = addCommand(
+      root, "tryon", "virtual try-on: the trained garment in the poses of any raw IUV, with any atlas",
+      "Runs the generator `tuv train` made on every raw IUV map of --iuv (poses from any video, or\n"
+      "`tuv synth`'s) and renders --texture through the generated UVs: T_o re-renders the learnt\n"
+      "garment and person, a new pattern in T_o's layout dresses them in it (a grid:\n"
+      "RUN/render/grid_atlas.png). With --frames (the driving video) --keep-parts keeps the head and hands from them\n"
+      "and the frames show behind; without, the generated part map is the mask.\n"
+      "Writes --out (an .mp4 with OUT_frames/ beside it, or a folder of PNGs) and OUT_uv/ (P^g).\n"
+      "Example: tuv tryon --model model --iuv other/iuv --frames other/frames --texture\n"
+      "         run/relocate/texture/texture.png --keep-parts head,hands --out tryon.mp4");
   struct Flags {
     TryonJob job;
     ParamTable params;

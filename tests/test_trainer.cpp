@@ -31,7 +31,7 @@ TrainOptions tinyOptions() {
   o.phase1 = 3;
   o.phase2 = 2;
   o.phase3 = 3;
-  o.adam.rate = 1e-3;
+  o.rate = 1e-3;
   o.phase3Rate = 1e-4;
   o.imageGradientFloor = 0.01;  // the tiny net's image gradients are far under the official 100
   return o.resolved();

@@ -11,14 +11,16 @@ namespace tuv {
 namespace {
 struct Preset {
   int channels, blocks, kernel, discriminatorChannels, triplets, phase1, phase2, phase3;
+  double rate, phase3Rate;
 };
 const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
-  static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000}},
-                                               {"cpu", {32, 6, 5, 32, 8, 1500, 200, 500}}};
+  static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6}},
+                                               {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5}}};
   return p;
 }
-void orPreset(int& value, int preset) {
+template <class T>
+void orPreset(T& value, T preset) {
   if (value == 0) value = preset;
 }
 }  // namespace
@@ -41,8 +43,9 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("phase1", phase1, "steps of phase 1 (G, D_s, D_t)" + fromPreset, Range::between(0, 10000000));
   t.add("phase2", phase2, "steps of phase 2 (D_img alone; v3)" + fromPreset, Range::between(0, 10000000));
   t.add("phase3", phase3, "steps of phase 3 (everything; v3)" + fromPreset, Range::between(0, 10000000));
-  adam.declare(t);
-  t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3", {0, 1, true});
+  t.add("rate", rate, "Adam's learning rate in phases 1 and 2" + fromPreset, Range::between(0, 1));
+  adam.declare(t, false);
+  t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3" + fromPreset, Range::between(0, 1));
   t.add("image_gradient_floor", imageGradientFloor,
         "phase 3: G's image-term gradients under this in magnitude are zeroed (the official 100)",
         Range::between(0, 1e9));
@@ -62,6 +65,9 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.phase1, p.phase1);
   orPreset(r.phase2, p.phase2);
   orPreset(r.phase3, p.phase3);
+  orPreset(r.rate, p.rate);
+  orPreset(r.phase3Rate, p.phase3Rate);
+  r.adam.rate = r.rate;
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
   if (r.crop >> r.discriminatorBlocks < 1)
     throw UsageError("--crop " + std::to_string(r.crop) + " is too small for " + std::to_string(r.discriminatorBlocks) +

@@ -21,9 +21,11 @@
 namespace tuv {
 
 // Every constant of training. The ones that are 0 by default come from the preset:
-//            channels blocks kernel d_channels triplets phase1 phase2 phase3
-//   paper       128     30     7       128        32    50000  50000 100000
-//   cpu          32      6     5        32         8     1500    200    500
+//            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate  phase3_rate
+//   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6
+//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5
+// (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
+// background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5).
 struct TrainOptions {
   std::string preset = "cpu";  // cpu | paper
   Variant variant = Variant::V3;
@@ -34,8 +36,8 @@ struct TrainOptions {
   int crop = 32;
   int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
-  AdamOptions adam;                        // phases 1 and 2
-  double phase3Rate = 1e-6;
+  AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
+  double rate = 0, phase3Rate = 0;
   double imageGradientFloor = PhaseThree::kOfficialGradientFloor;
   uint64_t seed = 1;
 

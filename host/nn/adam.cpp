@@ -18,8 +18,8 @@ std::string adamBuildOptions() { return buildOptions({{"NORM_CHUNK", kNormChunk}
 size_t chunksOf(size_t n) { return (n + kNormChunk - 1) / kNormChunk; }
 }  // namespace
 
-void AdamOptions::declare(ParamTable& t) {
-  t.add("rate", rate, "Adam's learning rate", {0, 1, true});
+void AdamOptions::declare(ParamTable& t, bool withRate) {
+  if (withRate) t.add("rate", rate, "Adam's learning rate", {0, 1, true});
   t.add("beta1", beta1, "Adam's first-moment decay (the paper's 0.5)", Range::between(0, 0.999999));
   t.add("beta2", beta2, "Adam's second-moment decay", Range::between(0, 0.999999));
   t.add("epsilon", epsilon, "Adam's epsilon", {0, 1, true});

@@ -15,7 +15,8 @@ struct AdamOptions {
   double beta2 = 0.999;
   double epsilon = 1e-8;
   double clipNorm = 0;  // the gradients' global L2 norm is scaled down to this; 0 = off
-  void declare(ParamTable& table);
+  // Its parameters; without the rate for a user that declares its own (the trainer's presets).
+  void declare(ParamTable& table, bool withRate = true);
 };
 
 class Adam {
