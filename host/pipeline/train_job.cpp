@@ -301,35 +301,108 @@ void pruneCheckpoints(const fs::path& model) {
   std::vector<int> steps = checkpointSteps(model);
   for (size_t i = 0; i + kKeepCheckpoints < steps.size(); ++i) fs::remove(checkpointPath(model, steps[i]));
 }
+
+void validateTrainJob(const TrainJob& job) {
+  TrainJob copy = job;  // the table binds to what it declares
+  ParamTable t;
+  copy.declare(t);
+  copy.declareOutputs(t);
+  t.validate();
+  if (job.out.empty()) throw UsageError("train: no model folder: give --out");
+}
+
+// T_o (CV_32FC4) for the image terms; its tile into `in`.
+cv::Mat readAtlas(TrainingInputs& in) {
+  cv::Mat atlas = readTexture(in.texture);
+  if (atlas.cols % 4 != 0 || atlas.rows * 4 != atlas.cols * 6)
+    throw InputError(in.texture.string(), "is not a DensePose atlas (4N x 6N texels)");
+  in.tile = atlas.cols / 4;
+  return atlas;
+}
+
+// The atlas as the render takes it: 3 x TH x TW, B, G, R.
+Tensor atlasTensor(TensorPool& pool, const cv::Mat& atlas) {
+  HostTensor t{{3, atlas.rows, atlas.cols}, std::vector<float>(size_t(3) * atlas.rows * atlas.cols)};
+  for (int y = 0; y < atlas.rows; ++y)
+    for (int x = 0; x < atlas.cols; ++x) {
+      const cv::Vec4f c = atlas.at<cv::Vec4f>(y, x);
+      for (int k = 0; k < 3; ++k) t.data[(size_t(k) * atlas.rows + y) * atlas.cols + x] = c[k];
+    }
+  return Tensor::fromHost(pool, t);
+}
+
+// The training loop's outputs around each step: loss rows and progress, samples, checkpoints.
+class TrainingOutputs {
+ public:
+  TrainingOutputs(const TrainJob& job, const TrainingInputs& in, const TrainOptions& options, const cv::Mat& atlas,
+                  const nlohmann::json& model)
+      : job_(job), in_(in), options_(options), atlas_(atlas), model_(model.dump()) {}
+
+  // The newest checkpoint into `trainer`, and loss.csv cut back to it; the step resumed from.
+  int resume(Trainer& trainer) {
+    const std::vector<int> saved = checkpointSteps(job_.out);
+    if (!saved.empty()) {
+      const fs::path file = checkpointPath(job_.out, saved.back());
+      trainer.load(readCheckpoint(file), file);
+      if (!job_.quiet)
+        std::fprintf(stderr, "train: resuming from %s (step %d)\n", file.string().c_str(), trainer.steps());
+    }
+    startLossCsv(job_.out / "loss.csv", trainer.steps());
+    return trainer.steps();
+  }
+
+  void afterStep(Trainer& trainer, TensorPool& pool, Progress& progress, std::vector<double>& losses) {
+    const int s = trainer.steps(), total = options_.totalSteps();
+    if (s % job_.logEvery == 0 || s == total) {
+      losses = trainer.losses();
+      std::ofstream(job_.out / "loss.csv", std::ios::app) << csvRow(s, trainer.phase(), losses);
+      progress.show(s, trainer.phase(), losses);
+    }
+    if (s % job_.sampleEvery == 0 || s == total) {
+      char name[48];
+      std::snprintf(name, sizeof name, "step-%08d.png", s);
+      writeSamples(job_.out / "samples" / name, pool, trainer.generator(), in_, options_, atlas_);
+    }
+    if (s % job_.checkpointEvery == 0 || s == total) {
+      Checkpoint c;
+      trainer.save(c);
+      c.metadata["model"] = model_;
+      writeCheckpoint(checkpointPath(job_.out, s), c);
+      pruneCheckpoints(job_.out);
+      plotLosses(job_.out);
+    }
+  }
+
+  void writeGenerator(Generator& g, const fs::path& file) {
+    Checkpoint c;
+    saveWeights(g, c);
+    c.metadata["model"] = model_;
+    writeCheckpoint(file, c);
+  }
+
+ private:
+  const TrainJob& job_;
+  const TrainingInputs& in_;
+  const TrainOptions& options_;
+  const cv::Mat& atlas_;
+  std::string model_;
+};
 }  // namespace
 
 TrainReport runTrainJob(const TrainJob& job) {
-  {
-    TrainJob copy = job;
-    ParamTable t;
-    copy.declare(t);
-    copy.declareOutputs(t);
-    t.validate();
-  }
-  if (job.out.empty()) throw UsageError("train: no model folder: give --out");
+  validateTrainJob(job);
   const TrainOptions options = job.options.resolved();
   checkDeviceSpec(job.devices);
   TrainingInputs in = findInputs(job, options);
-  cv::Mat textureImage;
-  if (options.usesImages()) {
-    textureImage = readTexture(in.texture);
-    if (textureImage.cols % 4 != 0 || textureImage.rows * 4 != textureImage.cols * 6)
-      throw InputError(in.texture.string(), "is not a DensePose atlas (4N x 6N texels)");
-    in.tile = textureImage.cols / 4;
-  }
+  const cv::Mat atlasImage = options.usesImages() ? readAtlas(in) : cv::Mat();
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, model);
 
   TrainReport report;
   report.generator = job.out / "generator.safetensors";
+  report.steps = options.totalSteps();
   if (fs::exists(report.generator) && fs::exists(job.out / "model.json")) {
     report.alreadyDone = true;
-    report.steps = options.totalSteps();
     if (!job.quiet)
       std::fprintf(stderr, "train: %s is trained (%d steps): nothing to do\n", job.out.string().c_str(), report.steps);
     return report;
@@ -345,71 +418,33 @@ TrainReport runTrainJob(const TrainJob& job) {
     throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames at --every " +
                      std::to_string(options.every) + " (" + std::to_string(data.width()) + "x" +
                      std::to_string(data.height()) + ")");
-  std::unique_ptr<Tensor> texture;
-  const AtlasLayout atlas = AtlasLayout::densePose(std::max(in.tile, 8));
+  std::unique_ptr<Tensor> atlas;
   if (options.usesImages()) {
     std::vector<std::string> names;
     for (size_t i : in.selected) names.push_back(in.frames.source(i));
     data.addFrames(maskedFrames(in), names);
-    HostTensor t{{3, textureImage.rows, textureImage.cols}, {}};
-    t.data.resize(size_t(3) * textureImage.rows * textureImage.cols);
-    for (int y = 0; y < textureImage.rows; ++y)
-      for (int x = 0; x < textureImage.cols; ++x) {
-        const cv::Vec4f c = textureImage.at<cv::Vec4f>(y, x);
-        for (int k = 0; k < 3; ++k) t.data[(size_t(k) * textureImage.rows + y) * textureImage.cols + x] = c[k];
-      }
-    texture = std::make_unique<Tensor>(Tensor::fromHost(pool, t));
+    atlas = std::make_unique<Tensor>(atlasTensor(pool, atlasImage));
   }
-  Trainer trainer(pool, options, data, texture.get(), atlas);
+  Trainer trainer(pool, options, data, atlas.get(), AtlasLayout::densePose(std::max(in.tile, 8)));
 
   makeOutputFolder(job.out);
   makeOutputFolder(job.out / "checkpoints");
   makeOutputFolder(job.out / "samples");
   writeFileAtomic(job.out / "model.json", model.dump(2) + "\n");
-  const std::vector<int> saved = checkpointSteps(job.out);
-  if (!saved.empty()) {
-    const fs::path file = checkpointPath(job.out, saved.back());
-    trainer.load(readCheckpoint(file), file);
-    report.resumedFrom = trainer.steps();
-    if (!job.quiet) std::fprintf(stderr, "train: resuming from %s (step %d)\n", file.string().c_str(), trainer.steps());
-  }
-  startLossCsv(job.out / "loss.csv", trainer.steps());
-
-  const int total = options.totalSteps();
-  Progress progress(job.quiet, total, trainer.steps());
+  TrainingOutputs outputs(job, in, options, atlasImage, model);
+  report.resumedFrom = outputs.resume(trainer);
+  Progress progress(job.quiet, report.steps, trainer.steps());
   // Test hook: TUV_TEST_STEP_DELAY_MS slows every step, so that a test can kill a run half-way.
   const char* delay = std::getenv("TUV_TEST_STEP_DELAY_MS");
-  while (trainer.steps() < total) {
+  while (trainer.steps() < report.steps) {
     if (delay && *delay) std::this_thread::sleep_for(std::chrono::milliseconds(std::atoi(delay)));
     trainer.step();
-    const int s = trainer.steps();
-    if (s % job.logEvery == 0 || s == total) {
-      report.losses = trainer.losses();
-      std::ofstream(job.out / "loss.csv", std::ios::app) << csvRow(s, trainer.phase(), report.losses);
-      progress.show(s, trainer.phase(), report.losses);
-    }
-    if (s % job.sampleEvery == 0 || s == total) {
-      char name[48];
-      std::snprintf(name, sizeof name, "step-%08d.png", s);
-      writeSamples(job.out / "samples" / name, pool, trainer.generator(), in, options, textureImage);
-    }
-    if (s % job.checkpointEvery == 0 || s == total) {
-      Checkpoint c;
-      trainer.save(c);
-      c.metadata["model"] = model.dump();
-      writeCheckpoint(checkpointPath(job.out, s), c);
-      pruneCheckpoints(job.out);
-      plotLosses(job.out);
-    }
+    outputs.afterStep(trainer, pool, progress, report.losses);
   }
   progress.finish();
-  Checkpoint g;
-  saveWeights(trainer.generator(), g);
-  g.metadata["model"] = model.dump();
-  writeCheckpoint(report.generator, g);  // last: its presence marks the model done
-  report.steps = total;
+  outputs.writeGenerator(trainer.generator(), report.generator);  // last: its presence marks the model done
   report.seconds = progress.seconds();
-  report.stepsPerSecond = (total - report.resumedFrom) / std::max(report.seconds, 1e-9);
+  report.stepsPerSecond = (report.steps - report.resumedFrom) / std::max(report.seconds, 1e-9);
   return report;
 }
 
