@@ -117,10 +117,12 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
   const UvMap first = readIuv(t.raw.front());
   t.width = first.width();
   t.height = first.height();
-  if (options.usesImages()) {
-    t.texture = relocated / "texture" / "texture.png";
-    if (!fs::exists(t.texture))
+  // T_o: for the image terms (v3), and for the sample pictures whenever the run has it.
+  t.texture = relocated / "texture" / "texture.png";
+  if (!fs::exists(t.texture)) {
+    if (options.usesImages())
       throw InputError(t.texture.string(), "missing: T_o is written when the relocation finishes");
+    t.texture.clear();
   }
   return t;
 }
@@ -394,7 +396,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   const TrainOptions options = job.options.resolved();
   checkDeviceSpec(job.devices);
   TrainingInputs in = findInputs(job, options);
-  const cv::Mat atlasImage = options.usesImages() ? readAtlas(in) : cv::Mat();
+  const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, model);
 
