@@ -185,6 +185,7 @@ TEST_CASE("phase three: the image Adam moves exactly the weights whose image gra
   CHECK(large < gradient.size());  // the floor drops some
   CHECK(moved == large);
   CHECK(movedLarge == large);
+  CHECK(phase.keptFraction() == Approx(double(large) / gradient.size()));
   CHECK(valueOf(image.discriminatorLoss()) > 0);
 
   // Without the image weights nothing is left for the image Adam: G moves as phase 1's alone.

@@ -39,4 +39,15 @@ void PhaseThree::step(const TripletBatch& batch, const LossSchedule& schedule) {
   one_.temporalStep(batch);
 }
 
+double PhaseThree::keptFraction() {
+  // G's gradients still hold the image step's: D_t's step after it leaves them alone.
+  size_t kept = 0, all = 0;
+  for (Tensor* gradient : g_.gradients())
+    for (float v : gradient->download()) {
+      kept += v != 0;
+      ++all;
+    }
+  return all ? double(kept) / all : 0;
+}
+
 }  // namespace tuv

@@ -23,6 +23,9 @@ class PhaseThree {
              double gradientFloor = kOfficialGradientFloor);
   void step(const TripletBatch& batch, const LossSchedule& schedule);
   Adam& imageAdam() { return adamImage_; }  // G's Adam for the image terms
+  // The fraction of G's image-term gradients the floor kept at the last step (downloads them:
+  // for loss rows).
+  double keptFraction();
 
  private:
   TensorPool& pool_;

@@ -147,8 +147,8 @@ void Trainer::step() {
 
 const std::vector<std::string>& Trainer::lossColumns() {
   static const std::vector<std::string> c{
-      "l2",    "gradient", "cross_entropy", "smooth_spatial", "smooth_temporal", "smooth_second", "gan_s",
-      "gan_t", "d_s",      "d_t",           "image_l2",       "gan_img",         "d_img"};
+      "l2",  "gradient", "cross_entropy", "smooth_spatial", "smooth_temporal", "smooth_second",      "gan_s", "gan_t",
+      "d_s", "d_t",      "image_l2",      "gan_img",        "d_img",           "image_gradient_kept"};
   return c;
 }
 
@@ -173,6 +173,9 @@ std::vector<double> Trainer::losses() {
     v[10] = read(imageTerms_->imageL2());
     v[11] = read(imageTerms_->ganImage());
     v[12] = read(imageTerms_->discriminatorLoss());
+  }
+  if (three_ && three_->imageAdam().steps() > 0) {
+    v[13] = three_->keptFraction();  // of G's image gradients, over the floor
   }
   return v;
 }
