@@ -146,6 +146,14 @@ TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritt
   CHECK_THAT(nanRate.output, Catch::Contains("--rate"));
   CHECK_FALSE(fs::exists(dir / "m1"));
 
+  // A batch that cannot fit in the device's memory.
+  const CommandResult huge = runTuv("train --run " + smallRun().string() + " --out " + (dir / "m2").string() +
+                                    " --preset paper --triplets 4096 --crop 64");
+  CHECK(huge.exitCode == 2);
+  CHECK(oneLine(huge));
+  CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GiB"));
+  CHECK_FALSE(fs::exists(dir / "m2"));
+
   // A corrupt generator, and one of another preset, for infer.
   const std::string iuv = (smallRun() / "synth" / "iuv").string();
   fs::copy(dir / "model", dir / "corrupt", fs::copy_options::recursive);

@@ -55,6 +55,10 @@ void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1,
 
 int receptiveRadius(const GeneratorShape& shape) { return (shape.kernel / 2) * (2 * shape.blocks + 2); }
 
+int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
+  return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
+}
+
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
   const int halo = receptiveRadius(g.shape());

@@ -17,6 +17,10 @@ struct InferenceOptions {
 
 // Pixels of the input that reach one output pixel, on each side: (kernel / 2) (2 blocks + 2).
 int receptiveRadius(const GeneratorShape& shape);
+// What one pixel of one item costs G at least: the activations a forward keeps for backward
+// (4 per block and 4 more, each of `channels` floats). A lower bound, to refuse sizes that
+// cannot fit and to size inference tiles.
+int64_t generatorBytesPerPixel(const GeneratorShape& shape);
 
 // G's IUV for `raw` (the network input: its parts one-hot, its U, V): parts the argmax of the
 // logits (0 = background, U, V = 0 there), U, V clamped to [0, 1].

@@ -41,11 +41,22 @@ JobReport runInferJob(const InferJob& job) {
   }
   checkDeviceSpec(job.devices);
   const TrainedModel model = readTrainedModel(job.model);
+  int64_t tilePixels = job.tilePixels;
   {  // a corrupt or foreign generator is refused before any output is made
     const auto devices = openDevices(effectiveDeviceSpec(job.devices));
     TensorPool pool(*devices.front());
     Generator probe(pool, model.options.generatorShape(), 0);
     loadGenerator(job.model, probe);
+    // Tiles that leave half the smallest device's memory free (G keeps its activations).
+    uint64_t memory = 0;
+    for (const auto& d : devices)
+      if (d->info().globalMemory > 0)
+        memory = memory ? std::min(memory, d->info().globalMemory) : d->info().globalMemory;
+    const int64_t fits =
+        memory ? int64_t(memory / 2) / generatorBytesPerPixel(model.options.generatorShape()) : tilePixels;
+    if (fits < 1024)
+      throw UsageError("infer: " + devices.front()->info().name + " cannot hold G's activations for a 32 x 32 tile");
+    tilePixels = std::min(tilePixels, fits);
   }
   const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
   makeOutputFolder(job.out);
@@ -55,7 +66,7 @@ JobReport runInferJob(const InferJob& job) {
   for (const fs::path& f : iuvFiles) outputs.push_back(job.out / (frameKey(f) + ".npy"));
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
-  const InferenceOptions inference{model.options.every, job.tilePixels};
+  const InferenceOptions inference{model.options.every, tilePixels};
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     const UvMap generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
     if (job.png) writeIuvPng(job.out / "png" / (frameKey(iuvFiles[k]) + "_IUV.png"), generated);

@@ -411,10 +411,17 @@ TrainReport runTrainJob(const TrainJob& job) {
   }
 
   const auto devices = openDevices(effectiveDeviceSpec(job.devices));
+  Device& device = *devices.front();
+  const double need =
+      3.0 * options.triplets * options.crop * options.crop * double(generatorBytesPerPixel(options.generatorShape()));
+  if (device.info().globalMemory > 0 && need > double(device.info().globalMemory))
+    throw UsageError("--triplets " + std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
+                     ": a step keeps at least " + std::to_string(int(need / (1 << 30))) + " GiB of G's activations, " +
+                     device.info().name + " has " + std::to_string(int(device.info().globalMemory >> 30)) + " GiB");
   if (devices.size() > 1 && !job.quiet)
     std::fprintf(stderr, "train: one device trains (%s); data parallelism over several is not there yet\n",
                  devices.front()->info().name.c_str());
-  TensorPool pool(*devices.front());
+  TensorPool pool(device);
   TrainingSet data(pool, in.raw, in.target, options.every);
   if (data.height() < options.crop || data.width() < options.crop)
     throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames at --every " +
