@@ -93,6 +93,33 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK_THROWS_WITH(o.resolved(), Catch::Contains("odd"));
 }
 
+TEST_CASE("trainer: the loss weights multiply the official schedule, and reach the step", "[nn]") {
+  TrainOptions o;
+  const LossSchedule plain = o.scheduleAt(1, 4000), official = LossSchedule::atStep(4000);
+  CHECK(plain.l2 == official.l2);
+  CHECK(plain.temporal == official.temporal);
+  o.weights.l2 = 2;
+  o.weights.crossEntropy = 3;
+  o.weights.imageGan = 0.5;
+  o.weights.scheduleEvery = 10;
+  CHECK(o.scheduleAt(1, 10).l2 == Approx(2 * 0.99));  // one update after 10 steps
+  CHECK(o.scheduleAt(1, 10).crossEntropy == 3);
+  CHECK(o.scheduleAt(3, 1).image == Approx(0.8 * 0.5));
+
+  const Data data("trainer_weights");
+  TensorPool pool(testDevice());
+  std::vector<float> g[2];
+  for (int k = 0; k < 2; ++k) {
+    TrainOptions t = tinyOptions();
+    t.weights.crossEntropy = k;  // 0: no part cross-entropy
+    Setup s(pool, data);
+    Trainer trainer(pool, t, s.set, &s.texture, s.atlas);
+    trainer.step();
+    g[k] = weightsOf(trainer.generator());
+  }
+  CHECK(g[0] != g[1]);
+}
+
 TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of a run never stopped", "[nn]") {
   const Data data("trainer_resume");
   TensorPool pool(testDevice());

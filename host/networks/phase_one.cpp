@@ -9,22 +9,21 @@
 namespace tuv {
 
 namespace {
-constexpr int kScheduleEvery = 2000;  // the official decay_step
 constexpr int kParts = 25;
 namespace ol = official_loss;
 constexpr double kUvScale2 = ol::kUvScale * ol::kUvScale;  // the 0..255 terms are quadratic in U, V
 }  // namespace
 
-LossSchedule LossSchedule::atStep(int step) {
-  const int updates = std::max(step, 0) / kScheduleEvery;
+LossSchedule LossSchedule::atStep(int step, int every) {
+  const int updates = std::max(step, 0) / std::max(every, 1);
   LossSchedule s;
   s.l2 = s.gradient = s.uv = std::max(0.3, std::pow(0.99, updates));
   s.temporal = s.smoothness = std::min(1.0, 0.1 * std::pow(1.1, updates));
   return s;
 }
 
-LossSchedule LossSchedule::phaseThreeAtStep(int step) {
-  const int updates = std::max(step, 0) / kScheduleEvery;
+LossSchedule LossSchedule::phaseThreeAtStep(int step, int every) {
+  const int updates = std::max(step, 0) / std::max(every, 1);
   LossSchedule s;
   s.l2 = s.gradient = s.uv = std::max(0.3, 0.8 * std::pow(0.99, updates));
   s.temporal = s.image = s.imageL2 = std::min(1.0, 0.8 * std::pow(1.1, updates));
@@ -104,7 +103,7 @@ void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const T
   losses_.gradient = gradient_.forward(uv0, target0);
   gradient_.backward(uv0, target0, ol::kUvGradient * kUvScale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
-  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy, dLogits0);
+  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy * schedule.crossEntropy, dLogits0);
   Tensor dGan(pool_, uv0.shape());
   losses_.ganSpatial = adversary_.term(spatial_, uv0, 1, schedule.gan * schedule.uv, &dGan);
   elementwise_.accumulate(dUv0, dGan);

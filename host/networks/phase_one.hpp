@@ -49,11 +49,14 @@ void accumulateFramesApart(TensorPool& pool, const Tensor& dTriplet, double scal
 // and the image terms from 0.8, x1.1 (up to 1); the smoothness factor starts at 0 there (so it
 // stays 0: no smoothness terms); the UV adversarial terms x30, D_img's x10.
 struct LossSchedule {
+  static constexpr int kOfficialEvery = 2000;  // the official decay_step
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
-  double gan = official_loss::kGan;                // G's UV adversarial terms (D_s, D_t)
-  double image = 0, imageL2 = 0;                   // phase 3: D_img's term and the image L2 term
-  static LossSchedule atStep(int step);            // phase 1's factors at `step` (from 1)
-  static LossSchedule phaseThreeAtStep(int step);  // phase 3's at its step `step` (from 1)
+  double crossEntropy = 1;           // not scheduled by the official; a multiplier (TrainOptions)
+  double gan = official_loss::kGan;  // G's UV adversarial terms (D_s, D_t)
+  double image = 0, imageL2 = 0;     // phase 3: D_img's term and the image L2 term
+  // Phase 1's factors at `step` (from 1), phase 3's at its step `step`; updated every `every` steps.
+  static LossSchedule atStep(int step, int every = kOfficialEvery);
+  static LossSchedule phaseThreeAtStep(int step, int every = kOfficialEvery);
 };
 
 // Each loss as a 1-element device tensor of the last step (download to read: progress lines).

@@ -25,6 +25,39 @@ void orPreset(T& value, T preset) {
 }
 }  // namespace
 
+void LossWeights::declare(ParamTable& t) {
+  const Range r = Range::between(0, 1e6);
+  const std::string x = " (x the official weight)";
+  t.add("lambda_l2", l2, "the U, V L2 term" + x, r);
+  t.add("lambda_gradient", gradient, "the U, V gradient loss" + x, r);
+  t.add("lambda_ce", crossEntropy, "the part cross-entropy" + x, r);
+  t.add("lambda_gan_s", spatialGan, "G's term of D_s" + x, r);
+  t.add("lambda_gan_t", temporalGan, "G's term of D_t (v2, v3)" + x, r);
+  t.add("lambda_smooth", smoothness, "the U, V smoothness terms (v2, v3)" + x, r);
+  t.add("lambda_img_l2", imageL2, "phase 3's image L2 term" + x, r);
+  t.add("lambda_gan_img", imageGan, "phase 3: G's term of D_img" + x, r);
+  t.add("schedule_every", scheduleEvery, "steps between the loss schedule's updates (the official 2000)",
+        Range::between(1, 10000000));
+}
+
+LossSchedule LossWeights::apply(LossSchedule s) const {
+  s.l2 *= l2;
+  s.gradient *= gradient;
+  s.crossEntropy *= crossEntropy;
+  s.uv *= spatialGan;
+  s.temporal *= temporalGan;
+  s.smoothness *= smoothness;
+  s.imageL2 *= imageL2;
+  s.image *= imageGan;
+  return s;
+}
+
+LossSchedule TrainOptions::scheduleAt(int phase, int inPhase) const {
+  const int every = weights.scheduleEvery;
+  return weights.apply(phase == 3 ? LossSchedule::phaseThreeAtStep(inPhase, every)
+                                  : LossSchedule::atStep(inPhase, every));
+}
+
 void TrainOptions::declare(ParamTable& t) {
   t.add("preset", preset, "network sizes and steps: cpu (2 cores, minutes) or paper (the paper's)", {"cpu", "paper"});
   t.addChoice("variant", variant,
@@ -49,6 +82,7 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("image_gradient_floor", imageGradientFloor,
         "phase 3: G's image-term gradients under this in magnitude are zeroed (the official 100)",
         Range::between(0, 1e9));
+  weights.declare(t);
   t.add("seed", seed, "seed of the weights and of every batch");
 }
 
@@ -137,11 +171,11 @@ void Trainer::step() {
   SplitMix64 mix{options_.seed ^ (uint64_t(s) * 0xD1B54A32D192ED03ull)};
   const TripletBatch batch = data_.batch(mix.next(), options_.triplets, options_.crop);
   if (phase == 1)
-    one_->step(batch, LossSchedule::atStep(inPhase));
+    one_->step(batch, options_.scheduleAt(1, inPhase));
   else if (phase == 2)
     two_->step(batch);
   else
-    three_->step(batch, LossSchedule::phaseThreeAtStep(inPhase));
+    three_->step(batch, options_.scheduleAt(3, inPhase));
   steps_ = s;
 }
 

@@ -26,6 +26,18 @@ namespace tuv {
 //   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5
 // (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
 // background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5).
+// Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
+// the schedule (LossSchedule) scales them over the steps.
+struct LossWeights {
+  double l2 = 1, gradient = 1, crossEntropy = 1;     // the supervised terms
+  double spatialGan = 1, temporalGan = 1;            // G's terms of D_s, D_t
+  double smoothness = 1;                             // the three UV smoothness terms
+  double imageL2 = 1, imageGan = 1;                  // phase 3's image terms
+  int scheduleEvery = LossSchedule::kOfficialEvery;  // steps between the schedule's updates
+  void declare(ParamTable& table);
+  LossSchedule apply(LossSchedule schedule) const;  // `schedule` with these multipliers
+};
+
 struct TrainOptions {
   std::string preset = "cpu";  // cpu | paper
   Variant variant = Variant::V3;
@@ -39,6 +51,7 @@ struct TrainOptions {
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
   double rate = 0, phase3Rate = 0;
   double imageGradientFloor = PhaseThree::kOfficialGradientFloor;
+  LossWeights weights;
   uint64_t seed = 1;
 
   void declare(ParamTable& table);
@@ -50,6 +63,8 @@ struct TrainOptions {
   // The phase of step `step` (1, 2 or 3) and its step within the phase (from 1).
   std::pair<int, int> phaseOf(int step) const;
   bool usesImages() const { return variant == Variant::V3; }
+  // The loss weights at step `inPhase` of `phase` (1 or 3): the official schedule, weighted.
+  LossSchedule scheduleAt(int phase, int inPhase) const;
 };
 
 class Trainer {
