@@ -140,6 +140,26 @@ void PhaseOne::step(const TripletBatch& batch, const LossSchedule& schedule) {
 }
 
 void PhaseOne::generatorStep(const TripletBatch& batch, const LossSchedule& schedule) {
+  generatorGradients(batch, schedule);
+  applyGenerator();
+}
+
+void PhaseOne::applyGenerator() {
+  adamG_.step(g_.gradients());
+  adamSpatial_.step(spatial_.gradients());
+}
+
+void PhaseOne::temporalStep(const TripletBatch& batch) {
+  if (variant_ == Variant::V1) return;
+  temporalGradients(batch);
+  applyTemporal();
+}
+
+void PhaseOne::applyTemporal() {
+  if (variant_ != Variant::V1) adamTemporal_.step(temporal_.gradients());
+}
+
+void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule& schedule) {
   const Nchw s = nchwOf(batch.input, "phase one", "input");
   if (s.n % 3 != 0 || s.n == 0) throw Error("phase one: a batch of whole triplets (3B items) expected");
   const int64_t b = s.n / 3;
@@ -170,11 +190,9 @@ void PhaseOne::generatorStep(const TripletBatch& batch, const LossSchedule& sche
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);
   g_.backward(dOut, nullptr);
-  adamG_.step(g_.gradients());
-  adamSpatial_.step(spatial_.gradients());
 }
 
-void PhaseOne::temporalStep(const TripletBatch& batch) {
+void PhaseOne::temporalGradients(const TripletBatch& batch) {
   if (variant_ == Variant::V1) return;
   // The official updates D_t in a session call of its own, after G's: on the new G's output.
   const Nchw s = nchwOf(batch.input, "phase one", "input");
@@ -187,7 +205,6 @@ void PhaseOne::temporalStep(const TripletBatch& batch) {
   framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
   realTriplets(batch.real, realTriplet);
   adversary_.discriminatorLoss(temporal_, realTriplet, fakeTriplet, losses_.discTemporal);
-  adamTemporal_.step(temporal_.gradients());
 }
 
 namespace {

@@ -74,10 +74,16 @@ class PhaseOne {
   // One step on `batch`: every network's gradients and one Adam step each; generatorStep() then
   // temporalStep().
   void step(const TripletBatch& batch, const LossSchedule& schedule);
-  // G and D_s from the same weights (the official's first session call).
+  // G and D_s from the same weights (the official's first session call): generatorGradients()
+  // (G's and D_s's gradients, overwritten), then applyGenerator() (their Adam steps).
   void generatorStep(const TripletBatch& batch, const LossSchedule& schedule);
-  // D_t on the current G's output (its own session call); nothing for V1.
+  void generatorGradients(const TripletBatch& batch, const LossSchedule& schedule);
+  void applyGenerator();
+  // D_t on the current G's output (its own session call): temporalGradients(), applyTemporal().
+  // Nothing for V1.
   void temporalStep(const TripletBatch& batch);
+  void temporalGradients(const TripletBatch& batch);
+  void applyTemporal();
   const PhaseOneLosses& losses() const { return losses_; }
   int steps() const { return adamG_.steps(); }
 

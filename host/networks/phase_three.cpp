@@ -21,7 +21,12 @@ PhaseThree::PhaseThree(TensorPool& pool, Generator& g, PhaseOne& one, ImageTerms
 
 void PhaseThree::step(const TripletBatch& batch, const LossSchedule& schedule) {
   one_.generatorStep(batch, schedule);
+  imageGradients(batch, schedule);
+  applyImage();
+  one_.temporalStep(batch);
+}
 
+void PhaseThree::imageGradients(const TripletBatch& batch, const LossSchedule& schedule) {
   const Nchw s = nchwOf(batch.input, "phase three", "input");
   auto shaped = [&](int channels) { return std::vector<int64_t>{s.n, channels, s.h, s.w}; };
   Tensor out(pool_, shaped(kParts + 2)), dLogits(pool_, shaped(kParts)), dUv(pool_, shaped(2));
@@ -32,11 +37,13 @@ void PhaseThree::step(const TripletBatch& batch, const LossSchedule& schedule) {
   dLogits.fill(0);  // the parts are an argmax: no gradient (see ImageTerms)
   channels_.concat({&dLogits, &dUv}, dOut);
   g_.backward(dOut, nullptr);
+  image_.discriminatorGradients();  // on the same render, from D_img's weights before its step
+}
+
+void PhaseThree::applyImage() {
   for (Tensor* gradient : g_.gradients()) elementwise_.zeroBelow(*gradient, gradientFloor_);
   adamImage_.step(g_.gradients());
-  image_.discriminatorStep();
-
-  one_.temporalStep(batch);
+  image_.applyDiscriminator();
 }
 
 double PhaseThree::keptFraction() {

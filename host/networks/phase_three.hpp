@@ -22,6 +22,10 @@ class PhaseThree {
   PhaseThree(TensorPool& pool, Generator& g, PhaseOne& one, ImageTerms& image, const AdamOptions& options,
              double gradientFloor = kOfficialGradientFloor);
   void step(const TripletBatch& batch, const LossSchedule& schedule);
+  // The second call apart: G's image-term gradients (unfloored) and D_img's, overwritten; then
+  // the floor and both Adam steps.
+  void imageGradients(const TripletBatch& batch, const LossSchedule& schedule);
+  void applyImage();
   Adam& imageAdam() { return adamImage_; }  // G's Adam for the image terms
   // The fraction of G's image-term gradients the floor kept at the last step (downloads them:
   // for loss rows).

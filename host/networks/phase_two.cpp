@@ -80,16 +80,25 @@ void ImageTerms::generatorGradient(const LossSchedule& schedule, Tensor& dUv) {
 }
 
 void ImageTerms::discriminatorStep() {
-  adversary_.discriminatorLoss(d_, real_, fake_, loss_);
-  adam_.step(d_.gradients());
+  discriminatorGradients();
+  applyDiscriminator();
 }
 
+void ImageTerms::discriminatorGradients() { adversary_.discriminatorLoss(d_, real_, fake_, loss_); }
+
+void ImageTerms::applyDiscriminator() { adam_.step(d_.gradients()); }
+
 void PhaseTwo::step(const TripletBatch& batch) {
+  gradients(batch);
+  image_.applyDiscriminator();
+}
+
+void PhaseTwo::gradients(const TripletBatch& batch) {
   const Nchw s = nchwOf(batch.input, "phase two", "input");
   Tensor out(pool_, {s.n, kParts + 2, s.h, s.w});
   g_.forward(batch.input, out);
   image_.render(batch, out);
-  image_.discriminatorStep();
+  image_.discriminatorGradients();
 }
 
 }  // namespace tuv

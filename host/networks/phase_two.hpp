@@ -31,8 +31,11 @@ class ImageTerms {
   // Phase 3: G's gradient of the image terms of the last render() into dUv (3B x 2 x h x w,
   // overwritten), from D_img's current weights; the losses into imageL2() and ganImage().
   void generatorGradient(const LossSchedule& schedule, Tensor& dUv);
-  // D_img's loss on the last render() (real 1, fake 0) and one Adam step.
+  // D_img's loss on the last render() (real 1, fake 0) and its gradients (overwritten), then
+  // one Adam step: discriminatorGradients(), applyDiscriminator().
   void discriminatorStep();
+  void discriminatorGradients();
+  void applyDiscriminator();
 
   const Tensor& discriminatorLoss() const { return loss_; }  // of the last discriminatorStep()
   const Tensor& imageL2() const { return imageL2_; }
@@ -64,8 +67,10 @@ class ImageTerms {
 class PhaseTwo {
  public:
   PhaseTwo(TensorPool& pool, Generator& g, ImageTerms& image) : pool_(pool), g_(g), image_(image) {}
-  // One step of D_img on `batch` (its `image` needed); G is only run.
+  // One step of D_img on `batch` (its `image` needed); G is only run: gradients(), then
+  // ImageTerms::applyDiscriminator().
   void step(const TripletBatch& batch);
+  void gradients(const TripletBatch& batch);
 
  private:
   TensorPool& pool_;
