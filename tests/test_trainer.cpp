@@ -5,8 +5,11 @@
 // receptive radius is exact.
 #include <catch2/catch.hpp>
 
+#include <cstring>
 #include "host/core/errors.hpp"
+
 #include "host/io/frames.hpp"
+#include "host/io/image_file.hpp"
 #include "host/networks/inference.hpp"
 #include "host/networks/trainer.hpp"
 #include "tests/helpers.hpp"
@@ -48,19 +51,19 @@ struct Data {
   }
 };
 
-struct Setup {
-  TensorPool& pool;
-  TrainingSet set;
-  Tensor texture;
-  AtlasLayout atlas = AtlasLayout::densePose(kTile);
-  Setup(TensorPool& p, const Data& d)
-      : pool(p),
-        set(p, d.raw, d.target, 2),
-        texture(p, {3, AtlasLayout::densePose(kTile).height(), AtlasLayout::densePose(kTile).width()}) {
-    set.addFrames(d.frames);
-    texture.upload(randomFloats(texture.count(), 5, 0, 1));
+// The host data of a trainer: the files, the frames, a random atlas of kTile.
+TrainingData trainingData(const Data& d) {
+  TrainingData t{d.raw, d.target, {}, {}, {}};
+  for (const fs::path& f : d.frames) {
+    t.frames.push_back(readImage(f));
+    t.frameNames.push_back(f.string());
   }
-};
+  const AtlasLayout atlas = AtlasLayout::densePose(kTile);
+  t.atlas = cv::Mat(atlas.height(), atlas.width(), CV_32FC4);
+  const std::vector<float> v = randomFloats(t.atlas.total() * 4, 5, 0, 1);
+  std::memcpy(t.atlas.data, v.data(), v.size() * sizeof(float));
+  return t;
+}
 
 std::vector<float> weightsOf(Model& m) {
   std::vector<float> w;
@@ -112,8 +115,7 @@ TEST_CASE("trainer: the loss weights multiply the official schedule, and reach t
   for (int k = 0; k < 2; ++k) {
     TrainOptions t = tinyOptions();
     t.weights.crossEntropy = k;  // 0: no part cross-entropy
-    Setup s(pool, data);
-    Trainer trainer(pool, t, s.set, &s.texture, s.atlas);
+    Trainer trainer({&pool.device()}, t, trainingData(data));
     trainer.step();
     g[k] = weightsOf(trainer.generator());
   }
@@ -126,8 +128,7 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
   const TrainOptions o = tinyOptions();
   std::vector<float> straight;
   {
-    Setup s(pool, data);
-    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    Trainer t({&pool.device()}, o, trainingData(data));
     while (t.steps() < o.totalSteps()) t.step();
     CHECK(t.phase() == 3);
     straight = weightsOf(t.generator());
@@ -139,13 +140,11 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
   for (int stop = 1; stop < o.totalSteps(); ++stop) {
     Checkpoint c;
     {
-      Setup s(pool, data);
-      Trainer t(pool, o, s.set, &s.texture, s.atlas);
+      Trainer t({&pool.device()}, o, trainingData(data));
       while (t.steps() < stop) t.step();
       t.save(c);
     }
-    Setup s(pool, data);
-    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    Trainer t({&pool.device()}, o, trainingData(data));
     t.load(c, "memory");
     CHECK(t.steps() == stop);
     while (t.steps() < o.totalSteps()) t.step();
@@ -154,20 +153,57 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
   }
 }
 
+TEST_CASE("trainer: two shards give the same bits on one device as on two, through all three phases", "[nn]") {
+  REQUIRE(testDeviceCount() >= 2);  // tests/main.cpp: POCL_DEVICES="pthread pthread"
+  const Data data("trainer_shards");
+  TrainOptions o = tinyOptions();
+  o.shards = 2;
+  const TrainingData host = trainingData(data);
+  std::vector<float> runs[2];
+  std::vector<double> losses[2];
+  const std::vector<Device*> devices[2] = {{&testDevice(0)}, {&testDevice(0), &testDevice(1)}};
+  for (int k = 0; k < 2; ++k) {
+    Trainer t(devices[k], o, host);
+    while (t.steps() < o.totalSteps()) t.step();
+    runs[k] = weightsOf(t.generator());
+    losses[k] = t.losses();
+  }
+  CHECK(runs[0] == runs[1]);
+  CHECK(losses[0][0] == losses[1][0]);
+  {  // one shard: other bits (each shard's batch norm sees its own triplets), so two did run
+    TrainOptions one = o;
+    one.shards = 1;
+    Trainer t(devices[0], one, host);
+    while (t.steps() < one.totalSteps()) t.step();
+    CHECK(weightsOf(t.generator()) != runs[0]);
+  }
+  // And a checkpoint of the two-shard run resumes on two devices to the same bits.
+  Checkpoint c;
+  {
+    Trainer t(devices[0], o, host);
+    for (int s = 0; s < 4; ++s) t.step();
+    t.save(c);
+  }
+  Trainer t(devices[1], o, host);
+  t.load(c, "two-shards");
+  while (t.steps() < o.totalSteps()) t.step();
+  CHECK(weightsOf(t.generator()) == runs[0]);
+  o.shards = 3;  // more shards than the 2 triplets of a batch
+  CHECK_THROWS_AS(Trainer(devices[0], o, host), UsageError);
+}
+
 TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing", "[nn][bad-input]") {
   const Data data("trainer_refuse");
   TensorPool pool(testDevice());
   TrainOptions o = tinyOptions();
   Checkpoint c;
   {
-    Setup s(pool, data);
-    Trainer t(pool, o, s.set, &s.texture, s.atlas);
+    Trainer t({&pool.device()}, o, trainingData(data));
     t.step();
     t.save(c);
   }
   o.channels = 16;
-  Setup s(pool, data);
-  Trainer t(pool, o, s.set, &s.texture, s.atlas);
+  Trainer t({&pool.device()}, o, trainingData(data));
   const std::vector<float> before = weightsOf(t.generator());
   CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("old.safetensors"));
   CHECK(weightsOf(t.generator()) == before);

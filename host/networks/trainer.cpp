@@ -1,7 +1,9 @@
 #include "host/networks/trainer.hpp"
 
 #include <cmath>
+#include <exception>
 #include <map>
+#include <thread>
 
 #include "host/core/errors.hpp"
 #include "host/nn/init.hpp"
@@ -11,12 +13,12 @@ namespace tuv {
 namespace {
 struct Preset {
   int channels, blocks, kernel, discriminatorChannels, triplets, phase1, phase2, phase3;
-  double rate, phase3Rate;
+  double rate, phase3Rate, imageGradientFloor;
 };
 const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
-  static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6}},
-                                               {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5}}};
+  static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100}},
+                                               {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1}}};
   return p;
 }
 template <class T>
@@ -80,9 +82,13 @@ void TrainOptions::declare(ParamTable& t) {
   adam.declare(t, false);
   t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3" + fromPreset, Range::between(0, 1));
   t.add("image_gradient_floor", imageGradientFloor,
-        "phase 3: G's image-term gradients under this in magnitude are zeroed (the official 100)",
+        "phase 3: G's image-term gradients under this in magnitude are zeroed (paper: the official 100)" + fromPreset,
         Range::between(0, 1e9));
   weights.declare(t);
+  t.add("shards", shards,
+        "cut each batch among N replicas spread over the devices (--devices); the result depends on N, not "
+        "on the devices",
+        Range::between(1, 1024));
   t.add("seed", seed, "seed of the weights and of every batch");
 }
 
@@ -101,6 +107,7 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.phase3, p.phase3);
   orPreset(r.rate, p.rate);
   orPreset(r.phase3Rate, p.phase3Rate);
+  orPreset(r.imageGradientFloor, p.imageGradientFloor);
   r.adam.rate = r.rate;
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
   if (r.crop >> r.discriminatorBlocks < 1)
@@ -133,35 +140,134 @@ std::pair<int, int> TrainOptions::phaseOf(int step) const {
   return {3, step - phase1 - phase2};
 }
 
-Trainer::Trainer(TensorPool& pool, const TrainOptions& options, TrainingSet& data, const Tensor* texture,
-                 const AtlasLayout& atlas)
-    : pool_(pool), options_(options), data_(data), texture_(texture), atlas_(atlas) {
-  if (options.usesImages() && texture == nullptr) throw Error("trainer: v3 needs T_o for its image terms");
-  SplitMix64 seeds{options.seed};
-  g_ = std::make_unique<Generator>(pool, options.generatorShape(), seeds.next());
-  spatial_ = std::make_unique<Discriminator>(pool, options.discriminatorShape(2), seeds.next());
-  temporal_ = std::make_unique<Discriminator>(pool, options.discriminatorShape(6), seeds.next());
-  image_ = std::make_unique<Discriminator>(pool, options.discriminatorShape(3 * kRenderChannels), seeds.next());
+namespace {
+// T_o as the render takes it: 3 x TH x TW, B, G, R.
+Tensor atlasTensor(TensorPool& pool, const cv::Mat& atlas) {
+  HostTensor t{{3, atlas.rows, atlas.cols}, std::vector<float>(size_t(3) * atlas.rows * atlas.cols)};
+  for (int y = 0; y < atlas.rows; ++y)
+    for (int x = 0; x < atlas.cols; ++x) {
+      const cv::Vec4f c = atlas.at<cv::Vec4f>(y, x);
+      for (int k = 0; k < 3; ++k) t.data[(size_t(k) * atlas.rows + y) * atlas.cols + x] = c[k];
+    }
+  return Tensor::fromHost(pool, t);
+}
+}  // namespace
+
+// One copy of everything a shard needs, on one device.
+struct Trainer::Replica {
+  std::unique_ptr<TensorPool> pool;
+  std::unique_ptr<TrainingSet> data;
+  Tensor atlas;
+  AtlasLayout layout = AtlasLayout::densePose(8);
+  std::unique_ptr<Generator> g;
+  std::unique_ptr<Discriminator> spatial, temporal, image;
+  std::unique_ptr<PhaseOne> one;
+  std::unique_ptr<ImageTerms> imageTerms;
+  std::unique_ptr<PhaseTwo> two;
+  std::unique_ptr<PhaseThree> three;
+  int first = 0, count = 0;  // its triplets of each batch
+  TripletBatch batch;        // of the step in progress
+};
+
+Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& options, const TrainingData& data)
+    : options_(options) {
+  if (devices.empty()) throw Error("trainer: no device");
+  if (options.shards < 1 || options.shards > options.triplets)
+    throw UsageError("--shards " + std::to_string(options.shards) + ": between 1 and --triplets (" +
+                     std::to_string(options.triplets) + ")");
+  if (options.usesImages() && data.atlas.empty()) throw Error("trainer: v3 needs T_o for its image terms");
+  for (int r = 0; r < options.shards; ++r) {
+    auto rep = std::make_unique<Replica>();
+    rep->pool = std::make_unique<TensorPool>(*devices[r % devices.size()]);
+    rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every);
+    if (options.usesImages()) {
+      rep->data->addFrames(data.frames, data.frameNames);
+      rep->atlas = atlasTensor(*rep->pool, data.atlas);
+      rep->layout = AtlasLayout::fromAtlasSize(data.atlas.size(), "T_o");
+    }
+    SplitMix64 seeds{options.seed};  // every replica starts from the same weights
+    rep->g = std::make_unique<Generator>(*rep->pool, options.generatorShape(), seeds.next());
+    rep->spatial = std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(2), seeds.next());
+    rep->temporal = std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(6), seeds.next());
+    rep->image =
+        std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(3 * kRenderChannels), seeds.next());
+    rep->first = options.triplets * r / options.shards;
+    rep->count = options.triplets * (r + 1) / options.shards - rep->first;
+    shares_.push_back(double(rep->count) / options.triplets);
+    replicas_.push_back(std::move(rep));
+  }
   enterPhase(1);
 }
 
 Trainer::~Trainer() = default;
 
+Generator& Trainer::generator() { return *replicas_.front()->g; }
+TensorPool& Trainer::pool() { return *replicas_.front()->pool; }
+
 void Trainer::enterPhase(int phase) {
-  three_.reset();
-  two_.reset();
-  imageTerms_.reset();
-  one_.reset();
   phase_ = phase;
   AdamOptions rate = options_.adam;
   if (phase == 3) rate.rate = options_.phase3Rate;
-  if (phase != 2) one_ = std::make_unique<PhaseOne>(pool_, *g_, *spatial_, *temporal_, rate, options_.variant);
-  if (phase == 1) return;
-  imageTerms_ = std::make_unique<ImageTerms>(pool_, *image_, *texture_, atlas_, rate);
-  if (phase == 2)
-    two_ = std::make_unique<PhaseTwo>(pool_, *g_, *imageTerms_);
-  else
-    three_ = std::make_unique<PhaseThree>(pool_, *g_, *one_, *imageTerms_, rate, options_.imageGradientFloor);
+  for (auto& r : replicas_) {
+    r->three.reset();
+    r->two.reset();
+    r->imageTerms.reset();
+    r->one.reset();
+    if (phase != 2)
+      r->one = std::make_unique<PhaseOne>(*r->pool, *r->g, *r->spatial, *r->temporal, rate, options_.variant);
+    if (phase == 1) continue;
+    r->imageTerms = std::make_unique<ImageTerms>(*r->pool, *r->image, r->atlas, r->layout, rate);
+    if (phase == 2)
+      r->two = std::make_unique<PhaseTwo>(*r->pool, *r->g, *r->imageTerms);
+    else
+      r->three =
+          std::make_unique<PhaseThree>(*r->pool, *r->g, *r->one, *r->imageTerms, rate, options_.imageGradientFloor);
+  }
+}
+
+void Trainer::together(const std::function<void(Replica&)>& compute, const ModelsOf& models,
+                       const std::function<void(Replica&)>& apply) {
+  Replica& first = *replicas_.front();
+  if (replicas_.size() == 1) {  // nothing leaves the device
+    compute(first);
+    apply(first);
+    return;
+  }
+  std::vector<std::exception_ptr> failed(replicas_.size());
+  std::vector<std::thread> threads;
+  for (size_t r = 0; r < replicas_.size(); ++r)
+    threads.emplace_back([&, r] {
+      try {
+        compute(*replicas_[r]);
+      } catch (...) {
+        failed[r] = std::current_exception();
+      }
+    });
+  for (auto& t : threads) t.join();
+  for (auto& f : failed)
+    if (f) std::rethrow_exception(f);
+  // The batch gradient: the replicas' in order, each weighted by its share.
+  const std::vector<Model*> into = models(first);
+  for (size_t m = 0; m < into.size(); ++m) {
+    std::vector<Tensor*> sum = into[m]->gradients();
+    for (size_t k = 0; k < sum.size(); ++k) {
+      std::vector<float> total(sum[k]->count(), 0.0f);
+      for (size_t r = 0; r < replicas_.size(); ++r) {
+        const std::vector<float> part = models(*replicas_[r])[m]->gradients()[k]->download();
+        const float share = static_cast<float>(shares_[r]);
+        for (size_t i = 0; i < total.size(); ++i) total[i] += share * part[i];
+      }
+      sum[k]->upload(total);
+    }
+  }
+  apply(first);
+  for (size_t m = 0; m < into.size(); ++m) {
+    std::vector<Tensor*> weights = into[m]->parameters();
+    for (size_t r = 1; r < replicas_.size(); ++r) {
+      std::vector<Tensor*> copy = models(*replicas_[r])[m]->parameters();
+      for (size_t k = 0; k < weights.size(); ++k) copy[k]->upload(weights[k]->download());
+    }
+  }
 }
 
 void Trainer::step() {
@@ -169,13 +275,26 @@ void Trainer::step() {
   const auto [phase, inPhase] = options_.phaseOf(s);
   if (phase != phase_) enterPhase(phase);
   SplitMix64 mix{options_.seed ^ (uint64_t(s) * 0xD1B54A32D192ED03ull)};
-  const TripletBatch batch = data_.batch(mix.next(), options_.triplets, options_.crop);
-  if (phase == 1)
-    one_->step(batch, options_.scheduleAt(1, inPhase));
-  else if (phase == 2)
-    two_->step(batch);
-  else
-    three_->step(batch, options_.scheduleAt(3, inPhase));
+  const uint64_t seed = mix.next();
+  for (auto& r : replicas_) r->batch = r->data->batch(seed, options_.triplets, options_.crop, r->first, r->count);
+  const LossSchedule schedule = options_.scheduleAt(phase, inPhase);
+  const ModelsOf gAndSpatial = [](Replica& r) { return std::vector<Model*>{r.g.get(), r.spatial.get()}; };
+  const ModelsOf temporal = [](Replica& r) { return std::vector<Model*>{r.temporal.get()}; };
+  const ModelsOf gAndImage = [](Replica& r) { return std::vector<Model*>{r.g.get(), r.image.get()}; };
+  const ModelsOf image = [](Replica& r) { return std::vector<Model*>{r.image.get()}; };
+  if (phase == 2) {
+    together([](Replica& r) { r.two->gradients(r.batch); }, image,
+             [](Replica& r) { r.imageTerms->applyDiscriminator(); });
+  } else {
+    together([&](Replica& r) { r.one->generatorGradients(r.batch, schedule); }, gAndSpatial,
+             [](Replica& r) { r.one->applyGenerator(); });
+    if (phase == 3)
+      together([&](Replica& r) { r.three->imageGradients(r.batch, schedule); }, gAndImage,
+               [](Replica& r) { r.three->applyImage(); });
+    if (options_.variant != Variant::V1)
+      together([](Replica& r) { r.one->temporalGradients(r.batch); }, temporal,
+               [](Replica& r) { r.one->applyTemporal(); });
+  }
   steps_ = s;
 }
 
@@ -189,46 +308,50 @@ const std::vector<std::string>& Trainer::lossColumns() {
 std::vector<double> Trainer::losses() {
   std::vector<double> v(lossColumns().size(), NAN);
   auto read = [](const Tensor& t) { return t.count() == 0 ? NAN : double(const_cast<Tensor&>(t).download()[0]); };
-  if (one_ && one_->steps() > 0) {
-    const PhaseOneLosses& l = one_->losses();
-    const Tensor* terms[] = {&l.l2,
-                             &l.gradient,
-                             &l.crossEntropy,
-                             &l.spatialSmoothness,
-                             &l.temporalSmoothness,
-                             &l.secondOrderSmoothness,
-                             &l.ganSpatial,
-                             &l.ganTemporal,
-                             &l.discSpatial,
-                             &l.discTemporal};
-    for (size_t i = 0; i < 10; ++i) v[i] = read(*terms[i]);
+  auto add = [&](size_t column, double share, double value) {
+    v[column] = (std::isnan(v[column]) ? 0 : v[column]) + share * value;
+  };
+  for (size_t r = 0; r < replicas_.size(); ++r) {
+    Replica& rep = *replicas_[r];
+    const double share = shares_[r];
+    if (rep.one && rep.one->steps() > 0) {
+      const PhaseOneLosses& l = rep.one->losses();
+      const Tensor* terms[] = {&l.l2,
+                               &l.gradient,
+                               &l.crossEntropy,
+                               &l.spatialSmoothness,
+                               &l.temporalSmoothness,
+                               &l.secondOrderSmoothness,
+                               &l.ganSpatial,
+                               &l.ganTemporal,
+                               &l.discSpatial,
+                               &l.discTemporal};
+      for (size_t i = 0; i < 10; ++i) add(i, share, read(*terms[i]));
+    }
+    if (rep.imageTerms) {
+      add(10, share, read(rep.imageTerms->imageL2()));
+      add(11, share, read(rep.imageTerms->ganImage()));
+      add(12, share, read(rep.imageTerms->discriminatorLoss()));
+    }
   }
-  if (imageTerms_) {
-    v[10] = read(imageTerms_->imageL2());
-    v[11] = read(imageTerms_->ganImage());
-    v[12] = read(imageTerms_->discriminatorLoss());
-  }
-  if (three_ && three_->imageAdam().steps() > 0) {
-    v[13] = three_->keptFraction();  // of G's image gradients, over the floor
-  }
+  Replica& first = *replicas_.front();
+  if (first.three && first.three->imageAdam().steps() > 0)
+    v[13] = first.three->keptFraction();  // of G's batch image gradients, over the floor
   return v;
 }
 
-std::vector<std::pair<std::string, Model*>> Trainer::models() {
-  return {{"g.", g_.get()}, {"ds.", spatial_.get()}, {"dt.", temporal_.get()}, {"dimg.", image_.get()}};
+namespace {
+std::vector<std::pair<std::string, Model*>> modelsByPrefix(Generator& g, Discriminator& spatial,
+                                                           Discriminator& temporal, Discriminator& image) {
+  return {{"g.", &g}, {"ds.", &spatial}, {"dt.", &temporal}, {"dimg.", &image}};
 }
-
-std::vector<std::pair<std::string, Adam*>> Trainer::optimizers() {
-  std::vector<std::pair<std::string, Adam*>> o;
-  if (one_) o = one_->optimizers();
-  if (imageTerms_) o.emplace_back("dimg.", &imageTerms_->adam());
-  if (three_) o.emplace_back("gimg.", &three_->imageAdam());
-  return o;
-}
+}  // namespace
 
 void Trainer::save(Checkpoint& checkpoint) {
-  for (auto& [prefix, model] : models()) saveWeights(*model, checkpoint, prefix);
-  for (auto& [prefix, adam] : optimizers()) adam->save(checkpoint, "adam." + prefix);
+  Replica& r = *replicas_.front();
+  for (auto& [prefix, model] : modelsByPrefix(*r.g, *r.spatial, *r.temporal, *r.image))
+    saveWeights(*model, checkpoint, prefix);
+  for (auto& [prefix, adam] : optimizers(r)) adam->save(checkpoint, "adam." + prefix);
   checkpoint.metadata["step"] = std::to_string(steps_);
   checkpoint.metadata["phase"] = std::to_string(phase_);
 }
@@ -248,18 +371,36 @@ void Trainer::load(const Checkpoint& checkpoint, const fs::path& file) {
   const int phase = options_.phaseOf(std::max(step, 1)).first;
   const int before = phase_;
   if (phase != phase_) enterPhase(phase);
+  Replica& r = *replicas_.front();
+  const auto models = modelsByPrefix(*r.g, *r.spatial, *r.temporal, *r.image);
   std::map<std::string, std::vector<int64_t>> expected;
-  for (auto& [prefix, model] : models()) expected.merge(weightShapes(*model, prefix));
-  for (auto& [prefix, adam] : optimizers()) expected.merge(adam->stateShapes("adam." + prefix));
+  for (auto& [prefix, model] : models) expected.merge(weightShapes(*model, prefix));
+  for (auto& [prefix, adam] : optimizers(r)) expected.merge(adam->stateShapes("adam." + prefix));
   try {
     checkCheckpointShapes(file, checkpoint, expected);
   } catch (...) {
     if (phase != before) enterPhase(before);
     throw;
   }
-  for (auto& [prefix, model] : models()) loadWeights(*model, checkpoint, file, prefix);
-  for (auto& [prefix, adam] : optimizers()) adam->load(checkpoint, file, "adam." + prefix);
+  for (auto& [prefix, model] : models) loadWeights(*model, checkpoint, file, prefix);
+  for (auto& [prefix, adam] : optimizers(r)) adam->load(checkpoint, file, "adam." + prefix);
+  for (size_t k = 1; k < replicas_.size(); ++k) {  // the other replicas start from the same weights
+    Replica& o = *replicas_[k];
+    const auto theirs = modelsByPrefix(*o.g, *o.spatial, *o.temporal, *o.image);
+    for (size_t m = 0; m < models.size(); ++m) {
+      std::vector<Tensor*> from = models[m].second->parameters(), to = theirs[m].second->parameters();
+      for (size_t i = 0; i < from.size(); ++i) to[i]->upload(from[i]->download());
+    }
+  }
   steps_ = step;
+}
+
+std::vector<std::pair<std::string, Adam*>> Trainer::optimizers(Replica& r) {
+  std::vector<std::pair<std::string, Adam*>> o;
+  if (r.one) o = r.one->optimizers();
+  if (r.imageTerms) o.emplace_back("dimg.", &r.imageTerms->adam());
+  if (r.three) o.emplace_back("gimg.", &r.three->imageAdam());
+  return o;
 }
 
 }  // namespace tuv

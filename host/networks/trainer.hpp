@@ -9,10 +9,13 @@
 // Step s (from 1) draws its batch from a seed that depends on (seed, s) alone, and every kernel
 // gives the same bits every run, so a run resumed from a checkpoint continues exactly as one
 // never stopped (Trainer::save / load).
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "host/core/params.hpp"
 #include "host/networks/phase_three.hpp"
@@ -21,11 +24,13 @@
 namespace tuv {
 
 // Every constant of training. The ones that are 0 by default come from the preset:
-//            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate  phase3_rate
-//   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6
-//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5
+//            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate phase3_rate floor
+//   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100
+//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1
 // (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
-// background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5).
+// background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
+// floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
+// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3.)
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
@@ -50,8 +55,9 @@ struct TrainOptions {
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
   double rate = 0, phase3Rate = 0;
-  double imageGradientFloor = PhaseThree::kOfficialGradientFloor;
+  double imageGradientFloor = 0;
   LossWeights weights;
+  int shards = 1;  // replicas a batch is cut among, spread over the devices (Trainer)
   uint64_t seed = 1;
 
   void declare(ParamTable& table);
@@ -67,18 +73,30 @@ struct TrainOptions {
   LossSchedule scheduleAt(int phase, int inPhase) const;
 };
 
+// What a trainer learns from, on the host; each replica loads it onto its device.
+struct TrainingData {
+  std::vector<fs::path> raw, target;  // each frame's raw IUV (the input) and P^f (the target)
+  std::vector<cv::Mat> frames;        // v3: 8-bit B, G, R, black outside the person
+  std::vector<std::string> frameNames;
+  cv::Mat atlas;  // v3: T_o (CV_32FC4, alpha ignored), a DensePose atlas
+};
+
+// The phases on `shards` replicas (TrainOptions::shards): replica r on devices[r mod D], each
+// with its own copy of the networks and the data, each step's batch cut into shards of whole
+// triplets. At each of a step's sync points (the official's session calls) every replica
+// computes its shard's gradients, the host adds them in replica order weighted by the shard's
+// share of the triplets, Adam steps on replica 0, and its weights go to the others. The bits
+// depend on the number of shards, not of devices. One shard: nothing leaves the device.
 class Trainer {
  public:
-  // `options` resolved; `data` with its frames when options.usesImages(), and then `texture`
-  // (T_o, 3 x TH x TW in `atlas`'s layout) too. All must outlive the trainer.
-  Trainer(TensorPool& pool, const TrainOptions& options, TrainingSet& data, const Tensor* texture,
-          const AtlasLayout& atlas);
+  Trainer(const std::vector<Device*>& devices, const TrainOptions& options, const TrainingData& data);
   ~Trainer();
 
   void step();  // step steps() + 1
   int steps() const { return steps_; }
   int phase() const { return phase_; }
-  // The last step's losses by column (lossColumns() order); NaN for a term of another phase.
+  // The last step's losses by column (lossColumns() order), the replicas' weighted by their
+  // shares; NaN for a term of another phase.
   std::vector<double> losses();
   static const std::vector<std::string>& lossColumns();
 
@@ -88,24 +106,22 @@ class Trainer {
   void save(Checkpoint& checkpoint);
   void load(const Checkpoint& checkpoint, const fs::path& file);
 
-  Generator& generator() { return *g_; }
+  Generator& generator();  // replica 0's
+  TensorPool& pool();      // replica 0's
 
  private:
-  void enterPhase(int phase);  // the phase's objects, with fresh Adams
-  std::vector<std::pair<std::string, Adam*>> optimizers();
-  std::vector<std::pair<std::string, Model*>> models();
+  struct Replica;
+  static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);  // of its phase in progress
+  void enterPhase(int phase);  // every replica's phase objects, with fresh Adams
+  // The sync point: `compute` on every replica (a thread each), then the gradients of `models`
+  // summed into replica 0, `apply` there, and the models' weights to the other replicas.
+  using ModelsOf = std::function<std::vector<Model*>(Replica&)>;
+  void together(const std::function<void(Replica&)>& compute, const ModelsOf& models,
+                const std::function<void(Replica&)>& apply);
 
-  TensorPool& pool_;
   TrainOptions options_;
-  TrainingSet& data_;
-  const Tensor* texture_;
-  AtlasLayout atlas_;
-  std::unique_ptr<Generator> g_;
-  std::unique_ptr<Discriminator> spatial_, temporal_, image_;
-  std::unique_ptr<PhaseOne> one_;
-  std::unique_ptr<ImageTerms> imageTerms_;
-  std::unique_ptr<PhaseTwo> two_;
-  std::unique_ptr<PhaseThree> three_;
+  std::vector<std::unique_ptr<Replica>> replicas_;
+  std::vector<double> shares_;  // each replica's share of the triplets
   int steps_ = 0, phase_ = 0;
 };
 

@@ -32,6 +32,8 @@ class TrainingSet {
   int width() const { return width_; }
   // `triplets` triplets of crop x crop pixels from `seed`: the same seed, the same batch.
   TripletBatch batch(uint64_t seed, int triplets, int crop);
+  // Triplets [first, first + count) of that batch: one shard of a data-parallel step.
+  TripletBatch batch(uint64_t seed, int triplets, int crop, int first, int count);
 
  private:
   TensorPool& pool_;

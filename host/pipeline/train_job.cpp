@@ -322,15 +322,20 @@ cv::Mat readAtlas(TrainingInputs& in) {
   return atlas;
 }
 
-// The atlas as the render takes it: 3 x TH x TW, B, G, R.
-Tensor atlasTensor(TensorPool& pool, const cv::Mat& atlas) {
-  HostTensor t{{3, atlas.rows, atlas.cols}, std::vector<float>(size_t(3) * atlas.rows * atlas.cols)};
-  for (int y = 0; y < atlas.rows; ++y)
-    for (int x = 0; x < atlas.cols; ++x) {
-      const cv::Vec4f c = atlas.at<cv::Vec4f>(y, x);
-      for (int k = 0; k < 3; ++k) t.data[(size_t(k) * atlas.rows + y) * atlas.cols + x] = c[k];
-    }
-  return Tensor::fromHost(pool, t);
+// Refuses a batch whose shards' activations cannot fit in their devices' memory.
+void checkMemory(const TrainOptions& options, const std::vector<Device*>& devices) {
+  for (int r = 0; r < options.shards; ++r) {
+    const Device& device = *devices[r % devices.size()];
+    const int count = options.triplets * (r + 1) / options.shards - options.triplets * r / options.shards;
+    const double need = 3.0 * count * options.crop * options.crop *
+                        double(generatorBytesPerPixel(options.generatorShape())) *
+                        std::ceil(double(options.shards) / devices.size());
+    if (device.info().globalMemory > 0 && need > double(device.info().globalMemory))
+      throw UsageError("--triplets " + std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
+                       ": a step keeps at least " + std::to_string(int(need / (1 << 30))) +
+                       " GiB of G's activations on " + device.info().name + ", which has " +
+                       std::to_string(int(device.info().globalMemory >> 30)) + " GiB");
+  }
 }
 
 // The training loop's outputs around each step: loss rows and progress, samples, checkpoints.
@@ -353,7 +358,7 @@ class TrainingOutputs {
     return trainer.steps();
   }
 
-  void afterStep(Trainer& trainer, TensorPool& pool, Progress& progress, std::vector<double>& losses) {
+  void afterStep(Trainer& trainer, Progress& progress, std::vector<double>& losses) {
     const int s = trainer.steps(), total = options_.totalSteps();
     if (s % job_.logEvery == 0 || s == total) {
       losses = trainer.losses();
@@ -363,7 +368,7 @@ class TrainingOutputs {
     if (s % job_.sampleEvery == 0 || s == total) {
       char name[48];
       std::snprintf(name, sizeof name, "step-%08d.png", s);
-      writeSamples(job_.out / "samples" / name, pool, trainer.generator(), in_, options_, atlas_);
+      writeSamples(job_.out / "samples" / name, trainer.pool(), trainer.generator(), in_, options_, atlas_);
     }
     if (s % job_.checkpointEvery == 0 || s == total) {
       Checkpoint c;
@@ -410,31 +415,20 @@ TrainReport runTrainJob(const TrainJob& job) {
     return report;
   }
 
-  const auto devices = openDevices(effectiveDeviceSpec(job.devices));
-  Device& device = *devices.front();
-  const double need =
-      3.0 * options.triplets * options.crop * options.crop * double(generatorBytesPerPixel(options.generatorShape()));
-  if (device.info().globalMemory > 0 && need > double(device.info().globalMemory))
-    throw UsageError("--triplets " + std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
-                     ": a step keeps at least " + std::to_string(int(need / (1 << 30))) + " GiB of G's activations, " +
-                     device.info().name + " has " + std::to_string(int(device.info().globalMemory >> 30)) + " GiB");
-  if (devices.size() > 1 && !job.quiet)
-    std::fprintf(stderr, "train: one device trains (%s); data parallelism over several is not there yet\n",
-                 devices.front()->info().name.c_str());
-  TensorPool pool(device);
-  TrainingSet data(pool, in.raw, in.target, options.every);
-  if (data.height() < options.crop || data.width() < options.crop)
-    throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames at --every " +
-                     std::to_string(options.every) + " (" + std::to_string(data.width()) + "x" +
-                     std::to_string(data.height()) + ")");
-  std::unique_ptr<Tensor> atlas;
+  const auto opened = openDevices(effectiveDeviceSpec(job.devices));
+  std::vector<Device*> devices;
+  for (const auto& d : opened) devices.push_back(d.get());
+  checkMemory(options, devices);
+  if (!job.quiet && (opened.size() > 1 || options.shards > 1))
+    std::fprintf(stderr, "train: %d shard(s) of each batch on %zu device(s)%s\n", options.shards,
+                 std::min(opened.size(), size_t(options.shards)),
+                 options.shards == 1 && opened.size() > 1 ? " (--shards N spreads a batch over N)" : "");
+  TrainingData data{in.raw, in.target, {}, {}, atlasImage};
   if (options.usesImages()) {
-    std::vector<std::string> names;
-    for (size_t i : in.selected) names.push_back(in.frames.source(i));
-    data.addFrames(maskedFrames(in), names);
-    atlas = std::make_unique<Tensor>(atlasTensor(pool, atlasImage));
+    data.frames = maskedFrames(in);
+    for (size_t i : in.selected) data.frameNames.push_back(in.frames.source(i));
   }
-  Trainer trainer(pool, options, data, atlas.get(), AtlasLayout::densePose(std::max(in.tile, 8)));
+  Trainer trainer(devices, options, data);
 
   makeOutputFolder(job.out);
   makeOutputFolder(job.out / "checkpoints");
@@ -448,7 +442,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   while (trainer.steps() < report.steps) {
     if (delay && *delay) std::this_thread::sleep_for(std::chrono::milliseconds(std::atoi(delay)));
     trainer.step();
-    outputs.afterStep(trainer, pool, progress, report.losses);
+    outputs.afterStep(trainer, progress, report.losses);
   }
   progress.finish();
   outputs.writeGenerator(trainer.generator(), report.generator);  // last: its presence marks the model done
