@@ -39,7 +39,7 @@ Command addTrainCommand(CLI::App& root) {
   return {app, [f] {
             const TrainReport r = runTrainJob(f->job);
             if (r.alreadyDone) return 0;
-            std::printf("train: %d steps (%d resumed) in %.1f s, %.2f steps/s; %s\n", r.steps, r.resumedFrom, r.seconds,
+            std::printf("train: %d steps (%d resumed) in %.1f s, %.3g steps/s; %s\n", r.steps, r.resumedFrom, r.seconds,
                         r.stepsPerSecond, r.generator.string().c_str());
             return 0;
           }};

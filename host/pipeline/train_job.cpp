@@ -283,7 +283,7 @@ class Progress {
         std::snprintf(buf, sizeof buf, " %s %.3g", names[i].c_str(), losses[i]);
         terms += buf;
       }
-    std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.2f steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
+    std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.3g steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
                  phase, terms.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
                  live_ ? "   " : "\n");
   }
