@@ -135,7 +135,10 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
                    cfg.synth ? cfg.out / "synth" / "iuv" : cfg.iuv, cfg.masks};
   if (cfg.synth) ctx.masks.background = "alpha";
   makeOutputFolder(cfg.out);
-  writeRunInput(cfg.out, {ctx.frames, ctx.rawIuv, ctx.masks});  // for `tuv train --run`
+  {  // for `tuv train --run`; under the run's lock, as shards started together share the folder
+    FileLock lock(cfg.out / ".run.lock");
+    writeRunInput(cfg.out, {ctx.frames, ctx.rawIuv, ctx.masks});
+  }
   RunResult result;
   const size_t total =
       std::count_if(plan.begin(), plan.end(), [&](const auto& p) { return p.index >= first && p.index <= last; });
