@@ -51,4 +51,19 @@ inline RawIuv randomRawIuv(int items, int size, uint32_t seed, int firstPart) {
   return r;
 }
 
+// A model's weights, per parameter tensor or all in one list, and its gradients in one list.
+inline std::vector<std::vector<float>> weightsOf(Model& m) {
+  std::vector<std::vector<float>> w;
+  for (Tensor* p : m.parameters()) w.push_back(p->download());
+  return w;
+}
+inline std::vector<float> flatOf(const std::vector<Tensor*>& tensors) {
+  std::vector<float> all;
+  for (Tensor* t : tensors)
+    for (float v : t->download()) all.push_back(v);
+  return all;
+}
+inline std::vector<float> flatWeights(Model& m) { return flatOf(m.parameters()); }
+inline std::vector<float> flatGradients(Model& m) { return flatOf(m.gradients()); }
+
 }  // namespace tuv::test

@@ -72,12 +72,6 @@ AdamOptions testAdam() {
   return o;
 }
 
-std::vector<std::vector<float>> weightsOf(Model& m) {
-  std::vector<std::vector<float>> w;
-  for (Tensor* p : m.parameters()) w.push_back(p->download());
-  return w;
-}
-
 float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 

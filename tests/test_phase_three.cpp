@@ -80,18 +80,6 @@ AdamOptions testAdam() {
   return o;
 }
 
-std::vector<float> flatWeights(Model& m) {
-  std::vector<float> w;
-  for (Tensor* p : m.parameters())
-    for (float v : p->download()) w.push_back(v);
-  return w;
-}
-std::vector<float> flatGradients(Model& m) {
-  std::vector<float> w;
-  for (Tensor* p : m.gradients())
-    for (float v : p->download()) w.push_back(v);
-  return w;
-}
 float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 

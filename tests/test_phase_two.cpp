@@ -31,11 +31,6 @@ TripletBatch batchWithFrames(TensorPool& pool) {
   return b;
 }
 
-std::vector<std::vector<float>> weightsOf(Model& m) {
-  std::vector<std::vector<float>> w;
-  for (Tensor* p : m.parameters()) w.push_back(p->download());
-  return w;
-}
 }  // namespace
 
 TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the real frames, and G stays", "[nn]") {

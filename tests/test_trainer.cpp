@@ -65,12 +65,6 @@ TrainingData trainingData(const Data& d) {
   return t;
 }
 
-std::vector<float> weightsOf(Model& m) {
-  std::vector<float> w;
-  for (Tensor* p : m.parameters())
-    for (float v : p->download()) w.push_back(v);
-  return w;
-}
 }  // namespace
 
 TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "[nn]") {
@@ -117,7 +111,7 @@ TEST_CASE("trainer: the loss weights multiply the official schedule, and reach t
     t.weights.crossEntropy = k;  // 0: no part cross-entropy
     Trainer trainer({&pool.device()}, t, trainingData(data));
     trainer.step();
-    g[k] = weightsOf(trainer.generator());
+    g[k] = flatWeights(trainer.generator());
   }
   CHECK(g[0] != g[1]);
 }
@@ -131,7 +125,7 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
     Trainer t({&pool.device()}, o, trainingData(data));
     while (t.steps() < o.totalSteps()) t.step();
     CHECK(t.phase() == 3);
-    straight = weightsOf(t.generator());
+    straight = flatWeights(t.generator());
     const std::vector<double> losses = t.losses();
     CHECK(std::isfinite(losses[0]));   // l2
     CHECK(std::isfinite(losses[12]));  // d_img
@@ -149,7 +143,7 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
     CHECK(t.steps() == stop);
     while (t.steps() < o.totalSteps()) t.step();
     INFO("stopped after step " << stop);
-    CHECK(weightsOf(t.generator()) == straight);
+    CHECK(flatWeights(t.generator()) == straight);
   }
 }
 
@@ -165,7 +159,7 @@ TEST_CASE("trainer: two shards give the same bits on one device as on two, throu
   for (int k = 0; k < 2; ++k) {
     Trainer t(devices[k], o, host);
     while (t.steps() < o.totalSteps()) t.step();
-    runs[k] = weightsOf(t.generator());
+    runs[k] = flatWeights(t.generator());
     losses[k] = t.losses();
   }
   CHECK(runs[0] == runs[1]);
@@ -175,7 +169,7 @@ TEST_CASE("trainer: two shards give the same bits on one device as on two, throu
     one.shards = 1;
     Trainer t(devices[0], one, host);
     while (t.steps() < one.totalSteps()) t.step();
-    CHECK(weightsOf(t.generator()) != runs[0]);
+    CHECK(flatWeights(t.generator()) != runs[0]);
   }
   // And a checkpoint of the two-shard run resumes on two devices to the same bits.
   Checkpoint c;
@@ -187,7 +181,7 @@ TEST_CASE("trainer: two shards give the same bits on one device as on two, throu
   Trainer t(devices[1], o, host);
   t.load(c, "two-shards");
   while (t.steps() < o.totalSteps()) t.step();
-  CHECK(weightsOf(t.generator()) == runs[0]);
+  CHECK(flatWeights(t.generator()) == runs[0]);
   o.shards = 3;  // more shards than the 2 triplets of a batch
   CHECK_THROWS_AS(Trainer(devices[0], o, host), UsageError);
 }
@@ -204,9 +198,9 @@ TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing"
   }
   o.channels = 16;
   Trainer t({&pool.device()}, o, trainingData(data));
-  const std::vector<float> before = weightsOf(t.generator());
+  const std::vector<float> before = flatWeights(t.generator());
   CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("old.safetensors"));
-  CHECK(weightsOf(t.generator()) == before);
+  CHECK(flatWeights(t.generator()) == before);
   CHECK(t.steps() == 0);
   c.metadata["step"] = "99";  // beyond the run's 8 steps
   CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("step"));

@@ -134,6 +134,22 @@ void validateOptions(const Options& options) {
   table.validate();
 }
 
+// An options struct's values as a JSON object (its keys as declared), and back: each key of `j`
+// assigned and checked as a flag or --set would be (UsageError "`where` ..." naming it).
+template <class Options>
+nlohmann::json valuesOf(const Options& options) {
+  Options copy = options;
+  ParamTable table;
+  copy.declare(table);
+  return table.values({""});
+}
+template <class Options>
+void assignValues(Options& options, const nlohmann::json& j, const std::string& where) {
+  ParamTable table;
+  options.declare(table);
+  for (const auto& [key, value] : j.items()) table.at(key, where).assign(value, where);
+}
+
 template <class E>
 Param& ParamTable::addChoice(const std::string& key, E& value, const std::string& help,
                              std::vector<std::pair<std::string, E>> names) {

@@ -151,6 +151,12 @@ Tensor atlasTensor(TensorPool& pool, const cv::Mat& atlas) {
     }
   return Tensor::fromHost(pool, t);
 }
+
+// `to`'s weights = `from`'s (replicas on other devices: through the host).
+void copyWeights(Model& from, Model& to) {
+  std::vector<Tensor*> source = from.parameters(), target = to.parameters();
+  for (size_t i = 0; i < source.size(); ++i) target[i]->upload(source[i]->download());
+}
 }  // namespace
 
 // One copy of everything a shard needs, on one device.
@@ -261,13 +267,8 @@ void Trainer::together(const std::function<void(Replica&)>& compute, const Model
     }
   }
   apply(first);
-  for (size_t m = 0; m < into.size(); ++m) {
-    std::vector<Tensor*> weights = into[m]->parameters();
-    for (size_t r = 1; r < replicas_.size(); ++r) {
-      std::vector<Tensor*> copy = models(*replicas_[r])[m]->parameters();
-      for (size_t k = 0; k < weights.size(); ++k) copy[k]->upload(weights[k]->download());
-    }
-  }
+  for (size_t m = 0; m < into.size(); ++m)
+    for (size_t r = 1; r < replicas_.size(); ++r) copyWeights(*into[m], *models(*replicas_[r])[m]);
 }
 
 void Trainer::step() {
@@ -387,10 +388,7 @@ void Trainer::load(const Checkpoint& checkpoint, const fs::path& file) {
   for (size_t k = 1; k < replicas_.size(); ++k) {  // the other replicas start from the same weights
     Replica& o = *replicas_[k];
     const auto theirs = modelsByPrefix(*o.g, *o.spatial, *o.temporal, *o.image);
-    for (size_t m = 0; m < models.size(); ++m) {
-      std::vector<Tensor*> from = models[m].second->parameters(), to = theirs[m].second->parameters();
-      for (size_t i = 0; i < from.size(); ++i) to[i]->upload(from[i]->download());
-    }
+    for (size_t m = 0; m < models.size(); ++m) copyWeights(*models[m].second, *theirs[m].second);
   }
   steps_ = step;
 }

@@ -33,12 +33,7 @@ WorkerFactory generatorWorkers(const GeneratorShape& shape, const fs::path& mode
 }  // namespace
 
 JobReport runInferJob(const InferJob& job) {
-  {
-    InferJob copy = job;
-    ParamTable t;
-    copy.declare(t);
-    t.validate();
-  }
+  validateOptions(job);
   checkDeviceSpec(job.devices);
   const TrainedModel model = readTrainedModel(job.model);
   int64_t tilePixels = job.tilePixels;

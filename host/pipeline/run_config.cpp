@@ -98,19 +98,10 @@ std::string runConfigReference() {
   return table.reference();
 }
 
-namespace {
-nlohmann::json masksJson(const MaskOptions& masks) {
-  MaskOptions copy = masks;
-  ParamTable t;
-  copy.declare(t);
-  return t.values({""});
-}
-}  // namespace
-
 void writeRunInput(const fs::path& run, const RunInput& input) {
   const nlohmann::json j{{"frames", fs::absolute(input.frames).lexically_normal().string()},
                          {"iuv", fs::absolute(input.iuv).lexically_normal().string()},
-                         {"masks", masksJson(input.masks)}};
+                         {"masks", valuesOf(input.masks)}};
   writeFileAtomic(run / "run.json", j.dump(2) + "\n");
 }
 
@@ -125,9 +116,7 @@ RunInput readRunInput(const fs::path& run) {
     const nlohmann::json j = nlohmann::json::parse(s);
     in.frames = j.at("frames").get<std::string>();
     in.iuv = j.at("iuv").get<std::string>();
-    ParamTable t;
-    in.masks.declare(t);
-    for (const auto& [key, value] : j.at("masks").items()) t.at(key, file.string()).assign(value, file.string());
+    assignValues(in.masks, j.at("masks"), file.string());
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file.string(), std::string("not a run input record: ") + e.what());
   }

@@ -46,21 +46,6 @@ namespace {
 constexpr const char* kModelFormat = "tuv-temporaluv-generator";
 constexpr int kKeepCheckpoints = 2;
 
-nlohmann::json optionsJson(const TrainOptions& options) {
-  TrainOptions copy = options;
-  ParamTable t;
-  copy.declare(t);
-  return t.values({""});
-}
-
-TrainOptions optionsFrom(const nlohmann::json& j, const fs::path& file) {
-  TrainOptions o;
-  ParamTable t;
-  o.declare(t);
-  for (const auto& [key, value] : j.items()) t.at(key, file.string()).assign(value, file.string());
-  return o;
-}
-
 fs::path checkpointPath(const fs::path& model, int step) {
   char name[64];
   std::snprintf(name, sizeof name, "step-%08d.safetensors", step);
@@ -130,7 +115,7 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
 nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) {
   nlohmann::json names = nlohmann::json::array();
   for (size_t i : in.selected) names.push_back(in.frames.name(i));
-  return {{"format", kModelFormat}, {"version", 1},      {"options", optionsJson(options)},
+  return {{"format", kModelFormat}, {"version", 1},      {"options", valuesOf(options)},
           {"frames", names},        {"width", in.width}, {"height", in.height},
           {"tile", in.tile}};
 }
@@ -460,7 +445,8 @@ TrainedModel readTrainedModel(const fs::path& model) {
     std::ifstream s(file);
     const nlohmann::json j = nlohmann::json::parse(s);
     if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
-    m.options = optionsFrom(j.at("options"), file).resolved();
+    assignValues(m.options, j.at("options"), file.string());
+    m.options = m.options.resolved();
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
     m.height = j.at("height").get<int>();

@@ -16,10 +16,8 @@ TryonReport runTryon(const TryonJob& job) {
   report.uv = base.string() + "_uv";
 
   InferJob infer = job.infer;
+  static_cast<SequenceJob&>(infer) = job;  // devices, shard, quiet
   infer.out = report.uv;
-  infer.devices = job.devices;
-  infer.shard = job.shard;
-  infer.quiet = job.quiet;
   report.infer = runInferJob(infer);
 
   RenderJob render;
@@ -31,9 +29,7 @@ TryonReport runTryon(const TryonJob& job) {
   render.params.background = !job.background.empty() ? job.background : job.frames.empty() ? "black" : "frames";
   render.params.keepParts = keep;
   render.fps = job.fps;
-  render.devices = job.devices;
-  render.shard = job.shard;
-  render.quiet = job.quiet;
+  static_cast<SequenceJob&>(render) = job;
   report.render = renderSequence(render);
   return report;
 }
