@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "host/core/files.hpp"
+#include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "tests/helpers.hpp"
 
@@ -90,6 +91,19 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   for (int i = 0; i < 6; ++i) {
     const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
     CHECK(m.width() == 96);
+  }
+  // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
+  const fs::path frames = smallRun() / "synth" / "frames";
+  const CommandResult masked =
+      runTuv("infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() +
+             " --frames " + frames.string() + " --out " + (dir / "pg_masked").string());
+  REQUIRE(masked.exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i);
+    const cv::Mat person = computeMask(FrameSequence::open(frames / (name + ".png")).read(0), name, name, {});
+    const UvMap m = readIuvNpy(dir / "pg_masked" / (name + ".npy"));
+    CHECK(cv::countNonZero(person) > 0);
+    CHECK(cv::countNonZero((m.part > 0) != (person > 0)) == 0);
   }
   // Frames larger than the training's: only the tiling changes.
   UvMap big(150, 120);

@@ -261,6 +261,41 @@ TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-g
   CHECK(partsDiffer == 0);
 }
 
+TEST_CASE("inference: with the person's mask, each pixel in it gets a body part and none outside", "[nn]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, smallGenerator(8, 1), 5);
+  const int w = 40, h = 24;
+  UvMap raw(w, h);
+  const std::vector<float> noise = randomFloats(size_t(3) * w * h, 7, 0, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t p = size_t(y) * w + x;
+      raw.part.at<uint8_t>(y, x) = static_cast<uint8_t>(noise[p] * 25);
+      raw.uv.at<cv::Vec2f>(y, x) = {noise[w * h + p], noise[2 * w * h + p]};
+    }
+  cv::Mat mask(h, w, CV_8UC1, cv::Scalar(0));
+  mask(cv::Rect(0, 0, w / 2, h)).setTo(255);
+  const UvMap free = generateIuv(pool, g, raw, {1, 1 << 20}), bounded = generateIuv(pool, g, raw, {1, 1 << 20}, mask);
+  size_t filled = 0, wrong = 0;  // filled: person pixels G alone left as background
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int part = bounded.part.at<uint8_t>(y, x), freePart = free.part.at<uint8_t>(y, x);
+      const cv::Vec2f uv = bounded.uv.at<cv::Vec2f>(y, x);
+      if (!mask.at<uint8_t>(y, x)) {
+        wrong += part != 0 || uv != cv::Vec2f(0, 0);
+      } else if (freePart != 0) {
+        wrong += part != freePart || uv != free.uv.at<cv::Vec2f>(y, x);
+      } else {
+        ++filled;
+        wrong += part < 1 || part > 24 || !(uv[0] >= 0 && uv[0] <= 1 && uv[1] >= 0 && uv[1] <= 1);
+      }
+    }
+  INFO(filled << " person pixels filled");
+  CHECK(filled > 0);
+  CHECK(wrong == 0);
+  CHECK_THROWS_WITH(generateIuv(pool, g, raw, {1, 1 << 20}, mask(cv::Rect(0, 0, 10, 10))), Catch::Contains("mask"));
+}
+
 TEST_CASE("inference: the receptive radius is where an input pixel stops reaching the output", "[nn]") {
   TensorPool pool(testDevice());
   GeneratorShape shape = smallGenerator(8, 2, 5);

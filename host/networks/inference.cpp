@@ -35,16 +35,18 @@ HostTensor inputOf(const UvMap& raw, const Grid& g, int y0, int y1, int x0, int 
 // G's output for the input rows [iy0, iy1) x [ix0, ix1) written to the map where the sub-grid's
 // rows [y0, y1) x [x0, x1) fall.
 void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1, int ix0, int ix1, int y0, int y1,
-                 int x0, int x1, UvMap& map) {
+                 int x0, int x1, const cv::Mat& mask, UvMap& map) {
   const int w = ix1 - ix0;
   const size_t plane = size_t(iy1 - iy0) * w;
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       const size_t p = size_t(y - iy0) * w + (x - ix0);
-      int best = 0;
-      for (int c = 1; c < kParts; ++c)
-        if (out[c * plane + p] > out[best * plane + p]) best = c;
       const int my = g.oy + y * g.every, mx = g.ox + x * g.every;
+      const bool masked = !mask.empty(), person = masked && mask.at<uint8_t>(my, mx) != 0;
+      int best = person ? 1 : 0;
+      for (int c = best + 1; c < kParts; ++c)
+        if (out[c * plane + p] > out[best * plane + p]) best = c;
+      if (masked && !person) best = 0;
       map.part.at<uint8_t>(my, mx) = static_cast<uint8_t>(best);
       const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f),
                   v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);
@@ -59,8 +61,11 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
   return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
 }
 
-UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options) {
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
+                  const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != raw.size()))
+    throw UsageError("inference: the mask must be 8-bit, one channel, the IUV's size");
   const int halo = receptiveRadius(g.shape());
   UvMap map(raw.width(), raw.height());
   for (int oy = 0; oy < std::min(options.every, raw.height()); ++oy)
@@ -79,7 +84,7 @@ UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const Infere
           Tensor in = Tensor::fromHost(pool, inputOf(raw, grid, iy0, iy1, ix0, ix1));
           Tensor out(pool, in.shape());
           g.forward(in, out);
-          writeOutput(out.download(), grid, iy0, iy1, ix0, ix1, y0, y1, x0, x1, map);
+          writeOutput(out.download(), grid, iy0, iy1, ix0, ix1, y0, y1, x0, x1, mask, map);
         }
     }
   return map;

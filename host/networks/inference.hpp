@@ -23,7 +23,10 @@ int receptiveRadius(const GeneratorShape& shape);
 int64_t generatorBytesPerPixel(const GeneratorShape& shape);
 
 // G's IUV for `raw` (the network input: its parts one-hot, its U, V): parts the argmax of the
-// logits (0 = background, U, V = 0 there), U, V clamped to [0, 1].
-UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options);
+// logits (0 = background, U, V = 0 there), U, V clamped to [0, 1]. With the person's `mask`
+// (CV_8UC1, nonzero = person) the silhouette is the mask's: a pixel inside it gets the best of the
+// 24 body parts, one outside gets none. Without, G's part map is the silhouette.
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
+                  const cv::Mat& mask = cv::Mat());
 
 }  // namespace tuv

@@ -1,6 +1,9 @@
 #include "host/pipeline/infer_job.hpp"
 
+#include <optional>
+
 #include "host/core/errors.hpp"
+#include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/networks/inference.hpp"
 #include "host/pipeline/train_job.hpp"
@@ -53,18 +56,35 @@ JobReport runInferJob(const InferJob& job) {
       throw UsageError("infer: " + devices.front()->info().name + " cannot hold G's activations for a 32 x 32 tile");
     tilePixels = std::min(tilePixels, fits);
   }
-  const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
+  // Each frame's name and raw IUV: the frames' names when they are given, else the files'.
+  std::optional<FrameSequence> frames;
+  std::vector<std::string> names;
+  std::vector<fs::path> iuvFiles;
+  if (!job.frames.empty()) {
+    frames = FrameSequence::open(job.frames);
+    names = frames->names();
+    iuvFiles = pairIuvFiles(names, job.iuv);
+  } else {
+    iuvFiles = listIuvFiles(job.iuv);
+    for (const fs::path& f : iuvFiles) names.push_back(frameKey(f));
+  }
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
   std::vector<fs::path> outputs;
-  for (const fs::path& f : iuvFiles) outputs.push_back(job.out / (frameKey(f) + ".npy"));
+  for (const std::string& name : names) outputs.push_back(job.out / (name + ".npy"));
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
   const InferenceOptions inference{model.options.every, tilePixels};
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
-    const UvMap generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
-    if (job.png) writeIuvPng(job.out / "png" / (frameKey(iuvFiles[k]) + "_IUV.png"), generated);
+    UvMap generated;
+    if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output
+      const FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], job.masks, false);
+      generated = generateIuv(pool, g, in.uv, inference, in.mask);
+    } else {
+      generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
+    }
+    if (job.png) writeIuvPng(job.out / "png" / (names[k] + "_IUV.png"), generated);
     writeIuvNpy(outputs[k], generated);  // last: its presence marks the frame done
   };
   JobReport report;

@@ -1,18 +1,23 @@
 #pragma once
 // `tuv infer` (issue 14): P^g, the trained generator's IUV for any frames, from their raw IUV
-// alone (host/networks/inference.hpp: full frames, every pixel, tiled when large). Frames are
+// alone (host/networks/inference.hpp: full frames, every pixel, tiled when large). With the
+// frames, the person's mask (MaskOptions, as every stage takes it) is the silhouette: each pixel
+// in it gets a body part, none outside; without, G's own part map is. Frames are
 // spread over the devices and shards like every per-frame stage; each output is written
 // atomically, so a rerun skips the frames done.
 //   OUT/<frame>.npy          P^g (lossless; OUT can be `tuv render` or `tuv eval`'s input)
 //   OUT/png/<frame>_IUV.png  with --png
 #include <string>
 
+#include "host/io/frames.hpp"
 #include "host/pipeline/job.hpp"
 
 namespace tuv {
 
 struct InferJob : SequenceJob {
   fs::path model, iuv, out;
+  fs::path frames;           // optional: the frames of iuv, for their masks (outputs then named after them)
+  MaskOptions masks;         // with frames
   int tilePixels = 1 << 18;  // output pixels per forward of G (InferenceOptions)
   bool png = false;
   void declare(ParamTable& table);

@@ -23,7 +23,8 @@ class TrainStage : public Stage {
   }
 };
 
-// infer: P^g for every frame from its raw IUV (host/pipeline/infer_job.hpp), when infer.enabled.
+// infer: P^g for every frame from its raw IUV inside its mask (host/pipeline/infer_job.hpp), when
+// infer.enabled.
 class InferStage : public Stage {
  public:
   std::string name() const override { return "infer"; }
@@ -34,6 +35,8 @@ class InferStage : public Stage {
     InferJob job = ctx.config.infer;
     job.model = ctx.dir("train");
     job.iuv = ctx.rawIuv;
+    job.frames = ctx.frames;  // the run's masks bound P^g as they bound P^e
+    job.masks = ctx.masks;
     job.out = ctx.dir(name());
     ctx.setRunOf(job);
     runInferJob(job);
