@@ -30,6 +30,7 @@ class InferStage : public Stage {
   std::string name() const override { return "infer"; }
   std::vector<std::string> keyInputs() const override { return {"infer."}; }
   bool enabled(const RunConfig& config) const override { return config.inferEnabled; }
+  int version() const override { return 2; }  // 2: P^g bounded by the run's masks
   Sharding sharding() const override { return Sharding::PerFrame; }
   void run(const StageContext& ctx, RunResult&) override {
     InferJob job = ctx.config.infer;
