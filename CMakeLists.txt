@@ -32,6 +32,17 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernels"
   VERBATIM)
 
+# --- the DensePose dump reader (Python) embedded the same way -----------------
+set(TUV_DENSEPOSE_READER ${CMAKE_SOURCE_DIR}/host/io/densepose_dump.py)
+set(TUV_EMBEDDED_READER ${CMAKE_BINARY_DIR}/generated/embedded_densepose_reader.cpp)
+add_custom_command(
+  OUTPUT ${TUV_EMBEDDED_READER}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TUV_EMBEDDED_READER} -DSOURCE=${TUV_DENSEPOSE_READER}
+          -DFUNCTION=densePoseReaderSource -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${TUV_DENSEPOSE_READER} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding the DensePose dump reader"
+  VERBATIM)
+
 # --- the layers, each its own library (docs/ARCHITECTURE.md) -----------------
 # A library links only the layers below it, and the build checks that no file includes a
 # header of a layer above its own (cmake/check_layers.cmake).
@@ -67,7 +78,7 @@ target_compile_definitions(tuv_core PUBLIC
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS
   CL_TARGET_OPENCL_VERSION=120)
 tuv_library(tuv_runtime DIRS host/runtime EXTRA ${TUV_EMBEDDED} LINKS tuv_core OpenCL::OpenCL)
-tuv_library(tuv_io DIRS host/io LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+tuv_library(tuv_io DIRS host/io EXTRA ${TUV_EMBEDDED_READER} LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 tuv_library(tuv_algorithms
   DIRS host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
   LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)

@@ -29,6 +29,8 @@ Command addRunCommand(CLI::App& root) {
   app->add_option("--set", f->set, "override one key: --set optimize.steps=100 (repeatable)");
   app->add_option("--frames", f->flags.frames, "input frames (input.frames)");
   app->add_option("--iuv", f->flags.iuv, "raw IUV maps (input.iuv)");
+  app->add_option("--densepose", f->flags.densepose,
+                  "a detectron2 DensePose dump instead of --iuv (input.densepose; `tuv import densepose`)");
   app->add_flag("--synth", f->flags.synth, "generate the input with `tuv synth` (input.synth; 60 frames of 256x256)");
   f->flags.synthParams.declare(f->synth.section("synth"));
   f->synth.setFlag("synth.frames", "--synth-frames");  // --frames is the input's
@@ -49,6 +51,7 @@ Command addRunCommand(CLI::App& root) {
             const RunConfig& given = f->flags;
             if (!given.frames.empty()) cfg.frames = given.frames;
             if (!given.iuv.empty()) cfg.iuv = given.iuv;
+            if (!given.densepose.empty()) cfg.densepose = given.densepose;
             if (given.synth) cfg.synth = true;
             if (app->count("--synth-frames")) cfg.synthParams.frames = given.synthParams.frames;
             if (app->count("--masks")) cfg.masks.folder = given.masks.folder;

@@ -32,6 +32,7 @@ Command addRunCommand(CLI::App& root);
 Command addTrainCommand(CLI::App& root);
 Command addInferCommand(CLI::App& root);
 Command addTryonCommand(CLI::App& root);
+Command addImportCommand(CLI::App& root);  // its densepose subcommand
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.

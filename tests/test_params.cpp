@@ -27,6 +27,7 @@ const std::map<std::string, std::vector<std::string>>& commandArgs() {
       {"render", {"--iuv", "i", "--texture", "t", "--out", "o"}},
       {"train", {"--run", "r", "--out", "o"}},
       {"infer", {"--model", "m", "--iuv", "i", "--out", "o"}},
+      {"import", {"densepose", "d", "--frames", "f", "--out", "o"}},
       {"run", {"--out", "o"}}};
   return args;
 }
@@ -52,7 +53,7 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
       {"extend", cli::addExtendCommand},   {"optimize", cli::addOptimizeCommand}, {"relocate", cli::addRelocateCommand},
       {"texture", cli::addTextureCommand}, {"eval", cli::addEvalCommand},         {"synth", cli::addSynthCommand},
       {"render", cli::addRenderCommand},   {"run", cli::addRunCommand},           {"train", cli::addTrainCommand},
-      {"infer", cli::addInferCommand}};
+      {"infer", cli::addInferCommand},     {"import", cli::addImportCommand}};
   const cli::Command keep = add.at(command)(root);  // owns the flags' storage
   std::vector<std::string> argv{command};
   for (const auto& a : commandArgs().at(command)) argv.push_back(a);

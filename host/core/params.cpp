@@ -86,6 +86,7 @@ std::string Param::typeName() const {
 }
 
 std::string Param::valuesText() const {
+  if (accepts_) return acceptsText_;
   if (!choices_.empty()) {
     std::string s;
     for (const auto& c : choices_) s += (s.empty() ? "" : " | ") + c;
@@ -127,6 +128,7 @@ std::string Param::requirement(const nlohmann::json& v) const {
       list += (i == 0 ? "" : i + 1 == choices_.size() ? " or " : ", ") + choices_[i];
     return "must be " + list;
   }
+  if (accepts_ && v.is_string() && !accepts_(v.get<std::string>())) return "must be " + acceptsText_;
   return "";
 }
 

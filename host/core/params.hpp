@@ -56,6 +56,13 @@ class Param {
     keyDefault_ = get_();
     return *this;
   }
+  // A text parameter whose values follow a rule rather than a list (--person largest | best | K):
+  // `accepts` says whether a value is one, `values` says what they are, for messages and --help.
+  Param& acceptedWhen(std::function<bool(const std::string&)> accepts, const std::string& values) {
+    accepts_ = std::move(accepts);
+    acceptsText_ = values;
+    return *this;
+  }
   // "" when `v` is acceptable, else why not ("must be >= 1, not 0").
   std::string check(const nlohmann::json& v) const;
   // A value as typed on a command line or after --set KEY=: parsed as this parameter's type
@@ -76,8 +83,10 @@ class Param {
   std::string key_, name_, help_, flag_;
   Kind kind_ = Kind::Text;
   Range range_;
-  std::vector<std::string> choices_;  // Text: the values allowed (empty: any)
-  nlohmann::json keyDefault_;         // keyedOnlyWhenChanged(): the default left out of keys
+  std::vector<std::string> choices_;                 // Text: the values allowed (empty: any)
+  std::function<bool(const std::string&)> accepts_;  // Text: acceptedWhen()'s rule
+  std::string acceptsText_;
+  nlohmann::json keyDefault_;  // keyedOnlyWhenChanged(): the default left out of keys
   std::function<nlohmann::json()> get_;
   std::function<void(const nlohmann::json&)> set_;
 };

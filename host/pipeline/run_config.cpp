@@ -12,10 +12,14 @@ void RunConfig::declare(ParamTable& t) {
   t.section("input");
   t.add("frames", frames, "folder of frames (natural order), a video, or one image");
   t.add("iuv", iuv, "raw IUV maps (DensePose PNG or .npy), paired with the frames by name");
+  t.add("densepose", densepose,
+        "instead of input.iuv: a detectron2 DensePose dump (apply_net.py dump), imported into RUN/import/ "
+        "(`tuv import densepose`)");
   masks.declare(t);
   t.add("synth", synth, "generate the input with `tuv synth` (the synth.* keys) instead");
   synthParams.declare(t.section("synth"));
   declareTile(t.section(""), tile);
+  densePoseImport.declare(t.section("import"));
   extend.declare(t.section("extend"));
   optimize.declare(t.section("optimize"));
   relocate.declare(t.section("relocate"));
@@ -36,14 +40,20 @@ void RunConfig::validate() const {
     if (!path.empty() && !fs::is_regular_file(path))
       throw UsageError(std::string(key) + ": " + path.string() + ": no such file");
   if (synth) {
-    if (!frames.empty() || !iuv.empty())
-      throw UsageError("input.synth generates the input: input.frames and input.iuv must be empty");
+    if (!frames.empty() || !iuv.empty() || !densepose.empty())
+      throw UsageError("input.synth generates the input: input.frames, input.iuv and input.densepose must be empty");
     return;
   }
-  if (frames.empty() || iuv.empty())
-    throw UsageError("no input: give input.frames and input.iuv (--frames, --iuv), or input.synth (--synth)");
-  for (const auto& [key, path] : {std::pair{"input.frames", frames}, std::pair{"input.iuv", iuv}})
-    if (!fs::exists(path)) throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder");
+  if (!iuv.empty() && !densepose.empty())
+    throw UsageError("input.iuv and input.densepose both given: the raw IUV comes from one of them");
+  if (frames.empty() || (iuv.empty() && densepose.empty()))
+    throw UsageError(
+        "no input: give input.frames and input.iuv (--frames, --iuv) or input.densepose (--densepose), or "
+        "input.synth (--synth)");
+  for (const auto& [key, path] :
+       {std::pair{"input.frames", frames}, std::pair{"input.iuv", iuv}, std::pair{"input.densepose", densepose}})
+    if (!path.empty() && !fs::exists(path))
+      throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder");
   if (!masks.folder.empty() && !fs::is_directory(masks.folder))
     throw UsageError("input.masks: " + masks.folder.string() + ": no such folder");
 }

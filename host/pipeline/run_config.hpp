@@ -1,6 +1,6 @@
 #pragma once
 // `tuv run`'s settings: one JSON config (or flags), whose keys are the stages' own parameter
-// tables (host/core/params.hpp) in sections: input.*, synth.*, tile, extend.*, optimize.*,
+// tables (host/core/params.hpp) in sections: input.*, synth.*, tile, import.*, extend.*, optimize.*,
 // relocate.*, report.*. `tuv run --help` lists them with their types, defaults and ranges.
 #include <string>
 
@@ -8,6 +8,7 @@
 #include "host/io/frames.hpp"
 #include "host/orchestrator/scheduler.hpp"
 #include "host/pipeline/extend_job.hpp"
+#include "host/pipeline/import_job.hpp"
 #include "host/pipeline/infer_job.hpp"
 #include "host/pipeline/optimize_job.hpp"
 #include "host/pipeline/relocate_job.hpp"
@@ -17,13 +18,15 @@
 namespace tuv {
 
 struct RunConfig {
-  // input: frames + raw IUV, or a generated `tuv synth` sequence
-  fs::path frames, iuv;
+  // input: frames + raw IUV (or a DensePose dump, imported into RUN/import/), or a generated
+  // `tuv synth` sequence
+  fs::path frames, iuv, densepose;
   MaskOptions masks;
   bool synth = false;
   SynthParams synthParams;
   int tile = 200;
   // Each stage's parameters, as its job takes them; the stage fills in the paths and devices.
+  DensePoseImportJob densePoseImport;  // import.*: how the dump becomes raw IUV
   ExtendJob extend;
   OptimizeJob optimize;
   RelocateJob relocate;

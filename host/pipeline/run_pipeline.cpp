@@ -47,6 +47,7 @@ std::vector<PlannedStage> planStages(const RunConfig& cfg) {
   std::vector<PlannedStage> plan;
   std::string previous =
       cfg.synth ? "" : fingerprint(cfg.frames) + "|" + fingerprint(cfg.iuv) + "|" + fingerprint(cfg.masks.folder);
+  // (a dump is the import stage's key file)
   std::vector<std::unique_ptr<Stage>> stages = makeStages();
   for (size_t k = 0; k < stages.size(); ++k) {
     if (!stages[k]->enabled(cfg)) continue;
@@ -132,7 +133,10 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
   std::vector<PlannedStage> plan = planStages(cfg);
 
   StageContext ctx{cfg, cfg.synth ? cfg.out / "synth" / "frames" : cfg.frames,
-                   cfg.synth ? cfg.out / "synth" / "iuv" : cfg.iuv, cfg.masks};
+                   cfg.synth                ? cfg.out / "synth" / "iuv"
+                   : !cfg.densepose.empty() ? cfg.out / "import"
+                                            : cfg.iuv,
+                   cfg.masks};
   if (cfg.synth) ctx.masks.background = "alpha";
   makeOutputFolder(cfg.out);
   {  // for `tuv train --run`; under the run's lock, as shards started together share the folder
