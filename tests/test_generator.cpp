@@ -51,6 +51,32 @@ TEST_CASE("generator: with a zero output layer the parts are 0 and U, V are the 
       }
 }
 
+TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the input's", "[nn]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, tinyShape(), 4);
+  Tensor x(pool, {1, 27, 6, 7}), before(pool, {1, 27, 6, 7}), after(pool, {1, 27, 6, 7});
+  const std::vector<float> xv = randomFloats(x.count(), 5, 0, 1);
+  x.upload(xv);
+  g.forward(x, before);
+  g.zeroUvResidual();
+  g.forward(x, after);
+  const std::vector<float> b = before.download(), a = after.download();
+  const size_t plane = 42;
+  size_t uvMoved = 0;  // U, V that Xavier's weights had moved away from the input's
+  for (size_t c = 0; c < 27; ++c)
+    for (size_t p = 0; p < plane; ++p) {
+      const size_t i = c * plane + p;
+      INFO("channel " << c << " pixel " << p);
+      if (c < 25) {
+        REQUIRE(a[i] == b[i]);
+      } else {
+        REQUIRE(a[i] == xv[i]);
+        uvMoved += b[i] != xv[i];
+      }
+    }
+  CHECK(uvMoved > plane);
+}
+
 TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
   TensorPool pool(testDevice());
   const GeneratorShape shape = tinyShape();

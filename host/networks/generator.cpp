@@ -1,5 +1,6 @@
 #include "host/networks/generator.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "host/core/errors.hpp"
@@ -54,6 +55,13 @@ Generator::Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t see
     blocks_.push_back(std::move(block));
   }
   output_ = makeConv(pool, shape.channels, shape.outputChannels(), shape.kernel, layer++);
+}
+
+void Generator::zeroUvResidual() {
+  HostTensor w = output_->weight.toHost();  // out x in x K x K: the U, V rows are the last two
+  const size_t row = w.data.size() / shape_.outputChannels();
+  std::fill(w.data.begin() + size_t(shape_.parts) * row, w.data.end(), 0.0f);
+  output_->weight.upload(w.data);
 }
 
 std::vector<std::pair<std::string, Tensor*>> Generator::namedParameters() {

@@ -42,6 +42,10 @@ class Generator : public Model {
   // given (the gradient through the skip to the input's U, V included).
   void backward(const Tensor& dOut, Tensor* dIn);
 
+  // The U, V rows of the output convolution set to zero: G then starts as the identity on U, V
+  // (the tanh residual is 0) and training starts from the raw UVs rather than from noise.
+  void zeroUvResidual();
+
   std::vector<std::pair<std::string, Tensor*>> namedParameters() override;
   std::vector<Tensor*> gradients() override;
   const GeneratorShape& shape() const { return shape_; }

@@ -75,6 +75,9 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("crop", crop, "crop size in pixels (after --every)", Range::between(8, 1024));
   t.add("every", every, "train and infer at every k-th pixel (the official: 4 on 940x720 frames)",
         Range::between(1, 16));
+  t.add("identity_start", identityStart,
+        "G starts as the identity on U, V: its output convolution's U, V weights at zero, so training starts from "
+        "the raw UVs (the official: Xavier like every layer, which adds noise to them)");
   t.add("phase1", phase1, "steps of phase 1 (G, D_s, D_t)" + fromPreset, Range::between(0, 10000000));
   t.add("phase2", phase2, "steps of phase 2 (D_img alone; v3)" + fromPreset, Range::between(0, 10000000));
   t.add("phase3", phase3, "steps of phase 3 (everything; v3)" + fromPreset, Range::between(0, 10000000));
@@ -193,6 +196,7 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
     }
     SplitMix64 seeds{options.seed};  // every replica starts from the same weights
     rep->g = std::make_unique<Generator>(*rep->pool, options.generatorShape(), seeds.next());
+    if (options.identityStart) rep->g->zeroUvResidual();
     rep->spatial = std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(2), seeds.next());
     rep->temporal = std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(6), seeds.next());
     rep->image =

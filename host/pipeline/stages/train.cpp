@@ -11,6 +11,7 @@ class TrainStage : public Stage {
   std::string name() const override { return "train"; }
   std::vector<std::string> keyInputs() const override { return {"train."}; }
   bool enabled(const RunConfig& config) const override { return config.trainEnabled; }
+  int version() const override { return 2; }  // 2: identity_start
   void run(const StageContext& ctx, RunResult&) override {
     TrainJob job = ctx.config.train;
     job.run = ctx.config.out;
