@@ -52,7 +52,7 @@ Command addExtendCommand(CLI::App& root) {
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
-            f->job.shard = Shard::parse(f->shard);
+            f->job.shard = shardOf(*app, f->shard);
             f->job.record = outputRecord(*app);
             const ExtendReport r = runExtendJob(f->job);
             printSummary(r);

@@ -34,7 +34,7 @@ Command addInferCommand(CLI::App& root) {
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
-            f->job.shard = Shard::parse(f->shard);
+            f->job.shard = shardOf(*app, f->shard);
             f->job.record = outputRecord(*app);
             const JobReport r = runInferJob(f->job);
             std::printf("infer: %zu frame(s) in %s\n", r.frames, f->job.out.string().c_str());

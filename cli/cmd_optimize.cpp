@@ -33,7 +33,7 @@ Command addOptimizeCommand(CLI::App& root) {
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
-            f->job.shard = Shard::parse(f->shard);
+            f->job.shard = shardOf(*app, f->shard);
             f->job.record = outputRecord(*app);
             const OptimizeReport r = runOptimizeJob(f->job);
             double before = 0, after = 0;

@@ -50,7 +50,7 @@ Command addRelocateCommand(CLI::App& root) {
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
-            f->job.shard = Shard::parse(f->shard);
+            f->job.shard = shardOf(*app, f->shard);
             f->job.record = outputRecord(*app);
             const RelocateReport r = runRelocateJob(f->job);
             printSummary(r);

@@ -40,12 +40,12 @@ Command addRenderCommand(CLI::App& root) {
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
   app->add_option("--masks", job.masks.folder, "folder of masks, for --keep-parts");
-  return {app, [f] {
+  return {app, [f, app] {
             RenderJob& job = f->job;
             job.params.sampling = samplingFrom(f->sampling, f->compat);
             job.params.background = !f->background.empty() ? f->background : job.frames.empty() ? "black" : "frames";
             job.params.keepParts = parsePartList(f->keepParts);
-            job.shard = Shard::parse(f->shard);
+            job.shard = shardOf(*app, f->shard);
             const JobReport report = renderSequence(job);
             if (!f->json.empty()) writeJobJson(f->json, "render", report);
             return 0;

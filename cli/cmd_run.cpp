@@ -59,7 +59,7 @@ Command addRunCommand(CLI::App& root) {
             if (app->count("--black-is-background")) cfg.masks.blackIsBackground = given.masks.blackIsBackground;
             cfg.out = given.out;
             if (app->count("--devices")) cfg.devices = given.devices;
-            cfg.shard = Shard::parse(f->shard);
+            cfg.shard = shardOf(*app, f->shard);
             const RunResult r = runPipeline(cfg, f->from, f->until);
             std::printf("\nrun: %s\n", cfg.out.string().c_str());
             for (const auto& s : r.stages) {

@@ -37,12 +37,12 @@ Command addTextureCommand(CLI::App& root) {
   app->add_option("--json", f->json, "write a summary (outputs, per-frame atlas coverage) to this file");
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
-  return {app, [f] {
+  return {app, [f, app] {
             TextureJob& job = f->job;
             job.params.atlas = AtlasLayout::densePose(f->tile);
             job.params.sampling = samplingFrom(f->sampling, f->compat);
             job.params.dropOutsideMask = !f->compat;
-            job.shard = Shard::parse(f->shard);
+            job.shard = shardOf(*app, f->shard);
             const JobReport report = runTextureJob(job);
             if (!f->json.empty()) writeJobJson(f->json, "texture", report);
             return 0;

@@ -41,8 +41,8 @@ Command addTryonCommand(CLI::App& root) {
   addParamFlags(*app, f->params);
   addDeviceFlags(*app, job.devices);
   addShardFlag(*app, f->shard);
-  return {app, [f] {
-            f->job.shard = Shard::parse(f->shard);
+  return {app, [f, app] {
+            f->job.shard = shardOf(*app, f->shard);
             const TryonReport r = runTryon(f->job);
             std::printf("tryon: %zu frame(s): %s (P^g in %s)\n", r.render.frames, f->job.out.string().c_str(),
                         r.uv.string().c_str());

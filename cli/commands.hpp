@@ -32,7 +32,8 @@ Command addRunCommand(CLI::App& root);
 Command addTrainCommand(CLI::App& root);
 Command addInferCommand(CLI::App& root);
 Command addTryonCommand(CLI::App& root);
-Command addImportCommand(CLI::App& root);  // its densepose subcommand
+Command addImportCommand(CLI::App& root);   // its densepose subcommand
+Command addClusterCommand(CLI::App& root);  // submit, status
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.
@@ -43,6 +44,9 @@ CLI::App* addCommand(CLI::App& root, const std::string& name, const std::string&
 // --devices SPEC; --shard i/N, kept as text until the command runs (Shard::parse).
 void addDeviceFlags(CLI::App& app, std::string& devices);
 void addShardFlag(CLI::App& app, std::string& shard);
+// The shard to run: --shard when given; else a SLURM array task's own (Shard::fromSlurmArray,
+// said on stderr); else all frames.
+Shard shardOf(const CLI::App& app, const std::string& shard);
 
 // One flag per parameter of the table (host/core/params.hpp): --NAME VALUE, a switch for a
 // boolean (--no-NAME for one that is on by default). Every value is parsed and range-checked by

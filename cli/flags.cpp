@@ -1,4 +1,5 @@
 // The flags and helpers every command shares (cli/commands.hpp).
+#include <cstdio>
 #include <cstdlib>
 #include <set>
 
@@ -23,6 +24,15 @@ void addShardFlag(CLI::App& app, std::string& shard) {
   app.add_option("--shard", shard,
                  "i/N: process only the i-th of N equal blocks of frames (i from 0), e.g. one per cluster job")
       ->capture_default_str();
+}
+
+Shard shardOf(const CLI::App& app, const std::string& shard) {
+  if (app.count("--shard") > 0) return Shard::parse(shard);
+  if (const std::optional<Shard> array = Shard::fromSlurmArray()) {
+    std::fprintf(stderr, "%s: shard %s from SLURM_ARRAY_TASK_ID\n", app.get_name().c_str(), array->text().c_str());
+    return *array;
+  }
+  return Shard::parse(shard);
 }
 
 void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std::string>& only) {

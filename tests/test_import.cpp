@@ -100,6 +100,13 @@ TEST_CASE("tuv import densepose: a pickle that runs a command, another class, or
   // A dump of other frames, and a --person that is none of the choices.
   refused(dir / "dumps" / "several.pt", "no entry for frame a0");
   refused(dir / "dumps" / "one.pt", "--person", " --person tallest");
+  // No interpreter for the reader: named, with what to install.
+  const CommandResult noPython = runTuv("import densepose " + (dir / "dumps" / "one.pt").string() + " --frames " +
+                                            frames.string() + " --out " + (dir / "out-nopython").string(),
+                                        "TUV_PYTHON=/nonexistent/python3");
+  CHECK(noPython.exitCode != 0);
+  CHECK_THAT(noPython.output, Catch::Contains("cannot run /nonexistent/python3") && Catch::Contains("python3-numpy"));
+  CHECK_FALSE(fs::exists(dir / "out-nopython"));
 }
 
 TEST_CASE("tuv import densepose: the UBC clip's IUVs through a dump come back identical, and tuv run agrees",

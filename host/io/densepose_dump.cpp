@@ -1,8 +1,5 @@
 #include "host/io/densepose_dump.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,9 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/core/process.hpp"
 #include "host/io/iuv_io.hpp"
-
-extern char** environ;
 
 namespace tuv {
 
@@ -40,31 +36,9 @@ struct ScratchFolder {
   }
 };
 
-// Runs `argv` with stdout and stderr into `log`; its exit status, or -1 when it could not start.
-int runProcess(const std::vector<std::string>& argv, const fs::path& log, int& spawnError) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = 0;
-  spawnError = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (spawnError != 0) return -1;
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
 // The reader's last line, without the file name it starts with.
-std::string lastLine(const fs::path& log, const fs::path& dump) {
-  std::ifstream in(log);
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
+std::string readerMessage(const fs::path& log, const fs::path& dump) {
+  std::string last = lastLineOf(log);
   const std::string prefix = dump.string() + ": ";
   if (last.rfind(prefix, 0) == 0) last = last.substr(prefix.size());
   return last.empty() ? "the reader failed without a message" : last;
@@ -78,13 +52,15 @@ std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
   ScratchFolder scratch;
   const fs::path script = scratch.path / "densepose_dump.py", log = scratch.path / "reader.log";
   writeFileAtomic(script, densePoseReaderSource());
-  int spawnError = 0;
-  const int status = runProcess({interpreter, script.string(), dump.string(), scratch.path.string()}, log, spawnError);
-  if (status < 0)
-    throw InputError(dump.string(), "cannot run " + interpreter + " (" + std::strerror(spawnError) +
-                                        "): the dump reader needs Python 3 with python3-torch (apt-get install "
-                                        "python3-torch; TUV_PYTHON names another interpreter)");
-  if (status != 0) throw InputError(dump.string(), lastLine(log, dump));
+  int status = 0;
+  try {
+    status = runProcess({interpreter, script.string(), dump.string(), scratch.path.string()}, log);
+  } catch (const Error& e) {
+    throw InputError(dump.string(), std::string(e.what()) +
+                                        ": the dump reader needs Python 3 with numpy (apt-get install python3-numpy; "
+                                        "TUV_PYTHON names another interpreter)");
+  }
+  if (status != 0) throw InputError(dump.string(), readerMessage(log, dump));
 
   std::vector<DensePoseImage> images;
   try {

@@ -31,6 +31,25 @@ Shard Shard::parse(const std::string& spec) {
   return s;
 }
 
+std::optional<Shard> Shard::fromSlurmArray() {
+  auto number = [](const char* name, long fallback) {
+    const char* v = std::getenv(name);
+    if (!v || !*v) return fallback;
+    char* end = nullptr;
+    const long n = std::strtol(v, &end, 10);
+    if (*end != '\0') throw UsageError(std::string(name) + "=" + v + " is not a number");
+    return n;
+  };
+  const long id = number("SLURM_ARRAY_TASK_ID", -1), count = number("SLURM_ARRAY_TASK_COUNT", -1);
+  if (id < 0 || count < 0) return std::nullopt;
+  const long min = number("SLURM_ARRAY_TASK_MIN", 0), step = number("SLURM_ARRAY_TASK_STEP", 1);
+  const long index = step > 0 ? (id - min) / step : -1;
+  if (count < 1 || index < 0 || index >= count || (id - min) % step != 0)
+    throw UsageError("SLURM_ARRAY_TASK_ID " + std::to_string(id) + " is not one of " + std::to_string(count) +
+                     " array tasks from " + std::to_string(min) + " by " + std::to_string(step) + ": give --shard");
+  return Shard{static_cast<int>(index), static_cast<int>(count)};
+}
+
 std::vector<size_t> Shard::select(size_t frames) const {
   std::vector<size_t> out;
   const size_t begin = frames * index / count, end = frames * (index + 1) / count;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,11 @@ struct Shard {
   int index = 0;
   int count = 1;
   static Shard parse(const std::string& spec);  // throws UsageError
+  // A SLURM array task's shard: (SLURM_ARRAY_TASK_ID - _MIN) / _STEP of SLURM_ARRAY_TASK_COUNT;
+  // none outside an array job. UsageError when the variables are inconsistent.
+  static std::optional<Shard> fromSlurmArray();
   std::vector<size_t> select(size_t frames) const;
+  std::string text() const { return std::to_string(index) + "/" + std::to_string(count); }
 };
 
 class FrameWorker {
