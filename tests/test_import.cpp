@@ -107,6 +107,12 @@ TEST_CASE("tuv import densepose: a pickle that runs a command, another class, or
   CHECK(noPython.exitCode != 0);
   CHECK_THAT(noPython.output, Catch::Contains("cannot run /nonexistent/python3") && Catch::Contains("python3-numpy"));
   CHECK_FALSE(fs::exists(dir / "out-nopython"));
+  // A run without a dump has no import stage to stop at.
+  const CommandResult until = runTuv("run --frames " + frames.string() + " --iuv " + frames.string() + " --out " +
+                                     (dir / "run-until").string() + " --until import");
+  CHECK(until.exitCode == 2);
+  CHECK_THAT(until.output, Catch::Contains("no import stage") && Catch::Contains("--densepose"));
+  CHECK_FALSE(fs::exists(dir / "run-until"));
 }
 
 TEST_CASE("tuv import densepose: the UBC clip's IUVs through a dump come back identical, and tuv run agrees",

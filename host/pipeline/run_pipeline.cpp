@@ -79,7 +79,14 @@ std::pair<size_t, size_t> stageRange(const RunConfig& cfg, const std::string& fr
   const size_t first = from.empty() ? 0 : stageIndex(from, "--from");
   const size_t last = until.empty() ? runStages().size() - 1 : stageIndex(until, "--until");
   if (first > last) throw UsageError("--from " + from + " comes after --until " + until);
-  if (!cfg.synth && last == 0) throw UsageError("--until synth: there is no synth stage without input.synth (--synth)");
+  // --until an input stage this run does not have (synth without input.synth, import without
+  // input.densepose) would run nothing.
+  const std::vector<std::unique_ptr<Stage>> stages = makeStages();
+  bool any = false;
+  for (size_t k = 0; k <= last; ++k) any = any || stages[k]->enabled(cfg);
+  if (!any)
+    throw UsageError("--until " + until + ": this run has no " + until + " stage (" +
+                     (until == "synth" ? "input.synth, --synth" : "input.densepose, --densepose") + " makes one)");
   return {first, last};
 }
 
