@@ -50,9 +50,8 @@ Command addClusterCommand(CLI::App& root) {
   auto* status = app->add_subcommand("status", "each stage's frames done, and the shards not finished");
   auto run = std::make_shared<fs::path>();
   status->add_option("run", *run, "the run folder")->required();
-  return {app, [s, submit, status, run] {
+  return {app, [s, status, run] {
             if (status->parsed()) return printStatus(*run);
-            (void)submit;
             const ClusterScripts scripts = writeClusterScripts(*s);
             if (s->dryRun) {
               std::printf("# %s\n%s\n# %s (sbatch --dependency=afterok:<the array job>)\n%s",

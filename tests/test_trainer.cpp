@@ -21,6 +21,19 @@ namespace tuv::test {
 namespace {
 constexpr int kTile = 8;
 
+// A w x h raw IUV of uniform noise: any part 0..24 and any U, V at every pixel.
+UvMap noiseIuv(int w, int h, uint64_t seed) {
+  UvMap raw(w, h);
+  const std::vector<float> noise = randomFloats(size_t(3) * w * h, seed, 0, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t p = size_t(y) * w + x;
+      raw.part.at<uint8_t>(y, x) = static_cast<uint8_t>(noise[p] * 25);
+      raw.uv.at<cv::Vec2f>(y, x) = {noise[w * h + p], noise[2 * w * h + p]};
+    }
+  return raw;
+}
+
 TrainOptions tinyOptions() {
   TrainOptions o;
   o.channels = 8;
@@ -210,14 +223,7 @@ TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-g
   TensorPool pool(testDevice());
   Generator g(pool, smallGenerator(8, 1), 3);
   const int w = 37, h = 30, every = 2;  // odd sizes: the sub-grids differ in size
-  UvMap raw(w, h);
-  const std::vector<float> noise = randomFloats(size_t(3) * w * h, 4, 0, 1);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const size_t p = size_t(y) * w + x;
-      raw.part.at<uint8_t>(y, x) = static_cast<uint8_t>(noise[p] * 25);
-      raw.uv.at<cv::Vec2f>(y, x) = {noise[w * h + p], noise[2 * w * h + p]};
-    }
+  const UvMap raw = noiseIuv(w, h, 4);
   const UvMap whole = generateIuv(pool, g, raw, {every, 1 << 20});
   // Sub-grid (1, 0) by hand: G on its pixels alone.
   const int gh = h / 2, gw = (w + 1) / 2;
@@ -265,14 +271,7 @@ TEST_CASE("inference: with the person's mask, each pixel in it gets a body part 
   TensorPool pool(testDevice());
   Generator g(pool, smallGenerator(8, 1), 5);
   const int w = 40, h = 24;
-  UvMap raw(w, h);
-  const std::vector<float> noise = randomFloats(size_t(3) * w * h, 7, 0, 1);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const size_t p = size_t(y) * w + x;
-      raw.part.at<uint8_t>(y, x) = static_cast<uint8_t>(noise[p] * 25);
-      raw.uv.at<cv::Vec2f>(y, x) = {noise[w * h + p], noise[2 * w * h + p]};
-    }
+  const UvMap raw = noiseIuv(w, h, 7);
   cv::Mat mask(h, w, CV_8UC1, cv::Scalar(0));
   mask(cv::Rect(0, 0, w / 2, h)).setTo(255);
   const UvMap free = generateIuv(pool, g, raw, {1, 1 << 20}), bounded = generateIuv(pool, g, raw, {1, 1 << 20}, mask);

@@ -55,6 +55,8 @@ std::string lowerExtension(const fs::path& path) {
   return e;
 }
 
+fs::path absoluteNormal(const fs::path& path) { return fs::absolute(path).lexically_normal(); }
+
 std::string frameKey(const fs::path& path) {
   std::string stem = path.stem().string();
   for (const char* suffix : {"_IUV", "_iuv"}) {

@@ -19,6 +19,9 @@ void naturalSort(std::vector<fs::path>& paths);
 // ".PNG" -> ".png": extensions compare case-insensitively everywhere.
 std::string lowerExtension(const fs::path& path);
 
+// `path` made absolute, without "." and ".." (what records and job scripts hold).
+fs::path absoluteNormal(const fs::path& path);
+
 // The frame name an output or an IUV file pairs by: the file stem with a trailing
 // "_IUV"/"_iuv" removed (frame12_IUV.png -> frame12).
 std::string frameKey(const fs::path& path);

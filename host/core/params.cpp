@@ -95,40 +95,45 @@ std::string Param::valuesText() const {
   return kind_ == Kind::Integer || kind_ == Kind::Unsigned || kind_ == Kind::Number ? range_.describe() : "";
 }
 
-std::string Param::requirement(const nlohmann::json& v) const {
-  bool typed = false;
-  switch (kind_) {
-    case Kind::Integer:
-      typed = v.is_number_integer();
-      break;
-    case Kind::Unsigned:
-      typed = v.is_number_unsigned();
-      break;
-    case Kind::Number:
-      typed = v.is_number();
-      break;
-    case Kind::Boolean:
-      typed = v.is_boolean();
-      break;
-    case Kind::Text:
-    case Kind::Path:
-      typed = v.is_string();
-      break;
+namespace {
+// Whether `v` is a value of `kind` at all (range and choices aside).
+bool hasKind(Param::Kind kind, const nlohmann::json& v) {
+  switch (kind) {
+    case Param::Kind::Integer:
+      return v.is_number_integer();
+    case Param::Kind::Unsigned:
+      return v.is_number_unsigned();
+    case Param::Kind::Number:
+      return v.is_number();
+    case Param::Kind::Boolean:
+      return v.is_boolean();
+    case Param::Kind::Text:
+    case Param::Kind::Path:
+      return v.is_string();
   }
-  if (!typed) return "must be " + typeName();
+  return false;
+}
+}  // namespace
+
+std::string Param::requirement(const nlohmann::json& v) const {
+  if (!hasKind(kind_, v)) return "must be " + typeName();
   const bool fitsInt = kind_ != Kind::Integer || (v.get<double>() >= std::numeric_limits<int>::min() &&
                                                   v.get<double>() <= std::numeric_limits<int>::max());
   if (v.is_number() && (!range_.contains(v.get<double>()) || !fitsInt)) {
     const std::string r = range_.describe();
     return "must be " + (r.empty() ? "a finite number" : r);
   }
-  if (!choices_.empty() && std::find(choices_.begin(), choices_.end(), v.get<std::string>()) == choices_.end()) {
+  return v.is_string() ? textRequirement(v.get<std::string>()) : "";
+}
+
+std::string Param::textRequirement(const std::string& text) const {
+  if (!choices_.empty() && std::find(choices_.begin(), choices_.end(), text) == choices_.end()) {
     std::string list;
     for (size_t i = 0; i < choices_.size(); ++i)
       list += (i == 0 ? "" : i + 1 == choices_.size() ? " or " : ", ") + choices_[i];
     return "must be " + list;
   }
-  if (accepts_ && v.is_string() && !accepts_(v.get<std::string>())) return "must be " + acceptsText_;
+  if (accepts_ && !accepts_(text)) return "must be " + acceptsText_;
   return "";
 }
 

@@ -80,6 +80,7 @@ class Param {
 
  private:
   friend class ParamTable;
+  std::string textRequirement(const std::string& text) const;  // choices_ or accepts_
   std::string key_, name_, help_, flag_;
   Kind kind_ = Kind::Text;
   Range range_;

@@ -42,11 +42,12 @@ void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1,
     for (int x = x0; x < x1; ++x) {
       const size_t p = size_t(y - iy0) * w + (x - ix0);
       const int my = g.oy + y * g.every, mx = g.ox + x * g.every;
-      const bool masked = !mask.empty(), person = masked && mask.at<uint8_t>(my, mx) != 0;
-      int best = person ? 1 : 0;
-      for (int c = best + 1; c < kParts; ++c)
+      // Without a mask, the best of all logits (0: background); with one, the best body part
+      // inside it and background outside.
+      const int first = mask.empty() ? 0 : mask.at<uint8_t>(my, mx) != 0 ? 1 : -1;
+      int best = std::max(first, 0);
+      for (int c = best + 1; first >= 0 && c < kParts; ++c)
         if (out[c * plane + p] > out[best * plane + p]) best = c;
-      if (masked && !person) best = 0;
       map.part.at<uint8_t>(my, mx) = static_cast<uint8_t>(best);
       const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f),
                   v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);

@@ -23,8 +23,6 @@ std::string quoted(const std::string& s) {
   return q + "'";
 }
 
-fs::path absolutePath(const fs::path& p) { return fs::absolute(p).lexically_normal(); }
-
 // The script of one job: its #SBATCH lines, the node-local kernel caches, then `tuv run`.
 std::string script(const ClusterSubmit& s, const std::string& what, const std::string& name,
                    const std::vector<std::string>& own, const std::string& run) {
@@ -39,7 +37,7 @@ std::string script(const ClusterSubmit& s, const std::string& what, const std::s
   for (const std::string& a : s.sbatchArgs) o << "#SBATCH " << a << "\n";
   o << "set -euo pipefail\n";
   o << "# Compiled kernels (tuv's and PoCL's) cached on the node, not on the shared file system.\n";
-  const std::string cache = s.nodeCache.empty() ? "${TMPDIR:-/tmp}" : quoted(absolutePath(s.nodeCache).string());
+  const std::string cache = s.nodeCache.empty() ? "${TMPDIR:-/tmp}" : quoted(absoluteNormal(s.nodeCache).string());
   o << "cache=" << cache << "/tuv-kernels-$(id -u)\n";
   o << "export TUV_CACHE_DIR=$cache/tuv POCL_CACHE_DIR=$cache/pocl\n";
   o << run << "\n";
@@ -65,9 +63,10 @@ ClusterScripts writeClusterScripts(const ClusterSubmit& s) {
   cfg.out = s.out;
   cfg.validate();
 
-  const fs::path dir = absolutePath(s.out) / "slurm", logs = dir / "logs";
+  const fs::path dir = absoluteNormal(s.out) / "slurm", logs = dir / "logs";
   const std::string run = quoted(selfExecutable().string()) + " run --config " +
-                          quoted(absolutePath(s.config).string()) + " --out " + quoted(absolutePath(s.out).string());
+                          quoted(absoluteNormal(s.config).string()) + " --out " +
+                          quoted(absoluteNormal(s.out).string());
   ClusterScripts out;
   out.shards = dir / "shards.sbatch";
   out.finish = dir / "finish.sbatch";
@@ -108,7 +107,7 @@ ClusterJobs submitClusterJobs(const ClusterSubmit& s, const ClusterScripts& scri
   jobs.shards = sbatch({scripts.shards.string()}, log);
   jobs.finish = sbatch({"--dependency=afterok:" + jobs.shards, scripts.finish.string()}, log);
   const nlohmann::json record{{"tasks", s.tasks},
-                              {"config", absolutePath(s.config).string()},
+                              {"config", absoluteNormal(s.config).string()},
                               {"shards_job", jobs.shards},
                               {"finish_job", jobs.finish}};
   writeFileAtomic(scripts.shards.parent_path() / "cluster.json", record.dump(2) + "\n");

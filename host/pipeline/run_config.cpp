@@ -109,8 +109,8 @@ std::string runConfigReference() {
 }
 
 void writeRunInput(const fs::path& run, const RunInput& input) {
-  const nlohmann::json j{{"frames", fs::absolute(input.frames).lexically_normal().string()},
-                         {"iuv", fs::absolute(input.iuv).lexically_normal().string()},
+  const nlohmann::json j{{"frames", absoluteNormal(input.frames).string()},
+                         {"iuv", absoluteNormal(input.iuv).string()},
                          {"masks", valuesOf(input.masks)}};
   writeFileAtomic(run / "run.json", j.dump(2) + "\n");
 }
