@@ -80,7 +80,7 @@ target_compile_definitions(tuv_core PUBLIC
 tuv_library(tuv_runtime DIRS host/runtime EXTRA ${TUV_EMBEDDED} LINKS tuv_core OpenCL::OpenCL)
 tuv_library(tuv_io DIRS host/io EXTRA ${TUV_EMBEDDED_READER} LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 tuv_library(tuv_algorithms
-  DIRS host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
+  DIRS host/masks host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
   LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)
 tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
 tuv_library(tuv_pipeline DIRS host/pipeline host/pipeline/stages LINKS tuv_algorithms tuv_orchestrator)

@@ -32,7 +32,8 @@ Command addRunCommand(CLI::App& root);
 Command addTrainCommand(CLI::App& root);
 Command addInferCommand(CLI::App& root);
 Command addTryonCommand(CLI::App& root);
-Command addImportCommand(CLI::App& root);   // its densepose subcommand
+Command addImportCommand(CLI::App& root);  // its densepose subcommand
+Command addMasksCommand(CLI::App& root);
 Command addClusterCommand(CLI::App& root);  // submit, status
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description

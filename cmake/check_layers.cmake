@@ -3,14 +3,14 @@
 # host/, solvers/ and cli/; `-DFILES=a.cpp|b.hpp` checks only those files (the test of the rule).
 #   0 core          host/core
 #   1 runtime, io   host/runtime, host/io
-#   2 algorithms    host/warp, texture, extend, optimize, relocate, metrics, synth, viz, nn, networks; solvers
+#   2 algorithms    host/masks, warp, texture, extend, optimize, relocate, metrics, synth, viz, nn, networks; solvers
 #   3 orchestrator  host/orchestrator
 #   4 pipeline      host/pipeline
 #   5 cli           cli
 set(TUV_LAYER_core 0)
 set(TUV_LAYER_runtime 1)
 set(TUV_LAYER_io 1)
-foreach(m warp texture extend optimize relocate metrics synth viz nn networks solvers)
+foreach(m masks warp texture extend optimize relocate metrics synth viz nn networks solvers)
   set(TUV_LAYER_${m} 2)
 endforeach()
 set(TUV_LAYER_orchestrator 3)

@@ -186,7 +186,7 @@ TEST_CASE("tuv optimize: NaN, UVs outside [0,1] and size mismatches are refused"
   cv::imwrite((dir / "frames" / "f.png").string(), frame);
   cv::Mat iuv(16, 16, CV_32FC3, cv::Scalar(1, 0.5, 0.5));
   const std::string base = "optimize --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
-                           " --steps 2 --out " + (dir / "out").string();
+                           " --steps 2 --background none --out " + (dir / "out").string();
   auto expect = [&](const cv::Mat& m, const std::string& what) {
     writeFloatNpy(dir / "iuv" / "f.npy", m);
     const CommandResult r = runTuv(base);

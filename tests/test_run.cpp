@@ -39,8 +39,11 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   const fs::path dir = freshDir("run_keys");
   RunConfig cfg = smallRun(dir / "run");
   const RunResult first = runPipeline(cfg);
-  REQUIRE(first.stages.size() == 6);
+  REQUIRE(first.stages.size() == 7);
   for (const auto& s : first.stages) CHECK(s.status == "done");
+  // The masks every stage used, kept for people to check (the synthetic frames' alpha).
+  CHECK(fs::exists(dir / "run" / "masks" / "frame0.png"));
+  CHECK(fs::exists(dir / "run" / "masks" / "contact_sheet.png"));
   CHECK_THAT(first.table, Catch::Contains("| relocated |") && Catch::Contains("| true |"));
   for (const char* f :
        {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4", "loss.png"})
@@ -56,6 +59,7 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   setRunConfigValue("optimize.steps=10", cfg);
   const auto changed = statusOf(runPipeline(cfg));
   CHECK(changed.at("synth") == "up to date");
+  CHECK(changed.at("masks") == "up to date");
   CHECK(changed.at("extend") == "up to date");
   for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(changed.at(s) == "done");
   CHECK(fs::last_write_time(dir / "run" / "extend" / "frame0.npy") == extendTime);
@@ -76,7 +80,7 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   setRunConfigValue("extend.window=30", other);
   CHECK_THROWS_AS(runPipeline(other, "optimize"), UsageError);
   const RunResult until = runPipeline(other, "", "extend");
-  CHECK(until.stages.size() == 2);
+  CHECK(until.stages.size() == 3);
   CHECK(statusOf(until).at("extend") == "done");
 }
 

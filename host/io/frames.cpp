@@ -115,59 +115,17 @@ cv::Mat keyMask(const cv::Mat& image, const cv::Scalar& key, int tolerance) {
   return holes == 0;
 }
 
-namespace {
-cv::Mat maskBeforeBlack(const cv::Mat& image, const std::string& name, const std::string& source,
-                        const MaskOptions& options);
-}  // namespace
-
-cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,
-                    const MaskOptions& options) {
-  cv::Mat mask = maskBeforeBlack(image, name, source, options);
-  if (options.blackIsBackground) {
-    std::vector<cv::Mat> ch;
-    cv::split(image, ch);
-    mask &= (ch[0] | ch[1] | ch[2]) != 0;
-  }
-  return mask;
-}
-
-namespace {
-cv::Mat maskBeforeBlack(const cv::Mat& image, const std::string& name, const std::string& source,
-                        const MaskOptions& options) {
-  if (!options.folder.empty()) {
-    for (const char* ext : {".png", ".jpg", ".bmp", ".tif"}) {
-      for (const std::string& stem : {name, name + "_mask"}) {
-        const fs::path p = options.folder / (stem + ext);
-        if (!fs::exists(p)) continue;
-        cv::Mat m = readImageFile(p);
-        if (m.size() != image.size())
-          throw InputError(p.string(), "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                                           " but its frame is " + std::to_string(image.cols) + "x" +
-                                           std::to_string(image.rows));
-        cv::cvtColor(m, m, m.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-        return m > 0;
-      }
-    }
-    throw InputError(options.folder.string(), "no mask for frame " + name + " (expected " + name + ".png)");
-  }
+std::string maskSource(const cv::Mat& image, const MaskOptions& options) {
+  if (!options.folder.empty()) return "folder";
   const std::string& mode = options.background;
+  if (mode != "auto") return mode;
   const bool hasAlpha = image.channels() == 4;
-  if (mode == "alpha") {
-    if (!hasAlpha) throw InputError(source, "--background alpha, but the frame has no alpha channel");
-    cv::Mat a;
-    cv::extractChannel(image, a, 3);
-    return a > 0;
-  }
-  if (mode == "white") return keyMask(image, cv::Scalar::all(255), options.keyTolerance);
-  if (mode == "black") return keyMask(image, cv::Scalar::all(0), options.keyTolerance);
-  if (mode == "none") return cv::Mat(image.size(), CV_8UC1, cv::Scalar(255));
-  if (mode != "auto") throw UsageError("--background must be auto, alpha, white, black or none, not '" + mode + "'");
   if (hasAlpha) {
     cv::Mat a;
     cv::extractChannel(image, a, 3);
     double minA = 0;
     cv::minMaxLoc(a, &minA);
-    if (minA < 255) return a > 0;
+    if (minA < 255) return "alpha";
   }
   // Guess a studio key from the border: most of it white (or black) means that is the backdrop.
   cv::Mat grey;
@@ -177,11 +135,59 @@ cv::Mat maskBeforeBlack(const cv::Mat& image, const std::string& name, const std
   const double n = cv::countNonZero(border);
   const double white = cv::countNonZero((grey >= 255 - options.keyTolerance) & border) / n;
   const double black = cv::countNonZero((grey <= options.keyTolerance) & border) / n;
-  if (white >= 0.9) return keyMask(image, cv::Scalar::all(255), options.keyTolerance);
-  if (black >= 0.9) return keyMask(image, cv::Scalar::all(0), options.keyTolerance);
-  return cv::Mat(image.size(), CV_8UC1, cv::Scalar(255));
+  if (white >= 0.9) return "white";
+  if (black >= 0.9) return "black";
+  return "estimate";
+}
+
+namespace {
+cv::Mat maskFromFolder(const cv::Mat& image, const std::string& name, const fs::path& folder) {
+  for (const char* ext : {".png", ".jpg", ".bmp", ".tif"}) {
+    for (const std::string& stem : {name, name + "_mask"}) {
+      const fs::path p = folder / (stem + ext);
+      if (!fs::exists(p)) continue;
+      cv::Mat m = readImageFile(p);
+      if (m.size() != image.size())
+        throw InputError(p.string(), "mask is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                                         " but its frame is " + std::to_string(image.cols) + "x" +
+                                         std::to_string(image.rows));
+      cv::cvtColor(m, m, m.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+      return m > 0;
+    }
+  }
+  throw InputError(folder.string(), "no mask for frame " + name + " (expected " + name + ".png)");
 }
 }  // namespace
+
+cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,
+                    const MaskOptions& options) {
+  const std::string how = maskSource(image, options);
+  cv::Mat mask;
+  if (how == "folder") {
+    mask = maskFromFolder(image, name, options.folder);
+  } else if (how == "alpha") {
+    if (image.channels() != 4) throw InputError(source, "--background alpha, but the frame has no alpha channel");
+    cv::Mat a;
+    cv::extractChannel(image, a, 3);
+    mask = a > 0;
+  } else if (how == "white" || how == "black") {
+    mask = keyMask(image, cv::Scalar::all(how == "white" ? 255 : 0), options.keyTolerance);
+  } else if (how == "none") {
+    mask = cv::Mat(image.size(), CV_8UC1, cv::Scalar(255));
+  } else if (how == "estimate") {
+    // The jobs make the clip's masks before reading frames (host/masks/clip_masks.hpp).
+    if (!options.clip) throw std::logic_error("computeMask: estimated masks were not made for " + source);
+    mask = options.clip->mask(name);
+  } else {
+    throw UsageError("--background must be auto, alpha, white, black, estimate or none, not '" + how + "'");
+  }
+  if (options.blackIsBackground) {
+    std::vector<cv::Mat> ch;
+    cv::split(image, ch);
+    mask &= (ch[0] | ch[1] | ch[2]) != 0;
+  }
+  return mask;
+}
 
 // ------------------------------------------------------------------------------- conversions
 
@@ -270,11 +276,13 @@ void MaskOptions::declare(ParamTable& t) {
   t.add("masks", folder, "folder of masks paired with frames by name (nonzero = person)");
   t.add("background", background,
         "where the mask comes from without --masks: auto (alpha channel, else a white or black backdrop detected "
-        "at the border), alpha, white, black, none",
-        {"auto", "alpha", "white", "black", "none"});
+        "at the border, else estimate), alpha, white, black, estimate (from the frames and the raw IUV: the "
+        "clip's background and the DensePose support), none (the whole frame is the person)",
+        {"auto", "alpha", "white", "black", "estimate", "none"});
   t.add("black_is_background", blackIsBackground,
         "pure black (0,0,0) pixels are background too (alpha-matted frames that zero faint edges; what the "
         "official code does)");
+  estimate.declare(t);
 }
 
 }  // namespace tuv

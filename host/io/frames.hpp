@@ -1,12 +1,14 @@
 #pragma once
 // Frames and masks (docs/ARCHITECTURE.md, "Data conventions" and "Command line"): a folder of images in natural order,
 // a video file, or one image; masks from a mask folder, the alpha channel, or a white/black background key.
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "host/core/files.hpp"
+#include "host/core/mask_params.hpp"
 #include "host/core/params.hpp"
 
 namespace tuv {
@@ -31,22 +33,35 @@ class FrameSequence {
   std::vector<cv::Mat> decoded_;  // a video's frames, decoded once
 };
 
+// Masks that need the whole clip, not one frame (--background estimate: host/masks/), made before
+// a job's frames are read and looked up here by frame name.
+class ClipMasks {
+ public:
+  virtual ~ClipMasks() = default;
+  virtual cv::Mat mask(const std::string& frameName) const = 0;  // CV_8UC1, 255 = the person
+};
+
 struct MaskOptions {
   fs::path folder;                  // masks paired by name (nonzero = foreground); wins when given
-  std::string background = "auto";  // auto | alpha | white | black | none
+  std::string background = "auto";  // auto | alpha | white | black | estimate | none
   // A pixel within this of the key colour on every channel is background. Studio backdrops such
   // as UBC Fashion's are clean (almost all exactly 255); a wide tolerance eats soft edges.
   int keyTolerance = 8;
   // Pure black (0, 0, 0) pixels are background too: alpha-matted frames often zero the colour
   // of faint edge pixels (the official sample does), and the official code drops them.
   bool blackIsBackground = false;
+  PersonMaskParams estimate;              // --background estimate
+  std::shared_ptr<const ClipMasks> clip;  // the estimated masks, when the job has made them
   // The parameters users set (`--masks`, `--background`, ...; `input.*` in `tuv run`).
   void declare(ParamTable& table);
 };
 
-// The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`.
-// auto: the alpha channel if it has any transparency, else a white or black key when the
-// image border is mostly that colour, else everything.
+// Where the masks of a frame like `image` come from: "folder", "alpha", "white", "black",
+// "estimate" or "none". auto: the alpha channel if it has any transparency, else a white or
+// black backdrop when the image border is mostly that colour, else estimate.
+std::string maskSource(const cv::Mat& image, const MaskOptions& options);
+// The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`. An
+// estimated mask needs options.clip (host/masks/clip_masks.hpp makes it).
 cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,
                     const MaskOptions& options);
 // Key-based mask with clean-up: specks removed, small holes filled.

@@ -1,4 +1,5 @@
 #include "host/pipeline/eval_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -109,7 +110,18 @@ struct EvalInputs {
   std::vector<std::vector<fs::path>> files;  // per variant, per frame: its IUV file or rendered frame
   std::unique_ptr<LpipsModel> lpips;         // null: LPIPS and tLP unavailable
   cv::Mat retexture;                         // the video's atlas, or empty
+  MaskOptions masks;                         // the job's, with the clip's estimated masks when it needs them
 };
+
+// The UVs whose support seeds estimated masks: the first variant given as UVs (the raw one in
+// `tuv run`).
+fs::path supportIuv(const EvalJob& job) {
+  for (const auto& v : job.variants)
+    if (!v.iuv.empty()) return v.iuv;
+  if (job.masks.folder.empty() && job.masks.background == "estimate")
+    throw UsageError("--background estimate needs a variant given as UVs (NAME=IUV_DIR): its support seeds the masks");
+  return {};
+}
 
 EvalInputs checkEvalInputs(const EvalJob& job) {
   checkVariantNames(job);
@@ -122,6 +134,7 @@ EvalInputs checkEvalInputs(const EvalJob& job) {
       in.files.push_back(renderedFrames(v, in.frames));
     }
   }
+  in.masks = withClipMasks(job.masks, job.frames, supportIuv(job), job.quiet);
   if (!job.lpips.empty()) in.lpips = std::make_unique<LpipsModel>(job.lpips);
   if (!job.retexture.empty()) in.retexture = readTexture(job.retexture);
   if (!job.video.empty() && lowerExtension(job.video) != ".mp4" && lowerExtension(job.video) != ".avi")
@@ -157,21 +170,21 @@ RenderParams renderFrom(const cv::Mat& atlasImage, const std::string& atlasName)
 }
 
 // Frame i of a UV variant, its UVs kept inside the mask.
-FrameInput loadUvFrame(const EvalJob& job, const EvalInputs& inputs, size_t vi, size_t i) {
-  FrameInput in = loadFrameInput(inputs.frames, i, inputs.files[vi][i], job.masks, false);
+FrameInput loadUvFrame(const EvalInputs& inputs, size_t vi, size_t i) {
+  FrameInput in = loadFrameInput(inputs.frames, i, inputs.files[vi][i], inputs.masks, false);
   in.uv.keepInside(in.mask);
   return in;
 }
 
 // Frame i of a render variant: the rendered frame (`out`, BGR) and the input frame and mask it
 // is measured against.
-FrameInput loadRenderedFrame(const EvalJob& job, const EvalInputs& inputs, size_t vi, size_t i, cv::Mat& out) {
+FrameInput loadRenderedFrame(const EvalInputs& inputs, size_t vi, size_t i, cv::Mat& out) {
   const FrameSequence& frames = inputs.frames;
   const fs::path& file = inputs.files[vi][i];
   const cv::Mat image8 = frames.read(i);
   FrameInput in;
   in.image = toFloat4(image8);
-  in.mask = computeMask(image8, frames.name(i), frames.source(i), job.masks);
+  in.mask = computeMask(image8, frames.name(i), frames.source(i), inputs.masks);
   out = readImage(file);
   if (out.size() != image8.size())
     throw InputError(file.string(), "is " + std::to_string(out.cols) + "x" + std::to_string(out.rows) +
@@ -293,7 +306,7 @@ cv::Mat variantTexture(const EvalJob& job, const EvalInputs& inputs, WarpKernels
                        const fs::path& dir) {
   const EvalVariant& v = job.variants[vi];
   if (!v.texture.empty()) return readTexture(v.texture);
-  const FrameInput first = loadFrameInput(inputs.frames, 0, inputs.files[vi][0], job.masks);
+  const FrameInput first = loadFrameInput(inputs.frames, 0, inputs.files[vi][0], inputs.masks);
   cv::Mat texture = warp.splat(first.image, first.uv, inputs.atlas, Sampling::Bilinear);
   fillHoles(texture, inputs.atlas);
   writeTexture(dir / "texture.png", texture);
@@ -320,11 +333,11 @@ VariantMetrics measureVariant(const EvalJob& job, EvalInputs& inputs, WarpKernel
     cv::Mat out;
     FrameInput in;
     if (isUv) {
-      in = loadUvFrame(job, inputs, vi, i);
+      in = loadUvFrame(inputs, vi, i);
       out = renderVariant(warp, in, texture, render);
       writeImageAtomic(dir / "render" / (inputs.frames.name(i) + ".png"), out);
     } else {
-      in = loadRenderedFrame(job, inputs, vi, i, out);
+      in = loadRenderedFrame(inputs, vi, i, out);
     }
     meter.add(i, in, out);
   }
@@ -350,7 +363,7 @@ void writeSideBySideVideo(const EvalJob& job, const EvalInputs& inputs, WarpKern
       if (inputs.retexture.empty()) {  // through its own texture: the render the metrics were taken on
         out = readImage(job.out / v.name / "render" / (frames.name(i) + ".png"));
       } else {
-        out = renderVariant(warp, loadUvFrame(job, inputs, vi, i), inputs.retexture,
+        out = renderVariant(warp, loadUvFrame(inputs, vi, i), inputs.retexture,
                             renderFrom(inputs.retexture, job.retexture.string()));
       }
       panels.emplace_back(out, v.name);

@@ -1,4 +1,5 @@
 #include "host/pipeline/extend_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -25,6 +26,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   if (!job.devices.empty()) selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
+  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
@@ -40,7 +42,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   report.skipped = selected.size() - pending.size();
   std::mutex mutex;
   auto process = [&](size_t i) {
-    FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);  // raw UVs outside the mask dropped
+    FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);  // raw UVs outside the mask dropped
     UvMap& raw = in.uv;
     if (job.params.singleChart) {
       double maxPart = 0;

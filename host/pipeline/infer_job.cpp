@@ -1,4 +1,5 @@
 #include "host/pipeline/infer_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <optional>
 
@@ -60,10 +61,12 @@ JobReport runInferJob(const InferJob& job) {
   std::optional<FrameSequence> frames;
   std::vector<std::string> names;
   std::vector<fs::path> iuvFiles;
+  MaskOptions masks;
   if (!job.frames.empty()) {
     frames = FrameSequence::open(job.frames);
     names = frames->names();
     iuvFiles = pairIuvFiles(names, job.iuv);
+    masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
   } else {
     iuvFiles = listIuvFiles(job.iuv);
     for (const fs::path& f : iuvFiles) names.push_back(frameKey(f));
@@ -79,7 +82,7 @@ JobReport runInferJob(const InferJob& job) {
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     UvMap generated;
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output
-      const FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], job.masks, false);
+      const FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], masks, false);
       generated = generateIuv(pool, g, in.uv, inference, in.mask);
     } else {
       generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);

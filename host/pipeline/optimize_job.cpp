@@ -1,4 +1,5 @@
 #include "host/pipeline/optimize_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <cmath>
 #include <mutex>
@@ -45,6 +46,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   // A shard's frames only: with --shard, the stage before may have made only those.
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));
+  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
@@ -62,7 +64,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   std::mutex mutex;
   auto process = [&](UvOptimizer& optimizer, size_t i) {
     const auto start = Clock::now();
-    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks);
+    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);
     checkUvRange(in.uv, iuvFiles[i]);
     if (in.uv.validCount() == 0) throw InputError(iuvFiles[i].string(), "no UV inside the mask to optimise");
     std::vector<LossRecord> curve;

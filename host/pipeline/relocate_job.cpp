@@ -1,4 +1,5 @@
 #include "host/pipeline/relocate_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -130,6 +131,7 @@ class RelocateRun {
         frames_(FrameSequence::open(job.frames)),
         ref_(findFrame(frames_, job.reference, "--reference")),
         iuvFiles_(pairIuvFiles(frames_.names(), job.iuv, neededFrames())),
+        masks_(withClipMasks(job.masks, job.frames, job.iuv, job.quiet)),
         atlas_(AtlasLayout::densePose(job.tile)),
         devices_(openDevices(effectiveDeviceSpec(job.devices))),
         mainWarp_(*devices_.front()),
@@ -160,7 +162,7 @@ class RelocateRun {
   }
 
   FrameInput load(size_t i, const fs::path& iuv) const {
-    FrameInput in = loadFrameInput(frames_, i, iuv, job_.masks);
+    FrameInput in = loadFrameInput(frames_, i, iuv, masks_);
     checkUvRange(in.uv, iuv);
     if (in.uv.validCount() == 0) throw InputError(iuv.string(), "no UV inside the mask");
     return in;
@@ -349,6 +351,7 @@ class RelocateRun {
   const FrameSequence frames_;
   const size_t ref_;
   const std::vector<fs::path> iuvFiles_;
+  const MaskOptions masks_;  // job_.masks, with the clip's estimated masks when it needs them
   const AtlasLayout atlas_;
   const std::vector<std::shared_ptr<Device>> devices_;
   WarpKernels mainWarp_;

@@ -1,4 +1,5 @@
 #include "host/pipeline/render_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <map>
 #include <mutex>
@@ -64,6 +65,7 @@ JobReport renderSequence(const RenderJob& job) {
 
   std::vector<size_t> frameOf(iuvFiles.size(), 0);
   const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
+  const MaskOptions masks = frames ? withClipMasks(job.masks, job.frames, job.iuv, job.quiet) : job.masks;
 
   const std::string ext = lowerExtension(job.out);
   const bool video = ext == ".mp4" || ext == ".avi";
@@ -88,7 +90,7 @@ JobReport renderSequence(const RenderJob& job) {
     // The UVs are rendered as given (not cut to the mask); the frame only serves the
     // background and --keep-parts.
     std::optional<FrameInput> in;
-    if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], job.masks, false);
+    if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], masks, false);
     const cv::Mat out = renderFrame(warp, in ? in->uv : readIuv(iuvFiles[k]), texture, params, in ? &*in : nullptr);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
   };

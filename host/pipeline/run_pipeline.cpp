@@ -139,12 +139,15 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
   selectDevices(listDevices(), effectiveDeviceSpec(cfg.devices));
   std::vector<PlannedStage> plan = planStages(cfg);
 
-  StageContext ctx{cfg, cfg.synth ? cfg.out / "synth" / "frames" : cfg.frames,
+  StageContext ctx{cfg,
+                   cfg.synth ? cfg.out / "synth" / "frames" : cfg.frames,
                    cfg.synth                ? cfg.out / "synth" / "iuv"
                    : !cfg.densepose.empty() ? cfg.out / "import"
                                             : cfg.iuv,
-                   cfg.masks};
-  if (cfg.synth) ctx.masks.background = "alpha";
+                   cfg.masks,
+                   {}};
+  if (cfg.synth) ctx.inputMasks.background = "alpha";
+  ctx.masks.folder = absoluteNormal(ctx.dir("masks"));
   makeOutputFolder(cfg.out);
   {  // for `tuv train --run`; under the run's lock, as shards started together share the folder
     FileLock lock(cfg.out / ".run.lock");

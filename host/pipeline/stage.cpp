@@ -8,6 +8,7 @@ std::vector<std::unique_ptr<Stage>> makeStages() {
   std::vector<std::unique_ptr<Stage>> stages;
   stages.push_back(makeSynthStage());
   stages.push_back(makeImportStage());
+  stages.push_back(makeMasksStage());
   stages.push_back(makeExtendStage());
   stages.push_back(makeOptimizeStage());
   stages.push_back(makeRelocateStage());

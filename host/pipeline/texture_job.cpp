@@ -1,4 +1,5 @@
 #include "host/pipeline/texture_job.hpp"
+#include "host/masks/clip_masks.hpp"
 
 #include <mutex>
 #include <optional>
@@ -12,6 +13,7 @@ JobReport runTextureJob(const TextureJob& job) {
   checkDeviceSpec(job.devices);
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
+  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
   JobReport report;
   std::vector<fs::path> outputs(frames.size());
   std::vector<size_t> selected;
@@ -36,7 +38,7 @@ JobReport runTextureJob(const TextureJob& job) {
   const std::vector<size_t> pending = pendingOf(selected, outputs);
   std::mutex mutex;
   auto process = [&](WarpKernels& warp, size_t i) {
-    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], job.masks, job.params.dropOutsideMask);
+    const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks, job.params.dropOutsideMask);
     const cv::Mat texture = extractTexture(warp, in, job.params);
     writeTexture(outputs[i], texture);
     std::lock_guard<std::mutex> lock(mutex);

@@ -19,6 +19,35 @@ cv::Mat panelRow(const Panels& panels) {
   return row;
 }
 
+cv::Mat maskOutline(const cv::Mat& bgr8, const cv::Mat& mask) {
+  cv::Mat out = bgr8.clone();
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask != 0, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(out, contours, -1, cv::Scalar(0, 255, 0), std::max(1, bgr8.cols / 256), cv::LINE_8);
+  return out;
+}
+
+cv::Mat panelGrid(const Panels& panels, int columns, int width) {
+  std::vector<cv::Mat> rows, row;
+  for (size_t k = 0; k < panels.size(); ++k) {
+    const cv::Mat& image = panels[k].first;
+    cv::Mat scaled;
+    cv::resize(image, scaled, {width, std::max(1, image.rows * width / image.cols)}, 0, 0, cv::INTER_AREA);
+    row.push_back(labelledPanel(scaled, panels[k].second));
+    if (static_cast<int>(row.size()) == columns || k + 1 == panels.size()) {
+      while (static_cast<int>(row.size()) < columns && rows.size() > 0)  // the last row padded white
+        row.push_back(cv::Mat(row[0].size(), CV_8UC3, cv::Scalar::all(255)));
+      cv::Mat r;
+      cv::hconcat(row, r);
+      rows.push_back(r);
+      row.clear();
+    }
+  }
+  cv::Mat grid;
+  if (!rows.empty()) cv::vconcat(rows, grid);
+  return grid;
+}
+
 std::vector<size_t> contactFrames(size_t n, size_t count) {
   std::vector<size_t> picks;
   for (size_t k = 0; k < count; ++k) {

@@ -18,6 +18,12 @@ cv::Mat labelledPanel(const cv::Mat& bgr8, const std::string& label);
 using Panels = std::vector<std::pair<cv::Mat, std::string>>;
 cv::Mat panelRow(const Panels& panels);
 
+// `bgr8` with the outline of `mask` (CV_8UC1, nonzero = the person) drawn over it, in green.
+cv::Mat maskOutline(const cv::Mat& bgr8, const cv::Mat& mask);
+
+// Labelled panels in a grid of `columns`, each scaled to `width` pixels wide (a contact sheet).
+cv::Mat panelGrid(const Panels& panels, int columns, int width);
+
 // Which frames of n a contact sheet shows: up to `count`, evenly spread, first and last included.
 std::vector<size_t> contactFrames(size_t n, size_t count = 4);
 

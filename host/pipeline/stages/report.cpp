@@ -68,7 +68,8 @@ void writeTable(const StageContext& ctx, const EvalReport& report, double evalSe
     else if (!st.key.empty())
       md << "| " << s << " | " << formatSeconds(st.complete ? st.seconds : -1) << " |\n";
   }
-  md << "\nContact sheets: contact_<variant>.png (input | rebuilt | UVs as colours | error x4). "
+  md << "\nContact sheets: contact_<variant>.png (input with its mask's outline | rebuilt | UVs as colours | error "
+        "x4). "
         "side_by_side.mp4: input | raw | final (from T_o) | re-textured. loss.png: mean loss of the "
         "optimization over the frames.\n";
   writeFileAtomic(dir / "metrics.md", md.str());
@@ -85,7 +86,7 @@ void writeContactSheet(const StageContext& ctx, const FrameSequence& frames, con
     const cv::Mat rebuilt = readImage(ctx.dir("eval") / v.name / "render" / (frames.name(i) + ".png"));
     UvMap uv = readIuv(files[i]);
     uv.keepInside(mask);
-    rows.push_back(panelRow({{input, "input " + frames.name(i)},
+    rows.push_back(panelRow({{maskOutline(input, mask), "input " + frames.name(i) + " + mask"},
                              {rebuilt, v.name + " rebuilt"},
                              {iuvColours(uv), "UVs"},
                              {errorColours(rebuilt, input), "error x4"}}));

@@ -8,6 +8,7 @@ namespace tuv {
 
 std::unique_ptr<Stage> makeSynthStage();
 std::unique_ptr<Stage> makeImportStage();
+std::unique_ptr<Stage> makeMasksStage();
 std::unique_ptr<Stage> makeExtendStage();
 std::unique_ptr<Stage> makeOptimizeStage();
 std::unique_ptr<Stage> makeRelocateStage();

@@ -1,0 +1,133 @@
+#include "host/masks/clip_masks.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
+
+#include "host/io/iuv_io.hpp"
+#include "host/masks/person_mask.hpp"
+
+namespace tuv {
+
+namespace {
+// Frames the background model learns from, spread evenly over the clip: enough for the
+// background behind a moving person to show in a few of them, few enough to cost well under a
+// second per megapixel.
+constexpr size_t kModelFrames = 40;
+// The clearance of a background sample from the support (BackgroundModelOptions), as a fraction
+// of the person's height: past it, no skirt or hair reaches in most frames.
+constexpr double kClearance = 0.07;
+// A mask covering more of its frame than this is probably not a person (a moving camera, a
+// scene that fooled the model): say so.
+constexpr double kLargeMask = 0.6;
+
+cv::Mat supportOf(const UvMap& iuv) { return iuv.part != 0; }
+
+class EstimatedMasks : public ClipMasks {
+ public:
+  EstimatedMasks(const fs::path& frames, const fs::path& iuv, const PersonMaskParams& params, bool quiet)
+      : frames_(FrameSequence::open(frames)), iuv_(iuv), params_(params), quiet_(quiet) {}
+
+  cv::Mat mask(const std::string& name) const override {
+    const auto at = std::find(frames_.names().begin(), frames_.names().end(), name);
+    if (at == frames_.names().end()) throw std::logic_error("estimated masks: no frame " + name);
+    const size_t i = static_cast<size_t>(at - frames_.names().begin());
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (auto hit = cache_.find(i); hit != cache_.end()) return hit->second;
+    }
+    learnBackground();
+    const cv::Mat frame = bgr(frames_.read(i));
+    const UvMap iuv = readIuv(pairIuvFiles(frames_.names(), iuv_, {i})[i]);
+    const cv::Mat support = supportOf(iuv);
+    const cv::Mat m = segmentPerson(frame, support, model_, params_, height_);
+    warnAbout(name, support, m);
+    std::lock_guard<std::mutex> lock(mutex_);
+    return cache_.emplace(i, m).first->second;
+  }
+
+ private:
+  static cv::Mat bgr(const cv::Mat& image) {
+    if (image.channels() == 3) return image;
+    cv::Mat out;
+    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
+    return out;
+  }
+
+  // Once, on first use, by whichever thread asks first.
+  void learnBackground() const {
+    std::call_once(learned_, [&] {
+      // From the frames that have an IUV: a shard's stage before may have made only its own.
+      std::set<std::string> withIuv;
+      for (const fs::path& f : listIuvFiles(iuv_)) withIuv.insert(frameKey(f));
+      std::vector<size_t> available;
+      for (size_t i = 0; i < frames_.size(); ++i)
+        if (withIuv.count(frames_.name(i)) || frames_.size() == 1) available.push_back(i);
+      std::vector<size_t> sampled;  // evenly spread, first and last included
+      const size_t m = available.size(), k = std::min(m, kModelFrames);
+      for (size_t s = 0; s < k; ++s) sampled.push_back(available[k == 1 ? 0 : s * (m - 1) / (k - 1)]);
+      const std::vector<fs::path> files = pairIuvFiles(frames_.names(), iuv_, sampled);
+      std::vector<cv::Mat> frames, supports;
+      std::vector<int> heights;
+      for (size_t i : sampled) {
+        frames.push_back(bgr(frames_.read(i)));
+        supports.push_back(supportOf(readIuv(files[i])));
+        if (const int h = supportHeight(supports.back()); h > 0) heights.push_back(h);
+      }
+      if (heights.empty()) return;  // nobody in any sampled frame: every support is empty too
+      std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+      height_ = heights[heights.size() / 2];
+      BackgroundModelOptions o;
+      o.clearance = std::max(2.0, kClearance * height_);
+      model_ = buildBackgroundModel(frames, supports, o);
+    });
+  }
+
+  void warnAbout(const std::string& name, const cv::Mat& support, const cv::Mat& mask) const {
+    if (quiet_) return;
+    const double cover = cv::countNonZero(mask) / static_cast<double>(mask.total());
+    if (cv::countNonZero(support) == 0)
+      std::fprintf(stderr, "masks: warning: frame %s has no DensePose support (nobody in the picture?): empty mask\n",
+                   name.c_str());
+    else if (cover > kLargeMask)
+      std::fprintf(stderr, "masks: warning: the mask of frame %s covers %.0f %% of the frame: check it (tuv masks)\n",
+                   name.c_str(), 100 * cover);
+  }
+
+  FrameSequence frames_;
+  fs::path iuv_;
+  PersonMaskParams params_;
+  bool quiet_;
+  mutable std::once_flag learned_;
+  mutable BackgroundModel model_;
+  mutable int height_ = 0;
+  mutable std::mutex mutex_;
+  mutable std::map<size_t, cv::Mat> cache_;
+};
+}  // namespace
+
+std::shared_ptr<const ClipMasks> estimateClipMasks(const fs::path& frames, const fs::path& iuv,
+                                                   const PersonMaskParams& params, bool quiet) {
+  return std::make_shared<EstimatedMasks>(frames, iuv, params, quiet);
+}
+
+MaskOptions withClipMasks(const MaskOptions& options, const fs::path& frames, const fs::path& iuv, bool quiet) {
+  if (options.clip || !options.folder.empty()) return options;
+  if (options.background != "auto" && options.background != "estimate") return options;
+  const FrameSequence sequence = FrameSequence::open(frames);
+  if (maskSource(sequence.read(0), options) != "estimate") return options;
+  if (!quiet)
+    std::fprintf(stderr,
+                 "masks: %s: no alpha channel and no backdrop: estimating the person from the frames and the raw "
+                 "IUV (--background estimate; `tuv masks` shows them)\n",
+                 frames.string().c_str());
+  MaskOptions out = options;
+  out.clip = estimateClipMasks(frames, iuv, options.estimate, quiet);
+  return out;
+}
+
+}  // namespace tuv

@@ -1,0 +1,21 @@
+#pragma once
+// Person masks estimated for a whole clip (--background estimate, and auto when a frame has no
+// alpha and no backdrop): the clip's background model is learned once from frames spread over
+// the clip, then each frame's mask is cut on demand (host/masks/person_mask.hpp) and kept, so a
+// shard cuts only its own frames. Every per-frame job calls withClipMasks() before reading frames.
+#include <string>
+
+#include "host/io/frames.hpp"
+
+namespace tuv {
+
+// `options` with options.clip set when its masks must be estimated for these frames (judged on
+// the first frame), and a line on stderr saying so unless `quiet`; else `options` as given.
+// `iuv`: the raw IUV (a folder, paired with the frames by name), whose support seeds the masks.
+MaskOptions withClipMasks(const MaskOptions& options, const fs::path& frames, const fs::path& iuv, bool quiet = false);
+
+// What withClipMasks() attaches, for the callers that want the masks themselves (`tuv masks`).
+std::shared_ptr<const ClipMasks> estimateClipMasks(const fs::path& frames, const fs::path& iuv,
+                                                   const PersonMaskParams& params, bool quiet);
+
+}  // namespace tuv

@@ -1,0 +1,212 @@
+// Person masks for ordinary video (host/masks): the clip's background model, the per-frame cut,
+// --background auto/estimate, `tuv masks`, and mattes from other tools through --masks.
+#include <catch2/catch.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "host/core/files.hpp"
+#include "host/io/frames.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/masks/background_model.hpp"
+#include "host/masks/clip_masks.hpp"
+#include "host/masks/person_mask.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::test;
+
+namespace {
+
+double iou(const cv::Mat& a, const cv::Mat& b) {
+  const double uni = cv::countNonZero(a | b);
+  return uni == 0 ? 1 : cv::countNonZero(a & b) / uni;
+}
+
+// Smooth random colours, each channel within [lo, hi].
+cv::Mat texture(cv::Size size, cv::Scalar lo, cv::Scalar hi, uint64_t seed) {
+  cv::RNG rng(seed);
+  cv::Mat noise(size, CV_32FC3);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 1);
+  cv::GaussianBlur(noise, noise, {0, 0}, 2);
+  cv::normalize(noise, noise, 0, 1, cv::NORM_MINMAX);
+  cv::Mat out(size, CV_8UC3);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        out.at<cv::Vec3b>(y, x)[c] = cv::saturate_cast<uint8_t>(lo[c] + (hi[c] - lo[c]) * noise.at<cv::Vec3f>(y, x)[c]);
+  return out;
+}
+
+// A person walking across a still, textured scene in a skirt that DensePose does not see: the
+// raw IUV covers the body only, the true mask is body + skirt. Frame `empty` has nobody in it.
+struct Scene {
+  std::vector<cv::Mat> frames, truth;
+  std::vector<UvMap> iuv;
+};
+
+Scene walkingPerson(int count, int size, int empty = -1) {
+  Scene scene;
+  const cv::Mat background = texture({size, size}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Mat clothes = texture({size, size}, {60, 20, 150}, {160, 90, 250}, 2);
+  for (int t = 0; t < count; ++t) {
+    cv::Mat body = cv::Mat::zeros(size, size, CV_8UC1), person = body.clone();
+    if (t != empty) {
+      const cv::Point centre(static_cast<int>(size * (0.3 + 0.4 * t / (count - 1.0))), size / 2);
+      cv::ellipse(body, centre, {size * 8 / 100, size * 30 / 100}, 0, 0, 360, 255, cv::FILLED);
+      person = body.clone();
+      cv::ellipse(person, centre + cv::Point(0, size * 12 / 100), {size * 16 / 100, size * 12 / 100}, 0, 0, 360, 255,
+                  cv::FILLED);
+    }
+    // A soft edge, as a camera gives: the mix half way is the boundary.
+    cv::Mat alpha;
+    person.convertTo(alpha, CV_32F, 1 / 255.0);
+    cv::GaussianBlur(alpha, alpha, {3, 3}, 0);
+    cv::Mat frame(size, size, CV_8UC3);
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x) {
+        const float a = alpha.at<float>(y, x);
+        frame.at<cv::Vec3b>(y, x) =
+            cv::Vec3b(cv::Vec3f(clothes.at<cv::Vec3b>(y, x)) * a + cv::Vec3f(background.at<cv::Vec3b>(y, x)) * (1 - a));
+      }
+    UvMap iuv(size, size);
+    iuv.part.setTo(2, body);
+    iuv.uv.setTo(cv::Scalar(0.5, 0.5), body);
+    scene.frames.push_back(frame);
+    scene.truth.push_back(person);
+    scene.iuv.push_back(iuv);
+  }
+  return scene;
+}
+
+fs::path writeScene(const Scene& scene, const fs::path& dir) {
+  fs::create_directories(dir / "frames");
+  fs::create_directories(dir / "iuv");
+  for (size_t t = 0; t < scene.frames.size(); ++t) {
+    cv::imwrite((dir / "frames" / ("frame" + std::to_string(t) + ".png")).string(), scene.frames[t]);
+    writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(t) + ".npy"), scene.iuv[t]);
+  }
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("the background model finds what a pixel shows while the person is away, not its median", "[masks]") {
+  // One pixel over 30 frames: 22 with the person's changing colours beside it (its support two
+  // pixels away; a colour held for three frames, as a still garment does), 8 with the background
+  // (the support four pixels away, the model's full clearance).
+  const cv::Vec3b background(100, 150, 200);
+  std::vector<cv::Mat> frames, supports;
+  for (int t = 0; t < 30; ++t) {
+    const bool clear = t % 4 == 0 && t < 32;
+    cv::Mat support = cv::Mat::zeros(1, 9, CV_8UC1);
+    support.at<uint8_t>(0, clear ? 0 : 2) = 255;
+    const uint8_t v = static_cast<uint8_t>(20 + 7 * (t / 3));
+    const cv::Vec3b colour = clear ? cv::Vec3b(101 + t % 3, 149, 199) : cv::Vec3b(v, 255 - v, v / 2);
+    frames.push_back(cv::Mat(1, 9, CV_8UC3, cv::Scalar(colour[0], colour[1], colour[2])));
+    supports.push_back(support);
+  }
+  BackgroundModelOptions options;
+  options.clearance = 4;
+  const BackgroundModel model = buildBackgroundModel(frames, supports, options);
+  const cv::Vec3f found = model.colour.at<cv::Vec3f>(0, 4);
+  INFO("found " << found << " with weight " << model.weight.at<float>(0, 4));
+  CHECK(cv::norm(found - cv::Vec3f(background)) < 3);
+  CHECK(model.weight.at<float>(0, 4) == Approx(8).margin(0.01));
+  // The pixel under the support in frames where the person is there, 2 px from it elsewhere.
+  CHECK(model.weight.at<float>(0, 2) == Approx(8 * 0.5).margin(0.01));
+  CHECK(clearanceWeight(cv::Mat::zeros(3, 3, CV_8UC1), 4).at<float>(1, 1) == 1);  // nobody: all background
+}
+
+TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene", "[masks]") {
+  const Scene scene = walkingPerson(20, 96, 10);
+  const fs::path dir = writeScene(scene, freshDir("masks_estimate"));
+  MaskOptions options;
+  CHECK(maskSource(scene.frames[0], options) == "estimate");  // no alpha, no backdrop
+  const MaskOptions estimated = withClipMasks(options, dir / "frames", dir / "iuv", true);
+  REQUIRE(estimated.clip);
+  for (size_t t = 0; t < scene.frames.size(); ++t) {
+    const std::string name = "frame" + std::to_string(t);
+    const cv::Mat mask = computeMask(scene.frames[t], name, name, estimated);
+    if (t == 10) {  // nobody in the picture: an empty mask
+      CHECK(cv::countNonZero(mask) == 0);
+      continue;
+    }
+    const double estimate = iou(mask, scene.truth[t]), support = iou(scene.iuv[t].part > 0, scene.truth[t]);
+    INFO(name << ": IoU " << estimate << ", the support's " << support);
+    CHECK(estimate >= 0.9);
+    CHECK(support < 0.8);
+  }
+  // What the stages would do without the estimate: the whole frame, only when asked for.
+  options.background = "none";
+  CHECK(cv::countNonZero(computeMask(scene.frames[0], "frame0", "frame0", options)) == 96 * 96);
+  CHECK(withClipMasks(options, dir / "frames", dir / "iuv", true).clip == nullptr);
+}
+
+TEST_CASE("auto masks: alpha, then a backdrop, then the estimate", "[masks]") {
+  cv::Mat white(32, 32, CV_8UC3, cv::Scalar::all(255));
+  cv::circle(white, {16, 16}, 6, cv::Scalar(20, 40, 200), cv::FILLED);
+  CHECK(maskSource(white, MaskOptions{}) == "white");
+  cv::Mat rgba;
+  cv::cvtColor(white, rgba, cv::COLOR_BGR2BGRA);
+  rgba.at<cv::Vec4b>(0, 0)[3] = 0;
+  CHECK(maskSource(rgba, MaskOptions{}) == "alpha");
+  const cv::Mat scene = texture({32, 32}, {0, 0, 0}, {255, 255, 255}, 3);
+  CHECK(maskSource(scene, MaskOptions{}) == "estimate");
+  MaskOptions folder;
+  folder.folder = "somewhere";
+  CHECK(maskSource(scene, folder) == "folder");
+  // An estimated mask asked for without the clip's masks is a bug in the caller, not input.
+  CHECK_THROWS_AS(computeMask(scene, "f", "f.png", MaskOptions{}), std::logic_error);
+}
+
+TEST_CASE("mattes from other tools through --masks: nonzero is the person", "[masks][io]") {
+  const fs::path dir = freshDir("masks_mattes");
+  cv::Mat matte(8, 8, CV_8UC1, cv::Scalar(0));
+  matte.at<uint8_t>(1, 1) = 1;   // detectron2's instance masks saved as PNG: 0 / 1
+  matte.at<uint8_t>(2, 2) = 37;  // a soft matte's faint edge
+  matte.at<uint8_t>(3, 3) = 255;
+  cv::imwrite((dir / "a.png").string(), matte);
+  cv::Mat rgba(8, 8, CV_8UC4, cv::Scalar(0, 0, 0, 0));
+  rgba.at<cv::Vec4b>(4, 4) = cv::Vec4b(9, 9, 9, 255);
+  cv::imwrite((dir / "b.png").string(), rgba);
+  MaskOptions options;
+  options.folder = dir;
+  const cv::Mat frame(8, 8, CV_8UC3, cv::Scalar::all(128));
+  const cv::Mat a = computeMask(frame, "a", "a", options);
+  CHECK(cv::countNonZero(a) == 3);
+  CHECK(a.at<uint8_t>(1, 1) == 255);
+  CHECK(a.at<uint8_t>(2, 2) == 255);
+  CHECK(cv::countNonZero(computeMask(frame, "b", "b", options)) == 1);
+}
+
+TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, one-line errors", "[masks][cli]") {
+  const fs::path dir = writeScene(walkingPerson(12, 96, 5), freshDir("masks_cli"));
+  const std::string in = "--frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string();
+  const CommandResult r = runTuv("masks " + in + " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("12 frame(s) from estimate") &&
+                           Catch::Contains("frame5 has no DensePose support") && Catch::Contains("empty mask"));
+  for (int t = 0; t < 12; ++t) CHECK(fs::exists(dir / "out" / ("frame" + std::to_string(t) + ".png")));
+  const cv::Mat sheet = cv::imread((dir / "out" / "contact_sheet.png").string());
+  CHECK(sheet.cols == 10 * 160);
+  CHECK(cv::countNonZero(cv::imread((dir / "out" / "frame5.png").string(), cv::IMREAD_GRAYSCALE)) == 0);
+
+  const CommandResult none = runTuv("masks " + in + " --background none --out " + (dir / "none").string());
+  CHECK(none.exitCode == 0);
+  CHECK_THAT(none.output, Catch::Contains("from none, covering 100.0 %"));
+
+  for (const std::string& bad : {"--mask-threshold nan", "--mask-reach -1", "--mask-smoothness inf"}) {
+    const CommandResult b = runTuv("masks " + in + " " + bad + " --out " + (dir / "bad").string());
+    INFO(bad << ": " << b.output);
+    CHECK(b.exitCode == 2);
+    CHECK_THAT(b.output, Catch::Contains(bad.substr(0, bad.find(' '))));
+    CHECK(std::count(b.output.begin(), b.output.end(), '\n') == 1);
+  }
+  fs::remove(dir / "iuv" / "frame3.npy");
+  const CommandResult missing = runTuv("masks " + in + " --out " + (dir / "partial").string());
+  CHECK(missing.exitCode == 1);
+  CHECK_THAT(missing.output, Catch::Contains("no IUV for frame frame3"));
+  CHECK_FALSE(fs::exists(dir / "partial"));
+  CHECK(!fs::exists(dir / "bad"));
+}
