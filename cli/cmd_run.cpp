@@ -9,7 +9,8 @@ namespace tuv::cli {
 Command addRunCommand(CLI::App& root) {
   auto* app = addCommand(
       root, "run", "the whole pipeline into one run folder, resumable, with a report",
-      "Runs synth (for --synth) -> extend -> optimize -> relocate -> render -> eval into RUN/<stage>/\n"
+      "Runs synth (for --synth) or import (for --densepose) -> masks -> extend -> optimize -> relocate\n"
+      "(-> train -> infer when enabled) -> render -> eval into RUN/<stage>/ (masks: tuv masks)\n"
       "and writes RUN/report/ (metrics table, contact sheets, side-by-side video, loss curve).\n"
       "Each stage is keyed by a hash of its parameters, the stage before it and the input files:\n"
       "a rerun with nothing changed skips every stage; a changed parameter reruns its stage and\n"

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Person-mask test data with a known answer (issue 18): the UBC clip's frames (white backdrop,
+so the true mask is known) pasted over natural backgrounds from Debian's opencv-doc.
+
+  composites.py OUT [--frames 120]
+
+OUT/truth/frameK.png       the true mask: any channel more than 24 below white (shadows on the
+                           backdrop, 10-16 below white, are not the person)
+OUT/<background>/frames/   the composites (a 3x3-blurred matte, as a camera's soft edge)
+OUT/<background>/iuv       a link to the clip's raw DensePose IUV
+Backgrounds: building, fruits, aero1 (stills the method was tuned on), home, messi5, baboon
+(stills it was not), and vtest (vtest.avi: a static camera with people walking).
+"""
+import argparse
+import os
+
+import cv2
+import numpy as np
+
+CLIP = os.path.join(os.path.dirname(__file__), '..', '..', '..', 'shared', 'data', 'ubc-fashion-1')
+SAMPLES = '/usr/share/doc/opencv-doc/examples/data/'
+STILLS = ['building', 'fruits', 'aero1', 'home', 'messi5', 'baboon']
+TOLERANCE = 24
+
+
+def true_mask(frame):
+    fg = ((255 - frame.astype(np.int16)).max(axis=2) > TOLERANCE).astype(np.uint8) * 255
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    for keep_border, value in ((False, 0), (True, 255)):  # specks out, then small holes filled
+        target = fg if value == 0 else (fg == 0).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(target, 8)
+        for i in range(1, n):
+            x, y, w, h, area = stats[i]
+            border = x == 0 or y == 0 or x + w == fg.shape[1] or y + h == fg.shape[0]
+            if area < 32 and not (keep_border and border):
+                fg[labels == i] = value
+    return fg
+
+
+def square(image, size):
+    h, w = image.shape[:2]
+    s = min(h, w)
+    image = image[(h - s) // 2:(h - s) // 2 + s, (w - s) // 2:(w - s) // 2 + s]
+    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('out')
+    ap.add_argument('--frames', type=int, default=120)
+    args = ap.parse_args()
+    n = args.frames
+    backgrounds = {name: [square(cv2.imread(SAMPLES + name + '.jpg'), 256)] for name in STILLS}
+    video, capture = [], cv2.VideoCapture(SAMPLES + 'vtest.avi')
+    while len(video) < n:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        video.append(square(frame, 256))
+    backgrounds['vtest'] = video
+    os.makedirs(os.path.join(args.out, 'truth'), exist_ok=True)
+    for name in backgrounds:
+        os.makedirs(os.path.join(args.out, name, 'frames'), exist_ok=True)
+        link = os.path.join(args.out, name, 'iuv')
+        if not os.path.exists(link):
+            os.symlink(os.path.abspath(os.path.join(CLIP, 'iuv')), link)
+    for i in range(n):
+        frame = cv2.imread(os.path.join(CLIP, 'frames', f'frame{i}.png'))
+        mask = true_mask(frame)
+        cv2.imwrite(os.path.join(args.out, 'truth', f'frame{i}.png'), mask)
+        alpha = cv2.GaussianBlur(mask, (3, 3), 0).astype(np.float32)[..., None] / 255
+        for name, frames in backgrounds.items():
+            out = frame * alpha + frames[i % len(frames)].astype(np.float32) * (1 - alpha)
+            cv2.imwrite(os.path.join(args.out, name, 'frames', f'frame{i}.png'),
+                        np.clip(out + 0.5, 0, 255).astype(np.uint8))
+
+
+if __name__ == '__main__':
+    main()
