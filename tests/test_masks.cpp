@@ -210,3 +210,19 @@ TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, on
   CHECK_FALSE(fs::exists(dir / "partial"));
   CHECK(!fs::exists(dir / "bad"));
 }
+
+TEST_CASE("tuv run: a frame the person has left goes through every stage as an empty map", "[masks][run]") {
+  const fs::path dir = writeScene(walkingPerson(8, 96, 4), freshDir("masks_run_empty"));
+  const CommandResult r = runTuv("run --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --set optimize.steps=10 --out " + (dir / "run").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("masks: 8 frames from estimate") &&
+                           Catch::Contains("frame4 has no DensePose support") && Catch::Contains("| relocated |"));
+  for (const char* stage : {"extend", "optimize", "relocate"}) {
+    INFO(stage);
+    CHECK(readIuvNpy(dir / "run" / stage / "frame4.npy").validCount() == 0);
+    CHECK(readIuvNpy(dir / "run" / stage / "frame3.npy").validCount() > 500);
+  }
+  CHECK_THAT(r.output, Catch::Contains("| relocated | 100.0 % |"));  // coverage: the empty frame does not count
+}

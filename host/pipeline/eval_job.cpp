@@ -225,9 +225,9 @@ class VariantMeter {
     m_.psnr += std::min(pa, kPsnrCap) / n_;
     m_.ssim += s / n_;
     double tof = NAN, td = NAN, cov = NAN;
-    if (isUv_) {
-      cov = cv::countNonZero((in.uv.part > 0) & in.mask) / double(std::max(1, cv::countNonZero(in.mask)));
-      coverage_ += cov / n_;
+    if (isUv_ && cv::countNonZero(in.mask) > 0) {  // as fg PSNR: a frame with nobody in it does not count
+      cov = cv::countNonZero((in.uv.part > 0) & in.mask) / double(cv::countNonZero(in.mask));
+      coverage_ += cov, ++coverageFrames_;
     }
     if (inputs_.lpips) addLpips(i, out, ref);
     if (i > 0) {
@@ -248,7 +248,7 @@ class VariantMeter {
   VariantMetrics finish() {
     m_.psnrForeground = fgFrames_ ? m_.psnrForeground / fgFrames_ : NAN;
     if (isUv_) {
-      m_.coverage = coverage_;
+      m_.coverage = coverageFrames_ ? coverage_ / coverageFrames_ : NAN;
       if (tdiffPairs_) m_.tdiff = tdiff_ / tdiffPairs_;
       if (!inputs_.gt.empty()) m_.drift = drift_.stats();
     }
@@ -292,7 +292,7 @@ class VariantMeter {
   const size_t n_;           // frames
   VariantMetrics m_;
   double coverage_ = 0, tdiff_ = 0, lp_ = 0, tlp_ = 0;
-  size_t fgFrames_ = 0, tdiffPairs_ = 0;
+  size_t fgFrames_ = 0, coverageFrames_ = 0, tdiffPairs_ = 0;
   DriftAccumulator drift_;
   std::ostringstream csv_;
   cv::Mat prevOut_, prevRef_;

@@ -70,7 +70,9 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     ExtendStats stats;
     UvMap extended;
     try {
-      extended = extendUv(raw, in.mask, labels, job.params, &stats);
+      // Nobody in the picture (an empty mask): nothing to extend, an empty map.
+      extended = cv::countNonZero(in.mask) == 0 ? UvMap(raw.width(), raw.height())
+                                                : extendUv(raw, in.mask, labels, job.params, &stats);
     } catch (const InputError&) {
       throw;
     } catch (const Error& e) {

@@ -66,6 +66,10 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     const auto start = Clock::now();
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);
     checkUvRange(in.uv, iuvFiles[i]);
+    if (cv::countNonZero(in.mask) == 0) {  // nobody in the picture: an empty map, no loss curve
+      writeIuvNpy(outputOf(i), in.uv);
+      return;
+    }
     if (in.uv.validCount() == 0) throw InputError(iuvFiles[i].string(), "no UV inside the mask to optimise");
     std::vector<LossRecord> curve;
     const UvMap out = optimizer.optimize(in.image, in.uv, atlas, job.params, &curve);

@@ -164,8 +164,11 @@ class RelocateRun {
   FrameInput load(size_t i, const fs::path& iuv) const {
     FrameInput in = loadFrameInput(frames_, i, iuv, masks_);
     checkUvRange(in.uv, iuv);
-    if (in.uv.validCount() == 0) throw InputError(iuv.string(), "no UV inside the mask");
-    return in;
+    if (in.uv.validCount() == 0 && (i == ref_ || cv::countNonZero(in.mask) > 0))
+      throw InputError(iuv.string(), i == ref_ ? "no UV inside the mask of the reference frame (choose another "
+                                                 "--reference)"
+                                               : "no UV inside the mask");
+    return in;  // empty when nobody is in the picture (an empty mask)
   }
 
   // T_o before any filling: the reference frame's own (densified) texture.
@@ -195,6 +198,7 @@ class RelocateRun {
 
   // Frame i's P^f (in `in`) joins T_o: the texels it looks up, and its colours where T_o has none.
   void grow(size_t i, const FrameInput& in) {
+    if (in.uv.validCount() == 0) return;  // nobody in the picture
     markLookups(in.uv, atlas_, to_.used);
     if (job_.fillFromOthers && i != ref_) to_.fill(denseTexture(mainWarp_, in.image, in.uv, atlas_));
   }
@@ -221,6 +225,10 @@ class RelocateRun {
   // `textureOut` when given.
   UvMap relocateFrame(WarpKernels& warp, size_t i, const cv::Mat& against, const FrameInput& in, const ChainLink* via,
                       cv::Mat* textureOut) const {
+    if (in.uv.validCount() == 0) {  // nobody in the picture: an empty P^f, no stats
+      writeIuvNpy(outputOf(i), in.uv);
+      return in.uv;
+    }
     RelocateStats s;
     auto start = Clock::now();
     const cv::Mat texture = denseTexture(warp, in.image, in.uv, atlas_);
@@ -254,6 +262,7 @@ class RelocateRun {
     ChainLink link;
     const size_t n = i > ref_ ? i - 1 : i + 1;
     const FrameInput neighbour = load(n, iuvFiles_[n]);
+    if (neighbour.uv.validCount() == 0) return link;  // nobody there: against T_o alone
     auto kept = textures.find(n);
     link.texture =
         kept != textures.end() ? kept->second : denseTexture(mainWarp_, neighbour.image, neighbour.uv, atlas_);
