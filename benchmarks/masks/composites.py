@@ -9,7 +9,8 @@ OUT/truth/frameK.png       the true mask: any channel more than 24 below white (
 OUT/<background>/frames/   the composites (a 3x3-blurred matte, as a camera's soft edge)
 OUT/<background>/iuv       a link to the clip's raw DensePose IUV
 Backgrounds: building, fruits, aero1 (stills the method was tuned on), home, messi5, baboon
-(stills it was not), and vtest (vtest.avi: a static camera with people walking).
+(stills it was not), vtest (vtest.avi: a static camera with people walking), and pan (a camera
+panning across building.jpg, 1 px a frame).
 """
 import argparse
 import os
@@ -58,6 +59,9 @@ def main():
             break
         video.append(square(frame, 256))
     backgrounds['vtest'] = video
+    # A camera panning 1 px a frame across building.jpg: no one background to learn.
+    wide = square(cv2.imread(SAMPLES + 'building.jpg'), 384)
+    backgrounds['pan'] = [wide[64:320, i:i + 256] for i in range(min(n, 128))]
     os.makedirs(os.path.join(args.out, 'truth'), exist_ok=True)
     for name in backgrounds:
         os.makedirs(os.path.join(args.out, name, 'frames'), exist_ok=True)

@@ -23,7 +23,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 /usr/bin/python3 benchmarks/masks/composites.py "$work"
 specs=()
-for b in building fruits aero1 home messi5 baboon vtest; do
+for b in building fruits aero1 home messi5 baboon vtest pan; do
   start=$(date +%s%N)
   build/tuv masks --quiet --frames "$work/$b/frames" --iuv "$work/$b/iuv" --out "$work/masks-$b" >/dev/null
   echo "masks bench: $b: $((($(date +%s%N) - start) / 1000000)) ms for the clip" >&2

@@ -72,4 +72,22 @@ BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const s
   return model;
 }
 
+double backgroundAgreement(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
+                           const std::vector<cv::Mat>& supports, const BackgroundModelOptions& options) {
+  double agree = 0, clear = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const cv::Mat w = clearanceWeight(supports[k], options.clearance);
+    for (int y = 0; y < w.rows; ++y)
+      for (int x = 0; x < w.cols; ++x) {
+        if (w.at<float>(y, x) < 1) continue;
+        const cv::Vec3b c = frames[k].at<cv::Vec3b>(y, x);
+        const cv::Vec3f b = model.colour.at<cv::Vec3f>(y, x);
+        const double d = std::max({std::abs(c[0] - b[0]), std::abs(c[1] - b[1]), std::abs(c[2] - b[2])});
+        clear += 1;
+        agree += d <= options.tolerance;
+      }
+  }
+  return clear > 0 ? agree / clear : 0;
+}
+
 }  // namespace tuv

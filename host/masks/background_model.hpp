@@ -28,6 +28,12 @@ struct BackgroundModelOptions {
 BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& supports,
                                      const BackgroundModelOptions& options);
 
+// The fraction of the frames' clear pixels (those at full clearance from their support) whose
+// colour agrees with the model: near 1 for a camera that does not move, low for one that pans or
+// shakes, where the model's "background" is a blur of several views.
+double backgroundAgreement(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
+                           const std::vector<cv::Mat>& supports, const BackgroundModelOptions& options);
+
 // How much a pixel of `support` counts as a background sample: 0 on the support, rising to 1 at
 // `clearance` pixels from it (CV_32F).
 cv::Mat clearanceWeight(const cv::Mat& support, double clearance);

@@ -21,6 +21,9 @@ constexpr size_t kModelFrames = 40;
 // The clearance of a background sample from the support (BackgroundModelOptions), as a fraction
 // of the person's height: past it, no skirt or hair reaches in most frames.
 constexpr double kClearance = 0.07;
+// The least fraction of the clear background that must agree with the model for the camera to
+// count as still: 0.97 to 1.00 on the still and vtest composites, 0.48 on one panning 1 px a frame.
+constexpr double kStillAgreement = 0.8;
 // A mask covering more of its frame than this is probably not a person (a moving camera, a
 // scene that fooled the model): say so.
 constexpr double kLargeMask = 0.6;
@@ -84,6 +87,16 @@ class EstimatedMasks : public ClipMasks {
       BackgroundModelOptions o;
       o.clearance = std::max(2.0, kClearance * height_);
       model_ = buildBackgroundModel(frames, supports, o);
+      // A camera that moves gives no one background: a model of it would call the scene the
+      // person wherever it differs. Colour and the support alone are safer then.
+      if (const double agreement = backgroundAgreement(model_, frames, supports, o); agreement < kStillAgreement) {
+        model_ = {};
+        if (!quiet_)
+          std::fprintf(stderr,
+                       "masks: warning: the background does not hold still (%.0f %% of it agrees with one view: a "
+                       "moving camera?): masks from colour and the DensePose support alone; check them (tuv masks)\n",
+                       100 * agreement);
+      }
     });
   }
 

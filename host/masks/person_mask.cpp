@@ -174,9 +174,7 @@ cv::Mat cleanUp(const cv::Mat& mask, const cv::Mat& support, int maxHole) {
     if (stats.at<int>(l, cv::CC_STAT_AREA) < maxHole) out.setTo(255, holes == l);
   return out;
 }
-}  // namespace
 
-namespace {
 // How far inside the outline the person's own colour is taken from for an edge pixel.
 constexpr int kInsideRadius = 3;
 
