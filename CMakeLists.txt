@@ -9,6 +9,18 @@ endif()
 # Executables land at the top of the build folder: build/tuv, build/tuv_tests, ...
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
+# libFuzzer harnesses of the file readers (tests/fuzz, tests/fuzz/run_fuzz.sh): a build of its
+# own, with clang, where every library carries AddressSanitizer, UBSan and libFuzzer's coverage.
+option(TUV_FUZZ "build the file readers' libFuzzer harnesses (tests/fuzz; clang only)" OFF)
+if(TUV_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TUV_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-15), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Before any target: the flags reach every library the harnesses link.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(OpenCL REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video dnn)
 find_package(CLI11 REQUIRED)
@@ -128,3 +140,7 @@ target_compile_definitions(tuv_bench_conv PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE
 add_executable(tuv_bench_generator ${CMAKE_SOURCE_DIR}/benchmarks/bench_generator.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
 target_link_libraries(tuv_bench_generator PRIVATE tuv_test_support benchmark::benchmark)
 target_compile_definitions(tuv_bench_generator PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+if(TUV_FUZZ)
+  include(${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz.cmake)
+endif()
