@@ -76,14 +76,19 @@ UvMap readIuvNpy(const fs::path& path) {
   }
   if (offset + headerLen > bytes.size()) throw InputError(file, "truncated .npy header");
   const std::string header = bytes.substr(offset, headerLen);
+  // Compiled once: building a std::regex costs more than reading a small frame.
+  static const std::regex descr("'descr':\\s*'([^']*)'"), fortran("'fortran_order':\\s*True"),
+      shape("'shape':\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*\\)");
   std::smatch m;
-  if (!std::regex_search(header, m, std::regex("'descr':\\s*'([^']*)'")) || m[1] != "<f4")
+  if (!std::regex_search(header, m, descr) || m[1] != "<f4")
     throw InputError(file, "expected float32 ('<f4') data, header says " + header.substr(0, header.find('}') + 1));
-  if (std::regex_search(header, m, std::regex("'fortran_order':\\s*True")))
+  if (std::regex_search(header, m, fortran))
     throw InputError(file, "Fortran-ordered arrays are not supported (save with numpy's default C order)");
-  if (!std::regex_search(header, m, std::regex("'shape':\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*\\)")))
+  if (!std::regex_search(header, m, shape))
     throw InputError(file, "expected shape (H, W, 3), header says " + header.substr(0, header.find('}') + 1));
-  const long h = std::stol(m[1]), w = std::stol(m[2]), c = std::stol(m[3]);
+  // A size of more than 9 digits is over the limit below (and beyond std::stol).
+  auto size = [](const std::string& digits) { return digits.size() > 9 ? -1L : std::stol(digits); };
+  const long h = size(m[1]), w = size(m[2]), c = size(m[3]);
   if (c != 3 || h <= 0 || w <= 0 || h > 65536 || w > 65536)
     throw InputError(file, "expected shape (H, W, 3) with I, U, V, got (" + m[1].str() + ", " + m[2].str() + ", " +
                                m[3].str() + ")");
@@ -92,11 +97,13 @@ UvMap readIuvNpy(const fs::path& path) {
   if (bytes.size() - dataOffset != need)
     throw InputError(file, "data is " + std::to_string(bytes.size() - dataOffset) + " bytes, shape needs " +
                                std::to_string(need) + " (truncated?)");
-  const auto* data = reinterpret_cast<const float*>(bytes.data() + dataOffset);
+  // Copied out pixel by pixel: the header's length need not leave the data 4-byte aligned.
+  const char* data = bytes.data() + dataOffset;
   UvMap uv(static_cast<int>(w), static_cast<int>(h));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      const float* px = data + (static_cast<size_t>(y) * w + x) * 3;
+      float px[3];
+      std::memcpy(px, data + (static_cast<size_t>(y) * w + x) * sizeof(px), sizeof(px));
       const float part = px[0];
       if (!(part >= 0 && part <= 255) || part != std::floor(part))
         throw InputError(file, "part index " + std::to_string(part) + " at (" + std::to_string(x) + ", " +
