@@ -4,6 +4,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/pipeline/run_config.hpp"
 
 using namespace tuv;
 
@@ -35,4 +36,21 @@ TEST_CASE("fuzz: a .npy whose header leaves the data unaligned reads its values"
 
 TEST_CASE("fuzz: a 69-byte PNG claiming 30000x30000 pixels is refused before its allocation", "[io][fuzz]") {
   expectError<InputError>(fuzzInput("iuv_png/claims_30000x30000.png"), "claims 30000x30000 pixels", readIuvPng);
+}
+
+TEST_CASE("fuzz: a run config with a number beyond double (1e999) is refused as JSON", "[params][fuzz]") {
+  RunConfig config;
+  expectError<UsageError>(fuzzInput("run_config/number_overflow.json"), "not valid JSON (",
+                          [&](const fs::path& file) { loadRunConfig(file, config); });
+}
+
+TEST_CASE("fuzz: a run config path with a 300-byte name is no such file, not a filesystem_error", "[params][fuzz]") {
+  RunConfig config;
+  loadRunConfig(fuzzInput("run_config/name_too_long.json"), config);
+  try {
+    config.validate();
+    FAIL("no error for report.retexture " << config.retexture);
+  } catch (const UsageError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("report.retexture: " + config.retexture.string() + ": no such file"));
+  }
 }

@@ -35,10 +35,14 @@ void RunConfig::declare(ParamTable& t) {
 
 void RunConfig::validate() const {
   validateOptions(*this);
+  // The error_code forms: a name the system refuses (a part over 255 bytes) is then "no such
+  // file" too, where the throwing forms would escape as a std::filesystem_error.
+  std::error_code ec;
+  auto why = [&ec] { return ec ? " (" + ec.message() + ")" : std::string(); };
   if (inferEnabled && !trainEnabled) throw UsageError("infer.enabled needs train.enabled (the model it runs)");
   for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
-    if (!path.empty() && !fs::is_regular_file(path))
-      throw UsageError(std::string(key) + ": " + path.string() + ": no such file");
+    if (!path.empty() && !fs::is_regular_file(path, ec))
+      throw UsageError(std::string(key) + ": " + path.string() + ": no such file" + why());
   if (synth) {
     if (!frames.empty() || !iuv.empty() || !densepose.empty())
       throw UsageError("input.synth generates the input: input.frames, input.iuv and input.densepose must be empty");
@@ -52,10 +56,10 @@ void RunConfig::validate() const {
         "input.synth (--synth)");
   for (const auto& [key, path] :
        {std::pair{"input.frames", frames}, std::pair{"input.iuv", iuv}, std::pair{"input.densepose", densepose}})
-    if (!path.empty() && !fs::exists(path))
-      throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder");
-  if (!masks.folder.empty() && !fs::is_directory(masks.folder))
-    throw UsageError("input.masks: " + masks.folder.string() + ": no such folder");
+    if (!path.empty() && !fs::exists(path, ec))
+      throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder" + why());
+  if (!masks.folder.empty() && !fs::is_directory(masks.folder, ec))
+    throw UsageError("input.masks: " + masks.folder.string() + ": no such folder" + why());
 }
 
 namespace {
@@ -81,7 +85,7 @@ void loadRunConfig(const fs::path& file, RunConfig& config) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(readFile(file));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e999
     throw UsageError("config " + file.string() + ": not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object()) throw UsageError("config " + file.string() + ": expected a JSON object");
