@@ -122,7 +122,10 @@ target_include_directories(tuv_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tuv_tests PRIVATE
   TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUV_BINARY="${CMAKE_BINARY_DIR}/tuv")
 add_dependencies(tuv_tests tuv)
-include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
+# The fuzz build registers only its own tests (tests/fuzz/fuzz.cmake): it builds no tuv_tests.
+if(NOT TUV_FUZZ)
+  include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
+endif()
 
 # --- benchmarks ---------------------------------------------------------------
 add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)

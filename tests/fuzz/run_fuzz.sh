@@ -2,7 +2,8 @@
 # Builds the file readers' libFuzzer harnesses (tests/fuzz/fuzz_<reader>.cpp) in build-fuzz/
 # with clang-15, AddressSanitizer and UBSan, runs each in turn for EXECUTIONS inputs from its
 # seed corpus (tests/fuzz/corpus/<reader>/) and prints a table. Exits 1 if any harness crashed;
-# the input that did is kept in build-fuzz/crashes/<reader>/.
+# the input that did is kept in build-fuzz/crashes/<reader>/. `ctest --test-dir build-fuzz` then
+# replays the inputs of tests/data/fuzz/ under the sanitizers.
 #   tests/fuzz/run_fuzz.sh [EXECUTIONS (default 100000)] [READER...]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -38,8 +39,11 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
 table="| harness | executions | crashes | seconds |\n|---|---|---|---|\n"
 failed=0
 for r in "${readers[@]}"; do
-  corpus="$build/corpus/$r"  # what the run learns; the committed seeds stay as they are
+  # Each run starts from the seeds alone, so a table can be reproduced; what it learns goes into
+  # a folder of its own, the committed seeds stay as they are.
+  corpus="$build/corpus/$r"
   crashes="$build/crashes/$r"
+  rm -rf "$corpus"
   mkdir -p "$corpus" "$crashes"
   log="$build/fuzz-$r.log"
   before=$(find "$crashes" -type f | wc -l)
