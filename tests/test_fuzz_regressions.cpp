@@ -5,6 +5,7 @@
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/pipeline/run_config.hpp"
+#include "host/texture/texture.hpp"
 
 using namespace tuv;
 
@@ -36,6 +37,13 @@ TEST_CASE("fuzz: a .npy whose header leaves the data unaligned reads its values"
 
 TEST_CASE("fuzz: a 69-byte PNG claiming 30000x30000 pixels is refused before its allocation", "[io][fuzz]") {
   expectError<InputError>(fuzzInput("iuv_png/claims_30000x30000.png"), "claims 30000x30000 pixels", readIuvPng);
+}
+
+TEST_CASE("fuzz: an atlas with a DICOM signature is refused, not an abort in OpenCV's GDCM decoder", "[io][fuzz]") {
+  // Found by fuzz_atlas from the seeds: "DICM" at byte 128 sent the bytes to GDCM, whose
+  // assertion on the truncated file ended the process.
+  expectError<InputError>(fuzzInput("atlas/dicom_signature_at_128.png"), "not a PNG, JPEG, BMP or TIFF file",
+                          readTexture);
 }
 
 TEST_CASE("fuzz: a run config with a number beyond double (1e999) is refused as JSON", "[params][fuzz]") {

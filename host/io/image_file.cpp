@@ -29,6 +29,15 @@ void checkPngSize(const std::string& bytes, const fs::path& path) {
                                         std::to_string(height) + " pixels, more than its " +
                                         std::to_string(bytes.size()) + " bytes can hold");
 }
+
+// OpenCV picks its decoder by the bytes, not the name, and some of its decoders abort the
+// process on a bad file (GDCM asserts on a truncated DICOM: "DICM" at byte 128). Only the
+// formats tuv reads (the frame extensions of isImageFile) reach it.
+bool isReadableFormat(const std::string& bytes) {
+  auto startsWith = [&bytes](const char* magic, size_t n) { return bytes.compare(0, n, magic, n) == 0; };
+  return startsWith("\x89PNG\r\n\x1a\n", 8) || startsWith("\xff\xd8\xff", 3) || startsWith("BM", 2) ||
+         startsWith("II*\0", 4) || startsWith("MM\0*", 4);
+}
 }  // namespace
 
 cv::Mat readImage(const fs::path& path) {
@@ -42,6 +51,8 @@ cv::Mat readImage(const fs::path& path) {
       (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 12, kIend, 12) != 0))
     throw InputError(path.string(), "cannot decode image: truncated PNG (no IEND chunk at the end)");
   checkPngSize(bytes, path);
+  if (!isReadableFormat(bytes))
+    throw InputError(path.string(), "cannot decode image: not a PNG, JPEG, BMP or TIFF file");
   cv::Mat img;
   try {
     img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())),
