@@ -154,8 +154,9 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
     writeRunInput(cfg.out, {ctx.frames, ctx.rawIuv, ctx.masks});
   }
   RunResult result;
-  const size_t total =
-      std::count_if(plan.begin(), plan.end(), [&](const auto& p) { return p.index >= first && p.index <= last; });
+  const size_t total = std::count_if(plan.begin(), plan.end(), [first = first, last = last](const auto& p) {
+    return p.index >= first && p.index <= last;
+  });
   size_t shown = 0;
   for (PlannedStage& p : plan) {
     const std::string name = p.stage->name();

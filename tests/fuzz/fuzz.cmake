@@ -8,8 +8,7 @@ set(TUV_FUZZ_HARNESSES
   "checkpoint:tuv_algorithms"
   "run_config:tuv_fuzz_pipeline")
 
-# tuv_pipeline without run_pipeline.cpp and the stages, which the config reader does not use:
-# clang 15 refuses run_pipeline.cpp (a lambda capturing a structured binding, C++20).
+# tuv_pipeline without run_pipeline.cpp and the stages, which the config reader does not use.
 file(GLOB TUV_FUZZ_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/pipeline/*.cpp)
 list(REMOVE_ITEM TUV_FUZZ_PIPELINE_SOURCES ${CMAKE_SOURCE_DIR}/host/pipeline/run_pipeline.cpp)
 add_library(tuv_fuzz_pipeline STATIC ${TUV_FUZZ_PIPELINE_SOURCES})
