@@ -95,6 +95,11 @@ TEST_CASE("tuv eval refuses bad variants with the flag or file named", "[eval][b
   expect("--uv " + (seq / "iuv").string(), "expected NAME=PATH", 2);
   expect("--uv a=" + (seq / "iuv").string() + " --uv a=" + (seq / "iuv").string(), "two variants are named a", 2);
   expect("--uv a=" + (dir / "nothing").string(), "nothing", 1);
+  // Issue 16: a variant's name is a folder under --out, never a path out of it.
+  for (const char* name : {".", "..", "../x", "a/b", ".hidden"})
+    expect(std::string("--uv ") + name + "=" + (seq / "iuv").string(), "it names a folder", 2);
+  CHECK_FALSE(fs::exists(dir / "render"));
+  CHECK_FALSE(fs::exists(dir / "x"));
   fs::create_directories(dir / "renders");
   expect("--renders r=" + (dir / "renders").string(), "renders", 1);
   expect("--uv a=" + (seq / "iuv").string() + " --video " + (dir / "v.gif").string(), "give an .mp4", 2);

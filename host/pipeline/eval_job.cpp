@@ -30,8 +30,9 @@ std::pair<std::string, std::string> splitSpec(const std::string& spec, const std
   if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size())
     throw UsageError(flag + " " + spec + ": expected NAME=PATH");
   const std::string name = spec.substr(0, eq);
-  if (name.find_first_of("/\\ ") != std::string::npos)
-    throw UsageError(flag + " " + spec + ": a variant name is one word (it names a folder)");
+  // OUT/<name>/ holds its outputs: no path (a/b) and no leading dot (., .., .x) may leave OUT or hide there.
+  if (name.find_first_of("/\\ ") != std::string::npos || name[0] == '.')
+    throw UsageError(flag + " " + spec + ": a variant name is one word, not starting with a dot (it names a folder)");
   return {name, spec.substr(eq + 1)};
 }
 
