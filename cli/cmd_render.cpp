@@ -42,6 +42,7 @@ Command addRenderCommand(CLI::App& root) {
   app->add_option("--masks", job.masks.folder, "folder of masks, for --keep-parts");
   return {app, [f, app] {
             RenderJob& job = f->job;
+            job.record = outputRecord(*app);
             job.params.sampling = samplingFrom(f->sampling, f->compat);
             job.params.background = !f->background.empty() ? f->background : job.frames.empty() ? "black" : "frames";
             job.params.keepParts = parsePartList(f->keepParts);

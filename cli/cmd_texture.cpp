@@ -39,6 +39,7 @@ Command addTextureCommand(CLI::App& root) {
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
             TextureJob& job = f->job;
+            job.record = outputRecord(*app);
             job.params.atlas = AtlasLayout::densePose(f->tile);
             job.params.sampling = samplingFrom(f->sampling, f->compat);
             job.params.dropOutsideMask = !f->compat;

@@ -82,7 +82,10 @@ JobReport renderSequence(const RenderJob& job) {
   for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));
 
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
-  const std::vector<size_t> pending = pendingOf(selected, outputs);
+  // The flags that made the frames are kept beside them: other flags (another --texture) are
+  // refused rather than leaving the old frames as "done". One .png file is always redone.
+  if (!single) claimOutputFolder(folder, job.record);
+  const std::vector<size_t> pending = single ? selected : pendingOf(selected, outputs);
   JobReport report;
   report.frames = selected.size();
   const bool alpha = params.background == "transparent";

@@ -17,9 +17,9 @@ JobReport runTextureJob(const TextureJob& job) {
   JobReport report;
   std::vector<fs::path> outputs(frames.size());
   std::vector<size_t> selected;
+  const bool toFile = lowerExtension(job.out) == ".png";
   if (!job.frame.empty()) {
     const size_t k = findFrame(frames, job.frame);
-    const bool toFile = lowerExtension(job.out) == ".png";
     if (!toFile)
       makeOutputFolder(job.out);
     else if (job.out.has_parent_path())
@@ -35,7 +35,9 @@ JobReport runTextureJob(const TextureJob& job) {
     selected = job.shard.select(frames.size());
   }
   report.frames = selected.size();
-  const std::vector<size_t> pending = pendingOf(selected, outputs);
+  // As render: a folder keeps the flags that made its atlases; one .png file is always redone.
+  if (!toFile) claimOutputFolder(job.out, job.record);
+  const std::vector<size_t> pending = toFile ? selected : pendingOf(selected, outputs);
   std::mutex mutex;
   auto process = [&](WarpKernels& warp, size_t i) {
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks, job.params.dropOutsideMask);
