@@ -8,9 +8,10 @@
 namespace tuv::support {
 
 namespace {
+std::mutex mutex;
+std::map<std::string, std::vector<std::shared_ptr<Device>>> devices;
+
 const std::vector<std::shared_ptr<Device>>& opened(const std::string& spec) {
-  static std::mutex mutex;
-  static std::map<std::string, std::vector<std::shared_ptr<Device>>> devices;
   std::lock_guard<std::mutex> lock(mutex);
   auto it = devices.find(spec);
   if (it == devices.end()) it = devices.emplace(spec, openDevices(spec)).first;
@@ -24,5 +25,10 @@ Device& fixtureDevice(const std::string& spec, int which) {
 }
 
 size_t fixtureDeviceCount(const std::string& spec) { return opened(spec).size(); }
+
+void releaseFixtureDevices() {
+  std::lock_guard<std::mutex> lock(mutex);
+  devices.clear();
+}
 
 }  // namespace tuv::support

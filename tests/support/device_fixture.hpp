@@ -12,6 +12,9 @@ namespace tuv::support {
 // effectiveDeviceSpec(""), so TUV_DEVICES picks their device.
 Device& fixtureDevice(const std::string& spec, int which = 0);
 size_t fixtureDeviceCount(const std::string& spec);
+// Releases the devices opened so far, before exit: Oclgrind's runtime frees its per-thread state
+// before static destructors run, so a context released by one of them writes to freed memory.
+void releaseFixtureDevices();
 
 // Runs `call` (which waits for its device) once before anything is timed: the programs are
 // built, PoCL compiles a work-group function per local size at the first enqueue, and the
