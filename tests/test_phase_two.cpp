@@ -31,6 +31,28 @@ TripletBatch batchWithFrames(TensorPool& pool) {
   return b;
 }
 
+// The fake triplet of image.render() from G's output `out`: the render x 255 where the real
+// frames of batchWithFrames are not black, 0 where they are.
+void checkFakeTriplet(TensorPool& pool, Tensor& out, const Tensor& texture, const AtlasLayout& atlas,
+                      ImageTerms& image) {
+  Tensor logits(pool, {kItems, 25, kSize, kSize}), uv(pool, {kItems, 2, kSize, kSize});
+  Tensor parts(pool, {kItems, 1, kSize, kSize}), rendered(pool, {kItems, 3, kSize, kSize});
+  Channels(pool.device()).split(out, {&logits, &uv});
+  SmoothnessMask(pool.device()).partsFromLogits(logits, parts);
+  Render(pool, atlas).forward(uv, parts, texture, rendered);
+  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(image.rendered()).download();
+  const int plane = kSize * kSize;
+  for (int b = 0; b < kTriplets; ++b)
+    for (int t = 0; t < 3; ++t)
+      for (int c = 0; c < 3; ++c)
+        for (int p = 0; p < plane; ++p) {
+          const bool black = p / kSize < kSize / 2 && p % kSize < kSize / 2;
+          const float want = black ? 0.0f : 255.0f * expect[((size_t(t) * kTriplets + b) * 3 + c) * plane + p];
+          INFO("triplet " << b << " frame " << t << " channel " << c << " pixel " << p);
+          REQUIRE(fake[((size_t(b) * 9) + t * 3 + c) * plane + p] == want);
+        }
+}
+
 }  // namespace
 
 TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the real frames, and G stays", "[nn]") {
@@ -51,30 +73,30 @@ TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the re
   CHECK(weightsOf(g) == gBefore);
   CHECK(weightsOf(d) != dBefore);
 
-  // The fake triplet: the render of G's output x 255 where the real frames are not black.
-  Tensor out(pool, batch.input.shape()), logits(pool, {kItems, 25, kSize, kSize}), uv(pool, {kItems, 2, kSize, kSize});
-  Tensor parts(pool, {kItems, 1, kSize, kSize}), rendered(pool, {kItems, 3, kSize, kSize});
+  Tensor out(pool, batch.input.shape());
   g.forward(batch.input, out);
-  Channels(pool.device()).split(out, {&logits, &uv});
-  SmoothnessMask(pool.device()).partsFromLogits(logits, parts);
-  Render(pool, atlas).forward(uv, parts, texture, rendered);
-  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(image.rendered()).download();
-  const int plane = kSize * kSize;
-  for (int b = 0; b < kTriplets; ++b)
-    for (int t = 0; t < 3; ++t)
-      for (int c = 0; c < 3; ++c)
-        for (int p = 0; p < plane; ++p) {
-          const bool black = p / kSize < kSize / 2 && p % kSize < kSize / 2;
-          const float want = black ? 0.0f : 255.0f * expect[((size_t(t) * kTriplets + b) * 3 + c) * plane + p];
-          INFO("triplet " << b << " frame " << t << " channel " << c << " pixel " << p);
-          REQUIRE(fake[((size_t(b) * 9) + t * 3 + c) * plane + p] == want);
-        }
+  checkFakeTriplet(pool, out, texture, atlas, image);
 
   for (int step = 2; step <= 40; ++step) phase.step(batch);
   const float last = const_cast<Tensor&>(image.discriminatorLoss()).download()[0];
   INFO("D_img loss " << first << " -> " << last);
   // Slowly: batch norm on the real and the fake batch apart (as the official) hides their means.
   CHECK(last < 0.9 * first);
+}
+
+// The mask alone, on any G output (no network runs): small enough for the Oclgrind pass.
+TEST_CASE("phase two: the fake triplet is the render of any G output, zero where the real frames are black", "[nn]") {
+  TensorPool pool(testDevice());
+  const AtlasLayout atlas = AtlasLayout::densePose(8);
+  Tensor texture(pool, {3, atlas.height(), atlas.width()});
+  texture.upload(randomFloats(texture.count(), 34, 0, 1));
+  Discriminator d(pool, smallDiscriminator(9), 5);
+  ImageTerms image(pool, d, texture, atlas, {});
+  const TripletBatch batch = batchWithFrames(pool);
+  Tensor out(pool, batch.input.shape());
+  out.upload(randomFloats(out.count(), 35, -2, 2));
+  image.render(batch, out);
+  checkFakeTriplet(pool, out, texture, atlas, image);
 }
 
 TEST_CASE("phase two: a batch without the frames' colours is refused", "[nn][bad-input]") {
