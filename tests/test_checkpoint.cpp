@@ -74,7 +74,8 @@ TEST_CASE("checkpoint: write, read, the same bits, and the same bytes every time
     const HostTensor& u = back.tensors.at(name);
     CHECK(u.shape == t.shape);
     REQUIRE(u.data.size() == t.data.size());
-    CHECK(std::memcmp(u.data.data(), t.data.data(), t.data.size() * sizeof(float)) == 0);
+    // Not memcmp on "empty": its data() may be null, which memcmp may not be given (UBSan).
+    if (!t.data.empty()) CHECK(std::memcmp(u.data.data(), t.data.data(), t.data.size() * sizeof(float)) == 0);
   }
   // The header is 8-byte aligned JSON, as the safetensors library writes it.
   const std::string bytes = readFile(dir / "a.safetensors");
