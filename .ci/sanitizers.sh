@@ -4,11 +4,13 @@
 # .ci/run after the normal tests; by hand, after ./setup.sh:
 #   .ci/sanitizers.sh            both passes
 #   .ci/sanitizers.sh asan       the ASan + UBSan build and ctest only
-#   .ci/sanitizers.sh oclgrind   the Oclgrind pass only (uses build/tuv_tests)
-# Any report fails the script. Suppressions (third-party libraries only): .ci/sanitizers/.
+#   .ci/sanitizers.sh oclgrind   the Oclgrind pass only (uses build/tuv_tests); its checks are
+#                                $TUV_OCLGRIND_CHECKS, by default --data-races (memory is always checked)
+# Any report fails the script. No suppressions are needed today (PoCL 3.1, ocl-icd 2.3.1, OpenCV,
+# Ceres, CLBlast gave no report); one for a third-party library goes in a file named by
+# suppressions= in LSAN_OPTIONS or UBSAN_OPTIONS below, with a comment naming the library.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-root=$PWD
 jobs=$(nproc)
 
 asan_pass() {
@@ -19,9 +21,8 @@ asan_pass() {
     "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
     "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
   # The environment reaches the test discovery at build time, the tests and the tuv they run.
-  export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_init_order=1
-  export LSAN_OPTIONS=suppressions=$root/.ci/sanitizers/lsan.supp:print_suppressions=0
-  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$root/.ci/sanitizers/ubsan.supp
+  export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:strict_init_order=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   cmake --build build-asan -j"$jobs" --target tuv_tests
   echo "sanitizers: asan build $((SECONDS - start)) s"
   local tests=$SECONDS
@@ -50,7 +51,8 @@ oclgrind_pass() {
   run_one() {
     local i=$1 name=$2 rc=0
     # Catch2 reads ',' in a test spec as "or".
-    (cd build && TUV_CACHE_DIR=off timeout 600 oclgrind --data-races --inst-counts --log "$out/$i.log" \
+    # shellcheck disable=SC2086
+    (cd build && TUV_CACHE_DIR=off timeout 600 oclgrind ${TUV_OCLGRIND_CHECKS:---data-races} --inst-counts --log "$out/$i.log" \
       ./tuv_tests --warn NoTests "${name//,/\\,}") >"$out/$i.out" 2>&1 || rc=$?
     echo "$rc" >"$out/$i.rc"
   }
