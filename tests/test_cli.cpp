@@ -24,7 +24,9 @@ size_t lines(const std::string& s) {
 size_t filesIn(const fs::path& dir) {
   if (!fs::exists(dir)) return 0;
   size_t n = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) n += e.is_regular_file();
+  // Outputs as claimOutputFolder counts them: not the flags record (.tuv-flags.json), its lock or a temporary.
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    n += e.is_regular_file() && e.path().filename().string().rfind(".tuv-", 0) != 0;
   return n;
 }
 

@@ -156,7 +156,7 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
   size_t survivors = 0;
   for (const auto& e : fs::directory_iterator(dir / "out")) {
     const std::string name = e.path().filename().string();
-    if (name.rfind(".tuv-tmp-", 0) == 0) continue;  // an unfinished temporary: never an output
+    if (name.rfind(".tuv-", 0) == 0) continue;  // an unfinished temporary, the flags record or its lock
     ++survivors;
     CHECK(bytesOf(e.path()) == bytesOf(dir / "reference" / name));  // complete, not half-written
   }
@@ -169,6 +169,7 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
   CHECK_THAT(rerun.output, Catch::Contains(std::to_string(survivors) + " already there"));
   size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir / "out")) {
+    if (e.path().filename().string().rfind(".tuv-flags", 0) == 0) continue;  // the record and its lock
     ++files;
     CHECK(bytesOf(e.path()) == bytesOf(dir / "reference" / e.path().filename()));
   }
