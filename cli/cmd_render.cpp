@@ -27,7 +27,8 @@ Command addRenderCommand(CLI::App& root) {
   app->add_option("--frames", job.frames, "the input frames: needed for --background frames and --keep-parts");
   app->add_option("--background", f->background,
                   "what shows where there is no UV: frames, white, black, transparent "
-                  "(default: frames with --frames, else black)");
+                  "(default: frames with --frames, else black)")
+      ->check(CLI::IsMember({"frames", "white", "black", "transparent"}));
   app->add_option("--keep-parts", f->keepParts,
                   "parts taken from each frame's own texture, as try-on keeps face and hands: numbers "
                   "1..24 or names (head, hands, feet, torso, upper-arms, ...), comma separated");

@@ -33,8 +33,8 @@ Command addTryonCommand(CLI::App& root) {
   app->add_option("--frames", job.frames, "the driving video's frames: the background and --keep-parts");
   app->add_option("--keep-parts", job.keepParts,
                   "parts taken from --frames (head, hands, feet, torso, upper-arms, ... or 1..24), comma separated");
-  app->add_option("--background", job.background,
-                  "frames, white, black or transparent (default: frames with --frames)");
+  app->add_option("--background", job.background, "frames, white, black or transparent (default: frames with --frames)")
+      ->check(CLI::IsMember({"frames", "white", "black", "transparent"}));
   app->add_option("--masks", job.masks.folder, "masks of --frames, for --keep-parts");
   job.infer.declare(f->params);
   declareFps(f->params, job.fps);

@@ -1,5 +1,6 @@
 // Reliability (issue 16): outputs made with other flags are never taken for done ones.
 #include <catch2/catch.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "tests/helpers.hpp"
 
@@ -31,4 +32,27 @@ TEST_CASE("tuv texture and tuv render refuse a folder their frames were made int
   const CommandResult again = runTuv(render + " --texture " + (dir / "a.png").string());
   CHECK(again.exitCode == 0);
   CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+}
+
+TEST_CASE("bad input found on a device stops the run with its own line, not as a device failure",
+          "[reliability][bad-input]") {
+  const fs::path dir = freshDir("reliability_worker_input");
+  const fs::path seq = makeSynth(dir / "seq", 2, 64, 16);
+  cv::imwrite((dir / "square.png").string(), cv::Mat(40, 40, CV_8UC3, cv::Scalar::all(128)));  // one chart
+  const CommandResult r = runTuv("render --iuv " + (seq / "iuv").string() + " --texture " +
+                                 (dir / "square.png").string() + " --out " + (dir / "out").string());
+  INFO(r.output);
+  CHECK(r.exitCode == 1);
+  CHECK_THAT(r.output, Catch::StartsWith("tuv: error: ") && Catch::Contains("square.png is an atlas of 1 tile"));
+  CHECK_THAT(r.output, !Catch::Contains("retired") && !Catch::Contains("every device failed"));
+  CHECK(std::count(r.output.begin(), r.output.end(), '\n') == 1);
+
+  const CommandResult purple =
+      runTuv("render --iuv " + (seq / "iuv").string() + " --texture " + (dir / "square.png").string() +
+             " --background purple --out " + (dir / "purple").string());
+  INFO(purple.output);
+  CHECK(purple.exitCode == 2);
+  CHECK_THAT(purple.output, Catch::Contains("--background") && Catch::Contains("purple"));
+  CHECK(std::count(purple.output.begin(), purple.output.end(), '\n') == 1);
+  CHECK_FALSE(fs::exists(dir / "purple"));
 }

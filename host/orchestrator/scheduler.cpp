@@ -116,13 +116,12 @@ class SlotRun {
     std::unique_ptr<FrameWorker> worker;
     try {
       worker = factory_(slot);
-    } catch (const InputError&) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stopAll();
-      return;
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(mutex_);
-      retire(deviceName, describe(e));
+      if (stopsTheRun(e))
+        stopAll();
+      else
+        retire(deviceName, describe(e));
       return;
     }
     size_t frame = 0;
@@ -138,14 +137,13 @@ class SlotRun {
         ++summary_.framesPerDevice[deviceName];
         printProgress();
         changed_.notify_all();
-      } catch (const InputError&) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        --inFlight_;
-        stopAll();
-        return;
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(mutex_);
         --inFlight_;
+        if (stopsTheRun(e)) {
+          stopAll();
+          return;
+        }
         queue_.push_front(frame);  // another device takes it
         retire(deviceName, "frame " + std::to_string(frame) + ": " + describe(e));
         return;
@@ -163,6 +161,12 @@ class SlotRun {
     queue_.pop_front();
     ++inFlight_;
     return true;
+  }
+
+  // Bad input or a bad flag fails the same way on every device: it ends the run with its own
+  // message, where a device's failure hands the frame to another device.
+  static bool stopsTheRun(const std::exception& e) {
+    return dynamic_cast<const InputError*>(&e) || dynamic_cast<const UsageError*>(&e);
   }
 
   // Called in a catch block, holding the mutex: the exception being handled ends the run.

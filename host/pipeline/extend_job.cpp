@@ -18,6 +18,15 @@
 
 namespace tuv {
 
+namespace {
+// Nobody in the picture (an empty mask): nothing to extend, an empty map.
+UvMap extendOrEmpty(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, const ExtendParams& params,
+                    ExtendStats& stats) {
+  if (cv::countNonZero(mask) == 0) return UvMap(raw.width(), raw.height());
+  return extendUv(raw, mask, labels, params, &stats);
+}
+}  // namespace
+
 // ------------------------------------------------------------------ the sequence job
 
 ExtendReport runExtendJob(const ExtendJob& job) {
@@ -70,9 +79,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     ExtendStats stats;
     UvMap extended;
     try {
-      // Nobody in the picture (an empty mask): nothing to extend, an empty map.
-      extended = cv::countNonZero(in.mask) == 0 ? UvMap(raw.width(), raw.height())
-                                                : extendUv(raw, in.mask, labels, job.params, &stats);
+      extended = extendOrEmpty(raw, in.mask, labels, job.params, stats);
     } catch (const InputError&) {
       throw;
     } catch (const Error& e) {

@@ -37,6 +37,27 @@ std::optional<FrameSequence> pairFrames(const RenderJob& job, const RenderParams
   return frames;
 }
 
+// A UV map with parts the atlas has no tile for is bad input (a single-chart atlas for DensePose
+// UVs), named here rather than failing on every device in turn.
+void checkAtlasFits(const UvMap& uv, const AtlasLayout& atlas, const fs::path& iuvFile, const fs::path& texture) {
+  double maxPart = 0;
+  cv::minMaxLoc(uv.part, nullptr, &maxPart);
+  if (maxPart > atlas.parts())
+    throw InputError(iuvFile.string(), "has part " + std::to_string(static_cast<int>(maxPart)) + " but " +
+                                           texture.string() + " is an atlas of " + std::to_string(atlas.parts()) +
+                                           " tile(s)");
+}
+
+// The frames still to render. The flags that made a folder's frames are kept beside them: other
+// flags (another --texture) are refused rather than the old frames taken for done. One .png
+// file is always redone.
+std::vector<size_t> framesToRender(const RenderJob& job, bool single, const fs::path& folder,
+                                   const std::vector<size_t>& selected, const std::vector<fs::path>& outputs) {
+  if (single) return selected;
+  claimOutputFolder(folder, job.record);
+  return pendingOf(selected, outputs);
+}
+
 // The video, encoded from the rendered PNG frames.
 void encodeVideo(const RenderJob& job, const std::vector<fs::path>& frames) {
   if (job.shard.count != 1)
@@ -82,10 +103,7 @@ JobReport renderSequence(const RenderJob& job) {
   for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));
 
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
-  // The flags that made the frames are kept beside them: other flags (another --texture) are
-  // refused rather than leaving the old frames as "done". One .png file is always redone.
-  if (!single) claimOutputFolder(folder, job.record);
-  const std::vector<size_t> pending = single ? selected : pendingOf(selected, outputs);
+  const std::vector<size_t> pending = framesToRender(job, single, folder, selected, outputs);
   JobReport report;
   report.frames = selected.size();
   const bool alpha = params.background == "transparent";
@@ -94,7 +112,9 @@ JobReport renderSequence(const RenderJob& job) {
     // background and --keep-parts.
     std::optional<FrameInput> in;
     if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], masks, false);
-    const cv::Mat out = renderFrame(warp, in ? in->uv : readIuv(iuvFiles[k]), texture, params, in ? &*in : nullptr);
+    const UvMap uv = in ? in->uv : readIuv(iuvFiles[k]);
+    checkAtlasFits(uv, params.atlas, iuvFiles[k], job.texture);
+    const cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
   };
   report.run = runOnDevices("render", job.devices, job.quiet, pending, selected.size() - pending.size(),
