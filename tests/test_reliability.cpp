@@ -56,3 +56,17 @@ TEST_CASE("bad input found on a device stops the run with its own line, not as a
   CHECK(std::count(purple.output.begin(), purple.output.end(), '\n') == 1);
   CHECK_FALSE(fs::exists(dir / "purple"));
 }
+
+TEST_CASE("tuv optimize: a loss that grows 100-fold stops the run naming the frame, nothing written",
+          "[reliability][bad-input]") {
+  const fs::path dir = freshDir("reliability_diverge");
+  const fs::path seq = makeSynth(dir / "seq", 1, 64, 16);
+  const std::string base = "optimize --frames " + (seq / "frames").string() + " --iuv " + (seq / "iuv").string() +
+                           " --steps 40 --out " + (dir / "out").string();
+  const CommandResult r = runTuv(base + " --rate 10000");  // in range, but far too large: 132k -> 20M here
+  INFO(r.output);
+  CHECK(r.exitCode == 2);
+  CHECK_THAT(r.output, Catch::Contains("frame0 diverged") && Catch::Contains("--rate"));
+  CHECK_FALSE(fs::exists(dir / "out" / "frame0.npy"));
+  CHECK(runTuv(base + " --rate 0.05").exitCode == 0);  // the default converges
+}

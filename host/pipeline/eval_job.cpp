@@ -1,5 +1,4 @@
 #include "host/pipeline/eval_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +16,7 @@
 #include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/metrics/lpips.hpp"
 #include "host/texture/render.hpp"
 #include "host/texture/texture.hpp"

@@ -1,5 +1,4 @@
 #include "host/pipeline/extend_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +13,7 @@
 #include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/runtime/opencl.hpp"
 
 namespace tuv {

@@ -1,11 +1,11 @@
 #include "host/pipeline/infer_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <optional>
 
 #include "host/core/errors.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/networks/inference.hpp"
 #include "host/pipeline/train_job.hpp"
 

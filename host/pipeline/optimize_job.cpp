@@ -1,7 +1,7 @@
 #include "host/pipeline/optimize_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <sstream>
 
@@ -12,6 +12,7 @@
 #include "host/core/timing.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/viz/plot.hpp"
 
 namespace tuv {
@@ -39,6 +40,23 @@ cv::Mat plotLossCurve(const std::vector<LossRecord>& curve, const std::string& t
   }
   return plotCurves(series, title);
 }
+
+namespace {
+// A loss that becomes non-finite or grows 100-fold has diverged: the frame's UVs are garbage, and
+// the same flags would do it to every frame. Said with the frame and the step, nothing written.
+void checkConverging(const std::vector<LossRecord>& curve, const std::string& frame) {
+  if (curve.empty()) return;
+  const double first = curve.front().value.total();
+  for (const LossRecord& r : curve) {
+    const double loss = r.value.total();
+    if (std::isfinite(loss) && !(loss >= 100 * first)) continue;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "optimize: frame %s diverged: loss %.6g at step %d, %.6g at step %d%s",
+                  frame.c_str(), first, curve.front().step, loss, r.step, " (a lower --rate?)");
+    throw UsageError(buf);
+  }
+}
+}  // namespace
 
 OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
@@ -74,6 +92,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     std::vector<LossRecord> curve;
     const UvMap out = optimizer.optimize(in.image, in.uv, atlas, job.params, &curve);
     const std::string name = frames.name(i);
+    checkConverging(curve, name);
     writeFileAtomic(job.out / "loss" / (name + ".csv"), csvOf(curve));
     if (job.plot) writeImageAtomic(job.out / "loss" / (name + ".png"), plotLossCurve(curve, name + ": loss"));
     if (job.png) writeIuvPng(job.out / "png" / (name + "_IUV.png"), out);

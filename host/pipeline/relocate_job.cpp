@@ -1,5 +1,4 @@
 #include "host/pipeline/relocate_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -13,6 +12,7 @@
 #include "host/core/timing.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/pipeline/render_job.hpp"
 #include "host/pipeline/texture_job.hpp"
 #include "host/texture/texture.hpp"

@@ -1,5 +1,4 @@
 #include "host/pipeline/render_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <map>
 #include <mutex>
@@ -10,6 +9,7 @@
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/video_file.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/texture/texture.hpp"
 
 namespace tuv {

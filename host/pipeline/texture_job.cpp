@@ -1,11 +1,11 @@
 #include "host/pipeline/texture_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <mutex>
 #include <optional>
 
 #include "host/core/errors.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 
 namespace tuv {
 

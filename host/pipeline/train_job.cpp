@@ -1,5 +1,4 @@
 #include "host/pipeline/train_job.hpp"
-#include "host/masks/clip_masks.hpp"
 
 #include <unistd.h>
 
@@ -18,6 +17,7 @@
 #include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/masks/clip_masks.hpp"
 #include "host/networks/inference.hpp"
 #include "host/pipeline/run_config.hpp"
 #include "host/texture/texture.hpp"
