@@ -122,7 +122,7 @@ TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene",
   const fs::path dir = writeScene(scene, freshDir("masks_estimate"));
   MaskOptions options;
   CHECK(maskSource(scene.frames[0], options) == "estimate");  // no alpha, no backdrop
-  const MaskOptions estimated = withClipMasks(options, dir / "frames", dir / "iuv", true);
+  const MaskOptions estimated = withClipMasks(options, FrameSequence::open(dir / "frames"), dir / "iuv", true);
   REQUIRE(estimated.clip);
   for (size_t t = 0; t < scene.frames.size(); ++t) {
     const std::string name = "frame" + std::to_string(t);
@@ -139,7 +139,7 @@ TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene",
   // What the stages would do without the estimate: the whole frame, only when asked for.
   options.background = "none";
   CHECK(cv::countNonZero(computeMask(scene.frames[0], "frame0", "frame0", options)) == 96 * 96);
-  CHECK(withClipMasks(options, dir / "frames", dir / "iuv", true).clip == nullptr);
+  CHECK(withClipMasks(options, FrameSequence::open(dir / "frames"), dir / "iuv", true).clip == nullptr);
 }
 
 TEST_CASE("auto masks: alpha, then a backdrop, then the estimate", "[masks]") {

@@ -33,6 +33,11 @@ struct UvMap {
   bool empty() const { return part.empty(); }
   bool valid(int y, int x) const { return part.at<uint8_t>(y, x) != 0; }
   size_t validCount() const { return static_cast<size_t>(cv::countNonZero(part)); }
+  int maxPart() const {  // the highest part index present (0: no UV)
+    double m = 0;
+    cv::minMaxLoc(part, nullptr, &m);
+    return static_cast<int>(m);
+  }
   // Drops every UV where mask == 0 (raw UVs outside the silhouette are not trusted).
   void keepInside(const cv::Mat& mask);
 };

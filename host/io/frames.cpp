@@ -82,11 +82,7 @@ std::string FrameSequence::source(size_t i) const {
 // ------------------------------------------------------------------------------- masks
 
 cv::Mat keyMask(const cv::Mat& image, const cv::Scalar& key, int tolerance) {
-  cv::Mat bgr;
-  if (image.channels() == 4)
-    cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
-  else
-    bgr = image;
+  const cv::Mat bgr = bgrOf(image);
   // Background: every channel within `tolerance` of the key.
   cv::Mat diff;
   cv::absdiff(bgr, cv::Scalar(key[0], key[1], key[2]), diff);
@@ -177,7 +173,7 @@ cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::st
   } else if (how == "estimate") {
     // The jobs make the clip's masks before reading frames (host/masks/clip_masks.hpp).
     if (!options.clip) throw std::logic_error("computeMask: estimated masks were not made for " + source);
-    mask = options.clip->mask(name);
+    mask = options.clip->mask(name, image);
   } else {
     throw UsageError("--background must be auto, alpha, white, black, estimate or none, not '" + how + "'");
   }
@@ -190,6 +186,13 @@ cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::st
 }
 
 // ------------------------------------------------------------------------------- conversions
+
+cv::Mat bgrOf(const cv::Mat& image8) {
+  if (image8.channels() == 3) return image8;
+  cv::Mat out;
+  cv::cvtColor(image8, out, image8.channels() == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
+  return out;
+}
 
 cv::Mat toFloat4(const cv::Mat& image8) {
   cv::Mat bgra;

@@ -38,7 +38,8 @@ class FrameSequence {
 class ClipMasks {
  public:
   virtual ~ClipMasks() = default;
-  virtual cv::Mat mask(const std::string& frameName) const = 0;  // CV_8UC1, 255 = the person
+  // CV_8UC1, 255 = the person, for frame `frameName` as read (`image`, so it is not read twice).
+  virtual cv::Mat mask(const std::string& frameName, const cv::Mat& image) const = 0;
 };
 
 struct MaskOptions {
@@ -66,6 +67,9 @@ cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::st
                     const MaskOptions& options);
 // Key-based mask with clean-up: specks removed, small holes filled.
 cv::Mat keyMask(const cv::Mat& image, const cv::Scalar& key, int tolerance);
+
+// An 8-bit BGR, BGRA or grey image as BGR (the same pixels when it is BGR already).
+cv::Mat bgrOf(const cv::Mat& image8);
 
 // 8-bit BGR/BGRA (or grey) -> CV_32FC4 in [0,1] (alpha 1 when the image has none), and back.
 cv::Mat toFloat4(const cv::Mat& image8);

@@ -9,6 +9,8 @@
 namespace tuv {
 
 namespace {
+const unsigned char kPngMagic[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
 uint32_t bigEndian32(const std::string& bytes, size_t at) {
   uint32_t v = 0;
   for (size_t i = 0; i < 4; ++i) v = v << 8 | static_cast<unsigned char>(bytes[at + i]);
@@ -35,8 +37,8 @@ void checkPngSize(const std::string& bytes, const fs::path& path) {
 // formats tuv reads (the frame extensions of isImageFile) reach it.
 bool isReadableFormat(const std::string& bytes) {
   auto startsWith = [&bytes](const char* magic, size_t n) { return bytes.compare(0, n, magic, n) == 0; };
-  return startsWith("\x89PNG\r\n\x1a\n", 8) || startsWith("\xff\xd8\xff", 3) || startsWith("BM", 2) ||
-         startsWith("II*\0", 4) || startsWith("MM\0*", 4);
+  return bytes.compare(0, 8, reinterpret_cast<const char*>(kPngMagic), 8) == 0 || startsWith("\xff\xd8\xff", 3) ||
+         startsWith("BM", 2) || startsWith("II*\0", 4) || startsWith("MM\0*", 4);
 }
 }  // namespace
 
@@ -45,7 +47,6 @@ cv::Mat readImage(const fs::path& path) {
   const std::string bytes = readFile(path);
   // A PNG ends with its IEND chunk. Checking that first catches a file cut short (an
   // interrupted copy) before libpng sees it, which would also print to stderr.
-  static const unsigned char kPngMagic[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   static const unsigned char kIend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngMagic, 8) == 0 &&
       (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 12, kIend, 12) != 0))

@@ -58,9 +58,15 @@ void writeIuvPng(const fs::path& path, const UvMap& uv) {
 // Format: "\x93NUMPY", major, minor, header length (2 bytes in v1, 4 in v2/3), a Python dict
 // literal {'descr': '<f4', 'fortran_order': False, 'shape': (H, W, 3), }, padding, data.
 
-UvMap readIuvNpy(const fs::path& path) {
-  const std::string bytes = readFile(path);
-  const std::string file = path.string();
+namespace {
+// Where a .npy file's float32 (H, W, 3) data starts, and its shape; InputError naming the file
+// for anything else.
+struct NpyLayout {
+  size_t dataOffset = 0;
+  long height = 0, width = 0;
+};
+
+NpyLayout readNpyHeader(const std::string& bytes, const std::string& file) {
   if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0) throw InputError(file, "not a .npy file");
   const int major = static_cast<unsigned char>(bytes[6]);
   size_t headerLen = 0, offset = 0;
@@ -92,13 +98,22 @@ UvMap readIuvNpy(const fs::path& path) {
   if (c != 3 || h <= 0 || w <= 0 || h > 65536 || w > 65536)
     throw InputError(file, "expected shape (H, W, 3) with I, U, V, got (" + m[1].str() + ", " + m[2].str() + ", " +
                                m[3].str() + ")");
-  const size_t dataOffset = offset + headerLen;
+  const NpyLayout layout{offset + headerLen, h, w};
   const size_t need = static_cast<size_t>(h) * w * 3 * sizeof(float);
-  if (bytes.size() - dataOffset != need)
-    throw InputError(file, "data is " + std::to_string(bytes.size() - dataOffset) + " bytes, shape needs " +
+  if (bytes.size() - layout.dataOffset != need)
+    throw InputError(file, "data is " + std::to_string(bytes.size() - layout.dataOffset) + " bytes, shape needs " +
                                std::to_string(need) + " (truncated?)");
+  return layout;
+}
+}  // namespace
+
+UvMap readIuvNpy(const fs::path& path) {
+  const std::string bytes = readFile(path);
+  const std::string file = path.string();
+  const NpyLayout layout = readNpyHeader(bytes, file);
+  const long h = layout.height, w = layout.width;
   // Copied out pixel by pixel: the header's length need not leave the data 4-byte aligned.
-  const char* data = bytes.data() + dataOffset;
+  const char* data = bytes.data() + layout.dataOffset;
   UvMap uv(static_cast<int>(w), static_cast<int>(h));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {

@@ -16,6 +16,10 @@ namespace {
 // median would do where the person covers the pixel in under half the frames; a person
 // turning on the spot covers the pixels beside their support most of the time, and the
 // mode still finds the background in the few frames that show it.
+int apart(const cv::Vec3b& a, const cv::Vec3b& b) {
+  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+}
+
 void modeOfSamples(const std::vector<cv::Vec3b>& c, const std::vector<float>& w, int tolerance, cv::Vec3f& colour,
                    float& weight) {
   const size_t n = c.size();
@@ -25,8 +29,7 @@ void modeOfSamples(const std::vector<cv::Vec3b>& c, const std::vector<float>& w,
     if (w[k] <= 0) continue;
     float score = 0;
     for (size_t j = 0; j < n; ++j) {
-      const int d = std::max({std::abs(c[j][0] - c[k][0]), std::abs(c[j][1] - c[k][1]), std::abs(c[j][2] - c[k][2])});
-      if (d <= tolerance) score += w[j];
+      if (apart(c[j], c[k]) <= tolerance) score += w[j];
     }
     score *= w[k];  // a centre near the person is itself less likely background
     if (score > best) best = score, bestIndex = k;
@@ -36,15 +39,26 @@ void modeOfSamples(const std::vector<cv::Vec3b>& c, const std::vector<float>& w,
   if (best > 0) {
     const cv::Vec3b& centre = c[bestIndex];
     for (size_t j = 0; j < n; ++j) {
-      const int d =
-          std::max({std::abs(c[j][0] - centre[0]), std::abs(c[j][1] - centre[1]), std::abs(c[j][2] - centre[2])});
-      if (d > tolerance || w[j] <= 0) continue;
+      if (apart(c[j], centre) > tolerance || w[j] <= 0) continue;
       sum += cv::Vec3f(c[j][0], c[j][1], c[j][2]) * w[j];
       total += w[j];
     }
   }
   colour = total > 0 ? sum / total : cv::Vec3f(0, 0, 0);
   weight = total;
+}
+
+double agreementOf(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
+                   const std::vector<cv::Mat>& weights, int tolerance) {
+  double agree = 0, clear = 0;
+  for (size_t k = 0; k < frames.size(); ++k)
+    for (int y = 0; y < frames[k].rows; ++y)
+      for (int x = 0; x < frames[k].cols; ++x) {
+        if (weights[k].at<float>(y, x) < 1) continue;
+        clear += 1;
+        agree += colourDistance(frames[k].at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x)) <= tolerance;
+      }
+  return clear > 0 ? agree / clear : 0;
 }
 }  // namespace
 
@@ -69,25 +83,8 @@ BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const s
         modeOfSamples(c, w, options.tolerance, model.colour.at<cv::Vec3f>(y, x), model.weight.at<float>(y, x));
       }
   });
+  model.agreement = agreementOf(model, frames, weights, options.tolerance);
   return model;
-}
-
-double backgroundAgreement(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
-                           const std::vector<cv::Mat>& supports, const BackgroundModelOptions& options) {
-  double agree = 0, clear = 0;
-  for (size_t k = 0; k < frames.size(); ++k) {
-    const cv::Mat w = clearanceWeight(supports[k], options.clearance);
-    for (int y = 0; y < w.rows; ++y)
-      for (int x = 0; x < w.cols; ++x) {
-        if (w.at<float>(y, x) < 1) continue;
-        const cv::Vec3b c = frames[k].at<cv::Vec3b>(y, x);
-        const cv::Vec3f b = model.colour.at<cv::Vec3f>(y, x);
-        const double d = std::max({std::abs(c[0] - b[0]), std::abs(c[1] - b[1]), std::abs(c[2] - b[2])});
-        clear += 1;
-        agree += d <= options.tolerance;
-      }
-  }
-  return clear > 0 ? agree / clear : 0;
 }
 
 }  // namespace tuv

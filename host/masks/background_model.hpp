@@ -3,6 +3,8 @@
 // colour it shows most often while the person is away from it. Where the person never leaves a
 // pixel, the model does not know the background there (weight 0) and the mask falls back on the
 // DensePose support and the outline's smoothness (host/masks/person_mask.hpp).
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -12,6 +14,10 @@ namespace tuv {
 struct BackgroundModel {
   cv::Mat colour;  // CV_32FC3 (BGR, 0..255)
   cv::Mat weight;  // CV_32F: the evidence behind `colour`, in frames clear of the person (0: unknown)
+  // The fraction of the frames' clear pixels (those at full clearance from their support) whose
+  // colour agrees with the model: near 1 for a camera that does not move, low for one that pans
+  // or shakes, where `colour` is a blur of several views.
+  double agreement = 0;
   bool empty() const { return colour.empty(); }
 };
 
@@ -28,11 +34,10 @@ struct BackgroundModelOptions {
 BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& supports,
                                      const BackgroundModelOptions& options);
 
-// The fraction of the frames' clear pixels (those at full clearance from their support) whose
-// colour agrees with the model: near 1 for a camera that does not move, low for one that pans or
-// shakes, where the model's "background" is a blur of several views.
-double backgroundAgreement(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
-                           const std::vector<cv::Mat>& supports, const BackgroundModelOptions& options);
+// How far apart a frame's colour and the model's are: the largest channel difference (0..255).
+inline float colourDistance(const cv::Vec3b& c, const cv::Vec3f& b) {
+  return std::max({std::abs(c[0] - b[0]), std::abs(c[1] - b[1]), std::abs(c[2] - b[2])});
+}
 
 // How much a pixel of `support` counts as a background sample: 0 on the support, rising to 1 at
 // `clearance` pixels from it (CV_32F).

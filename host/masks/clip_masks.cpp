@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <map>
+#include <deque>
 #include <mutex>
 #include <set>
 
@@ -24,6 +24,9 @@ constexpr double kClearance = 0.07;
 // The least fraction of the clear background that must agree with the model for the camera to
 // count as still: 0.97 to 1.00 on the still and vtest composites, 0.48 on one panning 1 px a frame.
 constexpr double kStillAgreement = 0.8;
+// Masks kept for frames asked for again (relocation reads a frame and then its neighbour):
+// the last few only, so a long clip's masks do not pile up in memory.
+constexpr size_t kKeptMasks = 16;
 // A mask covering more of its frame than this is probably not a person (a moving camera, a
 // scene that fooled the model): say so.
 constexpr double kLargeMask = 0.6;
@@ -32,35 +35,32 @@ cv::Mat supportOf(const UvMap& iuv) { return iuv.part != 0; }
 
 class EstimatedMasks : public ClipMasks {
  public:
-  EstimatedMasks(const fs::path& frames, const fs::path& iuv, const PersonMaskParams& params, bool quiet)
-      : frames_(FrameSequence::open(frames)), iuv_(iuv), params_(params), quiet_(quiet) {}
+  // A copy of the job's sequence: file names, or a video's decoded frames shared, not copied.
+  EstimatedMasks(const FrameSequence& frames, const fs::path& iuv, const PersonMaskParams& params, bool quiet)
+      : frames_(frames), iuv_(iuv), params_(params), quiet_(quiet) {}
 
-  cv::Mat mask(const std::string& name) const override {
+  cv::Mat mask(const std::string& name, const cv::Mat& image) const override {
     const auto at = std::find(frames_.names().begin(), frames_.names().end(), name);
     if (at == frames_.names().end()) throw std::logic_error("estimated masks: no frame " + name);
     const size_t i = static_cast<size_t>(at - frames_.names().begin());
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (auto hit = cache_.find(i); hit != cache_.end()) return hit->second;
+      for (const auto& [frame, m] : kept_)
+        if (frame == i) return m;
     }
     learnBackground();
-    const cv::Mat frame = bgr(frames_.read(i));
-    const UvMap iuv = readIuv(pairIuvFiles(frames_.names(), iuv_, {i})[i]);
-    const cv::Mat support = supportOf(iuv);
-    const cv::Mat m = segmentPerson(frame, support, model_, params_, height_);
+    // A frame outside the model's pairing has no IUV: pairing it alone names what is missing.
+    const fs::path file = !iuvFiles_[i].empty() ? iuvFiles_[i] : pairIuvFiles(frames_.names(), iuv_, {i})[i];
+    const cv::Mat support = supportOf(readIuv(file));
+    const cv::Mat m = segmentPerson(bgrOf(image), support, model_, params_, height_);
     warnAbout(name, support, m);
     std::lock_guard<std::mutex> lock(mutex_);
-    return cache_.emplace(i, m).first->second;
+    kept_.emplace_back(i, m);
+    if (kept_.size() > kKeptMasks) kept_.pop_front();
+    return m;
   }
 
  private:
-  static cv::Mat bgr(const cv::Mat& image) {
-    if (image.channels() == 3) return image;
-    cv::Mat out;
-    cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
-    return out;
-  }
-
   // Once, on first use, by whichever thread asks first.
   void learnBackground() const {
     std::call_once(learned_, [&] {
@@ -70,15 +70,15 @@ class EstimatedMasks : public ClipMasks {
       std::vector<size_t> available;
       for (size_t i = 0; i < frames_.size(); ++i)
         if (withIuv.count(frames_.name(i)) || frames_.size() == 1) available.push_back(i);
+      iuvFiles_ = pairIuvFiles(frames_.names(), iuv_, available);
       std::vector<size_t> sampled;  // evenly spread, first and last included
       const size_t m = available.size(), k = std::min(m, kModelFrames);
       for (size_t s = 0; s < k; ++s) sampled.push_back(available[k == 1 ? 0 : s * (m - 1) / (k - 1)]);
-      const std::vector<fs::path> files = pairIuvFiles(frames_.names(), iuv_, sampled);
       std::vector<cv::Mat> frames, supports;
       std::vector<int> heights;
       for (size_t i : sampled) {
-        frames.push_back(bgr(frames_.read(i)));
-        supports.push_back(supportOf(readIuv(files[i])));
+        frames.push_back(bgrOf(frames_.read(i)));
+        supports.push_back(supportOf(readIuv(iuvFiles_[i])));
         if (const int h = supportHeight(supports.back()); h > 0) heights.push_back(h);
       }
       if (heights.empty()) return;  // nobody in any sampled frame: every support is empty too
@@ -89,7 +89,7 @@ class EstimatedMasks : public ClipMasks {
       model_ = buildBackgroundModel(frames, supports, o);
       // A camera that moves gives no one background: a model of it would call the scene the
       // person wherever it differs. Colour and the support alone are safer then.
-      if (const double agreement = backgroundAgreement(model_, frames, supports, o); agreement < kStillAgreement) {
+      if (const double agreement = model_.agreement; agreement < kStillAgreement) {
         model_ = {};
         if (!quiet_)
           std::fprintf(stderr,
@@ -113,33 +113,28 @@ class EstimatedMasks : public ClipMasks {
 
   FrameSequence frames_;
   fs::path iuv_;
+  mutable std::vector<fs::path> iuvFiles_;  // per frame; empty for frames without an IUV
   PersonMaskParams params_;
   bool quiet_;
   mutable std::once_flag learned_;
   mutable BackgroundModel model_;
   mutable int height_ = 0;
   mutable std::mutex mutex_;
-  mutable std::map<size_t, cv::Mat> cache_;
+  mutable std::deque<std::pair<size_t, cv::Mat>> kept_;  // the last masks made, oldest first
 };
 }  // namespace
 
-std::shared_ptr<const ClipMasks> estimateClipMasks(const fs::path& frames, const fs::path& iuv,
-                                                   const PersonMaskParams& params, bool quiet) {
-  return std::make_shared<EstimatedMasks>(frames, iuv, params, quiet);
-}
-
-MaskOptions withClipMasks(const MaskOptions& options, const fs::path& frames, const fs::path& iuv, bool quiet) {
+MaskOptions withClipMasks(const MaskOptions& options, const FrameSequence& frames, const fs::path& iuv, bool quiet) {
   if (options.clip || !options.folder.empty()) return options;
   if (options.background != "auto" && options.background != "estimate") return options;
-  const FrameSequence sequence = FrameSequence::open(frames);
-  if (maskSource(sequence.read(0), options) != "estimate") return options;
+  if (maskSource(frames.read(0), options) != "estimate") return options;
   if (!quiet)
     std::fprintf(stderr,
                  "masks: %s: no alpha channel and no backdrop: estimating the person from the frames and the raw "
                  "IUV (--background estimate; `tuv masks` shows them)\n",
-                 frames.string().c_str());
+                 frames.source(0).c_str());
   MaskOptions out = options;
-  out.clip = estimateClipMasks(frames, iuv, options.estimate, quiet);
+  out.clip = std::make_shared<EstimatedMasks>(frames, iuv, options.estimate, quiet);
   return out;
 }
 

@@ -9,13 +9,11 @@
 
 namespace tuv {
 
-// `options` with options.clip set when its masks must be estimated for these frames (judged on
-// the first frame), and a line on stderr saying so unless `quiet`; else `options` as given.
-// `iuv`: the raw IUV (a folder, paired with the frames by name), whose support seeds the masks.
-MaskOptions withClipMasks(const MaskOptions& options, const fs::path& frames, const fs::path& iuv, bool quiet = false);
-
-// What withClipMasks() attaches, for the callers that want the masks themselves (`tuv masks`).
-std::shared_ptr<const ClipMasks> estimateClipMasks(const fs::path& frames, const fs::path& iuv,
-                                                   const PersonMaskParams& params, bool quiet);
+// `options` with options.clip set when its masks must be estimated for `frames` (the job's open
+// sequence; judged on its first frame), and a line on stderr saying so unless `quiet`; else
+// `options` as given. `iuv`: the raw IUV (a folder, paired with the frames by name), whose
+// support seeds the masks.
+MaskOptions withClipMasks(const MaskOptions& options, const FrameSequence& frames, const fs::path& iuv,
+                          bool quiet = false);
 
 }  // namespace tuv

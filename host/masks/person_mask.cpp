@@ -76,9 +76,7 @@ Evidence evidenceOf(const cv::Mat& frame, const cv::Mat& support, const Backgrou
       if (model.empty()) continue;
       const float w = model.weight.at<float>(y, x);
       ev.confidence.at<float>(y, x) = std::clamp((w - kDoubtfulWeight) / (kKnownWeight - kDoubtfulWeight), 0.0f, 1.0f);
-      const cv::Vec3b c = frame.at<cv::Vec3b>(y, x);
-      const cv::Vec3f b = model.colour.at<cv::Vec3f>(y, x);
-      const double d = std::max({std::abs(c[0] - b[0]), std::abs(c[1] - b[1]), std::abs(c[2] - b[2])});
+      const double d = colourDistance(frame.at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x));
       ev.judged.at<float>(y, x) = static_cast<float>(1 / (1 + std::exp(-(d - params.threshold) / kThresholdSoftness)));
     }
   return ev;

@@ -7,18 +7,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "host/io/frames.hpp"
 #include "host/texture/texture.hpp"
 
 namespace tuv {
-
-namespace {
-cv::Mat bgrOf(const cv::Mat& m) {
-  if (m.channels() == 3) return m;
-  cv::Mat out;
-  cv::cvtColor(m, out, m.channels() == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
-  return out;
-}
-}  // namespace
 
 double foregroundPsnr(const cv::Mat& a8, const cv::Mat& b8, const cv::Mat& mask) {
   CV_Assert(a8.size() == b8.size() && mask.size() == a8.size() && a8.depth() == CV_8U && b8.depth() == CV_8U);

@@ -135,7 +135,7 @@ EvalInputs checkEvalInputs(const EvalJob& job) {
       in.files.push_back(renderedFrames(v, in.frames));
     }
   }
-  in.masks = withClipMasks(job.masks, job.frames, supportIuv(job), job.quiet);
+  in.masks = withClipMasks(job.masks, in.frames, supportIuv(job), job.quiet);
   if (!job.lpips.empty()) in.lpips = std::make_unique<LpipsModel>(job.lpips);
   if (!job.retexture.empty()) in.retexture = readTexture(job.retexture);
   if (!job.video.empty() && lowerExtension(job.video) != ".mp4" && lowerExtension(job.video) != ".avi")

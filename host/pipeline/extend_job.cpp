@@ -35,7 +35,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   if (!job.devices.empty()) selectDevices(listDevices(), effectiveDeviceSpec(job.devices));
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
-  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
+  const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
@@ -54,11 +54,9 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);  // raw UVs outside the mask dropped
     UvMap& raw = in.uv;
     if (job.params.singleChart) {
-      double maxPart = 0;
-      cv::minMaxLoc(raw.part, nullptr, &maxPart);
-      if (maxPart > 1)
+      if (raw.maxPart() > 1)
         throw InputError(iuvFiles[i].string(), "--layout single expects part 1 (or 0) everywhere, found part " +
-                                                   std::to_string(static_cast<int>(maxPart)));
+                                                   std::to_string(raw.maxPart()));
     }
     if (job.blackRawIsSpill) {
       std::vector<cv::Mat> ch;

@@ -66,7 +66,7 @@ JobReport runInferJob(const InferJob& job) {
     frames = FrameSequence::open(job.frames);
     names = frames->names();
     iuvFiles = pairIuvFiles(names, job.iuv);
-    masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
+    masks = withClipMasks(job.masks, *frames, job.iuv, job.quiet);
   } else {
     iuvFiles = listIuvFiles(job.iuv);
     for (const fs::path& f : iuvFiles) names.push_back(frameKey(f));

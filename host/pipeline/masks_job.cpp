@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include <opencv2/imgproc.hpp>
@@ -20,24 +21,12 @@ constexpr int kSheetColumns = 10, kThumbnailWidth = 160;
 // Masks covering more of their frame than this are reported (MasksReport::large).
 constexpr double kLargeMask = 0.6;
 
-cv::Mat bgr8(const cv::Mat& image) {
-  if (image.channels() == 3) return image;
-  cv::Mat out;
-  cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
-  return out;
-}
-
-void writeSheet(const fs::path& path, const FrameSequence& frames, const std::vector<size_t>& selected,
-                const std::vector<cv::Mat>& masks) {
-  Panels panels;
-  for (size_t k : contactFrames(selected.size(), std::min(selected.size(), kSheetFrames))) {
-    const size_t i = selected[k];
-    char label[96];
-    std::snprintf(label, sizeof label, "%s %.0f%%", frames.name(i).c_str(),
-                  100.0 * cv::countNonZero(masks[k]) / static_cast<double>(masks[k].total()));
-    panels.push_back({maskOutline(bgr8(frames.read(i)), masks[k]), label});
-  }
-  writeImageAtomic(path, panelGrid(panels, kSheetColumns, kThumbnailWidth));
+// Frame i's panel of the contact sheet: the mask's outline over the frame, with its cover.
+std::pair<cv::Mat, std::string> sheetPanel(const cv::Mat& image, const cv::Mat& mask, const std::string& name,
+                                           double cover) {
+  char label[96];
+  std::snprintf(label, sizeof label, "%s %.0f%%", name.c_str(), 100 * cover);
+  return {maskOutline(bgrOf(image), mask), label};
 }
 }  // namespace
 
@@ -46,19 +35,24 @@ MasksReport runMasks(const MasksJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<size_t> selected = job.shard.select(frames.size());
   pairIuvFiles(frames.names(), job.iuv, selected);  // every frame has its IUV before anything is written
-  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
+  const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
   MasksReport report;
   report.source = masks.folder.empty() ? maskSource(frames.read(0), masks) : "folder";
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
-  std::vector<cv::Mat> made(selected.size());
+  // The sheet's frames, panelled as they go by: no frame is read twice, no mask kept.
+  const std::vector<size_t> onSheet = contactFrames(selected.size(), std::min(selected.size(), kSheetFrames));
+  Panels panels;
   const auto start = Clock::now();
   const bool live = ::isatty(2);
   for (size_t k = 0; k < selected.size(); ++k) {
     const size_t i = selected[k];
-    made[k] = computeMask(frames.read(i), frames.name(i), frames.source(i), masks);
-    writeImageAtomic(job.out / (frames.name(i) + ".png"), made[k]);
-    const double cover = cv::countNonZero(made[k]) / static_cast<double>(made[k].total());
+    const cv::Mat image = frames.read(i);
+    const cv::Mat mask = computeMask(image, frames.name(i), frames.source(i), masks);
+    writeImageAtomic(job.out / (frames.name(i) + ".png"), mask);
+    const double cover = cv::countNonZero(mask) / static_cast<double>(mask.total());
+    if (std::find(onSheet.begin(), onSheet.end(), k) != onSheet.end())
+      panels.push_back(sheetPanel(image, mask, frames.name(i), cover));
     report.meanCover += cover / selected.size();
     if (cover > kLargeMask) report.large.push_back(frames.name(i));
     // A live line on a terminal; else a line each tenth of the frames.
@@ -70,7 +64,7 @@ MasksReport runMasks(const MasksJob& job) {
   report.frames = selected.size();
   report.seconds = selected.empty() ? 0 : secondsSince(start) / selected.size();
   if (!job.quiet && live) std::fprintf(stderr, "\n");
-  writeSheet(job.out / "contact_sheet.png", frames, selected, made);
+  writeImageAtomic(job.out / "contact_sheet.png", panelGrid(panels, kSheetColumns, kThumbnailWidth));
   return report;
 }
 

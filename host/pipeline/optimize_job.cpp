@@ -51,8 +51,9 @@ void checkConverging(const std::vector<LossRecord>& curve, const std::string& fr
     const double loss = r.value.total();
     if (std::isfinite(loss) && !(loss >= 100 * first)) continue;
     char buf[160];
-    std::snprintf(buf, sizeof buf, "optimize: frame %s diverged: loss %.6g at step %d, %.6g at step %d%s",
-                  frame.c_str(), first, curve.front().step, loss, r.step, " (a lower --rate?)");
+    std::snprintf(buf, sizeof buf,
+                  "optimize: frame %s diverged: loss %.6g at step %d, %.6g at step %d (a lower --rate?)", frame.c_str(),
+                  first, curve.front().step, loss, r.step);
     throw UsageError(buf);
   }
 }
@@ -64,7 +65,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   // A shard's frames only: with --shard, the stage before may have made only those.
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));
-  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
+  const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.

@@ -131,7 +131,7 @@ class RelocateRun {
         frames_(FrameSequence::open(job.frames)),
         ref_(findFrame(frames_, job.reference, "--reference")),
         iuvFiles_(pairIuvFiles(frames_.names(), job.iuv, neededFrames())),
-        masks_(withClipMasks(job.masks, job.frames, job.iuv, job.quiet)),
+        masks_(withClipMasks(job.masks, frames_, job.iuv, job.quiet)),
         atlas_(AtlasLayout::densePose(job.tile)),
         devices_(openDevices(effectiveDeviceSpec(job.devices))),
         mainWarp_(*devices_.front()),

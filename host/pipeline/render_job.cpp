@@ -38,14 +38,11 @@ std::optional<FrameSequence> pairFrames(const RenderJob& job, const RenderParams
 }
 
 // A UV map with parts the atlas has no tile for is bad input (a single-chart atlas for DensePose
-// UVs), named here rather than failing on every device in turn.
+// UVs), named here with both files; the warp's own check (a device-side bound) names neither.
 void checkAtlasFits(const UvMap& uv, const AtlasLayout& atlas, const fs::path& iuvFile, const fs::path& texture) {
-  double maxPart = 0;
-  cv::minMaxLoc(uv.part, nullptr, &maxPart);
-  if (maxPart > atlas.parts())
-    throw InputError(iuvFile.string(), "has part " + std::to_string(static_cast<int>(maxPart)) + " but " +
-                                           texture.string() + " is an atlas of " + std::to_string(atlas.parts()) +
-                                           " tile(s)");
+  if (uv.maxPart() > atlas.parts())
+    throw InputError(iuvFile.string(), "has part " + std::to_string(uv.maxPart()) + " but " + texture.string() +
+                                           " is an atlas of " + std::to_string(atlas.parts()) + " tile(s)");
 }
 
 // The frames still to render. The flags that made a folder's frames are kept beside them: other
@@ -86,7 +83,7 @@ JobReport renderSequence(const RenderJob& job) {
 
   std::vector<size_t> frameOf(iuvFiles.size(), 0);
   const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
-  const MaskOptions masks = frames ? withClipMasks(job.masks, job.frames, job.iuv, job.quiet) : job.masks;
+  const MaskOptions masks = frames ? withClipMasks(job.masks, *frames, job.iuv, job.quiet) : job.masks;
 
   const std::string ext = lowerExtension(job.out);
   const bool video = ext == ".mp4" || ext == ".avi";

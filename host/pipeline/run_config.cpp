@@ -33,33 +33,44 @@ void RunConfig::declare(ParamTable& t) {
   declareFps(t, fps);
 }
 
-void RunConfig::validate() const {
-  validateOptions(*this);
-  // The error_code forms: a name the system refuses (a part over 255 bytes) is then "no such
-  // file" too, where the throwing forms would escape as a std::filesystem_error.
+namespace {
+// A path the config names, which must be what `is` says (UsageError naming the key). The
+// error_code forms: a name the system refuses (a part over 255 bytes) is then "no such file"
+// too, where the throwing forms would escape as a std::filesystem_error.
+void requirePath(const char* key, const fs::path& path, bool (*is)(const fs::path&, std::error_code&),
+                 const char* what) {
   std::error_code ec;
-  auto why = [&ec] { return ec ? " (" + ec.message() + ")" : std::string(); };
-  if (inferEnabled && !trainEnabled) throw UsageError("infer.enabled needs train.enabled (the model it runs)");
-  for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
-    if (!path.empty() && !fs::is_regular_file(path, ec))
-      throw UsageError(std::string(key) + ": " + path.string() + ": no such file" + why());
-  if (synth) {
-    if (!frames.empty() || !iuv.empty() || !densepose.empty())
+  if (path.empty() || is(path, ec)) return;
+  throw UsageError(std::string(key) + ": " + path.string() + ": no such " + what +
+                   (ec ? " (" + ec.message() + ")" : std::string()));
+}
+
+// The input: a generated sequence, or frames + raw IUV (or a dump), each of them there.
+void validateInput(const RunConfig& c) {
+  if (c.synth) {
+    if (!c.frames.empty() || !c.iuv.empty() || !c.densepose.empty())
       throw UsageError("input.synth generates the input: input.frames, input.iuv and input.densepose must be empty");
     return;
   }
-  if (!iuv.empty() && !densepose.empty())
+  if (!c.iuv.empty() && !c.densepose.empty())
     throw UsageError("input.iuv and input.densepose both given: the raw IUV comes from one of them");
-  if (frames.empty() || (iuv.empty() && densepose.empty()))
+  if (c.frames.empty() || (c.iuv.empty() && c.densepose.empty()))
     throw UsageError(
         "no input: give input.frames and input.iuv (--frames, --iuv) or input.densepose (--densepose), or "
         "input.synth (--synth)");
   for (const auto& [key, path] :
-       {std::pair{"input.frames", frames}, std::pair{"input.iuv", iuv}, std::pair{"input.densepose", densepose}})
-    if (!path.empty() && !fs::exists(path, ec))
-      throw UsageError(std::string(key) + ": " + path.string() + ": no such file or folder" + why());
-  if (!masks.folder.empty() && !fs::is_directory(masks.folder, ec))
-    throw UsageError("input.masks: " + masks.folder.string() + ": no such folder" + why());
+       {std::pair{"input.frames", c.frames}, std::pair{"input.iuv", c.iuv}, std::pair{"input.densepose", c.densepose}})
+    requirePath(key, path, fs::exists, "file or folder");
+  requirePath("input.masks", c.masks.folder, fs::is_directory, "folder");
+}
+}  // namespace
+
+void RunConfig::validate() const {
+  validateOptions(*this);
+  if (inferEnabled && !trainEnabled) throw UsageError("infer.enabled needs train.enabled (the model it runs)");
+  for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
+    requirePath(key, path, fs::is_regular_file, "file");
+  validateInput(*this);
 }
 
 namespace {

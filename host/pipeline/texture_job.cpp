@@ -13,7 +13,7 @@ JobReport runTextureJob(const TextureJob& job) {
   checkDeviceSpec(job.devices);
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
-  const MaskOptions masks = withClipMasks(job.masks, job.frames, job.iuv, job.quiet);
+  const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
   JobReport report;
   std::vector<fs::path> outputs(frames.size());
   std::vector<size_t> selected;

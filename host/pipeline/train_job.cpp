@@ -84,8 +84,8 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
   const fs::path relocated = job.run / "relocate";
   if (!fs::is_directory(relocated))
     throw InputError(relocated.string(), "missing: the run has no relocation (P^f) yet; finish `tuv run` first");
-  TrainingInputs t{
-      FrameSequence::open(in.frames), {}, {}, {}, withClipMasks(in.masks, in.frames, in.iuv, job.quiet), {}, 0, 0, 0};
+  TrainingInputs t{FrameSequence::open(in.frames), {}, {}, {}, {}, {}, 0, 0, 0};
+  t.masks = withClipMasks(in.masks, t.frames, in.iuv, job.quiet);
   const int n = static_cast<int>(t.frames.size());
   const int end = job.count == 0 ? n : job.first + job.count;
   if (job.first >= n || end > n)

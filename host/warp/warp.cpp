@@ -10,10 +10,8 @@ constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
 
 // Parts beyond the atlas would index past the texture.
 void checkParts(const UvMap& uv, const AtlasLayout& atlas) {
-  double maxPart = 0;
-  cv::minMaxLoc(uv.part, nullptr, &maxPart);
-  if (maxPart > atlas.parts())
-    throw Error("UV map has part " + std::to_string(static_cast<int>(maxPart)) + " but the atlas has only " +
+  if (uv.maxPart() > atlas.parts())
+    throw Error("UV map has part " + std::to_string(uv.maxPart()) + " but the atlas has only " +
                 std::to_string(atlas.parts()) + " tiles");
 }
 
