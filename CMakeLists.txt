@@ -26,6 +26,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video dnn
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(CLBlast REQUIRED)
 find_package(Catch2 REQUIRED)
@@ -90,7 +91,7 @@ target_compile_definitions(tuv_core PUBLIC
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS
   CL_TARGET_OPENCL_VERSION=120)
 tuv_library(tuv_runtime DIRS host/runtime EXTRA ${TUV_EMBEDDED} LINKS tuv_core OpenCL::OpenCL)
-tuv_library(tuv_io DIRS host/io EXTRA ${TUV_EMBEDDED_READER} LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+tuv_library(tuv_io DIRS host/io EXTRA ${TUV_EMBEDDED_READER} LINKS tuv_core opencv_imgproc opencv_imgcodecs opencv_videoio ZLIB::ZLIB)
 tuv_library(tuv_algorithms
   DIRS host/masks host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
   LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)

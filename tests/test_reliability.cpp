@@ -1,9 +1,12 @@
-// Reliability (issue 16): outputs made with other flags are never taken for done ones.
+// Reliability (issue 16): outputs made with other flags, or damaged since, are never taken for
+// done ones; bad input found on a device stops the run with its own line; divergence stops a frame.
 #include <catch2/catch.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "host/core/files.hpp"
 #include "tests/helpers.hpp"
 
+using namespace tuv;
 using namespace tuv::test;
 
 TEST_CASE("tuv texture and tuv render refuse a folder their frames were made into with other flags",
@@ -69,4 +72,40 @@ TEST_CASE("tuv optimize: a loss that grows 100-fold stops the run naming the fra
   CHECK_THAT(r.output, Catch::Contains("frame0 diverged") && Catch::Contains("--rate"));
   CHECK_FALSE(fs::exists(dir / "out" / "frame0.npy"));
   CHECK(runTuv(base + " --rate 0.05").exitCode == 0);  // the default converges
+}
+
+TEST_CASE("tuv extend, optimize and render make again the outputs damaged since they were written",
+          "[reliability][bad-input]") {
+  const fs::path dir = freshDir("reliability_damaged");
+  const fs::path seq = makeSynth(dir / "seq", 3, 64, 16);
+  const std::string in = "--frames " + (seq / "frames").string() + " --iuv " + (seq / "iuv").string();
+  REQUIRE(runTuv("texture " + in + " --tile 16 --frame 0 --out " + (dir / "atlas.png").string()).exitCode == 0);
+  const std::vector<std::pair<std::string, std::string>> commands{
+      {"extend " + in + " --png --out " + (dir / "extend").string(), "extend"},
+      {"optimize " + in + " --steps 10 --out " + (dir / "optimize").string(), "optimize"},
+      {"render --iuv " + (seq / "iuv").string() + " --texture " + (dir / "atlas.png").string() + " --out " +
+           (dir / "render").string(),
+       "render"}};
+  for (const auto& [command, folder] : commands) {
+    INFO(command);
+    REQUIRE(runTuv(command).exitCode == 0);
+    const fs::path out = dir / folder;
+    const std::string ext = folder == "render" ? ".png" : ".npy";
+    const std::string first = readFile(out / ("frame0" + ext)), second = readFile(out / ("frame1" + ext));
+    fs::resize_file(out / ("frame0" + ext), 10);  // truncated
+    fs::resize_file(out / ("frame1" + ext), 0);   // emptied
+    const CommandResult rerun = runTuv(command);
+    INFO(rerun.output);
+    CHECK(rerun.exitCode == 0);
+    CHECK_THAT(rerun.output,
+               Catch::Contains("frame0" + ext + ": damaged (10 bytes") && Catch::Contains("1 already there"));
+    CHECK(readFile(out / ("frame0" + ext)) == first);
+    CHECK(readFile(out / ("frame1" + ext)) == second);
+  }
+  // A companion output of a frame counts too: extend's picture of frame 2.
+  const std::string picture = readFile(dir / "extend" / "png" / "frame2_IUV.png");
+  fs::resize_file(dir / "extend" / "png" / "frame2_IUV.png", 33);
+  const CommandResult rerun = runTuv(commands[0].first);
+  CHECK_THAT(rerun.output, Catch::Contains("frame2_IUV.png: damaged") && Catch::Contains("2 already there"));
+  CHECK(readFile(dir / "extend" / "png" / "frame2_IUV.png") == picture);
 }

@@ -54,6 +54,20 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   for (const auto& s : again.stages) CHECK(s.status == "up to date");
   CHECK(again.table == first.table);
 
+  // An output damaged after its stage finished (a full disk, a copy cut short) is made again; the
+  // stages after it keep theirs.
+  const std::string extended2 = readFile(dir / "run" / "extend" / "frame2.npy");
+  const std::string optimized1 = readFile(dir / "run" / "optimize" / "frame1.npy");
+  fs::resize_file(dir / "run" / "extend" / "frame2.npy", 200);
+  fs::resize_file(dir / "run" / "optimize" / "frame1.npy", 0);
+  const auto mended = statusOf(runPipeline(cfg));
+  CHECK(mended.at("masks") == "up to date");
+  CHECK(mended.at("extend") == "resumed");
+  CHECK(mended.at("optimize") == "resumed");
+  for (const char* s : {"relocate", "render", "eval"}) CHECK(mended.at(s) == "up to date");
+  CHECK(readFile(dir / "run" / "extend" / "frame2.npy") == extended2);
+  CHECK(readFile(dir / "run" / "optimize" / "frame1.npy") == optimized1);
+
   const auto extendTime = fs::last_write_time(dir / "run" / "extend" / "frame0.npy");
   const std::string extended = readFile(dir / "run" / "extend" / "frame0.npy");
   setRunConfigValue("optimize.steps=10", cfg);

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
@@ -164,12 +165,20 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
   CHECK(survivors >= 8);
   CHECK(survivors < 40);
 
+  // A frame killed between its last write and its record is made again (one per device at most).
+  const FinishedOutputs finished(dir / "out");
+  size_t recorded = 0;
+  for (const auto& e : fs::directory_iterator(dir / "out")) recorded += finished.finished(e.path());
+  CHECK(recorded + 2 >= survivors);
+  CHECK(recorded <= survivors);
+
   const CommandResult rerun = runTuv(args);
   CHECK(rerun.exitCode == 0);
-  CHECK_THAT(rerun.output, Catch::Contains(std::to_string(survivors) + " already there"));
+  CHECK_THAT(rerun.output, Catch::Contains(std::to_string(recorded) + " already there"));
   size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir / "out")) {
-    if (e.path().filename().string().rfind(".tuv-flags", 0) == 0) continue;  // the record and its lock
+    const std::string name = e.path().filename().string();
+    if (name.rfind(".tuv-flags", 0) == 0 || name.rfind(".tuv-finished", 0) == 0) continue;  // records, locks
     ++files;
     CHECK(bytesOf(e.path()) == bytesOf(dir / "reference" / e.path().filename()));
   }

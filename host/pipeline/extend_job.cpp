@@ -10,6 +10,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
@@ -41,10 +42,13 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   if (job.png) makeOutputFolder(job.out / "png");
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());
-  std::vector<size_t> pending;
-  for (size_t i : selected)
-    if (!fs::exists(outputOf(i)) || (job.png && !fs::exists(job.out / "png" / (frames.name(i) + "_IUV.png"))))
-      pending.push_back(i);
+  std::vector<fs::path> outputs(frames.size());
+  for (size_t i : selected) outputs[i] = outputOf(i);
+  auto pictureOf = [&](size_t i) { return job.out / "png" / (frames.name(i) + "_IUV.png"); };
+  // --png is not in the flags record: a rerun with it adds the pictures a run without it left out.
+  const std::vector<size_t> pending = pendingOf(selected, outputs, [&](size_t i) {
+    return job.png ? std::vector<fs::path>{pictureOf(i)} : std::vector<fs::path>{};
+  });
 
   ExtendReport report;
   report.frames = selected.size();
@@ -83,8 +87,13 @@ ExtendReport runExtendJob(const ExtendJob& job) {
     } catch (const Error& e) {
       throw InputError(iuvFiles[i].string(), e.what());  // bad input for this frame, named
     }
-    writeIuvNpy(outputOf(i), extended);
-    if (job.png) writeIuvPng(job.out / "png" / (frames.name(i) + "_IUV.png"), extended);
+    std::vector<fs::path> written;
+    if (job.png) {
+      written.push_back(pictureOf(i));
+      writeIuvPng(written.back(), extended);
+    }
+    writeIuvNpy(outputOf(i), extended);  // last: the frame's marker
+    FinishedOutputs::record(job.out, outputOf(i), written);
     std::lock_guard<std::mutex> lock(mutex);
     report.stats[frames.name(i)] = stats;
   };

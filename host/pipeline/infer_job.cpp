@@ -3,6 +3,7 @@
 #include <optional>
 
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
@@ -87,8 +88,13 @@ JobReport runInferJob(const InferJob& job) {
     } else {
       generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
     }
-    if (job.png) writeIuvPng(job.out / "png" / (names[k] + "_IUV.png"), generated);
-    writeIuvNpy(outputs[k], generated);  // last: its presence marks the frame done
+    std::vector<fs::path> written;
+    if (job.png) {
+      written.push_back(job.out / "png" / (names[k] + "_IUV.png"));
+      writeIuvPng(written.back(), generated);
+    }
+    writeIuvNpy(outputs[k], generated);  // last: the frame's marker
+    FinishedOutputs::record(job.out, outputs[k], written);
   };
   JobReport report;
   report.frames = selected.size();

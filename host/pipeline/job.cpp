@@ -1,8 +1,11 @@
 #include "host/pipeline/job.hpp"
 
+#include <map>
+
 #include <nlohmann/json.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 
 namespace tuv {
 
@@ -20,10 +23,15 @@ size_t findFrame(const FrameSequence& frames, const std::string& spec, const std
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
 
-std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs) {
+std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs,
+                              const std::function<std::vector<fs::path>(size_t)>& companions) {
+  std::map<fs::path, FinishedOutputs> records;  // by folder, each read once
   std::vector<size_t> pending;
-  for (size_t i : frames)
-    if (!fs::exists(outputs[i])) pending.push_back(i);
+  for (size_t i : frames) {
+    const fs::path folder = outputs[i].parent_path();
+    const FinishedOutputs& record = records.try_emplace(folder, folder).first->second;
+    if (!record.finished(outputs[i], companions ? companions(i) : std::vector<fs::path>{})) pending.push_back(i);
+  }
   return pending;
 }
 

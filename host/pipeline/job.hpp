@@ -3,6 +3,7 @@
 // `tuv optimize`, ...): the inputs paired by name, this shard's frames, the frames whose outputs
 // exist skipped, the rest spread over the devices or cores, outputs written atomically. The CLI
 // fills a job from flags; `tuv run`'s stages, `tuv demo` and the tests fill them too.
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -56,8 +57,11 @@ void validateJob(const Job& job, TileOf tileOf) {
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices);
 
-// The frames of `frames` whose output file does not exist yet.
-std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs);
+// The frames of `frames` whose output is not finished (host/io/finished_outputs.hpp): never
+// written, damaged since, or written without a record.
+// `companions(i)`, when given, lists the other files frame i must have (what --png adds).
+std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs,
+                              const std::function<std::vector<fs::path>(size_t)>& companions = {});
 
 // What every --json summary starts with: the command, its frames, what the scheduler did.
 nlohmann::json summaryJson(const std::string& command, size_t frames, const RunSummary& run);

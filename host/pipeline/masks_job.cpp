@@ -9,6 +9,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/masks/clip_masks.hpp"
 #include "host/viz/panels.hpp"
 
@@ -50,6 +51,7 @@ MasksReport runMasks(const MasksJob& job) {
     const cv::Mat image = frames.read(i);
     const cv::Mat mask = computeMask(image, frames.name(i), frames.source(i), masks);
     writeImageAtomic(job.out / (frames.name(i) + ".png"), mask);
+    FinishedOutputs::record(job.out, job.out / (frames.name(i) + ".png"));  // for `tuv run`'s check
     const double cover = cv::countNonZero(mask) / static_cast<double>(mask.total());
     if (std::find(onSheet.begin(), onSheet.end(), k) != onSheet.end())
       panels.push_back(sheetPanel(image, mask, frames.name(i), cover));

@@ -10,6 +10,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
@@ -74,9 +75,9 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   const AtlasLayout atlas = AtlasLayout::densePose(job.tile);
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());
-  std::vector<size_t> pending;
-  for (size_t i : selected)
-    if (!fs::exists(outputOf(i))) pending.push_back(i);
+  std::vector<fs::path> outputs(frames.size());
+  for (size_t i : selected) outputs[i] = outputOf(i);
+  const std::vector<size_t> pending = pendingOf(selected, outputs);
 
   OptimizeReport report;
   report.frames = selected.size();
@@ -87,6 +88,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     checkUvRange(in.uv, iuvFiles[i]);
     if (cv::countNonZero(in.mask) == 0) {  // nobody in the picture: an empty map, no loss curve
       writeIuvNpy(outputOf(i), in.uv);
+      FinishedOutputs::record(job.out, outputOf(i));
       return;
     }
     if (in.uv.validCount() == 0) throw InputError(iuvFiles[i].string(), "no UV inside the mask to optimise");
@@ -94,10 +96,18 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     const UvMap out = optimizer.optimize(in.image, in.uv, atlas, job.params, &curve);
     const std::string name = frames.name(i);
     checkConverging(curve, name);
-    writeFileAtomic(job.out / "loss" / (name + ".csv"), csvOf(curve));
-    if (job.plot) writeImageAtomic(job.out / "loss" / (name + ".png"), plotLossCurve(curve, name + ": loss"));
-    if (job.png) writeIuvPng(job.out / "png" / (name + "_IUV.png"), out);
-    writeIuvNpy(outputOf(i), out);  // last: its presence marks the frame done
+    std::vector<fs::path> written{job.out / "loss" / (name + ".csv")};
+    writeFileAtomic(written.back(), csvOf(curve));
+    if (job.plot) {
+      written.push_back(job.out / "loss" / (name + ".png"));
+      writeImageAtomic(written.back(), plotLossCurve(curve, name + ": loss"));
+    }
+    if (job.png) {
+      written.push_back(job.out / "png" / (name + "_IUV.png"));
+      writeIuvPng(written.back(), out);
+    }
+    writeIuvNpy(outputOf(i), out);  // last: the frame's marker
+    FinishedOutputs::record(job.out, outputOf(i), written);
     OptimizeFrameStats s;
     s.lossBefore = curve.front().value.total();
     s.lossAfter = curve.back().value.total();

@@ -10,6 +10,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/frame_input.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
@@ -207,7 +208,8 @@ class RelocateRun {
   // order; after the first missing one, every frame is redone (it would see another T_o).
   FramesToDo resumeInOrder(const std::vector<size_t>& order) {
     FramesToDo todo;
-    while (todo.done < order.size() && fs::exists(outputOf(order[todo.done]))) ++todo.done;
+    const FinishedOutputs finished(job_.out);
+    while (todo.done < order.size() && finished.finished(outputOf(order[todo.done]))) ++todo.done;
     for (size_t k = 0; k < todo.done; ++k) grow(order[k], load(order[k], outputOf(order[k])));
     todo.pending.assign(order.begin() + todo.done, order.end());
     return todo;
@@ -215,8 +217,9 @@ class RelocateRun {
 
   FramesToDo skipDone(const std::vector<size_t>& order) const {
     FramesToDo todo;
+    const FinishedOutputs finished(job_.out);
     for (size_t i : order)
-      if (!fs::exists(outputOf(i))) todo.pending.push_back(i);
+      if (!finished.finished(outputOf(i))) todo.pending.push_back(i);
     todo.done = order.size() - todo.pending.size();
     return todo;
   }
@@ -227,6 +230,7 @@ class RelocateRun {
                       cv::Mat* textureOut) const {
     if (in.uv.validCount() == 0) {  // nobody in the picture: an empty P^f, no stats
       writeIuvNpy(outputOf(i), in.uv);
+      FinishedOutputs::record(job_.out, outputOf(i));
       return in.uv;
     }
     RelocateStats s;
@@ -245,12 +249,17 @@ class RelocateRun {
     start = Clock::now();
     const UvMap pf = composeUv(in.uv, c, atlas_);
     s.composeSeconds = secondsSince(start);
+    std::vector<fs::path> written;
     if (job_.png) {
-      writeIuvPng(job_.out / "png" / (frames_.name(i) + "_IUV.png"), pf);
-      writeImageAtomic(job_.out / "png" / (frames_.name(i) + "_sources.png"), sourcesPicture(c));
+      written = {job_.out / "png" / (frames_.name(i) + "_IUV.png"),
+                 job_.out / "png" / (frames_.name(i) + "_sources.png")};
+      writeIuvPng(written[0], pf);
+      writeImageAtomic(written[1], sourcesPicture(c));
     }
+    written.push_back(statsOf(i));
     writeFileAtomic(statsOf(i), statsJson(s).dump(2) + "\n");
-    writeIuvNpy(outputOf(i), pf);  // last: its presence marks the frame done
+    writeIuvNpy(outputOf(i), pf);  // last: the frame's marker
+    FinishedOutputs::record(job_.out, outputOf(i), written);
     return pf;
   }
 
@@ -317,8 +326,9 @@ class RelocateRun {
   }
 
   bool allFramesDone() const {
+    const FinishedOutputs finished(job_.out);  // read now: other shards may have finished frames
     for (size_t i = 0; i < frames_.size(); ++i)
-      if (!fs::exists(outputOf(i))) {
+      if (!finished.finished(outputOf(i))) {
         if (!job_.quiet)
           std::fprintf(stderr, "relocate: texture waits for frames from other shards (%s missing)\n",
                        frames_.name(i).c_str());

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/io/video_file.hpp"
 #include "host/masks/clip_masks.hpp"
@@ -113,6 +114,7 @@ JobReport renderSequence(const RenderJob& job) {
     checkAtlasFits(uv, params.atlas, iuvFiles[k], job.texture);
     const cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
+    if (!single) FinishedOutputs::record(folder, outputs[k]);
   };
   report.run = runOnDevices("render", job.devices, job.quiet, pending, selected.size() - pending.size(),
                             workersWith<WarpKernels>(process));

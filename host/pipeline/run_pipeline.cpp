@@ -6,6 +6,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/pipeline/stage.hpp"
 
 namespace tuv {
@@ -172,7 +173,15 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
       continue;
     }
     if (p.index > last) break;
-    const bool upToDate = state.key == p.key && state.complete, resumed = state.key == p.key;
+    const bool resumed = state.key == p.key;
+    bool upToDate = resumed && state.complete;
+    if (upToDate) {  // a finished output damaged since (a full disk, a copy cut short) is made again
+      const std::vector<fs::path> damaged = damagedOutputsUnder(ctx.dir(name));
+      if (!damaged.empty() && !cfg.quiet)
+        std::fprintf(stderr, "run: %s: %zu output(s) damaged since they were written (%s): making them again\n",
+                     name.c_str(), damaged.size(), damaged.front().string().c_str());
+      upToDate = damaged.empty();
+    }
     if (!cfg.quiet)
       std::fprintf(stderr, "run: [%zu/%zu] %s%s (key %s)\n", ++shown, total, name.c_str(),
                    upToDate  ? ": up to date"

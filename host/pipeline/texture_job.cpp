@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
 
@@ -43,6 +44,7 @@ JobReport runTextureJob(const TextureJob& job) {
     const FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks, job.params.dropOutsideMask);
     const cv::Mat texture = extractTexture(warp, in, job.params);
     writeTexture(outputs[i], texture);
+    if (!toFile) FinishedOutputs::record(job.out, outputs[i]);
     std::lock_guard<std::mutex> lock(mutex);
     report.coverage[frames.name(i)] = textureCoverage(texture);
   };
