@@ -37,6 +37,10 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
+  // Measured on PoCL: 1 byte per atlas texel and 40 per frame pixel of peak memory per thread.
+  requireFrameMemory("extend", AtlasLayout::densePose(job.params.tile), frames.read(0).size(), 4, 64,
+                     job.shard.select(frames.size()).size(), {},
+                     static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   makeOutputFolder(job.out);
   claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");

@@ -1,11 +1,13 @@
 #include "host/pipeline/job.hpp"
 
+#include <algorithm>
 #include <map>
 
 #include <nlohmann/json.hpp>
 
 #include "host/core/errors.hpp"
 #include "host/io/finished_outputs.hpp"
+#include "host/runtime/memory_budget.hpp"
 
 namespace tuv {
 
@@ -22,6 +24,21 @@ size_t findFrame(const FrameSequence& frames, const std::string& spec, const std
 
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
+
+void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, double perTexel,
+                        double perPixel, size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers) {
+  frames = std::max<size_t>(frames, 1);
+  if (devices.size() > frames) devices.resize(frames);
+  cpuWorkers = static_cast<int>(std::min<size_t>(std::max(cpuWorkers, 0), frames));
+  const int64_t texels = int64_t(atlas.width()) * atlas.height(), pixels = int64_t(frame.width) * frame.height;
+  MemoryNeed need;
+  need.job = job;
+  need.cause = "--tile " + std::to_string(atlas.tile) + " and " + std::to_string(frame.width) + "x" +
+               std::to_string(frame.height) + " frames";
+  need.perWorker = MemoryNeed::estimate(perTexel, texels, perPixel, pixels);
+  need.largestBuffer = uint64_t(texels) * 16;
+  requireMemory(need, devices, cpuWorkers);
+}
 
 std::vector<size_t> pendingOf(const std::vector<size_t>& frames, const std::vector<fs::path>& outputs,
                               const std::function<std::vector<fs::path>(size_t)>& companions) {

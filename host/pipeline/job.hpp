@@ -11,9 +11,11 @@
 #include <nlohmann/json.hpp>
 
 #include "host/core/atlas_params.hpp"
+#include "host/core/uvmap.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/output_record.hpp"
 #include "host/orchestrator/scheduler.hpp"
+#include "host/runtime/opencl.hpp"
 
 namespace tuv {
 
@@ -56,6 +58,14 @@ void validateJob(const Job& job, TileOf tileOf) {
 
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices);
+
+// Refuses, before anything is written, a job whose workers would not fit in memory
+// (host/runtime/memory_budget.hpp). Each worker holds about `perTexel` bytes per texel of `atlas`
+// and `perPixel` per pixel of a `frame`-sized frame (measured for the job), its largest buffer a
+// float4 atlas. The workers: one per device of `devices`, plus `cpuWorkers`, and no more than
+// `frames` (a worker takes one frame at a time).
+void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, double perTexel,
+                        double perPixel, size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers = 0);
 
 // The frames of `frames` whose output is not finished (host/io/finished_outputs.hpp): never
 // written, damaged since, or written without a record.

@@ -382,6 +382,12 @@ class RelocateRun {
 RelocateReport runRelocateJob(const RelocateJob& job) {
   validateJob(job, [](RelocateJob& j) -> int& { return j.tile; });
   checkRelocateJob(job);
+  {  // Measured on PoCL: 170 bytes per atlas texel (T_o and the textures it grows from) and 50 per
+     // frame pixel of peak memory; independent frames: that for each device, else on the first.
+    const FrameSequence frames = FrameSequence::open(job.frames);
+    requireFrameMemory("relocate", AtlasLayout::densePose(job.tile), frames.read(0).size(), 188, 64,
+                       job.independent ? frames.size() : 1, selectedDevices(job.devices));
+  }
   return RelocateRun(job).run();
 }
 

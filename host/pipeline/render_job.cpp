@@ -85,6 +85,9 @@ JobReport renderSequence(const RenderJob& job) {
   std::vector<size_t> frameOf(iuvFiles.size(), 0);
   const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
   const MaskOptions masks = frames ? withClipMasks(job.masks, *frames, job.iuv, job.quiet) : job.masks;
+  // Measured on PoCL: 31 bytes per atlas texel and 57 per frame pixel of peak memory per worker.
+  requireFrameMemory("render", params.atlas, readIuv(iuvFiles.front()).size(), 36, 64,
+                     job.shard.select(iuvFiles.size()).size(), selectedDevices(job.devices));
 
   const std::string ext = lowerExtension(job.out);
   const bool video = ext == ".mp4" || ext == ".avi";

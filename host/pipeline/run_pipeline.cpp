@@ -91,6 +91,16 @@ std::pair<size_t, size_t> stageRange(const RunConfig& cfg, const std::string& fr
   return {first, last};
 }
 
+// Whether a complete stage's outputs are as they were written; one damaged since (a full disk, a
+// copy cut short) makes the stage resume, which makes it again.
+bool outputsWhole(const StageContext& ctx, const std::string& name) {
+  const std::vector<fs::path> damaged = damagedOutputsUnder(ctx.dir(name));
+  if (!damaged.empty() && !ctx.config.quiet)
+    std::fprintf(stderr, "run: %s: %zu output(s) damaged since they were written (%s): making them again\n",
+                 name.c_str(), damaged.size(), damaged.front().string().c_str());
+  return damaged.empty();
+}
+
 // Runs one stage that is not up to date; false when it waits for other shards.
 bool runStage(PlannedStage& p, const StageContext& ctx, bool resumed, std::optional<FileLock>& lock,
               RunResult& result) {
@@ -173,15 +183,7 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
       continue;
     }
     if (p.index > last) break;
-    const bool resumed = state.key == p.key;
-    bool upToDate = resumed && state.complete;
-    if (upToDate) {  // a finished output damaged since (a full disk, a copy cut short) is made again
-      const std::vector<fs::path> damaged = damagedOutputsUnder(ctx.dir(name));
-      if (!damaged.empty() && !cfg.quiet)
-        std::fprintf(stderr, "run: %s: %zu output(s) damaged since they were written (%s): making them again\n",
-                     name.c_str(), damaged.size(), damaged.front().string().c_str());
-      upToDate = damaged.empty();
-    }
+    const bool resumed = state.key == p.key, upToDate = resumed && state.complete && outputsWhole(ctx, name);
     if (!cfg.quiet)
       std::fprintf(stderr, "run: [%zu/%zu] %s%s (key %s)\n", ++shown, total, name.c_str(),
                    upToDate  ? ": up to date"

@@ -29,7 +29,9 @@ struct DeviceInfo {
   std::string version;     // OpenCL version of the device
   std::string clcVersion;  // OpenCL C version
   unsigned computeUnits = 0;
-  uint64_t globalMemory = 0;  // bytes
+  uint64_t globalMemory = 0;   // bytes
+  uint64_t maxAllocation = 0;  // bytes one buffer may hold
+  bool hostMemory = false;     // buffers live in host memory (CPU devices, integrated GPUs)
 };
 
 // Which of `devices` a spec selects: "all", "cpu", "gpu", a list of indices ("0,2", "1-3"),
@@ -39,6 +41,8 @@ std::vector<int> selectDevices(const std::vector<DeviceInfo>& devices, const std
 
 // The spec in force: the flag when given, else $TUV_DEVICES, else "all".
 std::string effectiveDeviceSpec(const std::string& flag);
+// The devices the flag (or $TUV_DEVICES) selects, described.
+std::vector<DeviceInfo> selectedDevices(const std::string& flag);
 
 class Device {
  public:
