@@ -1,9 +1,11 @@
 // Reliability (issue 16): outputs made with other flags, or damaged since, are never taken for
 // done ones; bad input found on a device stops the run with its own line; divergence stops a frame.
 #include <catch2/catch.hpp>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "host/core/files.hpp"
+#include "host/io/iuv_io.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -108,4 +110,27 @@ TEST_CASE("tuv extend, optimize and render make again the outputs damaged since 
   const CommandResult rerun = runTuv(commands[0].first);
   CHECK_THAT(rerun.output, Catch::Contains("frame2_IUV.png: damaged") && Catch::Contains("2 already there"));
   CHECK(readFile(dir / "extend" / "png" / "frame2_IUV.png") == picture);
+}
+
+TEST_CASE("tuv run names the user's IUV file for a bad value in it, not the run's own file made from it",
+          "[reliability][bad-input]") {
+  const fs::path dir = freshDir("reliability_user_file");
+  const fs::path seq = makeSynth(dir / "seq", 2, 64, 16);
+  fs::create_directories(dir / "iuv");
+  for (const char* name : {"frame0", "frame1"}) {
+    UvMap uv = readIuv(seq / "gt" / "iuv" / (std::string(name) + ".npy"));
+    if (std::string(name) == "frame1") {
+      cv::Point inside;
+      cv::minMaxLoc(uv.part, nullptr, nullptr, nullptr, &inside);
+      uv.uv.at<cv::Vec2f>(inside) = cv::Vec2f(0.5f, 1.5f);  // outside [0, 1]
+    }
+    writeIuvNpy(dir / "iuv" / (std::string(name) + ".npy"), uv);
+  }
+  const CommandResult r = runTuv("run --frames " + (seq / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --set tile=16 --set optimize.steps=5 --out " + (dir / "run").string());
+  INFO(r.output);
+  CHECK(r.exitCode == 1);
+  CHECK_THAT(r.output, Catch::Contains((dir / "iuv" / "frame1.npy").string() + ": UV (0.5") &&
+                           Catch::Contains("is outside [0, 1]"));
+  CHECK_THAT(r.output, !Catch::Contains("run/extend"));
 }

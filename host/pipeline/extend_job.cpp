@@ -61,6 +61,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   auto process = [&](size_t i) {
     FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);  // raw UVs outside the mask dropped
     UvMap& raw = in.uv;
+    checkUvRange(raw, iuvFiles[i]);  // here, on the user's file: later stages would name their own
     if (job.params.singleChart) {
       if (raw.maxPart() > 1)
         throw InputError(iuvFiles[i].string(), "--layout single expects part 1 (or 0) everywhere, found part " +

@@ -31,7 +31,6 @@ struct DeviceInfo {
   unsigned computeUnits = 0;
   uint64_t globalMemory = 0;   // bytes
   uint64_t maxAllocation = 0;  // bytes one buffer may hold
-  bool hostMemory = false;     // buffers live in host memory (CPU devices, integrated GPUs)
 };
 
 // Which of `devices` a spec selects: "all", "cpu", "gpu", a list of indices ("0,2", "1-3"),
