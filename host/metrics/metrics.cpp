@@ -85,9 +85,12 @@ TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasL
     for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
   TexelPositions p;
   p.positions = denseTexture(warp, coords, uv, atlas);
-  cv::Mat weight;
-  cv::extractChannel(p.positions, weight, 3);
-  p.seen = weight >= 1;
+  p.seen.create(p.positions.size(), CV_8UC1);
+  for (int y = 0; y < p.seen.rows; ++y) {
+    const cv::Vec4f* t = p.positions.ptr<cv::Vec4f>(y);
+    uint8_t* s = p.seen.ptr<uint8_t>(y);
+    for (int x = 0; x < p.seen.cols; ++x) s[x] = t[x][3] >= 1 ? 255 : 0;
+  }
   fillHoles(p.positions, atlas);
   return p;
 }
@@ -104,12 +107,14 @@ TDiff temporalDifference(WarpKernels& warp, const TexelPositions& texelsPrev, co
                          const AtlasLayout& atlas) {
   CV_Assert(renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
   // Texels seen in both frames; the others' motion is unknown (a part coming into view).
-  cv::Mat motion = texelsCur.positions - texelsPrev.positions;
   const cv::Mat seenBoth = texelsCur.seen & texelsPrev.seen;
-  std::vector<cv::Mat> ch;
-  cv::split(motion, ch);
-  ch[3] = cv::Mat::ones(motion.size(), CV_32F);  // every texel counts fully
-  cv::merge(ch, motion);
+  cv::Mat motion(texelsCur.positions.size(), CV_32FC4);
+  for (int y = 0; y < motion.rows; ++y) {
+    const cv::Vec4f *c = texelsCur.positions.ptr<cv::Vec4f>(y), *p = texelsPrev.positions.ptr<cv::Vec4f>(y);
+    cv::Vec4f* m = motion.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < motion.cols; ++x)
+      m[x] = {c[x][0] - p[x][0], c[x][1] - p[x][1], c[x][2] - p[x][2], 1.0f};  // every texel counts fully
+  }
   const cv::Mat v = warp.gather(uvCur, motion, atlas, Sampling::Bilinear);
   cv::Mat map(uvCur.size(), CV_32FC2);
   for (int y = 0; y < map.rows; ++y)

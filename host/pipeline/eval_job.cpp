@@ -1,10 +1,13 @@
 #include "host/pipeline/eval_job.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -143,23 +146,25 @@ EvalInputs checkEvalInputs(const EvalJob& job) {
   return in;
 }
 
-// tOF's flows between consecutive input frames, the same for every variant: kept after the
-// first variant unless they would take over 1 GiB (a long high-resolution sequence).
+// tOF's flows between consecutive input frames, the same for every variant: made once by the
+// first variant to ask (the others, on their threads, wait for it) unless they would take over
+// 1 GiB (a long high-resolution sequence).
 class InputFlows {
  public:
-  explicit InputFlows(const FrameSequence& frames) : flows_(frames.size()) {
+  explicit InputFlows(const FrameSequence& frames) : flows_(frames.size()), made_(frames.size()) {
     const cv::Size frameSize = frames.read(0).size();
     keep_ = double(frames.size()) * frameSize.area() * 8 <= double(1 << 30);
   }
   // The flow from input frame i - 1 (`prev`) to frame i (`cur`).
   cv::Mat into(size_t i, const cv::Mat& prev, const cv::Mat& cur) {
-    cv::Mat flow = flows_[i].empty() ? tofFlow(prev, cur) : flows_[i];
-    if (keep_) flows_[i] = flow;
-    return flow;
+    if (!keep_) return tofFlow(prev, cur);
+    std::call_once(made_[i], [&] { flows_[i] = tofFlow(prev, cur); });
+    return flows_[i];
   }
 
  private:
   std::vector<cv::Mat> flows_;
+  std::vector<std::once_flag> made_;
   bool keep_ = false;
 };
 
@@ -265,6 +270,8 @@ class VariantMeter {
  private:
   void addLpips(size_t i, const cv::Mat& out, const cv::Mat& ref) {
     LpipsModel& lpips = *inputs_.lpips;
+    static std::mutex oneAtATime;  // one network, a thread per variant
+    std::lock_guard<std::mutex> lock(oneAtATime);
     const double dOut = lpips.distance(out, ref);
     lp_ += dOut / n_;
     if (i > 0) tlp_ += std::abs(lpips.distance(prevOut_, out) - lpips.distance(prevRef_, ref)) / (n_ - 1);
@@ -381,12 +388,33 @@ EvalReport runEvalJob(const EvalJob& job) {
   EvalInputs inputs = checkEvalInputs(job);
   makeOutputFolder(job.out);
   const auto devices = openDevices(effectiveDeviceSpec(job.devices));
-  WarpKernels warp(*devices.front());
   EvalReport report;
   report.lpipsAvailable = inputs.lpips != nullptr;
   InputFlows flows(inputs.frames);
-  for (size_t vi = 0; vi < job.variants.size(); ++vi)
-    report.rows.push_back(measureVariant(job, inputs, warp, flows, vi));
+  // The variants side by side, one thread per core, each with its own kernels on the first
+  // device: most of a variant's time is on the host (flows, SSIM, T-diff's hole filling), one
+  // core each. The rows come out in the variants' order whichever thread finishes first.
+  report.rows.resize(job.variants.size());
+  std::atomic<size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failureLock;
+  auto work = [&] {
+    try {
+      WarpKernels warp(*devices.front());
+      for (size_t vi = next++; vi < job.variants.size() && !failure; vi = next++)
+        report.rows[vi] = measureVariant(job, inputs, warp, flows, vi);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failureLock);
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  const size_t threads = std::min<size_t>(job.variants.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+  WarpKernels warp(*devices.front());
   if (!job.video.empty()) writeSideBySideVideo(job, inputs, warp);
   return report;
 }

@@ -93,21 +93,44 @@ cv::Mat denseTexture(WarpKernels& warp, const cv::Mat& image, const UvMap& uv, c
 }
 
 namespace {
-// Colour (normalised) and coverage of one pyramid level, from premultiplied sums.
-struct Level {
-  cv::Mat colour;  // CV_32FC3
-  cv::Mat weight;  // CV_32FC1 in [0,1]
-};
-
-void fillTile(cv::Mat tile) {
-  std::vector<cv::Mat> ch;
-  cv::split(tile, ch);
-  cv::Mat measured = ch[3] >= 1.0f;
-  if (cv::countNonZero(measured) == 0) return;  // nothing to fill from
+// The weight OpenCV's convertTo gives a measured texel (255 scaled by 1/255), as the fill always had.
+float measuredWeight() {
   cv::Mat w;
-  measured.convertTo(w, CV_32F, 1.0 / 255.0);
-  cv::Mat premult;
-  cv::merge(std::vector<cv::Mat>{ch[0].mul(w), ch[1].mul(w), ch[2].mul(w), w}, premult);
+  cv::Mat(1, 1, CV_8UC1, cv::Scalar(255)).convertTo(w, CV_32F, 1.0 / 255.0);
+  return w.at<float>(0, 0);
+}
+
+// A pyramid level's colour, normalised from its premultiplied sums (CV_32FC3).
+cv::Mat normalised(const cv::Mat& premult) {
+  cv::Mat colour(premult.size(), CV_32FC3);
+  for (int y = 0; y < premult.rows; ++y) {
+    const cv::Vec4f* p = premult.ptr<cv::Vec4f>(y);
+    cv::Vec3f* c = colour.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < premult.cols; ++x) {
+      const float safe = std::max(p[x][3], 1e-12f);
+      c[x] = {p[x][0] / safe, p[x][1] / safe, p[x][2] / safe};
+    }
+  }
+  return colour;
+}
+
+// Push-pull inside one tile (a CV_32FC4 view into the atlas, written in place). Loops over the
+// texels rather than OpenCV's per-channel expressions: the same arithmetic in the same order
+// (the same bits), without a dozen temporaries per level.
+void fillTile(cv::Mat tile) {
+  static const float kMeasured = measuredWeight();
+  cv::Mat premult(tile.size(), CV_32FC4);
+  bool any = false;
+  for (int y = 0; y < tile.rows; ++y) {
+    const cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
+    cv::Vec4f* p = premult.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < tile.cols; ++x) {
+      const float w = t[x][3] >= 1.0f ? kMeasured : 0.0f;
+      any = any || w > 0;
+      p[x] = {t[x][0] * w, t[x][1] * w, t[x][2] * w, w};
+    }
+  }
+  if (!any) return;  // nothing to fill from
   // Push: premultiplied averages down to one texel.
   std::vector<cv::Mat> pyramid{premult};
   while (pyramid.back().cols > 1 || pyramid.back().rows > 1) {
@@ -117,44 +140,38 @@ void fillTile(cv::Mat tile) {
                cv::INTER_AREA);
     pyramid.push_back(down);
   }
-  // Pull: normalise each level, and let the coarser level show through where coverage is partial.
-  auto normalise = [](const cv::Mat& p) {
-    std::vector<cv::Mat> c;
-    cv::split(p, c);
-    cv::Mat safe = cv::max(c[3], 1e-12f);
-    Level l;
-    cv::merge(std::vector<cv::Mat>{c[0] / safe, c[1] / safe, c[2] / safe}, l.colour);
-    l.weight = cv::min(c[3], 1.0f);
-    return l;
-  };
-  Level above = normalise(pyramid.back());
+  // Pull: each level normalised, the coarser level showing through where its coverage is partial.
+  cv::Mat above = normalised(pyramid.back());
   for (int k = static_cast<int>(pyramid.size()) - 2; k >= 0; --k) {
-    Level here = normalise(pyramid[k]);
-    cv::Mat up;
-    cv::resize(above.colour, up, here.colour.size(), 0, 0, cv::INTER_LINEAR);
-    cv::Mat w3;
-    cv::merge(std::vector<cv::Mat>{here.weight, here.weight, here.weight}, w3);
-    here.colour = here.colour.mul(w3) + up.mul(cv::Scalar::all(1) - w3);
-    here.weight = cv::Mat::ones(here.weight.size(), CV_32F);
+    const cv::Mat& level = pyramid[k];
+    cv::Mat here = normalised(level), up;
+    cv::resize(above, up, here.size(), 0, 0, cv::INTER_LINEAR);
+    for (int y = 0; y < here.rows; ++y) {
+      const cv::Vec4f* p = level.ptr<cv::Vec4f>(y);
+      const cv::Vec3f* u = up.ptr<cv::Vec3f>(y);
+      cv::Vec3f* h = here.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < here.cols; ++x) {
+        const float w = std::min(p[x][3], 1.0f), rest = 1.0f - w;
+        for (int c = 0; c < 3; ++c) h[x][c] = h[x][c] * w + u[x][c] * rest;
+      }
+    }
     above = here;
   }
   // Measured texels keep their colour; holes take the pulled colour.
-  std::vector<cv::Mat> filled;
-  cv::split(above.colour, filled);
-  const cv::Mat hole = ~measured;
-  for (int c = 0; c < 3; ++c) filled[c].copyTo(ch[c], hole);
-  ch[3].setTo(kFilledAlpha, hole);
-  cv::merge(ch, tile);  // tile is a view into the atlas: written in place
+  for (int y = 0; y < tile.rows; ++y) {
+    cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
+    const cv::Vec3f* f = above.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < tile.cols; ++x)
+      if (!(t[x][3] >= 1.0f)) t[x] = {f[x][0], f[x][1], f[x][2], kFilledAlpha};
+  }
 }
 }  // namespace
 
 void fillHoles(cv::Mat& texture, const AtlasLayout& atlas) {
-  for (int p = 1; p <= atlas.parts(); ++p) {
-    cv::Mat tile = texture(atlas.tileRect(p));
-    cv::Mat filled = tile.clone();
-    fillTile(filled);
-    filled.copyTo(tile);
-  }
+  // Tiles are independent: one per core at a time.
+  cv::parallel_for_(cv::Range(1, atlas.parts() + 1), [&](const cv::Range& parts) {
+    for (int p = parts.start; p < parts.end; ++p) fillTile(texture(atlas.tileRect(p)));
+  });
 }
 
 void writeTexture(const fs::path& path, const cv::Mat& texture) {
