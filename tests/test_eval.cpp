@@ -1,12 +1,19 @@
 // tuv eval: the table over variants of a synthetic sequence, its files, and bad input.
 #include <catch2/catch.hpp>
 
+#include <map>
+#include <sstream>
+
 #include <nlohmann/json.hpp>
 
 #include "host/core/files.hpp"
+#include "host/io/frame_input.hpp"
+#include "host/io/image_file.hpp"
 #include "host/metrics/lpips.hpp"
+#include "host/metrics/metrics.hpp"
 #include "host/pipeline/eval_job.hpp"
 #include "host/synth/synth.hpp"
+#include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -104,4 +111,44 @@ TEST_CASE("tuv eval refuses bad variants with the flag or file named", "[eval][b
   expect("--renders r=" + (dir / "renders").string(), "renders", 1);
   expect("--uv a=" + (seq / "iuv").string() + " --video " + (dir / "v.gif").string(), "give an .mp4", 2);
   CHECK_FALSE(fs::exists(dir / "out"));
+}
+
+TEST_CASE("tuv eval: the frame where a thread's run of frames begins is measured as in one pass", "[eval]") {
+  const fs::path dir = freshDir("eval_runs");
+  const fs::path seq = makeSynth(dir / "seq", 18, 64, 16);
+  const fs::path gt = seq / "gt" / "iuv";
+  const CommandResult r = runTuv("eval --frames " + (seq / "frames").string() + " --tile 16 --uv true=" + gt.string() +
+                                 " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  // Frames 16 and 17 are the second run of 16 (frame 15 shown to it first): their tOF and T-diff
+  // against the frame before, made here from the files the way eval reads them.
+  const FrameSequence frames = FrameSequence::open(seq / "frames");
+  WarpKernels warp(testDevice());
+  auto input = [&](size_t i) {
+    FrameInput in = loadFrameInput(frames, i, gt / ("frame" + std::to_string(i) + ".npy"), MaskOptions{}, false);
+    in.uv.keepInside(in.mask);
+    return in;
+  };
+  auto render = [&](size_t i) {
+    return readImage(dir / "out" / "true" / "render" / ("frame" + std::to_string(i) + ".png"));
+  };
+  std::map<std::string, std::vector<std::string>> rows;
+  std::istringstream csv(readFile(dir / "out" / "true" / "frames.csv"));
+  for (std::string line; std::getline(csv, line);) {
+    std::vector<std::string> cells;
+    std::istringstream row(line);
+    for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+    rows[cells[0]] = cells;
+  }
+  for (size_t i : {15, 16, 17}) {
+    INFO("frame " << i);
+    const FrameInput prev = input(i - 1), cur = input(i);
+    const double tdiff =
+        temporalDifference(warp, prev.uv, cur.uv, render(i - 1), render(i), AtlasLayout::densePose(16)).mean;
+    const double tof = flowDistance(tofFlow(render(i - 1), render(i)), tofFlow(toBgr8(prev.image), toBgr8(cur.image)));
+    const std::vector<std::string>& row = rows.at("frame" + std::to_string(i));
+    CHECK(std::stod(row[4]) == Approx(tof).epsilon(1e-5));
+    CHECK(std::stod(row[5]) == Approx(tdiff).epsilon(1e-5));
+  }
 }

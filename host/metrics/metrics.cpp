@@ -180,6 +180,11 @@ void DriftAccumulator::add(const UvMap& a, const UvMap& b, const cv::Mat& flow, 
     }
 }
 
+void DriftAccumulator::add(const DriftAccumulator& later) {
+  distances_.insert(distances_.end(), later.distances_.begin(), later.distances_.end());
+  partChanges_ += later.partChanges_;
+}
+
 DriftStats DriftAccumulator::stats() const {
   DriftStats s;
   s.pixels = distances_.size();

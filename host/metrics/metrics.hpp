@@ -27,7 +27,8 @@ class DriftAccumulator {
  public:
   explicit DriftAccumulator(DriftOptions options = {}) : options_(options) {}
   void add(const UvMap& a, const UvMap& b, const cv::Mat& flow, const cv::Mat& occlusion);
-  DriftStats stats() const;  // over everything added
+  void add(const DriftAccumulator& later);  // what another accumulator saw, after this one's
+  DriftStats stats() const;                 // over everything added
 
  private:
   DriftOptions options_;

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -48,7 +49,8 @@ cv::Mat renderVariant(WarpKernels& warp, const FrameInput& in, const cv::Mat& at
   return out;
 }
 
-constexpr double kPsnrCap = 100;  // dB: an exact frame, for the means
+constexpr double kPsnrCap = 100;      // dB: an exact frame, for the means
+constexpr size_t kFramesPerRun = 16;  // a thread's share of a variant at a time
 
 std::string fmt(double v, const char* f) {
   char buf[64];
@@ -200,89 +202,83 @@ FrameInput loadRenderedFrame(const EvalInputs& inputs, size_t vi, size_t i, cv::
   return in;
 }
 
-// One variant's measures, frame by frame in order: sums for the means in VariantMetrics, and
-// the per-frame CSV.
+// One frame's measures: its row of frames.csv, and its terms of the variant's means (NaN: the
+// frame does not count for that measure).
+struct FrameMeasures {
+  double psnrForeground = NAN, psnr = NAN, ssim = NAN, tof = NAN, tdiff = NAN, coverage = NAN;
+  double lpips = NAN, tlp = NAN;  // the frame's LPIPS distance, and its tLP term
+};
+
+// A run of one variant's frames [begin, end): each frame's measures, and the drift between them.
+struct FrameRun {
+  size_t variant = 0, begin = 0, end = 0;
+  std::vector<FrameMeasures> frames;
+  DriftAccumulator drift;
+  double seconds = 0;
+};
+
+// One variant's measures over a run of frames in order. A run that starts after frame 0 is first
+// shown the frame before it (`prime`), whose measures belong to the run before.
 class VariantMeter {
  public:
-  VariantMeter(const EvalJob& job, EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, const std::string& name,
-               bool isUv, const AtlasLayout& atlas)
+  VariantMeter(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, bool isUv,
+               const AtlasLayout& atlas)
       : inputs_(inputs),
         warp_(warp),
         flows_(flows),
         isUv_(isUv),
         atlas_(atlas),
-        n_(inputs.frames.size()),
         // Drift in texels of a --tile tile (UV units, whatever atlas a variant is rendered from),
         // the part-change penalty a tenth of it.
-        drift_(DriftOptions{job.tile, job.tile / 10.0}) {
-    m_.name = name;
-    m_.frames = n_;
-    csv_ << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
+        drift_(DriftOptions{job.tile, job.tile / 10.0}) {}
+
+  // Frame i as the one before the run: what the first frame's temporal measures compare with.
+  void prime(const FrameInput& in, const cv::Mat& out) {
+    if (isUv_) curPositions_ = texelPositionsOf(warp_, in.uv, atlas_);
+    keep(in, out, toBgr8(in.image));
   }
 
   // Frame i: `out` is the variant's frame, `in` the input frame (and, for a UV variant, its UVs).
-  void add(size_t i, const FrameInput& in, const cv::Mat& out) {
+  FrameMeasures add(size_t i, const FrameInput& in, const cv::Mat& out) {
+    FrameMeasures f;
     const cv::Mat ref = toBgr8(in.image);
-    const double pf = foregroundPsnr(out, ref, in.mask);
-    const double pa = foregroundPsnr(out, ref, cv::Mat(ref.size(), CV_8UC1, cv::Scalar(255)));
-    const double s = ssim(out, ref);
-    // Means over frames: a frame rebuilt exactly counts kPsnrCap, one with an empty mask not at all.
-    if (!std::isnan(pf)) m_.psnrForeground += std::min(pf, kPsnrCap), ++fgFrames_;
-    m_.psnr += std::min(pa, kPsnrCap) / n_;
-    m_.ssim += s / n_;
-    double tof = NAN, td = NAN, cov = NAN;
-    if (isUv_ && cv::countNonZero(in.mask) > 0) {  // as fg PSNR: a frame with nobody in it does not count
-      cov = cv::countNonZero((in.uv.part > 0) & in.mask) / double(cv::countNonZero(in.mask));
-      coverage_ += cov, ++coverageFrames_;
-    }
-    if (inputs_.lpips) addLpips(i, out, ref);
+    f.psnrForeground = foregroundPsnr(out, ref, in.mask);
+    f.psnr = foregroundPsnr(out, ref, cv::Mat(ref.size(), CV_8UC1, cv::Scalar(255)));
+    f.ssim = ssim(out, ref);
+    if (isUv_ && cv::countNonZero(in.mask) > 0)  // as fg PSNR: a frame with nobody in it does not count
+      f.coverage = cv::countNonZero((in.uv.part > 0) & in.mask) / double(cv::countNonZero(in.mask));
+    if (inputs_.lpips) addLpips(i, out, ref, f);
     if (i > 0) {
-      const cv::Mat inputFlow = flows_.into(i, prevRef_, ref);
-      tof = flowDistance(tofFlow(prevOut_, out), inputFlow);
-      m_.tof += tof / (n_ - 1);
-      if (isUv_) td = addTemporalDifference(i, in.uv, out);
+      f.tof = flowDistance(tofFlow(prevOut_, out), flows_.into(i, prevRef_, ref));
+      if (isUv_) f.tdiff = addTemporalDifference(i, in.uv, out);
     }
-    csv_ << inputs_.frames.name(i) << ',' << pf << ',' << pa << ',' << s << ',' << tof << ',' << td << ',' << cov
-         << '\n';
     if (isUv_ && i == 0) curPositions_ = texelPositionsOf(warp_, in.uv, atlas_);
+    keep(in, out, ref);
+    return f;
+  }
+
+  const DriftAccumulator& drift() const { return drift_; }
+
+ private:
+  void keep(const FrameInput& in, const cv::Mat& out, const cv::Mat& ref) {
     prevOut_ = out;
     prevRef_ = ref;
     prevUv_ = in.uv;
     prevPositions_ = curPositions_;
   }
 
-  VariantMetrics finish() {
-    m_.psnrForeground = fgFrames_ ? m_.psnrForeground / fgFrames_ : NAN;
-    if (isUv_) {
-      m_.coverage = coverageFrames_ ? coverage_ / coverageFrames_ : NAN;
-      if (tdiffPairs_) m_.tdiff = tdiff_ / tdiffPairs_;
-      if (!inputs_.gt.empty()) m_.drift = drift_.stats();
-    }
-    if (inputs_.lpips) {
-      m_.lpips = lp_;
-      m_.tlp = tlp_;
-    }
-    return m_;
-  }
-
-  std::string csv() const { return csv_.str(); }
-
- private:
-  void addLpips(size_t i, const cv::Mat& out, const cv::Mat& ref) {
+  void addLpips(size_t i, const cv::Mat& out, const cv::Mat& ref, FrameMeasures& f) {
     LpipsModel& lpips = *inputs_.lpips;
-    static std::mutex oneAtATime;  // one network, a thread per variant
+    static std::mutex oneAtATime;  // one network, several threads
     std::lock_guard<std::mutex> lock(oneAtATime);
-    const double dOut = lpips.distance(out, ref);
-    lp_ += dOut / n_;
-    if (i > 0) tlp_ += std::abs(lpips.distance(prevOut_, out) - lpips.distance(prevRef_, ref)) / (n_ - 1);
+    f.lpips = lpips.distance(out, ref);
+    if (i > 0) f.tlp = std::abs(lpips.distance(prevOut_, out) - lpips.distance(prevRef_, ref));
   }
 
   // T-diff between frames i - 1 and i, and the texel drift against the true flow; returns T-diff.
   double addTemporalDifference(size_t i, const UvMap& uv, const cv::Mat& out) {
     curPositions_ = texelPositionsOf(warp_, uv, atlas_);
     const double td = temporalDifference(warp_, prevPositions_, curPositions_, uv, prevOut_, out, atlas_).mean;
-    tdiff_ += td;
-    ++tdiffPairs_;
     if (!inputs_.gt.empty()) {
       const fs::path gt = inputs_.gt / "gt";
       const std::string flowName = inputs_.frames.name(i - 1);
@@ -292,17 +288,12 @@ class VariantMeter {
     return td;
   }
 
-  EvalInputs& inputs_;
+  const EvalInputs& inputs_;
   WarpKernels& warp_;
   InputFlows& flows_;
   const bool isUv_;
   const AtlasLayout atlas_;  // the one the variant is rendered from
-  const size_t n_;           // frames
-  VariantMetrics m_;
-  double coverage_ = 0, tdiff_ = 0, lp_ = 0, tlp_ = 0;
-  size_t fgFrames_ = 0, coverageFrames_ = 0, tdiffPairs_ = 0;
   DriftAccumulator drift_;
-  std::ostringstream csv_;
   cv::Mat prevOut_, prevRef_;
   UvMap prevUv_;
   TexelPositions prevPositions_, curPositions_;  // T-diff's, of frames i - 1 and i
@@ -321,38 +312,108 @@ cv::Mat variantTexture(const EvalJob& job, const EvalInputs& inputs, WarpKernels
   return texture;
 }
 
-// Variant vi over every frame: a UV variant's renders written to OUT/<variant>/render/, the
-// per-frame measures to OUT/<variant>/frames.csv.
-VariantMetrics measureVariant(const EvalJob& job, EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, size_t vi) {
-  const EvalVariant& v = job.variants[vi];
-  const auto start = Clock::now();
-  const bool isUv = !v.iuv.empty();
-  const fs::path dir = job.out / v.name;
-  makeOutputFolder(dir);
+// What every run of a variant's frames shares: its folder, and for a UV variant the texture it
+// is rendered from.
+struct VariantSetup {
+  fs::path dir;
   cv::Mat texture;
   RenderParams render;
-  if (isUv) {
-    texture = variantTexture(job, inputs, warp, vi, dir);
-    makeOutputFolder(dir / "render");
-    render = renderFrom(texture, v.texture.empty() ? "texture" : v.texture.string());
+};
+
+VariantSetup setUpVariant(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, size_t vi) {
+  const EvalVariant& v = job.variants[vi];
+  VariantSetup s;
+  s.dir = job.out / v.name;
+  makeOutputFolder(s.dir);
+  if (!v.iuv.empty()) {
+    s.texture = variantTexture(job, inputs, warp, vi, s.dir);
+    makeOutputFolder(s.dir / "render");
+    s.render = renderFrom(s.texture, v.texture.empty() ? "texture" : v.texture.string());
   }
-  VariantMeter meter(job, inputs, warp, flows, v.name, isUv, render.atlas);
-  for (size_t i = 0; i < inputs.frames.size(); ++i) {
+  return s;
+}
+
+// Frames [run.begin, run.end) of a variant: a UV variant's renders written to
+// OUT/<variant>/render/, each frame's measures into `run`.
+void measureRun(const EvalJob& job, const EvalInputs& inputs, const VariantSetup& setup, WarpKernels& warp,
+                InputFlows& flows, FrameRun& run) {
+  const auto start = Clock::now();
+  const size_t vi = run.variant;
+  const bool isUv = !job.variants[vi].iuv.empty();
+  VariantMeter meter(job, inputs, warp, flows, isUv, setup.render.atlas);
+  auto frame = [&](size_t i, FrameInput& in) {
     cv::Mat out;
-    FrameInput in;
     if (isUv) {
       in = loadUvFrame(inputs, vi, i);
-      out = renderVariant(warp, in, texture, render);
-      writeImageAtomic(dir / "render" / (inputs.frames.name(i) + ".png"), out);
+      out = renderVariant(warp, in, setup.texture, setup.render);
     } else {
       in = loadRenderedFrame(inputs, vi, i, out);
     }
-    meter.add(i, in, out);
+    return out;
+  };
+  if (run.begin > 0) {
+    FrameInput in;
+    const cv::Mat out = frame(run.begin - 1, in);
+    meter.prime(in, out);
   }
-  VariantMetrics m = meter.finish();
-  writeFileAtomic(dir / "frames.csv", meter.csv());
-  m.seconds = secondsSince(start);
-  if (!job.quiet) std::fprintf(stderr, "eval: %s, %zu frames in %.1fs\n", v.name.c_str(), m.frames, m.seconds);
+  for (size_t i = run.begin; i < run.end; ++i) {
+    FrameInput in;
+    const cv::Mat out = frame(i, in);
+    if (isUv) writeImageAtomic(setup.dir / "render" / (inputs.frames.name(i) + ".png"), out);
+    run.frames.push_back(meter.add(i, in, out));
+  }
+  run.drift = meter.drift();
+  run.seconds = secondsSince(start);
+}
+
+// A variant's means from its runs, in frame order (the sums as one pass over the frames makes
+// them), and its frames.csv.
+VariantMetrics variantMetrics(const EvalJob& job, const EvalInputs& inputs, const std::vector<FrameRun>& runs,
+                              size_t vi) {
+  const EvalVariant& v = job.variants[vi];
+  const bool isUv = !v.iuv.empty();
+  VariantMetrics m;
+  m.name = v.name;
+  m.frames = inputs.frames.size();
+  const double n = double(m.frames);
+  double coverage = 0, tdiff = 0, lpips = 0, tlp = 0;
+  size_t fgFrames = 0, coverageFrames = 0, tdiffPairs = 0;
+  DriftAccumulator drift(DriftOptions{job.tile, job.tile / 10.0});
+  std::ostringstream csv;
+  csv << "frame,psnr_fg,psnr,ssim,tof,tdiff,coverage\n";
+  for (const FrameRun& run : runs) {
+    if (run.variant != vi) continue;
+    m.seconds += run.seconds;
+    drift.add(run.drift);
+    for (size_t k = 0; k < run.frames.size(); ++k) {
+      const size_t i = run.begin + k;
+      const FrameMeasures& f = run.frames[k];
+      // Means over frames: a frame rebuilt exactly counts kPsnrCap, one with an empty mask not at all.
+      if (!std::isnan(f.psnrForeground)) m.psnrForeground += std::min(f.psnrForeground, kPsnrCap), ++fgFrames;
+      m.psnr += std::min(f.psnr, kPsnrCap) / n;
+      m.ssim += f.ssim / n;
+      if (!std::isnan(f.coverage)) coverage += f.coverage, ++coverageFrames;
+      if (inputs.lpips) lpips += f.lpips / n;
+      if (i > 0) {
+        m.tof += f.tof / (n - 1);
+        if (inputs.lpips) tlp += f.tlp / (n - 1);
+        if (isUv) tdiff += f.tdiff, ++tdiffPairs;
+      }
+      csv << inputs.frames.name(i) << ',' << f.psnrForeground << ',' << f.psnr << ',' << f.ssim << ',' << f.tof << ','
+          << f.tdiff << ',' << f.coverage << '\n';
+    }
+  }
+  m.psnrForeground = fgFrames ? m.psnrForeground / fgFrames : NAN;
+  if (isUv) {
+    m.coverage = coverageFrames ? coverage / coverageFrames : NAN;
+    if (tdiffPairs) m.tdiff = tdiff / tdiffPairs;
+    if (!inputs.gt.empty()) m.drift = drift.stats();
+  }
+  if (inputs.lpips) {
+    m.lpips = lpips;
+    m.tlp = tlp;
+  }
+  writeFileAtomic(job.out / v.name / "frames.csv", csv.str());
   return m;
 }
 
@@ -382,6 +443,34 @@ void writeSideBySideVideo(const EvalJob& job, const EvalInputs& inputs, WarpKern
   video.finish();
   if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
 }
+// fn(kernels, k) for k in [0, tasks), a thread per core taking the next task, each thread with
+// its own kernels on `device`; the first exception stops the others and is rethrown here.
+void onEveryCore(Device& device, size_t tasks, const std::function<void(WarpKernels&, size_t)>& fn) {
+  std::atomic<size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failureLock;
+  auto work = [&] {
+    try {
+      WarpKernels own(device);
+      for (size_t k = next++; k < tasks; k = next++) {
+        {
+          std::lock_guard<std::mutex> lock(failureLock);
+          if (failure) return;
+        }
+        fn(own, k);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failureLock);
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  const size_t threads = std::min<size_t>(tasks, std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
 }  // namespace
 
 EvalReport runEvalJob(const EvalJob& job) {
@@ -391,30 +480,26 @@ EvalReport runEvalJob(const EvalJob& job) {
   EvalReport report;
   report.lpipsAvailable = inputs.lpips != nullptr;
   InputFlows flows(inputs.frames);
-  // The variants side by side, one thread per core, each with its own kernels on the first
-  // device: most of a variant's time is on the host (flows, SSIM, T-diff's hole filling), one
-  // core each. The rows come out in the variants' order whichever thread finishes first.
-  report.rows.resize(job.variants.size());
-  std::atomic<size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failureLock;
-  auto work = [&] {
-    try {
-      WarpKernels warp(*devices.front());
-      for (size_t vi = next++; vi < job.variants.size() && !failure; vi = next++)
-        report.rows[vi] = measureVariant(job, inputs, warp, flows, vi);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(failureLock);
-      if (!failure) failure = std::current_exception();
-    }
-  };
-  const size_t threads = std::min<size_t>(job.variants.size(), std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
   WarpKernels warp(*devices.front());
+  std::vector<VariantSetup> setups;
+  for (size_t vi = 0; vi < job.variants.size(); ++vi) setups.push_back(setUpVariant(job, inputs, warp, vi));
+  // Runs of kFramesPerRun frames of each variant, a thread per core taking the next: most of the
+  // work is on the host (flows, SSIM, T-diff's hole filling), one core each. Each thread has its
+  // own kernels on the first device. The runs are fixed by the frame count alone, and the means
+  // are taken in frame order, so the numbers do not depend on the threads.
+  const size_t frames = inputs.frames.size();
+  std::vector<FrameRun> runs;
+  for (size_t vi = 0; vi < job.variants.size(); ++vi)
+    for (size_t begin = 0; begin < frames; begin += kFramesPerRun)
+      runs.push_back(FrameRun{vi, begin, std::min(frames, begin + kFramesPerRun), {}, {}, 0});
+  std::vector<std::atomic<size_t>> left(job.variants.size());
+  for (const FrameRun& r : runs) ++left[r.variant];
+  onEveryCore(*devices.front(), runs.size(), [&](WarpKernels& own, size_t k) {
+    measureRun(job, inputs, setups[runs[k].variant], own, flows, runs[k]);
+    if (--left[runs[k].variant] == 0 && !job.quiet)
+      std::fprintf(stderr, "eval: %s done, %zu frames\n", job.variants[runs[k].variant].name.c_str(), frames);
+  });
+  for (size_t vi = 0; vi < job.variants.size(); ++vi) report.rows.push_back(variantMetrics(job, inputs, runs, vi));
   if (!job.video.empty()) writeSideBySideVideo(job, inputs, warp);
   return report;
 }
