@@ -80,9 +80,12 @@ double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const 
 }
 
 TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasLayout& atlas) {
-  cv::Mat coords(uv.size(), CV_32FC4);
-  for (int y = 0; y < coords.rows; ++y)
-    for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
+  thread_local cv::Mat coords;  // each pixel's own position, made once per frame size and thread
+  if (coords.size() != uv.size()) {
+    coords.create(uv.size(), CV_32FC4);
+    for (int y = 0; y < coords.rows; ++y)
+      for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
+  }
   TexelPositions p;
   p.positions = denseTexture(warp, coords, uv, atlas);
   p.seen.create(p.positions.size(), CV_8UC1);

@@ -49,8 +49,7 @@ cv::Mat renderVariant(WarpKernels& warp, const FrameInput& in, const cv::Mat& at
   return out;
 }
 
-constexpr double kPsnrCap = 100;      // dB: an exact frame, for the means
-constexpr size_t kFramesPerRun = 16;  // a thread's share of a variant at a time
+constexpr double kPsnrCap = 100;  // dB: an exact frame, for the means
 
 std::string fmt(double v, const char* f) {
   char buf[64];
@@ -443,6 +442,8 @@ void writeSideBySideVideo(const EvalJob& job, const EvalInputs& inputs, WarpKern
   video.finish();
   if (!job.quiet) std::fprintf(stderr, "eval: side-by-side video %s\n", job.video.string().c_str());
 }
+size_t cores() { return std::max(1u, std::thread::hardware_concurrency()); }
+
 // fn(kernels, k) for k in [0, tasks), a thread per core taking the next task, each thread with
 // its own kernels on `device`; the first exception stops the others and is rethrown here.
 void onEveryCore(Device& device, size_t tasks, const std::function<void(WarpKernels&, size_t)>& fn) {
@@ -464,7 +465,7 @@ void onEveryCore(Device& device, size_t tasks, const std::function<void(WarpKern
       if (!failure) failure = std::current_exception();
     }
   };
-  const size_t threads = std::min<size_t>(tasks, std::max(1u, std::thread::hardware_concurrency()));
+  const size_t threads = std::min(tasks, cores());
   std::vector<std::thread> pool;
   for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
@@ -483,15 +484,17 @@ EvalReport runEvalJob(const EvalJob& job) {
   WarpKernels warp(*devices.front());
   std::vector<VariantSetup> setups;
   for (size_t vi = 0; vi < job.variants.size(); ++vi) setups.push_back(setUpVariant(job, inputs, warp, vi));
-  // Runs of kFramesPerRun frames of each variant, a thread per core taking the next: most of the
-  // work is on the host (flows, SSIM, T-diff's hole filling), one core each. Each thread has its
-  // own kernels on the first device. The runs are fixed by the frame count alone, and the means
-  // are taken in frame order, so the numbers do not depend on the threads.
+  // Each variant in as many runs of frames as there are cores, a thread per core taking the next:
+  // most of the work is on the host (flows, SSIM, T-diff's hole filling), one core each. Each
+  // thread has its own kernels on the first device. A run's frames measure as in one pass (the
+  // run is primed with the frame before it) and the means are taken in frame order, so the
+  // numbers depend neither on the threads nor on where the runs begin.
   const size_t frames = inputs.frames.size();
+  const size_t runLength = (frames + cores() - 1) / cores();
   std::vector<FrameRun> runs;
   for (size_t vi = 0; vi < job.variants.size(); ++vi)
-    for (size_t begin = 0; begin < frames; begin += kFramesPerRun)
-      runs.push_back(FrameRun{vi, begin, std::min(frames, begin + kFramesPerRun), {}, {}, 0});
+    for (size_t begin = 0; begin < frames; begin += runLength)
+      runs.push_back(FrameRun{vi, begin, std::min(frames, begin + runLength), {}, {}, 0});
   std::vector<std::atomic<size_t>> left(job.variants.size());
   for (const FrameRun& r : runs) ++left[r.variant];
   onEveryCore(*devices.front(), runs.size(), [&](WarpKernels& own, size_t k) {

@@ -42,8 +42,14 @@ float typicalEdge(const UvMap& uv, const AtlasLayout& atlas) {
 void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
   CV_Assert(texture.type() == CV_32FC4 && image.type() == CV_32FC4 && image.size() == uv.size());
   const float maxEdge = std::max(4.0f, 4 * typicalEdge(uv, atlas));
-  cv::Mat sum(texture.size(), CV_32FC4, cv::Scalar::all(0));
-  cv::Mat count(texture.size(), CV_32FC1, cv::Scalar(0));
+  // Sums and counts for the whole atlas, kept zero between calls (a thread's own): a frame
+  // touches a small part of the atlas, and only that part is read and cleared again.
+  thread_local cv::Mat sum, count;
+  if (sum.size() != texture.size()) {
+    sum = cv::Mat(texture.size(), CV_32FC4, cv::Scalar::all(0));
+    count = cv::Mat(texture.size(), CV_32FC1, cv::Scalar(0));
+  }
+  std::vector<cv::Point> touched;
   auto raster = [&](cv::Point a, cv::Point b, cv::Point c) {  // pixel positions (x, y)
     const uint8_t p = uv.part.at<uint8_t>(a);
     if (p == 0 || uv.part.at<uint8_t>(b) != p || uv.part.at<uint8_t>(c) != p) return;
@@ -68,7 +74,7 @@ void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, con
         const float eps = -1e-4f;
         if (wa < eps || wb < eps || wc < eps) continue;
         sum.at<cv::Vec4f>(ty, tx) += va * wa + vb * wb + vc * wc;
-        count.at<float>(ty, tx) += 1;
+        if (count.at<float>(ty, tx)++ == 0) touched.emplace_back(tx, ty);
       }
   };
   for (int y = 0; y + 1 < uv.height(); ++y)
@@ -76,14 +82,13 @@ void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, con
       raster({x, y}, {x + 1, y}, {x + 1, y + 1});
       raster({x, y}, {x + 1, y + 1}, {x, y + 1});
     }
-  for (int ty = 0; ty < texture.rows; ++ty)
-    for (int tx = 0; tx < texture.cols; ++tx) {
-      const float n = count.at<float>(ty, tx);
-      if (n == 0) continue;
-      cv::Vec4f v = sum.at<cv::Vec4f>(ty, tx) / n;
-      v[3] = 1;
-      texture.at<cv::Vec4f>(ty, tx) = v;
-    }
+  for (const cv::Point& t : touched) {
+    cv::Vec4f v = sum.at<cv::Vec4f>(t) / count.at<float>(t);
+    v[3] = 1;
+    texture.at<cv::Vec4f>(t) = v;
+    sum.at<cv::Vec4f>(t) = cv::Vec4f::all(0);
+    count.at<float>(t) = 0;
+  }
 }
 
 cv::Mat denseTexture(WarpKernels& warp, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
@@ -114,6 +119,23 @@ cv::Mat normalised(const cv::Mat& premult) {
   return colour;
 }
 
+// The holes of `tile` (level 0 of the pyramid, `premult`) blended with `up`, the pulled level
+// above (none for a one-texel tile), as every other level is.
+void fillFrom(cv::Mat& tile, const cv::Mat& premult, const cv::Mat& up) {
+  for (int y = 0; y < tile.rows; ++y) {
+    cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
+    const cv::Vec4f* p = premult.ptr<cv::Vec4f>(y);
+    for (int x = 0; x < tile.cols; ++x) {
+      if (t[x][3] >= 1.0f) continue;
+      const float safe = std::max(p[x][3], 1e-12f), w = std::min(p[x][3], 1.0f), rest = 1.0f - w;
+      cv::Vec4f v(0, 0, 0, kFilledAlpha);
+      for (int c = 0; c < 3; ++c)
+        v[c] = up.empty() ? p[x][c] / safe : (p[x][c] / safe) * w + up.at<cv::Vec3f>(y, x)[c] * rest;
+      t[x] = v;
+    }
+  }
+}
+
 // Push-pull inside one tile (a CV_32FC4 view into the atlas, written in place). Loops over the
 // texels rather than OpenCV's per-channel expressions: the same arithmetic in the same order
 // (the same bits), without a dozen temporaries per level.
@@ -141,8 +163,9 @@ void fillTile(cv::Mat tile) {
     pyramid.push_back(down);
   }
   // Pull: each level normalised, the coarser level showing through where its coverage is partial.
+  // Level 0 is only needed at its holes (measured texels keep their colour): there alone.
   cv::Mat above = normalised(pyramid.back());
-  for (int k = static_cast<int>(pyramid.size()) - 2; k >= 0; --k) {
+  for (int k = static_cast<int>(pyramid.size()) - 2; k >= 1; --k) {
     const cv::Mat& level = pyramid[k];
     cv::Mat here = normalised(level), up;
     cv::resize(above, up, here.size(), 0, 0, cv::INTER_LINEAR);
@@ -157,13 +180,9 @@ void fillTile(cv::Mat tile) {
     }
     above = here;
   }
-  // Measured texels keep their colour; holes take the pulled colour.
-  for (int y = 0; y < tile.rows; ++y) {
-    cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
-    const cv::Vec3f* f = above.ptr<cv::Vec3f>(y);
-    for (int x = 0; x < tile.cols; ++x)
-      if (!(t[x][3] >= 1.0f)) t[x] = {f[x][0], f[x][1], f[x][2], kFilledAlpha};
-  }
+  cv::Mat up;
+  if (pyramid.size() > 1) cv::resize(above, up, tile.size(), 0, 0, cv::INTER_LINEAR);
+  fillFrom(tile, premult, up);
 }
 }  // namespace
 
