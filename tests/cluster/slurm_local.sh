@@ -42,15 +42,20 @@ def rows(path):
     table = list(csv.reader(io.StringIO(open(path).read())))
     keep = [i for i, h in enumerate(table[0]) if h != "seconds" and not h.endswith("_s")] if table else []
     return [[r[i] for i in keep if i < len(r)] for r in table]
+def finished(path):
+    records = [json.loads(line) for line in open(path) if line.strip()]
+    return {r["frame"]: [f[0] for f in r["files"]] for r in records}  # names: sizes and CRCs follow timings
 bad = 0
 for root, _, files in os.walk(ref):
     for name in files:
         rel = os.path.relpath(os.path.join(root, name), ref)
-        if name in ("stage.json", ".run.lock") or rel == "run.json" or rel.split(os.sep)[0] in ("report", "slurm"):
+        if name == "stage.json" or name.endswith(".lock") or rel == "run.json" or rel.split(os.sep)[0] in ("report", "slurm"):
             continue
         a, b = os.path.join(ref, rel), os.path.join(run, rel)
         if not os.path.exists(b):
             same = False
+        elif name == ".tuv-finished.jsonl":  # in the order frames finished; the files themselves are compared apart
+            same = finished(a) == finished(b)
         elif name.endswith(".json"):
             same = strip(json.load(open(a))) == strip(json.load(open(b)))
         elif name.endswith(".csv"):
