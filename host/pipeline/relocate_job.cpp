@@ -5,6 +5,7 @@
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -127,9 +128,10 @@ struct FramesToDo {
 // One run of the job: its inputs, T_o as it grows, and the steps in the order they run.
 class RelocateRun {
  public:
-  explicit RelocateRun(const RelocateJob& job)
+  // `frames`: job.frames, opened (and its memory need checked) by the caller.
+  RelocateRun(const RelocateJob& job, FrameSequence frames)
       : job_(job),
-        frames_(FrameSequence::open(job.frames)),
+        frames_(std::move(frames)),
         ref_(findFrame(frames_, job.reference, "--reference")),
         iuvFiles_(pairIuvFiles(frames_.names(), job.iuv, neededFrames())),
         masks_(withClipMasks(job.masks, frames_, job.iuv, job.quiet)),
@@ -382,13 +384,12 @@ class RelocateRun {
 RelocateReport runRelocateJob(const RelocateJob& job) {
   validateJob(job, [](RelocateJob& j) -> int& { return j.tile; });
   checkRelocateJob(job);
-  {  // Measured on PoCL: 170 bytes per atlas texel (T_o and the textures it grows from) and 50 per
-     // frame pixel of peak memory; independent frames: that for each device, else on the first.
-    const FrameSequence frames = FrameSequence::open(job.frames);
-    requireFrameMemory("relocate", AtlasLayout::densePose(job.tile), frames.read(0).size(), 188, 64,
-                       job.independent ? frames.size() : 1, selectedDevices(job.devices));
-  }
-  return RelocateRun(job).run();
+  FrameSequence frames = FrameSequence::open(job.frames);
+  // Measured on PoCL: 170 bytes per atlas texel (T_o and the textures it grows from) and 50 per
+  // frame pixel of peak memory; independent frames: that for each device, else on the first.
+  requireFrameMemory("relocate", AtlasLayout::densePose(job.tile), frames.read(0).size(), 188, 64,
+                     job.independent ? frames.size() : 1, selectedDevices(job.devices));
+  return RelocateRun(job, std::move(frames)).run();
 }
 
 void writeRelocateJson(const fs::path& path, const RelocateReport& report) {

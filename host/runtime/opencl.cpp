@@ -148,6 +148,24 @@ bool isIndexList(const std::string& s) {
   return !s.empty() && s.find_first_not_of("0123456789,-") == std::string::npos &&
          std::isdigit(static_cast<unsigned char>(s[0]));
 }
+
+// "3" -> (3, 3), "1-3" -> (1, 3); UsageError naming the item of `spec` otherwise.
+std::pair<int, int> indexRange(const std::string& item, const std::string& spec) {
+  const size_t dash = item.find('-');
+  int first = 0, last = 0;
+  try {
+    if (item.empty() || std::count(item.begin(), item.end(), '-') > 1) throw std::invalid_argument("");
+    size_t used = 0;
+    first = std::stoi(item.substr(0, dash), &used);
+    if (used != (dash == std::string::npos ? item.size() : dash)) throw std::invalid_argument("");
+    last = dash == std::string::npos ? first : std::stoi(item.substr(dash + 1), &used);
+    if (dash != std::string::npos && used != item.size() - dash - 1) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    throw UsageError("bad device spec '" + spec + "': '" + item + "' is not an index or a range a-b");
+  }
+  if (last < first) throw UsageError("bad device spec '" + spec + "': empty range " + item);
+  return {first, last};
+}
 }  // namespace
 
 std::vector<int> selectDevices(const std::vector<DeviceInfo>& devices, const std::string& specIn) {
@@ -161,19 +179,7 @@ std::vector<int> selectDevices(const std::vector<DeviceInfo>& devices, const std
     std::stringstream ss(spec);
     std::string item;
     while (std::getline(ss, item, ',')) {
-      const size_t dash = item.find('-');
-      int first = 0, last = 0;
-      try {
-        if (item.empty() || std::count(item.begin(), item.end(), '-') > 1) throw std::invalid_argument("");
-        size_t used = 0;
-        first = std::stoi(item.substr(0, dash), &used);
-        if (used != (dash == std::string::npos ? item.size() : dash)) throw std::invalid_argument("");
-        last = dash == std::string::npos ? first : std::stoi(item.substr(dash + 1), &used);
-        if (dash != std::string::npos && used != item.size() - dash - 1) throw std::invalid_argument("");
-      } catch (const std::exception&) {
-        throw UsageError("bad device spec '" + specIn + "': '" + item + "' is not an index or a range a-b");
-      }
-      if (last < first) throw UsageError("bad device spec '" + specIn + "': empty range " + item);
+      const auto [first, last] = indexRange(item, specIn);
       for (int i = first; i <= last; ++i) {
         if (i >= static_cast<int>(devices.size()))
           throw UsageError("bad device spec '" + specIn + "': no device " + std::to_string(i) + " (" +

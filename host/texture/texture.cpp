@@ -37,6 +37,11 @@ float typicalEdge(const UvMap& uv, const AtlasLayout& atlas) {
   std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
   return lengths[lengths.size() / 2];
 }
+// The longest side of a triangle, in texels: a fold or a seam stretches one across the atlas.
+float longestEdge(cv::Point2f a, cv::Point2f b, cv::Point2f c) {
+  auto len = [](cv::Point2f d) { return std::hypot(d.x, d.y); };
+  return std::max({len(b - a), len(c - b), len(a - c)});
+}
 }  // namespace
 
 void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
@@ -55,8 +60,7 @@ void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, con
     if (p == 0 || uv.part.at<uint8_t>(b) != p || uv.part.at<uint8_t>(c) != p) return;
     const cv::Point2f ta = texelOf(uv, a.y, a.x, atlas), tb = texelOf(uv, b.y, b.x, atlas),
                       tc = texelOf(uv, c.y, c.x, atlas);
-    auto len = [](cv::Point2f d) { return std::hypot(d.x, d.y); };
-    if (len(tb - ta) > maxEdge || len(tc - tb) > maxEdge || len(ta - tc) > maxEdge) return;
+    if (longestEdge(ta, tb, tc) > maxEdge) return;
     const float det = (tb.x - ta.x) * (tc.y - ta.y) - (tc.x - ta.x) * (tb.y - ta.y);
     if (std::abs(det) < 1e-6f) return;
     const cv::Rect tile = atlas.tileRect(p);
