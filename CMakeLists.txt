@@ -30,7 +30,6 @@ find_package(ZLIB REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(CLBlast REQUIRED)
 find_package(Catch2 REQUIRED)
-find_package(benchmark REQUIRED)
 
 # --- kernels/*.cl embedded into the binary at build time ---------------------
 file(GLOB TUV_KERNEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/kernels/*.cl)
@@ -45,16 +44,26 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernels"
   VERBATIM)
 
-# --- the DensePose dump reader (Python) embedded the same way -----------------
-set(TUV_DENSEPOSE_READER ${CMAKE_SOURCE_DIR}/host/io/densepose_dump.py)
+# --- Python files embedded the same way, so an installed `tuv` needs no source tree ---------
+# tuv_embed_text(OUT SOURCE FUNCTION): OUT defines `const char* FUNCTION()`, SOURCE's text.
+function(tuv_embed_text out source function)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DOUT=${out} -DSOURCE=${source} -DFUNCTION=${function}
+            -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    DEPENDS ${source} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+    COMMENT "Embedding ${source}"
+    VERBATIM)
+endfunction()
+# The DensePose dump reader (host/io), and tuv bench's PyTorch baselines (host/bench).
 set(TUV_EMBEDDED_READER ${CMAKE_BINARY_DIR}/generated/embedded_densepose_reader.cpp)
-add_custom_command(
-  OUTPUT ${TUV_EMBEDDED_READER}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${TUV_EMBEDDED_READER} -DSOURCE=${TUV_DENSEPOSE_READER}
-          -DFUNCTION=densePoseReaderSource -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
-  DEPENDS ${TUV_DENSEPOSE_READER} ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
-  COMMENT "Embedding the DensePose dump reader"
-  VERBATIM)
+tuv_embed_text(${TUV_EMBEDDED_READER} ${CMAKE_SOURCE_DIR}/host/io/densepose_dump.py densePoseReaderSource)
+set(TUV_EMBEDDED_BASELINES ${CMAKE_BINARY_DIR}/generated/embedded_uvopt_torch.cpp
+    ${CMAKE_BINARY_DIR}/generated/embedded_conv_torch.cpp)
+tuv_embed_text(${CMAKE_BINARY_DIR}/generated/embedded_uvopt_torch.cpp ${CMAKE_SOURCE_DIR}/host/bench/uvopt_torch.py
+               uvoptTorchSource)
+tuv_embed_text(${CMAKE_BINARY_DIR}/generated/embedded_conv_torch.cpp ${CMAKE_SOURCE_DIR}/host/bench/conv_torch.py
+               convTorchSource)
 
 # --- the layers, each its own library (docs/ARCHITECTURE.md) -----------------
 # A library links only the layers below it, and the build checks that no file includes a
@@ -96,11 +105,12 @@ tuv_library(tuv_algorithms
   DIRS host/masks host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
   LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)
 tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
+tuv_library(tuv_bench DIRS host/bench EXTRA ${TUV_EMBEDDED_BASELINES} LINKS tuv_algorithms)
 tuv_library(tuv_pipeline DIRS host/pipeline host/pipeline/stages LINKS tuv_algorithms tuv_orchestrator)
 # cli/main.cpp is the program; the commands and their flags are a library, so the tests can
 # parse flags in-process.
 file(GLOB TUV_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/cmd_*.cpp ${CMAKE_SOURCE_DIR}/cli/flags.cpp)
-tuv_library(tuv_cli EXTRA ${TUV_CLI_SOURCES} LINKS tuv_pipeline CLI11::CLI11)
+tuv_library(tuv_cli EXTRA ${TUV_CLI_SOURCES} LINKS tuv_pipeline tuv_bench CLI11::CLI11)
 
 add_executable(tuv ${CMAKE_SOURCE_DIR}/cli/main.cpp)
 target_link_libraries(tuv PRIVATE tuv_cli)
@@ -110,7 +120,7 @@ target_link_libraries(tuv PRIVATE tuv_cli)
 # one descriptor per kernel family.
 file(GLOB TUV_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/support/*.cpp)
 add_library(tuv_test_support STATIC ${TUV_TEST_SUPPORT_SOURCES})
-target_link_libraries(tuv_test_support PUBLIC tuv_algorithms)
+target_link_libraries(tuv_test_support PUBLIC tuv_bench)
 target_include_directories(tuv_test_support PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_options(tuv_test_support PRIVATE -Wall -Wextra)
 
@@ -127,23 +137,6 @@ add_dependencies(tuv_tests tuv)
 if(NOT TUV_FUZZ)
   include(${CMAKE_SOURCE_DIR}/cmake/tests.cmake)
 endif()
-
-# --- benchmarks ---------------------------------------------------------------
-add_executable(tuv_bench_warp ${CMAKE_SOURCE_DIR}/benchmarks/bench_warp.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
-target_link_libraries(tuv_bench_warp PRIVATE tuv_test_support benchmark::benchmark)
-target_compile_definitions(tuv_bench_warp PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_executable(tuv_bench_extend ${CMAKE_SOURCE_DIR}/benchmarks/bench_extend.cpp)
-target_link_libraries(tuv_bench_extend PRIVATE tuv_pipeline benchmark::benchmark)
-target_compile_definitions(tuv_bench_extend PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_executable(tuv_bench_uvopt ${CMAKE_SOURCE_DIR}/benchmarks/bench_uvopt.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
-target_link_libraries(tuv_bench_uvopt PRIVATE tuv_test_support benchmark::benchmark)
-target_compile_definitions(tuv_bench_uvopt PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_executable(tuv_bench_conv ${CMAKE_SOURCE_DIR}/benchmarks/bench_conv.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
-target_link_libraries(tuv_bench_conv PRIVATE tuv_test_support benchmark::benchmark)
-target_compile_definitions(tuv_bench_conv PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_executable(tuv_bench_generator ${CMAKE_SOURCE_DIR}/benchmarks/bench_generator.cpp ${CMAKE_SOURCE_DIR}/benchmarks/bench_report.cpp)
-target_link_libraries(tuv_bench_generator PRIVATE tuv_test_support benchmark::benchmark)
-target_compile_definitions(tuv_bench_generator PRIVATE TUV_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(TUV_FUZZ)
   include(${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz.cmake)

@@ -7,7 +7,7 @@ cd "$(dirname "$0")"
 packages=(cmake make g++ pkg-config
   ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libclblast-dev libceres-dev libopencv-dev zlib1g-dev
-  catch2 libbenchmark-dev libcli11-dev nlohmann-json3-dev
+  catch2 libcli11-dev nlohmann-json3-dev
   python3-numpy   # the tests check that numpy opens our .npy files; `tuv import densepose` reads with it
   python3-torch)  # the tests make detectron2-style dumps with torch.save (tuv itself needs no torch)
 

@@ -35,6 +35,7 @@ Command addTryonCommand(CLI::App& root);
 Command addImportCommand(CLI::App& root);  // its densepose subcommand
 Command addMasksCommand(CLI::App& root);
 Command addClusterCommand(CLI::App& root);  // submit, status
+Command addBenchCommand(CLI::App& root);
 
 // A subcommand with a one-line summary (what `tuv --help` lists) and a longer description
 // printed under its own flags by `tuv <command> --help`.

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
       cli::addRelocateCommand(app), cli::addEvalCommand(app),    cli::addRunCommand(app),
       cli::addTrainCommand(app),    cli::addInferCommand(app),   cli::addTryonCommand(app),
       cli::addImportCommand(app),   cli::addMasksCommand(app),   cli::addClusterCommand(app),
-      cli::addDemoCommand(app)};
+      cli::addBenchCommand(app),    cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

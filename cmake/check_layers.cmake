@@ -4,7 +4,7 @@
 #   0 core          host/core
 #   1 runtime, io   host/runtime, host/io
 #   2 algorithms    host/masks, warp, texture, extend, optimize, relocate, metrics, synth, viz, nn, networks; solvers
-#   3 orchestrator  host/orchestrator
+#   3 orchestrator  host/orchestrator, host/bench
 #   4 pipeline      host/pipeline
 #   5 cli           cli
 set(TUV_LAYER_core 0)
@@ -14,6 +14,7 @@ foreach(m masks warp texture extend optimize relocate metrics synth viz nn netwo
   set(TUV_LAYER_${m} 2)
 endforeach()
 set(TUV_LAYER_orchestrator 3)
+set(TUV_LAYER_bench 3)
 set(TUV_LAYER_pipeline 4)
 set(TUV_LAYER_cli 5)
 

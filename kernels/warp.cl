@@ -20,8 +20,11 @@
 //   SAMPLE_BILINEAR, SAMPLE_NEAREST, SAMPLE_TRUNCATE   the Sampling modes: bilinear; nearest
 //                    texel, rounded; the official code's int() of the texel position (--compat)
 //   GATHER_RUN       pixels per work-item of gather
-#if !defined(SAMPLE_BILINEAR) || !defined(SAMPLE_NEAREST) || !defined(SAMPLE_TRUNCATE) || !defined(GATHER_RUN)
-#error "build warp.cl with the host's options: -DSAMPLE_BILINEAR -DSAMPLE_NEAREST -DSAMPLE_TRUNCATE -DGATHER_RUN"
+//   GATHER_REPEAT    1, but in the test hook TUV_TEST_SLOW_GATHER
+#if !defined(SAMPLE_BILINEAR) || !defined(SAMPLE_NEAREST) || !defined(SAMPLE_TRUNCATE) || !defined(GATHER_RUN) || \
+    !defined(GATHER_REPEAT)
+#error \
+    "build warp.cl with the host's options: -DSAMPLE_BILINEAR -DSAMPLE_NEAREST -DSAMPLE_TRUNCATE -DGATHER_RUN -DGATHER_REPEAT"
 #endif
 
 #define FIXED_ONE 2147483648.0f  // 2^31
@@ -99,12 +102,15 @@ kernel void gather(global const uchar* part, global const float* uv, global cons
       py[k] = pos.y;
     }
   }
-  for (int k = 0; k < n; ++k) {
-    const int i = i0 + k;
-    const float4 bg = backgroundIsImage ? background[i] : backgroundColor;
-    const int p = part[i];
-    out[i] = p == 0 ? bg : lookup(texture + tileOffsets[p], px[k], py[k], tile, texWidth, mode, bg);
-  }
+  // GATHER_REPEAT > 1 only in the test hook TUV_TEST_SLOW_GATHER (a deliberately slowed kernel
+  // for tuv bench --compare): the same lookups made that many times.
+  for (int r = 0; r < GATHER_REPEAT; ++r)
+    for (int k = 0; k < n; ++k) {
+      const int i = i0 + k;
+      const float4 bg = backgroundIsImage ? background[i] : backgroundColor;
+      const int p = part[i];
+      out[i] = p == 0 ? bg : lookup(texture + tileOffsets[p], px[k], py[k], tile, texWidth, mode, bg);
+    }
 }
 
 // ---------------------------------------------------------------------------- splat

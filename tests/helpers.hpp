@@ -6,9 +6,9 @@
 
 #include <opencv2/core.hpp>
 
+#include "host/bench/kernel_inputs.hpp"
 #include "host/core/uvmap.hpp"
 #include "host/runtime/opencl.hpp"
-#include "tests/support/kernel_inputs.hpp"
 
 namespace tuv::test {
 
@@ -31,9 +31,9 @@ fs::path dataDir();
 Device& testDevice(int which = 0);
 size_t testDeviceCount();
 
-// Random UV maps and images (tests/support/kernel_inputs.hpp).
-using support::randomImage;
-using support::randomUvMap;
+// Random UV maps and images (host/bench/kernel_inputs.hpp).
+using bench::randomImage;
+using bench::randomUvMap;
 
 double maxAbsDiff(const cv::Mat& a, const cv::Mat& b);
 

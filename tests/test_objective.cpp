@@ -1,16 +1,16 @@
 // The UV-optimization objective: analytic gradient against central finite differences.
 #include <catch2/catch.hpp>
 
+#include "host/bench/uvopt_routine.hpp"
 #include "host/optimize/objective.hpp"
 #include "tests/helpers.hpp"
-#include "tests/support/uvopt_routine.hpp"
 
 using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-using support::UvOptInputs;
-using support::UvOptRoutine;
+using bench::UvOptInputs;
+using bench::UvOptRoutine;
 
 // A small random problem: 3 parts in bands of 4 rows, many pixels per texel (so the splatted
 // texture really depends on several of them), positions away from texel edges and tile borders.

@@ -1,9 +1,10 @@
 // UV optimization on the device (kernels/uvopt.cl) against the C++ reference objective, through
-// the family's descriptor (tests/support/uvopt_routine.hpp).
+// the family's descriptor (host/bench/uvopt_routine.hpp).
 #include <catch2/catch.hpp>
 
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
+#include "host/bench/uvopt_routine.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
@@ -13,14 +14,13 @@
 #include "host/synth/synth.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
-#include "tests/support/uvopt_routine.hpp"
 
 using namespace tuv;
 using namespace tuv::test;
 
 namespace {
-using support::UvOptInputs;
-using support::UvOptRoutine;
+using bench::UvOptInputs;
+using bench::UvOptRoutine;
 
 // The device's objective and gradient against the reference: each term, and the gradient.
 void checkObjective(UvOptimizer& opt, const UvOptInputs& r, const ObjectiveWeights& w, bool allTerms) {

@@ -1,21 +1,21 @@
 // Warp kernels (kernels/warp.cl) against their C++ reference and against cv::remap, through
-// the family's descriptor (tests/support/warp_routine.hpp).
+// the family's descriptor (host/bench/warp_routine.hpp).
 #include <catch2/catch.hpp>
 
 #include <cstring>
 
 #include <opencv2/imgproc.hpp>
 
+#include "host/bench/warp_routine.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
-#include "tests/support/warp_routine.hpp"
 
 using namespace tuv;
 using namespace tuv::test;
-using support::RandomWarpSpec;
-using support::WarpDirection;
-using support::WarpInputs;
-using support::WarpRoutine;
+using bench::RandomWarpSpec;
+using bench::WarpDirection;
+using bench::WarpInputs;
+using bench::WarpRoutine;
 
 namespace {
 bool sameBits(const cv::Mat& a, const cv::Mat& b) {

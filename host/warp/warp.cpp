@@ -1,5 +1,7 @@
 #include "host/warp/warp.hpp"
 
+#include <cstdlib>
+
 #include "host/core/errors.hpp"
 
 namespace tuv {
@@ -20,10 +22,17 @@ cl_float4 toFloat4(const cv::Scalar& s) {
   for (int i = 0; i < 4; ++i) v.s[i] = static_cast<float>(s[i]);
   return v;
 }
+
+// The test hook TUV_TEST_SLOW_GATHER=N: gather makes its lookups N times (default 1).
+long gatherRepeat() {
+  const char* n = std::getenv("TUV_TEST_SLOW_GATHER");
+  return n && std::atol(n) > 1 ? std::min(std::atol(n), 1000L) : 1;
+}
 }  // namespace
 
 std::string warpBuildOptions() {
   return buildOptions({{"GATHER_RUN", kGatherRun},
+                       {"GATHER_REPEAT", gatherRepeat()},
                        {"SAMPLE_BILINEAR", static_cast<int>(Sampling::Bilinear)},
                        {"SAMPLE_NEAREST", static_cast<int>(Sampling::Nearest)},
                        {"SAMPLE_TRUNCATE", static_cast<int>(Sampling::Truncate)}});

@@ -12,7 +12,7 @@
 
 #include "host/warp/warp.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 struct WarpInputs {
   AtlasLayout atlas;
@@ -63,4 +63,4 @@ struct WarpRoutine {
   double flops(const WarpInputs& in) const;
 };
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

@@ -7,7 +7,7 @@
 
 #include "host/core/uvmap.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 // A random UV map: each pixel valid with probability `fill`, part uniform in 1..parts, U, V
 // uniform in [0,1] (quantised to multiples of `step` when step > 0).
@@ -20,4 +20,4 @@ UvMap blockUvMap(int width, int height);
 // The synthetic sequences' patterned atlas (DensePose layout, `tile` texels a side).
 cv::Mat patternedAtlas(int tile);
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

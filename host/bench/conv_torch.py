@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """PyTorch (CPU) timing of one Conv2d forward + backward (dx, dW, db), for
-benchmarks/bench_conv.cpp to print beside tuv's Conv2d, measured in the same run.
+tuv bench (host/bench/cases.cpp) to time beside tuv's Conv2d, in the same run.
 
   /usr/bin/python3 conv_torch.py --batch 32 --in 128 --out 128 --kernel 7 --size 32 --threads 2
-prints "ms_per_pass <t>": the median of at least --repeats passes and at least --seconds of
-them, after one warm-up. Needs Debian's python3-torch.
+prints "ms_per_pass <t>", the median of at least --repeats passes and at least --seconds of
+them after one warm-up, and "spread <s>" (half their range over the median). Needs Debian's
+python3-torch.
 """
 import argparse
 import statistics
@@ -42,7 +43,9 @@ def main():
         t0 = time.perf_counter()
         one_pass()
         times.append(time.perf_counter() - t0)
-    print("ms_per_pass %.3f" % (1e3 * statistics.median(times)))
+    median = statistics.median(times)
+    print("ms_per_pass %.3f" % (1e3 * median))
+    print("spread %.4f" % ((max(times) - min(times)) / 2 / median))
     print("torch %s, %d threads" % (torch.__version__, torch.get_num_threads()))
 
 

@@ -11,7 +11,7 @@
 #include "host/optimize/objective.hpp"
 #include "host/optimize/optimizer.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 struct UvOptInputs {
   UvProblem problem;
@@ -60,4 +60,4 @@ struct UvOptRoutine {
   static double flopsPerStep(const UvOptInputs& in);
 };
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

@@ -1,10 +1,10 @@
-#include "tests/support/kernel_inputs.hpp"
+#include "host/bench/kernel_inputs.hpp"
 
 #include <cmath>
 
 #include "host/synth/synth.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 UvMap randomUvMap(int width, int height, int parts, double fill, std::mt19937& rng, float step) {
   UvMap uv(width, height);
@@ -50,4 +50,4 @@ cv::Mat patternedAtlas(int tile) {
   return SynthScene(p).texture();
 }
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

@@ -1,8 +1,8 @@
-#include "tests/support/warp_routine.hpp"
+#include "host/bench/warp_routine.hpp"
 
-#include "tests/support/kernel_inputs.hpp"
+#include "host/bench/kernel_inputs.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 std::vector<WarpRoutine> WarpRoutine::all() {
   std::vector<WarpRoutine> family;
@@ -103,4 +103,4 @@ double WarpRoutine::flops(const WarpInputs& in) const {
   return valid * (6 + (bilinear ? 8 + 32 : 8)) + texels * (8 + 3);
 }
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

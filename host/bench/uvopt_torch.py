@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Reference implementation of tuv's UV-optimization objective and step in PyTorch (CPU), for
-benchmarks/bench_uvopt.cpp to time side by side with the OpenCL step.
+tuv bench (host/bench/cases.cpp) to time beside the OpenCL step, in the same run.
 
 The same objective as host/optimize/objective.hpp: texel positions p per foreground pixel,
 bilinear splat of the frame through p (index_add), bilinear lookup, image term
@@ -8,10 +8,12 @@ bilinear splat of the frame through p (index_add), bilinear lookup, image term
 same-part neighbours; autograd; one Adam step (lr 0.05).
 
   /usr/bin/python3 uvopt_torch.py --image image.npy --iuv iuv.npy --tile 200 --steps 5
-prints "loss <L>" and "ms_per_step <t>". Needs Debian's python3-torch and python3-numpy.
+prints "loss <L>", "ms_per_step <t>" (the median step) and "spread <s>" (half the range over the
+median). Needs Debian's python3-torch and python3-numpy.
 """
 import argparse
 import os
+import statistics
 import time
 
 import numpy as np
@@ -101,11 +103,16 @@ def main():
         return loss.item()
 
     step()  # warm-up
-    t = time.perf_counter()
+    times = []
     for _ in range(a.steps):
+        t = time.perf_counter()
         loss = step()
+        times.append(time.perf_counter() - t)
+    times.sort()
+    median = statistics.median(times)
     print("loss", loss)
-    print("ms_per_step", 1e3 * (time.perf_counter() - t) / a.steps)
+    print("ms_per_step", 1e3 * median)
+    print("spread", (times[-1] - times[0]) / 2 / median)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,13 @@
-#include "tests/support/uvopt_routine.hpp"
+#include "host/bench/uvopt_routine.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 
+#include "host/bench/kernel_inputs.hpp"
 #include "host/warp/warp.hpp"
-#include "tests/support/kernel_inputs.hpp"
 
-namespace tuv::support {
+namespace tuv::bench {
 
 UvOptInputs UvOptRoutine::randomInputs(uint32_t seed, int w, int h, int tile, int bandRows) {
   std::mt19937 rng(seed);
@@ -161,4 +161,4 @@ double UvOptRoutine::flopsPerStep(const UvOptInputs& in) {
   return static_cast<double>(cv::countNonZero(in.problem.part)) * (10 + 40 + 29 + 40 + 64 + 140 + 24);
 }
 
-}  // namespace tuv::support
+}  // namespace tuv::bench

@@ -1,0 +1,361 @@
+#include "host/bench/cases.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <thread>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "host/bench/uvopt_routine.hpp"
+#include "host/bench/warp_routine.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
+#include "host/core/process.hpp"
+#include "host/extend/extend.hpp"
+#include "host/io/iuv_io.hpp"
+#include "host/networks/generator.hpp"
+#include "host/nn/conv2d.hpp"
+#include "host/nn/init.hpp"
+#include "host/relocate/relocation.hpp"
+#include "host/synth/synth.hpp"
+#include "host/texture/texture.hpp"
+
+namespace tuv {
+const char* uvoptTorchSource();  // host/bench/uvopt_torch.py, embedded by CMake
+const char* convTorchSource();   // host/bench/conv_torch.py
+
+namespace bench {
+namespace {
+
+struct FrameSize {
+  int width, height;
+  std::string name() const { return std::to_string(width) + "x" + std::to_string(height); }
+};
+const FrameSize kSizes[] = {{256, 256}, {720, 940}, {1920, 1080}};
+
+// A private folder, removed with everything in it.
+struct Scratch {
+  fs::path path;
+  Scratch() {
+    static std::atomic<int> counter{0};
+    path = fs::temp_directory_path() / ("tuv-bench-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+    fs::create_directories(path);
+  }
+  ~Scratch() {
+    std::error_code ignored;
+    fs::remove_all(path, ignored);
+  }
+};
+
+// Runs an embedded PyTorch script with $TUV_PYTHON (else Debian's /usr/bin/python3): the
+// seconds on its "<key> <milliseconds>" line and the spread on its "spread <s>" line into `p`,
+// or in p.skipped why it could not run.
+void pythonBaseline(const char* source, const std::vector<std::string>& arguments, const std::string& key,
+                    const Scratch& scratch, Prepared& p) {
+  const char* python = std::getenv("TUV_PYTHON");
+  const fs::path script = scratch.path / "baseline.py", log = scratch.path / "baseline.log";
+  writeFileAtomic(script, source);
+  std::vector<std::string> argv{python && *python ? python : "/usr/bin/python3", script.string()};
+  argv.insert(argv.end(), arguments.begin(), arguments.end());
+  int status = 1;
+  try {
+    status = runProcess(argv, log);
+  } catch (const Error& e) {
+    p.skipped = e.what();
+    return;
+  }
+  std::ifstream in(log);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(key + " ", 0) == 0) p.seconds = std::atof(line.c_str() + key.size() + 1) * 1e-3;
+    if (line.rfind("spread ", 0) == 0) p.spread = std::atof(line.c_str() + 7);
+  }
+  if (p.seconds > 0) return;
+  p.skipped = status != 0 && lastLineOf(log).find("No module named") != std::string::npos
+                  ? "PyTorch missing (apt-get install python3-torch)"
+                  : "the PyTorch baseline failed: " + lastLineOf(log);
+}
+
+// ---------------------------------------------------------------- warp: gather and splat
+Work warpWork(const WarpRoutine& r, const WarpInputs& in) {
+  return {double(in.uv.size().area()), r.bytes(in), r.flops(in)};
+}
+
+Prepared warpKernel(WarpRoutine routine, FrameSize s, Device* device) {
+  auto in = std::make_shared<WarpInputs>(WarpRoutine::benchmarkInputs({s.width, s.height}));
+  auto warp = std::make_shared<WarpKernels>(*device);
+  routine.upload(*warp, *in);
+  return {[routine, in, warp, device] {
+            routine.enqueue(*warp, *in);
+            device->queue().finish();
+          },
+          warpWork(routine, *in)};
+}
+
+// cv::remap, bilinear, float BGRA atlas -> frame: the same lookups as gather on the same cores.
+Prepared remapBaseline(FrameSize s) {
+  const WarpInputs in = WarpRoutine::benchmarkInputs({s.width, s.height});
+  auto mapX = std::make_shared<cv::Mat>(s.height, s.width, CV_32F),
+       mapY = std::make_shared<cv::Mat>(s.height, s.width, CV_32F);
+  for (int y = 0; y < s.height; ++y)
+    for (int x = 0; x < s.width; ++x) {
+      const cv::Point2f t = in.atlas.texelOf(in.uv.part.at<uint8_t>(y, x), in.uv.uv.at<cv::Vec2f>(y, x));
+      mapX->at<float>(y, x) = t.x;
+      mapY->at<float>(y, x) = t.y;
+    }
+  auto texture = std::make_shared<cv::Mat>(in.texture);
+  auto out = std::make_shared<cv::Mat>();
+  const double pixels = double(s.width) * s.height;
+  // Reads two floats of map and 4 texels of 16 B a pixel, writes 16 B; blends 4 x 4 values.
+  return {[=] { cv::remap(*texture, *out, *mapX, *mapY, cv::INTER_LINEAR, cv::BORDER_REPLICATE); },
+          {pixels, pixels * (8 + 4 * 16 + 16), pixels * 32}};
+}
+
+// splat's C++ reference (host/warp/warp_reference.cpp), one thread.
+Prepared splatBaseline(FrameSize s) {
+  const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
+  auto in = std::make_shared<WarpInputs>(WarpRoutine::benchmarkInputs({s.width, s.height}));
+  return {[in] { splatReference(in->image, in->uv, in->atlas, Sampling::Bilinear); }, warpWork(splat, *in)};
+}
+
+// ---------------------------------------------------------------- UV optimization
+Prepared uvoptStep(FrameSize s, Device* device) {
+  auto in = std::make_shared<UvOptInputs>(UvOptRoutine::benchmarkInputs({s.width, s.height}));
+  auto opt = std::make_shared<UvOptimizer>(*device);
+  const OptimizeParams params;  // Adam at the default rate
+  UvOptRoutine::load(*opt, *in, params);
+  auto t = std::make_shared<int>(0);
+  return {
+      [=] {
+        UvOptRoutine::enqueueStep(*opt, params, ++*t);
+        device->queue().finish();
+      },
+      {double(cv::countNonZero(in->problem.part)), UvOptRoutine::bytesPerStep(*in), UvOptRoutine::flopsPerStep(*in)}};
+}
+
+// The same objective and Adam step in PyTorch on the CPU (host/bench/uvopt_torch.py).
+Prepared uvoptTorch(FrameSize s, int steps) {
+  const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
+  Scratch scratch;
+  const UvMap uv = fromTexelPositions(in.positions, in.problem.part, in.problem.atlas.tile);
+  cv::Mat iuv(uv.height(), uv.width(), CV_32FC3), bgr;
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) {
+      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
+      iuv.at<cv::Vec3f>(y, x) = cv::Vec3f(uv.part.at<uint8_t>(y, x), t[0], t[1]);
+    }
+  cv::cvtColor(in.problem.image, bgr, cv::COLOR_BGRA2BGR);
+  writeFloatNpy(scratch.path / "image.npy", bgr);
+  writeFloatNpy(scratch.path / "iuv.npy", iuv);
+  Prepared p;
+  p.work = {double(cv::countNonZero(in.problem.part)), UvOptRoutine::bytesPerStep(in), UvOptRoutine::flopsPerStep(in)};
+  pythonBaseline(uvoptTorchSource(),
+                 {"--image", (scratch.path / "image.npy").string(), "--iuv", (scratch.path / "iuv.npy").string(),
+                  "--steps", std::to_string(steps)},
+                 "ms_per_step", scratch, p);
+  return p;
+}
+
+// ---------------------------------------------------------------- extension and relocation (CPU)
+SynthParams synthAt(FrameSize s) {
+  SynthParams p;
+  p.width = s.width;
+  p.height = s.height;
+  return p;
+}
+
+// Runs `call` with OpenCV's thread pool at `threads` (0: as it was).
+std::function<void()> withThreads(int threads, std::function<void()> call) {
+  if (threads == 0) return call;
+  return [threads, call] {
+    const int before = cv::getNumThreads();
+    cv::setNumThreads(threads);
+    call();
+    cv::setNumThreads(before);
+  };
+}
+
+Prepared extendFrame(FrameSize s, int threads) {
+  const SynthFrame f = SynthScene(synthAt(s)).frame(5);
+  auto raw = std::make_shared<UvMap>(f.raw);
+  auto mask = std::make_shared<cv::Mat>(f.mask());
+  return {withThreads(threads, [raw, mask] { extendUv(*raw, *mask, cv::Mat(), ExtendParams{}, nullptr); }),
+          {double(cv::countNonZero(*mask)), 0, 0}};
+}
+
+// Flow + colour check + patch matching of one frame's texture (from its raw UVs) against the
+// first frame's (from the true UVs), as relocate does.
+Prepared relocateFrame(FrameSize s, int threads, Device* device) {
+  const SynthScene scene(synthAt(s));
+  const AtlasLayout atlas = scene.atlas();
+  const SynthFrame first = scene.frame(0), later = scene.frame(6);
+  WarpKernels warp(*device);  // for the inputs only
+  auto textureOf = [&](const SynthFrame& f, const UvMap& uv) {
+    const cv::Mat image = warp.gather(f.truth, scene.texture(), atlas, Sampling::Bilinear);
+    return denseTexture(warp, image, uv, atlas);
+  };
+  auto t = std::make_shared<cv::Mat>(textureOf(later, later.raw)),
+       o = std::make_shared<cv::Mat>(textureOf(first, first.truth));
+  auto scales = std::make_shared<std::vector<float>>(texelsPerPixel(later.raw, atlas));
+  cv::Mat alpha;
+  cv::extractChannel(*t, alpha, 3);
+  const double texels = cv::countNonZero(alpha > 0);
+  return {withThreads(threads, [=] { relocate(*t, *o, atlas, RelocateParams{}, *scales); }), {texels, 0, 0}};
+}
+
+// ---------------------------------------------------------------- network layers
+struct ConvLayer {
+  const char* name;
+  Conv2dShape shape;
+  int batch, size;
+  // Multiply-adds x 2 of the forward; the backward's dW and dx are as many again each.
+  double flops() const {
+    const double plane = double(shape.outputSize(size)) * shape.outputSize(size);
+    return 3 * 2.0 * batch * shape.outChannels * plane * shape.columnRows();
+  }
+  double bytes() const {  // input, output and their gradients, and the weights, once each
+    return 4.0 * (2.0 * batch * size * size * (shape.inChannels + shape.outChannels) +
+                  2.0 * shape.columnRows() * shape.outChannels);
+  }
+};
+const ConvLayer kLayers[] = {
+    {"paper_128x128_7x7_32x32_b32", {128, 128, 7, 1, 3, true}, 32, 32},
+    {"cpu_32x32_3x3_32x32_b32", {32, 32, 3, 1, 1, true}, 32, 32},
+};
+
+std::vector<float> noise(size_t n, uint64_t seed) { return heNormal({int64_t(n)}, 1, 0, seed).data; }
+
+Prepared convLayer(const ConvLayer& c, ConvAlgorithm algorithm, Device* device) {
+  struct State {
+    TensorPool pool;
+    Conv2d conv;
+    Tensor x, y, dy, dx;
+    State(Device& d, const ConvLayer& c, ConvAlgorithm a)
+        : pool(d),
+          conv(pool, c.shape, {a}),
+          x(pool, {c.batch, c.shape.inChannels, c.size, c.size}),
+          y(pool, conv.outputShape(x)),
+          dy(pool, y.shape()),
+          dx(pool, x.shape()) {}
+  };
+  auto st = std::make_shared<State>(*device, c, algorithm);
+  st->conv.initialise(1, 0.2);
+  st->x.upload(noise(st->x.count(), 2));
+  st->dy.upload(noise(st->dy.count(), 3));
+  return {[st, device] {
+            st->conv.forward(st->x, st->y);
+            st->conv.backward(st->x, st->dy, &st->dx);
+            device->queue().finish();
+          },
+          {double(c.batch) * c.size * c.size, c.bytes(), c.flops()}};
+}
+
+Prepared convTorch(const ConvLayer& c, bool quick) {
+  Scratch scratch;
+  Prepared p;
+  p.work = {double(c.batch) * c.size * c.size, c.bytes(), c.flops()};
+  pythonBaseline(convTorchSource(),
+                 {"--batch", std::to_string(c.batch), "--in", std::to_string(c.shape.inChannels), "--out",
+                  std::to_string(c.shape.outChannels), "--kernel", std::to_string(c.shape.kernel), "--size",
+                  std::to_string(c.size), "--threads",
+                  std::to_string(std::max(1u, std::thread::hardware_concurrency())), "--seconds", quick ? "0.3" : "2"},
+                 "ms_per_pass", scratch, p);
+  return p;
+}
+
+// The generator's forward + backward of one training step on a batch of 32 x 32 crops.
+struct GeneratorPreset {
+  const char* name;
+  GeneratorShape shape;
+  int batch;
+};
+constexpr int kCrop = 32;
+
+Prepared generatorStep(const GeneratorPreset& p, Device* device) {
+  struct State {
+    TensorPool pool;
+    Generator g;
+    Tensor x, out, dOut;
+    State(Device& d, const GeneratorPreset& p)
+        : pool(d),
+          g(pool, p.shape, 1),
+          x(pool, {p.batch, p.shape.inputChannels(), kCrop, kCrop}),
+          out(pool, x.shape()),
+          dOut(pool, x.shape()) {}
+  };
+  auto st = std::make_shared<State>(*device, p);
+  st->x.upload(heNormal(st->x.shape(), 1, 0, 2).data);
+  st->dOut.upload(heNormal(st->x.shape(), 1, 0, 3).data);
+  const GeneratorShape& s = p.shape;
+  const double pixels = double(p.batch) * kCrop * kCrop, taps = double(s.kernel) * s.kernel;
+  const double macs = taps * (s.inputChannels() * s.channels + 2.0 * s.blocks * s.channels * s.channels +
+                              s.channels * s.outputChannels());
+  return {[st, device] {
+            st->g.forward(st->x, st->out);
+            st->g.backward(st->dOut, nullptr);
+            device->queue().finish();
+          },
+          {pixels, 0, 3 * 2 * pixels * macs}};
+}
+
+}  // namespace
+
+std::vector<BenchCase> benchCases(bool quick) {
+  std::vector<BenchCase> cases;
+  auto add = [&](std::string family, std::string size, std::string baseline, bool onDevice, std::string what,
+                 std::function<Prepared(Device*)> prepare) {
+    cases.push_back(
+        {std::move(family), std::move(size), std::move(baseline), onDevice, std::move(what), std::move(prepare)});
+  };
+  const WarpRoutine gather{WarpDirection::Gather, Sampling::Bilinear, {}};
+  const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
+  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  for (const FrameSize& s : kSizes) {
+    const std::string n = s.name();
+    add("remap_cv", n, "", false, "cv::remap, bilinear: the same lookups as gather",
+        [s](Device*) { return remapBaseline(s); });
+    add("gather", n, "remap_cv/" + n, true, "atlas -> frame, bilinear (kernels/warp.cl)",
+        [gather, s](Device* d) { return warpKernel(gather, s, d); });
+    add("splat_reference", n, "", false, "splat's C++ reference, one thread",
+        [s](Device*) { return splatBaseline(s); });
+    add("splat", n, "splat_reference/" + n, true, "frame -> atlas, normalised bilinear splat",
+        [splat, s](Device* d) { return warpKernel(splat, s, d); });
+    add("uvopt_torch", n, "", false, "the same objective and Adam step in PyTorch (CPU)",
+        [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
+    add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",
+        [s](Device* d) { return uvoptStep(s, d); });
+    add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
+        [s](Device*) { return extendFrame(s, 1); });
+    add("extend", n, "extend_1_thread/" + n, false,
+        "UV extension of a synthetic frame, " + std::to_string(cores) + " threads",
+        [s](Device*) { return extendFrame(s, 0); });
+    add("relocate_1_thread", n, "", false, "relocation flow + check + match, one thread",
+        [s](Device* d) { return relocateFrame(s, 1, d); });
+    add("relocate", n, "relocate_1_thread/" + n, false, "relocation of a synthetic frame's texture (per texel)",
+        [s](Device* d) { return relocateFrame(s, 0, d); });
+  }
+  for (const ConvLayer& c : kLayers) {
+    add("conv_torch", c.name, "", false, "Conv2d forward + backward in PyTorch (CPU)",
+        [&c, quick](Device*) { return convTorch(c, quick); });
+    add("conv_packed", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, packed GEMM",
+        [&c](Device* d) { return convLayer(c, ConvAlgorithm::Packed, d); });
+    if (!quick || c.shape.kernel < 7)  // clBLAST takes 10 s a call for the paper layer on PoCL
+      add("conv_clblast", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, clBLAST",
+          [&c](Device* d) { return convLayer(c, ConvAlgorithm::ClBlast, d); });
+  }
+  static const GeneratorPreset cpu{"cpu_b24", GeneratorShape::cpu(), 24},
+      paper{"paper_b32", GeneratorShape::paper(), 32};
+  add("generator_step", cpu.name, "", true, "G forward + backward, one training step (cpu preset)",
+      [](Device* d) { return generatorStep(cpu, d); });
+  if (!quick)
+    add("generator_step", paper.name, "", true, "G forward + backward, one training step (paper preset)",
+        [](Device* d) { return generatorStep(paper, d); });
+  return cases;
+}
+
+}  // namespace bench
+}  // namespace tuv

@@ -1,0 +1,257 @@
+#include "host/bench/report.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "host/core/errors.hpp"
+#include "host/core/timing.hpp"
+
+namespace tuv::bench {
+
+namespace {
+using nlohmann::json;
+
+double now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
+std::string deviceLabel(int index) { return index < 0 ? "host" : "#" + std::to_string(index); }
+
+void printLimits(const char* label, const std::string& what, const Limits& l) {
+  std::printf("  %-5s %-50.50s copy %6.1f GB/s, triad %6.1f GB/s, FMA %6.1f GFLOP/s", label, what.c_str(), l.copyGBs,
+              l.triadGBs, l.fmaGFlops);
+  if (l.scalarFmaGFlops > 0) std::printf(" (scalar work-items %.1f)", l.scalarFmaGFlops);
+  std::printf("\n");
+}
+
+// "12.3" with as many digits as make sense for the value.
+std::string number(double v) {
+  char buf[32];
+  if (v <= 0) return "-";
+  std::snprintf(buf, sizeof buf, v >= 100 ? "%.0f" : v >= 10 ? "%.1f" : v >= 1 ? "%.2f" : "%.3f", v);
+  return buf;
+}
+}  // namespace
+
+TablePrinter::TablePrinter(const BenchReport& report, bool enabled, size_t cases)
+    : enabled_(enabled), cases_(cases), started_(now()) {
+  if (!enabled_) return;
+  std::printf("limits (measured by tuv bench; cached per device, --remeasure-limits measures again):\n");
+  printLimits("host", report.hostCpu + ", " + std::to_string(report.hostThreads) + " threads", report.hostLimits);
+  for (size_t i = 0; i < report.devices.size(); ++i) {
+    const DeviceInfo& d = report.devices[i].info;
+    printLimits(deviceLabel(static_cast<int>(i)).c_str(), d.name + " (" + d.platform + ")", report.devices[i].limits);
+  }
+  std::printf("\n%-18s %-28s %-6s %9s %6s %9s %8s %8s %10s %s\n", "kernel", "size", "device", "ms/call", "+-%", "Mpx/s",
+              "GB/s", "GFLOP/s", "of peak", "vs baseline (>1: faster)");
+  std::fflush(stdout);
+}
+
+void TablePrinter::starting(const Result& r) {
+  if (!enabled_ || !::isatty(2)) return;
+  const double elapsed = now() - started_;
+  std::string eta = done_ ? ", ETA " + formatDuration(elapsed / done_ * (cases_ - done_)) : "";
+  std::fprintf(stderr, "\r\033[K[%zu/%zu] %s on %s%s", done_ + 1, cases_, r.name.c_str(),
+               deviceLabel(r.deviceIndex).c_str(), eta.c_str());
+  std::fflush(stderr);
+}
+
+void TablePrinter::row(const Result& r) {
+  ++done_;
+  if (!enabled_) return;
+  if (::isatty(2)) std::fprintf(stderr, "\r\033[K");
+  const std::string device = deviceLabel(r.deviceIndex);
+  if (!r.skipped.empty()) {
+    std::printf("%-18s %-28s %-6s   skipped: %s\n", r.family.c_str(), r.size.c_str(), device.c_str(),
+                r.skipped.c_str());
+  } else {
+    const double s = r.timing.seconds;
+    char peak[32] = "-";
+    if (r.peakFraction > 0)
+      std::snprintf(peak, sizeof peak, "%.1f%% %s", 100 * r.peakFraction, r.bound == "fma" ? "fma" : "bw");
+    std::string versus;
+    if (r.baselineRatio > 0) versus = number(r.baselineRatio) + "x " + r.baseline.substr(0, r.baseline.find('/'));
+    std::printf("%-18s %-28s %-6s %9.3f %6.1f %9s %8s %8s %10s %s\n", r.family.c_str(), r.size.c_str(), device.c_str(),
+                1e3 * s, 100 * r.timing.spread, number(r.work.pixels / s * 1e-6).c_str(),
+                number(r.work.bytes / s * 1e-9).c_str(), number(r.work.flops / s * 1e-9).c_str(), peak, versus.c_str());
+  }
+  std::fflush(stdout);
+}
+
+void TablePrinter::finish() {
+  if (!enabled_) return;
+  std::printf(
+      "\nms/call: median of the repetitions; +-%%: half their range. of peak: the larger of GB/s over the bandwidth "
+      "and GFLOP/s over the FMA rate of the limits above (bw / fma). Baselines run on the host.\n"
+      "%zu cases in %s.\n",
+      cases_, formatDuration(now() - started_).c_str());
+}
+
+// ---------------------------------------------------------------- JSON
+namespace {
+json limitsToJson(const Limits& l) {
+  return {{"copy_GBs", l.copyGBs},
+          {"triad_GBs", l.triadGBs},
+          {"fma_GFLOPs", l.fmaGFlops},
+          {"scalar_fma_GFLOPs", l.scalarFmaGFlops}};
+}
+
+// The member `key` of `j`, of the JSON type `T` reads, or InputError naming the file and key.
+template <class T>
+T member(const json& j, const char* key, const std::string& file) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(file, std::string("missing \"") + key + "\"");
+  const json& v = j[key];
+  const bool ok = std::is_same_v<T, std::string> ? v.is_string()
+                  : std::is_same_v<T, bool>      ? v.is_boolean()
+                                                 : v.is_number();
+  if (!ok) throw InputError(file, std::string("\"") + key + "\" has the wrong type");
+  T value = v.get<T>();
+  if constexpr (std::is_floating_point_v<T>)
+    if (!std::isfinite(value) || value < 0) throw InputError(file, std::string("\"") + key + "\" is not a number >= 0");
+  return value;
+}
+
+Limits limitsFromJson(const json& j, const std::string& file) {
+  return {member<double>(j, "copy_GBs", file), member<double>(j, "triad_GBs", file),
+          member<double>(j, "fma_GFLOPs", file), member<double>(j, "scalar_fma_GFLOPs", file)};
+}
+}  // namespace
+
+std::string reportJson(const BenchReport& report) {
+  json devices = json::array(), results = json::array();
+  for (size_t i = 0; i < report.devices.size(); ++i) {
+    const DeviceInfo& d = report.devices[i].info;
+    devices.push_back({{"position", i},
+                       {"index", d.index},
+                       {"name", d.name},
+                       {"platform", d.platform},
+                       {"driver", d.driver},
+                       {"version", d.version},
+                       {"compute_units", d.computeUnits},
+                       {"limits", limitsToJson(report.devices[i].limits)}});
+  }
+  for (const Result& r : report.results) {
+    const double s = r.timing.seconds;
+    auto per = [s](double amount) { return s > 0 ? amount / s : 0.0; };
+    results.push_back({{"name", r.name},
+                       {"family", r.family},
+                       {"size", r.size},
+                       {"device", r.device},
+                       {"device_position", r.deviceIndex},
+                       {"seconds", s},
+                       {"spread", r.timing.spread},
+                       {"fastest_seconds", r.timing.fastest},
+                       {"repetitions", r.timing.repetitions},
+                       {"calls_per_repetition", r.timing.calls},
+                       {"pixels", r.work.pixels},
+                       {"bytes", r.work.bytes},
+                       {"flops", r.work.flops},
+                       {"mpx_per_s", per(r.work.pixels) * 1e-6},
+                       {"gb_per_s", per(r.work.bytes) * 1e-9},
+                       {"gflop_per_s", per(r.work.flops) * 1e-9},
+                       {"bound", r.bound},
+                       {"peak_fraction", r.peakFraction},
+                       {"baseline", r.baseline},
+                       {"baseline_ratio", r.baselineRatio},
+                       {"skipped", r.skipped}});
+  }
+  const json j = {
+      {"schema", "tuv-bench/1"},
+      {"created", report.created},
+      {"quick", report.quick},
+      {"host", {{"cpu", report.hostCpu}, {"threads", report.hostThreads}, {"limits", limitsToJson(report.hostLimits)}}},
+      {"devices", devices},
+      {"results", results}};
+  return j.dump(1) + "\n";
+}
+
+BenchReport parseReport(const std::string& text, const std::string& file) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::exception&) {
+    throw InputError(file, "not JSON (a tuv bench --json report was expected)");
+  }
+  if (!j.is_object() || !j.contains("schema") || j["schema"] != "tuv-bench/1")
+    throw InputError(file, "not a tuv bench report (schema tuv-bench/1)");
+  BenchReport r;
+  r.created = member<std::string>(j, "created", file);
+  r.quick = member<bool>(j, "quick", file);
+  const json& host = j["host"];
+  r.hostCpu = member<std::string>(host, "cpu", file);
+  r.hostThreads = member<unsigned>(host, "threads", file);
+  if (!host.contains("limits")) throw InputError(file, "missing host \"limits\"");
+  r.hostLimits = limitsFromJson(host["limits"], file);
+  if (!j.contains("devices") || !j["devices"].is_array() || !j.contains("results") || !j["results"].is_array())
+    throw InputError(file, "\"devices\" and \"results\" must be arrays");
+  for (const json& d : j["devices"]) {
+    DeviceLimits dl;
+    dl.info.name = member<std::string>(d, "name", file);
+    dl.info.platform = member<std::string>(d, "platform", file);
+    dl.info.driver = member<std::string>(d, "driver", file);
+    if (!d.contains("limits")) throw InputError(file, "a device has no \"limits\"");
+    dl.limits = limitsFromJson(d["limits"], file);
+    r.devices.push_back(dl);
+  }
+  for (const json& e : j["results"]) {
+    Result x;
+    x.name = member<std::string>(e, "name", file);
+    x.family = member<std::string>(e, "family", file);
+    x.size = member<std::string>(e, "size", file);
+    x.device = member<std::string>(e, "device", file);
+    x.deviceIndex = member<int>(e, "device_position", file);
+    if (x.deviceIndex < -1 || x.deviceIndex >= static_cast<int>(r.devices.size()))
+      throw InputError(file, x.name + ": \"device_position\" names no device of the report");
+    x.timing = {member<double>(e, "seconds", file), member<double>(e, "spread", file),
+                member<int>(e, "repetitions", file), member<int>(e, "calls_per_repetition", file),
+                member<double>(e, "fastest_seconds", file)};
+    x.work = {member<double>(e, "pixels", file), member<double>(e, "bytes", file), member<double>(e, "flops", file)};
+    x.bound = member<std::string>(e, "bound", file);
+    x.peakFraction = member<double>(e, "peak_fraction", file);
+    x.baseline = member<std::string>(e, "baseline", file);
+    x.baselineRatio = member<double>(e, "baseline_ratio", file);
+    x.skipped = member<std::string>(e, "skipped", file);
+    r.results.push_back(x);
+  }
+  return r;
+}
+
+// ---------------------------------------------------------------- --compare
+std::vector<Difference> compareReports(const BenchReport& a, const BenchReport& b, double floor) {
+  std::map<std::pair<std::string, int>, const Result*> inA;
+  for (const Result& r : a.results)
+    if (r.skipped.empty() && r.timing.seconds > 0) inA[{r.name, r.deviceIndex}] = &r;
+  std::vector<Difference> out;
+  for (const Result& rb : b.results) {
+    const auto it = inA.find({rb.name, rb.deviceIndex});
+    if (it == inA.end() || !rb.skipped.empty() || rb.timing.seconds <= 0) continue;
+    const Result& ra = *it->second;
+    Difference d{rb.name, deviceLabel(rb.deviceIndex), ra.timing.seconds, rb.timing.seconds, 0, 0, false};
+    d.ratio = d.secondsB / d.secondsA;
+    d.tolerance = std::max(floor, 2 * (ra.timing.spread + rb.timing.spread));
+    d.flagged = d.ratio > 1 + d.tolerance || d.ratio < 1 / (1 + d.tolerance);
+    out.push_back(d);
+  }
+  return out;
+}
+
+int printComparison(const std::vector<Difference>& differences, const std::string& nameA, const std::string& nameB) {
+  std::printf("A = %s\nB = %s\n\n%-46s %-6s %10s %10s %7s %9s\n", nameA.c_str(), nameB.c_str(), "kernel", "device",
+              "A ms", "B ms", "B/A", "allowed");
+  int flagged = 0;
+  for (const Difference& d : differences) {
+    flagged += d.flagged;
+    std::printf("%-46s %-6s %10.3f %10.3f %7.3f %8.0f%%  %s\n", d.name.c_str(), d.device.c_str(), 1e3 * d.secondsA,
+                1e3 * d.secondsB, d.ratio, 100 * d.tolerance,
+                !d.flagged    ? ""
+                : d.ratio > 1 ? "SLOWER in B"
+                              : "FASTER in B");
+  }
+  std::printf("\n%zu kernels in both runs; %d differ beyond the spread\n", differences.size(), flagged);
+  return flagged;
+}
+
+}  // namespace tuv::bench

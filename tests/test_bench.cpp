@@ -1,0 +1,216 @@
+// tuv bench (host/bench): the limit kernels against their C++ reference, the limits cache and
+// the report's JSON (round trip, bad input), --compare's flagging, and the command itself.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "host/bench/limits.hpp"
+#include "host/bench/report.hpp"
+#include "host/core/errors.hpp"
+#include "host/core/files.hpp"
+#include "tests/helpers.hpp"
+
+using namespace tuv;
+using namespace tuv::bench;
+using namespace tuv::test;
+
+TEST_CASE("bench limit kernels: copy, triad and the FMA chains equal their C++ reference") {
+  Device& device = testDevice();
+  std::vector<float> b(1000), c(1000);
+  for (size_t i = 0; i < b.size(); ++i) {
+    b[i] = 0.001f * float(i) - 0.3f;
+    c[i] = std::sin(float(i));
+  }
+  for (int width : {1, 16}) {
+    const int chains = 3, iterations = 50;
+    const size_t items = 37;
+    const LimitKernelOutputs o = runLimitKernels(device, b, c, 0.75f, items, iterations, chains, width);
+    for (size_t i = 0; i < b.size(); ++i) {
+      REQUIRE(o.copy[i] == b[i]);
+      REQUIRE(o.triad[i] == std::fma(0.75f, c[i], b[i]));
+    }
+    for (size_t id = 0; id < items; ++id) {
+      float sum = 0;
+      for (int k = 0; k < chains; ++k) {
+        float x = float(id) * 1e-7f + float(k);
+        for (int it = 0; it < iterations; ++it) x = std::fma(x, 0.9999f, 1e-4f);
+        sum += (width == 1 ? 1 : 4) * x;  // the 16-lane sum adds four of its (equal) lanes
+      }
+      REQUIRE(o.fma[id] == Approx(sum).epsilon(1e-6));
+    }
+  }
+}
+
+TEST_CASE("bench limits: a cache entry round-trips, and a garbled, foreign or incomplete one is refused naming it") {
+  const Limits l{21.5, 24.75, 330.25, 54.5};
+  const Limits back = parseLimits(limitsJson(l, "dev A"), "dev A", "limits.json");
+  CHECK(back.copyGBs == l.copyGBs);
+  CHECK(back.triadGBs == l.triadGBs);
+  CHECK(back.fmaGFlops == l.fmaGFlops);
+  CHECK(back.scalarFmaGFlops == l.scalarFmaGFlops);
+  CHECK(l.bandwidthGBs() == 24.75);
+  auto refused = [](const std::string& text, const std::string& key) {
+    try {
+      parseLimits(text, key, "/cache/limits-1.json");
+    } catch (const InputError& e) {
+      return std::string(e.what()).rfind("/cache/limits-1.json: ", 0) == 0;
+    }
+    return false;
+  };
+  CHECK(refused("{\"key\": ", "dev A"));
+  CHECK(refused(limitsJson(l, "dev A"), "dev B"));
+  nlohmann::json j = nlohmann::json::parse(limitsJson(l, "dev A"));
+  for (const char* field : {"copy_GBs", "triad_GBs", "fma_GFLOPs", "scalar_fma_GFLOPs"}) {
+    nlohmann::json bad = j;
+    bad[field] = -1.0;
+    CHECK(refused(bad.dump(), "dev A"));
+    bad.erase(field);
+    CHECK(refused(bad.dump(), "dev A"));
+  }
+}
+
+namespace {
+BenchReport sampleReport(double gatherSeconds, double spread) {
+  BenchReport r;
+  r.created = "2026-12-17T00:00:00Z";
+  r.hostCpu = "test CPU";
+  r.hostThreads = 2;
+  r.hostLimits = {20, 22, 300, 0};
+  DeviceLimits d;
+  d.info.name = "dev";
+  d.info.platform = "plat";
+  d.info.driver = "1.0";
+  d.limits = {21, 24, 320, 50};
+  r.devices = {d, d};
+  Result base{"remap_cv/256x256", "remap_cv",  "256x256", "host", -1, {0.001, 0.02, 5, 3, 0.00098},
+              {65536, 6e6, 2e6},  "bandwidth", 0.27,      "",     0,  ""};
+  Result gather0{"gather/256x256",
+                 "gather",
+                 "256x256",
+                 "dev",
+                 0,
+                 {gatherSeconds, spread, 5, 4, gatherSeconds},
+                 {65536, 6e6, 3e6},
+                 "bandwidth",
+                 0.25,
+                 "remap_cv/256x256",
+                 0.001 / gatherSeconds,
+                 ""};
+  Result gather1 = gather0;
+  gather1.deviceIndex = 1;
+  gather1.timing.seconds = 0.002;
+  Result skipped{"uvopt_torch/256x256", "uvopt_torch", "256x256", "host", -1, {}, {}, "", 0, "", 0, "PyTorch missing"};
+  r.results = {base, gather0, gather1, skipped};
+  return r;
+}
+}  // namespace
+
+TEST_CASE("bench report: the JSON round-trips, and a file that is not a report or has a bad field is refused") {
+  const BenchReport r = sampleReport(0.0008, 0.05);
+  const std::string text = reportJson(r);
+  CHECK(reportJson(parseReport(text, "a.json")) == text);
+  auto message = [](const std::string& bad) {
+    try {
+      parseReport(bad, "/runs/a.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(message("not json") == "/runs/a.json: not JSON (a tuv bench --json report was expected)");
+  CHECK(message("{\"schema\": \"other\"}") == "/runs/a.json: not a tuv bench report (schema tuv-bench/1)");
+  const nlohmann::json j = nlohmann::json::parse(text);
+  nlohmann::json bad = j;
+  bad["results"][1]["seconds"] = "fast";
+  CHECK(message(bad.dump()) == "/runs/a.json: \"seconds\" has the wrong type");
+  bad = j;
+  bad["results"][1]["spread"] = -0.5;
+  CHECK(message(bad.dump()) == "/runs/a.json: \"spread\" is not a number >= 0");
+  bad = j;
+  bad["results"][2]["device_position"] = 7;
+  CHECK(message(bad.dump()).find("names no device") != std::string::npos);
+  bad = j;
+  bad["devices"][0].erase("limits");
+  CHECK(message(bad.dump()) == "/runs/a.json: a device has no \"limits\"");
+}
+
+TEST_CASE("bench compare: a kernel beyond the spread is flagged, one within it is not, matched by device position") {
+  const BenchReport a = sampleReport(0.001, 0.02);
+  SECTION("the same times: nothing flagged; the skipped case is left out") {
+    const auto d = compareReports(a, a, 0.25);
+    REQUIRE(d.size() == 3);
+    for (const Difference& x : d) CHECK_FALSE(x.flagged);
+  }
+  SECTION("device 0's gather 2x slower: it alone is flagged") {
+    const auto d = compareReports(a, sampleReport(0.002, 0.02), 0.25);
+    REQUIRE(d.size() == 3);
+    CHECK_FALSE(d[0].flagged);
+    CHECK(d[1].name == "gather/256x256");
+    CHECK(d[1].device == "#0");
+    CHECK(d[1].ratio == Approx(2.0));
+    CHECK(d[1].flagged);
+    CHECK_FALSE(d[2].flagged);  // device 1, the same time in both
+  }
+  SECTION("1.3x slower is within a spread of 0.2 (allowed 2 x (0.2 + 0.2)), beyond one of 0.02") {
+    CHECK_FALSE(compareReports(sampleReport(0.001, 0.2), sampleReport(0.0013, 0.2), 0.25)[1].flagged);
+    CHECK(compareReports(a, sampleReport(0.0013, 0.02), 0.25)[1].flagged);
+    CHECK(compareReports(a, sampleReport(0.00075, 0.02), 0.25)[1].flagged);  // faster counts too
+  }
+}
+
+TEST_CASE("tuv bench: a filtered run measures the case on each device beside its baseline and writes the report") {
+  const fs::path dir = freshDir("bench_run");
+  const fs::path json = dir / "gather.json";
+  const CommandResult r = runTuv("bench --filter '^gather/256x256$' --repetitions 2 --json " + json.string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK(r.output.find("limits (measured by tuv bench") != std::string::npos);
+  const BenchReport report = parseReport(readFile(json), json.string());
+  REQUIRE(report.devices.size() == testDeviceCount());
+  REQUIRE(report.results.size() == 1 + testDeviceCount());  // the baseline, then each device
+  CHECK(report.results[0].name == "remap_cv/256x256");
+  CHECK(report.results[0].deviceIndex == -1);
+  for (size_t i = 1; i < report.results.size(); ++i) {
+    const Result& x = report.results[i];
+    CHECK(x.name == "gather/256x256");
+    CHECK(x.deviceIndex == int(i) - 1);
+    CHECK(x.timing.repetitions == 2);
+    CHECK(x.timing.seconds > 0);
+    CHECK(x.work.bytes > 0);
+    CHECK(x.peakFraction > 0);
+    CHECK(x.baselineRatio == Approx(report.results[0].timing.seconds / x.timing.seconds));
+  }
+  // Compared with itself: every ratio 1, nothing flagged, exit 0.
+  const CommandResult same = runTuv("bench --compare " + json.string() + " " + json.string());
+  CHECK(same.exitCode == 0);
+  CHECK(same.output.find("0 differ beyond the spread") != std::string::npos);
+}
+
+TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before measuring or writing anything") {
+  const fs::path dir = freshDir("bench_bad");
+  const fs::path json = dir / "out.json";
+  writeFileAtomic(dir / "notes.json", "{\"schema\": \"something else\"}");
+  const std::pair<std::string, std::string> cases[] = {
+      {"--repetitions 0", "--repetitions: 0 is not in 1..1000"},
+      {"--repetitions -3", "--repetitions: -3 is not in 1..1000"},
+      {"--repetitions nan", "--repetitions"},
+      {"--filter '('", "--filter: not a regular expression"},
+      {"--filter nothing_like_this", "--filter: 'nothing_like_this' selects no case"},
+      {"--json " + (dir / "missing" / "x.json").string(), "does not exist"},
+      {"--compare " + (dir / "notes.json").string() + " " + (dir / "notes.json").string(),
+       "notes.json: not a tuv bench report"},
+      {"--compare " + (dir / "notes.json").string() + " " + (dir / "notes.json").string() + " --tolerance nan",
+       "--tolerance: nan is not in (0, 10]"},
+  };
+  for (const auto& [flags, expected] : cases) {
+    const CommandResult r =
+        runTuv("bench " + flags + (flags.find("--json") == std::string::npos ? " --json " + json.string() : ""));
+    INFO(flags << "\n" << r.output);
+    CHECK(r.exitCode != 0);
+    CHECK(r.output.find(expected) != std::string::npos);
+    CHECK(r.output.find("limits (measured") == std::string::npos);
+    CHECK_FALSE(fs::exists(json));
+  }
+}
