@@ -6,6 +6,7 @@
 #include "cli/commands.hpp"
 #include "host/bench/cases.hpp"
 #include "host/bench/report.hpp"
+#include "host/bench/tune.hpp"
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
 
@@ -18,6 +19,7 @@ struct BenchFlags {
   std::vector<std::string> compare;
   double tolerance = 0.25;
   bool list = false;
+  bool tune = false;
 };
 
 int listCases(const std::vector<bench::BenchCase>& cases) {
@@ -44,6 +46,10 @@ int run(BenchFlags& f) {
   const auto cases = bench::benchCases(f.suite.quick);
   if (f.list) return listCases(cases);
   if (!f.compare.empty()) return compare(f);
+  if (f.tune) {
+    bench::tuneDevices(f.suite, cases);
+    return 0;
+  }
   if (!f.json.empty()) {  // refused now, not after minutes of measuring
     const fs::path folder = fs::absolute(f.json).parent_path();
     if (!fs::is_directory(folder)) throw UsageError("--json: folder " + folder.string() + " does not exist");
@@ -69,7 +75,8 @@ Command addBenchCommand(CLI::App& root) {
                  "per device beside the compiled kernels ($TUV_CACHE_DIR).\n\n"
                  "  tuv bench --quick                      # the whole suite in about two minutes\n"
                  "  tuv bench --filter 'gather|splat' --json warp.json\n"
-                 "  tuv bench --compare before.json after.json   # exit 3 when a kernel differs beyond the spread\n");
+                 "  tuv bench --compare before.json after.json   # exit 3 when a kernel differs beyond the spread\n"
+                 "  tuv bench --tune                       # writes <cache>/tuning-<device key>.json\n");
   auto f = std::make_shared<BenchFlags>();
   addDeviceFlags(*app, f->suite.devices);
   app->add_option("--filter", f->suite.filter, "only the cases whose name matches this regular expression");
@@ -79,6 +86,9 @@ Command addBenchCommand(CLI::App& root) {
   app->add_flag("--quick", f->suite.quick, "3 short repetitions, and no paper-preset generator step");
   app->add_flag("--remeasure-limits", f->suite.remeasure, "measure the limits again instead of reading the cache");
   app->add_flag("--list", f->list, "list the cases and their baselines, run nothing");
+  app->add_flag("--tune", f->tune,
+                "search each device's work-group sizes, pixels per work-item and bin sizes, and store the best in "
+                "its tuning database (the kernels read it; an untuned device runs with the defaults)");
   app->add_option("--compare", f->compare, "A.json B.json: B's time over A's for each kernel in both")
       ->expected(2)
       ->check(CLI::ExistingFile);

@@ -8,8 +8,11 @@
 
 #include "host/bench/limits.hpp"
 #include "host/bench/report.hpp"
+#include "host/bench/uvopt_routine.hpp"
+#include "host/bench/warp_routine.hpp"
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
+#include "host/runtime/tuning.hpp"
 #include "tests/helpers.hpp"
 
 using namespace tuv;
@@ -213,4 +216,64 @@ TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before mea
     CHECK(r.output.find("limits (measured") == std::string::npos);
     CHECK_FALSE(fs::exists(json));
   }
+}
+
+TEST_CASE("tuning database: round trip, and a garbled, foreign or out-of-range entry is refused naming the file") {
+  const TuningDatabase db{{"uvopt", {{"BIN", 8}, {"LOCAL", 128}}}, {"warp", {{"GATHER_LOCAL", 64}}}};
+  CHECK(parseTuning(tuningJson(db, "key A"), "key A", "t.json") == db);
+  auto message = [](const std::string& text) {
+    try {
+      parseTuning(text, "key A", "/cache/tuning-1.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(message("{") == "/cache/tuning-1.json: not JSON (delete it, or make it again with tuv bench --tune)");
+  CHECK(message(tuningJson(db, "key B")) == "/cache/tuning-1.json: not the tuning database of this device");
+  CHECK(message("{\"key\": \"key A\", \"families\": {\"warp\": {\"GATHER_LOCAL\": 6.5}}}") ==
+        "/cache/tuning-1.json: warp.GATHER_LOCAL: not an integer");
+
+  // A value outside the family's candidates is refused when a kernel would run with it.
+  const fs::path dir = freshDir("tuning_bad");
+  const char* before = std::getenv("TUV_CACHE_DIR");
+  const std::string saved = before ? before : "";
+  setenv("TUV_CACHE_DIR", dir.c_str(), 1);
+  const DeviceInfo& d = testDevice().info();
+  writeTuning(d, {{"warp", {{"GATHER_LOCAL", 96}}}});
+  try {
+    tunedValues(d, warpTuning());
+    FAIL("accepted a work-group size of 96");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()) == tuningFile(d) +
+                                       ": warp.GATHER_LOCAL = 96 is not one of 32, 64, 128, 256, 512 (tuv bench "
+                                       "--tune makes the file again)");
+  }
+  {
+    const TuningOverride o("warp", {{"GATHER_LOCAL", 32}, {"SPLAT_LOCAL", 64}});
+    CHECK(tunedValues(d, warpTuning()).at("GATHER_LOCAL") == 32);
+  }
+  writeTuning(d, {});
+  CHECK(tunedValues(d, warpTuning()).at("GATHER_LOCAL") == 256);  // the default
+  before ? setenv("TUV_CACHE_DIR", saved.c_str(), 1) : unsetenv("TUV_CACHE_DIR");
+}
+
+TEST_CASE("tuned sizes are what the kernels run with, and gather, splat and the UV step still match their references") {
+  Device& device = testDevice();
+  const TuningOverride warp("warp", {{"GATHER_LOCAL", 32}, {"SPLAT_LOCAL", 64}});
+  const TuningOverride uvopt("uvopt", {{"LOCAL", 128}, {"BIN", 8}, {"BIN_RUN", 4}, {"BIN_LOCAL", 2}});
+  std::mt19937 rng(7);
+  WarpKernels kernels(device);
+  for (const WarpRoutine& r : {WarpRoutine{WarpDirection::Gather, Sampling::Bilinear, {}},
+                               WarpRoutine{WarpDirection::Splat, Sampling::Bilinear, {}}}) {
+    const WarpInputs in = r.randomInputs({{45, 37}, AtlasLayout::densePose(12), 24, 0.9, 0, 5}, rng);
+    CHECK(maxAbsDiff(r.run(kernels, in), r.reference(in)) <= r.tolerance());
+  }
+  UvOptimizer opt(device);
+  const UvOptInputs in = UvOptRoutine::randomInputs(11, 40, 30, 12);
+  const ObjectiveWeights w;
+  cv::Mat g, gRef;
+  const ObjectiveValue v = UvOptRoutine::run(opt, in, w, &g), ref = UvOptRoutine::reference(in, w, &gRef);
+  CHECK(v.image == Approx(ref.image).epsilon(UvOptRoutine::kTermEpsilon).margin(UvOptRoutine::kTermMargin));
+  CHECK(cv::norm(g - gRef) <= UvOptRoutine::kGradientError * cv::norm(gRef));
 }

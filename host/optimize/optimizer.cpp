@@ -12,26 +12,38 @@
 namespace tuv {
 
 namespace {
-// Shared with kernels/uvopt.cl, which takes them as build options (uvoptBuildOptions).
-constexpr size_t kLocal = 64;  // the pixel kernels' work-group size; LOSS_GROUP
-constexpr int kBin = 16;       // texels per side of a bin; BIN
-constexpr int kBinRun = 16;    // pixels per work-item of uvopt_bin_count; BIN_RUN
-// One bin a work-group (4 or 16 measured no faster; a bin's cost varies with its pixels).
-constexpr size_t kBinLocal = 1;
-
 // uvopt.cl includes warp.cl, so it takes warp.cl's options too.
-std::string uvoptBuildOptions() {
-  return warpBuildOptions() + " " + buildOptions({{"BIN", kBin}, {"BIN_RUN", kBinRun}, {"LOSS_GROUP", kLocal}});
+std::string uvoptBuildOptions(const TunedValues& t) {
+  return warpBuildOptions() + " " +
+         buildOptions({{"BIN", t.at("BIN")}, {"BIN_RUN", t.at("BIN_RUN")}, {"LOSS_GROUP", t.at("LOCAL")}});
 }
 }  // namespace
 
-UvOptimizer::UvOptimizer(Device& device) : device_(device) {
+const TunableFamily& uvoptTuning() {
+  // Shared with kernels/uvopt.cl as build options (LOSS_GROUP is LOCAL: the loss reduction's
+  // group). BIN_LOCAL 1: one bin a work-group (4 or 16 measured no faster untuned; a bin's cost
+  // varies with its pixels).
+  static const TunableFamily family{"uvopt",
+                                    {{"LOCAL", 64, {16, 32, 64, 128, 256}},  // the pixel kernels' work-group size
+                                     {"BIN", 16, {8, 16, 32}},               // texels per side of a bin
+                                     {"BIN_RUN", 16, {4, 8, 16, 32}},        // pixels per work-item of uvopt_bin_count
+                                     {"BIN_LOCAL", 1, {1, 2, 4, 8}}}};       // bins per work-group
+  return family;
+}
+
+UvOptimizer::UvOptimizer(Device& device)
+    : device_(device),
+      tuning_(tunedValues(device.info(), uvoptTuning())),
+      local_(tuning_.at("LOCAL")),
+      binLocal_(tuning_.at("BIN_LOCAL")),
+      bin_(static_cast<int>(tuning_.at("BIN"))),
+      binRun_(static_cast<int>(tuning_.at("BIN_RUN"))) {
   const std::pair<cl::Kernel*, const char*> kernels[] = {
       {&binCount_, "uvopt_bin_count"},   {&binScan_, "uvopt_bin_scan"},  {&binScatter_, "uvopt_bin_scatter"},
       {&texture_, "uvopt_bin_texture"},  {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
       {&termBitsKernel_, "uvopt_terms"}, {&gradient_, "uvopt_gradient"}, {&smoothnessKernel_, "uvopt_smoothness"},
       {&descend_, "uvopt_descend"},      {&adam_, "uvopt_adam"},         {&loss_, "uvopt_loss"}};
-  const std::string options = uvoptBuildOptions();
+  const std::string options = uvoptBuildOptions(tuning_);
   for (const auto& [kernel, name] : kernels) *kernel = device.kernel("uvopt.cl", name, options);
 }
 
@@ -55,7 +67,7 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   // pixel kernels need no bounds tests. The positions also have margins for the smoothness
   // passes (see uvopt_smoothness); the other kernels see the frame alone, through a sub-buffer
   // (whose start the device must align).
-  const size_t groups = roundUp(n, kLocal);
+  const size_t groups = roundUp(n, local_);
   auto padded = [&](cl_mem_flags flags, size_t bytesPerPixel, const void* data) {
     cl::Buffer b(ctx, flags, groups * bytesPerPixel);
     q.enqueueFillBuffer(b, cl_uchar(0), 0, groups * bytesPerPixel);
@@ -79,7 +91,7 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   offsets_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, offsets.size() * 4, offsets.data());
   tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
   adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
-  binsPerSide_ = (tile_ + kBin - 1) / kBin;
+  binsPerSide_ = (tile_ + bin_ - 1) / bin_;
   bins_ = problem.atlas.parts() * binsPerSide_ * binsPerSide_;
   binCounts_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_) * 4);
   q.enqueueFillBuffer(binCounts_, cl_uint(0), 0, static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
@@ -87,9 +99,9 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   memberBin_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   memberSlot_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
   binPixels_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);  // up to four bins a pixel
-  partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, groups / kLocal * 16);
+  partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, groups / local_ * 16);
   setArgs(termBitsKernel_, part_, width_, height_, termBits_);
-  launch(q, termBitsKernel_, groups, kLocal);
+  launch(q, termBitsKernel_, groups, local_);
 
   // The terms' normalisations, as in the reference.
   const SmoothnessCounts c = countSmoothnessTerms(part);
@@ -106,21 +118,21 @@ void UvOptimizer::computeGradient() {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
   setArgs(binCount_, part_, pos_, pixels, tile_, binsPerSide_, binCounts_, memberBin_, memberSlot_);
-  launch(q, binCount_, (pixels + kBinRun - 1) / kBinRun, kLocal);
+  launch(q, binCount_, (pixels + binRun_ - 1) / binRun_, local_);
   setArgs(binScan_, binCounts_, bins_, binStart_);
   launch(q, binScan_, 1, 1);
   setArgs(binScatter_, memberBin_, memberSlot_, binStart_, pixels, binPixels_);
-  launch(q, binScatter_, pixels, kLocal);
+  launch(q, binScatter_, pixels, local_);
   setArgs(texture_, pos_, image_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, tex_);
-  launch(q, texture_, bins_, kBinLocal);
+  launch(q, texture_, bins_, binLocal_);
   setArgs(residual_, part_, pos_, image_, tex_, offsets_, tile_, texWidth_, res_);
-  launch(q, residual_, pixels, kLocal);
+  launch(q, residual_, pixels, local_);
   setArgs(adjoint_, pos_, res_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
-  launch(q, adjoint_, bins_, kBinLocal);
+  launch(q, adjoint_, bins_, binLocal_);
   setArgs(gradient_, part_, pos_, image_, res_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
-  launch(q, gradient_, pixels, kLocal);
+  launch(q, gradient_, pixels, local_);
   setArgs(smoothnessKernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
-  launch(q, smoothnessKernel_, pixels, kLocal);
+  launch(q, smoothnessKernel_, pixels, local_);
 }
 
 ObjectiveValue UvOptimizer::loss() {
@@ -128,8 +140,8 @@ ObjectiveValue UvOptimizer::loss() {
   auto& q = device_.queue();
   const int pixels = width_ * height_;
   setArgs(loss_, part_, termBits_, posPadded_, margin_, res_, pixels, width_, cImage_, smoothness_, partial_);
-  launch(q, loss_, pixels, kLocal);
-  const size_t groups = roundUp(pixels, kLocal) / kLocal;
+  launch(q, loss_, pixels, local_);
+  const size_t groups = roundUp(pixels, local_) / local_;
   std::vector<cl_float4> partial(groups);
   q.enqueueReadBuffer(partial_, CL_TRUE, 0, groups * 16, partial.data());
   ObjectiveValue v;
@@ -143,18 +155,18 @@ ObjectiveValue UvOptimizer::loss() {
 
 void UvOptimizer::step(const OptimizeParams& params, int t) {
   auto& q = device_.queue();
-  const size_t coordinates = 2 * roundUp(static_cast<size_t>(width_) * height_, kLocal);
+  const size_t coordinates = 2 * roundUp(static_cast<size_t>(width_) * height_, local_);
   const float last = static_cast<float>(tile_ - 1), rate = static_cast<float>(params.rate);
   if (params.method == OptimizeParams::Method::GradientDescent) {
     setArgs(descend_, part_, grad_, rate, last, pos_);
-    launch(q, descend_, coordinates, kLocal);
+    launch(q, descend_, coordinates, local_);
     return;
   }
   const double b1 = OptimizeParams::kAdamBeta1, b2 = OptimizeParams::kAdamBeta2;
   setArgs(adam_, part_, grad_, rate, static_cast<float>(b1), static_cast<float>(b2),
           static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)),
           static_cast<float>(OptimizeParams::kAdamEpsilon), last, m_, v_, pos_);
-  launch(q, adam_, coordinates, kLocal);
+  launch(q, adam_, coordinates, local_);
 }
 
 void UvOptimizer::enqueueStep(const OptimizeParams& params, int t) {

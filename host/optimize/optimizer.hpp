@@ -8,6 +8,7 @@
 #include "host/optimize/objective.hpp"
 #include "host/optimize/optimize_params.hpp"
 #include "host/runtime/opencl.hpp"
+#include "host/runtime/tuning.hpp"
 
 namespace tuv {
 
@@ -15,6 +16,9 @@ struct LossRecord {
   int step;
   ObjectiveValue value;
 };
+
+// The family's tunable build constants (host/runtime/tuning.hpp): LOCAL, BIN, BIN_RUN, BIN_LOCAL.
+const TunableFamily& uvoptTuning();
 
 class UvOptimizer {
  public:
@@ -45,6 +49,9 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
+  TunedValues tuning_;  // uvoptTuning()'s values on this device
+  size_t local_, binLocal_;
+  int bin_, binRun_;
   cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_,
       smoothnessKernel_, descend_, adam_, loss_;
   cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;

@@ -7,7 +7,6 @@
 namespace tuv {
 
 namespace {
-constexpr size_t kLocal = 256;    // one fixed work-group size: PoCL compiles once per local size
 constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
 
 // Parts beyond the atlas would index past the texture.
@@ -30,6 +29,13 @@ long gatherRepeat() {
 }
 }  // namespace
 
+const TunableFamily& warpTuning() {
+  // A fixed size per kernel (PoCL compiles once per local size); 256 measured best untuned.
+  static const TunableFamily family{
+      "warp", {{"GATHER_LOCAL", 256, {32, 64, 128, 256, 512}}, {"SPLAT_LOCAL", 256, {32, 64, 128, 256, 512}}}};
+  return family;
+}
+
 std::string warpBuildOptions() {
   return buildOptions({{"GATHER_RUN", kGatherRun},
                        {"GATHER_REPEAT", gatherRepeat()},
@@ -40,6 +46,8 @@ std::string warpBuildOptions() {
 
 WarpKernels::WarpKernels(Device& device)
     : device_(device),
+      gatherLocal_(tunedValues(device.info(), warpTuning()).at("GATHER_LOCAL")),
+      splatLocal_(tunedValues(device.info(), warpTuning()).at("SPLAT_LOCAL")),
       gather_(device.kernel("warp.cl", "gather", warpBuildOptions())),
       splatAcc_(device.kernel("warp.cl", "splat_accumulate", warpBuildOptions())),
       splatResolve_(device.kernel("warp.cl", "splat_resolve", warpBuildOptions())),
@@ -94,7 +102,7 @@ cl::Event WarpKernels::enqueueGather(const AtlasLayout& atlas, Sampling s, const
   // The background image argument is unused (any buffer will do) when the background is a colour.
   setArgs(gather_, part_, uv_, texture_, tileOffsets(atlas), bg.image ? image_ : output_, bg.image ? 1 : 0,
           toFloat4(bg.color), pixels, atlas.tile, atlas.width(), static_cast<int>(s), output_);
-  return launch(device_.queue(), gather_, (pixels + kGatherRun - 1) / kGatherRun, kLocal);
+  return launch(device_.queue(), gather_, (pixels + kGatherRun - 1) / kGatherRun, gatherLocal_);
 }
 
 cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
@@ -107,9 +115,9 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
     accumulatorsClear_ = false;
     q.enqueueFillBuffer(scratch_, cl_int(0), 0, static_cast<size_t>(texels) * sizeof(cl_int));
     setArgs(lastAcc_, part_, uv_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), scratch_);
-    launch(q, lastAcc_, pixels, kLocal);
+    launch(q, lastAcc_, pixels, splatLocal_);
     setArgs(lastResolve_, scratch_, image_, texels, texture_);
-    return launch(q, lastResolve_, texels, kLocal);
+    return launch(q, lastResolve_, texels, splatLocal_);
   }
   // The accumulators start at zero and splat_resolve leaves them at zero: clear only when the
   // buffer is new (or was last used for --compat).
@@ -120,9 +128,9 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   accumulatorsClear_ = true;
   setArgs(splatAcc_, part_, uv_, image_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), static_cast<int>(s),
           scratch_);
-  launch(q, splatAcc_, pixels, kLocal);
+  launch(q, splatAcc_, pixels, splatLocal_);
   setArgs(splatResolve_, scratch_, texels, kMinSplatWeight, texture_);
-  return launch(q, splatResolve_, texels, kLocal);
+  return launch(q, splatResolve_, texels, splatLocal_);
 }
 
 cv::Mat WarpKernels::downloadOutput() {

@@ -9,6 +9,7 @@
 
 #include "host/core/uvmap.hpp"
 #include "host/runtime/opencl.hpp"
+#include "host/runtime/tuning.hpp"
 
 namespace tuv {
 
@@ -21,6 +22,10 @@ enum class Sampling : int {
 // The build options of kernels/warp.cl (and of the kernel files that include it): the constants
 // it shares with the host, the Sampling values among them.
 std::string warpBuildOptions();
+
+// The family's tunable launch sizes (host/runtime/tuning.hpp): GATHER_LOCAL and SPLAT_LOCAL,
+// the work-group sizes of gather and of the splat kernels.
+const TunableFamily& warpTuning();
 
 // A texel is a hole unless the pixels splatted into it carry at least this much weight.
 constexpr float kMinSplatWeight = 1e-3f;
@@ -56,6 +61,7 @@ class WarpKernels {
 
  private:
   Device& device_;
+  size_t gatherLocal_, splatLocal_;  // from warpTuning()
   cl::Kernel gather_, splatAcc_, splatResolve_, lastAcc_, lastResolve_;
   cl::Buffer part_, uv_, image_, texture_, output_, scratch_, offsets_;
   size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0,
