@@ -1,8 +1,5 @@
 #include "host/bench/cases.hpp"
 
-#include <unistd.h>
-
-#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -38,29 +35,14 @@ struct FrameSize {
 };
 const FrameSize kSizes[] = {{256, 256}, {720, 940}, {1920, 1080}};
 
-// A private folder, removed with everything in it.
-struct Scratch {
-  fs::path path;
-  Scratch() {
-    static std::atomic<int> counter{0};
-    path = fs::temp_directory_path() / ("tuv-bench-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::create_directories(path);
-  }
-  ~Scratch() {
-    std::error_code ignored;
-    fs::remove_all(path, ignored);
-  }
-};
-
-// Runs an embedded PyTorch script with $TUV_PYTHON (else Debian's /usr/bin/python3): the
+// Runs an embedded PyTorch script with pythonInterpreter(): the
 // seconds on its "<key> <milliseconds>" line and the spread on its "spread <s>" line into `p`,
 // or in p.skipped why it could not run.
 void pythonBaseline(const char* source, const std::vector<std::string>& arguments, const std::string& key,
-                    const Scratch& scratch, Prepared& p) {
-  const char* python = std::getenv("TUV_PYTHON");
+                    const ScratchFolder& scratch, Prepared& p) {
   const fs::path script = scratch.path / "baseline.py", log = scratch.path / "baseline.log";
   writeFileAtomic(script, source);
-  std::vector<std::string> argv{python && *python ? python : "/usr/bin/python3", script.string()};
+  std::vector<std::string> argv{pythonInterpreter(), script.string()};
   argv.insert(argv.end(), arguments.begin(), arguments.end());
   int status = 1;
   try {
@@ -140,17 +122,11 @@ Prepared uvoptStep(FrameSize s, Device* device) {
 // The same objective and Adam step in PyTorch on the CPU (host/bench/uvopt_torch.py).
 Prepared uvoptTorch(FrameSize s, int steps) {
   const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
-  Scratch scratch;
-  const UvMap uv = fromTexelPositions(in.positions, in.problem.part, in.problem.atlas.tile);
-  cv::Mat iuv(uv.height(), uv.width(), CV_32FC3), bgr;
-  for (int y = 0; y < uv.height(); ++y)
-    for (int x = 0; x < uv.width(); ++x) {
-      const cv::Vec2f t = uv.uv.at<cv::Vec2f>(y, x);
-      iuv.at<cv::Vec3f>(y, x) = cv::Vec3f(uv.part.at<uint8_t>(y, x), t[0], t[1]);
-    }
+  ScratchFolder scratch("tuv-bench");
+  cv::Mat bgr;
   cv::cvtColor(in.problem.image, bgr, cv::COLOR_BGRA2BGR);
   writeFloatNpy(scratch.path / "image.npy", bgr);
-  writeFloatNpy(scratch.path / "iuv.npy", iuv);
+  writeIuvNpy(scratch.path / "iuv.npy", fromTexelPositions(in.positions, in.problem.part, in.problem.atlas.tile));
   Prepared p;
   p.work = {double(cv::countNonZero(in.problem.part)), UvOptRoutine::bytesPerStep(in), UvOptRoutine::flopsPerStep(in)};
   pythonBaseline(uvoptTorchSource(),
@@ -255,7 +231,7 @@ Prepared convLayer(const ConvLayer& c, ConvAlgorithm algorithm, Device* device) 
 }
 
 Prepared convTorch(const ConvLayer& c, bool quick) {
-  Scratch scratch;
+  ScratchFolder scratch("tuv-bench");
   Prepared p;
   p.work = {double(c.batch) * c.size * c.size, c.bytes(), c.flops()};
   pythonBaseline(convTorchSource(),

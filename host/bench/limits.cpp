@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "host/bench/suite.hpp"
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
 #include "host/core/timing.hpp"
@@ -21,17 +22,7 @@ constexpr size_t kStreamFloats = 1 << 24;  // 64 MiB per array: larger than ever
 constexpr double kFmaCallSeconds = 0.02;   // an FMA call long enough to time
 
 // The best (shortest) of kRuns calls of `call`, after one untimed call.
-template <class Call>
-double bestSeconds(Call&& call) {
-  call();
-  double best = 1e30;
-  for (int r = 0; r < kRuns; ++r) {
-    const auto t0 = Clock::now();
-    call();
-    best = std::min(best, secondsSince(t0));
-  }
-  return best;
-}
+double bestSeconds(const std::function<void()>& call) { return timeCalls(call, kRuns, 0).fastest; }
 
 double deviceStream(Device& device, const std::string& name, size_t n, size_t local) {
   cl::Kernel kernel = device.kernel("bench_limits.cl", name, buildOptions({{"FMA_CHAINS", 1}, {"FMA_WIDTH", 1}}));
@@ -129,22 +120,10 @@ void onEveryCore(unsigned threads, Work&& work) {
   for (auto& t : pool) t.join();
 }
 
-std::string cacheFile(const std::string& key) {
-  const std::string dir = program_cache::directory();
-  return dir.empty() ? "" : dir + "/limits-" + hex64(fnv1a64(key)) + ".json";
-}
-
-std::string cpuModel() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown CPU";
-}
-
 // The limits `key` names, from its cache file, or measured and stored.
 template <class Measure>
 Limits cachedLimits(const std::string& key, bool remeasure, Measure&& measure) {
-  const std::string file = cacheFile(key);
+  const std::string file = program_cache::sideFile("limits", key);
   if (!remeasure && !file.empty() && fs::exists(file)) {
     try {
       return parseLimits(readFile(file), key, file);
@@ -160,6 +139,13 @@ Limits cachedLimits(const std::string& key, bool remeasure, Measure&& measure) {
   return limits;
 }
 }  // namespace
+
+std::string hostCpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
 
 Limits measureDeviceLimits(Device& device) {
   Limits l;
@@ -231,35 +217,24 @@ Limits measureHostLimits() {
 }
 
 Limits deviceLimits(Device& device, bool remeasure) {
-  const DeviceInfo& d = device.info();
-  const std::string key = "limits/2\x1f" + d.platform + "\x1f" + d.name + "\x1f" + d.driver + "\x1f" + d.version;
+  const std::string key = "limits/2\x1f" + program_cache::deviceIdentity(device.info());
   return cachedLimits(key, remeasure, [&] { return measureDeviceLimits(device); });
 }
 
 Limits hostLimits(bool remeasure) {
   const std::string key =
-      "limits/2\x1fhost\x1f" + cpuModel() + "\x1f" + std::to_string(std::thread::hardware_concurrency());
+      "limits/2\x1fhost\x1f" + hostCpuModel() + "\x1f" + std::to_string(std::thread::hardware_concurrency());
   return cachedLimits(key, remeasure, measureHostLimits);
 }
 
-std::string limitsJson(const Limits& l, const std::string& key) {
-  nlohmann::json j = {{"key", key},
-                      {"copy_GBs", l.copyGBs},
-                      {"triad_GBs", l.triadGBs},
-                      {"fma_GFLOPs", l.fmaGFlops},
-                      {"scalar_fma_GFLOPs", l.scalarFmaGFlops}};
-  return j.dump(1) + "\n";
+nlohmann::json limitsToJson(const Limits& l) {
+  return {{"copy_GBs", l.copyGBs},
+          {"triad_GBs", l.triadGBs},
+          {"fma_GFLOPs", l.fmaGFlops},
+          {"scalar_fma_GFLOPs", l.scalarFmaGFlops}};
 }
 
-Limits parseLimits(const std::string& text, const std::string& key, const std::string& file) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception&) {
-    throw InputError(file, "not JSON");
-  }
-  if (!j.is_object() || !j.contains("key") || !j["key"].is_string() || j["key"] != key)
-    throw InputError(file, "not the limits of this device");
+Limits limitsFromJson(const nlohmann::json& j, const std::string& file) {
   Limits l;
   for (auto [name, value] : {std::pair{"copy_GBs", &l.copyGBs}, std::pair{"triad_GBs", &l.triadGBs},
                              std::pair{"fma_GFLOPs", &l.fmaGFlops}}) {
@@ -273,6 +248,24 @@ Limits parseLimits(const std::string& text, const std::string& key, const std::s
     throw InputError(file, "scalar_fma_GFLOPs is missing or negative");
   l.scalarFmaGFlops = j["scalar_fma_GFLOPs"].get<double>();
   return l;
+}
+
+std::string limitsJson(const Limits& l, const std::string& key) {
+  nlohmann::json j = limitsToJson(l);
+  j["key"] = key;
+  return j.dump(1) + "\n";
+}
+
+Limits parseLimits(const std::string& text, const std::string& key, const std::string& file) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(file, "not JSON");
+  }
+  if (!j.is_object() || !j.contains("key") || !j["key"].is_string() || j["key"] != key)
+    throw InputError(file, "not the limits of this device");
+  return limitsFromJson(j, file);
 }
 
 }  // namespace tuv::bench

@@ -4,8 +4,11 @@
 // vectorise badly on PoCL, so its figures sit far below what the cores do; these kernels
 // (kernels/bench_limits.cl) are written the way PoCL vectorises, and the host's limits come
 // from plain C++ on every core, so the two can be compared.
+#include <algorithm>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "host/runtime/opencl.hpp"
 
@@ -39,6 +42,14 @@ struct LimitKernelOutputs {
 };
 LimitKernelOutputs runLimitKernels(Device& device, const std::vector<float>& b, const std::vector<float>& c, float s,
                                    size_t fmaItems, int iterations, int chains, int width);
+
+// The limits as JSON fields (the cache entry's and tuv bench's report's); from JSON throws
+// InputError naming `file` for a missing, non-finite or non-positive figure.
+nlohmann::json limitsToJson(const Limits& limits);
+Limits limitsFromJson(const nlohmann::json& j, const std::string& file);
+
+// The host's CPU ("model name" of /proc/cpuinfo).
+std::string hostCpuModel();
 
 // The cache entry's format (JSON); parse throws InputError naming `file` for bad content.
 std::string limitsJson(const Limits& limits, const std::string& key);

@@ -16,8 +16,6 @@ namespace tuv::bench {
 namespace {
 using nlohmann::json;
 
-double now() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
-
 std::string deviceLabel(int index) { return index < 0 ? "host" : "#" + std::to_string(index); }
 
 void printLimits(const char* label, const std::string& what, const Limits& l) {
@@ -36,9 +34,7 @@ std::string number(double v) {
 }
 }  // namespace
 
-TablePrinter::TablePrinter(const BenchReport& report, bool enabled, size_t cases)
-    : enabled_(enabled), cases_(cases), started_(now()) {
-  if (!enabled_) return;
+TablePrinter::TablePrinter(const BenchReport& report, size_t cases) : cases_(cases), started_(Clock::now()) {
   std::printf("limits (measured by tuv bench; cached per device, --remeasure-limits measures again):\n");
   printLimits("host", report.hostCpu + ", " + std::to_string(report.hostThreads) + " threads", report.hostLimits);
   for (size_t i = 0; i < report.devices.size(); ++i) {
@@ -51,8 +47,8 @@ TablePrinter::TablePrinter(const BenchReport& report, bool enabled, size_t cases
 }
 
 void TablePrinter::starting(const Result& r) {
-  if (!enabled_ || !::isatty(2)) return;
-  const double elapsed = now() - started_;
+  if (!::isatty(2)) return;
+  const double elapsed = secondsSince(started_);
   std::string eta = done_ ? ", ETA " + formatDuration(elapsed / done_ * (cases_ - done_)) : "";
   std::fprintf(stderr, "\r\033[K[%zu/%zu] %s on %s%s", done_ + 1, cases_, r.name.c_str(),
                deviceLabel(r.deviceIndex).c_str(), eta.c_str());
@@ -61,7 +57,6 @@ void TablePrinter::starting(const Result& r) {
 
 void TablePrinter::row(const Result& r) {
   ++done_;
-  if (!enabled_) return;
   if (::isatty(2)) std::fprintf(stderr, "\r\033[K");
   const std::string device = deviceLabel(r.deviceIndex);
   if (!r.skipped.empty()) {
@@ -82,23 +77,15 @@ void TablePrinter::row(const Result& r) {
 }
 
 void TablePrinter::finish() {
-  if (!enabled_) return;
   std::printf(
       "\nms/call: median of the repetitions; +-%%: half their range. of peak: the larger of GB/s over the bandwidth "
       "and GFLOP/s over the FMA rate of the limits above (bw / fma). Baselines run on the host.\n"
       "%zu cases in %s.\n",
-      cases_, formatDuration(now() - started_).c_str());
+      cases_, formatDuration(secondsSince(started_)).c_str());
 }
 
 // ---------------------------------------------------------------- JSON
 namespace {
-json limitsToJson(const Limits& l) {
-  return {{"copy_GBs", l.copyGBs},
-          {"triad_GBs", l.triadGBs},
-          {"fma_GFLOPs", l.fmaGFlops},
-          {"scalar_fma_GFLOPs", l.scalarFmaGFlops}};
-}
-
 // The member `key` of `j`, of the JSON type `T` reads, or InputError naming the file and key.
 template <class T>
 T member(const json& j, const char* key, const std::string& file) {
@@ -112,11 +99,6 @@ T member(const json& j, const char* key, const std::string& file) {
   if constexpr (std::is_floating_point_v<T>)
     if (!std::isfinite(value) || value < 0) throw InputError(file, std::string("\"") + key + "\" is not a number >= 0");
   return value;
-}
-
-Limits limitsFromJson(const json& j, const std::string& file) {
-  return {member<double>(j, "copy_GBs", file), member<double>(j, "triad_GBs", file),
-          member<double>(j, "fma_GFLOPs", file), member<double>(j, "scalar_fma_GFLOPs", file)};
 }
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "host/bench/suite.hpp"
+#include "host/core/timing.hpp"
 
 namespace tuv::bench {
 
@@ -13,15 +14,14 @@ namespace tuv::bench {
 // a terminal.
 class TablePrinter {
  public:
-  TablePrinter(const BenchReport& report, bool enabled, size_t cases);
+  TablePrinter(const BenchReport& report, size_t cases);
   void starting(const Result& r);
   void row(const Result& r);
   void finish();
 
  private:
-  bool enabled_;
   size_t cases_, done_ = 0;
-  double started_;
+  Clock::time_point started_;
 };
 
 std::string reportJson(const BenchReport& report);

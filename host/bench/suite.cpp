@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
-#include <fstream>
 #include <map>
 #include <regex>
 #include <set>
@@ -44,13 +43,6 @@ std::string isoNow() {
   return buf;
 }
 
-std::string hostCpuName() {
-  std::ifstream in("/proc/cpuinfo");
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown CPU";
-}
-
 // The limit a case comes closest to, and how close: bytes against the bandwidth, flops
 // against the FMA rate.
 void rateAgainst(const Limits& limits, Result& r) {
@@ -70,8 +62,6 @@ std::vector<const BenchCase*> selected(const std::vector<BenchCase>& cases, cons
   } catch (const std::regex_error& e) {
     throw UsageError("--filter: not a regular expression: " + filter);
   }
-  std::map<std::string, const BenchCase*> byName;
-  for (const BenchCase& c : cases) byName[c.name()] = &c;
   std::set<std::string> wanted;
   for (const BenchCase& c : cases)
     if (std::regex_search(c.name(), pattern)) {
@@ -108,13 +98,13 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
   BenchReport report;
   report.created = isoNow();
   report.quick = options.quick;
-  report.hostCpu = hostCpuName();
+  report.hostCpu = hostCpuModel();
   report.hostThreads = std::max(1u, std::thread::hardware_concurrency());
   report.hostLimits = hostLimits(options.remeasure);
   for (auto& d : devices) report.devices.push_back({d->info(), deviceLimits(*d, options.remeasure)});
   size_t count = 0;
   for (const BenchCase* c : todo) count += c->onDevice ? devices.size() : 1;
-  TablePrinter table(report, options.tableOnStdout, count);
+  TablePrinter table(report, count);
   const int repetitions = options.quick ? std::min(options.repetitions, 3) : options.repetitions;
   const double minSeconds = options.quick ? 0.05 : 0.2;
   std::map<std::string, double> baselineSeconds;  // by name

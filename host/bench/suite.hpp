@@ -84,7 +84,6 @@ struct SuiteOptions {
   int repetitions = 5;     // --repetitions
   bool quick = false;      // --quick: 3 repetitions of >= 0.05 s, else of >= 0.2 s
   bool remeasure = false;  // --remeasure-limits
-  bool tableOnStdout = true;
 };
 
 // Runs the cases the filter selects (and their baselines), printing each row as it is

@@ -47,6 +47,16 @@ std::string hex64(uint64_t v);
 
 std::string readFile(const fs::path& path);  // throws InputError
 
+// A private folder under the system's temporary one ("<prefix>-<pid>-<n>"), removed with
+// everything in it when the object goes: where an embedded script and its output live.
+struct ScratchFolder {
+  explicit ScratchFolder(const std::string& prefix);
+  ~ScratchFolder();
+  ScratchFolder(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(const ScratchFolder&) = delete;
+  fs::path path;
+};
+
 // An exclusive advisory lock (flock) on `file`, created if need be, held while the object
 // lives: processes sharing a folder (the shards of one `tuv run`) take turns with it.
 class FileLock {

@@ -1,5 +1,7 @@
 #include "host/core/process.hpp"
 
+#include <cstdlib>
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -39,6 +41,11 @@ std::string lastLineOf(const fs::path& file) {
   while (std::getline(in, line))
     if (!line.empty()) last = line;
   return last;
+}
+
+std::string pythonInterpreter() {
+  const char* python = std::getenv("TUV_PYTHON");
+  return python && *python ? python : "/usr/bin/python3";
 }
 
 }  // namespace tuv

@@ -12,6 +12,10 @@ namespace tuv {
 // when killed). Error naming the program when it cannot be started.
 int runProcess(const std::vector<std::string>& argv, const fs::path& output);
 
+// The Python that runs the embedded scripts (the DensePose dump reader, tuv bench's PyTorch
+// baselines): $TUV_PYTHON, else Debian's /usr/bin/python3 (where python3-torch installs).
+std::string pythonInterpreter();
+
 // The last non-empty line of a file ("" when none).
 std::string lastLineOf(const fs::path& file);
 

@@ -1,9 +1,6 @@
 #include "host/io/densepose_dump.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -20,22 +17,6 @@ namespace tuv {
 const char* densePoseReaderSource();  // host/io/densepose_dump.py, embedded by CMake
 
 namespace {
-// A private folder for the reader's output, removed with everything in it.
-struct ScratchFolder {
-  fs::path path;
-  ScratchFolder() {
-    static std::atomic<int> counter{0};
-    path =
-        fs::temp_directory_path() / ("tuv-densepose-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~ScratchFolder() {
-    std::error_code ignored;
-    fs::remove_all(path, ignored);
-  }
-};
-
 // The reader's last line, without the file name it starts with.
 std::string readerMessage(const fs::path& log, const fs::path& dump) {
   std::string last = lastLineOf(log);
@@ -47,9 +28,8 @@ std::string readerMessage(const fs::path& log, const fs::path& dump) {
 
 std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
   if (!fs::is_regular_file(dump)) throw InputError(dump.string(), "no such file");
-  const char* python = std::getenv("TUV_PYTHON");
-  const std::string interpreter = python && *python ? python : "/usr/bin/python3";
-  ScratchFolder scratch;
+  const std::string interpreter = pythonInterpreter();
+  ScratchFolder scratch("tuv-densepose");
   const fs::path script = scratch.path / "densepose_dump.py", log = scratch.path / "reader.log";
   writeFileAtomic(script, densePoseReaderSource());
   int status = 0;

@@ -31,19 +31,18 @@ const TunableFamily& uvoptTuning() {
   return family;
 }
 
-UvOptimizer::UvOptimizer(Device& device)
-    : device_(device),
-      tuning_(tunedValues(device.info(), uvoptTuning())),
-      local_(tuning_.at("LOCAL")),
-      binLocal_(tuning_.at("BIN_LOCAL")),
-      bin_(static_cast<int>(tuning_.at("BIN"))),
-      binRun_(static_cast<int>(tuning_.at("BIN_RUN"))) {
+UvOptimizer::UvOptimizer(Device& device) : device_(device) {
+  const TunedValues tuning = tunedValues(device.info(), uvoptTuning());
+  local_ = tuning.at("LOCAL");
+  binLocal_ = tuning.at("BIN_LOCAL");
+  bin_ = static_cast<int>(tuning.at("BIN"));
+  binRun_ = static_cast<int>(tuning.at("BIN_RUN"));
   const std::pair<cl::Kernel*, const char*> kernels[] = {
       {&binCount_, "uvopt_bin_count"},   {&binScan_, "uvopt_bin_scan"},  {&binScatter_, "uvopt_bin_scatter"},
       {&texture_, "uvopt_bin_texture"},  {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
       {&termBitsKernel_, "uvopt_terms"}, {&gradient_, "uvopt_gradient"}, {&smoothnessKernel_, "uvopt_smoothness"},
       {&descend_, "uvopt_descend"},      {&adam_, "uvopt_adam"},         {&loss_, "uvopt_loss"}};
-  const std::string options = uvoptBuildOptions(tuning_);
+  const std::string options = uvoptBuildOptions(tuning);
   for (const auto& [kernel, name] : kernels) *kernel = device.kernel("uvopt.cl", name, options);
 }
 

@@ -49,8 +49,7 @@ class UvOptimizer {
   cv::Mat downloadPositions();
 
   Device& device_;
-  TunedValues tuning_;  // uvoptTuning()'s values on this device
-  size_t local_, binLocal_;
+  size_t local_, binLocal_;  // uvoptTuning()'s values on this device
   int bin_, binRun_;
   cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_,
       smoothnessKernel_, descend_, adam_, loss_;

@@ -289,14 +289,18 @@ std::string directory() {
   return "";
 }
 
+std::string deviceIdentity(const DeviceInfo& d) {
+  return d.platform + "\x1f" + d.name + "\x1f" + d.driver + "\x1f" + d.version;
+}
+
+std::string sideFile(const std::string& kind, const std::string& key) {
+  const std::string dir = directory();
+  return dir.empty() ? "" : dir + "/" + kind + "-" + hex64(fnv1a64(key)) + ".json";
+}
+
 namespace {
 uint64_t cacheKey(const DeviceInfo& d, const std::string& source, const std::string& options) {
-  uint64_t h = fnv1a64(source);
-  for (const std::string* part : {&options, &d.platform, &d.name, &d.driver, &d.version}) {
-    h = fnv1a64("\x1f", 1, h);
-    h = fnv1a64(*part, h);
-  }
-  return h;
+  return fnv1a64(deviceIdentity(d), fnv1a64("\x1f", 1, fnv1a64(options, fnv1a64("\x1f", 1, fnv1a64(source)))));
 }
 
 // Entry layout: magic, key, payload size, payload hash, payload. Anything else is corrupt.

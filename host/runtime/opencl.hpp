@@ -74,6 +74,11 @@ namespace program_cache {
 std::string directory();
 // The file that holds (or would hold) the binary for this source and options on `device`.
 std::string entryPath(const DeviceInfo& device, const std::string& source, const std::string& options);
+// What names a device in the cache's keys: platform, name, driver and version.
+std::string deviceIdentity(const DeviceInfo& device);
+// A JSON file kept beside the binaries, "<directory>/<kind>-<hash of key>.json" ("" when the
+// cache is off): tuv bench's measured limits and the tuning databases.
+std::string sideFile(const std::string& kind, const std::string& key);
 }  // namespace program_cache
 
 // A constant that host and kernel share, defined once on the host and handed to the OpenCL

@@ -22,14 +22,9 @@ std::string join(const std::vector<long>& values) {
 }
 }  // namespace
 
-std::string tuningKey(const DeviceInfo& d) {
-  return "tuning/1\x1f" + d.platform + "\x1f" + d.name + "\x1f" + d.driver + "\x1f" + d.version;
-}
+std::string tuningKey(const DeviceInfo& device) { return "tuning/1\x1f" + program_cache::deviceIdentity(device); }
 
-std::string tuningFile(const DeviceInfo& device) {
-  const std::string dir = program_cache::directory();
-  return dir.empty() ? "" : dir + "/tuning-" + hex64(fnv1a64(tuningKey(device))) + ".json";
-}
+std::string tuningFile(const DeviceInfo& device) { return program_cache::sideFile("tuning", tuningKey(device)); }
 
 TuningDatabase readTuning(const DeviceInfo& device) {
   const std::string file = tuningFile(device);

@@ -44,10 +44,12 @@ std::string warpBuildOptions() {
                        {"SAMPLE_TRUNCATE", static_cast<int>(Sampling::Truncate)}});
 }
 
-WarpKernels::WarpKernels(Device& device)
+WarpKernels::WarpKernels(Device& device) : WarpKernels(device, tunedValues(device.info(), warpTuning())) {}
+
+WarpKernels::WarpKernels(Device& device, const TunedValues& tuning)
     : device_(device),
-      gatherLocal_(tunedValues(device.info(), warpTuning()).at("GATHER_LOCAL")),
-      splatLocal_(tunedValues(device.info(), warpTuning()).at("SPLAT_LOCAL")),
+      gatherLocal_(tuning.at("GATHER_LOCAL")),
+      splatLocal_(tuning.at("SPLAT_LOCAL")),
       gather_(device.kernel("warp.cl", "gather", warpBuildOptions())),
       splatAcc_(device.kernel("warp.cl", "splat_accumulate", warpBuildOptions())),
       splatResolve_(device.kernel("warp.cl", "splat_resolve", warpBuildOptions())),

@@ -60,8 +60,9 @@ class WarpKernels {
   cv::Mat downloadTexture(const AtlasLayout& atlas);
 
  private:
+  WarpKernels(Device& device, const TunedValues& tuning);  // warpTuning()'s values
   Device& device_;
-  size_t gatherLocal_, splatLocal_;  // from warpTuning()
+  size_t gatherLocal_, splatLocal_;
   cl::Kernel gather_, splatAcc_, splatResolve_, lastAcc_, lastResolve_;
   cl::Buffer part_, uv_, image_, texture_, output_, scratch_, offsets_;
   size_t partBytes_ = 0, uvBytes_ = 0, imageBytes_ = 0, textureBytes_ = 0, outputBytes_ = 0, scratchBytes_ = 0,
