@@ -21,12 +21,20 @@ asan_pass() {
     "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
     "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
   # The environment reaches the test discovery at build time, the tests and the tuv they run.
-  export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:strict_init_order=1
+  # intercept_tls_get_addr=0: GCC 12's sanitizer runtime takes a malloc'd dynamic-TLS block that
+  # happens to sit at a page offset of 16 for a pre-2.25 glibc header, and LeakSanitizer's tracer
+  # then crashes at exit ("Tracer caught signal 11", a bogus DTLS range; PoCL's kernel builds
+  # hit it). Leaks are still found (static TLS, stacks, globals and the heap are scanned).
+  export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:strict_init_order=1:intercept_tls_get_addr=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   cmake --build build-asan -j"$jobs" --target tuv_tests
   echo "sanitizers: asan build $((SECONDS - start)) s"
   local tests=$SECONDS
-  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+  # Explicit: `set -e` does not reach a function run on the left of && (the "all" case).
+  if ! ctest --test-dir build-asan --output-on-failure -j"$jobs"; then
+    echo "sanitizers: the ASan + UBSan suite failed" >&2
+    exit 1
+  fi
   echo "sanitizers: asan tests $((SECONDS - tests)) s"
 }
 
@@ -94,6 +102,9 @@ oclgrind_pass() {
 case "${1:-all}" in
   asan) asan_pass ;;
   oclgrind) oclgrind_pass ;;
-  all) asan_pass && oclgrind_pass ;;
+  all)
+    asan_pass
+    oclgrind_pass
+    ;;
   *) echo "usage: $0 [asan|oclgrind]" >&2; exit 2 ;;
 esac
