@@ -144,8 +144,7 @@ TEST_CASE("tuv eval: the frame where a thread's run of frames begins is measured
   for (size_t i : {15, 16, 17}) {
     INFO("frame " << i);
     const FrameInput prev = input(i - 1), cur = input(i);
-    const double tdiff =
-        temporalDifference(warp, prev.uv, cur.uv, render(i - 1), render(i), AtlasLayout::densePose(16)).mean;
+    const double tdiff = temporalDifference(prev.uv, cur.uv, render(i - 1), render(i), AtlasLayout::densePose(16)).mean;
     const double tof = flowDistance(tofFlow(render(i - 1), render(i)), tofFlow(toBgr8(prev.image), toBgr8(cur.image)));
     const std::vector<std::string>& row = rows.at("frame" + std::to_string(i));
     CHECK(std::stod(row[4]) == Approx(tof).epsilon(1e-5));

@@ -1,8 +1,11 @@
 // The quality measures (host/metrics/metrics.hpp) on inputs with a known answer.
 #include <catch2/catch.hpp>
 
+#include <cstring>
+
 #include <opencv2/imgproc.hpp>
 
+#include "host/bench/warp_routine.hpp"
 #include "host/metrics/metrics.hpp"
 #include "tests/helpers.hpp"
 
@@ -53,6 +56,32 @@ TEST_CASE("PSNR and SSIM: known answers", "[metrics]") {
   CHECK(ssim(a, noisy) < 0.6);
 }
 
+TEST_CASE("SSIM's loops give the bits of its matrix expressions", "[metrics]") {
+  // Wang et al.'s formula as OpenCV matrix expressions, the form the loops replaced.
+  auto expressions = [](const cv::Mat& a8, const cv::Mat& b8) {
+    cv::Mat a, b;
+    a8.convertTo(a, CV_64F);
+    b8.convertTo(b, CV_64F);
+    const cv::Scalar c1 = cv::Scalar::all(std::pow(0.01 * 255, 2)), c2 = cv::Scalar::all(std::pow(0.03 * 255, 2));
+    auto blur = [](const cv::Mat& m) {
+      cv::Mat out;
+      cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
+      return out;
+    };
+    const cv::Mat ma = blur(a), mb = blur(b);
+    const cv::Mat va = blur(a.mul(a)) - ma.mul(ma), vb = blur(b.mul(b)) - mb.mul(mb), cov = blur(a.mul(b)) - ma.mul(mb);
+    cv::Mat map;
+    cv::divide((2 * ma.mul(mb) + c1).mul(2 * cov + c2), (ma.mul(ma) + mb.mul(mb) + c1).mul(va + vb + c2), map);
+    const cv::Scalar m = cv::mean(map);
+    return (m[0] + m[1] + m[2]) / 3;
+  };
+  const cv::Mat a = texturedImage({70, 50}, 7), b = shifted(a, 1, 2);
+  for (const cv::Mat& other : {a, b, cv::Mat(a.size(), CV_8UC3, cv::Scalar::all(0))}) {
+    const double loops = ssim(a, other), reference = expressions(a, other);
+    CHECK(std::memcmp(&loops, &reference, sizeof(double)) == 0);
+  }
+}
+
 TEST_CASE("tOF: zero for the same motion, the shift when the output stands still", "[metrics]") {
   const cv::Mat a = texturedImage({96, 96}, 2);
   const cv::Mat moved = shifted(a, 2, 0);
@@ -65,7 +94,6 @@ TEST_CASE("tOF: zero for the same motion, the shift when the output stands still
 }
 
 TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickering one, motion followed", "[metrics]") {
-  WarpKernels warp(testDevice());
   const AtlasLayout atlas = AtlasLayout::densePose(64);
   // A 40 x 40 patch of part 1 mapping one pixel to one texel.
   auto uvAt = [&](int ox) {
@@ -79,26 +107,25 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
   };
   const cv::Mat render = texturedImage({64, 48}, 4);
   const UvMap still = uvAt(0);
-  const TDiff zero = temporalDifference(warp, still, still, render, render, atlas);
+  const TDiff zero = temporalDifference(still, still, render, render, atlas);
   CHECK(zero.pixels == 40 * 40);
   CHECK(zero.mean < 1e-6);
   // The same UVs, the render 6 levels brighter everywhere: 3 channels x 6.
   cv::Mat brighter;
   cv::add(render, cv::Scalar::all(6), brighter);
-  CHECK(temporalDifference(warp, still, still, render, brighter, atlas).mean == Approx(18).margin(0.5));
+  CHECK(temporalDifference(still, still, render, brighter, atlas).mean == Approx(18).margin(0.5));
   // The surface moves 3 px right and the render moves with it: the UVs explain the motion.
   const UvMap moved = uvAt(3);
   const cv::Mat renderMoved = shifted(render, 3, 0);
-  const TDiff followed = temporalDifference(warp, still, moved, render, renderMoved, atlas);
+  const TDiff followed = temporalDifference(still, moved, render, renderMoved, atlas);
   // ... while a render that does not move does not match the motion.
-  const TDiff notFollowed = temporalDifference(warp, still, moved, render, render, atlas);
+  const TDiff notFollowed = temporalDifference(still, moved, render, render, atlas);
   INFO("T-diff followed " << followed.mean << ", not followed " << notFollowed.mean);
   CHECK(followed.mean < 2);
   CHECK(notFollowed.mean > 10 * followed.mean);
   // From each frame's texel positions (what a sequence computes once a frame): the same.
-  const TDiff fromPositions =
-      temporalDifference(warp, texelPositionsOf(warp, still, atlas), texelPositionsOf(warp, moved, atlas), moved,
-                         render, renderMoved, atlas);
+  const TDiff fromPositions = temporalDifference(texelPositionsOf(still, atlas), texelPositionsOf(moved, atlas), moved,
+                                                 render, renderMoved, atlas);
   CHECK(fromPositions.mean == followed.mean);
   CHECK(fromPositions.pixels == followed.pixels);
   // A part that comes into view has no motion: its pixels are counted apart, not compared.
@@ -108,8 +135,36 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
       withHand.part.at<uint8_t>(y, x) = 2;
       withHand.uv.at<cv::Vec2f>(y, x) = {0.5f, 0.5f};
     }
-  const TDiff appearing = temporalDifference(warp, still, withHand, render, render, atlas);
+  const TDiff appearing = temporalDifference(still, withHand, render, render, atlas);
   CHECK(appearing.unseen == 100);
   CHECK(appearing.pixels == 40 * 40);
   CHECK(appearing.mean < 1e-6);
+}
+
+TEST_CASE("T-diff's motion on the host gives the bits of the device's gather", "[metrics]") {
+  std::mt19937 rng(41);
+  const AtlasLayout atlas = AtlasLayout::densePose(32);
+  const bench::WarpRoutine splat{bench::WarpDirection::Splat, Sampling::Bilinear, {}};
+  const bench::WarpInputs a = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
+  const bench::WarpInputs b = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
+  const TexelPositions prev = texelPositionsOf(a.uv, atlas), cur = texelPositionsOf(b.uv, atlas);
+  // The texels' motion over the whole atlas, every texel weighing fully, gathered by the kernel.
+  cv::Mat motion(atlas.size(), CV_32FC4);
+  for (int y = 0; y < motion.rows; ++y)
+    for (int x = 0; x < motion.cols; ++x) {
+      const cv::Vec4f c = cur.positions.at<cv::Vec4f>(y, x), p = prev.positions.at<cv::Vec4f>(y, x);
+      motion.at<cv::Vec4f>(y, x) = {c[0] - p[0], c[1] - p[1], 0, 1};
+    }
+  WarpKernels warp(testDevice());
+  const cv::Mat gathered = warp.gather(b.uv, motion, atlas, Sampling::Bilinear);
+  const cv::Mat v = pixelMotion(prev, cur, b.uv, atlas);
+  size_t differ = 0;
+  for (int y = 0; y < v.rows; ++y)
+    for (int x = 0; x < v.cols; ++x) {
+      const cv::Vec4f g = gathered.at<cv::Vec4f>(y, x);
+      const cv::Vec2f h = v.at<cv::Vec2f>(y, x);
+      if (std::memcmp(&g[0], &h[0], 2 * sizeof(float)) != 0) ++differ;
+    }
+  CHECK(differ == 0);
+  CHECK(cv::countNonZero(b.uv.part) > 1000);
 }

@@ -1,7 +1,10 @@
 // Texture stage: hole filling and the atlas file format.
 #include <catch2/catch.hpp>
 
+#include <cstring>
 #include <fstream>
+
+#include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
 #include "host/texture/texture.hpp"
@@ -9,6 +12,57 @@
 
 using namespace tuv;
 using namespace tuv::test;
+
+namespace {
+// Push-pull as the textbook writes it, every texel of every level blended the same way: a
+// premultiplied pyramid (INTER_AREA) down to one texel, then each level normalised and blended
+// with the one above (INTER_LINEAR) by its coverage; measured texels keep their colour.
+void fillTileReference(cv::Mat tile) {
+  const float measured = 1.0f;  // 255 scaled by 1/255, as fillHoles weighs a measured texel
+  cv::Mat premult(tile.size(), CV_32FC4);
+  bool any = false;
+  for (int y = 0; y < tile.rows; ++y)
+    for (int x = 0; x < tile.cols; ++x) {
+      const cv::Vec4f t = tile.at<cv::Vec4f>(y, x);
+      const float w = t[3] >= 1.0f ? measured : 0.0f;
+      any = any || w > 0;
+      premult.at<cv::Vec4f>(y, x) = {t[0] * w, t[1] * w, t[2] * w, w};
+    }
+  if (!any) return;
+  std::vector<cv::Mat> pyramid{premult};
+  while (pyramid.back().cols > 1 || pyramid.back().rows > 1) {
+    const cv::Mat& top = pyramid.back();
+    cv::Mat down;
+    cv::resize(top, down, cv::Size(std::max(1, (top.cols + 1) / 2), std::max(1, (top.rows + 1) / 2)), 0, 0,
+               cv::INTER_AREA);
+    pyramid.push_back(down);
+  }
+  auto blend = [](const cv::Mat& level, const cv::Mat& up) {  // CV_32FC3
+    cv::Mat out(level.size(), CV_32FC3);
+    for (int y = 0; y < level.rows; ++y)
+      for (int x = 0; x < level.cols; ++x) {
+        const cv::Vec4f p = level.at<cv::Vec4f>(y, x);
+        const float safe = std::max(p[3], 1e-12f), w = std::min(p[3], 1.0f), rest = 1.0f - w;
+        for (int c = 0; c < 3; ++c)
+          out.at<cv::Vec3f>(y, x)[c] = up.empty() ? p[c] / safe : (p[c] / safe) * w + up.at<cv::Vec3f>(y, x)[c] * rest;
+      }
+    return out;
+  };
+  cv::Mat above;
+  for (int k = static_cast<int>(pyramid.size()) - 1; k >= 0; --k) {
+    cv::Mat up;
+    if (!above.empty()) cv::resize(above, up, pyramid[k].size(), 0, 0, cv::INTER_LINEAR);
+    above = blend(pyramid[k], k == static_cast<int>(pyramid.size()) - 1 ? cv::Mat() : up);
+  }
+  for (int y = 0; y < tile.rows; ++y)
+    for (int x = 0; x < tile.cols; ++x) {
+      cv::Vec4f& t = tile.at<cv::Vec4f>(y, x);
+      if (t[3] >= 1.0f) continue;
+      const cv::Vec3f c = above.at<cv::Vec3f>(y, x);
+      t = {c[0], c[1], c[2], kFilledAlpha};
+    }
+}
+}  // namespace
 
 TEST_CASE("push-pull hole filling fills every hole of a tile from its own texels only", "[texture]") {
   const AtlasLayout atlas = AtlasLayout::densePose(20);
@@ -37,6 +91,28 @@ TEST_CASE("push-pull hole filling fills every hole of a tile from its own texels
   }
   CHECK(cv::countNonZero(texture(atlas.tileRect(3)).reshape(1) != 0) == 0);  // nothing bled into part 3
   CHECK(textureCoverage(texture) == Approx(textureCoverage(before)));        // coverage counts measured texels
+}
+
+TEST_CASE("push-pull hole filling gives the textbook push-pull's bits", "[texture]") {
+  std::mt19937 rng(21);
+  for (const AtlasLayout& atlas :
+       {AtlasLayout::densePose(20), AtlasLayout::densePose(37), AtlasLayout::singleChart(1)}) {
+    cv::Mat texture(atlas.size(), CV_32FC4, cv::Scalar::all(0));
+    // A few measured texels (some tiles none), the holes holding leftovers of all signs.
+    for (int y = 0; y < texture.rows; ++y)
+      for (int x = 0; x < texture.cols; ++x) {
+        const bool measured = rng() % 9 == 0;
+        cv::Vec4f& t = texture.at<cv::Vec4f>(y, x);
+        for (int c = 0; c < 3; ++c) t[c] = (static_cast<float>(rng() % 2001) - 1000.0f) / 1000.0f;
+        t[3] = measured ? 1.0f : (rng() % 3) / 4.0f;
+      }
+    texture(atlas.tileRect(1)).setTo(cv::Scalar::all(0));  // a tile with nothing to fill from
+    cv::Mat expected = texture.clone();
+    for (int p = 1; p <= atlas.parts(); ++p) fillTileReference(expected(atlas.tileRect(p)));
+    fillHoles(texture, atlas);
+    INFO("tile " << atlas.tile);
+    CHECK(std::memcmp(texture.data, expected.data, texture.total() * texture.elemSize()) == 0);
+  }
 }
 
 TEST_CASE("an atlas PNG round-trips its colours and its hole mask", "[texture]") {

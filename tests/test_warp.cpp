@@ -83,6 +83,23 @@ TEST_CASE("splat matches the C++ reference within 1e-5 in every mode", "[warp]")
                         kSplat.randomInputs({{96, 80}, AtlasLayout::densePose(16), 24, 0.7}, rng));
 }
 
+TEST_CASE("the host's sparse splat gives the kernel's bits", "[warp]") {
+  std::mt19937 rng(31);
+  WarpKernels warp(testDevice());
+  // Many pixels per texel (colours in [0, 1]), then pixel coordinates as colours (T-diff's texel
+  // positions: sums far above 1, the fixed point's high word in use), on a single chart too.
+  for (const RandomWarpSpec& spec : {RandomWarpSpec{{96, 80}, AtlasLayout::densePose(16), 24, 0.7},
+                                     RandomWarpSpec{{120, 90}, AtlasLayout::densePose(40), 5, 0.9},
+                                     RandomWarpSpec{{40, 40}, AtlasLayout::singleChart(32), 1, 1.0}}) {
+    WarpInputs in = kSplat.randomInputs(spec, rng);
+    INFO("frame " << spec.frame.width << "x" << spec.frame.height << ", tile " << spec.atlas.tile);
+    CHECK(sameBits(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
+    for (int y = 0; y < in.image.rows; ++y)
+      for (int x = 0; x < in.image.cols; ++x) in.image.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
+    CHECK(sameBits(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
+  }
+}
+
 TEST_CASE("splat on a single chart and with one pixel per texel", "[warp]") {
   std::mt19937 rng(4);
   WarpKernels warp(testDevice());

@@ -37,21 +37,38 @@ double ssim(const cv::Mat& a8, const cv::Mat& b8) {
   cv::Mat a, b;
   bgrOf(a8).convertTo(a, CV_64F);
   bgrOf(b8).convertTo(b, CV_64F);
-  // Scalar::all: a plain double added to a 3-channel Mat would reach the first channel only.
-  const cv::Scalar c1 = cv::Scalar::all(std::pow(0.01 * 255, 2)), c2 = cv::Scalar::all(std::pow(0.03 * 255, 2));
+  const double c1 = std::pow(0.01 * 255, 2), c2 = std::pow(0.03 * 255, 2);
   auto blur = [](const cv::Mat& m) {
     cv::Mat out;
     cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
     return out;
   };
-  const cv::Mat ma = blur(a), mb = blur(b);
-  const cv::Mat va = blur(a.mul(a)) - ma.mul(ma), vb = blur(b.mul(b)) - mb.mul(mb), cov = blur(a.mul(b)) - ma.mul(mb);
-  cv::Mat num = (2 * ma.mul(mb) + c1).mul(2 * cov + c2);
-  cv::Mat den = (ma.mul(ma) + mb.mul(mb) + c1).mul(va + vb + c2);
-  cv::Mat map;
-  cv::divide(num, den, map);
-  const cv::Scalar m = cv::mean(map);
-  return (m[0] + m[1] + m[2]) / 3;
+  // Plain loops over the B, G, R values rather than matrix expressions (a dozen passes and
+  // temporaries): the same operations in the same order, the same bits.
+  const size_t n = a.total() * 3;
+  cv::Mat aa(a.size(), a.type()), bb(a.size(), a.type()), ab(a.size(), a.type());
+  {
+    const double *pa = a.ptr<double>(), *pb = b.ptr<double>();
+    double *paa = aa.ptr<double>(), *pbb = bb.ptr<double>(), *pab = ab.ptr<double>();
+    for (size_t i = 0; i < n; ++i) {
+      paa[i] = pa[i] * pa[i];
+      pbb[i] = pb[i] * pb[i];
+      pab[i] = pa[i] * pb[i];
+    }
+  }
+  const cv::Mat ma = blur(a), mb = blur(b), saa = blur(aa), sbb = blur(bb), sab = blur(ab);
+  cv::Mat map(a.size(), a.type());
+  const double *mua = ma.ptr<double>(), *mub = mb.ptr<double>();
+  const double *eaa = saa.ptr<double>(), *ebb = sbb.ptr<double>(), *eab = sab.ptr<double>();
+  double* m = map.ptr<double>();
+  for (size_t i = 0; i < n; ++i) {
+    const double va = eaa[i] - mua[i] * mua[i], vb = ebb[i] - mub[i] * mub[i], cov = eab[i] - mua[i] * mub[i];
+    const double num = (2 * mua[i] * mub[i] + c1) * (2 * cov + c2);
+    const double den = (mua[i] * mua[i] + mub[i] * mub[i] + c1) * (va + vb + c2);
+    m[i] = den != 0 ? num / den : 0;  // as cv::divide
+  }
+  const cv::Scalar mean = cv::mean(map);
+  return (mean[0] + mean[1] + mean[2]) / 3;
 }
 
 cv::Mat tofFlow(const cv::Mat& prev8, const cv::Mat& cur8) {
@@ -79,7 +96,7 @@ double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const 
   return flowDistance(tofFlow(outPrev8, outCur8), tofFlow(refPrev8, refCur8));
 }
 
-TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasLayout& atlas) {
+TexelPositions texelPositionsOf(const UvMap& uv, const AtlasLayout& atlas) {
   thread_local cv::Mat coords;  // each pixel's own position, made once per frame size and thread
   if (coords.size() != uv.size()) {
     coords.create(uv.size(), CV_32FC4);
@@ -87,42 +104,76 @@ TexelPositions texelPositionsOf(WarpKernels& warp, const UvMap& uv, const AtlasL
       for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
   }
   TexelPositions p;
-  p.positions = denseTexture(warp, coords, uv, atlas);
+  // On the host: a frame covers a small part of the atlas, and the kernel's splat would clear,
+  // resolve and read back all of it (the same bits either way).
+  p.positions = splatSparse(coords, uv, atlas);
+  densifyTexture(p.positions, coords, uv, atlas);
   p.seen.create(p.positions.size(), CV_8UC1);
   for (int y = 0; y < p.seen.rows; ++y) {
     const cv::Vec4f* t = p.positions.ptr<cv::Vec4f>(y);
     uint8_t* s = p.seen.ptr<uint8_t>(y);
     for (int x = 0; x < p.seen.cols; ++x) s[x] = t[x][3] >= 1 ? 255 : 0;
   }
-  fillHoles(p.positions, atlas);
+  // Only the tiles of the frame's parts have texels to fill from (the others would be read
+  // through for nothing).
+  std::vector<bool> has(atlas.parts() + 1, false);
+  for (int y = 0; y < uv.height(); ++y)
+    for (int x = 0; x < uv.width(); ++x) has[std::min<int>(uv.part.at<uint8_t>(y, x), atlas.parts())] = true;
+  std::vector<int> present;
+  for (int part = 1; part <= atlas.parts(); ++part)
+    if (has[part]) present.push_back(part);
+  fillHoles(p.positions, atlas, present);
   return p;
 }
 
-TDiff temporalDifference(WarpKernels& warp, const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8,
-                         const cv::Mat& renderCur8, const AtlasLayout& atlas) {
+TDiff temporalDifference(const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
+                         const AtlasLayout& atlas) {
   CV_Assert(uvPrev.size() == uvCur.size());
-  return temporalDifference(warp, texelPositionsOf(warp, uvPrev, atlas), texelPositionsOf(warp, uvCur, atlas), uvCur,
-                            renderPrev8, renderCur8, atlas);
+  return temporalDifference(texelPositionsOf(uvPrev, atlas), texelPositionsOf(uvCur, atlas), uvCur, renderPrev8,
+                            renderCur8, atlas);
 }
 
-TDiff temporalDifference(WarpKernels& warp, const TexelPositions& texelsPrev, const TexelPositions& texelsCur,
-                         const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
-                         const AtlasLayout& atlas) {
+// Only the four texels around each pixel are differenced, not the whole atlas.
+cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const UvMap& uv, const AtlasLayout& atlas) {
+  const int tile = atlas.tile, width = atlas.width();
+  const std::vector<int32_t> offsets = atlas.tileOffsetTable();
+  const float span = static_cast<float>(tile - 1);
+  const int last = std::max(tile - 2, 0), dx = tile > 1 ? 1 : 0, dy = tile > 1 ? width : 0;
+  const auto* c = reinterpret_cast<const cv::Vec4f*>(cur.positions.data);
+  const auto* p = reinterpret_cast<const cv::Vec4f*>(prev.positions.data);
+  auto motion = [&](int32_t t) { return cv::Vec2f(c[t][0] - p[t][0], c[t][1] - p[t][1]); };
+  cv::Mat v(uv.size(), CV_32FC2, cv::Scalar::all(0));
+  for (int y = 0; y < uv.height(); ++y) {
+    const uint8_t* part = uv.part.ptr<uint8_t>(y);
+    const cv::Vec2f* u = uv.uv.ptr<cv::Vec2f>(y);
+    cv::Vec2f* out = v.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < uv.width(); ++x) {
+      if (part[x] == 0) continue;
+      const float px = std::fmin(std::fmax(u[x][0], 0.0f), 1.0f) * span;
+      const float py = (1.0f - std::fmin(std::fmax(u[x][1], 0.0f), 1.0f)) * span;
+      const int tx = std::min(static_cast<int>(px), last), ty = std::min(static_cast<int>(py), last);
+      const float fx = px - static_cast<float>(tx), fy = py - static_cast<float>(ty);
+      const int32_t t = offsets[part[x]] + ty * width + tx;
+      const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
+      const float w = w00 + w10 + w01 + w11;
+      if (w <= 0.0f) continue;
+      const cv::Vec2f m00 = motion(t), m10 = motion(t + dx), m01 = motion(t + dy), m11 = motion(t + dy + dx);
+      for (int k = 0; k < 2; ++k) out[x][k] = (w00 * m00[k] + w10 * m10[k] + w01 * m01[k] + w11 * m11[k]) / w;
+    }
+  }
+  return v;
+}
+
+TDiff temporalDifference(const TexelPositions& texelsPrev, const TexelPositions& texelsCur, const UvMap& uvCur,
+                         const cv::Mat& renderPrev8, const cv::Mat& renderCur8, const AtlasLayout& atlas) {
   CV_Assert(renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
   // Texels seen in both frames; the others' motion is unknown (a part coming into view).
   const cv::Mat seenBoth = texelsCur.seen & texelsPrev.seen;
-  cv::Mat motion(texelsCur.positions.size(), CV_32FC4);
-  for (int y = 0; y < motion.rows; ++y) {
-    const cv::Vec4f *c = texelsCur.positions.ptr<cv::Vec4f>(y), *p = texelsPrev.positions.ptr<cv::Vec4f>(y);
-    cv::Vec4f* m = motion.ptr<cv::Vec4f>(y);
-    for (int x = 0; x < motion.cols; ++x)
-      m[x] = {c[x][0] - p[x][0], c[x][1] - p[x][1], c[x][2] - p[x][2], 1.0f};  // every texel counts fully
-  }
-  const cv::Mat v = warp.gather(uvCur, motion, atlas, Sampling::Bilinear);
+  const cv::Mat v = pixelMotion(texelsPrev, texelsCur, uvCur, atlas);
   cv::Mat map(uvCur.size(), CV_32FC2);
   for (int y = 0; y < map.rows; ++y)
     for (int x = 0; x < map.cols; ++x) {
-      const cv::Vec4f d = v.at<cv::Vec4f>(y, x);
+      const cv::Vec2f d = v.at<cv::Vec2f>(y, x);
       map.at<cv::Vec2f>(y, x) = {x - d[0], y - d[1]};
     }
   cv::Mat warped;

@@ -220,10 +220,8 @@ struct FrameRun {
 // shown the frame before it (`prime`), whose measures belong to the run before.
 class VariantMeter {
  public:
-  VariantMeter(const EvalJob& job, const EvalInputs& inputs, WarpKernels& warp, InputFlows& flows, bool isUv,
-               const AtlasLayout& atlas)
+  VariantMeter(const EvalJob& job, const EvalInputs& inputs, InputFlows& flows, bool isUv, const AtlasLayout& atlas)
       : inputs_(inputs),
-        warp_(warp),
         flows_(flows),
         isUv_(isUv),
         atlas_(atlas),
@@ -233,7 +231,7 @@ class VariantMeter {
 
   // Frame i as the one before the run: what the first frame's temporal measures compare with.
   void prime(const FrameInput& in, const cv::Mat& out) {
-    if (isUv_) curPositions_ = texelPositionsOf(warp_, in.uv, atlas_);
+    if (isUv_) curPositions_ = texelPositionsOf(in.uv, atlas_);
     keep(in, out, toBgr8(in.image));
   }
 
@@ -251,7 +249,7 @@ class VariantMeter {
       f.tof = flowDistance(tofFlow(prevOut_, out), flows_.into(i, prevRef_, ref));
       if (isUv_) f.tdiff = addTemporalDifference(i, in.uv, out);
     }
-    if (isUv_ && i == 0) curPositions_ = texelPositionsOf(warp_, in.uv, atlas_);
+    if (isUv_ && i == 0) curPositions_ = texelPositionsOf(in.uv, atlas_);
     keep(in, out, ref);
     return f;
   }
@@ -276,8 +274,8 @@ class VariantMeter {
 
   // T-diff between frames i - 1 and i, and the texel drift against the true flow; returns T-diff.
   double addTemporalDifference(size_t i, const UvMap& uv, const cv::Mat& out) {
-    curPositions_ = texelPositionsOf(warp_, uv, atlas_);
-    const double td = temporalDifference(warp_, prevPositions_, curPositions_, uv, prevOut_, out, atlas_).mean;
+    curPositions_ = texelPositionsOf(uv, atlas_);
+    const double td = temporalDifference(prevPositions_, curPositions_, uv, prevOut_, out, atlas_).mean;
     if (!inputs_.gt.empty()) {
       const fs::path gt = inputs_.gt / "gt";
       const std::string flowName = inputs_.frames.name(i - 1);
@@ -288,7 +286,6 @@ class VariantMeter {
   }
 
   const EvalInputs& inputs_;
-  WarpKernels& warp_;
   InputFlows& flows_;
   const bool isUv_;
   const AtlasLayout atlas_;  // the one the variant is rendered from
@@ -339,7 +336,7 @@ void measureRun(const EvalJob& job, const EvalInputs& inputs, const VariantSetup
   const auto start = Clock::now();
   const size_t vi = run.variant;
   const bool isUv = !job.variants[vi].iuv.empty();
-  VariantMeter meter(job, inputs, warp, flows, isUv, setup.render.atlas);
+  VariantMeter meter(job, inputs, flows, isUv, setup.render.atlas);
   auto frame = [&](size_t i, FrameInput& in) {
     cv::Mat out;
     if (isUv) {
@@ -485,7 +482,7 @@ EvalReport runEvalJob(const EvalJob& job) {
   std::vector<VariantSetup> setups;
   for (size_t vi = 0; vi < job.variants.size(); ++vi) setups.push_back(setUpVariant(job, inputs, warp, vi));
   // Each variant in as many runs of frames as there are cores, a thread per core taking the next:
-  // most of the work is on the host (flows, SSIM, T-diff's hole filling), one core each. Each
+  // most of the work is on the host (flows, SSIM, T-diff's texel positions), one core each. Each
   // thread has its own kernels on the first device. A run's frames measure as in one pass (the
   // run is primed with the frame before it) and the means are taken in frame order, so the
   // numbers depend neither on the threads nor on where the runs begin.

@@ -44,54 +44,95 @@ float longestEdge(cv::Point2f a, cv::Point2f b, cv::Point2f c) {
 }
 }  // namespace
 
-void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
-  CV_Assert(texture.type() == CV_32FC4 && image.type() == CV_32FC4 && image.size() == uv.size());
-  const float maxEdge = std::max(4.0f, 4 * typicalEdge(uv, atlas));
-  // Sums and counts for the whole atlas, kept zero between calls (a thread's own): a frame
-  // touches a small part of the atlas, and only that part is read and cleared again.
-  thread_local cv::Mat sum, count;
-  if (sum.size() != texture.size()) {
-    sum = cv::Mat(texture.size(), CV_32FC4, cv::Scalar::all(0));
-    count = cv::Mat(texture.size(), CV_32FC1, cv::Scalar(0));
-  }
+namespace {
+// One tile's colour sums and counts, kept zero between uses (a thread's own): only the texels
+// touched are read and cleared.
+struct TileSums {
+  cv::Mat sum, count;
   std::vector<cv::Point> touched;
-  auto raster = [&](cv::Point a, cv::Point b, cv::Point c) {  // pixel positions (x, y)
+
+  void add(cv::Point t, const cv::Vec4f& v) {
+    sum.at<cv::Vec4f>(t) += v;
+    if (count.at<float>(t)++ == 0) touched.push_back(t);
+  }
+  // Each touched texel of `out` (the tile) becomes its mean, measured.
+  void resolveInto(cv::Mat& out) {
+    for (const cv::Point& t : touched) {
+      cv::Vec4f v = sum.at<cv::Vec4f>(t) / count.at<float>(t);
+      v[3] = 1;
+      out.at<cv::Vec4f>(t) = v;
+      sum.at<cv::Vec4f>(t) = cv::Vec4f::all(0);
+      count.at<float>(t) = 0;
+    }
+    touched.clear();
+  }
+};
+
+// Rasterises pixel triangles of one part into its tile `out` (top-left texel `origin` in the
+// atlas): each hole inside a triangle gets the barycentric blend of its corners' colours.
+struct PartRaster {
+  const cv::Mat& image;
+  const UvMap& uv;
+  const AtlasLayout& atlas;
+  float maxEdge;
+  cv::Mat out;
+  cv::Point origin;
+  TileSums& sums;
+
+  void operator()(cv::Point a, cv::Point b, cv::Point c) const {  // pixel positions (x, y)
     const uint8_t p = uv.part.at<uint8_t>(a);
-    if (p == 0 || uv.part.at<uint8_t>(b) != p || uv.part.at<uint8_t>(c) != p) return;
+    if (uv.part.at<uint8_t>(b) != p || uv.part.at<uint8_t>(c) != p) return;
     const cv::Point2f ta = texelOf(uv, a.y, a.x, atlas), tb = texelOf(uv, b.y, b.x, atlas),
                       tc = texelOf(uv, c.y, c.x, atlas);
     if (longestEdge(ta, tb, tc) > maxEdge) return;
     const float det = (tb.x - ta.x) * (tc.y - ta.y) - (tc.x - ta.x) * (tb.y - ta.y);
     if (std::abs(det) < 1e-6f) return;
-    const cv::Rect tile = atlas.tileRect(p);
-    const int x0 = std::max(tile.x, static_cast<int>(std::ceil(std::min({ta.x, tb.x, tc.x}))));
-    const int x1 = std::min(tile.x + tile.width - 1, static_cast<int>(std::floor(std::max({ta.x, tb.x, tc.x}))));
-    const int y0 = std::max(tile.y, static_cast<int>(std::ceil(std::min({ta.y, tb.y, tc.y}))));
-    const int y1 = std::min(tile.y + tile.height - 1, static_cast<int>(std::floor(std::max({ta.y, tb.y, tc.y}))));
+    const int tile = atlas.tile;
+    const int x0 = std::max(origin.x, static_cast<int>(std::ceil(std::min({ta.x, tb.x, tc.x}))));
+    const int x1 = std::min(origin.x + tile - 1, static_cast<int>(std::floor(std::max({ta.x, tb.x, tc.x}))));
+    const int y0 = std::max(origin.y, static_cast<int>(std::ceil(std::min({ta.y, tb.y, tc.y}))));
+    const int y1 = std::min(origin.y + tile - 1, static_cast<int>(std::floor(std::max({ta.y, tb.y, tc.y}))));
     const cv::Vec4f va = image.at<cv::Vec4f>(a), vb = image.at<cv::Vec4f>(b), vc = image.at<cv::Vec4f>(c);
     for (int ty = y0; ty <= y1; ++ty)
       for (int tx = x0; tx <= x1; ++tx) {
-        if (texture.at<cv::Vec4f>(ty, tx)[3] > 0) continue;  // the splat measured it
+        const cv::Point local(tx - origin.x, ty - origin.y);
+        if (out.at<cv::Vec4f>(local)[3] > 0) continue;  // the splat measured it
         const float wb = ((tx - ta.x) * (tc.y - ta.y) - (tc.x - ta.x) * (ty - ta.y)) / det;
         const float wc = ((tb.x - ta.x) * (ty - ta.y) - (tx - ta.x) * (tb.y - ta.y)) / det;
         const float wa = 1 - wb - wc;
         const float eps = -1e-4f;
         if (wa < eps || wb < eps || wc < eps) continue;
-        sum.at<cv::Vec4f>(ty, tx) += va * wa + vb * wb + vc * wc;
-        if (count.at<float>(ty, tx)++ == 0) touched.emplace_back(tx, ty);
+        sums.add(local, va * wa + vb * wb + vc * wc);
       }
-  };
+  }
+};
+}  // namespace
+
+void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
+  CV_Assert(texture.type() == CV_32FC4 && image.type() == CV_32FC4 && image.size() == uv.size());
+  const int tile = atlas.tile;
+  thread_local TileSums sums;
+  if (sums.sum.rows != tile || sums.sum.cols != tile) {
+    sums.sum = cv::Mat(tile, tile, CV_32FC4, cv::Scalar::all(0));
+    sums.count = cv::Mat(tile, tile, CV_32FC1, cv::Scalar(0));
+  }
+  // One part at a time, its triangles in row-major order as before (a texel only receives its
+  // own part's, so the sums are the same), into one tile's sums, which stay in cache.
+  std::vector<std::vector<cv::Point>> quadsOf(atlas.parts() + 1);  // top-left pixels, by its part
   for (int y = 0; y + 1 < uv.height(); ++y)
-    for (int x = 0; x + 1 < uv.width(); ++x) {
-      raster({x, y}, {x + 1, y}, {x + 1, y + 1});
-      raster({x, y}, {x + 1, y + 1}, {x, y + 1});
+    for (int x = 0; x + 1 < uv.width(); ++x)
+      if (const uint8_t p = uv.part.at<uint8_t>(y, x); p != 0 && p <= atlas.parts()) quadsOf[p].emplace_back(x, y);
+  PartRaster raster{image, uv, atlas, std::max(4.0f, 4 * typicalEdge(uv, atlas)), {}, {}, sums};
+  for (int p = 1; p <= atlas.parts(); ++p) {
+    if (quadsOf[p].empty()) continue;
+    const cv::Rect r = atlas.tileRect(p);
+    raster.out = texture(r);
+    raster.origin = r.tl();
+    for (const cv::Point& q : quadsOf[p]) {
+      raster(q, {q.x + 1, q.y}, {q.x + 1, q.y + 1});
+      raster(q, {q.x + 1, q.y + 1}, {q.x, q.y + 1});
     }
-  for (const cv::Point& t : touched) {
-    cv::Vec4f v = sum.at<cv::Vec4f>(t) / count.at<float>(t);
-    v[3] = 1;
-    texture.at<cv::Vec4f>(t) = v;
-    sum.at<cv::Vec4f>(t) = cv::Vec4f::all(0);
-    count.at<float>(t) = 0;
+    sums.resolveInto(raster.out);
   }
 }
 
@@ -123,19 +164,18 @@ cv::Mat normalised(const cv::Mat& premult) {
   return colour;
 }
 
-// The holes of `tile` (level 0 of the pyramid, `premult`) blended with `up`, the pulled level
-// above (none for a one-texel tile), as every other level is.
-void fillFrom(cv::Mat& tile, const cv::Mat& premult, const cv::Mat& up) {
+// The holes of `tile` (level 0 of the pyramid) blended with `up`, the pulled level above (none
+// for a one-texel tile), as every other level is. A hole's premultiplied weight is 0, so its blend
+// (p / max(0, 1e-12)) * 0 + up * 1 is t * 0 + up, bit for bit: no division per texel (most of an
+// atlas is holes).
+void fillFrom(cv::Mat& tile, const cv::Mat& up) {
   for (int y = 0; y < tile.rows; ++y) {
-    cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
-    const cv::Vec4f* p = premult.ptr<cv::Vec4f>(y);
-    for (int x = 0; x < tile.cols; ++x) {
-      if (t[x][3] >= 1.0f) continue;
-      const float safe = std::max(p[x][3], 1e-12f), w = std::min(p[x][3], 1.0f), rest = 1.0f - w;
-      cv::Vec4f v(0, 0, 0, kFilledAlpha);
-      for (int c = 0; c < 3; ++c)
-        v[c] = up.empty() ? p[x][c] / safe : (p[x][c] / safe) * w + up.at<cv::Vec3f>(y, x)[c] * rest;
-      t[x] = v;
+    float* t = tile.ptr<float>(y);
+    const float* u = up.empty() ? nullptr : up.ptr<float>(y);
+    for (int x = 0; x < tile.cols; ++x, t += 4) {
+      if (t[3] >= 1.0f) continue;
+      for (int c = 0; c < 3; ++c) t[c] = u ? t[c] * 0.0f + u[3 * x + c] : (t[c] * 0.0f) / 1e-12f;
+      t[3] = kFilledAlpha;
     }
   }
 }
@@ -146,17 +186,18 @@ void fillFrom(cv::Mat& tile, const cv::Mat& premult, const cv::Mat& up) {
 void fillTile(cv::Mat tile) {
   static const float kMeasured = measuredWeight();
   cv::Mat premult(tile.size(), CV_32FC4);
-  bool any = false;
+  int measured = 0;
   for (int y = 0; y < tile.rows; ++y) {
-    const cv::Vec4f* t = tile.ptr<cv::Vec4f>(y);
-    cv::Vec4f* p = premult.ptr<cv::Vec4f>(y);
-    for (int x = 0; x < tile.cols; ++x) {
-      const float w = t[x][3] >= 1.0f ? kMeasured : 0.0f;
-      any = any || w > 0;
-      p[x] = {t[x][0] * w, t[x][1] * w, t[x][2] * w, w};
+    const float* t = tile.ptr<float>(y);
+    float* p = premult.ptr<float>(y);
+    for (int i = 0; i < 4 * tile.cols; i += 4) {
+      const float w = t[i + 3] >= 1.0f ? kMeasured : 0.0f;
+      measured += w > 0;
+      for (int c = 0; c < 3; ++c) p[i + c] = t[i + c] * w;
+      p[i + 3] = w;
     }
   }
-  if (!any) return;  // nothing to fill from
+  if (measured == 0) return;  // nothing to fill from
   // Push: premultiplied averages down to one texel.
   std::vector<cv::Mat> pyramid{premult};
   while (pyramid.back().cols > 1 || pyramid.back().rows > 1) {
@@ -186,15 +227,21 @@ void fillTile(cv::Mat tile) {
   }
   cv::Mat up;
   if (pyramid.size() > 1) cv::resize(above, up, tile.size(), 0, 0, cv::INTER_LINEAR);
-  fillFrom(tile, premult, up);
+  fillFrom(tile, up);
 }
 }  // namespace
 
-void fillHoles(cv::Mat& texture, const AtlasLayout& atlas) {
+void fillHoles(cv::Mat& texture, const AtlasLayout& atlas, const std::vector<int>& parts) {
   // Tiles are independent: one per core at a time.
-  cv::parallel_for_(cv::Range(1, atlas.parts() + 1), [&](const cv::Range& parts) {
-    for (int p = parts.start; p < parts.end; ++p) fillTile(texture(atlas.tileRect(p)));
+  cv::parallel_for_(cv::Range(0, static_cast<int>(parts.size())), [&](const cv::Range& r) {
+    for (int k = r.start; k < r.end; ++k) fillTile(texture(atlas.tileRect(parts[k])));
   });
+}
+
+void fillHoles(cv::Mat& texture, const AtlasLayout& atlas) {
+  std::vector<int> all(atlas.parts());
+  for (int p = 1; p <= atlas.parts(); ++p) all[p - 1] = p;
+  fillHoles(texture, atlas, all);
 }
 
 void writeTexture(const fs::path& path, const cv::Mat& texture) {

@@ -2,6 +2,8 @@
 // `tuv texture`: a frame and its UV map -> a texture atlas (image -> texture splat). Alpha is
 // the hole mask: 255 where the frame's pixels landed, 0 for a hole, and kFilledAlpha (about one
 // half) where --fill-holes interpolated a colour. Rendering treats alpha as a texel's weight.
+#include <vector>
+
 #include "host/core/files.hpp"
 #include "host/core/uvmap.hpp"
 #include "host/io/frame_input.hpp"
@@ -24,6 +26,9 @@ constexpr float kFilledAlpha = 128.0f / 255.0f;
 // A low-resolution frame splatted into a large atlas leaves most texels empty between its
 // pixels, so a render through another frame's UVs needs this.
 void fillHoles(cv::Mat& texture, const AtlasLayout& atlas);
+// The same for the tiles of the parts `parts` lists (the others have nothing to fill from, or
+// are not wanted), each filled exactly as fillHoles fills it.
+void fillHoles(cv::Mat& texture, const AtlasLayout& atlas, const std::vector<int>& parts);
 
 cv::Mat extractTexture(WarpKernels& warp, const FrameInput& frame, const TextureParams& params);
 

@@ -6,15 +6,14 @@
 
 namespace tuv {
 
-namespace {
-constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
-
-// Parts beyond the atlas would index past the texture.
 void checkParts(const UvMap& uv, const AtlasLayout& atlas) {
   if (uv.maxPart() > atlas.parts())
     throw Error("UV map has part " + std::to_string(uv.maxPart()) + " but the atlas has only " +
                 std::to_string(atlas.parts()) + " tiles");
 }
+
+namespace {
+constexpr size_t kGatherRun = 8;  // pixels per work-item in gather
 
 cl_float4 toFloat4(const cv::Scalar& s) {
   cl_float4 v;

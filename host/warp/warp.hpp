@@ -27,6 +27,9 @@ std::string warpBuildOptions();
 // the work-group sizes of gather and of the splat kernels.
 const TunableFamily& warpTuning();
 
+// Throws when `uv` has a part beyond the atlas's tiles (it would index past the texture).
+void checkParts(const UvMap& uv, const AtlasLayout& atlas);
+
 // A texel is a hole unless the pixels splatted into it carry at least this much weight.
 constexpr float kMinSplatWeight = 1e-3f;
 
@@ -39,6 +42,13 @@ struct Background {
 cv::Mat gatherReference(const UvMap& uv, const cv::Mat& texture, const AtlasLayout& atlas, Sampling s,
                         const Background& bg = {});
 cv::Mat splatReference(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas, Sampling s);
+
+// ----------------------------------------------------------------- on the host, bit for bit
+// The bilinear splat as kernels/warp.cl computes it (the same fixed-point sums and float
+// operations: the kernel's bits on a CPU device), touching only the texels the pixels land on.
+// For a small frame into a large atlas (T-diff's texel positions in `tuv eval`) it is the
+// cheaper one: the kernel clears, resolves and reads back the whole atlas.
+cv::Mat splatSparse(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas);
 
 // ----------------------------------------------------------------- OpenCL
 // One per device and worker: owns its kernels and buffers, grown on demand and reused.
