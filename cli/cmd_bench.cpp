@@ -75,6 +75,7 @@ Command addBenchCommand(CLI::App& root) {
                  "per device beside the compiled kernels ($TUV_CACHE_DIR).\n\n"
                  "  tuv bench --quick                      # the whole suite in about two minutes\n"
                  "  tuv bench --filter 'gather|splat' --json warp.json\n"
+                 "  tuv bench --rounds 3 --json after.json  # spreads that include the drift between rounds\n"
                  "  tuv bench --compare before.json after.json   # exit 3 when a kernel differs beyond the spread\n"
                  "  tuv bench --tune                       # writes <cache>/tuning-<device key>.json\n");
   auto f = std::make_shared<BenchFlags>();
@@ -82,6 +83,10 @@ Command addBenchCommand(CLI::App& root) {
   app->add_option("--filter", f->suite.filter, "only the cases whose name matches this regular expression");
   app->add_option("--json", f->json, "also write the results as JSON (schema tuv-bench/1) to this file");
   app->add_option("--repetitions", f->suite.repetitions, "repetitions of each case (the median is reported)")
+      ->capture_default_str();
+  app->add_option("--rounds", f->suite.rounds,
+                  "time the whole selection this many times, one after the other: each case's spread then "
+                  "includes the machine's drift over the run (for --compare)")
       ->capture_default_str();
   app->add_flag("--quick", f->suite.quick, "3 short repetitions, and no paper-preset generator step");
   app->add_flag("--remeasure-limits", f->suite.remeasure, "measure the limits again instead of reading the cache");

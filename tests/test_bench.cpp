@@ -103,7 +103,7 @@ BenchReport sampleReport(double gatherSeconds, double spread) {
                  ""};
   Result gather1 = gather0;
   gather1.deviceIndex = 1;
-  gather1.timing.seconds = 0.002;
+  gather1.timing.seconds = gather1.timing.fastest = 0.002;
   Result skipped{"uvopt_torch/256x256", "uvopt_torch", "256x256", "host", -1, {}, {}, "", 0, "", 0, "PyTorch missing"};
   r.results = {base, gather0, gather1, skipped};
   return r;
@@ -161,12 +161,43 @@ TEST_CASE("bench compare: a kernel beyond the spread is flagged, one within it i
     CHECK(compareReports(a, sampleReport(0.0013, 0.02), 0.25)[1].flagged);
     CHECK(compareReports(a, sampleReport(0.00075, 0.02), 0.25)[1].flagged);  // faster counts too
   }
+  SECTION("the fastest repetitions are compared: a median pushed up by interference is not flagged") {
+    BenchReport disturbed = a;
+    disturbed.results[1].timing.seconds = 0.002;  // the same fastest call, 0.001
+    CHECK(compareReports(a, disturbed, 0.25)[1].ratio == Approx(1.0));
+    CHECK_FALSE(compareReports(a, disturbed, 0.25)[1].flagged);
+  }
+}
+
+TEST_CASE("rounds combine into one timing whose spread covers how far the rounds differ") {
+  auto round = [](double seconds, double spread) {
+    Timing t;
+    t.seconds = seconds;
+    t.spread = spread;
+    t.repetitions = 3;
+    t.calls = 10;
+    t.fastest = seconds * (1 - spread);
+    return t;
+  };
+  const Timing one = combineRounds({round(0.002, 0.05)});
+  CHECK(one.seconds == 0.002);
+  CHECK(one.spread == 0.05);
+  // Steady inside each round, drifting between them: the drift sets the spread.
+  const Timing drift = combineRounds({round(1.0, 0.01), round(1.2, 0.02), round(0.9, 0.01)});
+  CHECK(drift.seconds == 1.0);
+  CHECK(drift.spread == Approx(0.15));
+  CHECK(drift.repetitions == 9);
+  CHECK(drift.fastest == Approx(0.9 * 0.99));
+  // Noisy inside each round, level between them: the rounds' own spread stays.
+  const Timing noisy = combineRounds({round(1.0, 0.3), round(1.01, 0.2), round(0.99, 0.4)});
+  CHECK(noisy.spread == Approx(0.3));
 }
 
 TEST_CASE("tuv bench: a filtered run measures the case on each device beside its baseline and writes the report") {
   const fs::path dir = freshDir("bench_run");
   const fs::path json = dir / "gather.json";
-  const CommandResult r = runTuv("bench --filter '^gather/256x256$' --repetitions 2 --json " + json.string());
+  const CommandResult r =
+      runTuv("bench --filter '^gather/256x256$' --repetitions 2 --rounds 2 --json " + json.string());
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK(r.output.find("limits (measured by tuv bench") != std::string::npos);
@@ -179,7 +210,7 @@ TEST_CASE("tuv bench: a filtered run measures the case on each device beside its
     const Result& x = report.results[i];
     CHECK(x.name == "gather/256x256");
     CHECK(x.deviceIndex == int(i) - 1);
-    CHECK(x.timing.repetitions == 2);
+    CHECK(x.timing.repetitions == 2 * 2);  // two rounds of two
     CHECK(x.timing.seconds > 0);
     CHECK(x.work.bytes > 0);
     CHECK(x.peakFraction > 0);
@@ -191,6 +222,27 @@ TEST_CASE("tuv bench: a filtered run measures the case on each device beside its
   CHECK(same.output.find("0 differ beyond the spread") != std::string::npos);
 }
 
+TEST_CASE("tuv bench: rows that are parts of one measurement (a UV pass, a relocation step), over two rounds") {
+  const fs::path dir = freshDir("bench_parts");
+  const fs::path json = dir / "parts.json";
+  const CommandResult r = runTuv(
+      "bench --devices 0 --filter '^(uvopt_bin_texture|uvopt_adam|relocate_match)/256x256$' "
+      "--rounds 2 --json " +
+      json.string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  const BenchReport report = parseReport(readFile(json), json.string());
+  REQUIRE(report.results.size() == 3);
+  for (const Result& x : report.results) {
+    INFO(x.name);
+    CHECK(x.skipped.empty());
+    CHECK(x.timing.seconds > 0);
+    CHECK(x.timing.fastest <= x.timing.seconds);
+    CHECK(x.timing.repetitions == 2);  // one a round
+  }
+  CHECK(report.results[2].deviceIndex == -1);  // relocation runs on the host
+}
+
 TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before measuring or writing anything") {
   const fs::path dir = freshDir("bench_bad");
   const fs::path json = dir / "out.json";
@@ -199,6 +251,8 @@ TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before mea
       {"--repetitions 0", "--repetitions: 0 is not in 1..1000"},
       {"--repetitions -3", "--repetitions: -3 is not in 1..1000"},
       {"--repetitions nan", "--repetitions"},
+      {"--rounds 0", "--rounds: 0 is not in 1..100"},
+      {"--rounds -2", "--rounds: -2 is not in 1..100"},
       {"--filter '('", "--filter: not a regular expression"},
       {"--filter nothing_like_this", "--filter: 'nothing_like_this' selects no case"},
       {"--json " + (dir / "missing" / "x.json").string(), "does not exist"},

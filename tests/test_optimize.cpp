@@ -124,6 +124,22 @@ TEST_CASE("the device Adam update equals the reference update over three steps w
   }
 }
 
+TEST_CASE("an Adam step's passes come back in order, each with its finished event", "[optimize]") {
+  const UvOptInputs r = UvOptRoutine::randomInputs(8);
+  const OptimizeParams params;
+  UvOptimizer opt(testDevice());
+  UvOptRoutine::load(opt, r, params);
+  for (int t = 1; t <= 2; ++t) {
+    std::vector<std::string> names;
+    for (const auto& [name, event] : opt.enqueueStepPasses(params, t)) {
+      names.push_back(name);
+      event.wait();
+      CHECK(event.getProfilingInfo<CL_PROFILING_COMMAND_END>() >= event.getProfilingInfo<CL_PROFILING_COMMAND_START>());
+    }
+    CHECK(names == UvOptimizer::adamStepKernels());
+  }
+}
+
 TEST_CASE("official sample: the loss falls monotonically at the default settings and PSNR rises", "[optimize][data]") {
   TUV_REQUIRE_DATA(data);
   const fs::path s = data / "temporaluv-sample";

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
+#include <set>
 #include <thread>
 
 #include <opencv2/core/utility.hpp>
@@ -119,6 +121,55 @@ Prepared uvoptStep(FrameSize s, Device* device) {
       {double(cv::countNonZero(in->problem.part)), UvOptRoutine::bytesPerStep(*in), UvOptRoutine::flopsPerStep(*in)}};
 }
 
+// Rows that come out of one measurement (the UV step's passes, relocation's steps): each part's
+// time over several calls, measured once for all the parts of a case and again when a part's
+// time was already taken (the next --rounds round).
+struct PartTimes {
+  std::map<std::string, std::vector<double>> seconds;  // by part, one a call
+  std::set<std::string> taken;
+  double pixels = 0;
+};
+
+Prepared partRow(const std::string& key, const std::string& part, const std::function<PartTimes()>& measure) {
+  static std::map<std::string, PartTimes> measured;
+  PartTimes& m = measured[key];
+  if (m.seconds.empty() || m.taken.count(part)) m = measure();
+  m.taken.insert(part);
+  Prepared p;
+  p.work = {m.pixels, 0, 0};
+  const auto times = m.seconds.find(part);
+  if (times == m.seconds.end()) {
+    p.skipped = "no " + part + " was measured";
+    return p;
+  }
+  const Timing t = timingOf(times->second);
+  p.seconds = t.seconds;
+  p.spread = t.spread;
+  p.fastest = t.fastest;
+  return p;
+}
+
+constexpr int kPartCalls = 7;  // timed calls after one untimed
+
+// Each pass of the UV step alone: its kernel's own time (the queue's profiling events).
+PartTimes uvoptPassTimes(FrameSize s, Device& device) {
+  const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
+  UvOptimizer opt(device);
+  const OptimizeParams params;
+  UvOptRoutine::load(opt, in, params);
+  PartTimes p;
+  p.pixels = cv::countNonZero(in.problem.part);
+  for (int t = 1; t <= kPartCalls + 1; ++t) {
+    const auto passes = opt.enqueueStepPasses(params, t);
+    device.queue().finish();
+    for (const auto& [name, event] : passes)
+      if (t > 1)
+        p.seconds[name].push_back(1e-9 * double(event.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
+                                                event.getProfilingInfo<CL_PROFILING_COMMAND_START>()));
+  }
+  return p;
+}
+
 // The same objective and Adam step in PyTorch on the CPU (host/bench/uvopt_torch.py).
 Prepared uvoptTorch(FrameSize s, int steps) {
   const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
@@ -163,24 +214,55 @@ Prepared extendFrame(FrameSize s, int threads) {
           {double(cv::countNonZero(*mask)), 0, 0}};
 }
 
-// Flow + colour check + patch matching of one frame's texture (from its raw UVs) against the
-// first frame's (from the true UVs), as relocate does.
-Prepared relocateFrame(FrameSize s, int threads, Device* device) {
+// One frame's texture (from its raw UVs) and the first frame's (from the true UVs): what
+// relocation relates, as relocate does.
+struct RelocateInputs {
+  AtlasLayout atlas;
+  cv::Mat t, o;
+  std::vector<float> scales;
+  double texels = 0;
+};
+
+std::shared_ptr<RelocateInputs> relocateInputs(FrameSize s, Device& device) {
   const SynthScene scene(synthAt(s));
-  const AtlasLayout atlas = scene.atlas();
+  auto in = std::make_shared<RelocateInputs>();
+  in->atlas = scene.atlas();
   const SynthFrame first = scene.frame(0), later = scene.frame(6);
-  WarpKernels warp(*device);  // for the inputs only
+  WarpKernels warp(device);  // for the inputs only
   auto textureOf = [&](const SynthFrame& f, const UvMap& uv) {
-    const cv::Mat image = warp.gather(f.truth, scene.texture(), atlas, Sampling::Bilinear);
-    return denseTexture(warp, image, uv, atlas);
+    const cv::Mat image = warp.gather(f.truth, scene.texture(), in->atlas, Sampling::Bilinear);
+    return denseTexture(warp, image, uv, in->atlas);
   };
-  auto t = std::make_shared<cv::Mat>(textureOf(later, later.raw)),
-       o = std::make_shared<cv::Mat>(textureOf(first, first.truth));
-  auto scales = std::make_shared<std::vector<float>>(texelsPerPixel(later.raw, atlas));
+  in->t = textureOf(later, later.raw);
+  in->o = textureOf(first, first.truth);
+  in->scales = texelsPerPixel(later.raw, in->atlas);
   cv::Mat alpha;
-  cv::extractChannel(*t, alpha, 3);
-  const double texels = cv::countNonZero(alpha > 0);
-  return {withThreads(threads, [=] { relocate(*t, *o, atlas, RelocateParams{}, *scales); }), {texels, 0, 0}};
+  cv::extractChannel(in->t, alpha, 3);
+  in->texels = cv::countNonZero(alpha > 0);
+  return in;
+}
+
+// Flow + colour check + patch matching of the frame's texture against the first's.
+Prepared relocateFrame(FrameSize s, int threads, Device* device) {
+  const auto in = relocateInputs(s, *device);
+  return {withThreads(threads, [in] { relocate(in->t, in->o, in->atlas, RelocateParams{}, in->scales); }),
+          {in->texels, 0, 0}};
+}
+
+// The three steps' times, as relocate() reports them, on every core.
+PartTimes relocateStepTimes(FrameSize s, Device& device) {
+  const auto in = relocateInputs(s, device);
+  PartTimes p;
+  p.pixels = in->texels;
+  for (int call = 0; call <= kPartCalls; ++call) {
+    RelocateStats stats;
+    relocate(in->t, in->o, in->atlas, RelocateParams{}, in->scales, &stats);
+    if (call == 0) continue;
+    p.seconds["flow"].push_back(stats.flowSeconds);
+    p.seconds["check"].push_back(stats.checkSeconds);
+    p.seconds["match"].push_back(stats.matchSeconds);
+  }
+  return p;
 }
 
 // ---------------------------------------------------------------- network layers
@@ -304,6 +386,12 @@ std::vector<BenchCase> benchCases(bool quick) {
         [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
     add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",
         [s](Device* d) { return uvoptStep(s, d); });
+    for (const std::string& kernel : UvOptimizer::adamStepKernels())
+      add(kernel, n, "", true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
+          [s, kernel](Device* d) {
+            return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                           [&] { return uvoptPassTimes(s, *d); });
+          });
     add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
         [s](Device*) { return extendFrame(s, 1); });
     add("extend", n, "extend_1_thread/" + n, false,
@@ -313,6 +401,12 @@ std::vector<BenchCase> benchCases(bool quick) {
         [s](Device* d) { return relocateFrame(s, 1, d); });
     add("relocate", n, "relocate_1_thread/" + n, false, "relocation of a synthetic frame's texture (per texel)",
         [s](Device* d) { return relocateFrame(s, 0, d); });
+    for (const char* step : {"flow", "check", "match"})
+      add(std::string("relocate_") + step, n, "", false,
+          std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
+          [s, step](Device* d) {
+            return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d); });
+          });
   }
   for (const ConvLayer& c : kLayers) {
     add("conv_torch", c.name, "", false, "Conv2d forward + backward in PyTorch (CPU)",

@@ -34,7 +34,8 @@ std::string number(double v) {
 }
 }  // namespace
 
-TablePrinter::TablePrinter(const BenchReport& report, size_t cases) : cases_(cases), started_(Clock::now()) {
+TablePrinter::TablePrinter(const BenchReport& report, size_t cases, int rounds)
+    : cases_(cases), steps_(cases * static_cast<size_t>(std::max(rounds, 1))), started_(Clock::now()) {
   std::printf("limits (measured by tuv bench; cached per device, --remeasure-limits measures again):\n");
   printLimits("host", report.hostCpu + ", " + std::to_string(report.hostThreads) + " threads", report.hostLimits);
   for (size_t i = 0; i < report.devices.size(); ++i) {
@@ -49,11 +50,13 @@ TablePrinter::TablePrinter(const BenchReport& report, size_t cases) : cases_(cas
 void TablePrinter::starting(const Result& r) {
   if (!::isatty(2)) return;
   const double elapsed = secondsSince(started_);
-  std::string eta = done_ ? ", ETA " + formatDuration(elapsed / done_ * (cases_ - done_)) : "";
-  std::fprintf(stderr, "\r\033[K[%zu/%zu] %s on %s%s", done_ + 1, cases_, r.name.c_str(),
+  std::string eta = done_ ? ", ETA " + formatDuration(elapsed / done_ * (steps_ - std::min(done_, steps_))) : "";
+  std::fprintf(stderr, "\r\033[K[%zu/%zu] %s on %s%s", done_ + 1, steps_, r.name.c_str(),
                deviceLabel(r.deviceIndex).c_str(), eta.c_str());
   std::fflush(stderr);
 }
+
+void TablePrinter::measured() { ++done_; }
 
 void TablePrinter::row(const Result& r) {
   ++done_;
@@ -78,7 +81,9 @@ void TablePrinter::row(const Result& r) {
 
 void TablePrinter::finish() {
   std::printf(
-      "\nms/call: median of the repetitions; +-%%: half their range. of peak: the larger of GB/s over the bandwidth "
+      "\nms/call: median of the repetitions (of the rounds' medians with --rounds); +-%%: half their range (with "
+      "--rounds, the larger of the rounds' own and half the range of their medians). of peak: the larger of GB/s over "
+      "the bandwidth "
       "and GFLOP/s over the FMA rate of the limits above (bw / fma). Baselines run on the host.\n"
       "%zu cases in %s.\n",
       cases_, formatDuration(secondsSince(started_)).c_str());
@@ -211,7 +216,10 @@ std::vector<Difference> compareReports(const BenchReport& a, const BenchReport& 
     const auto it = inA.find({rb.name, rb.deviceIndex});
     if (it == inA.end() || !rb.skipped.empty() || rb.timing.seconds <= 0) continue;
     const Result& ra = *it->second;
-    Difference d{rb.name, deviceLabel(rb.deviceIndex), ra.timing.seconds, rb.timing.seconds, 0, 0, false};
+    // The fastest repetitions: on a shared machine interference only ever adds time, so the
+    // least disturbed call is the steadier figure between runs (medians drift more).
+    auto best = [](const Timing& t) { return t.fastest > 0 ? t.fastest : t.seconds; };
+    Difference d{rb.name, deviceLabel(rb.deviceIndex), best(ra.timing), best(rb.timing), 0, 0, false};
     d.ratio = d.secondsB / d.secondsA;
     d.tolerance = std::max(floor, 2 * (ra.timing.spread + rb.timing.spread));
     d.flagged = d.ratio > 1 + d.tolerance || d.ratio < 1 / (1 + d.tolerance);
@@ -222,7 +230,7 @@ std::vector<Difference> compareReports(const BenchReport& a, const BenchReport& 
 
 int printComparison(const std::vector<Difference>& differences, const std::string& nameA, const std::string& nameB) {
   std::printf("A = %s\nB = %s\n\n%-46s %-6s %10s %10s %7s %9s\n", nameA.c_str(), nameB.c_str(), "kernel", "device",
-              "A ms", "B ms", "B/A", "allowed");
+              "A best ms", "B best ms", "B/A", "allowed");
   int flagged = 0;
   for (const Difference& d : differences) {
     flagged += d.flagged;

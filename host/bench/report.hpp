@@ -14,13 +14,15 @@ namespace tuv::bench {
 // a terminal.
 class TablePrinter {
  public:
-  TablePrinter(const BenchReport& report, size_t cases);
-  void starting(const Result& r);
-  void row(const Result& r);
+  // `cases` (case, device) pairs, each timed `rounds` times: the progress line counts them all.
+  TablePrinter(const BenchReport& report, size_t cases, int rounds = 1);
+  void starting(const Result& r);  // the progress line, with an ETA, on a terminal
+  void measured();                 // a round of a case done, its row to come
+  void row(const Result& r);       // its last round: the row
   void finish();
 
  private:
-  size_t cases_, done_ = 0;
+  size_t cases_, steps_, done_ = 0;
   Clock::time_point started_;
 };
 
@@ -28,10 +30,11 @@ std::string reportJson(const BenchReport& report);
 // Throws InputError naming `file` for anything that is not a tuv-bench/1 report.
 BenchReport parseReport(const std::string& text, const std::string& file);
 
-// One case measured in both runs: b's time over a's, and whether that is beyond the spread.
+// One case measured in both runs: b's fastest repetition over a's, and whether that is beyond
+// the spread.
 struct Difference {
   std::string name, device;
-  double secondsA = 0, secondsB = 0, ratio = 0;  // b / a: > 1 = slower in b
+  double secondsA = 0, secondsB = 0, ratio = 0;  // the fastest times; b / a: > 1 = slower in b
   double tolerance = 0;                          // |ratio - 1| allowed: max(floor, 2 (spread a + spread b))
   bool flagged = false;
 };

@@ -14,6 +14,14 @@
 
 namespace tuv::bench {
 
+namespace {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+}  // namespace
+
 Timing timeCalls(const std::function<void()>& call, int repetitions, double minSeconds) {
   auto t0 = Clock::now();
   call();  // builds programs, compiles PoCL's work-group functions, allocates
@@ -27,11 +35,36 @@ Timing timeCalls(const std::function<void()>& call, int repetitions, double minS
     for (int c = 0; c < t.calls; ++c) call();
     perCall.push_back(secondsSince(t0) / t.calls);
   }
-  std::sort(perCall.begin(), perCall.end());
-  const size_t n = perCall.size();
-  t.seconds = n % 2 ? perCall[n / 2] : 0.5 * (perCall[n / 2 - 1] + perCall[n / 2]);
-  t.spread = (perCall.back() - perCall.front()) / 2 / t.seconds;
-  t.fastest = perCall.front();
+  return timingOf(perCall, t.calls);
+}
+
+Timing timingOf(std::vector<double> perCall, int calls) {
+  Timing t;
+  if (perCall.empty()) return t;
+  t.repetitions = static_cast<int>(perCall.size());
+  t.calls = calls;
+  t.seconds = median(perCall);
+  const auto [lo, hi] = std::minmax_element(perCall.begin(), perCall.end());
+  t.spread = t.seconds > 0 ? (*hi - *lo) / 2 / t.seconds : 0;
+  t.fastest = *lo;
+  return t;
+}
+
+Timing combineRounds(const std::vector<Timing>& rounds) {
+  if (rounds.empty()) return {};
+  if (rounds.size() == 1) return rounds.front();
+  std::vector<double> medians, spreads;
+  Timing t = rounds.front();
+  t.repetitions = 0;
+  for (const Timing& r : rounds) {
+    medians.push_back(r.seconds);
+    spreads.push_back(r.spread);
+    t.repetitions += r.repetitions;
+    t.fastest = std::min(t.fastest, r.fastest);
+  }
+  t.seconds = median(medians);
+  const auto [lo, hi] = std::minmax_element(medians.begin(), medians.end());
+  t.spread = t.seconds > 0 ? std::max(median(spreads), (*hi - *lo) / 2 / t.seconds) : 0;
   return t;
 }
 
@@ -81,20 +114,33 @@ void measureCase(const BenchCase& c, Device& device, int repetitions, double min
     r.work = p.work;
     r.skipped = p.skipped;
     if (!p.skipped.empty()) return;
-    r.timing = p.call ? timeCalls(p.call, repetitions, minSeconds) : Timing{p.seconds, p.spread, 1, 1, p.seconds};
+    r.timing = p.call ? timeCalls(p.call, repetitions, minSeconds)
+                      : Timing{p.seconds, p.spread, 1, 1, p.fastest > 0 ? p.fastest : p.seconds};
   } catch (const cl::Error& e) {
     r.skipped = std::string("OpenCL error in ") + e.what() + " (" + clErrorName(e.err()) + ")";
   } catch (const Error& e) {
     r.skipped = e.what();
   }
 }
-}  // namespace
 
-BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& cases) {
+// Every (case, device) a round times, in order; device index -1 = on the host.
+std::vector<std::pair<const BenchCase*, int>> caseRuns(const std::vector<const BenchCase*>& todo, size_t devices) {
+  std::vector<std::pair<const BenchCase*, int>> runs;
+  for (const BenchCase* c : todo) {
+    if (!c->onDevice) runs.emplace_back(c, -1);
+    for (size_t i = 0; c->onDevice && i < devices; ++i) runs.emplace_back(c, static_cast<int>(i));
+  }
+  return runs;
+}
+
+void checkOptions(const SuiteOptions& options) {
   if (options.repetitions < 1 || options.repetitions > 1000)
     throw UsageError("--repetitions: " + std::to_string(options.repetitions) + " is not in 1..1000");
-  const std::vector<const BenchCase*> todo = selected(cases, options.filter);
-  const auto devices = openDevices(effectiveDeviceSpec(options.devices));
+  if (options.rounds < 1 || options.rounds > 100)
+    throw UsageError("--rounds: " + std::to_string(options.rounds) + " is not in 1..100");
+}
+
+BenchReport startReport(const SuiteOptions& options, const std::vector<std::shared_ptr<Device>>& devices) {
   BenchReport report;
   report.created = isoNow();
   report.quick = options.quick;
@@ -102,31 +148,48 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
   report.hostThreads = std::max(1u, std::thread::hardware_concurrency());
   report.hostLimits = hostLimits(options.remeasure);
   for (auto& d : devices) report.devices.push_back({d->info(), deviceLimits(*d, options.remeasure)});
-  size_t count = 0;
-  for (const BenchCase* c : todo) count += c->onDevice ? devices.size() : 1;
-  TablePrinter table(report, count);
+  return report;
+}
+}  // namespace
+
+BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& cases) {
+  checkOptions(options);
+  const std::vector<const BenchCase*> todo = selected(cases, options.filter);
+  const auto devices = openDevices(effectiveDeviceSpec(options.devices));
+  BenchReport report = startReport(options, devices);
+  const auto runs = caseRuns(todo, devices.size());
+  TablePrinter table(report, runs.size(), options.rounds);
   const int repetitions = options.quick ? std::min(options.repetitions, 3) : options.repetitions;
   const double minSeconds = options.quick ? 0.05 : 0.2;
+  std::vector<std::vector<Timing>> timings(runs.size());
   std::map<std::string, double> baselineSeconds;  // by name
-  auto measure = [&](const BenchCase& c, Device& device, int index) {
-    Result r{c.name(),   c.family, c.size, index < 0 ? "host" : device.info().name, index, {}, {}, "", 0,
-             c.baseline, 0,        ""};
-    table.starting(r);
-    measureCase(c, device, repetitions, minSeconds, r);
-    rateAgainst(index < 0 ? report.hostLimits : report.devices[index].limits, r);
+  // A case's row once its last round is timed (a skipped case's at once).
+  auto finish = [&](const BenchCase& c, Result& r, size_t k) {
+    r.timing = combineRounds(timings[k]);
+    rateAgainst(r.deviceIndex < 0 ? report.hostLimits : report.devices[r.deviceIndex].limits, r);
     if (!c.onDevice && r.timing.seconds > 0) baselineSeconds[r.name] = r.timing.seconds;
     const auto base = baselineSeconds.find(c.baseline);
     if (base != baselineSeconds.end() && r.timing.seconds > 0) r.baselineRatio = base->second / r.timing.seconds;
     table.row(r);
     report.results.push_back(r);
   };
-  for (const BenchCase* c : todo) {
-    if (!c->onDevice) {
-      measure(*c, *devices.front(), -1);
-      continue;
+  std::vector<bool> reported(runs.size(), false);
+  for (int round = 0; round < options.rounds; ++round)
+    for (size_t k = 0; k < runs.size(); ++k) {
+      if (reported[k]) continue;
+      const auto [c, index] = runs[k];
+      Device& device = index < 0 ? *devices.front() : *devices[index];
+      Result r{c->name(),   c->family, c->size, index < 0 ? "host" : device.info().name, index, {}, {}, "", 0,
+               c->baseline, 0,         ""};
+      table.starting(r);
+      measureCase(*c, device, repetitions, minSeconds, r);
+      timings[k].push_back(r.timing);
+      reported[k] = round + 1 == options.rounds || !r.skipped.empty();
+      if (reported[k])
+        finish(*c, r, k);
+      else
+        table.measured();
     }
-    for (size_t i = 0; i < devices.size(); ++i) measure(*c, *devices[i], static_cast<int>(i));
-  }
   table.finish();
   return report;
 }

@@ -26,7 +26,7 @@ struct Prepared {
   Prepared(std::function<void()> timed, Work done) : call(std::move(timed)), work(done) {}
   std::function<void()> call;
   Work work;
-  double seconds = 0, spread = 0;
+  double seconds = 0, spread = 0, fastest = 0;  // a self-timed case's (fastest 0: its seconds)
   std::string skipped;
 };
 
@@ -47,9 +47,14 @@ struct Timing {
   double fastest = 0;              // the fastest repetition's time per call
 };
 
+// The timing of repetitions that took `perCall` seconds a call each (at least one).
+Timing timingOf(std::vector<double> perCall, int calls = 1);
 // Times `call`: one untimed call, then `repetitions` repetitions of as many calls as fill
 // `minSeconds` (at least one).
 Timing timeCalls(const std::function<void()>& call, int repetitions, double minSeconds);
+// One timing from a case's rounds: the median of their medians; the spread the larger of the
+// rounds' own (their median) and the half-range of their medians over that median.
+Timing combineRounds(const std::vector<Timing>& rounds);
 
 struct Result {
   std::string name, family, size, device;  // device: the device's name, or "host"
@@ -82,12 +87,15 @@ struct SuiteOptions {
   std::string devices;     // --devices (empty: $TUV_DEVICES, else all)
   std::string filter;      // --filter: an ECMAScript regex searched in each case's name
   int repetitions = 5;     // --repetitions
+  int rounds = 1;          // --rounds: the whole selection timed this many times, one after the other
   bool quick = false;      // --quick: 3 repetitions of >= 0.05 s, else of >= 0.2 s
   bool remeasure = false;  // --remeasure-limits
 };
 
 // Runs the cases the filter selects (and their baselines), printing each row as it is
-// measured; the baselines run once, on the host.
+// measured; the baselines run once, on the host. With several rounds, each case's time is the
+// median of its rounds' and its spread takes in how far the rounds differ: the drift of the
+// machine over the run, which back-to-back repetitions do not see (what --compare needs).
 BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& cases);
 
 }  // namespace tuv::bench

@@ -114,24 +114,23 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
 }
 
 void UvOptimizer::computeGradient() {
-  auto& q = device_.queue();
   const int pixels = width_ * height_;
   setArgs(binCount_, part_, pos_, pixels, tile_, binsPerSide_, binCounts_, memberBin_, memberSlot_);
-  launch(q, binCount_, (pixels + binRun_ - 1) / binRun_, local_);
+  run(binCount_, (pixels + binRun_ - 1) / binRun_, local_);
   setArgs(binScan_, binCounts_, bins_, binStart_);
-  launch(q, binScan_, 1, 1);
+  run(binScan_, 1, 1);
   setArgs(binScatter_, memberBin_, memberSlot_, binStart_, pixels, binPixels_);
-  launch(q, binScatter_, pixels, local_);
+  run(binScatter_, pixels, local_);
   setArgs(texture_, pos_, image_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, tex_);
-  launch(q, texture_, bins_, binLocal_);
+  run(texture_, bins_, binLocal_);
   setArgs(residual_, part_, pos_, image_, tex_, offsets_, tile_, texWidth_, res_);
-  launch(q, residual_, pixels, local_);
+  run(residual_, pixels, local_);
   setArgs(adjoint_, pos_, res_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
-  launch(q, adjoint_, bins_, binLocal_);
+  run(adjoint_, bins_, binLocal_);
   setArgs(gradient_, part_, pos_, image_, res_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
-  launch(q, gradient_, pixels, local_);
+  run(gradient_, pixels, local_);
   setArgs(smoothnessKernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
-  launch(q, smoothnessKernel_, pixels, local_);
+  run(smoothnessKernel_, pixels, local_);
 }
 
 ObjectiveValue UvOptimizer::loss() {
@@ -153,24 +152,48 @@ ObjectiveValue UvOptimizer::loss() {
 }
 
 void UvOptimizer::step(const OptimizeParams& params, int t) {
-  auto& q = device_.queue();
   const size_t coordinates = 2 * roundUp(static_cast<size_t>(width_) * height_, local_);
   const float last = static_cast<float>(tile_ - 1), rate = static_cast<float>(params.rate);
   if (params.method == OptimizeParams::Method::GradientDescent) {
     setArgs(descend_, part_, grad_, rate, last, pos_);
-    launch(q, descend_, coordinates, local_);
+    run(descend_, coordinates, local_);
     return;
   }
   const double b1 = OptimizeParams::kAdamBeta1, b2 = OptimizeParams::kAdamBeta2;
   setArgs(adam_, part_, grad_, rate, static_cast<float>(b1), static_cast<float>(b2),
           static_cast<float>(1 - std::pow(b1, t)), static_cast<float>(1 - std::pow(b2, t)),
           static_cast<float>(OptimizeParams::kAdamEpsilon), last, m_, v_, pos_);
-  launch(q, adam_, coordinates, local_);
+  run(adam_, coordinates, local_);
 }
 
 void UvOptimizer::enqueueStep(const OptimizeParams& params, int t) {
   computeGradient();
   step(params, t);
+}
+
+void UvOptimizer::run(cl::Kernel& kernel, size_t global, size_t local) {
+  cl::Event e = launch(device_.queue(), kernel, global, local);
+  if (passes_) passes_->emplace_back(kernel.getInfo<CL_KERNEL_FUNCTION_NAME>().c_str(), e);
+}
+
+std::vector<std::pair<std::string, cl::Event>> UvOptimizer::enqueueStepPasses(const OptimizeParams& params, int t) {
+  std::vector<std::pair<std::string, cl::Event>> passes;
+  passes_ = &passes;
+  try {
+    enqueueStep(params, t);
+  } catch (...) {
+    passes_ = nullptr;
+    throw;
+  }
+  passes_ = nullptr;
+  return passes;
+}
+
+const std::vector<std::string>& UvOptimizer::adamStepKernels() {
+  static const std::vector<std::string> names{"uvopt_bin_count",   "uvopt_bin_scan",   "uvopt_bin_scatter",
+                                              "uvopt_bin_texture", "uvopt_residual",   "uvopt_bin_adjoint",
+                                              "uvopt_gradient",    "uvopt_smoothness", "uvopt_adam"};
+  return names;
 }
 
 cv::Mat UvOptimizer::downloadPositions() {

@@ -35,6 +35,10 @@ class UvOptimizer {
   // Device-resident steps, for the benchmarks: load a problem once, then time the steps alone.
   void load(const UvProblem& problem, const cv::Mat& positions, const ObjectiveWeights& weights);
   void enqueueStep(const OptimizeParams& params, int t);  // step t (from 1): the gradient passes and the update
+  // The same step, each pass's event beside its kernel's name (the queue profiles): what
+  // tuv bench's per-pass rows time. The kernels of an Adam step, in order:
+  std::vector<std::pair<std::string, cl::Event>> enqueueStepPasses(const OptimizeParams& params, int t);
+  static const std::vector<std::string>& adamStepKernels();
 
  private:
   // optimize() on the foreground's bounding box.
@@ -47,6 +51,10 @@ class UvOptimizer {
   ObjectiveValue loss();
   void step(const OptimizeParams& params, int t);
   cv::Mat downloadPositions();
+  // launch(), the event kept beside the kernel's name while passes_ is set.
+  void run(cl::Kernel& kernel, size_t global, size_t local);
+
+  std::vector<std::pair<std::string, cl::Event>>* passes_ = nullptr;
 
   Device& device_;
   size_t local_, binLocal_;  // uvoptTuning()'s values on this device
