@@ -105,6 +105,10 @@ tuv_library(tuv_algorithms
   DIRS host/masks host/warp host/texture host/extend host/optimize host/relocate host/metrics host/synth host/viz host/nn host/networks solvers
   LINKS tuv_runtime tuv_io Ceres::ceres clblast opencv_video opencv_dnn)
 tuv_library(tuv_orchestrator DIRS host/orchestrator LINKS tuv_runtime)
+# Host code that repeats a kernel's float arithmetic bit for bit (the kernels build with
+# FP_CONTRACT OFF): no fused multiply-adds, on any target or compiler default.
+set_source_files_properties(host/warp/sparse_splat.cpp host/metrics/metrics.cpp host/texture/texture.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 tuv_library(tuv_bench DIRS host/bench EXTRA ${TUV_EMBEDDED_BASELINES} LINKS tuv_algorithms)
 tuv_library(tuv_pipeline DIRS host/pipeline host/pipeline/stages LINKS tuv_algorithms tuv_orchestrator)
 # cli/main.cpp is the program; the commands and their flags are a library, so the tests can

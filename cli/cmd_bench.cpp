@@ -34,9 +34,9 @@ int compare(const BenchFlags& f) {
     throw UsageError("--tolerance: " + std::to_string(f.tolerance) + " is not in (0, 10]");
   const bench::BenchReport a = bench::parseReport(readFile(f.compare[0]), f.compare[0]);
   const bench::BenchReport b = bench::parseReport(readFile(f.compare[1]), f.compare[1]);
-  const auto differences = bench::compareReports(a, b, f.tolerance);
-  if (differences.empty()) throw InputError(f.compare[1], "no kernel measured in both runs");
-  return bench::printComparison(differences, f.compare[0] + " (" + a.created + ")",
+  const bench::Comparison comparison = bench::compareReports(a, b, f.tolerance);
+  if (comparison.differences.empty()) throw InputError(f.compare[1], "no kernel measured in both runs");
+  return bench::printComparison(comparison, f.compare[0] + " (" + a.created + ")",
                                 f.compare[1] + " (" + b.created + ")") > 0
              ? 3
              : 0;
@@ -73,7 +73,7 @@ Command addBenchCommand(CLI::App& root) {
                  "reference, PyTorch, one thread) measured in the same run. The limits are measured by the suite\n"
                  "(a streaming copy and triad, an FMA chain; the host's in plain C++ on every core) and cached\n"
                  "per device beside the compiled kernels ($TUV_CACHE_DIR).\n\n"
-                 "  tuv bench --quick                      # the whole suite in about two minutes\n"
+                 "  tuv bench --quick                      # the whole suite in about a minute on 2 cores\n"
                  "  tuv bench --filter 'gather|splat' --json warp.json\n"
                  "  tuv bench --rounds 3 --json after.json  # spreads that include the drift between rounds\n"
                  "  tuv bench --compare before.json after.json   # exit 3 when a kernel differs beyond the spread\n"
@@ -94,7 +94,9 @@ Command addBenchCommand(CLI::App& root) {
   app->add_flag("--tune", f->tune,
                 "search each device's work-group sizes, pixels per work-item and bin sizes, and store the best in "
                 "its tuning database (the kernels read it; an untuned device runs with the defaults)");
-  app->add_option("--compare", f->compare, "A.json B.json: B's time over A's for each kernel in both")
+  app->add_option("--compare", f->compare,
+                  "A.json B.json: B's fastest time over A's for each kernel in both, judged against the machine's "
+                  "drift (the median ratio of the host's baselines)")
       ->expected(2)
       ->check(CLI::ExistingFile);
   app->add_option("--tolerance", f->tolerance,

@@ -142,12 +142,12 @@ TEST_CASE("bench report: the JSON round-trips, and a file that is not a report o
 TEST_CASE("bench compare: a kernel beyond the spread is flagged, one within it is not, matched by device position") {
   const BenchReport a = sampleReport(0.001, 0.02);
   SECTION("the same times: nothing flagged; the skipped case is left out") {
-    const auto d = compareReports(a, a, 0.25);
+    const auto d = compareReports(a, a, 0.25).differences;
     REQUIRE(d.size() == 3);
     for (const Difference& x : d) CHECK_FALSE(x.flagged);
   }
   SECTION("device 0's gather 2x slower: it alone is flagged") {
-    const auto d = compareReports(a, sampleReport(0.002, 0.02), 0.25);
+    const auto d = compareReports(a, sampleReport(0.002, 0.02), 0.25).differences;
     REQUIRE(d.size() == 3);
     CHECK_FALSE(d[0].flagged);
     CHECK(d[1].name == "gather/256x256");
@@ -157,15 +157,32 @@ TEST_CASE("bench compare: a kernel beyond the spread is flagged, one within it i
     CHECK_FALSE(d[2].flagged);  // device 1, the same time in both
   }
   SECTION("1.3x slower is within a spread of 0.2 (allowed 2 x (0.2 + 0.2)), beyond one of 0.02") {
-    CHECK_FALSE(compareReports(sampleReport(0.001, 0.2), sampleReport(0.0013, 0.2), 0.25)[1].flagged);
-    CHECK(compareReports(a, sampleReport(0.0013, 0.02), 0.25)[1].flagged);
-    CHECK(compareReports(a, sampleReport(0.00075, 0.02), 0.25)[1].flagged);  // faster counts too
+    CHECK_FALSE(compareReports(sampleReport(0.001, 0.2), sampleReport(0.0013, 0.2), 0.25).differences[1].flagged);
+    CHECK(compareReports(a, sampleReport(0.0013, 0.02), 0.25).differences[1].flagged);
+    CHECK(compareReports(a, sampleReport(0.00075, 0.02), 0.25).differences[1].flagged);  // faster counts too
+  }
+  SECTION("the machine's drift, which the host baselines show, is divided out") {
+    BenchReport slowerMachine = sampleReport(0.0013, 0.02);  // gather on device 0 1.3x ...
+    for (Result& r : slowerMachine.results)                  // ... and so is everything else
+      if (r.name != "gather/256x256" || r.deviceIndex != 0) {
+        r.timing.seconds *= 1.3;
+        r.timing.fastest *= 1.3;
+      }
+    const Comparison steady = compareReports(a, slowerMachine, 0.25);
+    CHECK(steady.machine == Approx(1.3));
+    CHECK(steady.baselines == 1);
+    for (const Difference& d : steady.differences) {
+      CHECK(d.relative == Approx(1.0));
+      CHECK_FALSE(d.flagged);
+    }
+    slowerMachine.results[1].timing.fastest = 0.002 * 1.3;  // gather 2x beyond the machine's drift
+    CHECK(compareReports(a, slowerMachine, 0.25).differences[1].flagged);
   }
   SECTION("the fastest repetitions are compared: a median pushed up by interference is not flagged") {
     BenchReport disturbed = a;
     disturbed.results[1].timing.seconds = 0.002;  // the same fastest call, 0.001
-    CHECK(compareReports(a, disturbed, 0.25)[1].ratio == Approx(1.0));
-    CHECK_FALSE(compareReports(a, disturbed, 0.25)[1].flagged);
+    CHECK(compareReports(a, disturbed, 0.25).differences[1].ratio == Approx(1.0));
+    CHECK_FALSE(compareReports(a, disturbed, 0.25).differences[1].flagged);
   }
 }
 
@@ -238,7 +255,7 @@ TEST_CASE("tuv bench: rows that are parts of one measurement (a UV pass, a reloc
     CHECK(x.skipped.empty());
     CHECK(x.timing.seconds > 0);
     CHECK(x.timing.fastest <= x.timing.seconds);
-    CHECK(x.timing.repetitions == 2);  // one a round
+    CHECK(x.timing.repetitions == 2 * 7);  // two rounds of the 7 timed calls behind a part
   }
   CHECK(report.results[2].deviceIndex == -1);  // relocation runs on the host
 }

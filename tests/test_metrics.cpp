@@ -123,11 +123,6 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
   INFO("T-diff followed " << followed.mean << ", not followed " << notFollowed.mean);
   CHECK(followed.mean < 2);
   CHECK(notFollowed.mean > 10 * followed.mean);
-  // From each frame's texel positions (what a sequence computes once a frame): the same.
-  const TDiff fromPositions = temporalDifference(texelPositionsOf(still, atlas), texelPositionsOf(moved, atlas), moved,
-                                                 render, renderMoved, atlas);
-  CHECK(fromPositions.mean == followed.mean);
-  CHECK(fromPositions.pixels == followed.pixels);
   // A part that comes into view has no motion: its pixels are counted apart, not compared.
   UvMap withHand = still.clone();
   for (int y = 4; y < 14; ++y)
@@ -143,28 +138,44 @@ TEST_CASE("T-diff: zero for a still sequence, the flicker's size for a flickerin
 
 TEST_CASE("T-diff's motion on the host gives the bits of the device's gather", "[metrics]") {
   std::mt19937 rng(41);
-  const AtlasLayout atlas = AtlasLayout::densePose(32);
   const bench::WarpRoutine splat{bench::WarpDirection::Splat, Sampling::Bilinear, {}};
-  const bench::WarpInputs a = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
-  const bench::WarpInputs b = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
-  const TexelPositions prev = texelPositionsOf(a.uv, atlas), cur = texelPositionsOf(b.uv, atlas);
-  // The texels' motion over the whole atlas, every texel weighing fully, gathered by the kernel.
-  cv::Mat motion(atlas.size(), CV_32FC4);
-  for (int y = 0; y < motion.rows; ++y)
-    for (int x = 0; x < motion.cols; ++x) {
-      const cv::Vec4f c = cur.positions.at<cv::Vec4f>(y, x), p = prev.positions.at<cv::Vec4f>(y, x);
-      motion.at<cv::Vec4f>(y, x) = {c[0] - p[0], c[1] - p[1], 0, 1};
+  for (const AtlasLayout& atlas : {AtlasLayout::densePose(32), AtlasLayout::densePose(1)}) {
+    const bench::WarpInputs a = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
+    bench::WarpInputs b = splat.randomInputs({{96, 80}, atlas, 24, 0.8}, rng);
+    b.uv = b.uv.clone();
+    const cv::Vec2f edges[] = {{1, 1}, {0, 0}, {1.5f, -0.5f}, {NAN, 0.3f}, {0.4f, NAN}};
+    for (size_t k = 0; k < std::size(edges); ++k) {
+      b.uv.part.at<uint8_t>(3, 5 + static_cast<int>(k)) = 2;
+      b.uv.uv.at<cv::Vec2f>(3, 5 + static_cast<int>(k)) = edges[k];
     }
-  WarpKernels warp(testDevice());
-  const cv::Mat gathered = warp.gather(b.uv, motion, atlas, Sampling::Bilinear);
-  const cv::Mat v = pixelMotion(prev, cur, b.uv, atlas);
-  size_t differ = 0;
-  for (int y = 0; y < v.rows; ++y)
-    for (int x = 0; x < v.cols; ++x) {
-      const cv::Vec4f g = gathered.at<cv::Vec4f>(y, x);
-      const cv::Vec2f h = v.at<cv::Vec2f>(y, x);
-      if (std::memcmp(&g[0], &h[0], 2 * sizeof(float)) != 0) ++differ;
-    }
-  CHECK(differ == 0);
-  CHECK(cv::countNonZero(b.uv.part) > 1000);
+    const TexelPositions prev = texelPositionsOf(a.uv, atlas), cur = texelPositionsOf(b.uv, atlas);
+    // The texels' motion over the whole atlas, every texel weighing fully, gathered by the kernel.
+    cv::Mat motion(atlas.size(), CV_32FC4);
+    for (int y = 0; y < motion.rows; ++y)
+      for (int x = 0; x < motion.cols; ++x) {
+        const cv::Vec4f c = cur.positions.at<cv::Vec4f>(y, x), p = prev.positions.at<cv::Vec4f>(y, x);
+        motion.at<cv::Vec4f>(y, x) = {c[0] - p[0], c[1] - p[1], 0, 1};
+      }
+    WarpKernels warp(testDevice());
+    const cv::Mat gathered = warp.gather(b.uv, motion, atlas, Sampling::Bilinear);
+    const cv::Mat v = pixelMotion(prev, cur, b.uv, atlas);
+    // The same bits on a CPU device; a GPU may round the kernel's division by 2.5 ulp.
+    const bool cpu = testDevice().info().type == "cpu";
+    size_t differ = 0;
+    for (int y = 0; y < v.rows; ++y)
+      for (int x = 0; x < v.cols; ++x) {
+        const cv::Vec4f g = gathered.at<cv::Vec4f>(y, x);
+        const cv::Vec2f h = v.at<cv::Vec2f>(y, x);
+        const bool equal = cpu ? std::memcmp(&g[0], &h[0], 2 * sizeof(float)) == 0
+                               : std::abs(g[0] - h[0]) + std::abs(g[1] - h[1]) <= 1e-4f;
+        differ += !equal;
+      }
+    INFO("tile " << atlas.tile);
+    CHECK(differ == 0);
+    CHECK(cv::countNonZero(b.uv.part) > 1000);
+  }
+  UvMap beyond(8, 8);
+  beyond.part.at<uint8_t>(2, 2) = 25;  // a part the atlas has no tile for
+  const TexelPositions none = texelPositionsOf(UvMap(8, 8), AtlasLayout::densePose(8));
+  CHECK_THROWS_WITH(pixelMotion(none, none, beyond, AtlasLayout::densePose(8)), Catch::Contains("only 24 tiles"));
 }

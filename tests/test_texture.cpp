@@ -109,9 +109,18 @@ TEST_CASE("push-pull hole filling gives the textbook push-pull's bits", "[textur
     texture(atlas.tileRect(1)).setTo(cv::Scalar::all(0));  // a tile with nothing to fill from
     cv::Mat expected = texture.clone();
     for (int p = 1; p <= atlas.parts(); ++p) fillTileReference(expected(atlas.tileRect(p)));
+    const cv::Mat before = texture.clone();
     fillHoles(texture, atlas);
     INFO("tile " << atlas.tile);
     CHECK(std::memcmp(texture.data, expected.data, texture.total() * texture.elemSize()) == 0);
+    if (atlas.parts() < 5) continue;
+    // Only some tiles: those as above, the others as they were.
+    cv::Mat some = before.clone();
+    fillHoles(some, atlas, {2, 5});
+    for (int p = 1; p <= atlas.parts(); ++p) {
+      const cv::Mat want = (p == 2 || p == 5 ? expected : before)(atlas.tileRect(p)), got = some(atlas.tileRect(p));
+      CHECK(cv::norm(want, got, cv::NORM_INF) == 0);
+    }
   }
 }
 

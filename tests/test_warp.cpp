@@ -86,17 +86,33 @@ TEST_CASE("splat matches the C++ reference within 1e-5 in every mode", "[warp]")
 TEST_CASE("the host's sparse splat gives the kernel's bits", "[warp]") {
   std::mt19937 rng(31);
   WarpKernels warp(testDevice());
+  // The same bits on a CPU device; a GPU may round the kernel's division differently (OpenCL
+  // allows 2.5 ulp without -cl-fp32-correctly-rounded-divide-sqrt).
+  const bool cpu = testDevice().info().type == "cpu";
+  auto same = [&](const cv::Mat& host, const cv::Mat& device) {
+    return cpu ? sameBits(host, device)
+               : maxAbsDiff(host, device) <= 1e-5 * std::max(1.0, cv::norm(device, cv::NORM_INF));
+  };
   // Many pixels per texel (colours in [0, 1]), then pixel coordinates as colours (T-diff's texel
-  // positions: sums far above 1, the fixed point's high word in use), on a single chart too.
+  // positions: sums far above 1, the fixed point's high word in use), on a single chart and on
+  // one-texel tiles too; UVs on and beyond the tile's edges and NaN among them.
   for (const RandomWarpSpec& spec : {RandomWarpSpec{{96, 80}, AtlasLayout::densePose(16), 24, 0.7},
                                      RandomWarpSpec{{120, 90}, AtlasLayout::densePose(40), 5, 0.9},
-                                     RandomWarpSpec{{40, 40}, AtlasLayout::singleChart(32), 1, 1.0}}) {
+                                     RandomWarpSpec{{40, 40}, AtlasLayout::singleChart(32), 1, 1.0},
+                                     RandomWarpSpec{{30, 20}, AtlasLayout::densePose(1), 24, 0.8}}) {
     WarpInputs in = kSplat.randomInputs(spec, rng);
+    in.uv = in.uv.clone();
+    const cv::Vec2f edges[] = {{1, 1}, {0, 0}, {1.5f, -0.5f}, {-2, 3}, {NAN, 0.3f}, {0.4f, NAN}, {1, 0}};
+    for (size_t k = 0; k < std::size(edges); ++k) {
+      const int y = static_cast<int>(k) % in.uv.height(), x = (7 * static_cast<int>(k)) % in.uv.width();
+      in.uv.part.at<uint8_t>(y, x) = 1;
+      in.uv.uv.at<cv::Vec2f>(y, x) = edges[k];
+    }
     INFO("frame " << spec.frame.width << "x" << spec.frame.height << ", tile " << spec.atlas.tile);
-    CHECK(sameBits(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
+    CHECK(same(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
     for (int y = 0; y < in.image.rows; ++y)
       for (int x = 0; x < in.image.cols; ++x) in.image.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
-    CHECK(sameBits(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
+    CHECK(same(splatSparse(in.image, in.uv, in.atlas), kSplat.run(warp, in)));
   }
 }
 

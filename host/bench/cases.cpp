@@ -123,7 +123,9 @@ Prepared uvoptStep(FrameSize s, Device* device) {
 
 // Rows that come out of one measurement (the UV step's passes, relocation's steps): each part's
 // time over several calls, measured once for all the parts of a case and again when a part's
-// time was already taken (the next --rounds round).
+// time was already taken (the next --rounds round). The suite prepares its cases one at a
+// time on one thread, one suite a process: the map needs no lock, and its keys (a device's
+// address and a size) mean the same device throughout.
 struct PartTimes {
   std::map<std::string, std::vector<double>> seconds;  // by part, one a call
   std::set<std::string> taken;
@@ -146,20 +148,19 @@ Prepared partRow(const std::string& key, const std::string& part, const std::fun
   p.seconds = t.seconds;
   p.spread = t.spread;
   p.fastest = t.fastest;
+  p.repetitions = t.repetitions;
   return p;
 }
 
-constexpr int kPartCalls = 7;  // timed calls after one untimed
-
 // Each pass of the UV step alone: its kernel's own time (the queue's profiling events).
-PartTimes uvoptPassTimes(FrameSize s, Device& device) {
+PartTimes uvoptPassTimes(FrameSize s, Device& device, int calls) {
   const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
   UvOptimizer opt(device);
   const OptimizeParams params;
   UvOptRoutine::load(opt, in, params);
   PartTimes p;
   p.pixels = cv::countNonZero(in.problem.part);
-  for (int t = 1; t <= kPartCalls + 1; ++t) {
+  for (int t = 1; t <= calls + 1; ++t) {  // the first untimed
     const auto passes = opt.enqueueStepPasses(params, t);
     device.queue().finish();
     for (const auto& [name, event] : passes)
@@ -250,11 +251,11 @@ Prepared relocateFrame(FrameSize s, int threads, Device* device) {
 }
 
 // The three steps' times, as relocate() reports them, on every core.
-PartTimes relocateStepTimes(FrameSize s, Device& device) {
+PartTimes relocateStepTimes(FrameSize s, Device& device, int calls) {
   const auto in = relocateInputs(s, device);
   PartTimes p;
   p.pixels = in->texels;
-  for (int call = 0; call <= kPartCalls; ++call) {
+  for (int call = 0; call <= calls; ++call) {  // the first untimed
     RelocateStats stats;
     relocate(in->t, in->o, in->atlas, RelocateParams{}, in->scales, &stats);
     if (call == 0) continue;
@@ -372,6 +373,7 @@ std::vector<BenchCase> benchCases(bool quick) {
   const WarpRoutine gather{WarpDirection::Gather, Sampling::Bilinear, {}};
   const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
   const int cores = std::max(1u, std::thread::hardware_concurrency());
+  const int partCalls = quick ? 3 : 7;  // timed calls behind the rows of a step's parts
   for (const FrameSize& s : kSizes) {
     const std::string n = s.name();
     add("remap_cv", n, "", false, "cv::remap, bilinear: the same lookups as gather",
@@ -388,9 +390,9 @@ std::vector<BenchCase> benchCases(bool quick) {
         [s](Device* d) { return uvoptStep(s, d); });
     for (const std::string& kernel : UvOptimizer::adamStepKernels())
       add(kernel, n, "", true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
-          [s, kernel](Device* d) {
+          [s, kernel, partCalls](Device* d) {
             return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
-                           [&] { return uvoptPassTimes(s, *d); });
+                           [&] { return uvoptPassTimes(s, *d, partCalls); });
           });
     add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
         [s](Device*) { return extendFrame(s, 1); });
@@ -404,8 +406,8 @@ std::vector<BenchCase> benchCases(bool quick) {
     for (const char* step : {"flow", "check", "match"})
       add(std::string("relocate_") + step, n, "", false,
           std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
-          [s, step](Device* d) {
-            return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d); });
+          [s, step, partCalls](Device* d) {
+            return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d, partCalls); });
           });
   }
   for (const ConvLayer& c : kLayers) {

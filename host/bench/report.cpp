@@ -1,5 +1,7 @@
 #include "host/bench/report.hpp"
 
+#include <algorithm>
+
 #include <unistd.h>
 
 #include <cmath>
@@ -58,6 +60,8 @@ void TablePrinter::starting(const Result& r) {
 
 void TablePrinter::measured() { ++done_; }
 
+void TablePrinter::skipRounds(int rounds) { done_ += static_cast<size_t>(std::max(rounds, 0)); }
+
 void TablePrinter::row(const Result& r) {
   ++done_;
   if (::isatty(2)) std::fprintf(stderr, "\r\033[K");
@@ -82,7 +86,8 @@ void TablePrinter::row(const Result& r) {
 void TablePrinter::finish() {
   std::printf(
       "\nms/call: median of the repetitions (of the rounds' medians with --rounds); +-%%: half their range (with "
-      "--rounds, the larger of the rounds' own and half the range of their medians). of peak: the larger of GB/s over "
+      "--rounds, the larger of the rounds' own, their median, and half the range of their medians). of peak: the "
+      "larger of GB/s over "
       "the bandwidth "
       "and GFLOP/s over the FMA rate of the limits above (bw / fma). Baselines run on the host.\n"
       "%zu cases in %s.\n",
@@ -207,40 +212,58 @@ BenchReport parseReport(const std::string& text, const std::string& file) {
 }
 
 // ---------------------------------------------------------------- --compare
-std::vector<Difference> compareReports(const BenchReport& a, const BenchReport& b, double floor) {
+namespace {
+// The fastest repetitions: on a shared machine interference only ever adds time, so the least
+// disturbed call is the steadier figure between runs (medians drift more).
+double best(const Timing& t) { return t.fastest > 0 ? t.fastest : t.seconds; }
+}  // namespace
+
+Comparison compareReports(const BenchReport& a, const BenchReport& b, double floor) {
   std::map<std::pair<std::string, int>, const Result*> inA;
   for (const Result& r : a.results)
     if (r.skipped.empty() && r.timing.seconds > 0) inA[{r.name, r.deviceIndex}] = &r;
-  std::vector<Difference> out;
+  Comparison out;
+  std::vector<double> hostBaselines;
   for (const Result& rb : b.results) {
     const auto it = inA.find({rb.name, rb.deviceIndex});
     if (it == inA.end() || !rb.skipped.empty() || rb.timing.seconds <= 0) continue;
     const Result& ra = *it->second;
-    // The fastest repetitions: on a shared machine interference only ever adds time, so the
-    // least disturbed call is the steadier figure between runs (medians drift more).
-    auto best = [](const Timing& t) { return t.fastest > 0 ? t.fastest : t.seconds; };
-    Difference d{rb.name, deviceLabel(rb.deviceIndex), best(ra.timing), best(rb.timing), 0, 0, false};
+    Difference d{rb.name, deviceLabel(rb.deviceIndex), best(ra.timing), best(rb.timing), 0, 0, 0, false};
     d.ratio = d.secondsB / d.secondsA;
     d.tolerance = std::max(floor, 2 * (ra.timing.spread + rb.timing.spread));
-    d.flagged = d.ratio > 1 + d.tolerance || d.ratio < 1 / (1 + d.tolerance);
-    out.push_back(d);
+    if (rb.deviceIndex < 0 && rb.baseline.empty()) hostBaselines.push_back(d.ratio);
+    out.differences.push_back(d);
+  }
+  // The machine's own drift between the runs, as the host's baselines saw it: every kernel is
+  // judged against it (the two runs of one build here: every case 0.8x as long in the second).
+  out.machine = hostBaselines.empty() ? 1 : median(hostBaselines);
+  out.baselines = hostBaselines.size();
+  for (Difference& d : out.differences) {
+    d.relative = d.ratio / out.machine;
+    d.flagged = d.relative > 1 + d.tolerance || d.relative < 1 / (1 + d.tolerance);
   }
   return out;
 }
 
-int printComparison(const std::vector<Difference>& differences, const std::string& nameA, const std::string& nameB) {
-  std::printf("A = %s\nB = %s\n\n%-46s %-6s %10s %10s %7s %9s\n", nameA.c_str(), nameB.c_str(), "kernel", "device",
-              "A best ms", "B best ms", "B/A", "allowed");
+int printComparison(const Comparison& c, const std::string& nameA, const std::string& nameB) {
+  std::printf("A = %s\nB = %s\n", nameA.c_str(), nameB.c_str());
+  if (c.baselines)
+    std::printf(
+        "the machine: its %zu host baselines took %.3fx as long in B (their median); each B/A is judged "
+        "divided by it\n",
+        c.baselines, c.machine);
+  std::printf("\n%-46s %-6s %10s %10s %7s %9s %9s\n", "kernel", "device", "A best ms", "B best ms", "B/A", "/machine",
+              "allowed");
   int flagged = 0;
-  for (const Difference& d : differences) {
+  for (const Difference& d : c.differences) {
     flagged += d.flagged;
-    std::printf("%-46s %-6s %10.3f %10.3f %7.3f %8.0f%%  %s\n", d.name.c_str(), d.device.c_str(), 1e3 * d.secondsA,
-                1e3 * d.secondsB, d.ratio, 100 * d.tolerance,
-                !d.flagged    ? ""
-                : d.ratio > 1 ? "SLOWER in B"
-                              : "FASTER in B");
+    std::printf("%-46s %-6s %10.3f %10.3f %7.3f %9.3f %8.0f%%  %s\n", d.name.c_str(), d.device.c_str(),
+                1e3 * d.secondsA, 1e3 * d.secondsB, d.ratio, d.relative, 100 * d.tolerance,
+                !d.flagged       ? ""
+                : d.relative > 1 ? "SLOWER in B"
+                                 : "FASTER in B");
   }
-  std::printf("\n%zu kernels in both runs; %d differ beyond the spread\n", differences.size(), flagged);
+  std::printf("\n%zu kernels in both runs; %d differ beyond the spread\n", c.differences.size(), flagged);
   return flagged;
 }
 

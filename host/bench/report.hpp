@@ -18,6 +18,7 @@ class TablePrinter {
   TablePrinter(const BenchReport& report, size_t cases, int rounds = 1);
   void starting(const Result& r);  // the progress line, with an ETA, on a terminal
   void measured();                 // a round of a case done, its row to come
+  void skipRounds(int rounds);     // a case's rounds that will not run (it was skipped)
   void row(const Result& r);       // its last round: the row
   void finish();
 
@@ -30,20 +31,27 @@ std::string reportJson(const BenchReport& report);
 // Throws InputError naming `file` for anything that is not a tuv-bench/1 report.
 BenchReport parseReport(const std::string& text, const std::string& file);
 
-// One case measured in both runs: b's fastest repetition over a's, and whether that is beyond
-// the spread.
+// One case measured in both runs: b's fastest repetition over a's, that ratio over the
+// machine's drift, and whether this is beyond the spread.
 struct Difference {
   std::string name, device;
   double secondsA = 0, secondsB = 0, ratio = 0;  // the fastest times; b / a: > 1 = slower in b
-  double tolerance = 0;                          // |ratio - 1| allowed: max(floor, 2 (spread a + spread b))
+  double relative = 0;                           // ratio / Comparison::machine: what is judged
+  double tolerance = 0;                          // |relative - 1| allowed: max(floor, 2 (spread a + spread b))
   bool flagged = false;
 };
+struct Comparison {
+  std::vector<Difference> differences;
+  double machine = 1;    // the median B/A of the host's baselines (1 without any)
+  size_t baselines = 0;  // how many
+};
 // Cases are matched by name and device position (so two single-device runs of different
-// devices compare too); `floor` is the least tolerance: the drift between runs that the
-// repetitions inside one run do not see (three runs of one build here, minutes apart: up to
-// 1.5x on calls under a millisecond, mostly within 1.2x).
-std::vector<Difference> compareReports(const BenchReport& a, const BenchReport& b, double floor);
+// devices compare too). Each ratio is divided by the machine's drift between the runs, which
+// the host's baselines (cases without a baseline of their own, on the host) measure: two runs
+// of one build here ran every case 0.8x as long in the second, minutes later. `floor` is the
+// least tolerance: the drift between cases that the repetitions inside a run do not see.
+Comparison compareReports(const BenchReport& a, const BenchReport& b, double floor);
 // The table of differences; returns how many are flagged.
-int printComparison(const std::vector<Difference>& differences, const std::string& nameA, const std::string& nameB);
+int printComparison(const Comparison& c, const std::string& nameA, const std::string& nameB);
 
 }  // namespace tuv::bench

@@ -14,13 +14,12 @@
 
 namespace tuv::bench {
 
-namespace {
 double median(std::vector<double> v) {
+  if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
-}  // namespace
 
 Timing timeCalls(const std::function<void()>& call, int repetitions, double minSeconds) {
   auto t0 = Clock::now();
@@ -115,7 +114,7 @@ void measureCase(const BenchCase& c, Device& device, int repetitions, double min
     r.skipped = p.skipped;
     if (!p.skipped.empty()) return;
     r.timing = p.call ? timeCalls(p.call, repetitions, minSeconds)
-                      : Timing{p.seconds, p.spread, 1, 1, p.fastest > 0 ? p.fastest : p.seconds};
+                      : Timing{p.seconds, p.spread, p.repetitions, 1, p.fastest > 0 ? p.fastest : p.seconds};
   } catch (const cl::Error& e) {
     r.skipped = std::string("OpenCL error in ") + e.what() + " (" + clErrorName(e.err()) + ")";
   } catch (const Error& e) {
@@ -167,7 +166,7 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
   auto finish = [&](const BenchCase& c, Result& r, size_t k) {
     r.timing = combineRounds(timings[k]);
     rateAgainst(r.deviceIndex < 0 ? report.hostLimits : report.devices[r.deviceIndex].limits, r);
-    if (!c.onDevice && r.timing.seconds > 0) baselineSeconds[r.name] = r.timing.seconds;
+    if (!c.onDevice && r.skipped.empty() && r.timing.seconds > 0) baselineSeconds[r.name] = r.timing.seconds;
     const auto base = baselineSeconds.find(c.baseline);
     if (base != baselineSeconds.end() && r.timing.seconds > 0) r.baselineRatio = base->second / r.timing.seconds;
     table.row(r);
@@ -183,12 +182,14 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
                c->baseline, 0,         ""};
       table.starting(r);
       measureCase(*c, device, repetitions, minSeconds, r);
-      timings[k].push_back(r.timing);
+      if (r.skipped.empty()) timings[k].push_back(r.timing);
       reported[k] = round + 1 == options.rounds || !r.skipped.empty();
-      if (reported[k])
-        finish(*c, r, k);
-      else
+      if (!reported[k]) {
         table.measured();
+        continue;
+      }
+      table.skipRounds(options.rounds - 1 - round);  // a case skipped early has no rounds left
+      finish(*c, r, k);
     }
   table.finish();
   return report;

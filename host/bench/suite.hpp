@@ -27,6 +27,7 @@ struct Prepared {
   std::function<void()> call;
   Work work;
   double seconds = 0, spread = 0, fastest = 0;  // a self-timed case's (fastest 0: its seconds)
+  int repetitions = 1;                          // ... and the calls they come from
   std::string skipped;
 };
 
@@ -47,6 +48,7 @@ struct Timing {
   double fastest = 0;              // the fastest repetition's time per call
 };
 
+double median(std::vector<double> v);  // 0 for none
 // The timing of repetitions that took `perCall` seconds a call each (at least one).
 Timing timingOf(std::vector<double> perCall, int calls = 1);
 // Times `call`: one untimed call, then `repetitions` repetitions of as many calls as fill
@@ -93,7 +95,7 @@ struct SuiteOptions {
 };
 
 // Runs the cases the filter selects (and their baselines), printing each row as it is
-// measured; the baselines run once, on the host. With several rounds, each case's time is the
+// measured; the baselines run on the host, once a round. With several rounds, each case's time is the
 // median of its rounds' and its spread takes in how far the rounds differ: the drift of the
 // machine over the run, which back-to-back repetitions do not see (what --compare needs).
 BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& cases);

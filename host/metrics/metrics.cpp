@@ -65,7 +65,7 @@ double ssim(const cv::Mat& a8, const cv::Mat& b8) {
     const double va = eaa[i] - mua[i] * mua[i], vb = ebb[i] - mub[i] * mub[i], cov = eab[i] - mua[i] * mub[i];
     const double num = (2 * mua[i] * mub[i] + c1) * (2 * cov + c2);
     const double den = (mua[i] * mua[i] + mub[i] * mub[i] + c1) * (va + vb + c2);
-    m[i] = den != 0 ? num / den : 0;  // as cv::divide
+    m[i] = num / den;  // den >= c1 c2 > 0
   }
   const cv::Scalar mean = cv::mean(map);
   return (mean[0] + mean[1] + mean[2]) / 3;
@@ -135,6 +135,9 @@ TDiff temporalDifference(const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat&
 
 // Only the four texels around each pixel are differenced, not the whole atlas.
 cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const UvMap& uv, const AtlasLayout& atlas) {
+  checkParts(uv, atlas);
+  for (const TexelPositions* t : {&prev, &cur})
+    CV_Assert(t->positions.type() == CV_32FC4 && t->positions.size() == atlas.size() && t->positions.isContinuous());
   const int tile = atlas.tile, width = atlas.width();
   const std::vector<int32_t> offsets = atlas.tileOffsetTable();
   const float span = static_cast<float>(tile - 1);

@@ -55,6 +55,14 @@ struct TileSums {
     sum.at<cv::Vec4f>(t) += v;
     if (count.at<float>(t)++ == 0) touched.push_back(t);
   }
+  // Zero again, in case an exception left sums behind.
+  void clear() {
+    for (const cv::Point& t : touched) {
+      sum.at<cv::Vec4f>(t) = cv::Vec4f::all(0);
+      count.at<float>(t) = 0;
+    }
+    touched.clear();
+  }
   // Each touched texel of `out` (the tile) becomes its mean, measured.
   void resolveInto(cv::Mat& out) {
     for (const cv::Point& t : touched) {
@@ -111,7 +119,9 @@ struct PartRaster {
 void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas) {
   CV_Assert(texture.type() == CV_32FC4 && image.type() == CV_32FC4 && image.size() == uv.size());
   const int tile = atlas.tile;
+  checkParts(uv, atlas);
   thread_local TileSums sums;
+  sums.clear();
   if (sums.sum.rows != tile || sums.sum.cols != tile) {
     sums.sum = cv::Mat(tile, tile, CV_32FC4, cv::Scalar::all(0));
     sums.count = cv::Mat(tile, tile, CV_32FC1, cv::Scalar(0));
@@ -121,7 +131,7 @@ void densifyTexture(cv::Mat& texture, const cv::Mat& image, const UvMap& uv, con
   std::vector<std::vector<cv::Point>> quadsOf(atlas.parts() + 1);  // top-left pixels, by its part
   for (int y = 0; y + 1 < uv.height(); ++y)
     for (int x = 0; x + 1 < uv.width(); ++x)
-      if (const uint8_t p = uv.part.at<uint8_t>(y, x); p != 0 && p <= atlas.parts()) quadsOf[p].emplace_back(x, y);
+      if (const uint8_t p = uv.part.at<uint8_t>(y, x)) quadsOf[p].emplace_back(x, y);
   PartRaster raster{image, uv, atlas, std::max(4.0f, 4 * typicalEdge(uv, atlas)), {}, {}, sums};
   for (int p = 1; p <= atlas.parts(); ++p) {
     if (quadsOf[p].empty()) continue;

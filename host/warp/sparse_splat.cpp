@@ -34,6 +34,12 @@ struct TileSums {
     s[2] += fixedOf(w * c[2]);
     s[3] += fixedOf(w);
   }
+  // Zero again, in case an exception left sums behind.
+  void clear() {
+    for (const int32_t t : touched)
+      std::fill(&sums[static_cast<size_t>(t) * 4], &sums[static_cast<size_t>(t) * 4] + 4, 0);
+    touched.clear();
+  }
   // warp.cl's splat_resolve for the touched texels of `out` (the tile, zero elsewhere).
   void resolveInto(cv::Mat out, int tile) {
     for (const int32_t t : touched) {
@@ -79,6 +85,7 @@ cv::Mat splatSparse(const cv::Mat& image, const UvMap& uv, const AtlasLayout& at
   for (int i = 0; i < uv.height() * uv.width(); ++i)
     if (part[i]) pixelsOf[part[i]].push_back(i);
   thread_local TileSums sums;
+  sums.clear();
   sums.sums.resize(static_cast<size_t>(atlas.tile) * atlas.tile * 4, 0);
   cv::Mat texture(atlas.size(), CV_32FC4, cv::Scalar::all(0));
   for (int p = 1; p <= atlas.parts(); ++p) {
