@@ -239,17 +239,19 @@ TEST_CASE("tuv bench: a filtered run measures the case on each device beside its
   CHECK(same.output.find("0 differ beyond the spread") != std::string::npos);
 }
 
-TEST_CASE("tuv bench: rows that are parts of one measurement (a UV pass, a relocation step), over two rounds") {
+TEST_CASE(
+    "tuv bench: rows that are parts of one measurement (a splat kernel, a UV pass, a relocation step), over two "
+    "rounds") {
   const fs::path dir = freshDir("bench_parts");
   const fs::path json = dir / "parts.json";
   const CommandResult r = runTuv(
-      "bench --devices 0 --filter '^(uvopt_bin_texture|uvopt_adam|relocate_match)/256x256$' "
+      "bench --devices 0 --filter '^(uvopt_bin_texture|uvopt_adam|splat_resolve|relocate_match)/256x256$' "
       "--rounds 2 --json " +
       json.string());
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   const BenchReport report = parseReport(readFile(json), json.string());
-  REQUIRE(report.results.size() == 3);
+  REQUIRE(report.results.size() == 4);
   for (const Result& x : report.results) {
     INFO(x.name);
     CHECK(x.skipped.empty());
@@ -257,7 +259,8 @@ TEST_CASE("tuv bench: rows that are parts of one measurement (a UV pass, a reloc
     CHECK(x.timing.fastest <= x.timing.seconds);
     CHECK(x.timing.repetitions == 2 * 7);  // two rounds of the 7 timed calls behind a part
   }
-  CHECK(report.results[2].deviceIndex == -1);  // relocation runs on the host
+  CHECK(report.results[0].name == "splat_resolve/256x256");
+  CHECK(report.results[3].deviceIndex == -1);  // relocation runs on the host
 }
 
 TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before measuring or writing anything") {

@@ -152,6 +152,30 @@ Prepared partRow(const std::string& key, const std::string& part, const std::fun
   return p;
 }
 
+double eventSeconds(const cl::Event& e) {
+  return 1e-9 *
+         double(e.getProfilingInfo<CL_PROFILING_COMMAND_END>() - e.getProfilingInfo<CL_PROFILING_COMMAND_START>());
+}
+
+// The splat's two kernels alone: the atomic accumulation and the resolve over the whole atlas.
+PartTimes splatPassTimes(FrameSize s, Device& device, int calls) {
+  const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
+  const WarpInputs in = WarpRoutine::benchmarkInputs({s.width, s.height});
+  WarpKernels warp(device);
+  splat.upload(warp, in);
+  PartTimes p;
+  p.pixels = warpWork(splat, in).pixels;
+  for (int call = 0; call <= calls; ++call) {  // the first untimed
+    cl::Event accumulate;
+    const cl::Event resolve = warp.enqueueSplat(in.atlas, Sampling::Bilinear, &accumulate);
+    device.queue().finish();
+    if (call == 0) continue;
+    p.seconds["splat_accumulate"].push_back(eventSeconds(accumulate));
+    p.seconds["splat_resolve"].push_back(eventSeconds(resolve));
+  }
+  return p;
+}
+
 // Each pass of the UV step alone: its kernel's own time (the queue's profiling events).
 PartTimes uvoptPassTimes(FrameSize s, Device& device, int calls) {
   const UvOptInputs in = UvOptRoutine::benchmarkInputs({s.width, s.height});
@@ -164,9 +188,7 @@ PartTimes uvoptPassTimes(FrameSize s, Device& device, int calls) {
     const auto passes = opt.enqueueStepPasses(params, t);
     device.queue().finish();
     for (const auto& [name, event] : passes)
-      if (t > 1)
-        p.seconds[name].push_back(1e-9 * double(event.getProfilingInfo<CL_PROFILING_COMMAND_END>() -
-                                                event.getProfilingInfo<CL_PROFILING_COMMAND_START>()));
+      if (t > 1) p.seconds[name].push_back(eventSeconds(event));
   }
   return p;
 }
@@ -384,6 +406,12 @@ std::vector<BenchCase> benchCases(bool quick) {
         [s](Device*) { return splatBaseline(s); });
     add("splat", n, "splat_reference/" + n, true, "frame -> atlas, normalised bilinear splat",
         [splat, s](Device* d) { return warpKernel(splat, s, d); });
+    for (const char* kernel : {"splat_accumulate", "splat_resolve"})
+      add(kernel, n, "", true, std::string("splat's kernel ") + kernel + " alone (its own time)",
+          [s, kernel, partCalls](Device* d) {
+            return partRow("splat " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                           [&] { return splatPassTimes(s, *d, partCalls); });
+          });
     add("uvopt_torch", n, "", false, "the same objective and Adam step in PyTorch (CPU)",
         [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
     add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",

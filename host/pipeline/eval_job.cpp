@@ -130,7 +130,8 @@ fs::path supportIuv(const EvalJob& job) {
 
 EvalInputs checkEvalInputs(const EvalJob& job) {
   checkVariantNames(job);
-  EvalInputs in{FrameSequence::open(job.frames), AtlasLayout::densePose(job.tile), groundTruthFolder(job), {}, {}, {}};
+  EvalInputs in{
+      FrameSequence::open(job.frames), AtlasLayout::densePose(job.tile), groundTruthFolder(job), {}, {}, {}, {}};
   for (const auto& v : job.variants) {
     if (!v.iuv.empty()) {
       in.files.push_back(pairIuvFiles(in.frames.names(), v.iuv));
@@ -491,7 +492,7 @@ EvalReport runEvalJob(const EvalJob& job) {
   std::vector<FrameRun> runs;
   for (size_t vi = 0; vi < job.variants.size(); ++vi)
     for (size_t begin = 0; begin < frames; begin += runLength)
-      runs.push_back(FrameRun{vi, begin, std::min(frames, begin + runLength), {}, {}, 0});
+      runs.push_back(FrameRun{vi, begin, std::min(frames, begin + runLength), {}, DriftAccumulator(), 0});
   std::vector<std::atomic<size_t>> left(job.variants.size());
   for (const FrameRun& r : runs) ++left[r.variant];
   onEveryCore(*devices.front(), runs.size(), [&](WarpKernels& own, size_t k) {

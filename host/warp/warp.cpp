@@ -106,7 +106,7 @@ cl::Event WarpKernels::enqueueGather(const AtlasLayout& atlas, Sampling s, const
   return launch(device_.queue(), gather_, (pixels + kGatherRun - 1) / kGatherRun, gatherLocal_);
 }
 
-cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
+cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s, cl::Event* accumulate) {
   const int pixels = imageSize_.area();
   const int texels = atlas.size().area();
   ensure(texture_, textureBytes_, static_cast<size_t>(texels) * 16);
@@ -116,7 +116,8 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
     accumulatorsClear_ = false;
     q.enqueueFillBuffer(scratch_, cl_int(0), 0, static_cast<size_t>(texels) * sizeof(cl_int));
     setArgs(lastAcc_, part_, uv_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), scratch_);
-    launch(q, lastAcc_, pixels, splatLocal_);
+    const cl::Event acc = launch(q, lastAcc_, pixels, splatLocal_);
+    if (accumulate) *accumulate = acc;
     setArgs(lastResolve_, scratch_, image_, texels, texture_);
     return launch(q, lastResolve_, texels, splatLocal_);
   }
@@ -129,7 +130,8 @@ cl::Event WarpKernels::enqueueSplat(const AtlasLayout& atlas, Sampling s) {
   accumulatorsClear_ = true;
   setArgs(splatAcc_, part_, uv_, image_, tileOffsets(atlas), pixels, atlas.tile, atlas.width(), static_cast<int>(s),
           scratch_);
-  launch(q, splatAcc_, pixels, splatLocal_);
+  const cl::Event acc = launch(q, splatAcc_, pixels, splatLocal_);
+  if (accumulate) *accumulate = acc;
   setArgs(splatResolve_, scratch_, texels, kMinSplatWeight, texture_);
   return launch(q, splatResolve_, texels, splatLocal_);
 }

@@ -65,7 +65,8 @@ class WarpKernels {
   void uploadImage(const cv::Mat& image);  // the frame to splat, or the background to gather over
   void uploadTexture(const cv::Mat& texture);
   cl::Event enqueueGather(const AtlasLayout& atlas, Sampling s, const Background& bg);  // -> output
-  cl::Event enqueueSplat(const AtlasLayout& atlas, Sampling s);                         // -> texture
+  // -> texture; the resolve's event, and the accumulation's in `accumulate` when given.
+  cl::Event enqueueSplat(const AtlasLayout& atlas, Sampling s, cl::Event* accumulate = nullptr);
   cv::Mat downloadOutput();
   cv::Mat downloadTexture(const AtlasLayout& atlas);
 
