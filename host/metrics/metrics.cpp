@@ -140,8 +140,7 @@ cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const
     CV_Assert(t->positions.type() == CV_32FC4 && t->positions.size() == atlas.size() && t->positions.isContinuous());
   const int tile = atlas.tile, width = atlas.width();
   const std::vector<int32_t> offsets = atlas.tileOffsetTable();
-  const float span = static_cast<float>(tile - 1);
-  const int last = std::max(tile - 2, 0), dx = tile > 1 ? 1 : 0, dy = tile > 1 ? width : 0;
+  const int dx = tile > 1 ? 1 : 0, dy = tile > 1 ? width : 0;
   const auto* c = reinterpret_cast<const cv::Vec4f*>(cur.positions.data);
   const auto* p = reinterpret_cast<const cv::Vec4f*>(prev.positions.data);
   auto motion = [&](int32_t t) { return cv::Vec2f(c[t][0] - p[t][0], c[t][1] - p[t][1]); };
@@ -152,16 +151,12 @@ cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const
     cv::Vec2f* out = v.ptr<cv::Vec2f>(y);
     for (int x = 0; x < uv.width(); ++x) {
       if (part[x] == 0) continue;
-      const float px = std::fmin(std::fmax(u[x][0], 0.0f), 1.0f) * span;
-      const float py = (1.0f - std::fmin(std::fmax(u[x][1], 0.0f), 1.0f)) * span;
-      const int tx = std::min(static_cast<int>(px), last), ty = std::min(static_cast<int>(py), last);
-      const float fx = px - static_cast<float>(tx), fy = py - static_cast<float>(ty);
-      const int32_t t = offsets[part[x]] + ty * width + tx;
-      const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
-      const float w = w00 + w10 + w01 + w11;
+      const KernelFootprint f = kernelFootprint(u[x], tile);
+      const int32_t t = offsets[part[x]] + f.y * width + f.x;
+      const float w = f.w00 + f.w10 + f.w01 + f.w11;
       if (w <= 0.0f) continue;
       const cv::Vec2f m00 = motion(t), m10 = motion(t + dx), m01 = motion(t + dy), m11 = motion(t + dy + dx);
-      for (int k = 0; k < 2; ++k) out[x][k] = (w00 * m00[k] + w10 * m10[k] + w01 * m01[k] + w11 * m11[k]) / w;
+      for (int k = 0; k < 2; ++k) out[x][k] = (f.w00 * m00[k] + f.w10 * m10[k] + f.w01 * m01[k] + f.w11 * m11[k]) / w;
     }
   }
   return v;

@@ -57,19 +57,14 @@ struct TileSums {
 void accumulatePart(const std::vector<int>& pixels, const UvMap& uv, const cv::Mat& image, int tile, TileSums& sums) {
   const auto* uvs = reinterpret_cast<const cv::Vec2f*>(uv.uv.data);
   const auto* colours = reinterpret_cast<const cv::Vec4f*>(image.data);
-  const float span = static_cast<float>(tile - 1);
-  const int last = std::max(tile - 2, 0), dx = tile > 1 ? 1 : 0, dy = tile > 1 ? tile : 0;
+  const int dx = tile > 1 ? 1 : 0, dy = tile > 1 ? tile : 0;
   for (const int i : pixels) {
-    // texelPosition and bilinearCorner (positions are never negative: a cast floors).
-    const float px = std::fmin(std::fmax(uvs[i][0], 0.0f), 1.0f) * span;
-    const float py = (1.0f - std::fmin(std::fmax(uvs[i][1], 0.0f), 1.0f)) * span;
-    const int tx = std::min(static_cast<int>(px), last), ty = std::min(static_cast<int>(py), last);
-    const float fx = px - static_cast<float>(tx), fy = py - static_cast<float>(ty);
-    const int32_t t = ty * tile + tx;
-    sums.add(t, colours[i], (1.0f - fx) * (1.0f - fy));
-    sums.add(t + dx, colours[i], fx * (1.0f - fy));
-    sums.add(t + dy, colours[i], (1.0f - fx) * fy);
-    sums.add(t + dy + dx, colours[i], fx * fy);
+    const KernelFootprint f = kernelFootprint(uvs[i], tile);
+    const int32_t t = f.y * tile + f.x;
+    sums.add(t, colours[i], f.w00);
+    sums.add(t + dx, colours[i], f.w10);
+    sums.add(t + dy, colours[i], f.w01);
+    sums.add(t + dy + dx, colours[i], f.w11);
   }
 }
 }  // namespace

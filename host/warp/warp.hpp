@@ -1,8 +1,10 @@
 #pragma once
 // The warp kernel family (kernels/warp.cl): its plain C++ reference and the OpenCL runner (the
-// family's descriptor, with the work a call does, is tests/support/warp_routine.hpp). Images
+// family's descriptor, with the work a call does, is host/bench/warp_routine.hpp). Images
 // and textures are CV_32FC4 (B, G, R, A) in [0,1]; a texture's alpha is its coverage (1 =
 // filled, 0 = hole).
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -49,6 +51,25 @@ cv::Mat splatReference(const cv::Mat& image, const UvMap& uv, const AtlasLayout&
 // For a small frame into a large atlas (T-diff's texel positions in `tuv eval`) it is the
 // cheaper one: the kernel clears, resolves and reads back the whole atlas.
 cv::Mat splatSparse(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas);
+
+// warp.cl's bilinear footprint of a UV in a tile of `tile` texels, bit for bit (texelPosition,
+// then bilinearCorner; positions are never negative, so a cast floors): the top-left texel in
+// tile coordinates and the four weights in the kernels' order. The right neighbour is one texel
+// on and the lower one a row on, both 0 for a one-texel tile. Its callers build with
+// -ffp-contract=off (CMakeLists.txt), as the kernels do.
+struct KernelFootprint {
+  int x, y;
+  float w00, w10, w01, w11;
+};
+inline KernelFootprint kernelFootprint(cv::Vec2f uv, int tile) {
+  const float span = static_cast<float>(tile - 1);
+  const int last = std::max(tile - 2, 0);
+  const float px = std::fmin(std::fmax(uv[0], 0.0f), 1.0f) * span;
+  const float py = (1.0f - std::fmin(std::fmax(uv[1], 0.0f), 1.0f)) * span;
+  const int x = std::min(static_cast<int>(px), last), y = std::min(static_cast<int>(py), last);
+  const float fx = px - static_cast<float>(x), fy = py - static_cast<float>(y);
+  return {x, y, (1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy, fx * fy};
+}
 
 // ----------------------------------------------------------------- OpenCL
 // One per device and worker: owns its kernels and buffers, grown on demand and reused.
