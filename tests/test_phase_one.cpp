@@ -167,6 +167,42 @@ TEST_CASE("phase one: each adversary alone moves G's U, V outputs", "[nn]") {
   }
 }
 
+TEST_CASE("phase one: the U, V L2 counts the target's body parts only, every pixel with the official's", "[nn]") {
+  TensorPool pool(testDevice());
+  TripletBatch batch = syntheticBatch(pool);
+  // The same batch but for the target's U, V where its part is background (about 1 pixel in 25).
+  TripletBatch moved = syntheticBatch(pool);
+  const std::vector<float> parts = batch.parts.download();
+  std::vector<float> uv = batch.uv.download();
+  const size_t plane = size_t(kSize) * kSize;
+  int background = 0;
+  for (size_t i = 0; i < parts.size(); ++i)
+    if (parts[i] == 0) {
+      ++background;
+      for (int c = 0; c < 2; ++c) uv[(i / plane * 2 + c) * plane + i % plane] += 0.5f;
+    }
+  REQUIRE(background > 0);
+  moved.uv.upload(uv);
+  // The gradient loss and D_s off: G's gradients see the target's U, V through the L2 alone.
+  LossSchedule schedule = LossSchedule::atStep(1);
+  schedule.gradient = 0;
+  schedule.gan = 0;
+  for (bool foregroundOnly : {true, false}) {
+    INFO((foregroundOnly ? "body parts only" : "every pixel"));
+    std::vector<float> gradients[2], l2[2];
+    const TripletBatch* batches[] = {&batch, &moved};
+    for (int k = 0; k < 2; ++k) {
+      Networks n(pool, 5);
+      PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V1, foregroundOnly);
+      phase.generatorGradients(*batches[k], schedule);
+      gradients[k] = flatGradients(n.g);
+      l2[k] = const_cast<Tensor&>(phase.losses().l2).download();
+    }
+    CHECK((gradients[0] == gradients[1]) == foregroundOnly);
+    CHECK((l2[0] == l2[1]) == foregroundOnly);
+  }
+}
+
 TEST_CASE("phase one: save -> load -> continue gives the same bits as never stopping", "[nn]") {
   TensorPool pool(testDevice());
   const TripletBatch batch = syntheticBatch(pool);

@@ -33,17 +33,19 @@ LossSchedule LossSchedule::phaseThreeAtStep(int step, int every) {
 }
 
 PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal,
-                   const AdamOptions& options, Variant variant)
+                   const AdamOptions& options, Variant variant, bool foregroundUvLoss)
     : pool_(pool),
       g_(g),
       spatial_(spatial),
       temporal_(temporal),
       variant_(variant),
+      foregroundUvLoss_(foregroundUvLoss),
       adamG_(pool, options, g.parameters()),
       adamSpatial_(pool, options, spatial.parameters()),
       adamTemporal_(pool, options, temporal.parameters()),
       channels_(pool.device()),
       elementwise_(pool.device()),
+      background_(pool.device(), 1),
       crossEntropy_(pool),
       l2_(pool, Distance::L2),
       gradient_(pool),
@@ -97,9 +99,10 @@ void PhaseOne::realTriplets(const Tensor& real, Tensor& out) {
 // The supervised terms and D_s on the first frame of each triplet (the official [:batch_size]):
 // into dUv0 and dLogits0 (B items).
 void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                               const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0) {
-  losses_.l2 = l2_.forward(uv0, target0);
-  l2_.backward(uv0, target0, nullptr, ol::kUvL2 * schedule.l2, dUv0);
+                               const Tensor* foreground0, const LossSchedule& schedule, Tensor& dUv0,
+                               Tensor& dLogits0) {
+  losses_.l2 = l2_.forward(uv0, target0, foreground0);
+  l2_.backward(uv0, target0, foreground0, ol::kUvL2 * schedule.l2, dUv0);
   losses_.gradient = gradient_.forward(uv0, target0);
   gradient_.backward(uv0, target0, ol::kUvGradient * kUvScale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
@@ -178,7 +181,15 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(batch.uv, 0, target0, 0, b);
   copyItems(logits, 0, logits0, 0, b);
   copyItems(batch.parts, 0, parts0, 0, b);
-  firstFrameTerms(uv0, target0, logits0, parts0, schedule, dUv0, dLogits0);
+  Tensor foreground0;
+  if (foregroundUvLoss_) {
+    foreground0 = Tensor(pool_, shaped(b, 1));
+    Tensor background0(pool_, shaped(b, 1));
+    background_.forward(parts0, background0);
+    foreground0.fill(1);
+    elementwise_.accumulate(foreground0, background0, -1);
+  }
+  firstFrameTerms(uv0, target0, logits0, parts0, foregroundUvLoss_ ? &foreground0 : nullptr, schedule, dUv0, dLogits0);
 
   Tensor dUv(pool_, uv.shape()), dLogits(pool_, logits.shape());
   dUv.fill(0);

@@ -17,6 +17,7 @@
 #include "host/nn/channels.hpp"
 #include "host/nn/elementwise.hpp"
 #include "host/nn/loss.hpp"
+#include "host/nn/onehot.hpp"
 
 namespace tuv {
 
@@ -69,8 +70,10 @@ struct PhaseOneLosses {
 class PhaseOne {
  public:
   // G, D_s (2 channels in) and D_t (6 channels in); each gets its own Adam.
+  // foregroundUvLoss: the U, V L2 counts only the pixels whose target is a body part; false:
+  // every pixel, as the official.
   PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal, const AdamOptions& options,
-           Variant variant);
+           Variant variant, bool foregroundUvLoss = true);
   // One step on `batch`: every network's gradients and one Adam step each; generatorStep() then
   // temporalStep().
   void step(const TripletBatch& batch, const LossSchedule& schedule);
@@ -100,16 +103,18 @@ class PhaseOne {
  private:
   void realTriplets(const Tensor& real, Tensor& out);
   void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                       const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
+                       const Tensor* foreground0, const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
   void tripletTerms(const Tensor& uv, const Tensor& logits, const LossSchedule& schedule, Tensor& dUv);
 
   TensorPool& pool_;
   Generator& g_;
   Discriminator &spatial_, &temporal_;
   Variant variant_;
+  bool foregroundUvLoss_;
   Adam adamG_, adamSpatial_, adamTemporal_;
   Channels channels_;
   Elementwise elementwise_;
+  OneHot background_;  // one class: 1 where a target's part is 0
   SoftmaxCrossEntropy crossEntropy_;
   DistanceLoss l2_;
   UvGradientLoss gradient_;

@@ -78,6 +78,10 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("identity_start", identityStart,
         "G starts as the identity on U, V: its output convolution's U, V weights at zero, so training starts from "
         "the raw UVs (the official: Xavier like every layer, which adds noise to them)");
+  t.add("foreground_uv_loss", foregroundUvLoss,
+        "the U, V L2 counts only pixels whose target is a body part (the official: every pixel; G's U, V on "
+        "background are never used, infer writes 0 there, and matching them there made G learn to erase the raw "
+        "IUV's spill instead of the person's UVs)");
   t.add("phase1", phase1, "steps of phase 1 (G, D_s, D_t)" + fromPreset, Range::between(0, 10000000));
   t.add("phase2", phase2, "steps of phase 2 (D_img alone; v3)" + fromPreset, Range::between(0, 10000000));
   t.add("phase3", phase3, "steps of phase 3 (everything; v3)" + fromPreset, Range::between(0, 10000000));
@@ -224,7 +228,8 @@ void Trainer::enterPhase(int phase) {
     r->imageTerms.reset();
     r->one.reset();
     if (phase != 2)
-      r->one = std::make_unique<PhaseOne>(*r->pool, *r->g, *r->spatial, *r->temporal, rate, options_.variant);
+      r->one = std::make_unique<PhaseOne>(*r->pool, *r->g, *r->spatial, *r->temporal, rate, options_.variant,
+                                          options_.foregroundUvLoss);
     if (phase == 1) continue;
     r->imageTerms = std::make_unique<ImageTerms>(*r->pool, *r->image, r->atlas, r->layout, rate);
     if (phase == 2)
