@@ -203,6 +203,45 @@ TEST_CASE("phase one: the U, V L2 counts the target's body parts only, every pix
   }
 }
 
+TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame with the target's", "[nn]") {
+  TensorPool pool(testDevice());
+  const TripletBatch batch = syntheticBatch(pool);
+  const int64_t plane = int64_t(kSize) * kSize, frame = int64_t(kTriplets) * 2 * plane;
+  LossSchedule schedule = LossSchedule::atStep(1);
+  schedule.temporalL2 = 3;
+  for (bool foregroundOnly : {true, false}) {
+    INFO((foregroundOnly ? "body parts only" : "every pixel"));
+    Networks n(pool, 9);
+    Tensor out(pool, {kItems, 27, kSize, kSize}), logits(pool, {kItems, 25, kSize, kSize}),
+        uvTensor(pool, {kItems, 2, kSize, kSize});
+    n.g.forward(batch.input, out);
+    Channels(pool.device()).split(out, {&logits, &uvTensor});
+    const std::vector<float> uv = uvTensor.download(), target = const_cast<Tensor&>(batch.uv).download(),
+                             parts = const_cast<Tensor&>(batch.parts).download();
+    // sum over t of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2 over one frame's elements
+    double expected = 0;
+    for (int t = 0; t < 2; ++t)
+      for (int64_t e = 0; e < frame; ++e) {
+        const int64_t item = e / (2 * plane), pixel = item * plane + e % plane;
+        const int64_t a = t * frame + e, b = a + frame;
+        const double m = !foregroundOnly ? 1.0
+                                         : (parts[t * kTriplets * plane + pixel] > 0) *
+                                               (parts[(t + 1) * kTriplets * plane + pixel] > 0);
+        const double d = (double(uv[b]) - uv[a]) - (double(target[b]) - target[a]);
+        expected += m * d * d;
+      }
+    expected /= frame;
+    PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V1, foregroundOnly);
+    phase.generatorGradients(batch, schedule);
+    CHECK(valueOf(phase.losses().temporalL2) == Approx(expected).epsilon(1e-4));
+    const std::vector<float> with = flatGradients(n.g);
+    LossSchedule off = schedule;
+    off.temporalL2 = 0;
+    phase.generatorGradients(batch, off);
+    CHECK(flatGradients(n.g) != with);  // the term reaches G
+  }
+}
+
 TEST_CASE("phase one: save -> load -> continue gives the same bits as never stopping", "[nn]") {
   TensorPool pool(testDevice());
   const TripletBatch batch = syntheticBatch(pool);

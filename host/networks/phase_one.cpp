@@ -52,6 +52,7 @@ PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discr
       spatialSmooth_(pool, Smoothness::Spatial),
       temporalSmooth_(pool, Smoothness::Temporal),
       secondSmooth_(pool, Smoothness::SecondOrder),
+      errorChange_(pool, Smoothness::Temporal),
       mask_(pool.device()),
       adversary_(pool) {
   if (g.shape().parts != kParts) throw Error("phase one: a generator of the 25 DensePose parts expected");
@@ -137,6 +138,19 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
   accumulateFramesApart(pool_, dFake, ol::kUvScale, dUv);
 }
 
+// The temporal L2 on the triplets' frames t, t+1: sum of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2,
+// G's U, V u against P^f's p, which is the temporal smoothness of the error u - p, weighted as
+// the L2 (x 255^2), into dUv (3B items; the error's gradient is the U, V's).
+void PhaseOne::temporalL2Term(const Tensor& uv, const Tensor& target, const Tensor* foreground,
+                              const LossSchedule& schedule, Tensor& dUv) {
+  Tensor error(pool_, uv.shape());
+  elementwise_.scale(uv, 1, error);
+  elementwise_.accumulate(error, target, -1);
+  losses_.temporalL2 = errorChange_.forward(error, foreground);
+  errorChange_.backward(error, foreground, ol::kUvL2 * schedule.l2 * schedule.temporalL2, dUv,
+                        GradientMode::Accumulate);
+}
+
 void PhaseOne::step(const TripletBatch& batch, const LossSchedule& schedule) {
   generatorStep(batch, schedule);
   temporalStep(batch);
@@ -181,13 +195,15 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(batch.uv, 0, target0, 0, b);
   copyItems(logits, 0, logits0, 0, b);
   copyItems(batch.parts, 0, parts0, 0, b);
-  Tensor foreground0;
+  Tensor foreground, foreground0;  // the target's body parts, of the 3B items and of the first B
   if (foregroundUvLoss_) {
+    foreground = Tensor(pool_, shaped(s.n, 1));
+    Tensor background(pool_, shaped(s.n, 1));
+    background_.forward(batch.parts, background);
+    foreground.fill(1);
+    elementwise_.accumulate(foreground, background, -1);
     foreground0 = Tensor(pool_, shaped(b, 1));
-    Tensor background0(pool_, shaped(b, 1));
-    background_.forward(parts0, background0);
-    foreground0.fill(1);
-    elementwise_.accumulate(foreground0, background0, -1);
+    copyItems(foreground, 0, foreground0, 0, b);
   }
   firstFrameTerms(uv0, target0, logits0, parts0, foregroundUvLoss_ ? &foreground0 : nullptr, schedule, dUv0, dLogits0);
 
@@ -197,6 +213,7 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
   if (variant_ != Variant::V1) tripletTerms(uv, logits, schedule, dUv);
+  if (schedule.temporalL2 > 0) temporalL2Term(uv, batch.uv, foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);

@@ -2,6 +2,9 @@
 // Phase 1 of TemporalUV's training (issue 14; the official 5.model_training/0.training_with_UV.py):
 // G on the three frames of each triplet, its supervised losses on the first frame, the UV
 // smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's.
+// Not in the official: the temporal L2 (LossSchedule::temporalL2), on all three frames, compares
+// the change of G's U, V from one frame of a triplet to the next at each pixel with P^f's: the
+// L2 alone lets G's error change freely from frame to frame, and that change is the drift.
 // As the official's session calls: G and D_s are updated from the same weights, then D_t on the
 // updated G's output (a second forward of G).
 //
@@ -53,6 +56,7 @@ struct LossSchedule {
   static constexpr int kOfficialEvery = 2000;  // the official decay_step
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
   double crossEntropy = 1;           // not scheduled by the official; a multiplier (TrainOptions)
+  double temporalL2 = 0;             // not in the official: the temporal L2, x the L2 term's weight
   double gan = official_loss::kGan;  // G's UV adversarial terms (D_s, D_t)
   double image = 0, imageL2 = 0;     // phase 3: D_img's term and the image L2 term
   // Phase 1's factors at `step` (from 1), phase 3's at its step `step`; updated every `every` steps.
@@ -62,7 +66,7 @@ struct LossSchedule {
 
 // Each loss as a 1-element device tensor of the last step (download to read: progress lines).
 struct PhaseOneLosses {
-  Tensor l2, gradient, crossEntropy, spatialSmoothness, temporalSmoothness, secondOrderSmoothness;
+  Tensor l2, gradient, crossEntropy, temporalL2, spatialSmoothness, temporalSmoothness, secondOrderSmoothness;
   Tensor ganSpatial, ganTemporal;    // G's adversarial terms
   Tensor discSpatial, discTemporal;  // the discriminators' own (real + fake)
 };
@@ -105,6 +109,8 @@ class PhaseOne {
   void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
                        const Tensor* foreground0, const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
   void tripletTerms(const Tensor& uv, const Tensor& logits, const LossSchedule& schedule, Tensor& dUv);
+  void temporalL2Term(const Tensor& uv, const Tensor& target, const Tensor* foreground, const LossSchedule& schedule,
+                      Tensor& dUv);
 
   TensorPool& pool_;
   Generator& g_;
@@ -119,6 +125,7 @@ class PhaseOne {
   DistanceLoss l2_;
   UvGradientLoss gradient_;
   UvSmoothness spatialSmooth_, temporalSmooth_, secondSmooth_;
+  UvSmoothness errorChange_;  // the temporal L2: temporal smoothness of G's error
   SmoothnessMask mask_;
   Adversary adversary_;
   PhaseOneLosses losses_;

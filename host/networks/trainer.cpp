@@ -33,6 +33,10 @@ void LossWeights::declare(ParamTable& t) {
   t.add("lambda_l2", l2, "the U, V L2 term" + x, r);
   t.add("lambda_gradient", gradient, "the U, V gradient loss" + x, r);
   t.add("lambda_ce", crossEntropy, "the part cross-entropy" + x, r);
+  t.add("lambda_temporal_l2", temporalL2,
+        "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
+        "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants",
+        r);
   t.add("lambda_gan_s", spatialGan, "G's term of D_s" + x, r);
   t.add("lambda_gan_t", temporalGan, "G's term of D_t (v2, v3)" + x, r);
   t.add("lambda_smooth", smoothness, "the U, V smoothness terms (v2, v3)" + x, r);
@@ -46,6 +50,7 @@ LossSchedule LossWeights::apply(LossSchedule s) const {
   s.l2 *= l2;
   s.gradient *= gradient;
   s.crossEntropy *= crossEntropy;
+  s.temporalL2 = temporalL2;  // the official has none to multiply
   s.uv *= spatialGan;
   s.temporal *= temporalGan;
   s.smoothness *= smoothness;
@@ -309,9 +314,21 @@ void Trainer::step() {
 }
 
 const std::vector<std::string>& Trainer::lossColumns() {
-  static const std::vector<std::string> c{
-      "l2",  "gradient", "cross_entropy", "smooth_spatial", "smooth_temporal", "smooth_second",      "gan_s", "gan_t",
-      "d_s", "d_t",      "image_l2",      "gan_img",        "d_img",           "image_gradient_kept"};
+  static const std::vector<std::string> c{"l2",
+                                          "gradient",
+                                          "cross_entropy",
+                                          "smooth_spatial",
+                                          "smooth_temporal",
+                                          "smooth_second",
+                                          "gan_s",
+                                          "gan_t",
+                                          "d_s",
+                                          "d_t",
+                                          "image_l2",
+                                          "gan_img",
+                                          "d_img",
+                                          "image_gradient_kept",
+                                          "temporal_l2"};
   return c;
 }
 
@@ -337,6 +354,7 @@ std::vector<double> Trainer::losses() {
                                &l.discSpatial,
                                &l.discTemporal};
       for (size_t i = 0; i < 10; ++i) add(i, share, read(*terms[i]));
+      add(14, share, read(l.temporalL2));
     }
     if (rep.imageTerms) {
       add(10, share, read(rep.imageTerms->imageL2()));

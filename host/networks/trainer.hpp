@@ -35,6 +35,7 @@ namespace tuv {
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
   double l2 = 1, gradient = 1, crossEntropy = 1;     // the supervised terms
+  double temporalL2 = 100;                           // not in the official: x the L2's weight (0 = off)
   double spatialGan = 1, temporalGan = 1;            // G's terms of D_s, D_t
   double smoothness = 1;                             // the three UV smoothness terms
   double imageL2 = 1, imageGan = 1;                  // phase 3's image terms
