@@ -90,6 +90,8 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   const TrainOptions paper = o.resolved();
   CHECK(paper.channels == 128);
   CHECK(paper.blocks == 3);  // a flag wins over the preset
+  CHECK(cpu.decayFrom == 0.5);
+  CHECK(paper.decayFrom == 1);  // the official's constant rate
   CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
   CHECK(paper.phaseOf(50000) == std::pair{1, 50000});
   CHECK(paper.phaseOf(50001) == std::pair{2, 1});
@@ -124,6 +126,35 @@ TEST_CASE("trainer: the loss weights multiply the official schedule, and reach t
     t.weights.crossEntropy = k;  // 0: no part cross-entropy
     Trainer trainer({&pool.device()}, t, trainingData(data));
     trainer.step();
+    g[k] = flatWeights(trainer.generator());
+  }
+  CHECK(g[0] != g[1]);
+}
+
+TEST_CASE("trainer: phase 1's rate falls geometrically after --decay-from to phase 3's, and reaches Adam", "[nn]") {
+  TrainOptions o;
+  o.phase1 = 100;
+  o.rate = 1e-3;
+  o.phase3Rate = 1e-5;
+  o.decayFrom = 0.5;
+  o = o.resolved();
+  CHECK(o.rateAt(1, 1) == 1e-3);
+  CHECK(o.rateAt(1, 50) == 1e-3);
+  CHECK(o.rateAt(1, 75) == Approx(1e-4));  // halfway down, on a log scale
+  CHECK(o.rateAt(1, 100) == Approx(1e-5));
+  CHECK(o.rateAt(2, 1) == 1e-3);  // D_img alone, from scratch
+  CHECK(o.rateAt(3, 1) == 1e-5);
+  o.decayFrom = 1;  // the official's constant rate
+  CHECK(o.rateAt(1, 100) == 1e-3);
+
+  const Data data("trainer_decay");
+  TensorPool pool(testDevice());
+  std::vector<float> g[2];
+  for (int k = 0; k < 2; ++k) {
+    TrainOptions t = tinyOptions();
+    t.decayFrom = k == 0 ? 1 : 0.01;  // falls from the first step on
+    Trainer trainer({&pool.device()}, t, trainingData(data));
+    for (int s = 0; s < 3; ++s) trainer.step();
     g[k] = flatWeights(trainer.generator());
   }
   CHECK(g[0] != g[1]);

@@ -13,12 +13,13 @@ namespace tuv {
 namespace {
 struct Preset {
   int channels, blocks, kernel, discriminatorChannels, triplets, phase1, phase2, phase3;
-  double rate, phase3Rate, imageGradientFloor;
+  double rate, phase3Rate, imageGradientFloor, decayFrom;
 };
 const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
-  static const std::map<std::string, Preset> p{{"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100}},
-                                               {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1}}};
+  static const std::map<std::string, Preset> p{
+      {"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
+      {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 0.5}}};
   return p;
 }
 template <class T>
@@ -93,6 +94,11 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("rate", rate, "Adam's learning rate in phases 1 and 2" + fromPreset, Range::between(0, 1));
   adam.declare(t, false);
   t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3" + fromPreset, Range::between(0, 1));
+  t.add("decay_from", decayFrom,
+        "phase 1's rate falls geometrically from --rate, after this fraction of phase 1, to --phase3-rate at its "
+        "end (1 = constant, the official)" +
+            fromPreset,
+        Range::between(0, 1));
   t.add("image_gradient_floor", imageGradientFloor,
         "phase 3: G's image-term gradients under this in magnitude are zeroed (paper: the official 100)" + fromPreset,
         Range::between(0, 1e9));
@@ -120,6 +126,7 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.rate, p.rate);
   orPreset(r.phase3Rate, p.phase3Rate);
   orPreset(r.imageGradientFloor, p.imageGradientFloor);
+  orPreset(r.decayFrom, p.decayFrom);
   r.adam.rate = r.rate;
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
   if (r.crop >> r.discriminatorBlocks < 1)
@@ -145,6 +152,13 @@ DiscriminatorShape TrainOptions::discriminatorShape(int inputChannels) const {
 }
 
 int TrainOptions::totalSteps() const { return usesImages() ? phase1 + phase2 + phase3 : phase1; }
+
+double TrainOptions::rateAt(int phase, int inPhase) const {
+  if (phase == 3) return phase3Rate;
+  const double start = decayFrom * phase1;
+  if (phase == 2 || inPhase <= start) return rate;
+  return rate * std::pow(phase3Rate / rate, (inPhase - start) / (phase1 - start));
+}
 
 std::pair<int, int> TrainOptions::phaseOf(int step) const {
   if (step <= phase1 || !usesImages()) return {1, step};
@@ -289,6 +303,9 @@ void Trainer::step() {
   const int s = steps_ + 1;
   const auto [phase, inPhase] = options_.phaseOf(s);
   if (phase != phase_) enterPhase(phase);
+  const double rate = options_.rateAt(phase, inPhase);
+  for (auto& r : replicas_)
+    for (auto& [prefix, adam] : optimizers(*r)) adam->setRate(rate);
   SplitMix64 mix{options_.seed ^ (uint64_t(s) * 0xD1B54A32D192ED03ull)};
   const uint64_t seed = mix.next();
   for (auto& r : replicas_) r->batch = r->data->batch(seed, options_.triplets, options_.crop, r->first, r->count);

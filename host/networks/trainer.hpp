@@ -24,13 +24,14 @@
 namespace tuv {
 
 // Every constant of training. The ones that are 0 by default come from the preset:
-//            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate phase3_rate floor
-//   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100
-//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1
+//            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate phase3_rate floor decay_from
+//   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100      1
+//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1    0.5
 // (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
 // background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
 // floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
-// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3.)
+// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate falls over the
+// second half of phase 1 to phase 3's: on the synth sequence v1's texel drift 3.94 -> 3.60.)
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
@@ -58,6 +59,7 @@ struct TrainOptions {
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
   double rate = 0, phase3Rate = 0;
+  double decayFrom = 0;  // phase 1's rate falls from here (a fraction of phase 1) to phase3Rate; 1 = constant
   double imageGradientFloor = 0;
   LossWeights weights;
   int shards = 1;  // replicas a batch is cut among, spread over the devices (Trainer)
@@ -74,6 +76,9 @@ struct TrainOptions {
   bool usesImages() const { return variant == Variant::V3; }
   // The loss weights at step `inPhase` of `phase` (1 or 3): the official schedule, weighted.
   LossSchedule scheduleAt(int phase, int inPhase) const;
+  // Adam's rate at step `inPhase` of `phase`: `rate`, falling geometrically over phase 1's steps
+  // after decayFrom to phase3Rate at its end (then phase 3's); phase 2's D_img at `rate`.
+  double rateAt(int phase, int inPhase) const;
 };
 
 // What a trainer learns from, on the host; each replica loads it onto its device.

@@ -25,6 +25,7 @@ class Adam {
   Adam(TensorPool& pool, const AdamOptions& options, const std::vector<Tensor*>& parameters);
   // One step: each parameter from its gradient (same order, same shapes).
   void step(const std::vector<Tensor*>& gradients);
+  void setRate(double rate) { options_.rate = rate; }  // from the next step on (a rate schedule)
   int steps() const { return steps_; }
   // The gradients' global norm before clipping at the last step (downloads two floats: for
   // progress lines, not needed by step()).
