@@ -31,7 +31,8 @@ namespace tuv {
 // background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
 // floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
 // the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate falls over the
-// second half of phase 1 to phase 3's: on the synth sequence v1's texel drift 3.94 -> 3.60.)
+// second half of phase 1 to phase 3's: on the synth sequence v1's texel drift 3.94 -> 3.60; on the
+// UBC clip no gain, one run each: README, "Training".)
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
