@@ -240,7 +240,7 @@ TensorPool& Trainer::pool() { return *replicas_.front()->pool; }
 void Trainer::enterPhase(int phase) {
   phase_ = phase;
   AdamOptions rate = options_.adam;
-  if (phase == 3) rate.rate = options_.phase3Rate;
+  rate.rate = options_.rateAt(phase, 1);  // step() sets each step's (rateAt, the one place it is decided)
   for (auto& r : replicas_) {
     r->three.reset();
     r->two.reset();
