@@ -13,8 +13,10 @@ Command addTryonCommand(CLI::App& root) {
       "Runs the generator `tuv train` made on every raw IUV map of --iuv (poses from any video, or\n"
       "`tuv synth`'s) and renders --texture through the generated UVs: T_o re-renders the learnt\n"
       "garment and person, a new pattern in T_o's layout dresses them in it (a grid:\n"
-      "RUN/render/grid_atlas.png). With --frames (the driving video) --keep-parts keeps the head and hands from them\n"
-      "and the frames show behind; without, the generated part map is the mask.\n"
+      "RUN/render/grid_atlas.png). With --frames (the driving video) the person's silhouette in them\n"
+      "(--masks, or found as `tuv infer` finds it) bounds G's output, so the garment follows the\n"
+      "driving person's outline (--silhouette generated: G's own part map instead), --keep-parts keeps\n"
+      "the head and hands from them, and the frames show behind; without, the generated part map is the mask.\n"
       "Writes --out (an .mp4 with OUT_frames/ beside it, or a folder of PNGs) and OUT_uv/ (P^g).\n"
       "Example: tuv tryon --model model --iuv other/iuv --frames other/frames --texture\n"
       "         run/relocate/texture/texture.png --keep-parts head,hands --out tryon.mp4");
@@ -35,7 +37,10 @@ Command addTryonCommand(CLI::App& root) {
                   "parts taken from --frames (head, hands, feet, torso, upper-arms, ... or 1..24), comma separated");
   app->add_option("--background", job.background, "frames, white, black or transparent (default: frames with --frames)")
       ->check(CLI::IsMember({"frames", "white", "black", "transparent"}));
-  app->add_option("--masks", job.masks.folder, "masks of --frames, for --keep-parts");
+  app->add_option("--masks", job.masks.folder, "masks of --frames: the silhouette and --keep-parts");
+  app->add_option("--silhouette", job.silhouette,
+                  "frames (the person's outline in --frames; the default with them) or generated (G's part map)")
+      ->check(CLI::IsMember({"frames", "generated"}));
   job.infer.declare(f->params);
   declareFps(f->params, job.fps);
   addParamFlags(*app, f->params);

@@ -124,11 +124,20 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
                                      " --keep-parts head,hands --out " + (dir / "tryon.mp4").string());
   REQUIRE(video.exitCode == 0);
   CHECK(fs::file_size(dir / "tryon.mp4") > 0);
-  CHECK(readFile(dir / "tryon_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));  // the same P^g
+  // With the frames, G's output is bounded by their silhouette, as tuv infer --frames bounds it.
+  CHECK(readFile(dir / "tryon_uv" / "frame3.npy") == readFile(dir / "pg_masked" / "frame3.npy"));
+  const CommandResult generated = runTuv(tryon + " --frames " + (smallRun() / "synth" / "frames").string() +
+                                         " --silhouette generated --out " + (dir / "t1.mp4").string());
+  REQUIRE(generated.exitCode == 0);
+  CHECK(readFile(dir / "t1_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));  // G's own part map
   const CommandResult noFrames = runTuv(tryon + " --keep-parts head --out " + (dir / "t2.mp4").string());
   CHECK(noFrames.exitCode == 2);
   CHECK_THAT(noFrames.output, Catch::Contains("--frames"));
   CHECK_FALSE(fs::exists(dir / "t2_uv"));
+  const CommandResult noOutline = runTuv(tryon + " --silhouette frames --out " + (dir / "t3.mp4").string());
+  CHECK(noOutline.exitCode == 2);
+  CHECK_THAT(noOutline.output, Catch::Contains("--silhouette frames"));
+  CHECK_FALSE(fs::exists(dir / "t3_uv"));
 }
 
 TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritten", "[train][bad-input]") {

@@ -15,8 +15,17 @@ TryonReport runTryon(const TryonJob& job) {
   const fs::path base = job.out.has_extension() ? job.out.parent_path() / job.out.stem() : job.out;
   report.uv = base.string() + "_uv";
 
+  const std::string silhouette = !job.silhouette.empty() ? job.silhouette : job.frames.empty() ? "generated" : "frames";
+  if (silhouette != "frames" && silhouette != "generated")
+    throw UsageError("--silhouette must be frames or generated, not '" + silhouette + "'");
+  if (silhouette == "frames" && job.frames.empty())
+    throw UsageError("--silhouette frames takes the person's outline from --frames: give them");
   InferJob infer = job.infer;
   static_cast<SequenceJob&>(infer) = job;  // devices, shard, quiet
+  if (silhouette == "frames") {
+    infer.frames = job.frames;
+    infer.masks = job.masks;
+  }
   infer.out = report.uv;
   report.infer = runInferJob(infer);
 
