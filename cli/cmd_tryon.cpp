@@ -48,6 +48,7 @@ Command addTryonCommand(CLI::App& root) {
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
             f->job.shard = shardOf(*app, f->shard);
+            f->job.record = outputRecord(*app);  // a rerun with other flags must not keep the old P^g
             const TryonReport r = runTryon(f->job);
             std::printf("tryon: %zu frame(s): %s (P^g in %s)\n", r.render.frames, f->job.out.string().c_str(),
                         r.uv.string().c_str());

@@ -130,6 +130,12 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
                                          " --silhouette generated --out " + (dir / "t1.mp4").string());
   REQUIRE(generated.exitCode == 0);
   CHECK(readFile(dir / "t1_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));  // G's own part map
+  // The same --out with other flags is refused, its P^g left as it was (it would be reused otherwise).
+  const CommandResult rerun =
+      runTuv(tryon + " --frames " + (smallRun() / "synth" / "frames").string() + " --out " + (dir / "t1.mp4").string());
+  CHECK(rerun.exitCode == 2);
+  CHECK_THAT(rerun.output, Catch::Contains("--silhouette"));
+  CHECK(readFile(dir / "t1_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));
   const CommandResult noFrames = runTuv(tryon + " --keep-parts head --out " + (dir / "t2.mp4").string());
   CHECK(noFrames.exitCode == 2);
   CHECK_THAT(noFrames.output, Catch::Contains("--frames"));
