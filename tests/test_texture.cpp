@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
+#include "host/texture/render.hpp"
 #include "host/texture/texture.hpp"
 #include "tests/helpers.hpp"
 
@@ -141,4 +142,24 @@ TEST_CASE("an atlas PNG round-trips its colours and its hole mask", "[texture]")
                     Catch::Contains("odd.png") && Catch::Contains("4N x 6N"));
   std::ofstream(dir / "bad.png") << "not a png";
   CHECK_THROWS_AS(readTexture(dir / "bad.png"), InputError);
+}
+
+TEST_CASE("keepFramePixels: the pixels of the kept parts show the frame, the others the rendering", "[texture]") {
+  cv::Mat rendered(3, 4, CV_32FC4, cv::Scalar(0.1f, 0.2f, 0.3f, 1.0f));
+  const cv::Mat before = rendered.clone();
+  cv::Mat image(3, 4, CV_32FC4);
+  cv::randu(image, 0.0f, 1.0f);
+  cv::Mat part = cv::Mat::zeros(3, 4, CV_8UC1);
+  part.at<uint8_t>(0, 1) = 23;  // head
+  part.at<uint8_t>(2, 3) = 4;   // a hand
+  part.at<uint8_t>(1, 2) = 2;   // torso: not kept
+  keepFramePixels(rendered, image, part, parsePartList("head,hands"));
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 4; ++x) {
+      const bool kept = (y == 0 && x == 1) || (y == 2 && x == 3);
+      INFO(y << "," << x);
+      CHECK(rendered.at<cv::Vec4f>(y, x) == (kept ? image : before).at<cv::Vec4f>(y, x));
+    }
+  cv::Mat small = cv::Mat::zeros(2, 4, CV_8UC1);
+  CHECK_THROWS_AS(keepFramePixels(rendered, image, small, {23}), UsageError);
 }

@@ -56,6 +56,21 @@ std::vector<size_t> framesToRender(const RenderJob& job, bool single, const fs::
   return pendingOf(selected, outputs);
 }
 
+// RenderJob::keepIuv's file for each IUV file, paired by frame name; none without kept parts.
+std::vector<fs::path> keepIuvFiles(const RenderJob& job, const RenderParams& params, bool withFrames,
+                                   const std::vector<std::string>& names) {
+  if (!withFrames || job.keepIuv.empty() || params.keepParts.empty()) return {};
+  return pairIuvFiles(names, job.keepIuv);
+}
+
+// The pixels where `keepFile`'s part (the driving raw IUV's) is kept show the frame as it is.
+void keepDrivingParts(cv::Mat& out, const FrameInput& in, const fs::path& keepFile, const fs::path& iuvFile,
+                      const std::vector<int>& keep) {
+  const UvMap driving = readIuv(keepFile);
+  if (driving.size() != in.image.size()) throw InputError(keepFile.string(), "is not the size of " + iuvFile.string());
+  keepFramePixels(out, in.image, driving.part, keep);
+}
+
 // The video, encoded from the rendered PNG frames.
 void encodeVideo(const RenderJob& job, const std::vector<fs::path>& frames) {
   if (job.shard.count != 1)
@@ -85,6 +100,7 @@ JobReport renderSequence(const RenderJob& job) {
   std::vector<size_t> frameOf(iuvFiles.size(), 0);
   const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
   const MaskOptions masks = frames ? withClipMasks(job.masks, *frames, job.iuv, job.quiet) : job.masks;
+  const std::vector<fs::path> keepFiles = keepIuvFiles(job, params, frames.has_value(), names);
   // Measured on PoCL: 31 bytes per atlas texel and 57 per frame pixel of peak memory per worker.
   requireFrameMemory("render", params.atlas, readIuv(iuvFiles.front()).size(), 36, 64,
                      job.shard.select(iuvFiles.size()).size(), selectedDevices(job.devices));
@@ -115,7 +131,8 @@ JobReport renderSequence(const RenderJob& job) {
     if (frames) in = loadFrameInput(*frames, frameOf[k], iuvFiles[k], masks, false);
     const UvMap uv = in ? in->uv : readIuv(iuvFiles[k]);
     checkAtlasFits(uv, params.atlas, iuvFiles[k], job.texture);
-    const cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
+    cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
+    if (!keepFiles.empty()) keepDrivingParts(out, *in, keepFiles[k], iuvFiles[k], params.keepParts);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
     if (!single) FinishedOutputs::record(folder, outputs[k]);
   };

@@ -11,6 +11,9 @@ namespace tuv {
 struct RenderJob : SequenceJob {
   fs::path iuv, texture, out;
   fs::path frames;  // optional: background and --keep-parts
+  // Optional, with frames and keepParts: IUV maps paired with the frames by name (try-on's raw
+  // DensePose) whose kept parts show the frame as it is, besides those of `iuv` (keepFramePixels).
+  fs::path keepIuv;
   MaskOptions masks;
   RenderParams params;
   int tile = 0;  // 0 = from the texture's size; otherwise it must agree

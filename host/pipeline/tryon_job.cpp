@@ -34,6 +34,7 @@ TryonReport runTryon(const TryonJob& job) {
   render.texture = job.texture;
   render.out = job.out;
   render.frames = job.frames;
+  render.keepIuv = job.infer.iuv;  // the driving video's own head and hands are kept too
   render.masks = job.masks;
   render.params.background = !job.background.empty() ? job.background : job.frames.empty() ? "black" : "frames";
   render.params.keepParts = keep;

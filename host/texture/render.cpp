@@ -85,4 +85,13 @@ cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, 
   return warp.gather(uv, mixed, params.atlas, params.sampling, bg);
 }
 
+void keepFramePixels(cv::Mat& rendered, const cv::Mat& image, const cv::Mat& part, const std::vector<int>& keep) {
+  if (rendered.size() != image.size() || part.size() != image.size() || part.type() != CV_8UC1 ||
+      rendered.type() != image.type())
+    throw UsageError("keepFramePixels: the rendering, the frame and the part map must have one size and type");
+  cv::Mat kept = cv::Mat::zeros(part.size(), CV_8UC1);
+  for (int p : keep) kept |= part == p;
+  image.copyTo(rendered, kept);
+}
+
 }  // namespace tuv

@@ -28,4 +28,9 @@ std::vector<int> parsePartList(const std::string& list);  // throws UsageError
 cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, const RenderParams& params,
                     const FrameInput* frame);
 
+// The pixels of `rendered` whose part in `part` (CV_8UC1, another IUV's: try-on's driving raw
+// DensePose) is one of `keep` take `image`'s colour as it is. Kept parts otherwise show only where
+// the rendered UVs themselves have them; this keeps the face the driving video's detector found.
+void keepFramePixels(cv::Mat& rendered, const cv::Mat& image, const cv::Mat& part, const std::vector<int>& keep);
+
 }  // namespace tuv
