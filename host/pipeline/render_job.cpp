@@ -56,6 +56,24 @@ std::vector<size_t> framesToRender(const RenderJob& job, bool single, const fs::
   return pendingOf(selected, outputs);
 }
 
+// The job's render parameters with the atlas layout of `texture`, checked against --tile.
+RenderParams paramsWithAtlas(const RenderJob& job, const cv::Mat& texture) {
+  RenderParams params = job.params;
+  params.atlas = AtlasLayout::fromAtlasSize(texture.size(), job.texture.string());
+  if (job.tile != 0 && job.tile != params.atlas.tile)
+    throw InputError(job.texture.string(), "atlas tile size is " + std::to_string(params.atlas.tile) +
+                                               ", --tile says " + std::to_string(job.tile));
+  return params;
+}
+
+// Where the rendered PNG frames go. A video is encoded from PNG frames kept beside it, so a
+// rerun resumes where it stopped; one .png goes where --out says.
+fs::path framesFolder(const fs::path& out, bool video, bool single) {
+  if (video) return out.parent_path() / (out.stem().string() + "_frames");
+  if (single) return out.has_parent_path() ? out.parent_path() : fs::path(".");
+  return out;
+}
+
 // RenderJob::keepIuv's file for each IUV file, paired by frame name; none without kept parts.
 std::vector<fs::path> keepIuvFiles(const RenderJob& job, const RenderParams& params, bool withFrames,
                                    const std::vector<std::string>& names) {
@@ -88,11 +106,7 @@ void encodeVideo(const RenderJob& job, const std::vector<fs::path>& frames) {
 JobReport renderSequence(const RenderJob& job) {
   checkDeviceSpec(job.devices);
   const cv::Mat texture = readTexture(job.texture);
-  RenderParams params = job.params;
-  params.atlas = AtlasLayout::fromAtlasSize(texture.size(), job.texture.string());
-  if (job.tile != 0 && job.tile != params.atlas.tile)
-    throw InputError(job.texture.string(), "atlas tile size is " + std::to_string(params.atlas.tile) +
-                                               ", --tile says " + std::to_string(job.tile));
+  const RenderParams params = paramsWithAtlas(job, texture);
   const std::vector<fs::path> iuvFiles = listIuvFiles(job.iuv);
   std::vector<std::string> names;
   for (const auto& f : iuvFiles) names.push_back(frameKey(f));
@@ -111,10 +125,7 @@ JobReport renderSequence(const RenderJob& job) {
   if (single && iuvFiles.size() != 1)
     throw UsageError("--out " + job.out.string() + ": one file for " + std::to_string(iuvFiles.size()) +
                      " frames; give a folder or an .mp4");
-  // A video is encoded from PNG frames kept beside it: a rerun resumes where it stopped.
-  const fs::path folder = video    ? job.out.parent_path() / (job.out.stem().string() + "_frames")
-                          : single ? (job.out.has_parent_path() ? job.out.parent_path() : fs::path("."))
-                                   : job.out;
+  const fs::path folder = framesFolder(job.out, video, single);
   makeOutputFolder(folder);
   std::vector<fs::path> outputs;
   for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));

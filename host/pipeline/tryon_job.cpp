@@ -16,8 +16,6 @@ TryonReport runTryon(const TryonJob& job) {
   report.uv = base.string() + "_uv";
 
   const std::string silhouette = !job.silhouette.empty() ? job.silhouette : job.frames.empty() ? "generated" : "frames";
-  if (silhouette != "frames" && silhouette != "generated")
-    throw UsageError("--silhouette must be frames or generated, not '" + silhouette + "'");
   if (silhouette == "frames" && job.frames.empty())
     throw UsageError("--silhouette frames takes the person's outline from --frames: give them");
   InferJob infer = job.infer;
