@@ -34,7 +34,8 @@ Command addTryonCommand(CLI::App& root) {
   app->add_option("--out", job.out, "an .mp4, or a folder of PNG frames")->required();
   app->add_option("--frames", job.frames, "the driving video's frames: the background and --keep-parts");
   app->add_option("--keep-parts", job.keepParts,
-                  "parts taken from --frames (head, hands, feet, torso, upper-arms, ... or 1..24), comma separated");
+                  "parts taken from --frames (head, hands, feet, torso, upper-arms, ... or 1..24), comma separated;\n"
+                  "where P^g or the raw IUV has them, and the hair within a head height of the raw head");
   app->add_option("--background", job.background, "frames, white, black or transparent (default: frames with --frames)")
       ->check(CLI::IsMember({"frames", "white", "black", "transparent"}));
   app->add_option("--masks", job.masks.folder, "masks of --frames: the silhouette and --keep-parts");

@@ -1,6 +1,7 @@
 // Texture stage: hole filling and the atlas file format.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -144,22 +145,40 @@ TEST_CASE("an atlas PNG round-trips its colours and its hole mask", "[texture]")
   CHECK_THROWS_AS(readTexture(dir / "bad.png"), InputError);
 }
 
-TEST_CASE("keepFramePixels: the pixels of the kept parts show the frame, the others the rendering", "[texture]") {
-  cv::Mat rendered(3, 4, CV_32FC4, cv::Scalar(0.1f, 0.2f, 0.3f, 1.0f));
-  const cv::Mat before = rendered.clone();
-  cv::Mat image(3, 4, CV_32FC4);
-  cv::randu(image, 0.0f, 1.0f);
-  cv::Mat part = cv::Mat::zeros(3, 4, CV_8UC1);
-  part.at<uint8_t>(0, 1) = 23;  // head
-  part.at<uint8_t>(2, 3) = 4;   // a hand
-  part.at<uint8_t>(1, 2) = 2;   // torso: not kept
-  keepFramePixels(rendered, image, part, parsePartList("head,hands"));
+TEST_CASE("drivingKeptPixels: the driving video's kept parts, and with the head its hair", "[texture]") {
+  cv::Mat driving = cv::Mat::zeros(3, 4, CV_8UC1);
+  driving.at<uint8_t>(0, 1) = 23;  // head
+  driving.at<uint8_t>(2, 3) = 4;   // a hand
+  driving.at<uint8_t>(1, 2) = 2;   // torso: not kept
+  const cv::Mat dressed = cv::Mat::zeros(3, 4, CV_8UC1);
+  const cv::Mat kept = drivingKeptPixels(driving, dressed, parsePartList("head,hands"));
   for (int y = 0; y < 3; ++y)
     for (int x = 0; x < 4; ++x) {
-      const bool kept = (y == 0 && x == 1) || (y == 2 && x == 3);
       INFO(y << "," << x);
-      CHECK(rendered.at<cv::Vec4f>(y, x) == (kept ? image : before).at<cv::Vec4f>(y, x));
+      CHECK((kept.at<uint8_t>(y, x) != 0) == ((y == 0 && x == 1) || (y == 2 && x == 3)));
     }
   cv::Mat small = cv::Mat::zeros(2, 4, CV_8UC1);
-  CHECK_THROWS_AS(keepFramePixels(rendered, image, small, {23}), UsageError);
+  CHECK_THROWS_AS(drivingKeptPixels(small, dressed, {23}), UsageError);
+  CHECK_THROWS_AS(drivingKeptPixels(driving, cv::Mat::zeros(3, 4, CV_32FC1), {23}), UsageError);
+
+  // Hair: dressed pixels without a driving part, within one head height (here 4 rows) of the head.
+  cv::Mat face = cv::Mat::zeros(20, 9, CV_8UC1);
+  face(cv::Rect(3, 6, 3, 4)).setTo(24);  // rows 6-9
+  face(cv::Rect(0, 12, 9, 8)).setTo(2);  // the torso below
+  cv::Mat person = cv::Mat::zeros(20, 9, CV_8UC1);
+  person(cv::Rect(1, 0, 7, 20)).setTo(5);  // dressed in columns 1-7, background around
+  const cv::Mat withHair = drivingKeptPixels(face, person, parsePartList("head"));
+  for (int y = 0; y < 20; ++y)
+    for (int x = 0; x < 9; ++x) {
+      const double dy = y < 6 ? 6 - y : y > 9 ? y - 9 : 0, dx = x < 3 ? 3 - x : x > 5 ? x - 5 : 0;
+      const bool head = face.at<uint8_t>(y, x) == 24;
+      const bool hair = face.at<uint8_t>(y, x) == 0 && person.at<uint8_t>(y, x) != 0 && std::hypot(dx, dy) <= 4.0;
+      INFO(y << "," << x);
+      CHECK((withHair.at<uint8_t>(y, x) != 0) == (head || hair));
+    }
+  CHECK(withHair.at<uint8_t>(2, 4) != 0);   // above the head: hair
+  CHECK(withHair.at<uint8_t>(0, 4) == 0);   // beyond one head height
+  CHECK(withHair.at<uint8_t>(8, 0) == 0);   // not dressed: the background stays as rendered
+  CHECK(withHair.at<uint8_t>(12, 4) == 0);  // the torso's own pixels are not hair
+  CHECK(cv::countNonZero(drivingKeptPixels(face, person, parsePartList("hands"))) == 0);  // no head, no hair
 }

@@ -19,6 +19,7 @@
 #include "host/core/files.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/texture/render.hpp"
 #include "tests/helpers.hpp"
 
 namespace tuv::test {
@@ -126,17 +127,20 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
                                      " --keep-parts head,hands --out " + (dir / "tryon.mp4").string());
   REQUIRE(video.exitCode == 0);
   CHECK(fs::file_size(dir / "tryon.mp4") > 0);
-  {  // Where the driving raw IUV has the head, the try-on shows the driving frame as it is.
+  {  // Where the driving raw IUV has the head or hands, and in the hair around the head, the
+     // try-on shows the driving frame as it is.
     const cv::Mat shown = cv::imread((dir / "tryon_frames" / "frame3.png").string());
     const cv::Mat frame = cv::imread((smallRun() / "synth" / "frames" / "frame3.png").string());
-    const cv::Mat head = (readIuv(smallRun() / "synth" / "iuv" / "frame3_IUV.png").part == 23) |
-                         (readIuv(smallRun() / "synth" / "iuv" / "frame3_IUV.png").part == 24);
-    REQUIRE(cv::countNonZero(head) > 0);
+    const cv::Mat driving = readIuv(smallRun() / "synth" / "iuv" / "frame3_IUV.png").part;
+    const cv::Mat kept =
+        drivingKeptPixels(driving, readIuvNpy(dir / "tryon_uv" / "frame3.npy").part, parsePartList("head,hands"));
+    REQUIRE(cv::countNonZero(kept & (driving == 23)) > 0);
+    REQUIRE(cv::countNonZero(kept & (driving == 0)) > 0);  // hair
     cv::Mat diff;
     cv::absdiff(shown, frame, diff);
     cv::Mat differs;
     cv::reduce(diff.reshape(1, int(diff.total())), differs, 1, cv::REDUCE_MAX);
-    CHECK(cv::countNonZero(differs.reshape(1, shown.rows) & head) == 0);
+    CHECK(cv::countNonZero(differs.reshape(1, shown.rows) & kept) == 0);
   }
   // With the frames, G's output is bounded by their silhouette, as tuv infer --frames bounds it.
   CHECK(readFile(dir / "tryon_uv" / "frame3.npy") == readFile(dir / "pg_masked" / "frame3.npy"));

@@ -81,12 +81,13 @@ std::vector<fs::path> keepIuvFiles(const RenderJob& job, const RenderParams& par
   return pairIuvFiles(names, job.keepIuv);
 }
 
-// The pixels where `keepFile`'s part (the driving raw IUV's) is kept show the frame as it is.
-void keepDrivingParts(cv::Mat& out, const FrameInput& in, const fs::path& keepFile, const fs::path& iuvFile,
-                      const std::vector<int>& keep) {
+// The pixels the driving raw IUV (`keepFile`) keeps, with the hair of its head, show the frame
+// as it is (drivingKeptPixels).
+void keepDrivingParts(cv::Mat& out, const FrameInput& in, const UvMap& uv, const fs::path& keepFile,
+                      const fs::path& iuvFile, const std::vector<int>& keep) {
   const UvMap driving = readIuv(keepFile);
   if (driving.size() != in.image.size()) throw InputError(keepFile.string(), "is not the size of " + iuvFile.string());
-  keepFramePixels(out, in.image, driving.part, keep);
+  in.image.copyTo(out, drivingKeptPixels(driving.part, uv.part, keep));
 }
 
 // The video, encoded from the rendered PNG frames.
@@ -143,7 +144,7 @@ JobReport renderSequence(const RenderJob& job) {
     const UvMap uv = in ? in->uv : readIuv(iuvFiles[k]);
     checkAtlasFits(uv, params.atlas, iuvFiles[k], job.texture);
     cv::Mat out = renderFrame(warp, uv, texture, params, in ? &*in : nullptr);
-    if (!keepFiles.empty()) keepDrivingParts(out, *in, keepFiles[k], iuvFiles[k], params.keepParts);
+    if (!keepFiles.empty()) keepDrivingParts(out, *in, uv, keepFiles[k], iuvFiles[k], params.keepParts);
     writeImageAtomic(outputs[k], alpha ? toBgra8(out) : toBgr8(out));
     if (!single) FinishedOutputs::record(folder, outputs[k]);
   };

@@ -1,7 +1,10 @@
 #include "host/texture/render.hpp"
 
+#include <algorithm>
 #include <map>
 #include <sstream>
+
+#include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
 
@@ -85,13 +88,29 @@ cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, 
   return warp.gather(uv, mixed, params.atlas, params.sampling, bg);
 }
 
-void keepFramePixels(cv::Mat& rendered, const cv::Mat& image, const cv::Mat& part, const std::vector<int>& keep) {
-  if (rendered.size() != image.size() || part.size() != image.size() || part.type() != CV_8UC1 ||
-      rendered.type() != image.type())
-    throw UsageError("keepFramePixels: the rendering, the frame and the part map must have one size and type");
-  cv::Mat kept = cv::Mat::zeros(part.size(), CV_8UC1);
-  for (int p : keep) kept |= part == p;
-  image.copyTo(rendered, kept);
+namespace {
+bool keepsHead(const std::vector<int>& keep) {
+  return std::find(keep.begin(), keep.end(), 23) != keep.end() || std::find(keep.begin(), keep.end(), 24) != keep.end();
+}
+
+// The hair around the driving head: see drivingKeptPixels.
+cv::Mat hairPixels(const cv::Mat& driving, const cv::Mat& dressed) {
+  const cv::Mat head = (driving == 23) | (driving == 24);
+  if (cv::countNonZero(head) == 0) return cv::Mat::zeros(driving.size(), CV_8UC1);
+  cv::Mat distance;  // to the nearest head pixel
+  cv::distanceTransform(~head, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const double reach = cv::boundingRect(head).height;
+  return (distance <= reach) & (driving == 0) & (dressed != 0);
+}
+}  // namespace
+
+cv::Mat drivingKeptPixels(const cv::Mat& driving, const cv::Mat& dressed, const std::vector<int>& keep) {
+  if (driving.size() != dressed.size() || driving.type() != CV_8UC1 || dressed.type() != CV_8UC1)
+    throw UsageError("drivingKeptPixels: the driving and rendered part maps must have one size, 8-bit");
+  cv::Mat kept = cv::Mat::zeros(driving.size(), CV_8UC1);
+  for (int p : keep) kept |= driving == p;
+  if (keepsHead(keep)) kept |= hairPixels(driving, dressed);
+  return kept;
 }
 
 }  // namespace tuv

@@ -28,9 +28,12 @@ std::vector<int> parsePartList(const std::string& list);  // throws UsageError
 cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, const RenderParams& params,
                     const FrameInput* frame);
 
-// The pixels of `rendered` whose part in `part` (CV_8UC1, another IUV's: try-on's driving raw
-// DensePose) is one of `keep` take `image`'s colour as it is. Kept parts otherwise show only where
-// the rendered UVs themselves have them; this keeps the face the driving video's detector found.
-void keepFramePixels(cv::Mat& rendered, const cv::Mat& image, const cv::Mat& part, const std::vector<int>& keep);
+// Try-on's pixels that show the driving frame as it is (CV_8UC1, 255 = kept), from `driving`
+// (CV_8UC1, the driving raw DensePose's part map) and `dressed` (the rendered UVs' part map):
+// those whose driving part is one of `keep`, so the face the driving video's detector found is
+// kept even where the rendered UVs' head part falls short. With the head kept, its hair too:
+// DensePose gives the hair no part, so the pixels the rendering dresses, where `driving` has no
+// part, within one head height (the driving head's bounding box) of the driving head.
+cv::Mat drivingKeptPixels(const cv::Mat& driving, const cv::Mat& dressed, const std::vector<int>& keep);
 
 }  // namespace tuv
