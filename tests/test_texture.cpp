@@ -162,13 +162,13 @@ TEST_CASE("drivingKeptPixels: the driving video's kept parts, and with the head 
   CHECK_THROWS_AS(drivingKeptPixels(driving, cv::Mat::zeros(3, 4, CV_32FC1), {23}), UsageError);
 
   // Hair: dressed pixels without a driving part, within one head height (here 4 rows) of the head.
-  cv::Mat face = cv::Mat::zeros(20, 9, CV_8UC1);
+  cv::Mat face = cv::Mat::zeros(24, 9, CV_8UC1);
   face(cv::Rect(3, 6, 3, 4)).setTo(24);  // rows 6-9
-  face(cv::Rect(0, 12, 9, 8)).setTo(2);  // the torso below
-  cv::Mat person = cv::Mat::zeros(20, 9, CV_8UC1);
-  person(cv::Rect(1, 0, 7, 20)).setTo(5);  // dressed in columns 1-7, background around
+  face(cv::Rect(0, 12, 9, 4)).setTo(2);  // the torso below, rows 12-15
+  cv::Mat person = cv::Mat::zeros(24, 9, CV_8UC1);
+  person(cv::Rect(1, 0, 7, 24)).setTo(5);  // dressed in columns 1-7, background around
   const cv::Mat withHair = drivingKeptPixels(face, person, parsePartList("head"));
-  for (int y = 0; y < 20; ++y)
+  for (int y = 0; y < 24; ++y)
     for (int x = 0; x < 9; ++x) {
       const double dy = y < 6 ? 6 - y : y > 9 ? y - 9 : 0, dx = x < 3 ? 3 - x : x > 5 ? x - 5 : 0;
       const bool head = face.at<uint8_t>(y, x) == 24;
@@ -181,4 +181,10 @@ TEST_CASE("drivingKeptPixels: the driving video's kept parts, and with the head 
   CHECK(withHair.at<uint8_t>(8, 0) == 0);   // not dressed: the background stays as rendered
   CHECK(withHair.at<uint8_t>(12, 4) == 0);  // the torso's own pixels are not hair
   CHECK(cv::countNonZero(drivingKeptPixels(face, person, parsePartList("hands"))) == 0);  // no head, no hair
+  // A stray head pixel far below (a detector's slip) is kept itself, but grows no hair and does
+  // not widen the head's reach.
+  face.at<uint8_t>(22, 4) = 23;
+  cv::Mat expected = withHair.clone();
+  expected.at<uint8_t>(22, 4) = 255;
+  CHECK(cv::countNonZero(drivingKeptPixels(face, person, parsePartList("head")) != expected) == 0);
 }

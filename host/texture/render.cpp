@@ -93,13 +93,19 @@ bool keepsHead(const std::vector<int>& keep) {
   return std::find(keep.begin(), keep.end(), 23) != keep.end() || std::find(keep.begin(), keep.end(), 24) != keep.end();
 }
 
-// The hair around the driving head: see drivingKeptPixels.
+// The hair around the driving head: see drivingKeptPixels. The head is the largest connected
+// region of head pixels, so a stray head label elsewhere (a detector's slip) neither widens the
+// reach nor grows hair of its own.
 cv::Mat hairPixels(const cv::Mat& driving, const cv::Mat& dressed) {
-  const cv::Mat head = (driving == 23) | (driving == 24);
-  if (cv::countNonZero(head) == 0) return cv::Mat::zeros(driving.size(), CV_8UC1);
-  cv::Mat distance;  // to the nearest head pixel
-  cv::distanceTransform(~head, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  const double reach = cv::boundingRect(head).height;
+  cv::Mat labels, stats, centroids;
+  const int regions = cv::connectedComponentsWithStats((driving == 23) | (driving == 24), labels, stats, centroids, 8);
+  if (regions < 2) return cv::Mat::zeros(driving.size(), CV_8UC1);
+  int largest = 1;
+  for (int r = 2; r < regions; ++r)
+    if (stats.at<int>(r, cv::CC_STAT_AREA) > stats.at<int>(largest, cv::CC_STAT_AREA)) largest = r;
+  cv::Mat distance;  // to the nearest pixel of the head
+  cv::distanceTransform(labels != largest, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const double reach = stats.at<int>(largest, cv::CC_STAT_HEIGHT);
   return (distance <= reach) & (driving == 0) & (dressed != 0);
 }
 }  // namespace

@@ -33,7 +33,7 @@ cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, 
 // those whose driving part is one of `keep`, so the face the driving video's detector found is
 // kept even where the rendered UVs' head part falls short. With the head kept, its hair too:
 // DensePose gives the hair no part, so the pixels the rendering dresses, where `driving` has no
-// part, within one head height (the driving head's bounding box) of the driving head.
+// part, within one head height of the driving head (its largest region of head pixels).
 cv::Mat drivingKeptPixels(const cv::Mat& driving, const cv::Mat& dressed, const std::vector<int>& keep);
 
 }  // namespace tuv
