@@ -87,6 +87,9 @@ void keepDrivingParts(cv::Mat& out, const FrameInput& in, const UvMap& uv, const
                       const fs::path& iuvFile, const std::vector<int>& keep) {
   const UvMap driving = readIuv(keepFile);
   if (driving.size() != in.image.size()) throw InputError(keepFile.string(), "is not the size of " + iuvFile.string());
+  // copyTo would silently reallocate a rendering of another type or size, losing it.
+  if (out.type() != in.image.type() || out.size() != in.image.size())
+    throw Error("render: the rendering and frame " + in.name + " differ in type or size");
   in.image.copyTo(out, drivingKeptPixels(driving.part, uv.part, keep));
 }
 
