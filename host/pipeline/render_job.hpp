@@ -12,7 +12,8 @@ struct RenderJob : SequenceJob {
   fs::path iuv, texture, out;
   fs::path frames;  // optional: background and --keep-parts
   // Optional, with frames and keepParts: IUV maps paired with the frames by name (try-on's raw
-  // DensePose) whose kept parts show the frame as it is, besides those of `iuv` (keepFramePixels).
+  // DensePose) whose kept parts show the frame as it is, besides those of `iuv`, with the hair around a kept head
+  // (drivingKeptPixels).
   fs::path keepIuv;
   MaskOptions masks;
   RenderParams params;

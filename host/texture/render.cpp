@@ -10,6 +10,10 @@
 
 namespace tuv {
 
+namespace {
+const std::vector<int> kHeadParts = {23, 24};  // DensePose's head, front and back
+}  // namespace
+
 std::vector<int> parsePartList(const std::string& list) {
   // DensePose numbering (docs/ARCHITECTURE.md, "Data conventions").
   static const std::map<std::string, std::vector<int>> names = {{"torso", {1, 2}},
@@ -31,7 +35,7 @@ std::vector<int> parsePartList(const std::string& list) {
                                                                 {"left-lower-arm", {19, 21}},
                                                                 {"right-lower-arm", {20, 22}},
                                                                 {"lower-arms", {19, 20, 21, 22}},
-                                                                {"head", {23, 24}}};
+                                                                {"head", kHeadParts}};
   std::vector<int> parts;
   std::stringstream ss(list);
   std::string item;
@@ -89,16 +93,16 @@ cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, 
 }
 
 namespace {
-bool keepsHead(const std::vector<int>& keep) {
-  return std::find(keep.begin(), keep.end(), 23) != keep.end() || std::find(keep.begin(), keep.end(), 24) != keep.end();
-}
+bool isHead(int part) { return std::find(kHeadParts.begin(), kHeadParts.end(), part) != kHeadParts.end(); }
 
 // The hair around the driving head: see drivingKeptPixels. The head is the largest connected
 // region of head pixels, so a stray head label elsewhere (a detector's slip) neither widens the
 // reach nor grows hair of its own.
 cv::Mat hairPixels(const cv::Mat& driving, const cv::Mat& dressed) {
   cv::Mat labels, stats, centroids;
-  const int regions = cv::connectedComponentsWithStats((driving == 23) | (driving == 24), labels, stats, centroids, 8);
+  cv::Mat head = cv::Mat::zeros(driving.size(), CV_8UC1);
+  for (int p : kHeadParts) head |= driving == p;
+  const int regions = cv::connectedComponentsWithStats(head, labels, stats, centroids, 8);
   if (regions < 2) return cv::Mat::zeros(driving.size(), CV_8UC1);
   int largest = 1;
   for (int r = 2; r < regions; ++r)
@@ -115,7 +119,7 @@ cv::Mat drivingKeptPixels(const cv::Mat& driving, const cv::Mat& dressed, const 
     throw UsageError("drivingKeptPixels: the driving and rendered part maps must have one size, 8-bit");
   cv::Mat kept = cv::Mat::zeros(driving.size(), CV_8UC1);
   for (int p : keep) kept |= driving == p;
-  if (keepsHead(keep)) kept |= hairPixels(driving, dressed);
+  if (std::any_of(keep.begin(), keep.end(), isHead)) kept |= hairPixels(driving, dressed);
   return kept;
 }
 
