@@ -89,9 +89,9 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   o.blocks = 3;
   const TrainOptions paper = o.resolved();
   CHECK(paper.channels == 128);
-  CHECK(paper.blocks == 3);  // a flag wins over the preset
-  CHECK(cpu.decayFrom == 0.5);
-  CHECK(paper.decayFrom == 1);  // the official's constant rate
+  CHECK(paper.blocks == 3);   // a flag wins over the preset
+  CHECK(cpu.decayFrom == 1);  // both at the official's constant rate
+  CHECK(paper.decayFrom == 1);
   CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
   CHECK(paper.phaseOf(50000) == std::pair{1, 50000});
   CHECK(paper.phaseOf(50001) == std::pair{2, 1});

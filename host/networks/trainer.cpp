@@ -19,7 +19,7 @@ const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
   static const std::map<std::string, Preset> p{
       {"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
-      {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 0.5}}};
+      {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};
   return p;
 }
 template <class T>

@@ -26,13 +26,13 @@ namespace tuv {
 // Every constant of training. The ones that are 0 by default come from the preset:
 //            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate phase3_rate floor decay_from
 //   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100      1
-//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1    0.5
+//   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1      1
 // (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
 // background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
 // floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
-// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate falls over the
-// second half of phase 1 to phase 3's: on the synth sequence v1's texel drift 3.94 -> 3.60; on the
-// UBC clip no gain, one run each: README, "Training".)
+// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate is constant, as
+// the official's: --decay-from 0.5 helped synth v1 but cost synth v3 (the default) the drift bar
+// and the UBC v1 0.25 dB, one run each: README, "Training".)
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
