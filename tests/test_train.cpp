@@ -53,8 +53,12 @@ std::string trainArgs(const fs::path& model) {
 
 TEST_CASE("tuv train: killed with -9, the same command ends with the files of a run never stopped", "[train]") {
   const fs::path dir = freshDir("train_kill");
-  const CommandResult straight = runTuv(trainArgs(dir / "straight") + " --quiet");
+  const CommandResult straight = runTuv(trainArgs(dir / "straight"));
   REQUIRE(straight.exitCode == 0);
+  // The first line says what is trained, with the flags' values over the preset's.
+  CHECK_THAT(straight.output, Catch::Contains("train: v3, cpu preset: G 8 channels x 1 blocks, 3x3 kernels; 2 "
+                                              "triplets of 16x16 crops; 6 frames of "));
+  CHECK_THAT(straight.output, Catch::Contains("9 steps (4 + 2 + 3) -> "));
 
   const pid_t pid = fork();
   if (pid == 0) {

@@ -381,6 +381,20 @@ class TrainingOutputs {
   const cv::Mat& atlas_;
   std::string model_;
 };
+
+// The run's first line: what is trained, on which frames, for how many steps, where to.
+void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs& in, const nlohmann::json& model) {
+  if (job.quiet) return;
+  const std::string variant = model["options"]["variant"];
+  const std::string phases = o.usesImages() ? " (" + std::to_string(o.phase1) + " + " + std::to_string(o.phase2) +
+                                                  " + " + std::to_string(o.phase3) + ")"
+                                            : " (phase 1 alone)";
+  std::fprintf(stderr,
+               "train: %s, %s preset: G %d channels x %d blocks, %dx%d kernels; %d triplets of %dx%d crops; %zu "
+               "frames of %s; %d steps%s -> %s\n",
+               variant.c_str(), o.preset.c_str(), o.channels, o.blocks, o.kernel, o.kernel, o.triplets, o.crop, o.crop,
+               in.selected.size(), job.run.string().c_str(), o.totalSteps(), phases.c_str(), job.out.string().c_str());
+}
 }  // namespace
 
 TrainReport runTrainJob(const TrainJob& job) {
@@ -406,6 +420,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   std::vector<Device*> devices;
   for (const auto& d : opened) devices.push_back(d.get());
   checkMemory(options, devices);
+  printPlan(job, options, in, model);
   if (!job.quiet && (opened.size() > 1 || options.shards > 1))
     std::fprintf(stderr, "train: %d shard(s) of each batch on %zu device(s)%s\n", options.shards,
                  std::min(opened.size(), size_t(options.shards)),
