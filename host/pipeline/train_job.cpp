@@ -382,8 +382,10 @@ class TrainingOutputs {
   std::string model_;
 };
 
-// The run's first line: what is trained, on which frames, for how many steps, where to.
-void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs& in, const nlohmann::json& model) {
+// The run's first lines: what is trained, on which frames, for how many steps, where to; and
+// how each batch is spread when there is more than one device or shard.
+void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs& in, const nlohmann::json& model,
+               size_t devices) {
   if (job.quiet) return;
   const std::string variant = model["options"]["variant"];
   const std::string phases = o.usesImages() ? " (" + std::to_string(o.phase1) + " + " + std::to_string(o.phase2) +
@@ -394,6 +396,10 @@ void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs&
                "frames of %s; %d steps%s -> %s\n",
                variant.c_str(), o.preset.c_str(), o.channels, o.blocks, o.kernel, o.kernel, o.triplets, o.crop, o.crop,
                in.selected.size(), job.run.string().c_str(), o.totalSteps(), phases.c_str(), job.out.string().c_str());
+  if (devices > 1 || o.shards > 1)
+    std::fprintf(stderr, "train: %d shard(s) of each batch on %zu device(s)%s\n", o.shards,
+                 std::min(devices, size_t(o.shards)),
+                 o.shards == 1 && devices > 1 ? " (--shards N spreads a batch over N)" : "");
 }
 }  // namespace
 
@@ -420,11 +426,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   std::vector<Device*> devices;
   for (const auto& d : opened) devices.push_back(d.get());
   checkMemory(options, devices);
-  printPlan(job, options, in, model);
-  if (!job.quiet && (opened.size() > 1 || options.shards > 1))
-    std::fprintf(stderr, "train: %d shard(s) of each batch on %zu device(s)%s\n", options.shards,
-                 std::min(opened.size(), size_t(options.shards)),
-                 options.shards == 1 && opened.size() > 1 ? " (--shards N spreads a batch over N)" : "");
+  printPlan(job, options, in, model, devices.size());
   TrainingData data{in.raw, in.target, {}, {}, atlasImage};
   if (options.usesImages()) {
     data.frames = maskedFrames(in);

@@ -95,14 +95,19 @@ cv::Mat renderFrame(WarpKernels& warp, const UvMap& uv, const cv::Mat& texture, 
 namespace {
 bool isHead(int part) { return std::find(kHeadParts.begin(), kHeadParts.end(), part) != kHeadParts.end(); }
 
+// 255 where the part map holds one of `parts`.
+cv::Mat pixelsOfParts(const cv::Mat& partMap, const std::vector<int>& parts) {
+  cv::Mat in = cv::Mat::zeros(partMap.size(), CV_8UC1);
+  for (int p : parts) in |= partMap == p;
+  return in;
+}
+
 // The hair around the driving head: see drivingKeptPixels. The head is the largest connected
 // region of head pixels, so a stray head label elsewhere (a detector's slip) neither widens the
 // reach nor grows hair of its own.
 cv::Mat hairPixels(const cv::Mat& driving, const cv::Mat& dressed) {
   cv::Mat labels, stats, centroids;
-  cv::Mat head = cv::Mat::zeros(driving.size(), CV_8UC1);
-  for (int p : kHeadParts) head |= driving == p;
-  const int regions = cv::connectedComponentsWithStats(head, labels, stats, centroids, 8);
+  const int regions = cv::connectedComponentsWithStats(pixelsOfParts(driving, kHeadParts), labels, stats, centroids, 8);
   if (regions < 2) return cv::Mat::zeros(driving.size(), CV_8UC1);
   int largest = 1;
   for (int r = 2; r < regions; ++r)
@@ -117,8 +122,7 @@ cv::Mat hairPixels(const cv::Mat& driving, const cv::Mat& dressed) {
 cv::Mat drivingKeptPixels(const cv::Mat& driving, const cv::Mat& dressed, const std::vector<int>& keep) {
   if (driving.size() != dressed.size() || driving.type() != CV_8UC1 || dressed.type() != CV_8UC1)
     throw UsageError("drivingKeptPixels: the driving and rendered part maps must have one size, 8-bit");
-  cv::Mat kept = cv::Mat::zeros(driving.size(), CV_8UC1);
-  for (int p : keep) kept |= driving == p;
+  cv::Mat kept = pixelsOfParts(driving, keep);
   if (std::any_of(keep.begin(), keep.end(), isHead)) kept |= hairPixels(driving, dressed);
   return kept;
 }
