@@ -1,6 +1,8 @@
 // The generator (host/networks/generator.hpp): its size against the official formula, its output
 // (logits, and tanh added to the input's U, V), its forward against the double reference, and
 // its backward against directional central differences of that reference (weights and input).
+#include <cmath>
+
 #include <catch2/catch.hpp>
 
 #include "host/core/errors.hpp"
@@ -30,9 +32,12 @@ TEST_CASE("generator: the paper preset has the official number of weights", "[nn
   CHECK(g.parameters().size() == g.gradients().size());
 }
 
-TEST_CASE("generator: with a zero output layer the parts are 0 and U, V are the input's", "[nn]") {
+TEST_CASE("generator: with a zero output layer the logits are the part skip x the input's body parts, U, V the input's",
+          "[nn]") {
   TensorPool pool(testDevice());
-  Generator g(pool, tinyShape(), 2);
+  GeneratorShape shape = tinyShape();
+  shape.partSkip = GENERATE(0.0, 2.5);
+  Generator g(pool, shape, 2);
   const std::vector<std::pair<std::string, Tensor*>> params = g.namedParameters();
   for (const auto& [name, t] : params)
     if (name.rfind("output.", 0) == 0) t->upload(std::vector<float>(t->count(), 0.0f));
@@ -46,8 +51,8 @@ TEST_CASE("generator: with a zero output layer the parts are 0 and U, V are the 
     for (size_t c = 0; c < 27; ++c)
       for (size_t p = 0; p < plane; ++p) {
         const size_t i = (n * 27 + c) * plane + p;
-        INFO("image " << n << " channel " << c << " pixel " << p);
-        REQUIRE(ov[i] == (c < 25 ? 0.0f : xv[i]));
+        INFO("part skip " << shape.partSkip << ", image " << n << " channel " << c << " pixel " << p);
+        REQUIRE(ov[i] == (c == 0 ? 0.0f : c < 25 ? float(shape.partSkip) * xv[i] : xv[i]));
       }
 }
 
@@ -79,7 +84,9 @@ TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the in
 
 TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
   TensorPool pool(testDevice());
-  const GeneratorShape shape = tinyShape();
+  GeneratorShape shape = tinyShape();
+  shape.partSkip = GENERATE(0.0, 1.5);
+  INFO("part skip " << shape.partSkip);
   Generator g(pool, shape, 4);
   const int n = 2, h = 6, w = 7;
   Tensor x(pool, {n, 27, h, w});
@@ -174,6 +181,9 @@ TEST_CASE("generator: inputs of another shape and a backward before any forward 
   GeneratorShape even = tinyShape();
   even.kernel = 4;
   CHECK_THROWS_AS(Generator(pool, even, 1), Error);
+  GeneratorShape negative = tinyShape();
+  negative.partSkip = GENERATE(-1.0, std::nan(""));
+  CHECK_THROWS_WITH(Generator(pool, negative, 1), Catch::Contains("part skip"));
 }
 
 }  // namespace tuv::test

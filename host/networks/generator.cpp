@@ -44,8 +44,9 @@ Generator::Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t see
       tanh_(pool.device(), Activation::Tanh),
       channels_(pool.device()),
       add_(pool.device()) {
-  if (shape.parts < 0 || shape.channels < 1 || shape.blocks < 0 || shape.kernel < 1 || shape.kernel % 2 == 0)
-    throw Error("generator: parts >= 0, channels >= 1, blocks >= 0 and an odd kernel expected");
+  if (shape.parts < 1 || shape.channels < 1 || shape.blocks < 0 || shape.kernel < 1 || shape.kernel % 2 == 0 ||
+      !(shape.partSkip >= 0))
+    throw Error("generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel and a part skip >= 0 expected");
   uint64_t layer = seed;
   input_ = makeConv(pool, shape.inputChannels(), shape.channels, shape.kernel, layer++);
   for (int b = 0; b < shape.blocks; ++b) {
@@ -128,15 +129,24 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   }
   z_ = Tensor(pool_, withChannels(in, shape_.outputChannels()));
   output_->forward(features_.back(), z_);
-  // Parts: the logits as they are; U, V: tanh of the rest plus the input's U, V.
+  // Parts: the logits, plus partSkip x the input's body parts (its background gives no prior: G
+  // decides there); U, V: tanh of the rest plus the input's U, V.
   zParts_ = Tensor(pool_, withChannels(in, shape_.parts));
   zUv_ = Tensor(pool_, withChannels(in, 2));
   channels_.split(z_, {&zParts_, &zUv_});
-  Tensor inParts(pool_, withChannels(in, shape_.parts)), inUv(pool_, withChannels(in, 2)), uv(pool_, zUv_.shape());
-  channels_.split(in, {&inParts, &inUv});
+  Tensor inBackground(pool_, withChannels(in, 1)), inBody(pool_, withChannels(in, shape_.parts - 1)),
+      inUv(pool_, withChannels(in, 2)), uv(pool_, zUv_.shape());
+  channels_.split(in, {&inBackground, &inBody, &inUv});
   tanh_.forward(zUv_, uv);
   add_.add(uv, inUv, uv);
-  channels_.concat({&zParts_, &uv}, out);
+  if (shape_.partSkip == 0) {
+    channels_.concat({&zParts_, &uv}, out);
+    return;
+  }
+  Tensor background(pool_, inBackground.shape()), body(pool_, inBody.shape());
+  channels_.split(zParts_, {&background, &body});
+  add_.accumulate(body, inBody, shape_.partSkip);
+  channels_.concat({&background, &body, &uv}, out);
 }
 
 void Generator::backward(const Tensor& dOut, Tensor* dIn) {
@@ -162,11 +172,17 @@ void Generator::backward(const Tensor& dOut, Tensor* dIn) {
   leaky_.backward(a0_, dh, da);
   input_->backward(*in_, da, dIn);
   if (!dIn) return;
-  // The input's U, V also reach the output directly.
-  Tensor dInParts(pool_, withChannels(*in_, shape_.parts)), dInUv(pool_, zUv_.shape());
-  channels_.split(*dIn, {&dInParts, &dInUv});
+  // The input's U, V (and, through the part skip, its body parts) also reach the output directly.
+  Tensor dInBackground(pool_, withChannels(*in_, 1)), dInBody(pool_, withChannels(*in_, shape_.parts - 1)),
+      dInUv(pool_, zUv_.shape());
+  channels_.split(*dIn, {&dInBackground, &dInBody, &dInUv});
   add_.add(dInUv, dUv, dInUv);
-  channels_.concat({&dInParts, &dInUv}, *dIn);
+  if (shape_.partSkip != 0) {
+    Tensor dBackground(pool_, dInBackground.shape()), dBody(pool_, dInBody.shape());
+    channels_.split(dParts, {&dBackground, &dBody});
+    add_.accumulate(dInBody, dBody, shape_.partSkip);
+  }
+  channels_.concat({&dInBackground, &dInBody, &dInUv}, *dIn);
 }
 
 std::vector<double> generatorReference(const GeneratorShape& s, const std::vector<std::vector<double>>& weights,
@@ -189,7 +205,11 @@ std::vector<double> generatorReference(const GeneratorShape& s, const std::vecto
   std::vector<double> out = conv(f, 1 + 2 * size_t(s.blocks), s.channels, s.outputChannels());
   for (size_t i = 0; i < out.size(); ++i) {
     const size_t c = i / plane % s.outputChannels();
-    if (c >= size_t(s.parts)) out[i] = std::tanh(out[i]) + x[i];  // in and out: the same channels
+    // in and out: the same channels
+    if (c >= size_t(s.parts))
+      out[i] = std::tanh(out[i]) + x[i];
+    else if (c > 0)
+      out[i] += s.partSkip * x[i];
   }
   return out;
 }

@@ -3,7 +3,9 @@
 // coherent IUV out. Input N x (25 one-hot parts + U + V) x H x W; a K x K convolution to C
 // channels and LeakyReLU; B residual blocks (conv - LeakyReLU - conv - LeakyReLU, plus the
 // block's input, no normalisation); a K x K convolution to 25 part logits and 2 channels whose
-// tanh is added to the input's U, V. Fully convolutional: any H, W.
+// tanh is added to the input's U, V. Fully convolutional: any H, W. Not in the official: a part
+// skip, partSkip x the input's one-hot body parts added to their logits, so that G starts by
+// copying the raw part map, as it starts from the raw U, V, and learns where to change it.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -17,11 +19,12 @@
 namespace tuv {
 
 struct GeneratorShape {
-  int parts = 25;      // one-hot part channels in, part logits out
-  int channels = 128;  // C
-  int blocks = 30;     // B (the official 20 for SMPL input)
-  int kernel = 7;      // K, every convolution (padding K / 2: the size is kept)
-  double slope = 0.2;  // LeakyReLU's
+  int parts = 25;       // one-hot part channels in, part logits out
+  int channels = 128;   // C
+  int blocks = 30;      // B (the official 20 for SMPL input)
+  int kernel = 7;       // K, every convolution (padding K / 2: the size is kept)
+  double slope = 0.2;   // LeakyReLU's
+  double partSkip = 0;  // x the input's one-hot body parts, added to their logits (0: the official)
   int inputChannels() const { return parts + 2; }
   int outputChannels() const { return parts + 2; }
   int64_t parameterCount() const;

@@ -84,6 +84,10 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("identity_start", identityStart,
         "G starts as the identity on U, V: its output convolution's U, V weights at zero, so training starts from "
         "the raw UVs (the official: Xavier like every layer, which adds noise to them)");
+  t.add("part_skip", partSkip,
+        "added to G's logit of each pixel's raw part, so that G starts by copying the raw part map and learns "
+        "where to change it, as it starts from the raw U, V (0 = off, the official)",
+        Range::between(0, 100));
   t.add("foreground_uv_loss", foregroundUvLoss,
         "the U, V L2 counts only pixels whose target is a body part (the official: every pixel; G's U, V on "
         "background are never used, infer writes 0 there, and matching them there made G learn to erase the raw "
@@ -140,6 +144,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.channels = channels;
   s.blocks = blocks;
   s.kernel = kernel;
+  s.partSkip = partSkip;
   return s;
 }
 
