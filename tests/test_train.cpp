@@ -19,6 +19,7 @@
 #include "host/core/files.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/pipeline/train_job.hpp"
 #include "host/texture/render.hpp"
 #include "tests/helpers.hpp"
 
@@ -99,6 +100,13 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
     const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
     CHECK(m.width() == 96);
   }
+  // The part skip goes into the model; a model from before it had none, and is read so.
+  CHECK(readTrainedModel(dir / "model").options.generatorShape().partSkip == 6);
+  fs::copy(dir / "model", dir / "old_model", fs::copy_options::recursive);
+  nlohmann::json old = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
+  old["options"].erase("part_skip");
+  writeFileAtomic(dir / "old_model" / "model.json", old.dump(2));
+  CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partSkip == 0);
   // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
   const fs::path frames = smallRun() / "synth" / "frames";
   const CommandResult masked =

@@ -86,7 +86,8 @@ void TrainOptions::declare(ParamTable& t) {
         "the raw UVs (the official: Xavier like every layer, which adds noise to them)");
   t.add("part_skip", partSkip,
         "added to G's logit of each pixel's raw part, so that G starts by copying the raw part map and learns "
-        "where to change it, as it starts from the raw U, V (0 = off, the official)",
+        "where to change it, as it starts from the raw U, V (0 = off, the official; 6 gives the raw part 94 % of "
+        "the probability among 25 equal logits)",
         Range::between(0, 100));
   t.add("foreground_uv_loss", foregroundUvLoss,
         "the U, V L2 counts only pixels whose target is a body part (the official: every pixel; G's U, V on "

@@ -56,7 +56,7 @@ struct TrainOptions {
   int crop = 32;
   int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
   bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)
-  double partSkip = 0;                     // GeneratorShape::partSkip (0: the official)
+  double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
   bool foregroundUvLoss = true;            // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)

@@ -465,6 +465,7 @@ TrainedModel readTrainedModel(const fs::path& model) {
     const nlohmann::json j = nlohmann::json::parse(s);
     if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
     assignValues(m.options, j.at("options"), file.string());
+    if (!j.at("options").contains("part_skip")) m.options.partSkip = 0;  // trained before the part skip
     m.options = m.options.resolved();
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
