@@ -134,19 +134,21 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   zParts_ = Tensor(pool_, withChannels(in, shape_.parts));
   zUv_ = Tensor(pool_, withChannels(in, 2));
   channels_.split(z_, {&zParts_, &zUv_});
-  Tensor inBackground(pool_, withChannels(in, 1)), inBody(pool_, withChannels(in, shape_.parts - 1)),
-      inUv(pool_, withChannels(in, 2)), uv(pool_, zUv_.shape());
-  channels_.split(in, {&inBackground, &inBody, &inUv});
+  Tensor inParts(pool_, withChannels(in, shape_.parts)), inUv(pool_, withChannels(in, 2)), uv(pool_, zUv_.shape());
+  channels_.split(in, {&inParts, &inUv});
   tanh_.forward(zUv_, uv);
   add_.add(uv, inUv, uv);
-  if (shape_.partSkip == 0) {
-    channels_.concat({&zParts_, &uv}, out);
-    return;
-  }
-  Tensor background(pool_, inBackground.shape()), body(pool_, inBody.shape());
-  channels_.split(zParts_, {&background, &body});
-  add_.accumulate(body, inBody, shape_.partSkip);
-  channels_.concat({&background, &body, &uv}, out);
+  if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
+  channels_.concat({&zParts_, &uv}, out);
+}
+
+void Generator::accumulateBodyParts(Tensor& parts, const Tensor& from) {
+  Tensor background(pool_, withChannels(parts, 1)), body(pool_, withChannels(parts, shape_.parts - 1)),
+      fromBackground(pool_, background.shape()), fromBody(pool_, body.shape());
+  channels_.split(parts, {&background, &body});
+  channels_.split(from, {&fromBackground, &fromBody});
+  add_.accumulate(body, fromBody, shape_.partSkip);
+  channels_.concat({&background, &body}, parts);
 }
 
 void Generator::backward(const Tensor& dOut, Tensor* dIn) {
@@ -173,16 +175,11 @@ void Generator::backward(const Tensor& dOut, Tensor* dIn) {
   input_->backward(*in_, da, dIn);
   if (!dIn) return;
   // The input's U, V (and, through the part skip, its body parts) also reach the output directly.
-  Tensor dInBackground(pool_, withChannels(*in_, 1)), dInBody(pool_, withChannels(*in_, shape_.parts - 1)),
-      dInUv(pool_, zUv_.shape());
-  channels_.split(*dIn, {&dInBackground, &dInBody, &dInUv});
+  Tensor dInParts(pool_, withChannels(*in_, shape_.parts)), dInUv(pool_, zUv_.shape());
+  channels_.split(*dIn, {&dInParts, &dInUv});
   add_.add(dInUv, dUv, dInUv);
-  if (shape_.partSkip != 0) {
-    Tensor dBackground(pool_, dInBackground.shape()), dBody(pool_, dInBody.shape());
-    channels_.split(dParts, {&dBackground, &dBody});
-    add_.accumulate(dInBody, dBody, shape_.partSkip);
-  }
-  channels_.concat({&dInBackground, &dInBody, &dInUv}, *dIn);
+  if (shape_.partSkip != 0) accumulateBodyParts(dInParts, dParts);
+  channels_.concat({&dInParts, &dInUv}, *dIn);
 }
 
 std::vector<double> generatorReference(const GeneratorShape& s, const std::vector<std::vector<double>>& weights,

@@ -59,6 +59,9 @@ class Generator : public Model {
     Tensor a1, b1, a2;  // the forward's pre-activations and first activation, for backward
   };
   std::vector<int64_t> withChannels(const Tensor& like, int channels) const;
+  // parts' body-part channels += partSkip x from's (both N x parts x H x W; the background kept):
+  // the part skip in the forward, and its input gradient in the backward.
+  void accumulateBodyParts(Tensor& parts, const Tensor& from);
 
   TensorPool& pool_;
   GeneratorShape shape_;
