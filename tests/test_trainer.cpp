@@ -94,6 +94,8 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK(paper.decayFrom == 1);
   CHECK(cpu.generatorShape().partSkip == 6);  // both copy the raw part map at the start
   CHECK(paper.generatorShape().partSkip == 6);
+  CHECK(cpu.scheduleAt(1, 1).crossEntropy == 10);  // both weigh the part cross-entropy x10
+  CHECK(paper.scheduleAt(1, 1).crossEntropy == 10);
   CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
   CHECK(paper.phaseOf(50000) == std::pair{1, 50000});
   CHECK(paper.phaseOf(50001) == std::pair{2, 1});

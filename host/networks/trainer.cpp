@@ -33,7 +33,8 @@ void LossWeights::declare(ParamTable& t) {
   const std::string x = " (x the official weight)";
   t.add("lambda_l2", l2, "the U, V L2 term" + x, r);
   t.add("lambda_gradient", gradient, "the U, V gradient loss" + x, r);
-  t.add("lambda_ce", crossEntropy, "the part cross-entropy" + x, r);
+  t.add("lambda_ce", crossEntropy,
+        "the part cross-entropy" + x + "; 10 by default, which weighs G's part map up against the U, V terms", r);
   t.add("lambda_temporal_l2", temporalL2,
         "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
         "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants",

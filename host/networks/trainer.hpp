@@ -36,11 +36,12 @@ namespace tuv {
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
-  double l2 = 1, gradient = 1, crossEntropy = 1;     // the supervised terms
-  double temporalL2 = 100;                           // not in the official: x the L2's weight (0 = off)
-  double spatialGan = 1, temporalGan = 1;            // G's terms of D_s, D_t
-  double smoothness = 1;                             // the three UV smoothness terms
-  double imageL2 = 1, imageGan = 1;                  // phase 3's image terms
+  double l2 = 1, gradient = 1;             // the supervised U, V terms
+  double crossEntropy = 10;                // the part cross-entropy: 10, not the official 1 (README, "Training")
+  double temporalL2 = 100;                 // not in the official: x the L2's weight (0 = off)
+  double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
+  double smoothness = 1;                   // the three UV smoothness terms
+  double imageL2 = 1, imageGan = 1;        // phase 3's image terms
   int scheduleEvery = LossSchedule::kOfficialEvery;  // steps between the schedule's updates
   void declare(ParamTable& table);
   LossSchedule apply(LossSchedule schedule) const;  // `schedule` with these multipliers
