@@ -2,6 +2,7 @@
 // (logits, and tanh added to the input's U, V), its forward against the double reference, and
 // its backward against directional central differences of that reference (weights and input).
 #include <cmath>
+#include <tuple>
 
 #include <catch2/catch.hpp>
 
@@ -56,6 +57,19 @@ TEST_CASE("generator: with a zero output layer the logits are the part skip x th
       }
 }
 
+TEST_CASE("generator: the SMPL-style input is U, V alone: 2 channels in, the 27 out, no part skip", "[nn]") {
+  GeneratorShape shape = tinyShape();
+  shape.partsIn = false;
+  CHECK(shape.inputChannels() == 2);
+  CHECK(shape.outputChannels() == 27);
+  TensorPool pool(testDevice());
+  Generator g(pool, shape, 1);
+  Tensor iuv(pool, {1, 27, 4, 4}), out(pool, {1, 27, 4, 4});
+  CHECK_THROWS_WITH(g.forward(iuv, out), Catch::Contains("has not 2 channels (U, V)"));
+  shape.partSkip = 6;  // it adds the input's parts, which this input has not
+  CHECK_THROWS_AS(Generator(pool, shape, 1), Error);
+}
+
 TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the input's", "[nn]") {
   TensorPool pool(testDevice());
   Generator g(pool, tinyShape(), 4);
@@ -85,15 +99,16 @@ TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the in
 TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
   TensorPool pool(testDevice());
   GeneratorShape shape = tinyShape();
-  shape.partSkip = GENERATE(0.0, 1.5);
-  INFO("part skip " << shape.partSkip);
+  // The part skip with the parts in the input, and the SMPL-style input (U, V alone).
+  std::tie(shape.partsIn, shape.partSkip) = GENERATE(table<bool, double>({{true, 0.0}, {true, 1.5}, {false, 0.0}}));
+  INFO("parts in " << shape.partsIn << ", part skip " << shape.partSkip);
   Generator g(pool, shape, 4);
   const int n = 2, h = 6, w = 7;
-  Tensor x(pool, {n, 27, h, w});
+  Tensor x(pool, {n, shape.inputChannels(), h, w});
   const std::vector<double> xv = toDouble(randomFloats(x.count(), 5));
   x.upload(std::vector<float>(xv.begin(), xv.end()));
-  const std::vector<double> r = toDouble(randomFloats(x.count(), 6));  // dOut (out has x's shape)
-  Tensor out(pool, x.shape()), dOut(pool, x.shape()), dIn(pool, x.shape());
+  Tensor out(pool, {n, shape.outputChannels(), h, w}), dOut(pool, out.shape()), dIn(pool, x.shape());
+  const std::vector<double> r = toDouble(randomFloats(out.count(), 6));  // dOut
   g.forward(x, out);
   dOut.upload(std::vector<float>(r.begin(), r.end()));
   g.backward(dOut, &dIn);

@@ -174,6 +174,40 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   CHECK(noOutline.exitCode == 2);
   CHECK_THAT(noOutline.output, Catch::Contains("--silhouette frames"));
   CHECK_FALSE(fs::exists(dir / "t3_uv"));
+  // No frames at all: G's part map is the mask, black around it.
+  REQUIRE(runTuv(tryon + " --out " + (dir / "t4.mp4").string()).exitCode == 0);
+  CHECK(fs::file_size(dir / "t4.mp4") > 0);
+  CHECK(readFile(dir / "t4_uv" / "frame3.npy") == readFile(dir / "pg" / "frame3.npy"));
+  const cv::Mat alone = cv::imread((dir / "t4_frames" / "frame3.png").string(), cv::IMREAD_GRAYSCALE);
+  const cv::Mat generatedParts = readIuvNpy(dir / "pg" / "frame3.npy").part;
+  REQUIRE(cv::countNonZero(generatedParts) > 0);
+  CHECK(cv::countNonZero(alone & (generatedParts == 0)) == 0);
+  CHECK(cv::countNonZero(alone & (generatedParts > 0)) > 0);
+}
+
+TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input), and infer reads it so", "[train]") {
+  const fs::path dir = freshDir("train_uv_input");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --variant v1 --input uv --quiet").exitCode == 0);
+  const nlohmann::json model = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
+  CHECK(model["options"]["input"] == "uv");
+  CHECK(model["options"]["part_skip"] == 0);  // it adds the input's parts: none here
+  // One chart instead of DensePose's parts (part 1 wherever there is one), the same U, V: G's
+  // output cannot change, it never sees the parts.
+  const fs::path raw = smallRun() / "synth" / "iuv";
+  makeOutputFolder(dir / "one_chart");
+  for (const fs::path& f : listIuvFiles(raw)) {
+    UvMap m = readIuv(f);
+    m.part.setTo(1, m.part > 0);
+    writeIuvNpy(dir / "one_chart" / (f.stem().string() + ".npy"), m);
+  }
+  const std::string infer = "infer --model " + (dir / "model").string() + " --out ";
+  REQUIRE(runTuv(infer + (dir / "pg").string() + " --iuv " + raw.string()).exitCode == 0);
+  REQUIRE(runTuv(infer + (dir / "pg_one_chart").string() + " --iuv " + (dir / "one_chart").string()).exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i) + ".npy";
+    INFO(name);
+    CHECK(readFile(dir / "pg" / name) == readFile(dir / "pg_one_chart" / name));
+  }
 }
 
 TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
@@ -198,6 +232,26 @@ TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritt
   CHECK(oneLine(other));
   CHECK_THAT(other.output, Catch::Contains("--seed 1, not 7"));
   CHECK(readFile(dir / "model" / "generator.safetensors") == generator);
+  const CommandResult otherPreset = runTuv(trainArgs(dir / "model") + " --preset paper");
+  CHECK(otherPreset.exitCode == 2);
+  CHECK(oneLine(otherPreset));
+  CHECK_THAT(otherPreset.output, Catch::Contains("--preset \"cpu\", not \"paper\""));
+  CHECK(readFile(dir / "model" / "generator.safetensors") == generator);
+
+  // A corrupt checkpoint to resume from: refused naming it, the checkpoints and loss.csv kept.
+  fs::copy(dir / "model", dir / "bad_checkpoint", fs::copy_options::recursive);
+  fs::remove(dir / "bad_checkpoint" / "generator.safetensors");  // unfinished: resumes from the newest checkpoint
+  const fs::path newest = dir / "bad_checkpoint" / "checkpoints" / "step-00000009.safetensors";
+  const std::string checkpoint = readFile(newest), losses = readFile(dir / "bad_checkpoint" / "loss.csv");
+  writeFileAtomic(newest, checkpoint.substr(0, checkpoint.size() / 3));
+  const CommandResult badCheckpoint = runTuv(trainArgs(dir / "bad_checkpoint") + " --quiet");
+  CHECK(badCheckpoint.exitCode == 1);
+  CHECK(oneLine(badCheckpoint));
+  CHECK_THAT(badCheckpoint.output, Catch::Contains("step-00000009.safetensors"));
+  CHECK(readFile(newest) == checkpoint.substr(0, checkpoint.size() / 3));
+  CHECK(readFile(dir / "bad_checkpoint" / "loss.csv") == losses);
+  CHECK(fs::exists(dir / "bad_checkpoint" / "checkpoints" / "step-00000008.safetensors"));
+  CHECK_FALSE(fs::exists(dir / "bad_checkpoint" / "generator.safetensors"));
 
   // A bad numeric flag.
   const CommandResult nanRate = runTuv(trainArgs(dir / "m1") + " --rate nan");

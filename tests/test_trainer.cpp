@@ -94,6 +94,13 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK(paper.decayFrom == 1);
   CHECK(cpu.generatorShape().partSkip == 6);  // both copy the raw part map at the start
   CHECK(paper.generatorShape().partSkip == 6);
+  o.partsIn = false;  // --input uv: no parts in the input, so no part skip
+  CHECK(o.resolved().generatorShape().partSkip == 0);
+  CHECK(o.resolved().generatorShape().inputChannels() == 2);
+  CHECK(o.resolved().blocks == 3);  // the flag's
+  o.blocks = 0;
+  CHECK(o.resolved().blocks == 20);  // the paper's G for SMPL input
+  o.partsIn = true;
   CHECK(cpu.scheduleAt(1, 1).crossEntropy == 10);  // both weigh the part cross-entropy x10
   CHECK(paper.scheduleAt(1, 1).crossEntropy == 10);
   CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
@@ -256,7 +263,10 @@ TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing"
 
 TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-grid", "[nn]") {
   TensorPool pool(testDevice());
-  Generator g(pool, smallGenerator(8, 1), 3);
+  GeneratorShape shape = smallGenerator(8, 1);
+  shape.partsIn = GENERATE(true, false);  // DensePose's IUV in, and the SMPL-style U, V alone
+  INFO("parts in " << shape.partsIn);
+  Generator g(pool, shape, 3);
   const int w = 37, h = 30, every = 2;  // odd sizes: the sub-grids differ in size
   const UvMap raw = noiseIuv(w, h, 4);
   const UvMap whole = generateIuv(pool, g, raw, {every, 1 << 20});
@@ -270,7 +280,9 @@ TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-g
       uv[size_t(y) * gw + x] = v[0];
       uv[size_t(gh) * gw + size_t(y) * gw + x] = v[1];
     }
-  Tensor in = rawInput(pool, parts, uv, 1, gh, gw), out(pool, {1, 27, gh, gw});
+  Tensor in(pool, {1, 2, gh, gw}), out(pool, {1, 27, gh, gw});
+  in.upload(uv);
+  if (shape.partsIn) in = rawInput(pool, parts, uv, 1, gh, gw);
   g.forward(in, out);
   const std::vector<float> o = out.download();
   const size_t plane = size_t(gh) * gw;

@@ -1,6 +1,8 @@
 // The training set (host/networks/training_set.hpp) on a synthetic sequence: batches are the
 // frames' pixels at the drawn windows (raw one-hot and U, V in, the target's parts and U, V
 // out), the same seed gives the same batch, bad sets are refused naming the file.
+#include <algorithm>
+
 #include <catch2/catch.hpp>
 
 #include <opencv2/imgcodecs.hpp>
@@ -65,6 +67,16 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   CHECK(again.input.download() == input);
   CHECK(again.real.download() == batch.real.download());
   CHECK(other.input.download() != input);
+
+  // The SMPL-style input (--input uv): the same batch's raw U, V alone.
+  TrainingSet uvOnly(pool, files.raw, files.target, 2, false);
+  TripletBatch uvBatch = uvOnly.batch(9, triplets, crop);
+  REQUIRE(uvBatch.input.shape() == std::vector<int64_t>{6, 2, crop, crop});
+  const std::vector<float> uvInput = uvBatch.input.download();
+  for (size_t item = 0; item < 6; ++item)
+    REQUIRE(std::equal(uvInput.begin() + item * 2 * plane, uvInput.begin() + (item + 1) * 2 * plane,
+                       input.begin() + (item * 27 + 25) * plane));
+  CHECK(uvBatch.parts.download() == parts);
 }
 
 TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {

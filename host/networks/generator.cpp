@@ -45,8 +45,10 @@ Generator::Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t see
       channels_(pool.device()),
       add_(pool.device()) {
   if (shape.parts < 1 || shape.channels < 1 || shape.blocks < 0 || shape.kernel < 1 || shape.kernel % 2 == 0 ||
-      !(shape.partSkip >= 0))
-    throw Error("generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel and a part skip >= 0 expected");
+      !(shape.partSkip >= 0) || (!shape.partsIn && shape.partSkip != 0))
+    throw Error(
+        "generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel and a part skip >= 0 (0 without parts in "
+        "the input) expected");
   uint64_t layer = seed;
   input_ = makeConv(pool, shape.inputChannels(), shape.channels, shape.kernel, layer++);
   for (int b = 0; b < shape.blocks; ++b) {
@@ -105,7 +107,8 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   const Nchw s = nchwOf(in, "generator", "input");
   if (s.c != shape_.inputChannels())
     throw Error("generator: input of shape " + shapeText(in.shape()) + " has not " +
-                std::to_string(shape_.inputChannels()) + " channels (25 parts, U, V)");
+                std::to_string(shape_.inputChannels()) + " channels (" + (shape_.partsIn ? "25 parts, " : "") +
+                "U, V)");
   requireShape(out, withChannels(in, shape_.outputChannels()), "generator", "output");
   in_ = &in;
   const std::vector<int64_t> features = withChannels(in, shape_.channels);
@@ -134,11 +137,16 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   zParts_ = Tensor(pool_, withChannels(in, shape_.parts));
   zUv_ = Tensor(pool_, withChannels(in, 2));
   channels_.split(z_, {&zParts_, &zUv_});
-  Tensor inParts(pool_, withChannels(in, shape_.parts)), inUv(pool_, withChannels(in, 2)), uv(pool_, zUv_.shape());
-  channels_.split(in, {&inParts, &inUv});
+  Tensor uv(pool_, zUv_.shape());
   tanh_.forward(zUv_, uv);
-  add_.add(uv, inUv, uv);
-  if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
+  if (shape_.partsIn) {
+    Tensor inParts(pool_, withChannels(in, shape_.parts)), inUv(pool_, withChannels(in, 2));
+    channels_.split(in, {&inParts, &inUv});
+    add_.add(uv, inUv, uv);
+    if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
+  } else {
+    add_.add(uv, in, uv);
+  }
   channels_.concat({&zParts_, &uv}, out);
 }
 
@@ -175,6 +183,10 @@ void Generator::backward(const Tensor& dOut, Tensor* dIn) {
   input_->backward(*in_, da, dIn);
   if (!dIn) return;
   // The input's U, V (and, through the part skip, its body parts) also reach the output directly.
+  if (!shape_.partsIn) {
+    add_.add(*dIn, dUv, *dIn);
+    return;
+  }
   Tensor dInParts(pool_, withChannels(*in_, shape_.parts)), dInUv(pool_, zUv_.shape());
   channels_.split(*dIn, {&dInParts, &dInUv});
   add_.add(dInUv, dUv, dInUv);
@@ -200,13 +212,15 @@ std::vector<double> generatorReference(const GeneratorShape& s, const std::vecto
     for (size_t i = 0; i < f.size(); ++i) f[i] += y[i];
   }
   std::vector<double> out = conv(f, 1 + 2 * size_t(s.blocks), s.channels, s.outputChannels());
+  const size_t outC = s.outputChannels(), inC = s.inputChannels();
   for (size_t i = 0; i < out.size(); ++i) {
-    const size_t c = i / plane % s.outputChannels();
-    // in and out: the same channels
+    const size_t image = i / plane / outC, c = i / plane % outC, p = i % plane;
+    // U, V: the last two channels of both; the parts (with parts in): the first of both
+    auto in = [&](size_t channel) { return x[(image * inC + channel) * plane + p]; };
     if (c >= size_t(s.parts))
-      out[i] = std::tanh(out[i]) + x[i];
-    else if (c > 0)
-      out[i] += s.partSkip * x[i];
+      out[i] = std::tanh(out[i]) + in(c - s.parts + inC - 2);
+    else if (c > 0 && s.partsIn)
+      out[i] += s.partSkip * in(c);
   }
   return out;
 }

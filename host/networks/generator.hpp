@@ -1,6 +1,7 @@
 #pragma once
 // The TemporalUV generator G (issue 14; the official tools/net.py `generator`): raw IUV in,
-// coherent IUV out. Input N x (25 one-hot parts + U + V) x H x W; a K x K convolution to C
+// coherent IUV out. Input N x (25 one-hot parts + U + V) x H x W (the SMPL-style input: U, V
+// alone, N x 2 x H x W); a K x K convolution to C
 // channels and LeakyReLU; B residual blocks (conv - LeakyReLU - conv - LeakyReLU, plus the
 // block's input, no normalisation); a K x K convolution to 25 part logits and 2 channels whose
 // tanh is added to the input's U, V. Fully convolutional: any H, W. Not in the official: a part
@@ -25,7 +26,8 @@ struct GeneratorShape {
   int kernel = 7;       // K, every convolution (padding K / 2: the size is kept)
   double slope = 0.2;   // LeakyReLU's
   double partSkip = 0;  // x the input's one-hot body parts, added to their logits (0: the official)
-  int inputChannels() const { return parts + 2; }
+  bool partsIn = true;  // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
+  int inputChannels() const { return (partsIn ? parts : 0) + 2; }
   int outputChannels() const { return parts + 2; }
   int64_t parameterCount() const;
   // The paper's: 128 channels, 30 blocks, 7 x 7 (forward + backward of 32 crops of 32 x 32: 40 s
@@ -76,7 +78,7 @@ class Generator : public Model {
   Tensor z_, zParts_, zUv_;       // output conv and its split
 };
 
-// The forward in double, for the tests: `weights` in namedParameters() order, x N x 27 x H x W.
+// The forward in double, for the tests: `weights` in namedParameters() order, x N x inputChannels() x H x W.
 std::vector<double> generatorReference(const GeneratorShape& shape, const std::vector<std::vector<double>>& weights,
                                        const std::vector<double>& x, int n, int h, int w);
 

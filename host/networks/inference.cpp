@@ -14,20 +14,21 @@ struct Grid {
   int oy, ox, every, h, w;  // sub-grid pixel (y, x) is map pixel (oy + y every, ox + x every)
 };
 
-// Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w.
-HostTensor inputOf(const UvMap& raw, const Grid& g, int y0, int y1, int x0, int x1) {
-  const int h = y1 - y0, w = x1 - x0;
+// Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w (1 x 2 x h x w,
+// U, V alone, without `partsIn`).
+HostTensor inputOf(const UvMap& raw, const Grid& g, bool partsIn, int y0, int y1, int x0, int x1) {
+  const int h = y1 - y0, w = x1 - x0, parts = partsIn ? kParts : 0;
   const size_t plane = size_t(h) * w;
-  HostTensor t{{1, kParts + 2, h, w}, std::vector<float>(plane * (kParts + 2), 0.0f)};
+  HostTensor t{{1, parts + 2, h, w}, std::vector<float>(plane * (parts + 2), 0.0f)};
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const int my = g.oy + (y0 + y) * g.every, mx = g.ox + (x0 + x) * g.every;
       const size_t p = size_t(y) * w + x;
       const int part = raw.part.at<uint8_t>(my, mx);
-      if (part < kParts) t.data[size_t(part) * plane + p] = 1;
+      if (part < parts) t.data[size_t(part) * plane + p] = 1;
       const cv::Vec2f uv = raw.uv.at<cv::Vec2f>(my, mx);
-      t.data[kParts * plane + p] = uv[0];
-      t.data[(kParts + 1) * plane + p] = uv[1];
+      t.data[parts * plane + p] = uv[0];
+      t.data[(parts + 1) * plane + p] = uv[1];
     }
   return t;
 }
@@ -82,8 +83,8 @@ UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const Infere
           const int y1 = std::min(grid.h, y0 + side), x1 = std::min(grid.w, x0 + side);
           const int iy0 = std::max(0, y0 - halo), iy1 = std::min(grid.h, y1 + halo);
           const int ix0 = std::max(0, x0 - halo), ix1 = std::min(grid.w, x1 + halo);
-          Tensor in = Tensor::fromHost(pool, inputOf(raw, grid, iy0, iy1, ix0, ix1));
-          Tensor out(pool, in.shape());
+          Tensor in = Tensor::fromHost(pool, inputOf(raw, grid, g.shape().partsIn, iy0, iy1, ix0, ix1));
+          Tensor out(pool, {1, g.shape().outputChannels(), iy1 - iy0, ix1 - ix0});
           g.forward(in, out);
           writeOutput(out.download(), grid, iy0, iy1, ix0, ix1, y0, y1, x0, x1, mask, map);
         }

@@ -31,7 +31,7 @@ enum class Variant { V1, V2, V3 };
 
 // B triplets, frame-major (items [0, B) frame t-1, [B, 2B) frame t, [2B, 3B) frame t+1).
 struct TripletBatch {
-  Tensor input;  // 3B x 27 x h x w: one-hot raw parts, raw U, V
+  Tensor input;  // 3B x 27 x h x w: one-hot raw parts, raw U, V (3B x 2: U, V alone, the SMPL-style input)
   Tensor parts;  // 3B x 1 x h x w: the target's part index
   Tensor uv;     // 3B x 2 x h x w: the target's U, V
   Tensor real;   // 3B x 3 x h x w: "real" triplets (x, f(x), f(f(x))) of one target frame, I, U, V

@@ -12,14 +12,14 @@ namespace tuv {
 
 namespace {
 struct Preset {
-  int channels, blocks, kernel, discriminatorChannels, triplets, phase1, phase2, phase3;
+  int channels, blocks, uvBlocks, kernel, discriminatorChannels, triplets, phase1, phase2, phase3;
   double rate, phase3Rate, imageGradientFloor, decayFrom;
 };
 const std::map<std::string, Preset>& presets() {
   // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
   static const std::map<std::string, Preset> p{
-      {"paper", {128, 30, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
-      {"cpu", {32, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};
+      {"paper", {128, 30, 20, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
+      {"cpu", {32, 6, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};
   return p;
 }
 template <class T>
@@ -85,6 +85,11 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("identity_start", identityStart,
         "G starts as the identity on U, V: its output convolution's U, V weights at zero, so training starts from "
         "the raw UVs (the official: Xavier like every layer, which adds noise to them)");
+  t.addChoice("input", partsIn,
+              "G's input: iuv (the raw one-hot parts and U, V, DensePose's) or uv (U, V alone: the paper's SMPL-style "
+              "input, for UVs of one chart; G still learns the target's parts; no part skip; the paper preset's G "
+              "has 20 blocks then)",
+              std::vector<std::pair<std::string, bool>>{{"iuv", true}, {"uv", false}});
   t.add("part_skip", partSkip,
         "added to G's logit of each pixel's raw part, so that G starts by copying the raw part map and learns "
         "where to change it, as it starts from the raw U, V (0 = off, the official; 6 gives the raw part 94 % of "
@@ -122,7 +127,7 @@ TrainOptions TrainOptions::resolved() const {
   const Preset& p = found->second;
   TrainOptions r = *this;
   orPreset(r.channels, p.channels);
-  orPreset(r.blocks, p.blocks);
+  orPreset(r.blocks, r.partsIn ? p.blocks : p.uvBlocks);
   orPreset(r.kernel, p.kernel);
   orPreset(r.discriminatorChannels, p.discriminatorChannels);
   orPreset(r.triplets, p.triplets);
@@ -133,6 +138,7 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.phase3Rate, p.phase3Rate);
   orPreset(r.imageGradientFloor, p.imageGradientFloor);
   orPreset(r.decayFrom, p.decayFrom);
+  if (!r.partsIn) r.partSkip = 0;  // it adds the input's parts
   r.adam.rate = r.rate;
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
   if (r.crop >> r.discriminatorBlocks < 1)
@@ -147,6 +153,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.blocks = blocks;
   s.kernel = kernel;
   s.partSkip = partSkip;
+  s.partsIn = partsIn;
   return s;
 }
 
@@ -218,7 +225,7 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
   for (int r = 0; r < options.shards; ++r) {
     auto rep = std::make_unique<Replica>();
     rep->pool = std::make_unique<TensorPool>(*devices[r % devices.size()]);
-    rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every);
+    rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn);
     if (options.usesImages()) {
       rep->data->addFrames(data.frames, data.frameNames);
       rep->atlas = atlasTensor(*rep->pool, data.atlas);

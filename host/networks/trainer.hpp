@@ -27,6 +27,7 @@ namespace tuv {
 //            channels blocks kernel d_channels triplets phase1 phase2 phase3  rate phase3_rate floor decay_from
 //   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100      1
 //   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1      1
+// (blocks with --input uv, the SMPL-style input: paper 20, as the paper's; cpu 6)
 // (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
 // background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
 // floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
@@ -58,6 +59,7 @@ struct TrainOptions {
   int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
   bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)
   double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
+  bool partsIn = true;                     // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
   bool foregroundUvLoss = true;            // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
@@ -69,7 +71,8 @@ struct TrainOptions {
   uint64_t seed = 1;
 
   void declare(ParamTable& table);
-  // A copy with the preset's values where this has 0; UsageError for an unknown preset.
+  // A copy with the preset's values where this has 0 (and no part skip without parts in the
+  // input); UsageError for an unknown preset.
   TrainOptions resolved() const;
   GeneratorShape generatorShape() const;  // of a resolved() copy
   DiscriminatorShape discriminatorShape(int inputChannels) const;

@@ -42,8 +42,8 @@ HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height
 }  // namespace
 
 TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target,
-                         int every)
-    : pool_(pool), augment_(pool) {
+                         int every, bool partsIn)
+    : pool_(pool), partsIn_(partsIn), augment_(pool) {
   if (every < 1) throw UsageError("training set: keep every k-th pixel with k >= 1");
   if (raw.size() != target.size()) throw UsageError("training set: one target IUV per raw IUV");
   if (raw.size() < 3) throw UsageError("training set: at least 3 frames (one triplet)");
@@ -103,12 +103,17 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first
   augment_.cropTriplets(raw_, draws, raw);
   augment_.cropTriplets(target_, draws, target);
   Channels channels(pool_.device());
-  Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2)), oneHot(pool_, shaped(25));
+  Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2));
   channels.split(raw, {&rawParts, &rawUv});
-  OneHot(pool_.device()).forward(rawParts, oneHot);
   TripletBatch b;
-  b.input = Tensor(pool_, shaped(27));
-  channels.concat({&oneHot, &rawUv}, b.input);
+  if (partsIn_) {
+    Tensor oneHot(pool_, shaped(25));
+    OneHot(pool_.device()).forward(rawParts, oneHot);
+    b.input = Tensor(pool_, shaped(27));
+    channels.concat({&oneHot, &rawUv}, b.input);
+  } else {
+    b.input = std::move(rawUv);
+  }
   b.parts = Tensor(pool_, shaped(1));
   b.uv = Tensor(pool_, shaped(2));
   channels.split(target, {&b.parts, &b.uv});

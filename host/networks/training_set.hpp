@@ -18,8 +18,10 @@ class TrainingSet {
  public:
   // raw[i] and target[i]: frame i's IUV files (PNG or .npy, readIuv), all of one size, at least
   // 3 frames. `every`: keep every k-th pixel in both directions (the official trains on every
-  // 4th; nearest, so the parts stay whole). InputError naming the file that does not fit.
-  TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1);
+  // 4th; nearest, so the parts stay whole). `partsIn`: G's input has the raw parts' one-hot
+  // (GeneratorShape::partsIn; false: U, V alone). InputError naming the file that does not fit.
+  TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1,
+              bool partsIn = true);
   // The frames' colours too (images of the IUVs' size; B, G, R in 0..1), for the image terms:
   // TripletBatch::image.
   void addFrames(const std::vector<fs::path>& frames);
@@ -39,6 +41,7 @@ class TrainingSet {
   TensorPool& pool_;
   int frames_ = 0, height_ = 0, width_ = 0;
   int every_ = 1;
+  bool partsIn_ = true;
   Tensor raw_, target_;  // frames x 3 x H x W: I, U, V
   Tensor images_;        // frames x 3 x H x W: B, G, R (empty without addFrames)
   Augment augment_;

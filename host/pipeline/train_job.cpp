@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -140,7 +141,9 @@ void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
     if (key == "options") {
       for (const auto& [k, v] : value.items())
         if (have[key].value(k, nlohmann::json()) != v) {
-          why = "--" + k + " " + have[key].value(k, nlohmann::json()).dump() + ", not " + v.dump();
+          std::string flag = k;  // the key as the command line spells it
+          std::replace(flag.begin(), flag.end(), '_', '-');
+          why = "--" + flag + " " + have[key].value(k, nlohmann::json()).dump() + ", not " + v.dump();
           break;
         }
     } else if (have[key] != value) {
