@@ -60,6 +60,9 @@ TEST_CASE("tuv train: killed with -9, the same command ends with the files of a 
   CHECK_THAT(straight.output, Catch::Contains("train: v3, cpu preset: G 8 channels x 1 blocks, 3x3 kernels; 2 "
                                               "triplets of 16x16 crops; 6 frames of "));
   CHECK_THAT(straight.output, Catch::Contains("9 steps (4 + 2 + 3) -> "));
+  // Then each step's losses (the three smoothness terms as the paper's one), steps/s and the ETA.
+  CHECK_THAT(straight.output, Catch::Contains("train: step 1/9 phase 1 l2 ") && Catch::Contains(" smooth ") &&
+                                  Catch::Contains(" gan_t ") && Catch::Contains("steps/s  ETA "));
 
   const pid_t pid = fork();
   if (pid == 0) {
@@ -105,8 +108,10 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   fs::copy(dir / "model", dir / "old_model", fs::copy_options::recursive);
   nlohmann::json old = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
   old["options"].erase("part_skip");
+  old["options"].erase("input");  // and before --input: G saw the one-hot parts
   writeFileAtomic(dir / "old_model" / "model.json", old.dump(2));
   CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partSkip == 0);
+  CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partsIn);
   // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
   const fs::path frames = smallRun() / "synth" / "frames";
   const CommandResult masked =
@@ -237,6 +242,20 @@ TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritt
   CHECK(oneLine(otherPreset));
   CHECK_THAT(otherPreset.output, Catch::Contains("--preset \"cpu\", not \"paper\""));
   CHECK(readFile(dir / "model" / "generator.safetensors") == generator);
+
+  // A folder from before an option resumes when the command gives what the code did then.
+  fs::copy(dir / "model", dir / "older", fs::copy_options::recursive);
+  fs::remove(dir / "older" / "generator.safetensors");
+  nlohmann::json older = nlohmann::json::parse(readFile(dir / "older" / "model.json"));
+  older["options"].erase("input");      // G saw the parts then, as --input iuv, the default
+  older["options"].erase("part_skip");  // there was no part skip: 0
+  writeFileAtomic(dir / "older" / "model.json", older.dump(2));
+  const CommandResult skipped = runTuv(trainArgs(dir / "older"));
+  CHECK(skipped.exitCode == 2);
+  CHECK_THAT(skipped.output, Catch::Contains("--part-skip 0.0, not 6.0"));
+  const CommandResult resumed = runTuv(trainArgs(dir / "older") + " --part-skip 0");
+  CHECK(resumed.exitCode == 0);
+  CHECK_THAT(resumed.output, Catch::Contains("resuming from"));
 
   // A corrupt checkpoint to resume from: refused naming it, the checkpoints and loss.csv kept.
   fs::copy(dir / "model", dir / "bad_checkpoint", fs::copy_options::recursive);

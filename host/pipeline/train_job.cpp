@@ -123,7 +123,18 @@ nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) 
           {"tile", in.tile}};
 }
 
-// The same command resumes; another one is refused before anything is written.
+// A model.json's options as the code behaved before the ones it lacks existed: the part skip 0
+// (the official), any other its default (which kept the behaviour from before it).
+void completeOlderOptions(nlohmann::json& options) {
+  if (!options.is_object()) return;  // assignValues names the file
+  if (!options.contains("part_skip")) options["part_skip"] = 0.0;
+  const nlohmann::json defaults = valuesOf(TrainOptions{});  // items() does not keep a temporary alive
+  for (const auto& [key, value] : defaults.items())
+    if (!options.contains(key)) options[key] = value;
+}
+
+// The same command resumes (a folder from before an option, trained as that option's value
+// then, too); another one is refused before anything is written.
 void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
   const fs::path file = model / "model.json";
   if (!fs::exists(file)) return;
@@ -134,6 +145,7 @@ void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file.string(), std::string("unreadable: ") + e.what());
   }
+  if (have.contains("options")) completeOlderOptions(have["options"]);
   if (have == wanted) return;
   std::string why = "other settings";
   for (const auto& [key, value] : wanted.items()) {
@@ -267,12 +279,18 @@ class Progress {
     const double rate = (step - start_) / std::max(secondsSince(begin_), 1e-9);
     std::string terms;
     const std::vector<std::string>& names = Trainer::lossColumns();
-    for (size_t i = 0; i < losses.size(); ++i)
-      if (std::isfinite(losses[i]) && (i < 3 || i >= 6)) {  // the smoothness terms are in loss.csv
-        char buf[48];
-        std::snprintf(buf, sizeof buf, " %s %.3g", names[i].c_str(), losses[i]);
-        terms += buf;
-      }
+    auto term = [&](const std::string& name, double value) {
+      char buf[48];
+      std::snprintf(buf, sizeof buf, " %s %.3g", name.c_str(), value);
+      terms += buf;
+    };
+    for (size_t i = 0; i < losses.size(); ++i) {
+      if (!std::isfinite(losses[i])) continue;
+      if (i == 3)  // the paper's one L_smo: the sum of its three terms (each its own column in loss.csv)
+        term("smooth", losses[3] + losses[4] + losses[5]);
+      else if (i < 3 || i >= 6)
+        term(names[i], losses[i]);
+    }
     std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.3g steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
                  phase, terms.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
                  live_ ? "   " : "\n");
@@ -467,8 +485,9 @@ TrainedModel readTrainedModel(const fs::path& model) {
     std::ifstream s(file);
     const nlohmann::json j = nlohmann::json::parse(s);
     if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
-    assignValues(m.options, j.at("options"), file.string());
-    if (!j.at("options").contains("part_skip")) m.options.partSkip = 0;  // trained before the part skip
+    nlohmann::json options = j.at("options");
+    completeOlderOptions(options);
+    assignValues(m.options, options, file.string());
     m.options = m.options.resolved();
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
