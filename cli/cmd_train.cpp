@@ -15,8 +15,9 @@ Command addTrainCommand(CLI::App& root) {
                  "frame's raw IUV, its target the relocated P^f (RUN/relocate/); with --variant v3 the image terms\n"
                  "render T_o (RUN/relocate/texture/texture.png) through G's UVs against the frames. Three phases\n"
                  "as the official scripts: G with D_s and D_t; D_img alone; everything at the lower rate.\n"
-                 "Presets: cpu (a small G, about 25 minutes on 2 cores) and paper (30 blocks of 128 channels,\n"
-                 "7x7; the paper's 200k steps: a GPU's work). Every constant has a flag; 0 takes the preset's.\n"
+                 "Presets: cpu (a small G, 20 to 75 minutes on 2 cores) and paper (30 blocks of 128 channels,\n"
+                 "7x7; the paper's 200k steps: a GPU's work). The sizes, steps, rates and loss weights are flags;\n"
+                 "0 takes the preset's.\n"
                  "Writes MODEL/model.json, loss.csv, loss.png, samples/, checkpoints/, and generator.safetensors\n"
                  "at the end. Interrupted (even by kill -9), the same command resumes from the last checkpoint\n"
                  "and ends with the same weights. Then: tuv infer --model MODEL --iuv RAW --out DIR");

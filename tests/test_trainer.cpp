@@ -92,6 +92,10 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK(paper.blocks == 3);   // a flag wins over the preset
   CHECK(cpu.decayFrom == 1);  // both at the official's constant rate
   CHECK(paper.decayFrom == 1);
+  CHECK(cpu.generatorShape().slope == 0.2);  // the official's, and a flag's when given
+  TrainOptions leaky = cpu;
+  leaky.slope = 0.1;
+  CHECK(leaky.generatorShape().slope == 0.1);
   CHECK(cpu.generatorShape().partSkip == 6);  // both copy the raw part map at the start
   CHECK(paper.generatorShape().partSkip == 6);
   o.partsIn = false;  // --input uv: no parts in the input, so no part skip
@@ -124,8 +128,16 @@ TEST_CASE("trainer: the loss weights multiply the official schedule, and reach t
   o.weights.l2 = 2;
   o.weights.crossEntropy = 3;
   o.weights.imageGan = 0.5;
-  o.weights.scheduleEvery = 10;
+  o.weights.schedule.every = 10;
   CHECK(o.scheduleAt(1, 10).l2 == Approx(2 * 0.99));  // one update after 10 steps
+  o.weights.schedule.decay = 0.5;
+  o.weights.schedule.growth = 2;
+  CHECK(o.scheduleAt(1, 10).l2 == Approx(2 * 0.5));
+  CHECK(o.scheduleAt(1, 20).l2 == Approx(2 * 0.3));  // floored as the official
+  CHECK(o.scheduleAt(1, 10).temporal == Approx(0.1 * 2));
+  CHECK(o.scheduleAt(3, 10).image == Approx(1 * 0.5));  // 0.8 x 2 capped at 1, x imageGan
+  o.weights.schedule = {};
+  o.weights.schedule.every = 10;
   CHECK(o.scheduleAt(1, 10).crossEntropy == 3);
   CHECK(o.scheduleAt(3, 1).image == Approx(0.8 * 0.5));
 
@@ -259,6 +271,20 @@ TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing"
   CHECK(t.steps() == 0);
   c.metadata["step"] = "99";  // beyond the run's 8 steps
   CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("step"));
+}
+
+TEST_CASE("inference: the tiles that fit a memory count G's halo", "[nn]") {
+  const GeneratorShape paper = GeneratorShape::paper();
+  const int64_t bytes = generatorBytesPerPixel(paper), r = receptiveRadius(paper);
+  CHECK(r == 186);
+  const uint64_t memory = uint64_t(40) << 30;  // half of an 80 GiB GPU
+  const int64_t pixels = tilePixelsWithin(paper, memory);
+  const int64_t side = static_cast<int64_t>(std::sqrt(double(pixels)));
+  REQUIRE(side * side == pixels);
+  CHECK(side > 32);
+  CHECK(uint64_t((side + 2 * r) * (side + 2 * r) * bytes) <= memory);
+  CHECK(uint64_t((side + 1 + 2 * r) * (side + 1 + 2 * r) * bytes) > memory);
+  CHECK(tilePixelsWithin(paper, uint64_t(bytes) * 300 * 300) == 0);  // the halo alone needs more
 }
 
 TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-grid", "[nn]") {

@@ -63,6 +63,12 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
   return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
 }
 
+int64_t tilePixelsWithin(const GeneratorShape& shape, uint64_t bytes) {
+  const int64_t inputSide = static_cast<int64_t>(std::sqrt(double(bytes / generatorBytesPerPixel(shape))));
+  const int64_t side = inputSide - 2 * int64_t(receptiveRadius(shape));
+  return side > 0 ? side * side : 0;
+}
+
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
                   const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");

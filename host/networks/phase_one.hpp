@@ -52,16 +52,22 @@ void accumulateFramesApart(TensorPool& pool, const Tensor& dTriplet, double scal
 // Phase 3 (2.trianing_with_UV_img.py): L2, gradient and D_s from 0.8, x0.99 (down to 0.3); D_t
 // and the image terms from 0.8, x1.1 (up to 1); the smoothness factor starts at 0 there (so it
 // stays 0: no smoothness terms); the UV adversarial terms x30, D_img's x10.
+// How the schedule moves: the official's factors and decay_step.
+struct ScheduleRates {
+  int every = 2000;     // steps between updates
+  double decay = 0.99;  // the L2, gradient and D_s factors' per update
+  double growth = 1.1;  // the D_t, smoothness and image factors' per update
+};
+
 struct LossSchedule {
-  static constexpr int kOfficialEvery = 2000;  // the official decay_step
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
   double crossEntropy = 1;           // not scheduled by the official; a multiplier (TrainOptions)
   double temporalL2 = 0;             // not in the official: the temporal L2, x the L2 term's weight
   double gan = official_loss::kGan;  // G's UV adversarial terms (D_s, D_t)
   double image = 0, imageL2 = 0;     // phase 3: D_img's term and the image L2 term
-  // Phase 1's factors at `step` (from 1), phase 3's at its step `step`; updated every `every` steps.
-  static LossSchedule atStep(int step, int every = kOfficialEvery);
-  static LossSchedule phaseThreeAtStep(int step, int every = kOfficialEvery);
+  // Phase 1's factors at `step` (from 1), phase 3's at its step `step`.
+  static LossSchedule atStep(int step, const ScheduleRates& rates = {});
+  static LossSchedule phaseThreeAtStep(int step, const ScheduleRates& rates = {});
 };
 
 // Each loss as a 1-element device tensor of the last step (download to read: progress lines).

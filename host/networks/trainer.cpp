@@ -16,7 +16,7 @@ struct Preset {
   double rate, phase3Rate, imageGradientFloor, decayFrom;
 };
 const std::map<std::string, Preset>& presets() {
-  // cpu: about 25 minutes on 2 cores (README, "Training"); paper: the paper's networks and steps.
+  // cpu: 20 to 75 minutes on 2 cores, by the day (README, "Training"); paper: the paper's networks and steps.
   static const std::map<std::string, Preset> p{
       {"paper", {128, 30, 20, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
       {"cpu", {32, 6, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};
@@ -44,8 +44,14 @@ void LossWeights::declare(ParamTable& t) {
   t.add("lambda_smooth", smoothness, "the U, V smoothness terms (v2, v3)" + x, r);
   t.add("lambda_img_l2", imageL2, "phase 3's image L2 term" + x, r);
   t.add("lambda_gan_img", imageGan, "phase 3: G's term of D_img" + x, r);
-  t.add("schedule_every", scheduleEvery, "steps between the loss schedule's updates (the official 2000)",
+  t.add("schedule_every", schedule.every, "steps between the loss schedule's updates (the official 2000)",
         Range::between(1, 10000000));
+  t.add("schedule_decay", schedule.decay,
+        "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under 0.3)",
+        Range::between(0, 10));
+  t.add("schedule_growth", schedule.growth,
+        "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over 1)",
+        Range::between(0, 10));
 }
 
 LossSchedule LossWeights::apply(LossSchedule s) const {
@@ -62,9 +68,8 @@ LossSchedule LossWeights::apply(LossSchedule s) const {
 }
 
 LossSchedule TrainOptions::scheduleAt(int phase, int inPhase) const {
-  const int every = weights.scheduleEvery;
-  return weights.apply(phase == 3 ? LossSchedule::phaseThreeAtStep(inPhase, every)
-                                  : LossSchedule::atStep(inPhase, every));
+  return weights.apply(phase == 3 ? LossSchedule::phaseThreeAtStep(inPhase, weights.schedule)
+                                  : LossSchedule::atStep(inPhase, weights.schedule));
 }
 
 void TrainOptions::declare(ParamTable& t) {
@@ -76,6 +81,7 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("channels", channels, "G's channels" + fromPreset, Range::between(0, 1024));
   t.add("blocks", blocks, "G's residual blocks" + fromPreset, Range::between(0, 200));
   t.add("kernel", kernel, "G's kernel size, odd" + fromPreset, Range::between(0, 15));
+  t.add("slope", slope, "G's LeakyReLU slope (the official 0.2)", Range::between(0, 1));
   t.add("d_channels", discriminatorChannels, "the discriminators' channels" + fromPreset, Range::between(0, 1024));
   t.add("d_blocks", discriminatorBlocks, "the discriminators' stride-2 blocks", Range::between(1, 8));
   t.add("triplets", triplets, "triplets per batch" + fromPreset, Range::between(0, 4096));
@@ -152,6 +158,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.channels = channels;
   s.blocks = blocks;
   s.kernel = kernel;
+  s.slope = slope;
   s.partSkip = partSkip;
   s.partsIn = partsIn;
   return s;

@@ -43,7 +43,7 @@ struct LossWeights {
   double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
   double smoothness = 1;                   // the three UV smoothness terms
   double imageL2 = 1, imageGan = 1;        // phase 3's image terms
-  int scheduleEvery = LossSchedule::kOfficialEvery;  // steps between the schedule's updates
+  ScheduleRates schedule;                  // how the official schedule moves over the steps
   void declare(ParamTable& table);
   LossSchedule apply(LossSchedule schedule) const;  // `schedule` with these multipliers
 };
@@ -52,6 +52,7 @@ struct TrainOptions {
   std::string preset = "cpu";  // cpu | paper
   Variant variant = Variant::V3;
   int channels = 0, blocks = 0, kernel = 0;  // G
+  double slope = GeneratorShape().slope;     // G's LeakyReLU, the official's
   int discriminatorChannels = 0;
   int discriminatorBlocks = 4;  // 32 x 32 crops -> 2 x 2 logits, as the official
   int triplets = 0;             // per batch

@@ -47,13 +47,12 @@ JobReport runInferJob(const InferJob& job) {
     TensorPool pool(*devices.front());
     Generator probe(pool, model.options.generatorShape(), 0);
     loadGenerator(job.model, probe);
-    // Tiles that leave half the smallest device's memory free (G keeps its activations).
+    // Tiles, halo included, that leave half the smallest device's memory free (G keeps its activations).
     uint64_t memory = 0;
     for (const auto& d : devices)
       if (d->info().globalMemory > 0)
         memory = memory ? std::min(memory, d->info().globalMemory) : d->info().globalMemory;
-    const int64_t fits =
-        memory ? int64_t(memory / 2) / generatorBytesPerPixel(model.options.generatorShape()) : tilePixels;
+    const int64_t fits = memory ? tilePixelsWithin(model.options.generatorShape(), memory / 2) : tilePixels;
     if (fits < 1024)
       throw UsageError("infer: " + devices.front()->info().name + " cannot hold G's activations for a 32 x 32 tile");
     tilePixels = std::min(tilePixels, fits);
