@@ -222,9 +222,18 @@ TEST_CASE("the table gives each flag its name, default and range once", "[params
   const std::string ref = table.reference();
   CHECK_THAT(ref, Catch::Contains("optimize.levels") && Catch::Contains("default 1 (1..8)"));
   // A key added after run folders existed stays out of the stage keys at its default.
-  CHECK_FALSE(table.values({"extend."}).contains("extend.layout"));
+  CHECK_FALSE(table.keyValues({"extend."}).contains("extend.layout"));
+  CHECK(table.values({"extend."}).at("extend.layout") == "densepose");  // the values themselves: all
   config.extend.params.singleChart = true;
-  CHECK(table.values({"extend."}).at("extend.layout") == "single");
+  CHECK(table.keyValues({"extend."}).at("extend.layout") == "single");
+  // Declared on a config that is not the defaults, the same.
+  ParamTable onSingle;
+  config.declare(onSingle);
+  CHECK(onSingle.keyValues({"extend."}).at("extend.layout") == "single");
+  config.extend.params.singleChart = false;
+  CHECK_FALSE(onSingle.keyValues({"extend."}).contains("extend.layout"));
+  CHECK_FALSE(onSingle.keyValues({"train."}).contains("train.input"));  // the newer train keys too
+  CHECK_FALSE(onSingle.keyValues({"train."}).contains("train.slope"));
   // Keys are unique.
   std::set<std::string> keys;
   for (const Param& p : table.params()) CHECK(keys.insert(p.key()).second);

@@ -247,8 +247,9 @@ TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritt
   fs::copy(dir / "model", dir / "older", fs::copy_options::recursive);
   fs::remove(dir / "older" / "generator.safetensors");
   nlohmann::json older = nlohmann::json::parse(readFile(dir / "older" / "model.json"));
-  older["options"].erase("input");      // G saw the parts then, as --input iuv, the default
-  older["options"].erase("part_skip");  // there was no part skip: 0
+  older["options"].erase("input");       // G saw the parts then, as --input iuv, the default
+  older["options"].erase("part_skip");   // there was no part skip: 0
+  older["options"].erase("decay_from");  // the rate was constant: the preset's 1
   writeFileAtomic(dir / "older" / "model.json", older.dump(2));
   const CommandResult skipped = runTuv(trainArgs(dir / "older"));
   CHECK(skipped.exitCode == 2);

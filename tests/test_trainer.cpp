@@ -273,18 +273,20 @@ TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing"
   CHECK_THROWS_WITH(t.load(c, "old.safetensors"), Catch::Contains("step"));
 }
 
-TEST_CASE("inference: the tiles that fit a memory count G's halo", "[nn]") {
-  const GeneratorShape paper = GeneratorShape::paper();
-  const int64_t bytes = generatorBytesPerPixel(paper), r = receptiveRadius(paper);
-  CHECK(r == 186);
-  const uint64_t memory = uint64_t(40) << 30;  // half of an 80 GiB GPU
-  const int64_t pixels = tilePixelsWithin(paper, memory);
-  const int64_t side = static_cast<int64_t>(std::sqrt(double(pixels)));
-  REQUIRE(side * side == pixels);
-  CHECK(side > 32);
-  CHECK(uint64_t((side + 2 * r) * (side + 2 * r) * bytes) <= memory);
-  CHECK(uint64_t((side + 1 + 2 * r) * (side + 1 + 2 * r) * bytes) > memory);
-  CHECK(tilePixelsWithin(paper, uint64_t(bytes) * 300 * 300) == 0);  // the halo alone needs more
+TEST_CASE("inference: a memory limit counts G's halo: the whole sub-grid when it fits, else tiles whose input fits",
+          "[nn]") {
+  TensorPool pool(testDevice());
+  Generator g(pool, smallGenerator(8, 1), 3);
+  REQUIRE(receptiveRadius(g.shape()) == 4);
+  const UvMap raw = noiseIuv(37, 30, 5);
+  auto same = [](const UvMap& a, const UvMap& b) {
+    return cv::countNonZero(a.part != b.part) == 0 && cv::norm(a.uv, b.uv, cv::NORM_INF) == 0;
+  };
+  const UvMap whole = generateIuv(pool, g, raw, {1, 1 << 20});
+  CHECK(same(generateIuv(pool, g, raw, {1, 1 << 20, 37 * 30}), whole));  // fits exactly: one forward
+  // 14 x 14 input pixels: tiles of 6 x 6 with the halo of 4, as --tile-pixels 36 cuts them.
+  CHECK(same(generateIuv(pool, g, raw, {1, 1 << 20, 14 * 14}), generateIuv(pool, g, raw, {1, 36})));
+  CHECK_THROWS_WITH(generateIuv(pool, g, raw, {1, 1 << 20, 8 * 8}), Catch::Contains("halo of 4"));
 }
 
 TEST_CASE("inference: the sub-grids and the tiles give one forward of each sub-grid", "[nn]") {

@@ -272,8 +272,14 @@ nlohmann::json ParamTable::values(const std::vector<std::string>& prefixes) cons
   nlohmann::json out = nlohmann::json::object();
   for (const Param& p : params_)
     for (const auto& prefix : prefixes)
-      if (p.key().rfind(prefix, 0) == 0 && !(!p.keyDefault_.is_null() && p.value() == p.keyDefault_))
-        out[p.key()] = p.value();
+      if (p.key().rfind(prefix, 0) == 0) out[p.key()] = p.value();
+  return out;
+}
+
+nlohmann::json ParamTable::keyValues(const std::vector<std::string>& prefixes) const {
+  nlohmann::json out = values(prefixes);
+  for (const Param& p : params_)
+    if (!p.keyDefault_.is_null() && out.contains(p.key()) && p.value() == p.keyDefault_) out.erase(p.key());
   return out;
 }
 

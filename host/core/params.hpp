@@ -51,9 +51,10 @@ class Param {
 
   nlohmann::json value() const { return get_(); }
   // A parameter added to a stage after run folders were made with it: stage keys leave it out
-  // while it holds its default, so those folders keep their keys.
-  Param& keyedOnlyWhenChanged() {
-    keyDefault_ = get_();
+  // while it holds `defaultValue` (as value() gives it: a choice's name), so those folders keep
+  // their keys. Given, not read: a table may be declared on values other than the defaults.
+  Param& keyedOnlyWhenChanged(nlohmann::json defaultValue) {
+    keyDefault_ = std::move(defaultValue);
     return *this;
   }
   // A text parameter whose values follow a rule rather than a list (--person largest | best | K):
@@ -117,9 +118,10 @@ class ParamTable {
   void setFlag(const std::string& key, const std::string& flag);
   // Every value against its range: UsageError "KEY must be ..., not ..." for the first refused.
   void validate() const;
-  // The values of the keys that start with one of `prefixes`, as a JSON object (stage keys;
-  // without those keyedOnlyWhenChanged() at their default).
+  // The values of the keys that start with one of `prefixes`, as a JSON object; keyValues():
+  // the same without those keyedOnlyWhenChanged() at their default, for stage keys.
   nlohmann::json values(const std::vector<std::string>& prefixes) const;
+  nlohmann::json keyValues(const std::vector<std::string>& prefixes) const;
   // One line per parameter, "  key   type, default v (range): help", for --help and the README.
   std::string reference() const;
 

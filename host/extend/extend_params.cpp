@@ -5,7 +5,7 @@ namespace tuv {
 void ExtendParams::declare(ParamTable& t) {
   t.addChoice("layout", singleChart, "densepose (24 parts) or single (SMPL-style UV, one chart, part 1)",
               std::vector<std::pair<std::string, bool>>{{"densepose", false}, {"single", true}})
-      .keyedOnlyWhenChanged();  // new in `tuv run` (2026-12): older run folders keep their keys
+      .keyedOnlyWhenChanged("densepose");  // new in `tuv run` (2026-12): older run folders keep their keys
   t.add("window", window, "spring window in pixels (the paper's 40 x 40)", Range::between(3, 400));
   t.add("stride", stride, "springs to every stride-th pixel of the window", Range::between(1, 100));
   t.add("max_iterations", maxIterations, "solver iterations per point", Range::between(1, 1000));

@@ -63,12 +63,6 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
   return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
 }
 
-int64_t tilePixelsWithin(const GeneratorShape& shape, uint64_t bytes) {
-  const int64_t inputSide = static_cast<int64_t>(std::sqrt(double(bytes / generatorBytesPerPixel(shape))));
-  const int64_t side = inputSide - 2 * int64_t(receptiveRadius(shape));
-  return side > 0 ? side * side : 0;
-}
-
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
                   const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
@@ -80,10 +74,18 @@ UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const Infere
     for (int ox = 0; ox < std::min(options.every, raw.width()); ++ox) {
       const Grid grid{oy, ox, options.every, (raw.height() - oy + options.every - 1) / options.every,
                       (raw.width() - ox + options.every - 1) / options.every};
-      // Square tiles of `side` output pixels (the whole sub-grid when it fits).
+      // Square tiles of `side` output pixels (the whole sub-grid when it fits), each with its halo.
+      const int64_t pixels = int64_t(grid.h) * grid.w;
       int side = std::max(grid.h, grid.w);
-      if (int64_t(grid.h) * grid.w > options.tilePixels) side = static_cast<int>(std::sqrt(double(options.tilePixels)));
-      if (side < 1) throw UsageError("inference: a tile of under one pixel");
+      if (pixels > options.tilePixels || (options.inputPixels > 0 && pixels > options.inputPixels)) {
+        side = static_cast<int>(std::sqrt(double(options.tilePixels)));
+        if (options.inputPixels > 0)
+          side = std::min(side, static_cast<int>(std::sqrt(double(options.inputPixels))) - 2 * halo);
+      }
+      if (side < 1)
+        throw UsageError("inference: a sub-grid of " + std::to_string(grid.w) + "x" + std::to_string(grid.h) +
+                         " does not fit in memory, nor does a tile with G's halo of " + std::to_string(halo) +
+                         " pixels; or a tile of under one pixel");
       for (int y0 = 0; y0 < grid.h; y0 += side)
         for (int x0 = 0; x0 < grid.w; x0 += side) {
           const int y1 = std::min(grid.h, y0 + side), x1 = std::min(grid.w, x0 + side);

@@ -13,6 +13,7 @@ namespace tuv {
 struct InferenceOptions {
   int every = 1;
   int64_t tilePixels = int64_t(1) << 18;  // output pixels per forward, halo not counted
+  int64_t inputPixels = 0;  // the most input pixels a forward may hold, halo counted (0: any): the device's memory
 };
 
 // Pixels of the input that reach one output pixel, on each side: (kernel / 2) (2 blocks + 2).
@@ -21,15 +22,13 @@ int receptiveRadius(const GeneratorShape& shape);
 // (4 per block and 4 more, each of `channels` floats). A lower bound, to refuse sizes that
 // cannot fit and to size inference tiles.
 int64_t generatorBytesPerPixel(const GeneratorShape& shape);
-// The largest square tile's output pixels whose input, the tile and its halo of receptiveRadius
-// on every side, G's forward keeps within `bytes` (generatorBytesPerPixel); 0 when none fits.
-int64_t tilePixelsWithin(const GeneratorShape& shape, uint64_t bytes);
 
 // G's IUV for `raw` (the network input: its parts one-hot, its U, V; U, V alone without
 // GeneratorShape::partsIn): parts the argmax of the
 // logits (0 = background, U, V = 0 there), U, V clamped to [0, 1]. With the person's `mask`
 // (CV_8UC1, nonzero = person) the silhouette is the mask's: a pixel inside it gets the best of the
-// 24 body parts, one outside gets none. Without, G's part map is the silhouette.
+// 24 body parts, one outside gets none. Without, G's part map is the silhouette. A sub-grid runs
+// whole when it fits both limits, else in tiles whose input fits; UsageError when none does.
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
                   const cv::Mat& mask = cv::Mat());
 

@@ -48,10 +48,12 @@ void LossWeights::declare(ParamTable& t) {
         Range::between(1, 10000000));
   t.add("schedule_decay", schedule.decay,
         "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under 0.3)",
-        Range::between(0, 10));
+        Range::between(0, 10))
+      .keyedOnlyWhenChanged(ScheduleRates().decay);
   t.add("schedule_growth", schedule.growth,
         "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over 1)",
-        Range::between(0, 10));
+        Range::between(0, 10))
+      .keyedOnlyWhenChanged(ScheduleRates().growth);
 }
 
 LossSchedule LossWeights::apply(LossSchedule s) const {
@@ -81,7 +83,9 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("channels", channels, "G's channels" + fromPreset, Range::between(0, 1024));
   t.add("blocks", blocks, "G's residual blocks" + fromPreset, Range::between(0, 200));
   t.add("kernel", kernel, "G's kernel size, odd" + fromPreset, Range::between(0, 15));
-  t.add("slope", slope, "G's LeakyReLU slope (the official 0.2)", Range::between(0, 1));
+  // keyedOnlyWhenChanged: added after run folders trained with the train stage, which keep their keys.
+  t.add("slope", slope, "G's LeakyReLU slope (the official 0.2)", Range::between(0, 1))
+      .keyedOnlyWhenChanged(GeneratorShape().slope);
   t.add("d_channels", discriminatorChannels, "the discriminators' channels" + fromPreset, Range::between(0, 1024));
   t.add("d_blocks", discriminatorBlocks, "the discriminators' stride-2 blocks", Range::between(1, 8));
   t.add("triplets", triplets, "triplets per batch" + fromPreset, Range::between(0, 4096));
@@ -95,7 +99,8 @@ void TrainOptions::declare(ParamTable& t) {
               "G's input: iuv (the raw one-hot parts and U, V, DensePose's) or uv (U, V alone: the paper's SMPL-style "
               "input, for UVs of one chart; G still learns the target's parts; no part skip; the paper preset's G "
               "has 20 blocks then)",
-              std::vector<std::pair<std::string, bool>>{{"iuv", true}, {"uv", false}});
+              std::vector<std::pair<std::string, bool>>{{"iuv", true}, {"uv", false}})
+      .keyedOnlyWhenChanged("iuv");  // as --slope
   t.add("part_skip", partSkip,
         "added to G's logit of each pixel's raw part, so that G starts by copying the raw part map and learns "
         "where to change it, as it starts from the raw U, V (0 = off, the official; 6 gives the raw part 94 % of "

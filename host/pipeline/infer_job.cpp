@@ -41,21 +41,20 @@ JobReport runInferJob(const InferJob& job) {
   validateOptions(job);
   checkDeviceSpec(job.devices);
   const TrainedModel model = readTrainedModel(job.model);
-  int64_t tilePixels = job.tilePixels;
-  {  // a corrupt or foreign generator is refused before any output is made
+  int64_t inputPixels = 0;  // what one forward may hold: half the smallest device's memory
+  {                         // a corrupt or foreign generator is refused before any output is made
     const auto devices = openDevices(effectiveDeviceSpec(job.devices));
     TensorPool pool(*devices.front());
     Generator probe(pool, model.options.generatorShape(), 0);
     loadGenerator(job.model, probe);
-    // Tiles, halo included, that leave half the smallest device's memory free (G keeps its activations).
+    // Forwards, halo included, that leave half the smallest device's memory free (G keeps its activations).
     uint64_t memory = 0;
     for (const auto& d : devices)
       if (d->info().globalMemory > 0)
         memory = memory ? std::min(memory, d->info().globalMemory) : d->info().globalMemory;
-    const int64_t fits = memory ? tilePixelsWithin(model.options.generatorShape(), memory / 2) : tilePixels;
-    if (fits < 1024)
+    inputPixels = int64_t(memory / 2) / generatorBytesPerPixel(model.options.generatorShape());
+    if (memory && inputPixels < 1024)
       throw UsageError("infer: " + devices.front()->info().name + " cannot hold G's activations for a 32 x 32 tile");
-    tilePixels = std::min(tilePixels, fits);
   }
   // Each frame's name and raw IUV: the frames' names when they are given, else the files'.
   std::optional<FrameSequence> frames;
@@ -78,7 +77,7 @@ JobReport runInferJob(const InferJob& job) {
   for (const std::string& name : names) outputs.push_back(job.out / (name + ".npy"));
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
-  const InferenceOptions inference{model.options.every, tilePixels};
+  const InferenceOptions inference{model.options.every, job.tilePixels, inputPixels};
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     UvMap generated;
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output

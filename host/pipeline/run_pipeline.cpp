@@ -52,7 +52,7 @@ std::vector<PlannedStage> planStages(const RunConfig& cfg) {
   std::vector<std::unique_ptr<Stage>> stages = makeStages();
   for (size_t k = 0; k < stages.size(); ++k) {
     if (!stages[k]->enabled(cfg)) continue;
-    nlohmann::json parameters = table.values(stages[k]->keyInputs());
+    nlohmann::json parameters = table.keyValues(stages[k]->keyInputs());
     PlannedStage s{std::move(stages[k]), k, "", std::move(parameters)};
     for (const auto& [name, path] : s.stage->keyFiles(cfg)) s.parameters[name] = fingerprint(path);
     nlohmann::json keyed = s.parameters;

@@ -123,14 +123,19 @@ nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) 
           {"tile", in.tile}};
 }
 
-// A model.json's options as the code behaved before the ones it lacks existed: the part skip 0
-// (the official), any other its default (which kept the behaviour from before it).
+// A model.json's options as the code behaved before the ones it lacks existed: those whose
+// default changed what training does at their value before them (2026-12-16 to 12-18); any
+// other at its resolved default, which is what the code did before it.
 void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
-  if (!options.contains("part_skip")) options["part_skip"] = 0.0;
-  const nlohmann::json defaults = valuesOf(TrainOptions{});  // items() does not keep a temporary alive
-  for (const auto& [key, value] : defaults.items())
-    if (!options.contains(key)) options[key] = value;
+  static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
+                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0}};
+  TrainOptions defaults;
+  if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
+  const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
+  for (const nlohmann::json* values : {&before, &resolved})
+    for (const auto& [key, value] : values->items())
+      if (!options.contains(key)) options[key] = value;
 }
 
 // The same command resumes (a folder from before an option, trained as that option's value
