@@ -215,9 +215,12 @@ TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input
   }
 }
 
-TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
+namespace {
+bool oneLine(const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; }
+}  // namespace
+
+TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
   const fs::path dir = freshDir("train_bad");
-  auto oneLine = [](const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; };
 
   // A run folder without relocation.
   fs::create_directories(dir / "norelocate");
@@ -286,8 +289,13 @@ TEST_CASE("tuv train and infer: bad input gets one line and nothing is overwritt
   CHECK(oneLine(huge));
   CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GiB"));
   CHECK_FALSE(fs::exists(dir / "m2"));
+}
 
-  // A corrupt generator, and one of another preset, for infer.
+TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line and no output", "[train][bad-input]") {
+  const fs::path dir = freshDir("train_bad_infer");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const std::string generator = readFile(dir / "model" / "generator.safetensors");
+  // A corrupt generator, and one of another preset.
   const std::string iuv = (smallRun() / "synth" / "iuv").string();
   fs::copy(dir / "model", dir / "corrupt", fs::copy_options::recursive);
   writeFileAtomic(dir / "corrupt" / "generator.safetensors", generator.substr(0, generator.size() / 2));
