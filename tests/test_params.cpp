@@ -27,6 +27,7 @@ const std::map<std::string, std::vector<std::string>>& commandArgs() {
       {"render", {"--iuv", "i", "--texture", "t", "--out", "o"}},
       {"train", {"--run", "r", "--out", "o"}},
       {"infer", {"--model", "m", "--iuv", "i", "--out", "o"}},
+      {"tryon", {"--model", "m", "--iuv", "i", "--texture", "t", "--out", "o"}},
       {"import", {"densepose", "d", "--frames", "f", "--out", "o"}},
       {"run", {"--out", "o"}}};
   return args;
@@ -39,10 +40,11 @@ std::vector<std::string> commandsOf(const std::string& key) {
     return {};  // input.frames, input.iuv, input.synth: plain options of `tuv run`
   }
   if (key == "tile") return {"extend", "optimize", "relocate", "texture", "eval", "synth"};
-  if (key == "report.fps") return {"eval", "render"};
+  if (key == "report.fps") return {"eval", "render", "tryon"};
   if (key.rfind("report.", 0) == 0) return {};                      // the report's files: plain path options
   if (key == "train.enabled" || key == "infer.enabled") return {};  // `tuv run`'s stage switches
-  return {key.substr(0, key.find('.'))};  // synth.*, extend.*, optimize.*, relocate.*, train.*, infer.*
+  if (key.rfind("infer.", 0) == 0) return {"infer", "tryon"};       // tryon runs G as infer does
+  return {key.substr(0, key.find('.'))};  // synth.*, extend.*, optimize.*, relocate.*, train.*
 }
 
 // Parses `tuv COMMAND ARGS...` in-process: true when the flags are accepted.
@@ -53,7 +55,7 @@ bool cliAccepts(const std::string& command, const std::vector<std::string>& extr
       {"extend", cli::addExtendCommand},   {"optimize", cli::addOptimizeCommand}, {"relocate", cli::addRelocateCommand},
       {"texture", cli::addTextureCommand}, {"eval", cli::addEvalCommand},         {"synth", cli::addSynthCommand},
       {"render", cli::addRenderCommand},   {"run", cli::addRunCommand},           {"train", cli::addTrainCommand},
-      {"infer", cli::addInferCommand},     {"import", cli::addImportCommand}};
+      {"infer", cli::addInferCommand},     {"import", cli::addImportCommand},     {"tryon", cli::addTryonCommand}};
   const cli::Command keep = add.at(command)(root);  // owns the flags' storage
   std::vector<std::string> argv{command};
   for (const auto& a : commandArgs().at(command)) argv.push_back(a);

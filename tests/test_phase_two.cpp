@@ -15,15 +15,17 @@ namespace {
 constexpr int kTriplets = 2, kItems = 3 * kTriplets, kSize = 16;
 
 // Random raw IUV in; frames of a flat colour with a little noise (the random texture's render
-// looks different), black in the top-left quarter of every frame.
+// looks different), black in the top-left quarter of every frame but in that quarter's first
+// column, where the green of each triplet's last frame alone is not black.
 TripletBatch batchWithFrames(TensorPool& pool) {
   const int plane = kSize * kSize;
   const RawIuv raw = randomRawIuv(kItems, kSize, 31, 1);  // no background: every pixel renders
   std::vector<float> image = randomFloats(size_t(kItems) * 3 * plane, 32, 0.65f, 0.75f);
-  for (int m = 0; m < kItems; ++m)
+  for (int m = 0; m < kItems; ++m)  // item m: frame m / kTriplets of triplet m % kTriplets
     for (int c = 0; c < 3; ++c)
       for (int y = 0; y < kSize / 2; ++y)
-        for (int x = 0; x < kSize / 2; ++x) image[(size_t(m) * 3 + c) * plane + y * kSize + x] = 0;
+        for (int x = 0; x < kSize / 2; ++x)
+          if (x > 0 || m / kTriplets != 2 || c != 1) image[(size_t(m) * 3 + c) * plane + y * kSize + x] = 0;
   TripletBatch b;
   b.input = rawInput(pool, raw.parts, raw.uv, kItems, kSize, kSize);
   b.image = Tensor(pool, {kItems, 3, kSize, kSize});
@@ -31,26 +33,40 @@ TripletBatch batchWithFrames(TensorPool& pool) {
   return b;
 }
 
-// The fake triplet of image.render() from G's output `out`: the render x 255 where the real
-// frames of batchWithFrames are not black, 0 where they are.
-void checkFakeTriplet(TensorPool& pool, Tensor& out, const Tensor& texture, const AtlasLayout& atlas,
-                      ImageTerms& image) {
+// The fake triplet of image.render() from G's output `out`: the render x 255, masked by the real
+// triplets of `batch` as maskByRealReference masks it.
+void checkFakeTriplet(TensorPool& pool, Tensor& out, const TripletBatch& batch, const Tensor& texture,
+                      const AtlasLayout& atlas, ImageTerms& image) {
   Tensor logits(pool, {kItems, 25, kSize, kSize}), uv(pool, {kItems, 2, kSize, kSize});
   Tensor parts(pool, {kItems, 1, kSize, kSize}), rendered(pool, {kItems, 3, kSize, kSize});
   Channels(pool.device()).split(out, {&logits, &uv});
   SmoothnessMask(pool.device()).partsFromLogits(logits, parts);
   Render(pool, atlas).forward(uv, parts, texture, rendered);
-  const std::vector<float> expect = rendered.download(), fake = const_cast<Tensor&>(image.rendered()).download();
+  const std::vector<float> render = rendered.download(), frames = const_cast<Tensor&>(batch.image).download();
   const int plane = kSize * kSize;
-  for (int b = 0; b < kTriplets; ++b)
+  std::vector<double> real(size_t(kTriplets) * 9 * plane), want(real.size());
+  for (int b = 0; b < kTriplets; ++b)  // items (frame, triplet) side by side: triplet x 9 channels
     for (int t = 0; t < 3; ++t)
       for (int c = 0; c < 3; ++c)
         for (int p = 0; p < plane; ++p) {
-          const bool black = p / kSize < kSize / 2 && p % kSize < kSize / 2;
-          const float want = black ? 0.0f : 255.0f * expect[((size_t(t) * kTriplets + b) * 3 + c) * plane + p];
-          INFO("triplet " << b << " frame " << t << " channel " << c << " pixel " << p);
-          REQUIRE(fake[((size_t(b) * 9) + t * 3 + c) * plane + p] == want);
+          const size_t item = ((size_t(t) * kTriplets + b) * 3 + c) * plane + p,
+                       triplet = ((size_t(b) * 9) + t * 3 + c) * plane + p;
+          real[triplet] = 255.0 * frames[item];
+          want[triplet] = 255.0f * render[item];
         }
+  maskByRealReference(real, 9, plane, want);
+  const std::vector<float> fake = const_cast<Tensor&>(image.rendered()).download();
+  for (size_t i = 0; i < fake.size(); ++i) {
+    INFO("triplet " << i / (9 * plane) << " channel " << i / plane % 9 << " pixel " << i % plane);
+    REQUIRE(fake[i] == float(want[i]));
+  }
+  // The reference: black everywhere in the triplet is masked, black in 8 of its 9 channels is not.
+  const int blackPixel = 1, greenInOneFrame = kSize;  // (0, 1) and (1, 0)
+  for (int c = 0; c < 9; ++c) {
+    CHECK(want[size_t(c) * plane + blackPixel] == 0);
+    CHECK(want[size_t(c) * plane + greenInOneFrame] ==
+          float(255.0f * render[size_t(c / 3 * kTriplets * 3 + c % 3) * plane + greenInOneFrame]));
+  }
 }
 
 }  // namespace
@@ -75,7 +91,7 @@ TEST_CASE("phase two: D_img learns from T_o rendered through G, masked by the re
 
   Tensor out(pool, batch.input.shape());
   g.forward(batch.input, out);
-  checkFakeTriplet(pool, out, texture, atlas, image);
+  checkFakeTriplet(pool, out, batch, texture, atlas, image);
 
   for (int step = 2; step <= 40; ++step) phase.step(batch);
   const float last = const_cast<Tensor&>(image.discriminatorLoss()).download()[0];
@@ -96,7 +112,7 @@ TEST_CASE("phase two: the fake triplet is the render of any G output, zero where
   Tensor out(pool, batch.input.shape());
   out.upload(randomFloats(out.count(), 35, -2, 2));
   image.render(batch, out);
-  checkFakeTriplet(pool, out, texture, atlas, image);
+  checkFakeTriplet(pool, out, batch, texture, atlas, image);
 }
 
 TEST_CASE("phase two: a batch without the frames' colours is refused", "[nn][bad-input]") {

@@ -1,8 +1,9 @@
 // `tuv train` and `tuv infer` through the command line (host/pipeline/train_job.hpp,
 // infer_job.hpp) on a small `tuv run --synth`: kill -9 then the same command gives the files of
 // a run never stopped; another command into the same model folder, a run without relocation, a
-// corrupt or foreign generator and a bad flag are refused in one line with nothing overwritten;
-// inference on IUVs of another size than training only changes the tiling.
+// corrupt or foreign generator, a model.json that is not a model's and a bad flag are refused in
+// one line with nothing overwritten; inference on IUVs of another size than training only changes
+// the tiling, and its shards together write what one run writes.
 #include <catch2/catch.hpp>
 
 #include <signal.h>
@@ -190,6 +191,30 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   CHECK(cv::countNonZero(alone & (generatedParts > 0)) > 0);
 }
 
+TEST_CASE("tuv infer --shard: the shards together write the files of one unsharded run", "[train][cluster]") {
+  const fs::path dir = freshDir("train_infer_shard");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const std::string infer =
+      "infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() + " --out ";
+  REQUIRE(runTuv(infer + (dir / "whole").string()).exitCode == 0);
+  auto frames = [](const fs::path& folder) {
+    size_t n = 0;
+    for (int i = 0; i < 6; ++i) n += fs::exists(folder / ("frame" + std::to_string(i) + ".npy"));
+    return n;
+  };
+  REQUIRE(runTuv(infer + (dir / "sharded").string() + " --shard 0/2").exitCode == 0);
+  const size_t first = frames(dir / "sharded");
+  CHECK(first > 0);
+  CHECK(first < 6);  // the other shard's frames are not done
+  REQUIRE(runTuv(infer + (dir / "sharded").string() + " --shard 1/2").exitCode == 0);
+  REQUIRE(frames(dir / "sharded") == 6);
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i) + ".npy";
+    INFO(name);
+    CHECK(readFile(dir / "sharded" / name) == readFile(dir / "whole" / name));
+  }
+}
+
 TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input), and infer reads it so", "[train]") {
   const fs::path dir = freshDir("train_uv_input");
   REQUIRE(runTuv(trainArgs(dir / "model") + " --variant v1 --input uv --quiet").exitCode == 0);
@@ -324,6 +349,34 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
       runTuv("infer --model " + (dir / "unfinished").string() + " --iuv " + iuv + " --out " + (dir / "pg3").string());
   CHECK(unfinished.exitCode == 1);
   CHECK_THAT(unfinished.output, Catch::Contains("not finished"));
+
+  // A model.json that cannot be read as a model: one line naming it, whatever is wrong in it.
+  const std::string modelJson = readFile(dir / "model" / "model.json");
+  nlohmann::json noTile = nlohmann::json::parse(modelJson), otherFormat = noTile, badChannels = noTile;
+  noTile.erase("tile");
+  otherFormat["format"] = "something-else";
+  badChannels["options"]["channels"] = -3;
+  const std::vector<std::pair<std::string, std::string>> broken{
+      {modelJson.substr(0, modelJson.size() / 2), "unreadable"},
+      {noTile.dump(), "unreadable"},
+      {otherFormat.dump(), "not a `tuv train` model"},
+      {badChannels.dump(), "channels"}};
+  for (size_t i = 0; i < broken.size(); ++i) {
+    const fs::path model = dir / ("broken" + std::to_string(i)), out = dir / ("pg_broken" + std::to_string(i));
+    fs::copy(dir / "model", model, fs::copy_options::recursive);
+    writeFileAtomic(model / "model.json", broken[i].first);
+    const CommandResult r = runTuv("infer --model " + model.string() + " --iuv " + iuv + " --out " + out.string());
+    INFO(broken[i].second << ": " << r.output);
+    CHECK(r.exitCode != 0);
+    CHECK(oneLine(r));
+    CHECK_THAT(r.output, Catch::Contains("model.json") && Catch::Contains(broken[i].second));
+    CHECK_FALSE(fs::exists(out));
+  }
+  const CommandResult noModel =
+      runTuv("infer --model " + (dir / "absent").string() + " --iuv " + iuv + " --out " + (dir / "pg4").string());
+  CHECK(noModel.exitCode == 1);
+  CHECK_THAT(noModel.output, Catch::Contains("no such model folder"));
+  CHECK_FALSE(fs::exists(dir / "pg4"));
 }
 
 }  // namespace tuv::test

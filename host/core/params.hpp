@@ -147,7 +147,7 @@ void validateOptions(const Options& options) {
 }
 
 // An options struct's values as a JSON object (its keys as declared), and back: each key of `j`
-// assigned and checked as a flag or --set would be (UsageError "`where` ..." naming it).
+// assigned and checked as a flag or --set would be (UsageError "`where`: KEY ..." naming it).
 template <class Options>
 nlohmann::json valuesOf(const Options& options) {
   Options copy = options;
@@ -159,7 +159,7 @@ template <class Options>
 void assignValues(Options& options, const nlohmann::json& j, const std::string& where) {
   ParamTable table;
   options.declare(table);
-  for (const auto& [key, value] : j.items()) table.at(key, where).assign(value, where);
+  for (const auto& [key, value] : j.items()) table.at(key, where).assign(value, where + ": " + key);
 }
 
 template <class E>

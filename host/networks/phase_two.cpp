@@ -37,6 +37,18 @@ void ImageTerms::mask(Tensor& x) {
   launch(pool_.device().queue(), mask_, count, kLayerLocal);
 }
 
+void maskByRealReference(const std::vector<double>& real, int channels, int plane, std::vector<double>& fake) {
+  const size_t items = real.size() / (size_t(channels) * plane);
+  for (size_t b = 0; b < items; ++b)
+    for (int p = 0; p < plane; ++p) {
+      auto at = [&](int c) { return (b * channels + c) * plane + p; };
+      bool any = false;
+      for (int c = 0; c < channels; ++c) any = any || real[at(c)] > 0;
+      if (!any)
+        for (int c = 0; c < channels; ++c) fake[at(c)] = 0;
+    }
+}
+
 void ImageTerms::render(const TripletBatch& batch, const Tensor& out) {
   const Nchw s = nchwOf(batch.input, "image terms", "input");
   if (s.n % 3 != 0 || s.n == 0) throw Error("image terms: a batch of whole triplets (3B items) expected");

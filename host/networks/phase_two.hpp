@@ -64,6 +64,10 @@ class ImageTerms {
   Tensor loss_, imageL2_, ganImage_;
 };
 
+// The C++ reference of ImageTerms' mask (kernels/nn_phase_two.cl), on B x channels x plane
+// values: `fake` zeroed at every pixel where all `channels` of `real` are <= 0.
+void maskByRealReference(const std::vector<double>& real, int channels, int plane, std::vector<double>& fake);
+
 class PhaseTwo {
  public:
   PhaseTwo(TensorPool& pool, Generator& g, ImageTerms& image) : pool_(pool), g_(g), image_(image) {}
