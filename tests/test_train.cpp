@@ -20,6 +20,7 @@
 #include "host/core/files.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/networks/input_map.hpp"
 #include "host/pipeline/train_job.hpp"
 #include "host/texture/render.hpp"
 #include "tests/helpers.hpp"
@@ -240,6 +241,47 @@ TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input
   }
 }
 
+TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted map, and infer maps them so",
+          "[train]") {
+  const fs::path dir = freshDir("train_input_map");
+  const std::string train = trainArgs(dir / "model") + " --variant v1 --input-map 2 --quiet";
+  REQUIRE(runTuv(train).exitCode == 0);
+  const nlohmann::json model = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
+  CHECK(model["options"]["input_map"] == 2);
+  const UvInputMap map = UvInputMap::fromJson(model.at("input_map"), "model.json");
+  CHECK(map.degree == 2);
+  // The fit is the same every time: the same command finds the model done.
+  const CommandResult again = runTuv(trainArgs(dir / "model") + " --variant v1 --input-map 2");
+  CHECK(again.exitCode == 0);
+  CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+  // infer on the raw IUV = infer without the map on the raw IUV mapped beforehand.
+  fs::copy(dir / "model", dir / "unmapped", fs::copy_options::recursive);
+  nlohmann::json unmapped = model;
+  unmapped.erase("input_map");
+  unmapped["options"]["input_map"] = 0;
+  writeFileAtomic(dir / "unmapped" / "model.json", unmapped.dump(2));
+  const fs::path raw = smallRun() / "synth" / "iuv";
+  makeOutputFolder(dir / "mapped_raw");
+  size_t moved = 0;
+  for (const fs::path& f : listIuvFiles(raw)) {
+    const UvMap in = readIuv(f), mapped = map.apply(in);
+    moved += cv::norm(mapped.uv, in.uv, cv::NORM_INF) > 1e-3;
+    writeIuvNpy(dir / "mapped_raw" / (f.stem().string() + ".npy"), mapped);
+  }
+  CHECK(moved > 0);
+  REQUIRE(
+      runTuv("infer --model " + (dir / "model").string() + " --iuv " + raw.string() + " --out " + (dir / "pg").string())
+          .exitCode == 0);
+  REQUIRE(runTuv("infer --model " + (dir / "unmapped").string() + " --iuv " + (dir / "mapped_raw").string() +
+                 " --out " + (dir / "pg_unmapped").string())
+              .exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i) + ".npy";
+    INFO(name);
+    CHECK(readFile(dir / "pg" / name) == readFile(dir / "pg_unmapped" / name));
+  }
+}
+
 namespace {
 bool oneLine(const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; }
 }  // namespace
@@ -356,11 +398,16 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
   noTile.erase("tile");
   otherFormat["format"] = "something-else";
   badChannels["options"]["channels"] = -3;
+  nlohmann::json badMap = nlohmann::json::parse(modelJson), noMap = badMap;
+  badMap["input_map"] = {{"degree", 9}, {"coefficients", nlohmann::json::array()}};
+  noMap["options"]["input_map"] = 2;  // trained with a map it does not hold
   const std::vector<std::pair<std::string, std::string>> broken{
       {modelJson.substr(0, modelJson.size() / 2), "unreadable"},
       {noTile.dump(), "unreadable"},
       {otherFormat.dump(), "not a `tuv train` model"},
-      {badChannels.dump(), "channels"}};
+      {badChannels.dump(), "channels"},
+      {badMap.dump(), "input_map: degree 9"},
+      {noMap.dump(), "input_map: degree 0, its options' 2"}};
   for (size_t i = 0; i < broken.size(); ++i) {
     const fs::path model = dir / ("broken" + std::to_string(i)), out = dir / ("pg_broken" + std::to_string(i));
     fs::copy(dir / "model", model, fs::copy_options::recursive);

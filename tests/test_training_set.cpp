@@ -1,6 +1,7 @@
 // The training set (host/networks/training_set.hpp) on a synthetic sequence: batches are the
 // frames' pixels at the drawn windows (raw one-hot and U, V in, the target's parts and U, V
-// out), the same seed gives the same batch, bad sets are refused naming the file.
+// out; the raw U, V through an input map when given), the same seed gives the same batch, bad
+// sets are refused naming the file.
 #include <algorithm>
 
 #include <catch2/catch.hpp>
@@ -77,6 +78,30 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
     REQUIRE(std::equal(uvInput.begin() + item * 2 * plane, uvInput.begin() + (item + 1) * 2 * plane,
                        input.begin() + (item * 27 + 25) * plane));
   CHECK(uvBatch.parts.download() == parts);
+
+  // With an input map: G's input U, V are the raw ones through it, the rest as it was.
+  const UvInputMap map = UvInputMap::fit(files.raw, files.target, 2);
+  REQUIRE_FALSE(map.coefficients[1].empty());
+  TrainingSet mappedSet(pool, files.raw, files.target, 2, true, map);
+  TripletBatch mapped = mappedSet.batch(9, triplets, crop);
+  const std::vector<float> mappedInput = mapped.input.download();
+  size_t moved = 0;
+  for (int b = 0; b < triplets; ++b)
+    for (int t = 0; t < 3; ++t) {
+      const CropWindow& win = draws[b].window;
+      const UvMap raw = map.apply(readIuv(files.raw[win.source + t]));
+      const size_t item = size_t(t) * triplets + b;
+      for (int y = 0; y < crop; ++y)
+        for (int x = 0; x < crop; ++x) {
+          const size_t p = size_t(y) * crop + x, u = (item * 27 + 25) * plane + p;
+          REQUIRE(mappedInput[u] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
+          REQUIRE(mappedInput[u + plane] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[1]);
+          moved += mappedInput[u] != input[u];
+        }
+    }
+  CHECK(moved > 0);
+  CHECK(std::equal(mappedInput.begin(), mappedInput.begin() + 25 * plane, input.begin()));  // the parts
+  CHECK(mapped.uv.download() == uv);                                                        // the target
 }
 
 TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {

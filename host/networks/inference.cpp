@@ -63,9 +63,10 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
   return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
 }
 
-UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& rawIuv, const InferenceOptions& options,
                   const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
+  const UvMap raw = options.inputMap.apply(rawIuv);  // G's input, as in training
   if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != raw.size()))
     throw UsageError("inference: the mask must be 8-bit, one channel, the IUV's size");
   const int halo = receptiveRadius(g.shape());

@@ -7,6 +7,7 @@
 // what the whole sub-grid would (up to the rounding of a different summation path).
 #include "host/core/uvmap.hpp"
 #include "host/networks/generator.hpp"
+#include "host/networks/input_map.hpp"
 
 namespace tuv {
 
@@ -14,6 +15,7 @@ struct InferenceOptions {
   int every = 1;
   int64_t tilePixels = int64_t(1) << 18;  // output pixels per forward, halo not counted
   int64_t inputPixels = 0;  // the most input pixels a forward may hold, halo counted (0: any): the device's memory
+  UvInputMap inputMap;      // the raw U, V through it first (the model's: TrainOptions::inputMap)
 };
 
 // Pixels of the input that reach one output pixel, on each side: (kernel / 2) (2 blocks + 2).
@@ -23,8 +25,8 @@ int receptiveRadius(const GeneratorShape& shape);
 // cannot fit and to size inference tiles.
 int64_t generatorBytesPerPixel(const GeneratorShape& shape);
 
-// G's IUV for `raw` (the network input: its parts one-hot, its U, V; U, V alone without
-// GeneratorShape::partsIn): parts the argmax of the
+// G's IUV for `raw` (the network input: its parts one-hot, its U, V through options.inputMap; U, V
+// alone without GeneratorShape::partsIn): parts the argmax of the
 // logits (0 = background, U, V = 0 there), U, V clamped to [0, 1]. With the person's `mask`
 // (CV_8UC1, nonzero = person) the silhouette is the mask's: a pixel inside it gets the best of the
 // 24 body parts, one outside gets none. Without, G's part map is the silhouette. A sub-grid runs

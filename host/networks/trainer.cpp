@@ -101,6 +101,12 @@ void TrainOptions::declare(ParamTable& t) {
               "has 20 blocks then)",
               std::vector<std::pair<std::string, bool>>{{"iuv", true}, {"uv", false}})
       .keyedOnlyWhenChanged("iuv");  // as --slope
+  t.add("input_map", inputMap,
+        "G sees the raw U, V through a polynomial of this degree per body part, fitted by least squares to the "
+        "target's on the training frames (0 = off, the official): DensePose's U, V and P^f's differ by a smooth "
+        "warp of each part, which the small G learns slowly",
+        Range::between(0, UvInputMap::kMaxDegree))
+      .keyedOnlyWhenChanged(0);
   t.add("part_skip", partSkip,
         "added to G's logit of each pixel's raw part, so that G starts by copying the raw part map and learns "
         "where to change it, as it starts from the raw U, V (0 = off, the official; 6 gives the raw part 94 % of "
@@ -237,7 +243,8 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
   for (int r = 0; r < options.shards; ++r) {
     auto rep = std::make_unique<Replica>();
     rep->pool = std::make_unique<TensorPool>(*devices[r % devices.size()]);
-    rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn);
+    rep->data =
+        std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn, data.inputMap);
     if (options.usesImages()) {
       rep->data->addFrames(data.frames, data.frameNames);
       rep->atlas = atlasTensor(*rep->pool, data.atlas);

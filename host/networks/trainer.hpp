@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "host/core/params.hpp"
+#include "host/networks/input_map.hpp"
 #include "host/networks/phase_three.hpp"
 #include "host/networks/training_set.hpp"
 
@@ -61,6 +62,7 @@ struct TrainOptions {
   bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)
   double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
   bool partsIn = true;                     // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
+  int inputMap = 0;                        // UvInputMap's degree (0: none, the official)
   bool foregroundUvLoss = true;            // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
@@ -91,6 +93,7 @@ struct TrainOptions {
 // What a trainer learns from, on the host; each replica loads it onto its device.
 struct TrainingData {
   std::vector<fs::path> raw, target;  // each frame's raw IUV (the input) and P^f (the target)
+  UvInputMap inputMap;                // the raw U, V through it (TrainOptions::inputMap)
   std::vector<cv::Mat> frames;        // v3: 8-bit B, G, R, black outside the person
   std::vector<std::string> frameNames;
   cv::Mat atlas;  // v3: T_o (CV_32FC4, alpha ignored), a DensePose atlas

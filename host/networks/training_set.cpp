@@ -13,10 +13,11 @@ namespace tuv {
 namespace {
 // The frames' I, U, V planes, every k-th pixel, frames x 3 x h x w; InputError for a file of
 // another size than the first.
-HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height, int& width) {
+HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height, int& width,
+                      const UvInputMap& map = {}) {
   HostTensor t;
   for (const fs::path& file : files) {
-    const UvMap m = readIuv(file);
+    const UvMap m = map.apply(readIuv(file));
     const int h = (m.height() + every - 1) / every, w = (m.width() + every - 1) / every;
     if (t.data.empty()) {
       height = h;
@@ -42,13 +43,13 @@ HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height
 }  // namespace
 
 TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target,
-                         int every, bool partsIn)
+                         int every, bool partsIn, const UvInputMap& inputMap)
     : pool_(pool), partsIn_(partsIn), augment_(pool) {
   if (every < 1) throw UsageError("training set: keep every k-th pixel with k >= 1");
   if (raw.size() != target.size()) throw UsageError("training set: one target IUV per raw IUV");
   if (raw.size() < 3) throw UsageError("training set: at least 3 frames (one triplet)");
   int h = 0, w = 0;
-  const HostTensor rawHost = loadFrames(raw, every, height_, width_);
+  const HostTensor rawHost = loadFrames(raw, every, height_, width_, inputMap);
   const HostTensor targetHost = loadFrames(target, every, h, w);
   if (h != height_ || w != width_) throw InputError(target[0].string(), "is not the size of the raw IUV");
   frames_ = static_cast<int>(raw.size());

@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "host/core/files.hpp"
+#include "host/networks/input_map.hpp"
 #include "host/networks/phase_one.hpp"
 #include "host/nn/augment.hpp"
 
@@ -19,9 +20,10 @@ class TrainingSet {
   // raw[i] and target[i]: frame i's IUV files (PNG or .npy, readIuv), all of one size, at least
   // 3 frames. `every`: keep every k-th pixel in both directions (the official trains on every
   // 4th; nearest, so the parts stay whole). `partsIn`: G's input has the raw parts' one-hot
-  // (GeneratorShape::partsIn; false: U, V alone). InputError naming the file that does not fit.
+  // (GeneratorShape::partsIn; false: U, V alone). `inputMap`: the raw U, V through it. InputError
+  // naming the file that does not fit.
   TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1,
-              bool partsIn = true);
+              bool partsIn = true, const UvInputMap& inputMap = {});
   // The frames' colours too (images of the IUVs' size; B, G, R in 0..1), for the image terms:
   // TripletBatch::image.
   void addFrames(const std::vector<fs::path>& frames);

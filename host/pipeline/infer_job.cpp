@@ -77,7 +77,7 @@ JobReport runInferJob(const InferJob& job) {
   for (const std::string& name : names) outputs.push_back(job.out / (name + ".npy"));
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
-  const InferenceOptions inference{model.options.every, job.tilePixels, inputPixels};
+  const InferenceOptions inference{model.options.every, job.tilePixels, inputPixels, model.inputMap};
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     UvMap generated;
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output

@@ -76,6 +76,7 @@ struct TrainingInputs {
   MaskOptions masks;
   fs::path texture;
   int width = 0, height = 0, tile = 0;
+  UvInputMap inputMap;  // fitted on raw, target (TrainOptions::inputMap)
 };
 
 TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
@@ -85,7 +86,7 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
   const fs::path relocated = job.run / "relocate";
   if (!fs::is_directory(relocated))
     throw InputError(relocated.string(), "missing: the run has no relocation (P^f) yet; finish `tuv run` first");
-  TrainingInputs t{FrameSequence::open(in.frames), {}, {}, {}, {}, {}, 0, 0, 0};
+  TrainingInputs t{FrameSequence::open(in.frames), {}, {}, {}, {}, {}, 0, 0, 0, {}};
   t.masks = withClipMasks(in.masks, t.frames, in.iuv, job.quiet);
   const int n = static_cast<int>(t.frames.size());
   const int end = job.count == 0 ? n : job.first + job.count;
@@ -118,9 +119,11 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
 nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) {
   nlohmann::json names = nlohmann::json::array();
   for (size_t i : in.selected) names.push_back(in.frames.name(i));
-  return {{"format", kModelFormat}, {"version", 1},      {"options", valuesOf(options)},
-          {"frames", names},        {"width", in.width}, {"height", in.height},
-          {"tile", in.tile}};
+  nlohmann::json j{{"format", kModelFormat}, {"version", 1},      {"options", valuesOf(options)},
+                   {"frames", names},        {"width", in.width}, {"height", in.height},
+                   {"tile", in.tile}};
+  if (!in.inputMap.identity()) j["input_map"] = in.inputMap.toJson();
+  return j;
 }
 
 // A model.json's options as the code behaved before the ones it lacks existed: those whose
@@ -128,8 +131,13 @@ nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) 
 // other at its resolved default, which is what the code did before it.
 void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
-  static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
-                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0}};
+  static const nlohmann::json before{{"identity_start", false},
+                                     {"lambda_ce", 1.0},
+                                     {"foreground_uv_loss", false},
+                                     {"lambda_temporal_l2", 0.0},
+                                     {"decay_from", 1.0},
+                                     {"part_skip", 0.0},
+                                     {"input_map", 0}};
   TrainOptions defaults;
   if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
   const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
@@ -257,7 +265,7 @@ void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const Tr
   const AtlasLayout atlas = AtlasLayout::densePose(in.tile);
   for (size_t k : contactFrames(in.selected.size(), 3)) {
     const UvMap raw = readIuv(in.raw[k]), target = readIuv(in.target[k]);
-    const UvMap generated = generateIuv(pool, g, raw, {options.every});
+    const UvMap generated = generateIuv(pool, g, raw, {options.every, InferenceOptions().tilePixels, 0, in.inputMap});
     Panels panels{{in.frames.read(in.selected[k]), in.frames.name(in.selected[k])}};
     if (!texture.empty()) {
       panels.emplace_back(toBgr8(gatherReference(target, texture, atlas, Sampling::Bilinear)), "T_o via P^f");
@@ -434,6 +442,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   const TrainOptions options = job.options.resolved();
   checkDeviceSpec(job.devices);
   TrainingInputs in = findInputs(job, options);
+  in.inputMap = UvInputMap::fit(in.raw, in.target, options.inputMap);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, model);
@@ -453,7 +462,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   for (const auto& d : opened) devices.push_back(d.get());
   checkMemory(options, devices);
   printPlan(job, options, in, model, devices.size());
-  TrainingData data{in.raw, in.target, {}, {}, atlasImage};
+  TrainingData data{in.raw, in.target, in.inputMap, {}, {}, atlasImage};
   if (options.usesImages()) {
     data.frames = maskedFrames(in);
     for (size_t i : in.selected) data.frameNames.push_back(in.frames.source(i));
@@ -497,6 +506,10 @@ TrainedModel readTrainedModel(const fs::path& model) {
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
     m.height = j.at("height").get<int>();
+    if (j.contains("input_map")) m.inputMap = UvInputMap::fromJson(j["input_map"], file.string());
+    if (m.inputMap.degree != m.options.inputMap)
+      throw InputError(file.string(), "input_map: degree " + std::to_string(m.inputMap.degree) + ", its options' " +
+                                          std::to_string(m.options.inputMap));
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file.string(), std::string("unreadable: ") + e.what());
   }

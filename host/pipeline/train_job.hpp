@@ -53,6 +53,7 @@ struct TrainedModel {
   TrainOptions options;  // resolved
   int tile = 0;          // the atlas tile of the T_o it learnt with (0: none)
   int width = 0, height = 0;
+  UvInputMap inputMap;  // G's input through it (identity: none)
 };
 TrainedModel readTrainedModel(const fs::path& model);
 void loadGenerator(const fs::path& model, Generator& g);
