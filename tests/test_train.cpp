@@ -110,10 +110,12 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   fs::copy(dir / "model", dir / "old_model", fs::copy_options::recursive);
   nlohmann::json old = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
   old["options"].erase("part_skip");
-  old["options"].erase("input");  // and before --input: G saw the one-hot parts
+  old["options"].erase("input");      // and before --input: G saw the one-hot parts
+  old["options"].erase("input_map");  // and before --input-map: no map
   writeFileAtomic(dir / "old_model" / "model.json", old.dump(2));
   CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partSkip == 0);
   CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partsIn);
+  CHECK(readTrainedModel(dir / "old_model").inputMap.identity());
   // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
   const fs::path frames = smallRun() / "synth" / "frames";
   const CommandResult masked =
@@ -254,6 +256,23 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
   const CommandResult again = runTuv(trainArgs(dir / "model") + " --variant v1 --input-map 2");
   CHECK(again.exitCode == 0);
   CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+  // A resumed run goes on with the folder's own map, not a new fit (another build may fit
+  // other last bits): a map edited in model.json resumes, and stays.
+  fs::copy(dir / "model", dir / "edited", fs::copy_options::recursive);
+  fs::remove(dir / "edited" / "generator.safetensors");
+  nlohmann::json edited = model;
+  std::string part;
+  for (size_t p = 0; p < 24 && part.empty(); ++p)
+    if (!edited["input_map"]["coefficients"][p].empty()) {
+      edited["input_map"]["coefficients"][p][0] = edited["input_map"]["coefficients"][p][0].get<double>() + 0.01;
+      part = std::to_string(p + 1);
+    }
+  REQUIRE_FALSE(part.empty());
+  writeFileAtomic(dir / "edited" / "model.json", edited.dump(2));
+  const CommandResult resumed = runTuv(trainArgs(dir / "edited") + " --variant v1 --input-map 2");
+  CHECK(resumed.exitCode == 0);
+  CHECK_THAT(resumed.output, Catch::Contains("resuming from"));
+  CHECK(nlohmann::json::parse(readFile(dir / "edited" / "model.json"))["input_map"] == edited["input_map"]);
   // infer on the raw IUV = infer without the map on the raw IUV mapped beforehand.
   fs::copy(dir / "model", dir / "unmapped", fs::copy_options::recursive);
   nlohmann::json unmapped = model;
@@ -320,6 +339,7 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   older["options"].erase("input");       // G saw the parts then, as --input iuv, the default
   older["options"].erase("part_skip");   // there was no part skip: 0
   older["options"].erase("decay_from");  // the rate was constant: the preset's 1
+  older["options"].erase("input_map");   // no map: 0, the default
   writeFileAtomic(dir / "older" / "model.json", older.dump(2));
   const CommandResult skipped = runTuv(trainArgs(dir / "older"));
   CHECK(skipped.exitCode == 2);

@@ -100,8 +100,10 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
         }
     }
   CHECK(moved > 0);
-  CHECK(std::equal(mappedInput.begin(), mappedInput.begin() + 25 * plane, input.begin()));  // the parts
-  CHECK(mapped.uv.download() == uv);                                                        // the target
+  for (size_t item = 0; item < 6; ++item)  // the parts' one-hot as without the map
+    CHECK(std::equal(mappedInput.begin() + item * 27 * plane, mappedInput.begin() + (item * 27 + 25) * plane,
+                     input.begin() + item * 27 * plane));
+  CHECK(mapped.uv.download() == uv);  // the target
 }
 
 TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {

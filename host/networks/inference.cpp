@@ -66,7 +66,7 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& rawIuv, const InferenceOptions& options,
                   const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
-  const UvMap raw = options.inputMap.apply(rawIuv);  // G's input, as in training
+  const UvMap raw = options.inputMap.apply(rawIuv);  // G's input, as in training (rawIuv's pixels without a map)
   if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != raw.size()))
     throw UsageError("inference: the mask must be 8-bit, one channel, the IUV's size");
   const int halo = receptiveRadius(g.shape());

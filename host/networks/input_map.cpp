@@ -1,5 +1,6 @@
 #include "host/networks/input_map.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "host/core/errors.hpp"
@@ -42,6 +43,7 @@ UvInputMap UvInputMap::fit(const std::vector<fs::path>& raw, const std::vector<f
   map.degree = degree;
   map.coefficients.assign(kMaxPart, {});
   if (degree == 0) return map;
+  if (raw.size() != target.size()) throw UsageError("input map: one target IUV per raw IUV");
   const int n = terms(degree);
   std::vector<NormalEquations> parts;
   for (int p = 0; p < kMaxPart; ++p) parts.emplace_back(n);  // each its own matrices (copies would share them)
@@ -84,8 +86,8 @@ cv::Vec2f UvInputMap::at(int part, cv::Vec2f uv) const {
 }
 
 UvMap UvInputMap::apply(const UvMap& raw) const {
+  if (identity()) return raw;
   UvMap m = raw.clone();
-  if (identity()) return m;
   for (int y = 0; y < m.height(); ++y)
     for (int x = 0; x < m.width(); ++x) {
       const int part = m.part.at<uint8_t>(y, x);

@@ -4,8 +4,9 @@
 // target's (u, v) on the training frames where the raw part is the target's. DensePose's U, V and
 // the relocated P^f's differ by a smooth warp of each part (T_o's texels are not DensePose's), which
 // the small G learns slowly: on `tuv synth`'s skirt, frames 48-71, the cubic fitted on 0-47 takes
-// the raw U, V from 9.2 to 5.5 texels of P^f's (median; README, "Training"). G then sees the raw
-// parts with the mapped U, V, and its U, V output adds to those.
+// the raw U, V from 9.2 to 5.5 texels of P^f's (median where the raw part is P^f's; README, "What
+// the cpu preset learns"). G then sees the raw parts with the mapped U, V, and its U, V output
+// adds to those.
 #include <string>
 #include <vector>
 
@@ -23,7 +24,7 @@ struct UvInputMap {
   // terms u^a v^b (a = 0..degree, b = 0..degree - a, in that order); empty: that part as it is.
   std::vector<std::vector<double>> coefficients;
 
-  static int terms(int degree) { return (degree + 1) * (degree + 2) / 2; }
+  static constexpr int terms(int degree) { return (degree + 1) * (degree + 2) / 2; }
   // The least-squares fit on raw[i] against target[i] (IUV files, readIuv; of one size each pair),
   // over the pixels where both have the same body part; a part with fewer than 10 pixels a
   // coefficient stays as it is. Degree 0: no map (nothing read).
@@ -31,7 +32,7 @@ struct UvInputMap {
 
   bool identity() const { return degree == 0; }
   cv::Vec2f at(int part, cv::Vec2f uv) const;  // the mapped U, V, clamped to [0, 1]
-  UvMap apply(const UvMap& raw) const;         // a copy of raw, its U, V mapped
+  UvMap apply(const UvMap& raw) const;         // raw with its U, V mapped (raw itself, shared, when identity())
 
   // {"degree": d, "coefficients": [[...] x 24]}; fromJson: InputError naming `where` for anything else.
   nlohmann::json toJson() const;

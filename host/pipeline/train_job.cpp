@@ -126,18 +126,37 @@ nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) 
   return j;
 }
 
+nlohmann::json readModelJson(const fs::path& file) {
+  try {
+    std::ifstream s(file);
+    return nlohmann::json::parse(s);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string(), std::string("unreadable: ") + e.what());
+  }
+}
+
+// The map G's input goes through: a model folder's own when it has one of the degree asked for
+// (a resumed run goes on with the map its checkpoints learnt with, whatever build fits it now),
+// else fitted on the training frames.
+UvInputMap inputMapOf(const fs::path& model, const TrainOptions& options, const TrainingInputs& in) {
+  const fs::path file = model / "model.json";
+  if (options.inputMap > 0 && fs::exists(file)) {
+    const nlohmann::json j = readModelJson(file);
+    if (j.contains("input_map")) {
+      const UvInputMap stored = UvInputMap::fromJson(j["input_map"], file.string());
+      if (stored.degree == options.inputMap) return stored;
+    }
+  }
+  return UvInputMap::fit(in.raw, in.target, options.inputMap);
+}
+
 // A model.json's options as the code behaved before the ones it lacks existed: those whose
 // default changed what training does at their value before them (2026-12-16 to 12-18); any
 // other at its resolved default, which is what the code did before it.
 void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
-  static const nlohmann::json before{{"identity_start", false},
-                                     {"lambda_ce", 1.0},
-                                     {"foreground_uv_loss", false},
-                                     {"lambda_temporal_l2", 0.0},
-                                     {"decay_from", 1.0},
-                                     {"part_skip", 0.0},
-                                     {"input_map", 0}};
+  static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
+                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0}};
   TrainOptions defaults;
   if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
   const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
@@ -151,13 +170,7 @@ void completeOlderOptions(nlohmann::json& options) {
 void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
   const fs::path file = model / "model.json";
   if (!fs::exists(file)) return;
-  nlohmann::json have;
-  try {
-    std::ifstream s(file);
-    have = nlohmann::json::parse(s);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string(), std::string("unreadable: ") + e.what());
-  }
+  nlohmann::json have = readModelJson(file);
   if (have.contains("options")) completeOlderOptions(have["options"]);
   if (have == wanted) return;
   std::string why = "other settings";
@@ -442,7 +455,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   const TrainOptions options = job.options.resolved();
   checkDeviceSpec(job.devices);
   TrainingInputs in = findInputs(job, options);
-  in.inputMap = UvInputMap::fit(in.raw, in.target, options.inputMap);
+  in.inputMap = inputMapOf(job.out, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, model);
@@ -495,9 +508,8 @@ TrainedModel readTrainedModel(const fs::path& model) {
   if (!fs::exists(model)) throw InputError(model.string(), "no such model folder");
   if (!fs::exists(file)) throw InputError(file.string(), "missing: not a `tuv train` model folder");
   TrainedModel m;
+  const nlohmann::json j = readModelJson(file);
   try {
-    std::ifstream s(file);
-    const nlohmann::json j = nlohmann::json::parse(s);
     if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
     nlohmann::json options = j.at("options");
     completeOlderOptions(options);
