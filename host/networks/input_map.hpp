@@ -1,12 +1,12 @@
 #pragma once
 // The raw U, V's systematic relation to the target (not in the official; `tuv train --input-map`):
 // per body part, a polynomial of degree d in the raw (u, v), fitted by least squares to the
-// target's (u, v) on the training frames where the raw part is the target's. DensePose's U, V and
-// the relocated P^f's differ by a smooth warp of each part (T_o's texels are not DensePose's), which
-// the small G learns slowly: on `tuv synth`'s skirt, frames 48-71, the cubic fitted on 0-47 takes
-// the raw U, V from 9.2 to 5.5 texels of P^f's (median where the raw part is P^f's; README, "What
-// the cpu preset learns"). G then sees the raw parts with the mapped U, V, and its U, V output
-// adds to those.
+// target's (u, v) on the training frames where the raw part is the target's. G then sees the raw
+// parts with the mapped U, V, and its U, V output adds to those. DensePose's U, V and the
+// relocated P^f's differ by a smooth warp of each part (T_o's texels are not DensePose's): on
+// `tuv synth`'s skirt, frames 48-71, the cubic fitted on 0-47 takes the raw U, V from 9.2 to 5.5
+// texels of P^f's (median where the raw part is P^f's). G trained from it with the default losses
+// moves away from it again (README, "Figures measured here", "Where G's error lies").
 #include <string>
 #include <vector>
 

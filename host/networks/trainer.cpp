@@ -104,7 +104,7 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("input_map", inputMap,
         "G sees the raw U, V through a polynomial of this degree per body part, fitted by least squares to the "
         "target's on the training frames (0 = off, the official): DensePose's U, V and P^f's differ by a smooth "
-        "warp of each part, which the small G learns slowly",
+        "warp of each part; the map starts G nearer its target",
         Range::between(0, UvInputMap::kMaxDegree))
       .keyedOnlyWhenChanged(0);
   t.add("part_skip", partSkip,
