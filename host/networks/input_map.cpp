@@ -16,9 +16,7 @@ void termsOf(double u, double v, int degree, double* out) {
   for (int a = 0, k = 0; a <= degree; ++a)
     for (int b = 0; b <= degree - a; ++b) out[k++] = std::pow(u, a) * std::pow(v, b);
 }
-}  // namespace
 
-namespace {
 // One part's normal equations: A^T A (n x n) and A^T [u v] (n x 2), in double.
 struct NormalEquations {
   cv::Mat ata, atb;
@@ -72,7 +70,7 @@ UvInputMap UvInputMap::fit(const std::vector<fs::path>& raw, const std::vector<f
 }
 
 cv::Vec2f UvInputMap::at(int part, cv::Vec2f uv) const {
-  if (degree == 0 || part < 1 || part > kMaxPart || coefficients[part - 1].empty()) return uv;
+  if (identity() || part < 1 || part > kMaxPart || coefficients[part - 1].empty()) return uv;
   const int n = terms(degree);
   double t[terms(kMaxDegree)];
   termsOf(uv[0], uv[1], degree, t);

@@ -138,14 +138,12 @@ nlohmann::json readModelJson(const fs::path& file) {
 // The map G's input goes through: a model folder's own when it has one of the degree asked for
 // (a resumed run goes on with the map its checkpoints learnt with, whatever build fits it now),
 // else fitted on the training frames.
-UvInputMap inputMapOf(const fs::path& model, const TrainOptions& options, const TrainingInputs& in) {
-  const fs::path file = model / "model.json";
-  if (options.inputMap > 0 && fs::exists(file)) {
-    const nlohmann::json j = readModelJson(file);
-    if (j.contains("input_map")) {
-      const UvInputMap stored = UvInputMap::fromJson(j["input_map"], file.string());
-      if (stored.degree == options.inputMap) return stored;
-    }
+// `existing`: the folder's model.json (null when there is none).
+UvInputMap inputMapOf(const nlohmann::json& existing, const fs::path& file, const TrainOptions& options,
+                      const TrainingInputs& in) {
+  if (options.inputMap > 0 && existing.contains("input_map")) {
+    const UvInputMap stored = UvInputMap::fromJson(existing["input_map"], file.string());
+    if (stored.degree == options.inputMap) return stored;
   }
   return UvInputMap::fit(in.raw, in.target, options.inputMap);
 }
@@ -166,11 +164,10 @@ void completeOlderOptions(nlohmann::json& options) {
 }
 
 // The same command resumes (a folder from before an option, trained as that option's value
-// then, too); another one is refused before anything is written.
-void claimModelFolder(const fs::path& model, const nlohmann::json& wanted) {
-  const fs::path file = model / "model.json";
-  if (!fs::exists(file)) return;
-  nlohmann::json have = readModelJson(file);
+// then, too); another one is refused before anything is written. `have`: the folder's
+// model.json (null when there is none).
+void claimModelFolder(const fs::path& model, nlohmann::json have, const nlohmann::json& wanted) {
+  if (have.is_null()) return;
   if (have.contains("options")) completeOlderOptions(have["options"]);
   if (have == wanted) return;
   std::string why = "other settings";
@@ -278,7 +275,10 @@ void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const Tr
   const AtlasLayout atlas = AtlasLayout::densePose(in.tile);
   for (size_t k : contactFrames(in.selected.size(), 3)) {
     const UvMap raw = readIuv(in.raw[k]), target = readIuv(in.target[k]);
-    const UvMap generated = generateIuv(pool, g, raw, {options.every, InferenceOptions().tilePixels, 0, in.inputMap});
+    InferenceOptions inference;
+    inference.every = options.every;
+    inference.inputMap = in.inputMap;
+    const UvMap generated = generateIuv(pool, g, raw, inference);
     Panels panels{{in.frames.read(in.selected[k]), in.frames.name(in.selected[k])}};
     if (!texture.empty()) {
       panels.emplace_back(toBgr8(gatherReference(target, texture, atlas, Sampling::Bilinear)), "T_o via P^f");
@@ -455,10 +455,12 @@ TrainReport runTrainJob(const TrainJob& job) {
   const TrainOptions options = job.options.resolved();
   checkDeviceSpec(job.devices);
   TrainingInputs in = findInputs(job, options);
-  in.inputMap = inputMapOf(job.out, options, in);
+  const fs::path modelFile = job.out / "model.json";
+  const nlohmann::json existing = fs::exists(modelFile) ? readModelJson(modelFile) : nlohmann::json();
+  in.inputMap = inputMapOf(existing, modelFile, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
   const nlohmann::json model = modelJson(options, in);
-  claimModelFolder(job.out, model);
+  claimModelFolder(job.out, existing, model);
 
   TrainReport report;
   report.generator = job.out / "generator.safetensors";
