@@ -15,10 +15,11 @@ namespace {
 DiscriminatorShape tinyShape() { return smallDiscriminator(6, 4); }  // a triplet of U, V, as D_t
 }  // namespace
 
-TEST_CASE("discriminator: a 32 x 32 crop gives the official 2 x 2 logits", "[nn]") {
+TEST_CASE("discriminator: a 32 x 32 crop gives the official 2 x 2 logits, whatever the kernel", "[nn]") {
   TensorPool pool(testDevice());
   DiscriminatorShape s;
   s.channels = 8;  // the paper's 128 changes no size
+  s.kernel = GENERATE(4, 2, 3, 5, 7);
   Discriminator d(pool, s, 1);
   Tensor x(pool, {2, 2, 32, 32});
   CHECK(d.outputShape(x) == std::vector<int64_t>{2, 1, 2, 2});
@@ -27,7 +28,9 @@ TEST_CASE("discriminator: a 32 x 32 crop gives the official 2 x 2 logits", "[nn]
 TEST_CASE("discriminator: device forward and backward against the double reference and its central differences",
           "[nn]") {
   TensorPool pool(testDevice());
-  const DiscriminatorShape shape = tinyShape();
+  DiscriminatorShape shape = tinyShape();
+  shape.kernel = GENERATE(4, 3);  // the official's and an odd one (--d-kernel)
+  INFO("kernel " << shape.kernel);
   Discriminator d(pool, shape, 3);
   const int n = 3, h = 12, w = 13;
   Tensor x(pool, {n, shape.inputChannels, h, w});

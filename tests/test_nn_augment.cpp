@@ -158,6 +158,42 @@ TEST_CASE("augment: seeded draws are reproducible and follow the official distri
     CHECK((d.window.y == 0 && d.window.x == 0));
 }
 
+TEST_CASE("augment: f's ranges change what f draws and nothing else", "[nn]") {
+  const int batch = 2000, frames = 9, h = 40, w = 40, crop = 16;
+  const std::vector<TripletDraw> official = drawTriplets(77, batch, frames, h, w, crop, crop);
+  TransformRanges narrow;
+  narrow.shift = 1;
+  narrow.scale = 0.02;
+  narrow.degrees = 5;
+  TransformRanges none;
+  none.shift = none.degrees = 0;
+  none.scale = 0;
+  const std::vector<TripletDraw> a = drawTriplets(77, batch, frames, h, w, crop, crop, narrow);
+  const std::vector<TripletDraw> b = drawTriplets(77, batch, frames, h, w, crop, crop, none);
+  std::set<int> shifts, degrees, scales;
+  for (int i = 0; i < batch; ++i) {
+    for (const std::vector<TripletDraw>* other : {&a, &b}) {
+      const TripletDraw& d = (*other)[i];
+      CHECK((d.window.source == official[i].window.source && d.window.y == official[i].window.y &&
+             d.window.x == official[i].window.x && d.f.kind == official[i].f.kind &&
+             d.f.centerX == official[i].f.centerX && d.f.centerY == official[i].f.centerY));
+    }
+    shifts.insert({a[i].f.shiftRows, a[i].f.shiftCols});
+    degrees.insert(int(a[i].f.degrees));
+    for (double s : {a[i].f.rowScale, a[i].f.colScale}) scales.insert(int(std::lround(s * 1000)));
+    CHECK((b[i].f.shiftRows == 0 && b[i].f.shiftCols == 0 && b[i].f.degrees == 0));
+    CHECK((b[i].f.rowScale == 1 && b[i].f.colScale == 1));
+  }
+  const auto range = [](const std::set<int>& s) { return std::make_tuple(*s.begin(), *s.rbegin(), s.size()); };
+  CHECK(range(shifts) == std::make_tuple(-1, 1, size_t(3)));
+  CHECK(range(degrees) == std::make_tuple(-5, 4, size_t(10)));  // randint(-5, 5)
+  CHECK(range(scales) == std::make_tuple(980, 1019, size_t(40)));
+
+  for (TransformRanges bad : {TransformRanges{-1, 0.1, 2}, TransformRanges{3, 1.0, 2}, TransformRanges{3, -0.1, 2},
+                              TransformRanges{3, std::nan(""), 2}, TransformRanges{3, 0.1, -2}})
+    CHECK_THROWS_WITH(drawTriplets(1, 4, 10, 20, 20, 8, 8, bad), Catch::Contains("f's ranges"));
+}
+
 TEST_CASE("augment: the reference's f is the official OpenCV scaling and rotation", "[nn]") {
   // U, V linear ramps: bilinear interpolation of a ramp is exact, so all that differs is
   // warpAffine's position, rounded to 1/1024 and then to 1/32 pixel (AB_BITS, INTER_BITS): off by

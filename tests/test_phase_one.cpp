@@ -85,6 +85,14 @@ TEST_CASE("phase one: the official loss schedule", "[nn]") {
   CHECK(LossSchedule::atStep(3999).l2 == Approx(0.99));
   CHECK(LossSchedule::atStep(50000).temporal == 1);  // 0.1 x 1.1^25 capped
   CHECK(LossSchedule::atStep(240000).l2 == 0.3);     // 0.99^120 = 0.299, floored
+  ScheduleRates r;
+  r.floor = 0.5;
+  r.ceiling = 0.2;
+  CHECK(LossSchedule::atStep(240000, r).l2 == 0.5);
+  CHECK(LossSchedule::atStep(240000, r).temporal == 0.2);
+  CHECK(LossSchedule::atStep(2000, r).smoothness == Approx(0.11));  // under the ceiling yet
+  CHECK(LossSchedule::phaseThreeAtStep(240000, r).l2 == 0.5);
+  CHECK(LossSchedule::phaseThreeAtStep(1, r).image == 0.2);  // 0.8 from the start, capped
 }
 
 TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {

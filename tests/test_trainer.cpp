@@ -154,6 +154,29 @@ TEST_CASE("trainer: the loss weights multiply the official schedule, and reach t
   CHECK(g[0] != g[1]);
 }
 
+TEST_CASE("trainer: f's ranges and the discriminators' kernel reach the networks", "[nn]") {
+  const Data data("trainer_f_ranges");
+  TensorPool pool(testDevice());
+  auto afterOneStep = [&](const TrainOptions& o) {
+    Trainer trainer({&pool.device()}, o, trainingData(data));
+    trainer.step();
+    Checkpoint c;
+    trainer.save(c);
+    return c.tensors;
+  };
+  const TrainOptions official = tinyOptions();
+  TrainOptions still = official;
+  still.transforms = {0, 0, 0};  // real triplets: one frame three times
+  const auto a = afterOneStep(official), b = afterOneStep(still);
+  CHECK(a.at("dt.input.weight").data != b.at("dt.input.weight").data);
+  CHECK(a.at("ds.input.weight").data == b.at("ds.input.weight").data);  // D_s never sees them
+  TrainOptions odd = official;
+  odd.discriminatorKernel = 3;
+  const auto c = afterOneStep(odd);
+  CHECK(c.at("dt.input.weight").shape == std::vector<int64_t>{8, 6, 3, 3});
+  CHECK(a.at("dt.input.weight").shape == std::vector<int64_t>{8, 6, 4, 4});
+}
+
 TEST_CASE("trainer: phase 1's rate falls geometrically after --decay-from to phase 3's, and reaches Adam", "[nn]") {
   TrainOptions o;
   o.phase1 = 100;
@@ -263,6 +286,10 @@ TEST_CASE("trainer: a checkpoint of other shapes is refused and changes nothing"
     t.step();
     t.save(c);
   }
+  TrainOptions otherD = o;
+  otherD.discriminatorKernel = 3;
+  Trainer d({&pool.device()}, otherD, trainingData(data));
+  CHECK_THROWS_WITH(d.load(c, "old.safetensors"), Catch::Contains("old.safetensors"));
   o.channels = 16;
   Trainer t({&pool.device()}, o, trainingData(data));
   const std::vector<float> before = flatWeights(t.generator());

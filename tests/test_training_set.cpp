@@ -69,6 +69,25 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   CHECK(again.real.download() == batch.real.download());
   CHECK(other.input.download() != input);
 
+  // f's ranges (TrainOptions::transforms) reach the real triplets: with none, each is its start
+  // frame's target three times; the rest of the batch is as it was.
+  TransformRanges none{0, 0, 0};
+  TripletBatch still = set.batch(9, triplets, crop, 0, triplets, none);
+  CHECK(still.input.download() == input);
+  const std::vector<float> real = still.real.download();
+  CHECK(real != batch.real.download());
+  for (int b = 0; b < triplets; ++b) {
+    const CropWindow& win = draws[b].window;
+    const UvMap start = readIuv(files.target[win.source]);
+    for (int t = 0; t < 3; ++t)
+      for (int y = 0; y < crop; ++y)
+        for (int x = 0; x < crop; ++x) {
+          const size_t p = size_t(y) * crop + x, item = size_t(t) * triplets + b;
+          INFO("triplet " << b << " frame " << t << " pixel " << x << "," << y);
+          REQUIRE(real[(item * 3 + 1) * plane + p] == start.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
+        }
+  }
+
   // The SMPL-style input (--input uv): the same batch's raw U, V alone.
   TrainingSet uvOnly(pool, files.raw, files.target, 2, false);
   TripletBatch uvBatch = uvOnly.batch(9, triplets, crop);

@@ -14,8 +14,14 @@ BatchNormOptions officialNorm() {
   return o;
 }
 
-Conv2dShape inputConv(const DiscriminatorShape& s) { return {s.inputChannels, s.channels, s.kernel, 1, 2, true}; }
-Conv2dShape blockConv(const DiscriminatorShape& s) { return {s.channels, s.channels, s.kernel, 2, 1, false}; }
+// Pads of the official 4x4 (2 and 1) for any kernel: the input keeps H + 1 (an even kernel) or
+// H, each block halves it (rounded up).
+Conv2dShape inputConv(const DiscriminatorShape& s) {
+  return {s.inputChannels, s.channels, s.kernel, 1, s.kernel / 2, true};
+}
+Conv2dShape blockConv(const DiscriminatorShape& s) {
+  return {s.channels, s.channels, s.kernel, 2, (s.kernel - 1) / 2, false};
+}
 
 void xavier(Conv2d& conv, uint64_t seed) {
   const Conv2dShape& s = conv.shape();

@@ -1,9 +1,9 @@
 #pragma once
 // The TemporalUV discriminators D_s, D_t, D_img (issue 14; the official tools/net.py
 // `discriminator`): a 4x4 convolution to C channels and ReLU; blocks of a 4x4 stride-2
-// convolution without bias, batch norm (always batch statistics, as the official
-// is_training=True; no learned scale) and ReLU; a per-pixel dense layer to one logit. forward()
-// gives the logits: the sigmoid is in the loss (BceWithLogits), which is the stable form.
+// convolution without bias (DiscriminatorShape::kernel: 4, the official's, for both), batch norm (always batch
+// statistics, as the official is_training=True; no learned scale) and ReLU; a per-pixel dense layer to one logit.
+// forward() gives the logits: the sigmoid is in the loss (BceWithLogits), which is the stable form.
 //
 // The first convolution pads 2 on every side (out: H + 1), where the official TF "SAME" pads 1
 // before and 2 after (out: H): this engine's padding is symmetric. The blocks then give the same

@@ -17,16 +17,16 @@ constexpr double kUvScale2 = ol::kUvScale * ol::kUvScale;  // the 0..255 terms a
 LossSchedule LossSchedule::atStep(int step, const ScheduleRates& r) {
   const int updates = std::max(step, 0) / std::max(r.every, 1);
   LossSchedule s;
-  s.l2 = s.gradient = s.uv = std::max(0.3, std::pow(r.decay, updates));
-  s.temporal = s.smoothness = std::min(1.0, 0.1 * std::pow(r.growth, updates));
+  s.l2 = s.gradient = s.uv = std::max(r.floor, std::pow(r.decay, updates));
+  s.temporal = s.smoothness = std::min(r.ceiling, 0.1 * std::pow(r.growth, updates));
   return s;
 }
 
 LossSchedule LossSchedule::phaseThreeAtStep(int step, const ScheduleRates& r) {
   const int updates = std::max(step, 0) / std::max(r.every, 1);
   LossSchedule s;
-  s.l2 = s.gradient = s.uv = std::max(0.3, 0.8 * std::pow(r.decay, updates));
-  s.temporal = s.image = s.imageL2 = std::min(1.0, 0.8 * std::pow(r.growth, updates));
+  s.l2 = s.gradient = s.uv = std::max(r.floor, 0.8 * std::pow(r.decay, updates));
+  s.temporal = s.image = s.imageL2 = std::min(r.ceiling, 0.8 * std::pow(r.growth, updates));
   s.smoothness = 0;  // the official factor_uv_gradient = 0.0, multiplied by 1.1
   s.gan = 30;
   return s;

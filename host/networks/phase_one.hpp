@@ -57,6 +57,8 @@ struct ScheduleRates {
   int every = 2000;     // steps between updates
   double decay = 0.99;  // the L2, gradient and D_s factors' per update
   double growth = 1.1;  // the D_t, smoothness and image factors' per update
+  double floor = 0.3;   // the decaying factors stop here
+  double ceiling = 1;   // the growing factors stop here
 };
 
 struct LossSchedule {

@@ -47,13 +47,21 @@ void LossWeights::declare(ParamTable& t) {
   t.add("schedule_every", schedule.every, "steps between the loss schedule's updates (the official 2000)",
         Range::between(1, 10000000));
   t.add("schedule_decay", schedule.decay,
-        "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under 0.3)",
+        "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under "
+        "--schedule-floor)",
         Range::between(0, 10))
       .keyedOnlyWhenChanged(ScheduleRates().decay);
   t.add("schedule_growth", schedule.growth,
-        "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over 1)",
+        "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over "
+        "--schedule-ceiling)",
         Range::between(0, 10))
       .keyedOnlyWhenChanged(ScheduleRates().growth);
+  t.add("schedule_floor", schedule.floor,
+        "the decaying weights (L2, gradient, D_s) stop at this factor (the official 0.3)", Range::between(0, 10))
+      .keyedOnlyWhenChanged(ScheduleRates().floor);
+  t.add("schedule_ceiling", schedule.ceiling,
+        "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)", Range::between(0, 10))
+      .keyedOnlyWhenChanged(ScheduleRates().ceiling);
 }
 
 LossSchedule LossWeights::apply(LossSchedule s) const {
@@ -88,6 +96,21 @@ void TrainOptions::declare(ParamTable& t) {
       .keyedOnlyWhenChanged(GeneratorShape().slope);
   t.add("d_channels", discriminatorChannels, "the discriminators' channels" + fromPreset, Range::between(0, 1024));
   t.add("d_blocks", discriminatorBlocks, "the discriminators' stride-2 blocks", Range::between(1, 8));
+  t.add("d_kernel", discriminatorKernel, "the discriminators' kernel size (the official 4)", Range::between(2, 15))
+      .keyedOnlyWhenChanged(DiscriminatorShape().kernel);  // as --slope
+  const TransformRanges official;
+  t.add("f_shift", transforms.shift,
+        "D_t's real triplets, the random f: its shifts, -N..N pixels in rows and columns (the official 3; 0: no "
+        "shifts)",
+        Range::between(0, 64))
+      .keyedOnlyWhenChanged(official.shift);
+  t.add("f_scale", transforms.scale,
+        "the random f: its scales, 1 - S .. 1 + S in steps of 0.001 (the official 0.1; 0: no scaling)",
+        Range::between(0, 0.5))
+      .keyedOnlyWhenChanged(official.scale);
+  t.add("f_degrees", transforms.degrees,
+        "the random f: its rotations, -N..N-1 whole degrees (the official 2; 0: no rotations)", Range::between(0, 45))
+      .keyedOnlyWhenChanged(official.degrees);
   t.add("triplets", triplets, "triplets per batch" + fromPreset, Range::between(0, 4096));
   t.add("crop", crop, "crop size in pixels (after --every)", Range::between(8, 1024));
   t.add("every", every, "train and infer at every k-th pixel (the official: 4 on 940x720 frames)",
@@ -180,6 +203,7 @@ DiscriminatorShape TrainOptions::discriminatorShape(int inputChannels) const {
   s.inputChannels = inputChannels;
   s.channels = discriminatorChannels;
   s.blocks = discriminatorBlocks;
+  s.kernel = discriminatorKernel;
   return s;
 }
 
@@ -341,7 +365,8 @@ void Trainer::step() {
     for (auto& [prefix, adam] : optimizers(*r)) adam->setRate(rate);
   SplitMix64 mix{options_.seed ^ (uint64_t(s) * 0xD1B54A32D192ED03ull)};
   const uint64_t seed = mix.next();
-  for (auto& r : replicas_) r->batch = r->data->batch(seed, options_.triplets, options_.crop, r->first, r->count);
+  for (auto& r : replicas_)
+    r->batch = r->data->batch(seed, options_.triplets, options_.crop, r->first, r->count, options_.transforms);
   const LossSchedule schedule = options_.scheduleAt(phase, inPhase);
   const ModelsOf gAndSpatial = [](Replica& r) { return std::vector<Model*>{r.g.get(), r.spatial.get()}; };
   const ModelsOf temporal = [](Replica& r) { return std::vector<Model*>{r.temporal.get()}; };

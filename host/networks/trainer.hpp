@@ -55,8 +55,10 @@ struct TrainOptions {
   int channels = 0, blocks = 0, kernel = 0;  // G
   double slope = GeneratorShape().slope;     // G's LeakyReLU, the official's
   int discriminatorChannels = 0;
-  int discriminatorBlocks = 4;  // 32 x 32 crops -> 2 x 2 logits, as the official
-  int triplets = 0;             // per batch
+  int discriminatorBlocks = 4;                            // 32 x 32 crops -> 2 x 2 logits, as the official
+  int discriminatorKernel = DiscriminatorShape().kernel;  // the official 4
+  TransformRanges transforms;                             // the random f of D_t's real triplets
+  int triplets = 0;                                       // per batch
   int crop = 32;
   int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
   bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)

@@ -94,9 +94,9 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
   return batch(seed, triplets, crop, 0, triplets);
 }
 
-TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first, int count) {
+TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first, int count, const TransformRanges& f) {
   if (first < 0 || count < 1 || first + count > triplets) throw Error("training set: a shard outside the batch");
-  const std::vector<TripletDraw> all = drawTriplets(seed, triplets, frames_, height_, width_, crop, crop);
+  const std::vector<TripletDraw> all = drawTriplets(seed, triplets, frames_, height_, width_, crop, crop, f);
   const std::vector<TripletDraw> draws(all.begin() + first, all.begin() + first + count);
   const int64_t items = 3 * int64_t(count);
   auto shaped = [&](int channels) { return std::vector<int64_t>{items, channels, crop, crop}; };

@@ -36,8 +36,9 @@ class TrainingSet {
   int width() const { return width_; }
   // `triplets` triplets of crop x crop pixels from `seed`: the same seed, the same batch.
   TripletBatch batch(uint64_t seed, int triplets, int crop);
-  // Triplets [first, first + count) of that batch: one shard of a data-parallel step.
-  TripletBatch batch(uint64_t seed, int triplets, int crop, int first, int count);
+  // Triplets [first, first + count) of that batch: one shard of a data-parallel step; `f`: the
+  // real triplets' random f.
+  TripletBatch batch(uint64_t seed, int triplets, int crop, int first, int count, const TransformRanges& f = {});
 
  private:
   TensorPool& pool_;

@@ -1,5 +1,6 @@
 #include "host/nn/augment.hpp"
 
+#include <algorithm>
 #include <array>
 #include <climits>
 #include <cmath>
@@ -126,13 +127,18 @@ void uploadTo(Device& device, cl::Buffer& buffer, size_t& capacity, const void* 
 }  // namespace
 
 std::vector<TripletDraw> drawTriplets(uint64_t seed, int batch, int frames, int height, int width, int cropHeight,
-                                      int cropWidth) {
+                                      int cropWidth, const TransformRanges& ranges) {
   if (batch < 0) throw Error("augment: a batch of " + std::to_string(batch));
   if (frames < kTripletFrames)
     throw Error("augment: " + std::to_string(frames) + " frames, a triplet needs " + std::to_string(kTripletFrames));
   if (cropHeight <= 0 || cropWidth <= 0 || cropHeight > height || cropWidth > width)
     throw Error("augment: crops of " + std::to_string(cropHeight) + " x " + std::to_string(cropWidth) +
                 " do not fit frames of " + std::to_string(height) + " x " + std::to_string(width));
+  if (ranges.shift < 0 || ranges.degrees < 0 || !(ranges.scale >= 0 && ranges.scale < 1))
+    throw Error("augment: f's ranges: a shift and degrees >= 0 and a scale in 0..1 expected");
+  // below(n) draws 0..n-1; a range of 0 still draws (below(1) = 0), so other draws stay put.
+  const int shifts = 2 * ranges.shift + 1, permille = int(std::lround(ranges.scale * 1000));
+  const int scales = std::max(1, 2 * permille), angles = std::max(1, 2 * ranges.degrees);
   SplitMix64 rng{seed};
   std::vector<TripletDraw> draws(batch);
   for (TripletDraw& d : draws) {
@@ -140,11 +146,11 @@ std::vector<TripletDraw> drawTriplets(uint64_t seed, int batch, int frames, int 
     d.window.y = rng.below(height - cropHeight);
     d.window.x = rng.below(width - cropWidth);
     AffineParams& f = d.f;
-    f.shiftRows = rng.below(7) - 3;
-    f.shiftCols = rng.below(7) - 3;
-    f.rowScale = (900 + rng.below(200)) / 1000.0;
-    f.colScale = (900 + rng.below(200)) / 1000.0;
-    f.degrees = rng.below(4) - 2;
+    f.shiftRows = rng.below(shifts) - ranges.shift;
+    f.shiftCols = rng.below(shifts) - ranges.shift;
+    f.rowScale = (1000 - permille + rng.below(scales)) / 1000.0;
+    f.colScale = (1000 - permille + rng.below(scales)) / 1000.0;
+    f.degrees = rng.below(angles) - ranges.degrees;
     f.centerX = rng.below(height / 3);
     f.centerY = rng.below(width);
     const double shiftSwitch = rng.uniform(), scaleSwitch = rng.uniform(), rotateSwitch = rng.uniform();

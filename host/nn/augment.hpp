@@ -49,6 +49,16 @@ struct AffineParams {
   int shiftRows = 0, shiftCols = 0;   // Shift: content moves down / right, wrapping around
 };
 
+// The ranges f's parameters are drawn from, the official's by default. Each is drawn in whole
+// steps as the official's randint: shifts of -shift..shift pixels, scales (1000 - s .. 1000 + s - 1)
+// / 1000 with s = scale x 1000, angles of -degrees..degrees - 1. A range of 0 makes its kind the
+// identity; the kinds' chances stay the official's.
+struct TransformRanges {
+  int shift = 3;
+  double scale = 0.1;
+  int degrees = 2;
+};
+
 // One batch element of a training step: the window's start frame and crop, and its f.
 struct TripletDraw {
   CropWindow window;  // window.source: the first of the 3 frames
@@ -57,10 +67,11 @@ struct TripletDraw {
 
 // The official draws (above) for `batch` elements from frames x height x width sequences,
 // crops of cropHeight x cropWidth, from splitmix64 seeded with `seed`: the same seed gives the
-// same draws everywhere. Every parameter of f is drawn, whichever kind is chosen. Error when
-// there are fewer than 3 frames or the crop is larger than the frames.
+// same draws everywhere. Every parameter of f is drawn, whichever kind is chosen, so the ranges
+// change f and nothing else. Error when there are fewer than 3 frames, the crop is larger than
+// the frames or a range is negative or not finite (a scale of 1 or more).
 std::vector<TripletDraw> drawTriplets(uint64_t seed, int batch, int frames, int height, int width, int cropHeight,
-                                      int cropWidth);
+                                      int cropWidth, const TransformRanges& ranges = {});
 
 class Augment {
  public:
