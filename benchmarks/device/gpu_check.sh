@@ -55,6 +55,9 @@ pack() {
     cp .device/bundle.sha256 ".device/part$n/"
   done
   for i in $(seq 1 "$n"); do echo "$n" >".device/part$i/part-count"; done
+  # xz itself, for a machine without it (its liblzma beside it).
+  mkdir -p .device/part1/tools
+  cp -L /usr/bin/xz "$(ldd /usr/bin/xz | awk '/liblzma/ {print $3}')" .device/part1/tools/
   rm -rf "$stage" .device/bundle.tar.xz
   echo "gpu_check: $n parts:" >&2
   du -sh .device/part* >&2
@@ -66,6 +69,7 @@ unpack() {
   mkdir -p "$bundle/parts"
   cp "$part"/bundle.part* "$bundle/parts/"
   cp "$part/bundle.sha256" "$part/part-count" "$bundle/"
+  [ -d "$part/tools" ] && cp -r "$part/tools" "$bundle/"
   local have want
   have=$(find "$bundle/parts" -name 'bundle.part*' | wc -l)
   want=$(cat "$bundle/part-count")
@@ -76,7 +80,9 @@ unpack() {
     echo "gpu_check: the parts do not make the packed bundle (sha256)" >&2
     exit 1
   }
-  mkdir -p "$bundle/root" && tar -C "$bundle/root" -xJf "$bundle/bundle.tar.xz"
+  local xz=xz
+  command -v xz >/dev/null || xz="env LD_LIBRARY_PATH=$bundle/tools $bundle/tools/xz"
+  mkdir -p "$bundle/root" && $xz -dc "$bundle/bundle.tar.xz" | tar -C "$bundle/root" -xf -
   rm -rf "$bundle/parts" "$bundle/bundle.tar.xz"
   echo "gpu_check: unpacked into $bundle/root"
 }
