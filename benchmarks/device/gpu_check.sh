@@ -7,28 +7,33 @@
 #
 #   here    benchmarks/device/gpu_check.sh pack
 #           -> .device/part1/, .device/part2/, ... (ignored by git; each under 48 MiB)
-#   there   one call per part, back to back (carry: [".device/partN"]):
-#             bash benchmarks/device/gpu_check.sh unpack .device/partN
-#           then, in the call of the last part, or the next:
-#             bash benchmarks/device/gpu_check.sh run [SECONDS]
+#   there   one call per part, back to back (carry: [".device/partN"]; the machine keeps /root
+#           only while warm, 30 s), the last one with the run:
+#             bash benchmarks/device/gpu_check.sh unpack .device/part1
+#             bash benchmarks/device/gpu_check.sh unpack .device/part2 && bash benchmarks/device/gpu_check.sh run 90
 #
 # `run` finds libnvidia-opencl.so.1 and gives the ICD loader a vendor file for it, lists the
 # devices, runs the network tests on the GPU, makes a synthetic run (tuv run --synth: every
 # stage on the GPU), then trains the paper and the cpu presets for SECONDS each (default 120) on
 # it, and writes what it saw to $OUT (or ./device-out): devices.txt, tests.txt, run.txt,
-# train-paper.txt, train-cpu.txt, summary.txt.
+# train-paper.txt, train-cpu.txt, summary.txt. Every step has a time limit: the whole run stays
+# under about 5 + 240 + 240 + 2 x SECONDS s (8 min at 90).
 # Here, `run` works the same on PoCL (no NVIDIA library: the loader's own vendors), which is how
 # the script itself is tested.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
 usage() {
-  sed -n '2,21p' "$0" >&2
+  sed -n '2,23p' "$0" >&2
   exit 2
 }
 
 # The shared libraries a binary loads, glibc's own left to the machine it runs on.
 closure() {
+  if ldd "$@" | grep -q 'not found'; then
+    ldd "$@" | grep 'not found' >&2
+    exit 1
+  fi
   ldd "$@" | awk '$3 ~ /^\// {print $3}' | sort -u |
     grep -v -E '/(libc|libm|libpthread|libdl|librt|libresolv|ld-linux-x86-64)\.so'
 }
@@ -40,7 +45,9 @@ pack() {
     exit 1
   fi
   rm -rf .device && mkdir -p "$stage/lib" "$stage/bin"
-  grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >>.git/info/exclude
+  local exclude
+  exclude=$(git rev-parse --git-path info/exclude)
+  grep -qx '/.device/' "$exclude" 2>/dev/null || echo '/.device/' >>"$exclude"
   cp build/tuv build/tuv_tests "$stage/bin/"
   closure build/tuv build/tuv_tests | xargs -I{} cp -L {} "$stage/lib/"
   echo "gpu_check: compressing $(du -sh "$stage" | cut -f1)" >&2
@@ -58,7 +65,7 @@ pack() {
   # xz itself, for a machine without it (its liblzma beside it).
   mkdir -p .device/part1/tools
   cp -L /usr/bin/xz "$(ldd /usr/bin/xz | awk '/liblzma/ {print $3}')" .device/part1/tools/
-  rm -rf "$stage" .device/bundle.tar.xz
+  rm -rf "$stage" .device/bundle.tar.xz .device/bundle.sha256
   echo "gpu_check: $n parts:" >&2
   du -sh .device/part* >&2
 }
@@ -66,10 +73,14 @@ pack() {
 bundle=/root/tuv-device
 unpack() {
   local part=${1:?unpack needs a part folder}
+  # Parts of another pack (another sha256) start over.
+  if [ -f "$bundle/bundle.sha256" ] && ! cmp -s "$bundle/bundle.sha256" "$part/bundle.sha256"; then
+    rm -rf "$bundle"
+  fi
   mkdir -p "$bundle/parts"
   cp "$part"/bundle.part* "$bundle/parts/"
   cp "$part/bundle.sha256" "$part/part-count" "$bundle/"
-  [ -d "$part/tools" ] && cp -r "$part/tools" "$bundle/"
+  [ -d "$part/tools" ] && cp -r "$part/tools" "$bundle/" && chmod +x "$bundle/tools/xz"
   local have want
   have=$(find "$bundle/parts" -name 'bundle.part*' | wc -l)
   want=$(cat "$bundle/part-count")
@@ -82,24 +93,57 @@ unpack() {
   }
   local xz=xz
   command -v xz >/dev/null || xz="env LD_LIBRARY_PATH=$bundle/tools $bundle/tools/xz"
-  mkdir -p "$bundle/root" && $xz -dc "$bundle/bundle.tar.xz" | tar -C "$bundle/root" -xf -
+  rm -rf "$bundle/root" && mkdir -p "$bundle/root"
+  $xz -dc "$bundle/bundle.tar.xz" | tar -C "$bundle/root" -xf -
   rm -rf "$bundle/parts" "$bundle/bundle.tar.xz"
   echo "gpu_check: unpacked into $bundle/root"
 }
 
-# The ICD loader reads vendor files from OCL_ICD_VENDORS: one for NVIDIA's library if there is one.
+# The ICD loader reads vendor files from OCL_ICD_VENDORS: one for NVIDIA's library if there is
+# one, the mounted driver's first (/usr/local/nvidia), a 64-bit one. Its folder goes on the
+# library path too: the library loads libcuda.so.1 and others beside it by name.
+nvidia_dir=""
 use_nvidia_opencl() {
-  local lib
-  lib=$( (ldconfig -p 2>/dev/null | awk '/libnvidia-opencl\.so\.1/ {print $NF}'
-    find /usr/local/nvidia /usr/lib /usr/lib64 -name 'libnvidia-opencl.so.1' 2>/dev/null) | head -1 || true)
+  local candidates lib
+  candidates=$( (find -L /usr/local/nvidia /usr/lib/x86_64-linux-gnu /usr/lib64 /usr/lib \
+    -name 'libnvidia-opencl.so.1' \( -type f -o -type l \) -readable 2>/dev/null
+    ldconfig -p 2>/dev/null | awk '/libnvidia-opencl\.so\.1 .*x86-64/ {print $NF}') | awk '!seen[$0]++' || true)
+  echo "gpu_check: libnvidia-opencl.so.1 found: ${candidates:-none}" | tr '\n' ' ' | tee -a "$out/summary.txt"
+  echo | tee -a "$out/summary.txt"
+  lib=$(echo "$candidates" | head -1)
   if [ -z "$lib" ]; then
-    echo "gpu_check: no libnvidia-opencl.so.1 on this machine; the loader's own vendors" | tee -a "$out/summary.txt"
+    echo "gpu_check: the loader's own vendors then" | tee -a "$out/summary.txt"
     return 0
   fi
   mkdir -p "$bundle/vendors"
   echo "$lib" >"$bundle/vendors/nvidia.icd"
   export OCL_ICD_VENDORS=$bundle/vendors
+  nvidia_dir=$(dirname "$lib")
   echo "gpu_check: NVIDIA OpenCL: $lib" | tee -a "$out/summary.txt"
+}
+
+# A bundled program: the bundle's libraries first, then the driver's, then the machine's.
+tuv_env() {
+  env LD_LIBRARY_PATH="$root/lib${nvidia_dir:+:$nvidia_dir}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
+    TUV_CACHE_DIR="$bundle/cache" "$@"
+}
+tuv_env_exec() {  # the same in place of the (sub)shell: its pid becomes the program's
+  exec env LD_LIBRARY_PATH="$root/lib${nvidia_dir:+:$nvidia_dir}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
+    TUV_CACHE_DIR="$bundle/cache" "$@"
+}
+
+# What to look at when no device comes up.
+diagnose() {
+  {
+    set +e # each line says what it can
+    echo "--- no OpenCL device: diagnosis"
+    tuv_env env OCL_ICD_DEBUG=15 "$root/bin/tuv" devices 2>&1 | tail -20
+    [ -n "$nvidia_dir" ] && ldd "$(cat "$bundle/vendors/nvidia.icd")" 2>&1 | grep -E 'not found|cuda' | head
+    find /usr/local/nvidia -maxdepth 2 \( -iname '*opencl*' -o -iname 'libcuda*' \) 2>/dev/null | head
+    nvidia-smi -L 2>&1 | head -3
+    cat /etc/OpenCL/vendors/*.icd 2>/dev/null
+    true
+  } | tee -a "$out/summary.txt"
 }
 
 # Trains `preset` for `seconds` and gives its steps/s after the first step (the kernel builds and
@@ -107,22 +151,29 @@ use_nvidia_opencl() {
 train_for() {
   local preset=$1 seconds=$2 model="$bundle/model-$1" log="$out/train-$1.txt"
   rm -rf "$model"
-  "$root/bin/tuv" train --run "$bundle/run" --out "$model" --preset "$preset" --variant v2 --log-every 1 \
-    --sample-every 1000000 --checkpoint-every 1000000 >"$log" 2>&1 &
+  # $! is tuv itself (the subshell execs env, env execs tuv), so the signals below reach it.
+  (tuv_env_exec "$root/bin/tuv" train --run "$bundle/run" --out "$model" --preset "$preset" --variant v2 \
+    --log-every 1 --sample-every 1000000 --checkpoint-every 1000000 >"$log" 2>&1) &
   local pid=$! begin=$SECONDS first_time="" first_rows=0 rows=0
+  count_rows() {
+    if [ -f "$model/loss.csv" ]; then rows=$(($(wc -l <"$model/loss.csv") - 1)); fi
+  }
   while kill -0 "$pid" 2>/dev/null && [ $((SECONDS - begin)) -lt "$seconds" ]; do
     sleep 1
-    [ -f "$model/loss.csv" ] && rows=$(($(wc -l <"$model/loss.csv") - 1))
+    count_rows
     if [ -z "$first_time" ] && [ "$rows" -ge 1 ]; then
       first_time=$(date +%s.%N)
       first_rows=$rows
     fi
   done
+  count_rows
   local end_time
   end_time=$(date +%s.%N)
-  kill -TERM "$pid" 2>/dev/null || true  # not INT: a background job ignores it
+  kill -TERM "$pid" 2>/dev/null || true # not INT: a background job ignores it
+  for _ in $(seq 10); do kill -0 "$pid" 2>/dev/null && sleep 1; done
+  kill -KILL "$pid" 2>/dev/null || true
   wait "$pid" 2>/dev/null || true
-  local rate="no step done"
+  local rate="too few steps to time"
   [ -n "$first_time" ] && [ "$rows" -gt "$first_rows" ] &&
     rate=$(awk -v n=$((rows - first_rows)) -v a="$first_time" -v b="$end_time" \
       'BEGIN {printf "%.4g steps/s (%d steps in %.1f s after the first)", n / (b - a), n, b - a}')
@@ -138,18 +189,23 @@ run() {
     exit 1
   }
   mkdir -p "$out" && : >"$out/summary.txt"
-  export LD_LIBRARY_PATH=$root/lib TUV_CACHE_DIR=$bundle/cache
   use_nvidia_opencl
-  "$root/bin/tuv" devices | tee "$out/devices.txt"
+  if ! tuv_env "$root/bin/tuv" devices >"$out/devices.txt" 2>&1; then
+    tee -a "$out/summary.txt" <"$out/devices.txt"
+    diagnose
+    exit 1
+  fi
+  cat "$out/devices.txt"
   # The network layers against their C++ references, on the first device.
-  (cd "$root" && timeout 180 bin/tuv_tests "[nn]" >"$out/tests.txt" 2>&1) && tests=passed || tests="failed or timed out"
+  local tests="failed or timed out"
+  (cd "$root" && tuv_env timeout -k 10 240 bin/tuv_tests "[nn]" >"$out/tests.txt" 2>&1) && tests=passed
   echo "tuv_tests [nn]: $tests ($(tail -2 "$out/tests.txt" | tr '\n' ' '))" | tee -a "$out/summary.txt"
   # A finished synthetic run to train on (frames, raw IUV, P^f, T_o): the whole pipeline on the GPU.
   local start=$SECONDS
-  "$root/bin/tuv" run --synth --out "$bundle/run" >"$out/run.txt" 2>&1 || {
-    echo "tuv run --synth failed: $(tail -1 "$out/run.txt")" | tee -a "$out/summary.txt"
-    return 1
-  }
+  if ! tuv_env timeout -k 10 240 "$root/bin/tuv" run --synth --out "$bundle/run" >"$out/run.txt" 2>&1; then
+    echo "tuv run --synth failed or timed out: $(tail -1 "$out/run.txt")" | tee -a "$out/summary.txt"
+    exit 1
+  fi
   echo "tuv run --synth: $((SECONDS - start)) s" | tee -a "$out/summary.txt"
   train_for paper "$seconds"
   train_for cpu "$seconds"
