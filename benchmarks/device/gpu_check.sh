@@ -45,9 +45,6 @@ pack() {
     exit 1
   fi
   rm -rf .device && mkdir -p "$stage/lib" "$stage/bin"
-  local exclude
-  exclude=$(git rev-parse --git-path info/exclude)
-  grep -qx '/.device/' "$exclude" 2>/dev/null || echo '/.device/' >>"$exclude"
   cp build/tuv build/tuv_tests "$stage/bin/"
   closure build/tuv build/tuv_tests | xargs -I{} cp -L {} "$stage/lib/"
   echo "gpu_check: compressing $(du -sh "$stage" | cut -f1)" >&2
