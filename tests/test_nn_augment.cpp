@@ -165,9 +165,7 @@ TEST_CASE("augment: f's ranges change what f draws and nothing else", "[nn]") {
   narrow.shift = 1;
   narrow.scale = 0.02;
   narrow.degrees = 5;
-  TransformRanges none;
-  none.shift = none.degrees = 0;
-  none.scale = 0;
+  const TransformRanges none{0, 0, 0};
   const std::vector<TripletDraw> a = drawTriplets(77, batch, frames, h, w, crop, crop, narrow);
   const std::vector<TripletDraw> b = drawTriplets(77, batch, frames, h, w, crop, crop, none);
   std::set<int> shifts, degrees, scales;

@@ -120,14 +120,12 @@ use_nvidia_opencl() {
 }
 
 # A bundled program: the bundle's libraries first, then the driver's, then the machine's.
-tuv_env() {
-  env LD_LIBRARY_PATH="$root/lib${nvidia_dir:+:$nvidia_dir}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
-    TUV_CACHE_DIR="$bundle/cache" "$@"
-}
-tuv_env_exec() {  # the same in place of the (sub)shell: its pid becomes the program's
+# tuv_env_exec replaces the (sub)shell it runs in, so that its pid becomes the program's.
+tuv_env_exec() {
   exec env LD_LIBRARY_PATH="$root/lib${nvidia_dir:+:$nvidia_dir}${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
     TUV_CACHE_DIR="$bundle/cache" "$@"
 }
+tuv_env() { (tuv_env_exec "$@"); }
 
 # What to look at when no device comes up.
 diagnose() {
@@ -143,6 +141,11 @@ diagnose() {
   } | tee -a "$out/summary.txt"
 }
 
+# The steps a model folder has logged (loss.csv's rows), 0 before its first.
+loss_rows() {
+  if [ -f "$1/loss.csv" ]; then echo $(($(wc -l <"$1/loss.csv") - 1)); else echo 0; fi
+}
+
 # Trains `preset` for `seconds` and gives its steps/s after the first step (the kernel builds and
 # the first step's allocations left out), from the rows loss.csv gains (one per step).
 train_for() {
@@ -152,18 +155,15 @@ train_for() {
   (tuv_env_exec "$root/bin/tuv" train --run "$bundle/run" --out "$model" --preset "$preset" --variant v2 \
     --log-every 1 --sample-every 1000000 --checkpoint-every 1000000 >"$log" 2>&1) &
   local pid=$! begin=$SECONDS first_time="" first_rows=0 rows=0
-  count_rows() {
-    if [ -f "$model/loss.csv" ]; then rows=$(($(wc -l <"$model/loss.csv") - 1)); fi
-  }
   while kill -0 "$pid" 2>/dev/null && [ $((SECONDS - begin)) -lt "$seconds" ]; do
     sleep 1
-    count_rows
+    rows=$(loss_rows "$model")
     if [ -z "$first_time" ] && [ "$rows" -ge 1 ]; then
       first_time=$(date +%s.%N)
       first_rows=$rows
     fi
   done
-  count_rows
+  rows=$(loss_rows "$model")
   local end_time
   end_time=$(date +%s.%N)
   kill -TERM "$pid" 2>/dev/null || true # not INT: a background job ignores it
