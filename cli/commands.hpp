@@ -60,6 +60,10 @@ void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std
 // The command's flags as parsed, for claimOutputFolder (host/io/output_record.hpp).
 OutputRecord outputRecord(const CLI::App& app);
 
+// Refuses (UsageError) a command line whose output (--out, --json, --video) is, lies inside or holds
+// one of its inputs (--frames, --iuv, --model, ...): checked for the command given, before it runs.
+void refuseOutputsOverInputs(const CLI::App& app);
+
 // --sampling bilinear|nearest, overridden by --compat (the official code's conventions).
 void declareSampling(ParamTable& table, std::string& sampling);
 Sampling samplingFrom(const std::string& sampling, bool compat);

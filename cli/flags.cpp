@@ -93,6 +93,40 @@ OutputRecord outputRecord(const CLI::App& app) {
   return record;
 }
 
+namespace {
+// The paths an option names: its values, and for the eval variants (NAME=DIR or NAME=DIR,TEXTURE)
+// the part after the name.
+std::vector<fs::path> pathsOf(const CLI::Option& option) {
+  std::vector<fs::path> paths;
+  for (std::string value : option.results()) {
+    if (option.get_name() == "--uv" || option.get_name() == "--renders") {
+      value = value.substr(value.find('=') + 1);
+      const size_t comma = value.find(',');
+      if (comma != std::string::npos) paths.emplace_back(value.substr(comma + 1));
+      value = value.substr(0, comma);
+    }
+    paths.emplace_back(value);
+  }
+  return paths;
+}
+}  // namespace
+
+void refuseOutputsOverInputs(const CLI::App& app) {
+  // The flags, across commands, that name what a command writes and what it reads.
+  static const std::set<std::string> writes = {"--out", "--json", "--video"};
+  static const std::set<std::string> reads = {"--frames",  "--iuv",          "--masks", "--labels",  "--texture",
+                                              "dump",      "--model",        "--run",   "--lpips",   "--retexture",
+                                              "--compare", "--ground-truth", "--uv",    "--renders", "--densepose"};
+  std::vector<NamedPath> outputs, inputs;
+  for (const CLI::Option* option : app.get_options()) {
+    const std::string name = option->get_name();
+    if (!writes.count(name) && !reads.count(name)) continue;
+    for (const fs::path& p : pathsOf(*option)) (writes.count(name) ? outputs : inputs).push_back({name, p});
+  }
+  refuseOutputsOverInputs(outputs, inputs);
+  for (const CLI::App* sub : app.get_subcommands()) refuseOutputsOverInputs(*sub);  // the one given
+}
+
 void declareSampling(ParamTable& table, std::string& sampling) {
   table.add("sampling", sampling, "bilinear (normalised bilinear splat) or nearest lookups", {"bilinear", "nearest"});
 }

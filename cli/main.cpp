@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    cli::refuseOutputsOverInputs(app);
     for (const auto& c : commands)
       if (c.app->parsed()) return c.run();
     return 2;

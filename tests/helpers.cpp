@@ -1,5 +1,6 @@
 #include "tests/helpers.hpp"
 
+#include "host/core/files.hpp"
 #include "host/pipeline/synth_job.hpp"
 #include "tests/support/device_fixture.hpp"
 
@@ -10,6 +11,13 @@
 #include <memory>
 
 namespace tuv::test {
+
+std::map<std::string, std::string> allFiles(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = readFile(e.path());
+  return files;
+}
 
 fs::path makeSynth(const fs::path& out, int frames, int size, int tile) {
   SynthJob synth;

@@ -1,6 +1,7 @@
 #pragma once
 // Shared test helpers: temporary folders, random inputs, the real-data folder, running `tuv`.
 #include <filesystem>
+#include <map>
 #include <random>
 #include <string>
 
@@ -39,6 +40,9 @@ double maxAbsDiff(const cv::Mat& a, const cv::Mat& b);
 
 // A quiet `tuv synth` sequence in out (frames x size x size, tile-texel tiles); returns out.
 fs::path makeSynth(const fs::path& out, int frames, int size = 256, int tile = 200);
+
+// Every file under dir (its path relative to dir -> its bytes): what a refused command must leave as it was.
+std::map<std::string, std::string> allFiles(const fs::path& dir);
 
 struct CommandResult {
   int exitCode;

@@ -156,6 +156,37 @@ TEST_CASE("usage errors exit 2 with one line", "[cli][bad-input]") {
   CHECK(filesIn(dir / "out") == 0);
 }
 
+TEST_CASE("an output that is, lies inside or holds an input is refused, and nothing is written", "[cli][bad-input]") {
+  // Issue 39, 2: `tuv masks --frames D --out D` replaced the frames with masks; `tuv tryon --out` its
+  // --iuv folder wrote frames among the IUV maps.
+  const fs::path dir = makeInput("cli_overwrite");
+  const std::string frames = (dir / "frames").string(), iuv = (dir / "iuv").string(),
+                    texture = (dir / "texture.png").string();
+  fs::create_directory_symlink(dir / "frames", dir / "alias");  // another name for the frames
+  const auto before = allFiles(dir);
+  const std::string model = " --model " + (dir / "model").string();  // refused before it is read
+  for (const auto& [args, says] : std::vector<std::pair<std::string, std::string>>{
+           {"masks --frames " + frames + " --iuv " + iuv + " --out " + frames, " is --frames "},
+           {"masks --frames " + frames + " --iuv " + iuv + " --out " + (dir / "alias").string(), " is --frames "},
+           {"tryon" + model + " --iuv " + iuv + " --texture " + texture + " --out " + iuv, " is --iuv "},
+           {"infer" + model + " --iuv " + iuv + " --out " + iuv + "/p", " lies inside --iuv "},
+           {"texture --frames " + frames + " --iuv " + iuv + " --tile 16 --out " + dir.string(), " holds --frames "},
+           {"texture --frames " + frames + " --iuv " + iuv + " --tile 16 --out " + (dir / "t").string() + " --json " +
+                frames + "/frame0.png",
+            "--json "},
+           {"extend --frames " + frames + " --iuv " + iuv + " --out " + frames + "/e", " lies inside --frames "},
+           {"render --iuv " + iuv + " --texture " + texture + " --out " + iuv + "/v.mp4", " lies inside --iuv "},
+           {"eval --frames " + frames + " --uv raw=" + iuv + " --out " + iuv, " is --uv "},
+           {"run --frames " + frames + " --iuv " + iuv + " --out " + dir.string(), " holds --frames "},
+           {"train --run " + dir.string() + " --out " + dir.string(), " is --run "},
+           {"import densepose " + (dir / "dump.pkl").string() + " --frames " + frames + " --out " + frames,
+            " is --frames "}}) {
+    const CommandResult r = runTuv(args);
+    expectError(r, 2, {says, "would overwrite"});
+    CHECK(allFiles(dir) == before);
+  }
+}
+
 TEST_CASE("a standalone stage's output folder refuses a rerun with other flags", "[cli][bad-input]") {
   // The stages resume by keeping the frames already in OUT: with other flags, new frames would
   // sit beside ones made the old way.

@@ -6,6 +6,8 @@
 
 #include <cstdlib>
 
+#include <unistd.h>
+
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
 #include "host/orchestrator/scheduler.hpp"
@@ -99,6 +101,45 @@ TEST_CASE("tuv cluster submit --dry-run: an array for the per-frame stages, then
   CHECK_THAT(finish, !Catch::Contains("--array"));
   CHECK_THAT(r.output, Catch::Contains(shards) && Catch::Contains(finish));
   CHECK_FALSE(fs::exists(dir / "run" / "slurm" / "cluster.json"));  // nothing submitted
+}
+
+TEST_CASE("a job's kernel cache is a folder of ours no one else can write to, else a new one",
+          "[cluster][reliability]") {
+  // Issue 39, 1: the node cache was /tmp/tuv-kernels-<uid>, taken as it was: another user could
+  // make it first and put compiled kernels there that our job would run.
+  const fs::path dir = freshDir("cluster_cache");
+  writeFileAtomic(dir / "run.json", kConfig);
+  const fs::path nodes = dir / "node";
+  fs::create_directories(nodes);
+  const CommandResult r = runTuv("cluster submit --dry-run --config " + (dir / "run.json").string() + " --out " +
+                                 (dir / "run").string() + " --node-cache " + nodes.string());
+  REQUIRE(r.exitCode == 0);
+  // The job's script up to `tuv run`, which is replaced by printing the cache it would use.
+  std::string script = readFile(dir / "run" / "slurm" / "shards.sbatch");
+  script = script.substr(0, script.rfind("exec ")) + "echo \"$TUV_CACHE_DIR\"\n";
+  writeFileAtomic(dir / "job.sh", script);
+  const fs::path ours = nodes / ("tuv-kernels-" + std::to_string(::getuid()));
+  auto cacheOfJob = [&] {
+    const CommandResult job = runShell("bash " + (dir / "job.sh").string());
+    REQUIRE(job.exitCode == 0);
+    const std::string out = job.output.substr(0, job.output.size() - 1);  // the last line: the cache
+    return fs::path(out.substr(out.rfind('\n') + 1)).parent_path();
+  };
+  CHECK(cacheOfJob() == ours);  // made private
+  CHECK((fs::status(ours).permissions() & fs::perms::all) == fs::perms::owner_all);
+  CHECK(cacheOfJob() == ours);            // and used again
+  fs::permissions(ours, fs::perms::all);  // anyone may write to it now
+  const fs::path fresh = cacheOfJob();
+  CHECK(fresh != ours);
+  CHECK((fs::status(fresh).permissions() & fs::perms::all) == fs::perms::owner_all);
+  fs::remove_all(fresh);
+  fs::remove_all(ours);
+  fs::create_directories(dir / "elsewhere");
+  fs::create_directory_symlink(dir / "elsewhere", ours);  // a link to a folder someone chose
+  const fs::path instead = cacheOfJob();
+  CHECK(instead != ours);
+  CHECK(fs::is_empty(dir / "elsewhere"));
+  fs::remove_all(instead);
 }
 
 TEST_CASE("tuv cluster submit: bad flags and configs are refused in one line, with nothing written",

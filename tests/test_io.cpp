@@ -235,3 +235,34 @@ TEST_CASE("an output folder keeps the temporaries of a running writer and drops 
   CHECK_FALSE(fs::exists(dir / abandoned));                  // ... unless untouched for two days
   CHECK_FALSE(fs::exists(dir / ".tuv-tmp-123-frame4.npy"));  // an older build's name
 }
+
+TEST_CASE("a scratch folder is new, private and unguessable: never one that was there, never reached by a link",
+          "[io][reliability]") {
+  // Issue 39, 1: the DensePose reader's folder was /tmp/tuv-densepose-<pid>-<n>, mode 0777, and
+  // one already there was emptied and used: another user could put a script or a link in it.
+  const fs::path tmp = fs::temp_directory_path();
+  std::vector<fs::path> planted;
+  for (int n = 0; n < 4; ++n) {
+    const fs::path p = tmp / ("tuv-scratch-test-" + std::to_string(::getpid()) + "-" + std::to_string(n));
+    fs::create_directories(p);
+    writeBytes(p / "densepose_dump.py", "print('not ours')");
+    planted.push_back(p);
+  }
+  fs::path first;
+  {
+    ScratchFolder a("tuv-scratch-test"), b("tuv-scratch-test");
+    first = a.path;
+    CHECK(a.path != b.path);
+    CHECK(a.path.parent_path() == tmp);
+    for (const fs::path& p : planted) CHECK(a.path != p);
+    CHECK(fs::is_directory(a.path));
+    CHECK_FALSE(fs::is_symlink(a.path));
+    CHECK(fs::is_empty(a.path));
+    CHECK((fs::status(a.path).permissions() & fs::perms::all) == fs::perms::owner_all);
+  }
+  CHECK_FALSE(fs::exists(first));  // removed with the object
+  for (const fs::path& p : planted) {
+    CHECK(readFile(p / "densepose_dump.py") == "print('not ours')");  // untouched
+    fs::remove_all(p);
+  }
+}

@@ -89,6 +89,23 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   CHECK(resumed.at("relocate") == "resumed");
   CHECK(fs::exists(dir / "run" / "relocate" / "frame4.npy"));
 
+  // Issue 39, 3: a rerun refused by a stage (a reference frame the input lacks) leaves every
+  // finished stage as it was.
+  const auto finished = allFiles(dir / "run");
+  RunConfig refused = cfg;
+  setRunConfigValue("relocate.reference=frame99", refused);
+  CHECK_THROWS_AS(runPipeline(refused), UsageError);
+  CHECK(allFiles(dir / "run") == finished);
+  // A rerun with other values stopped in a stage (killed) leaves the finished outputs aside; the
+  // first values take them back rather than making them again.
+  fs::rename(dir / "run" / "optimize", dir / "run" / ".optimize.replaced");
+  fs::create_directories(dir / "run" / "optimize");
+  writeFileAtomic(dir / "run" / "optimize" / "stage.json", R"({"key": "0123456789abcdef", "complete": false})");
+  const auto takenBack = statusOf(runPipeline(cfg));
+  for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(takenBack.at(s) == "up to date");
+  CHECK(allFiles(dir / "run") == finished);
+  CHECK_FALSE(fs::exists(dir / "run" / ".optimize.replaced"));
+
   // --from needs the stages before it done with these parameters; --until stops early.
   RunConfig other = cfg;
   setRunConfigValue("extend.window=30", other);
@@ -169,6 +186,7 @@ TEST_CASE("tuv run: a bad config names the key or the path, and nothing starts",
   expect(R"({"input": {"synth": true})", "not valid JSON");
   expect(R"({"input": {"synth": true}, "optimize": {"steps": 0}})", "optimize.steps must be 1..1000000, not 0");
   expect(R"({"input": {"synth": true, "background": "green"}})", "input.background must be");
+  expect(R"({"input": {"frames": ".", "iuv": "."}})", "lies inside input.frames");  // would write among the frames
   expect(R"({"input": {"synth": true}})", "unknown key 'optimize.nope'", " --set optimize.nope=1");
   expect(R"({"input": {"synth": true}})", "--set optimize.rate must be a number, not 'fast'",
          " --set optimize.rate=fast");

@@ -39,12 +39,6 @@ fs::path synthesize(const std::string& name, int frames, int w, int h, uint64_t 
 
 std::string name(int t) { return "frame" + std::to_string(t); }
 
-std::map<std::string, std::string> allFiles(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = readFile(e.path());
-  return files;
-}
 }  // namespace
 
 TEST_CASE("texel drift: known answers", "[metrics]") {

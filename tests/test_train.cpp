@@ -488,6 +488,16 @@ TEST_CASE("tuv run: the train and infer stages, off by default, then keyed like 
   CHECK(other.exitCode == 0);
   CHECK_THAT(other.output, Catch::Contains("relocate: up to date"));
   CHECK_THAT(other.output, !Catch::Contains("train: up to date"));
+  // Issue 39, 3: a rerun refused on a value found only by its stage (the frames a training may take,
+  // G's kernel, the reference frame) leaves the finished run as it was, byte for byte.
+  const auto finished = allFiles(dir / "both");
+  for (const char* bad : {" --set train.first=100", " --set train.kernel=4", " --set relocate.reference=frame99"}) {
+    const CommandResult refused =
+        runTuv(trained + " --set train.seed=2" + bad + " --out " + (dir / "both").string() + " 2>&1");
+    INFO(bad << ": " << refused.output);
+    CHECK(refused.exitCode == 2);
+    CHECK(allFiles(dir / "both") == finished);
+  }
   const CommandResult noTrain = runTuv(base + " --set infer.enabled=true --out " + (dir / "x").string() + " 2>&1");
   CHECK(noTrain.exitCode == 2);
   CHECK_THAT(noTrain.output, Catch::Contains("infer.enabled needs train.enabled"));

@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
-#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -162,6 +161,36 @@ void makeOutputFolder(const fs::path& folder) {
   removeStaleTemporaries(folder);
 }
 
+namespace {
+// Whether `inner` is `outer` or lies under it (both resolved).
+bool within(const fs::path& inner, const fs::path& outer) {
+  const fs::path rel = inner.lexically_relative(outer);
+  return !rel.empty() && *rel.begin() != "..";
+}
+
+fs::path resolved(const fs::path& p) {
+  std::error_code ec;
+  fs::path r = fs::weakly_canonical(fs::absolute(p), ec);
+  if (ec) r = absoluteNormal(p);
+  return r.has_filename() ? r : r.parent_path();  // "dir/" is "dir"
+}
+}  // namespace
+
+void refuseOutputsOverInputs(const std::vector<NamedPath>& outputs, const std::vector<NamedPath>& inputs) {
+  for (const NamedPath& out : outputs) {
+    if (out.path.empty()) continue;
+    const fs::path o = resolved(out.path);
+    for (const NamedPath& in : inputs) {
+      if (in.path.empty()) continue;
+      const fs::path i = resolved(in.path);
+      const char* how = o == i ? " is " : within(o, i) ? " lies inside " : within(i, o) ? " holds " : nullptr;
+      if (how)
+        throw UsageError(out.name + " " + out.path.string() + how + in.name + " " + in.path.string() +
+                         ": the outputs would overwrite the input; write them elsewhere");
+    }
+  }
+}
+
 uint64_t fnv1a64(const void* data, size_t size, uint64_t seed) {
   const auto* p = static_cast<const unsigned char*>(data);
   uint64_t h = seed;
@@ -204,10 +233,12 @@ FileLock::~FileLock() {
 }
 
 ScratchFolder::ScratchFolder(const std::string& prefix) {
-  static std::atomic<int> counter{0};
-  path = fs::temp_directory_path() / (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-  fs::remove_all(path);
-  fs::create_directories(path);
+  // mkdtemp: a name nobody can guess, made atomically with mode 0700 (never an existing folder,
+  // never one reached through a link), so no other user can put a script or a link in it.
+  std::string name = (fs::temp_directory_path() / (prefix + "-XXXXXX")).string();
+  if (::mkdtemp(name.data()) == nullptr)
+    throw Error("cannot make a private temporary folder " + name + ": " + std::strerror(errno));
+  path = name;
 }
 
 ScratchFolder::~ScratchFolder() {

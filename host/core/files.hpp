@@ -40,6 +40,16 @@ void removeStaleTemporaries(const fs::path& folder);
 // Creates an output folder (and its parents) and clears stale temporaries; InputError if it cannot.
 void makeOutputFolder(const fs::path& folder);
 
+// A path a command reads or writes, with the flag or config key that named it.
+struct NamedPath {
+  std::string name;  // "--iuv", "input.frames"
+  fs::path path;
+};
+// UsageError when an output is one of the inputs, lies inside one or holds one (links followed,
+// so two spellings of one folder are one): the outputs would overwrite what they are made from.
+// Empty paths are skipped. Call before anything is written.
+void refuseOutputsOverInputs(const std::vector<NamedPath>& outputs, const std::vector<NamedPath>& inputs);
+
 // 64-bit FNV-1a: stable across builds and machines (std::hash is not).
 uint64_t fnv1a64(const void* data, size_t size, uint64_t seed = 1469598103934665603ull);
 uint64_t fnv1a64(const std::string& s, uint64_t seed = 1469598103934665603ull);
@@ -47,8 +57,9 @@ std::string hex64(uint64_t v);
 
 std::string readFile(const fs::path& path);  // throws InputError
 
-// A private folder under the system's temporary one ("<prefix>-<pid>-<n>"), removed with
-// everything in it when the object goes: where an embedded script and its output live.
+// A private folder under the system's temporary one ("<prefix>-" and six random characters, mode
+// 0700, made by mkdtemp), removed with everything in it when the object goes: where an embedded
+// script and its output live. Error when it cannot be made.
 struct ScratchFolder {
   explicit ScratchFolder(const std::string& prefix);
   ~ScratchFolder();

@@ -39,6 +39,13 @@ std::string script(const ClusterSubmit& s, const std::string& what, const std::s
   o << "# Compiled kernels (tuv's and PoCL's) cached on the node, not on the shared file system.\n";
   const std::string cache = s.nodeCache.empty() ? "${TMPDIR:-/tmp}" : quoted(absoluteNormal(s.nodeCache).string());
   o << "cache=" << cache << "/tuv-kernels-$(id -u)\n";
+  // A cache another user can write to would have us run the kernels they put there: only a
+  // folder of ours that no one else may write to, else a new private one for this job.
+  o << "mkdir -p -m 700 \"$cache\" 2>/dev/null || true\n";
+  o << "if [ -L \"$cache\" ] || [ ! -O \"$cache\" ] || [ -n \"$(find \"$cache\" -maxdepth 0 -perm /022)\" ]; then\n";
+  o << "  echo \"tuv: $cache is not private to $(id -un): a new kernel cache for this job\" >&2\n";
+  o << "  cache=$(mktemp -d)\n";
+  o << "fi\n";
   o << "export TUV_CACHE_DIR=$cache/tuv POCL_CACHE_DIR=$cache/pocl\n";
   o << run << "\n";
   return o.str();

@@ -71,6 +71,12 @@ void RunConfig::validate() const {
   for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
     requirePath(key, path, fs::is_regular_file, "file");
   validateInput(*this);
+  refuseOutputsOverInputs({{"the run folder", out}}, {{"input.frames", frames},
+                                                      {"input.iuv", iuv},
+                                                      {"input.densepose", densepose},
+                                                      {"input.masks", masks.folder},
+                                                      {"report.retexture", retexture},
+                                                      {"report.lpips", lpips}});
 }
 
 namespace {

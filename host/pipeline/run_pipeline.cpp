@@ -101,14 +101,58 @@ bool outputsWhole(const StageContext& ctx, const std::string& name) {
   return damaged.empty();
 }
 
-// Runs one stage that is not up to date; false when it waits for other shards.
-bool runStage(PlannedStage& p, const StageContext& ctx, bool resumed, std::optional<FileLock>& lock,
+// RUN/.<stage>.replaced: the stage's last finished outputs while a run of it with other parameters
+// has not finished. A run refused on its values (which a stage may find only once it starts: a
+// reference frame the input lacks, a network too large) puts them back as they were; a run with
+// their parameters takes them back; the stage finishing deletes them.
+fs::path replacedDir(const StageContext& ctx, const std::string& name) {
+  return ctx.config.out / ("." + name + ".replaced");
+}
+
+void removeFolder(const fs::path& dir) {
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  if (ec) throw InputError(dir.string(), "cannot remove: " + ec.message());
+}
+
+void moveFolder(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  fs::rename(from, to, ec);
+  if (ec) throw InputError(from.string(), "cannot move to " + to.string() + ": " + ec.message());
+}
+
+// The set-aside outputs made with `key`, when there are: back in the stage's folder. Under the run's lock.
+bool takeBackReplaced(const StageContext& ctx, const std::string& name, const std::string& key) {
+  const fs::path replaced = replacedDir(ctx, name);
+  const StageState was = readStageState(replaced);
+  if (was.key != key || !was.complete) return false;
+  removeFolder(ctx.dir(name));
+  moveFolder(replaced, ctx.dir(name));
+  if (!ctx.config.quiet)
+    std::fprintf(stderr, "run: %s: the outputs made with these parameters taken back\n", name.c_str());
+  return true;
+}
+
+// Runs one stage that is not up to date; false when it waits for other shards. `state`: what its
+// folder holds now.
+bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state, std::optional<FileLock>& lock,
               RunResult& result) {
   const RunConfig& cfg = ctx.config;
   const std::string name = p.stage->name();
-  const fs::path dir = ctx.dir(name);
-  // Other parameters or other inputs: what is there belongs to another run of this stage.
-  if (!resumed && fs::exists(dir)) fs::remove_all(dir);
+  const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
+  const bool resumed = state.key == p.key;
+  // Other parameters or other inputs: what is there belongs to another run of this stage. Finished,
+  // it is set aside (replacing older ones); unfinished, it goes.
+  bool setAside = false;
+  if (!resumed && fs::exists(dir)) {
+    if (state.complete) {
+      removeFolder(replaced);
+      moveFolder(dir, replaced);
+      setAside = true;
+    } else {
+      removeFolder(dir);
+    }
+  }
   makeOutputFolder(dir);
   writeStageState(dir, StageState{p.key, false, 0}, p.parameters);
   // A stage run whole keeps the lock: the first shard does it for all, the others find it done.
@@ -123,11 +167,27 @@ bool runStage(PlannedStage& p, const StageContext& ctx, bool resumed, std::optio
                    cfg.shard.index, cfg.shard.count, name.c_str());
     return false;
   }
-  p.stage->run(ctx, result);
+  auto putBack = [&] {
+    if (!setAside) return;
+    if (!lock) lock.emplace(cfg.out / ".run.lock");
+    removeFolder(dir);
+    moveFolder(replaced, dir);
+  };
+  try {
+    p.stage->run(ctx, result);
+  } catch (const UsageError&) {
+    putBack();
+    throw;
+  } catch (const InputError&) {
+    putBack();
+    throw;
+  }
   outcome.seconds = secondsSince(start);
   // A shard has done only its frames: the stage completes in the run without --shard.
-  if (!(ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame))
+  if (!(ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame)) {
     writeStageState(dir, StageState{p.key, true, outcome.seconds}, p.parameters);
+    removeFolder(replaced);
+  }
   result.stages.push_back(outcome);
   return true;
 }
@@ -175,7 +235,8 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
     // clear what another just began).
     std::optional<FileLock> lock;
     lock.emplace(cfg.out / ".run.lock");
-    const StageState state = readStageState(ctx.dir(name));
+    StageState state = readStageState(ctx.dir(name));
+    if (state.key != p.key && takeBackReplaced(ctx, name, p.key)) state = readStageState(ctx.dir(name));
     if (p.index < first) {
       if (state.key != p.key || !state.complete)
         throw UsageError("--from " + from + ": stage " + name +
@@ -192,8 +253,9 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
                    p.key.c_str());
     if (upToDate) {
       result.stages.push_back({name, "up to date", 0});
+      removeFolder(replacedDir(ctx, name));  // left by a run stopped as it finished
       p.stage->upToDate(ctx, result);
-    } else if (!runStage(p, ctx, resumed, lock, result)) {
+    } else if (!runStage(p, ctx, state, lock, result)) {
       break;
     }
   }
