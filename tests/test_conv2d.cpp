@@ -3,8 +3,12 @@
 // kernel sizes, strides, padding, no bias, chunked images and accumulated gradients.
 #include <catch2/catch.hpp>
 
+#include <array>
+
 #include "host/core/errors.hpp"
 #include "host/nn/conv2d.hpp"
+#include "host/nn/gemm.hpp"
+#include "host/runtime/tuning.hpp"
 #include "tests/helpers.hpp"
 #include "tests/nn_layer_checks.hpp"
 
@@ -148,6 +152,50 @@ TEST_CASE("conv2d: bad shapes are refused", "[nn][bad-input]") {
   CHECK_THROWS_WITH(conv.outputShape(tooSmall), Catch::Contains("smaller than the kernel"));
   Tensor wrongY(pool, {1, 3, 8, 8});
   CHECK_THROWS_AS(conv.forward(x, wrongY), Error);
+}
+
+}  // namespace tuv::test
+
+namespace tuv::test {
+
+TEST_CASE("conv2d: every GEMM tile the tuner may pick equals the reference, the same bits on every run", "[nn]") {
+  // Issue 40: the tile is per device (host/nn/gemm.hpp); the untuned AVX-512 and AVX2 shapes, and
+  // the edges of the search space: vectors of 4, 8 and 16, rows from 2 to 16, 1 to 4 vectors.
+  const std::vector<std::array<long, 4>> tiles = {{8, 3, 16, 16}, {6, 2, 8, 16},  {4, 3, 8, 8}, {2, 1, 4, 1},
+                                                  {5, 4, 4, 64},  {16, 1, 16, 2}, {7, 2, 8, 32}};
+  for (const auto& [rows, vectors, vector, groups] : tiles) {
+    const TuningOverride tile("gemm",
+                              {{"TILE_ROWS", rows}, {"TILE_VECTORS", vectors}, {"VECTOR", vector}, {"GROUPS", groups}});
+    for (const Case& c : kCases) {
+      INFO(rows << " x " << vectors << " vectors of " << vector << ", " << groups << " groups: " << c.name);
+      const DeviceErrors once = runOnDevice(c, {ConvAlgorithm::Packed}),
+                         again = runOnDevice(c, {ConvAlgorithm::Packed});
+      checkDevice(once);
+      CHECK(once.y == again.y);
+      CHECK(once.dx == again.dx);
+      CHECK(once.dW == again.dW);
+    }
+  }
+}
+
+TEST_CASE("gemm: an untuned device gets the tile its vector registers hold", "[nn]") {
+  auto tileOf = [](const std::string& name, const std::string& type = "cpu", unsigned width = 16) {
+    DeviceInfo d;
+    d.platform = "Portable Computing Language";
+    d.name = name;
+    d.type = type;
+    d.floatVector = width;
+    TunedValues v;
+    for (const TuningParameter& p : gemmTuning(d).parameters) v[p.name] = p.defaultValue;
+    return std::array<long, 3>{v.at("TILE_ROWS"), v.at("TILE_VECTORS"), v.at("VECTOR")};
+  };
+  using T = std::array<long, 3>;
+  CHECK(tileOf("pthread-skylake-avx512-Intel(R) Xeon(R)") == T{8, 3, 16});
+  CHECK(tileOf("pthread-znver4-AMD EPYC 9654") == T{8, 3, 16});
+  CHECK(tileOf("pthread-haswell-AMD EPYC") == T{6, 2, 8});  // PoCL says 16 floats wide: two ymm registers
+  CHECK(tileOf("pthread-znver3-AMD EPYC 7763") == T{6, 2, 8});
+  CHECK(tileOf("pthread-x86-64-generic", "cpu", 4) == T{6, 2, 4});
+  CHECK(tileOf("NVIDIA H100", "gpu") == T{8, 3, 16});  // GPUs run clBLAST; the packed path keeps its shape
 }
 
 }  // namespace tuv::test

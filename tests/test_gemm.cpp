@@ -63,8 +63,7 @@ TEST_CASE("gemm: packed product equals the double reference over row-major, tran
           transposedA ? MatrixView::transposeOf(ta.buffer(), rows) : MatrixView::rowMajor(ta.buffer(), depth);
       const MatrixView bv = MatrixView::channelsByPixels(tb.buffer(), depth, pixels);
       const MatrixView cv = MatrixView::channelsByPixels(tc.buffer(), rows, pixels);
-      Tensor pa(pool, {int64_t(PackedGemm::packedRows(rows, depth))}),
-          pb(pool, {int64_t(PackedGemm::packedPanels(depth, cols))});
+      Tensor pa(pool, {int64_t(gemm.packedRows(rows, depth))}), pb(pool, {int64_t(gemm.packedPanels(depth, cols))});
       gemm.packRows(av, rows, depth, pa);
       gemm.packPanels(bv, depth, cols, pb);
       gemm.multiply(rows, cols, depth, pa, pb, cv, &tbias, accumulate);

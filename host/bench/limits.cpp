@@ -19,7 +19,7 @@ namespace tuv::bench {
 namespace {
 constexpr int kRuns = 5;                   // the best of these is the limit
 constexpr size_t kStreamFloats = 1 << 24;  // 64 MiB per array: larger than every frame buffer we stream
-constexpr double kFmaCallSeconds = 0.02;   // an FMA call long enough to time
+constexpr double kFmaCallSeconds = 0.05;   // an FMA call long enough to time, past PoCL's thread wake-ups
 
 // The best (shortest) of kRuns calls of `call`, after one untimed call.
 double bestSeconds(const std::function<void()>& call) { return timeCalls(call, kRuns, 0).fastest; }
@@ -46,7 +46,10 @@ double deviceStream(Device& device, const std::string& name, size_t n, size_t lo
 double deviceFma(Device& device, int chains, int width, size_t local) {
   cl::Kernel kernel =
       device.kernel("bench_limits.cl", "limits_fma", buildOptions({{"FMA_CHAINS", chains}, {"FMA_WIDTH", width}}));
-  const size_t items = roundUp(size_t(std::max(1u, device.info().computeUnits)) * (width == 1 ? 1024 : 64), local);
+  // Eight work-groups a compute unit or more: with one or two, PoCL's scheduler left a core idle in
+  // some runs (the AVX-512 EPYC's limit read 228 GFLOP/s in one, 435 in the next).
+  const size_t items = roundUp(
+      size_t(std::max(1u, device.info().computeUnits)) * std::max<size_t>(8 * local, width == 1 ? 1024 : 64), local);
   cl::Buffer out(device.context(), CL_MEM_WRITE_ONLY, items * 4);
   auto run = [&](int iterations) {
     setArgs(kernel, out, iterations);
@@ -217,7 +220,8 @@ Limits measureHostLimits() {
 }
 
 Limits deviceLimits(Device& device, bool remeasure) {
-  const std::string key = "limits/2\x1f" + program_cache::deviceIdentity(device.info());
+  // 3: the FMA probe over eight work-groups a compute unit (an older cache may read half the rate).
+  const std::string key = "limits/3\x1f" + program_cache::deviceIdentity(device.info());
   return cachedLimits(key, remeasure, [&] { return measureDeviceLimits(device); });
 }
 

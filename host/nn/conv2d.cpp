@@ -61,7 +61,7 @@ Conv2d::Conv2d(TensorPool& pool, const Conv2dShape& shape, const ConvOptions& op
   bias.upload(std::vector<float>(bias.count(), 0.0f));
   dBias.upload(std::vector<float>(bias.count(), 0.0f));
   Device& d = pool.device();
-  const std::string build = gemmBuildOptions();
+  const std::string build = gemm_.tile().buildOptions();
   im2colPanels_ = d.kernel("nn_conv.cl", "nn_im2col_panels", build);
   col2im_ = d.kernel("nn_conv.cl", "nn_col2im", build);
   biasPartial_ = d.kernel("nn_conv.cl", "nn_bias_partial", build);
@@ -102,7 +102,7 @@ Conv2d::Geometry Conv2d::geometryOf(const Tensor& x) const {
   g.ow = shape_.outputSize(s.w);
   g.plane = int64_t(g.oh) * g.ow;
   g.rows = shape_.columnRows();
-  const size_t perImage = PackedGemm::packedPanels(g.rows, g.plane) * sizeof(float);
+  const size_t perImage = gemm_.packedPanels(g.rows, g.plane) * sizeof(float);
   g.chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, std::max(g.n, 1)));
   if (g.rows * g.plane * std::max(g.n, 1) >= INT_MAX || g.rows * g.plane * g.chunk >= INT_MAX)
     throw Error("conv2d: input of shape " + shapeText(x.shape()) + " is too large for the kernels' int indices");
@@ -218,16 +218,16 @@ void Conv2d::columnsOf(const Tensor& source, const Sampling& s, int first, int i
   const int cols = static_cast<int>(images * s.plane());
   const auto [in, sampled] = padChunk(source, first, images, s, padded);
   runColumnKernel(im2colPanels_, *in, in == &source.buffer() ? first : 0, cols, sampled, columns.buffer(), s.rows(),
-                  tiles(cols, kGemmPanel));
+                  tiles(cols, gemm_.tile().panel()));
 }
 
 // out = W' columns(source) (+ bias), chunk by chunk; W' is packed (rows x s.rows()). At stride
 // 1 with output rows of whole vectors the GEMM reads the padded source itself (nn_conv_implicit).
 void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images, const Tensor& packedW, int64_t rows,
                             Tensor& out, const Tensor* outBias, int chunk) {
-  const bool implicit = s.s == 1 && s.ow % kGemmVector == 0;
+  const bool implicit = s.s == 1 && s.ow % gemm_.tile().vector == 0;
   Tensor columns, padded;
-  if (!implicit) columns = Tensor(pool_, {int64_t(PackedGemm::packedPanels(s.rows(), chunk * s.plane()))});
+  if (!implicit) columns = Tensor(pool_, {int64_t(gemm_.packedPanels(s.rows(), chunk * s.plane()))});
   for (int first = 0; first < images; first += chunk) {
     const int n = std::min(chunk, images - first);
     const int64_t cols = n * s.plane();
@@ -250,7 +250,7 @@ void Conv2d::convolvePacked(const Tensor& source, const Sampling& s, int images,
 // y = W columns(x) + b.
 void Conv2d::forwardPacked(const Tensor& x, Tensor& y, const Geometry& g) {
   const int64_t co = shape_.outChannels;
-  Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(co, g.rows))});
+  Tensor packedW(pool_, {int64_t(gemm_.packedRows(co, g.rows))});
   gemm_.packRows(MatrixView::rowMajor(weight.buffer(), g.rows), co, g.rows, packedW);
   convolvePacked(x, forwardSampling(g), g.n, packedW, co, y, shape_.bias ? &bias : nullptr, g.chunk);
 }
@@ -263,11 +263,11 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
   const Sampling fs = forwardSampling(g);
   // dW is a product of few tiles and a long depth (the pixels): the depth is cut into slices for
   // enough work-groups, chosen from the shape alone so that the bits never depend on the device.
-  const int slices = static_cast<int>(std::clamp<int64_t>(
-      (kMinWorkGroups + PackedGemm::workGroups(g.rows, co) - 1) / PackedGemm::workGroups(g.rows, co), 1,
-      std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
+  const int slices = static_cast<int>(
+      std::clamp<int64_t>((kMinWorkGroups + gemm_.workGroups(g.rows, co) - 1) / gemm_.workGroups(g.rows, co), 1,
+                          std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
   const int64_t sliceStride = g.rows * co;
-  Tensor padded, dyPanels(pool_, {int64_t(PackedGemm::packedPanels(chunkCols, co))});
+  Tensor padded, dyPanels(pool_, {int64_t(gemm_.packedPanels(chunkCols, co))});
   Tensor dWT(pool_, {slices * sliceStride});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
@@ -286,16 +286,16 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
   if (!dx) return;
   if (inputGradientIsConvolution()) {
     const Sampling ds = inputGradientSampling(g);
-    Tensor packedW(pool_, {int64_t(PackedGemm::packedRows(shape_.inChannels, ds.rows()))});
+    Tensor packedW(pool_, {int64_t(gemm_.packedRows(shape_.inChannels, ds.rows()))});
     gemm_.packRows(inputGradientWeights(), shape_.inChannels, ds.rows(), packedW);
-    const size_t perImage = PackedGemm::packedPanels(ds.rows(), ds.plane()) * sizeof(float);
+    const size_t perImage = gemm_.packedPanels(ds.rows(), ds.plane()) * sizeof(float);
     const int chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, g.n));
     convolvePacked(dy, ds, g.n, packedW, shape_.inChannels, *dx, nullptr, chunk);
     return;
   }
-  Tensor packedWT(pool_, {int64_t(PackedGemm::packedRows(g.rows, co))});
+  Tensor packedWT(pool_, {int64_t(gemm_.packedRows(g.rows, co))});
   gemm_.packRows(MatrixView::transposeOf(weight.buffer(), g.rows), g.rows, co, packedWT);
-  Tensor dyByPixels(pool_, {int64_t(PackedGemm::packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
+  Tensor dyByPixels(pool_, {int64_t(gemm_.packedPanels(co, chunkCols))}), dcol(pool_, {g.rows * chunkCols});
   for (int first = 0; first < g.n; first += g.chunk) {
     const int images = std::min(g.chunk, g.n - first);
     const int cols = static_cast<int>(images * g.plane);

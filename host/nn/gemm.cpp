@@ -6,11 +6,6 @@ namespace tuv {
 
 namespace {
 constexpr size_t kPackLocal = 64;
-// Row groups per work-group of the multiply: they share one column panel in cache.
-constexpr size_t kGroupsPerWorkGroup = 16;  // 1.18x over 8 at 128 x 2064 x 6272 on PoCL
-
-int64_t groupsOf(int64_t rows) { return (rows + kGemmTileRows - 1) / kGemmTileRows; }
-int64_t panelsOf(int64_t cols) { return (cols + kGemmPanel - 1) / kGemmPanel; }
 
 int checkedInt(int64_t n, const char* what) {
   if (n < 0 || n > std::numeric_limits<int>::max()) throw Error(std::string("gemm: ") + what + " out of range");
@@ -20,10 +15,57 @@ int checkedInt(int64_t n, const char* what) {
 void checkPacked(const Tensor& packed, size_t floats, const char* what) {
   if (packed.count() < floats) throw Error(std::string("gemm: packed ") + what + " too small");
 }
+
+// Whether a PoCL CPU device compiles for AVX-512: the LLVM CPU is in its name ("pthread-
+// skylake-avx512-..."), and PoCL reports 16-float vectors for every x86 CPU it runs on.
+bool avx512Cpu(const DeviceInfo& device) {
+  static const char* const cpus[] = {"avx512",        "cascadelake",   "cooperlake", "cannonlake",
+                                     "icelake",       "tigerlake",     "rocketlake", "sapphirerapids",
+                                     "graniterapids", "emeraldrapids", "znver4",     "znver5",
+                                     "knl",           "knm",           "x86-64-v4"};
+  for (const char* cpu : cpus)
+    if (device.name.find(cpu) != std::string::npos) return true;
+  return false;
+}
+
+// The untuned tile: as many accumulators as the vector registers allow beside the B vectors and
+// the broadcast A value, with B's vectors in native width. AVX-512 (32 of 16 floats): 8 x 3
+// vectors, 24 accumulators (measured best on the Xeon). AVX/AVX2 (16 of 8): 6 x 2, the classic
+// 6 x 16 kernel; a 16-float vector there is two registers, and 8 x 3 of them spilled (0.5x PyTorch).
+GemmTile untunedTile(const DeviceInfo& device) {
+  GemmTile t;
+  if (device.type != "cpu") return t;
+  const bool pocl = device.platform.find("Portable Computing Language") != std::string::npos;
+  const unsigned width = pocl ? (avx512Cpu(device) ? 16 : device.floatVector >= 8 ? 8 : 4) : device.floatVector;
+  if (width >= 16) return t;
+  t.vector = width >= 8 ? 8 : 4;
+  t.rows = 6;
+  t.vectors = 2;
+  return t;
+}
 }  // namespace
 
-std::string gemmBuildOptions() {
-  return buildOptions({{"TILE_ROWS", kGemmTileRows}, {"TILE_VECTORS", kGemmTileVectors}, {"VECTOR", kGemmVector}});
+TunableFamily gemmTuning(const DeviceInfo& device) {
+  const GemmTile t = untunedTile(device);
+  return {"gemm",
+          {{"TILE_ROWS", t.rows, {2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16}},
+           {"TILE_VECTORS", t.vectors, {1, 2, 3, 4}},
+           {"VECTOR", t.vector, {4, 8, 16}},
+           {"GROUPS", t.groups, {1, 2, 4, 8, 16, 32, 64}}}};
+}
+
+GemmTile GemmTile::of(const DeviceInfo& device) {
+  const TunedValues v = tunedValues(device, gemmTuning(device));
+  GemmTile t;
+  t.rows = static_cast<int>(v.at("TILE_ROWS"));
+  t.vectors = static_cast<int>(v.at("TILE_VECTORS"));
+  t.vector = static_cast<int>(v.at("VECTOR"));
+  t.groups = static_cast<int>(v.at("GROUPS"));
+  return t;
+}
+
+std::string GemmTile::buildOptions() const {
+  return tuv::buildOptions({{"TILE_ROWS", rows}, {"TILE_VECTORS", vectors}, {"VECTOR", vector}});
 }
 
 MatrixView MatrixView::rowMajor(const cl::Buffer& buffer, int64_t cols, int64_t offset) {
@@ -71,20 +113,21 @@ cl_uint setViewArgs(cl::Kernel& kernel, cl_uint index, const MatrixView& view) {
   return index;
 }
 
-PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool) {
+PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool), tile_(GemmTile::of(pool.device().info())) {
   Device& d = pool.device();
-  packRows_ = d.kernel("nn_gemm.cl", "nn_pack_rows", gemmBuildOptions());
-  packPanels_ = d.kernel("nn_gemm.cl", "nn_pack_panels", gemmBuildOptions());
-  multiply_ = d.kernel("nn_gemm.cl", "nn_gemm_packed", gemmBuildOptions());
-  copy_ = d.kernel("nn_gemm.cl", "nn_copy", gemmBuildOptions());
+  const std::string build = tile_.buildOptions();
+  packRows_ = d.kernel("nn_gemm.cl", "nn_pack_rows", build);
+  packPanels_ = d.kernel("nn_gemm.cl", "nn_pack_panels", build);
+  multiply_ = d.kernel("nn_gemm.cl", "nn_gemm_packed", build);
+  copy_ = d.kernel("nn_gemm.cl", "nn_copy", build);
 }
 
-size_t PackedGemm::packedRows(int64_t rows, int64_t depth) {
-  return static_cast<size_t>(groupsOf(rows) * depth * kGemmTileRows);
+size_t PackedGemm::packedRows(int64_t rows, int64_t depth) const {
+  return static_cast<size_t>(groupsOf(rows) * depth * tile_.rows);
 }
 
-size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) {
-  return static_cast<size_t>(panelsOf(cols) * depth * kGemmPanel);
+size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) const {
+  return static_cast<size_t>(panelsOf(cols) * depth * tile_.panel());
 }
 
 // Both packings: one work-item per (k, tile) of a depth x tiles grid; `extent` is the rows of A
@@ -108,9 +151,8 @@ void PackedGemm::packPanels(const MatrixView& b, int64_t depth, int64_t cols, Te
   pack(packPanels_, b, depth, cols, panelsOf(cols), packed);
 }
 
-int64_t PackedGemm::workGroups(int64_t rows, int64_t cols) {
-  const int64_t groups = groupsOf(rows);
-  return panelsOf(cols) * ((groups + int64_t(kGroupsPerWorkGroup) - 1) / int64_t(kGroupsPerWorkGroup));
+int64_t PackedGemm::workGroups(int64_t rows, int64_t cols) const {
+  return panelsOf(cols) * ((groupsOf(rows) + tile_.groups - 1) / tile_.groups);
 }
 
 cl_uint PackedGemm::setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
@@ -134,7 +176,7 @@ void PackedGemm::launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols, 
   if (rows == 0 || cols == 0) return;
   const size_t groups = static_cast<size_t>(groupsOf(rows));
   launch3d(pool_.device().queue(), kernel, static_cast<size_t>(panelsOf(cols)), groups, static_cast<size_t>(slices), 1,
-           std::min(groups, kGroupsPerWorkGroup));
+           std::min(groups, static_cast<size_t>(tile_.groups)));
 }
 
 void PackedGemm::copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices,

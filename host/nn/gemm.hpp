@@ -8,17 +8,24 @@
 #include <string>
 
 #include "host/nn/tensor.hpp"
+#include "host/runtime/tuning.hpp"
 
 namespace tuv {
 
-// The register tile of a work-item: kGemmTileRows rows x kGemmPanel columns, the columns as
-// kGemmTileVectors vectors of kGemmVector floats (16: one AVX-512 register; PoCL splits it on
-// narrower CPUs). Passed to the kernels as -D options (gemmBuildOptions).
-constexpr int kGemmTileRows = 8;
-constexpr int kGemmTileVectors = 3;
-constexpr int kGemmVector = 16;
-constexpr int kGemmPanel = kGemmTileVectors * kGemmVector;
-std::string gemmBuildOptions();
+// The register tile of a work-item: `rows` rows x panel() columns, the columns as `vectors`
+// vectors of `vector` floats; `groups` row groups per work-group of the multiply share one
+// column panel in cache. The kernels take them as -D options (buildOptions). Each device runs
+// with its own (GemmTile::of): its tuning database's ("gemm", `tuv bench --tune`), else the
+// shape gemmTuning picks for what the device is. Every shape sums each output in the same order,
+// so all of them give the same bits.
+struct GemmTile {
+  int rows = 8, vectors = 3, vector = 16, groups = 16;
+  int panel() const { return vectors * vector; }
+  std::string buildOptions() const;
+  static GemmTile of(const DeviceInfo& device);
+};
+// The family's parameters (TILE_ROWS, TILE_VECTORS, VECTOR, GROUPS) with `device`'s defaults.
+TunableFamily gemmTuning(const DeviceInfo& device);
 
 // A matrix on a device buffer: (i, j) is element
 //   offset + (i / rowGroup)*rowGroupStride + (i % rowGroup)*row + (j / group)*groupStride + (j % group)*col.
@@ -47,9 +54,10 @@ struct MatrixView {
 class PackedGemm {
  public:
   explicit PackedGemm(TensorPool& pool);
+  const GemmTile& tile() const { return tile_; }
   // Floats in a packed A (rows x depth) and a packed B (depth x cols): padded to whole tiles.
-  static size_t packedRows(int64_t rows, int64_t depth);
-  static size_t packedPanels(int64_t depth, int64_t cols);
+  size_t packedRows(int64_t rows, int64_t depth) const;
+  size_t packedPanels(int64_t depth, int64_t cols) const;
   // Packs rows x depth of `a` into `packed` (at least packedRows floats).
   void packRows(const MatrixView& a, int64_t rows, int64_t depth, Tensor& packed);
   // Packs depth x cols of `b` into `packed` (at least packedPanels floats).
@@ -62,18 +70,21 @@ class PackedGemm {
   // tile elsewhere (the implicit convolutions, kernels/nn_conv.cl).
   void launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols, int slices = 1);
   // Work-groups of a multiply of rows x cols: what `slices` is chosen against.
-  static int64_t workGroups(int64_t rows, int64_t cols);
+  int64_t workGroups(int64_t rows, int64_t cols) const;
   // dst (rows x cols, row-major) = the sum of `slices` views src + s * sliceStride in order, or
   // += it when accumulate: transposes, regroupings, slices.
   void copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices = 1,
             int64_t sliceStride = 0);
 
  private:
+  int64_t groupsOf(int64_t rows) const { return (rows + tile_.rows - 1) / tile_.rows; }
+  int64_t panelsOf(int64_t cols) const { return (cols + tile_.panel() - 1) / tile_.panel(); }
   void pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth, int64_t extent, int64_t tiles, Tensor& packed);
   // Sets the multiply's arguments; returns the next index.
   cl_uint setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
                           const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate);
   TensorPool& pool_;
+  GemmTile tile_;
   cl::Kernel packRows_, packPanels_, multiply_, copy_;
 };
 

@@ -245,6 +245,7 @@ std::vector<std::pair<cl::Device, DeviceInfo>> discover() {
       info.computeUnits = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
       info.globalMemory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
       info.maxAllocation = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      info.floatVector = d.getInfo<CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT>();
       // Strings from some drivers carry a trailing NUL.
       for (std::string* s : {&info.platform, &info.name, &info.driver, &info.version, &info.clcVersion})
         while (!s->empty() && (s->back() == '\0' || s->back() == ' ')) s->pop_back();

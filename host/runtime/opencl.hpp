@@ -31,6 +31,7 @@ struct DeviceInfo {
   unsigned computeUnits = 0;
   uint64_t globalMemory = 0;   // bytes
   uint64_t maxAllocation = 0;  // bytes one buffer may hold
+  unsigned floatVector = 1;    // CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT
 };
 
 // Which of `devices` a spec selects: "all", "cpu", "gpu", a list of indices ("0,2", "1-3"),
