@@ -3,8 +3,8 @@
 // over a work-group's items into SIMD; float4 work-items vectorise worse there), and
 // independent FMA chains with no memory traffic, FMA_CHAINS of them a work-item, each
 // FMA_WIDTH lanes wide (1: scalar work-items, for PoCL to vectorise across; 16: explicit).
-#if !defined(FMA_CHAINS) || !defined(FMA_WIDTH)
-#error "FMA_CHAINS and FMA_WIDTH must be defined (host/bench/limits.cpp)"
+#if !defined(FMA_CHAINS) || !defined(FMA_WIDTH) || FMA_CHAINS > 16
+#error "FMA_CHAINS (1..16) and FMA_WIDTH must be defined (host/bench/limits.cpp)"
 #endif
 
 kernel void limits_copy(global float* restrict a, const global float* restrict b) {
@@ -28,16 +28,23 @@ typedef float16 lanes;
 #error "FMA_WIDTH is 1 or 16"
 #endif
 
-// FMA_CHAINS chains of `iterations` dependent FMAs each; the sum keeps every chain alive.
+// FMA_CHAINS chains of `iterations` dependent FMAs each; the sum keeps every chain alive. The
+// chains are named variables, not an array: PoCL kept an array of them in memory (the float16
+// probe read half of what the GEMM reaches, the scalar one an unvectorised rate).
+#define CHAINS(OP) OP(0) OP(1) OP(2) OP(3) OP(4) OP(5) OP(6) OP(7) OP(8) OP(9) OP(10) OP(11) OP(12) OP(13) OP(14) OP(15)
+#define START(k) lanes x##k = (lanes)(seed + (float)k);
+#define STEP(k) \
+  if (k < FMA_CHAINS) x##k = fma(x##k, m, c);
+#define ADD(k) \
+  if (k < FMA_CHAINS) s += SUM(x##k);
 kernel void limits_fma(global float* out, int iterations) {
-  lanes x[FMA_CHAINS];
-  for (int k = 0; k < FMA_CHAINS; ++k) x[k] = (lanes)((float)get_global_id(0) * 1e-7f + (float)k);
+  const float seed = (float)get_global_id(0) * 1e-7f;
+  CHAINS(START)
   const lanes m = (lanes)(0.9999f), c = (lanes)(1e-4f);
   for (int i = 0; i < iterations; ++i) {
-#pragma unroll
-    for (int k = 0; k < FMA_CHAINS; ++k) x[k] = fma(x[k], m, c);
+    CHAINS(STEP)
   }
   float s = 0.0f;
-  for (int k = 0; k < FMA_CHAINS; ++k) s += SUM(x[k]);
+  CHAINS(ADD)
   out[get_global_id(0)] = s;
 }
