@@ -105,7 +105,21 @@ BenchReport sampleReport(double gatherSeconds, double spread) {
   gather1.deviceIndex = 1;
   gather1.timing.seconds = gather1.timing.fastest = 0.002;
   Result skipped{"uvopt_torch/256x256", "uvopt_torch", "256x256", "host", -1, {}, {}, "", 0, "", 0, "PyTorch missing"};
-  r.results = {base, gather0, gather1, skipped};
+  Result part{"splat_resolve/256x256",
+              "splat_resolve",
+              "256x256",
+              "dev",
+              0,
+              {0.0004, 0.01, 5, 1, 0.0004},
+              {65536, 0, 0},
+              "",
+              0,
+              "",
+              0,
+              "",
+              "splat/256x256",
+              0.125};
+  r.results = {base, gather0, gather1, skipped, part};
   return r;
 }
 }  // namespace
@@ -245,22 +259,29 @@ TEST_CASE(
   const fs::path dir = freshDir("bench_parts");
   const fs::path json = dir / "parts.json";
   const CommandResult r = runTuv(
-      "bench --devices 0 --filter '^(uvopt_bin_texture|uvopt_adam|splat_resolve|relocate_match)/256x256$' "
+      "bench --devices 0 --filter '^(splat|uvopt_bin_texture|uvopt_adam|splat_resolve|relocate_match)/256x256$' "
       "--rounds 2 --json " +
       json.string());
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   const BenchReport report = parseReport(readFile(json), json.string());
-  REQUIRE(report.results.size() == 4);
-  for (const Result& x : report.results) {
+  REQUIRE(report.results.size() == 6);  // splat_reference and splat, then the parts
+  CHECK(report.results[1].name == "splat/256x256");
+  for (size_t i = 2; i < report.results.size(); ++i) {
+    const Result& x = report.results[i];
     INFO(x.name);
     CHECK(x.skipped.empty());
     CHECK(x.timing.seconds > 0);
     CHECK(x.timing.fastest <= x.timing.seconds);
     CHECK(x.timing.repetitions == 2 * 7);  // two rounds of the 7 timed calls behind a part
   }
-  CHECK(report.results[0].name == "splat_resolve/256x256");
-  CHECK(report.results[3].deviceIndex == -1);  // relocation runs on the host
+  // A part gives its share of its step's time when the step ran too; the others have none.
+  CHECK(report.results[2].name == "splat_resolve/256x256");
+  CHECK(report.results[2].step == "splat/256x256");
+  CHECK(report.results[2].stepShare == Approx(report.results[2].timing.seconds / report.results[1].timing.seconds));
+  CHECK_THAT(r.output, Catch::Contains("% step"));
+  for (size_t i = 3; i < report.results.size(); ++i) CHECK(report.results[i].stepShare == 0);
+  CHECK(report.results[5].deviceIndex == -1);  // relocation runs on the host
 }
 
 TEST_CASE("tuv bench refuses bad flags and bad reports with one line, before measuring or writing anything") {

@@ -229,12 +229,19 @@ std::function<void()> withThreads(int threads, std::function<void()> call) {
   };
 }
 
+// Flops of one spring in one iteration of a point's solve, counted from solvers/mass_spring.cpp:
+// its residual with two-derivative jets (about 32), its share of TinySolver's J^T J and J^T r (10)
+// and of the trial step's residual (8). The labelling and the extrapolation are not counted.
+constexpr double kFlopsPerSpringTerm = 50;
+
 Prepared extendFrame(FrameSize s, int threads) {
   const SynthFrame f = SynthScene(synthAt(s)).frame(5);
   auto raw = std::make_shared<UvMap>(f.raw);
   auto mask = std::make_shared<cv::Mat>(f.mask());
+  ExtendStats stats;  // the work, from one solve (the same every call: the solves are deterministic)
+  extendUv(*raw, *mask, cv::Mat(), ExtendParams{}, &stats);
   return {withThreads(threads, [raw, mask] { extendUv(*raw, *mask, cv::Mat(), ExtendParams{}, nullptr); }),
-          {double(cv::countNonZero(*mask)), 0, 0}};
+          {double(cv::countNonZero(*mask)), 0, kFlopsPerSpringTerm * double(stats.springTerms)}};
 }
 
 // One frame's texture (from its raw UVs) and the first frame's (from the true UVs): what
@@ -265,11 +272,25 @@ std::shared_ptr<RelocateInputs> relocateInputs(FrameSize s, Device& device) {
   return in;
 }
 
+// Flops of relocation per texel, estimated from its algorithms at the default parameters (the
+// texels of T_t; the flow also sees the tiles' margins, so these are lower bounds):
+// Farneback's flow at 3 levels (a third more pixels than the finest), polynomial expansion of
+// both textures with 11-tap separable filters (2 x 200) and 3 iterations of the matrix update,
+// the 5-tap blur of its 5 channels and the 2 x 2 solve (3 x 145): about 1,100. The colour check:
+// 10. Patch matching, for each texel the flow and check left without a correspondence: 33 patch
+// costs (the prior, then 4 sweeps of 2 propagations and 6 random tries) of 7 x 7 texels x 3
+// colours x 3 flops: about 15,000.
+constexpr double kFlowFlopsPerTexel = 1100, kCheckFlopsPerTexel = 10, kMatchFlopsPerTexel = 15000;
+
 // Flow + colour check + patch matching of the frame's texture against the first's.
 Prepared relocateFrame(FrameSize s, int threads, Device* device) {
   const auto in = relocateInputs(s, *device);
+  RelocateStats stats;  // the texels each step saw, from one run (deterministic)
+  relocate(in->t, in->o, in->atlas, RelocateParams{}, in->scales, &stats);
+  const double texels = double(stats.texels), matched = double(stats.texels - stats.flow);
+  const double flops = (kFlowFlopsPerTexel + kCheckFlopsPerTexel) * texels + kMatchFlopsPerTexel * matched;
   return {withThreads(threads, [in] { relocate(in->t, in->o, in->atlas, RelocateParams{}, in->scales); }),
-          {in->texels, 0, 0}};
+          {in->texels, 0, flops}};
 }
 
 // The three steps' times, as relocate() reports them, on every core.
@@ -392,6 +413,12 @@ std::vector<BenchCase> benchCases(bool quick) {
     cases.push_back(
         {std::move(family), std::move(size), std::move(baseline), onDevice, std::move(what), std::move(prepare)});
   };
+  // A part of `step`'s case timed alone: its row gives its share of the step's time.
+  auto addPart = [&](std::string family, std::string size, std::string step, bool onDevice, std::string what,
+                     std::function<Prepared(Device*)> prepare) {
+    add(std::move(family), std::move(size), "", onDevice, std::move(what), std::move(prepare));
+    cases.back().step = std::move(step);
+  };
   const WarpRoutine gather{WarpDirection::Gather, Sampling::Bilinear, {}};
   const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
   const int cores = std::max(1u, std::thread::hardware_concurrency());
@@ -407,21 +434,21 @@ std::vector<BenchCase> benchCases(bool quick) {
     add("splat", n, "splat_reference/" + n, true, "frame -> atlas, normalised bilinear splat",
         [splat, s](Device* d) { return warpKernel(splat, s, d); });
     for (const char* kernel : {"splat_accumulate", "splat_resolve"})
-      add(kernel, n, "", true, std::string("splat's kernel ") + kernel + " alone (its own time)",
-          [s, kernel, partCalls](Device* d) {
-            return partRow("splat " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
-                           [&] { return splatPassTimes(s, *d, partCalls); });
-          });
+      addPart(kernel, n, "splat/" + n, true, std::string("splat's kernel ") + kernel + " alone (its own time)",
+              [s, kernel, partCalls](Device* d) {
+                return partRow("splat " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                               [&] { return splatPassTimes(s, *d, partCalls); });
+              });
     add("uvopt_torch", n, "", false, "the same objective and Adam step in PyTorch (CPU)",
         [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
     add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",
         [s](Device* d) { return uvoptStep(s, d); });
     for (const std::string& kernel : UvOptimizer::adamStepKernels())
-      add(kernel, n, "", true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
-          [s, kernel, partCalls](Device* d) {
-            return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
-                           [&] { return uvoptPassTimes(s, *d, partCalls); });
-          });
+      addPart(kernel, n, "uvopt_step/" + n, true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
+              [s, kernel, partCalls](Device* d) {
+                return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                               [&] { return uvoptPassTimes(s, *d, partCalls); });
+              });
     add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
         [s](Device*) { return extendFrame(s, 1); });
     add("extend", n, "extend_1_thread/" + n, false,
@@ -432,11 +459,11 @@ std::vector<BenchCase> benchCases(bool quick) {
     add("relocate", n, "relocate_1_thread/" + n, false, "relocation of a synthetic frame's texture (per texel)",
         [s](Device* d) { return relocateFrame(s, 0, d); });
     for (const char* step : {"flow", "check", "match"})
-      add(std::string("relocate_") + step, n, "", false,
-          std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
-          [s, step, partCalls](Device* d) {
-            return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d, partCalls); });
-          });
+      addPart(std::string("relocate_") + step, n, "relocate/" + n, false,
+              std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
+              [s, step, partCalls](Device* d) {
+                return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d, partCalls); });
+              });
   }
   for (const ConvLayer& c : kLayers) {
     add("conv_torch", c.name, "", false, "Conv2d forward + backward in PyTorch (CPU)",

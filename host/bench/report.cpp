@@ -74,6 +74,8 @@ void TablePrinter::row(const Result& r) {
     char peak[32] = "-";
     if (r.peakFraction > 0)
       std::snprintf(peak, sizeof peak, "%.1f%% %s", 100 * r.peakFraction, r.bound == "fma" ? "fma" : "bw");
+    else if (r.stepShare > 0)
+      std::snprintf(peak, sizeof peak, "%.1f%% step", 100 * r.stepShare);
     std::string versus;
     if (r.baselineRatio > 0) versus = number(r.baselineRatio) + "x " + r.baseline.substr(0, r.baseline.find('/'));
     std::printf("%-18s %-28s %-6s %9.3f %6.1f %9s %8s %8s %10s %s\n", r.family.c_str(), r.size.c_str(), device.c_str(),
@@ -89,7 +91,9 @@ void TablePrinter::finish() {
       "--rounds, the larger of the rounds' own, their median, and half the range of their medians). of peak: the "
       "larger of GB/s over "
       "the bandwidth "
-      "and GFLOP/s over the FMA rate of the limits above (bw / fma). Baselines run on the host.\n"
+      "and GFLOP/s over the FMA rate of the limits above (bw / fma); for a part of a step timed alone, its share of "
+      "the "
+      "step's time (step). Baselines run on the host.\n"
       "%zu cases in %s.\n",
       cases_, formatDuration(secondsSince(started_)).c_str());
 }
@@ -148,6 +152,8 @@ std::string reportJson(const BenchReport& report) {
                        {"peak_fraction", r.peakFraction},
                        {"baseline", r.baseline},
                        {"baseline_ratio", r.baselineRatio},
+                       {"step", r.step},
+                       {"step_share", r.stepShare},
                        {"skipped", r.skipped}});
   }
   const json j = {
@@ -206,6 +212,10 @@ BenchReport parseReport(const std::string& text, const std::string& file) {
     x.baseline = member<std::string>(e, "baseline", file);
     x.baselineRatio = member<double>(e, "baseline_ratio", file);
     x.skipped = member<std::string>(e, "skipped", file);
+    if (e.contains("step")) {  // files from before parts had shares have neither
+      x.step = member<std::string>(e, "step", file);
+      x.stepShare = member<double>(e, "step_share", file);
+    }
     r.results.push_back(x);
   }
   return r;

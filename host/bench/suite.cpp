@@ -161,7 +161,8 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
   const int repetitions = options.quick ? std::min(options.repetitions, 3) : options.repetitions;
   const double minSeconds = options.quick ? 0.05 : 0.2;
   std::vector<std::vector<Timing>> timings(runs.size());
-  std::map<std::string, double> baselineSeconds;  // by name
+  std::map<std::string, double> baselineSeconds;                // by name
+  std::map<std::pair<std::string, int>, double> deviceSeconds;  // by name and device: the steps of parts
   // A case's row once its last round is timed (a skipped case's at once).
   auto finish = [&](const BenchCase& c, Result& r, size_t k) {
     r.timing = combineRounds(timings[k]);
@@ -169,6 +170,12 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
     if (!c.onDevice && r.skipped.empty() && r.timing.seconds > 0) baselineSeconds[r.name] = r.timing.seconds;
     const auto base = baselineSeconds.find(c.baseline);
     if (base != baselineSeconds.end() && r.timing.seconds > 0) r.baselineRatio = base->second / r.timing.seconds;
+    if (r.skipped.empty() && r.timing.seconds > 0) deviceSeconds[{r.name, r.deviceIndex}] = r.timing.seconds;
+    const auto step = deviceSeconds.find({c.step, r.deviceIndex});
+    if (!c.step.empty() && step != deviceSeconds.end() && r.timing.seconds > 0) {
+      r.step = c.step;
+      r.stepShare = r.timing.seconds / step->second;
+    }
     table.row(r);
     report.results.push_back(r);
   };

@@ -38,6 +38,9 @@ struct BenchCase {
   bool onDevice = true;  // run on each selected device; else once, on the host
   std::string what;      // one line for the table's legend
   std::function<Prepared(Device*)> prepare;
+  // For one part of a step timed alone (the UV step's passes, the splat's kernels, relocation's
+  // steps): the step's case, whose time the part's row gives its share of ("" = not a part).
+  std::string step = "";
   std::string name() const { return family + "/" + size; }
 };
 
@@ -68,6 +71,8 @@ struct Result {
   std::string baseline;     // the baseline's name, and its time / this time (> 1: faster)
   double baselineRatio = 0;
   std::string skipped;  // why it did not run
+  std::string step;     // a part's step (BenchCase::step), and this time / the step's
+  double stepShare = 0;
 };
 
 struct DeviceLimits {

@@ -20,6 +20,7 @@ namespace {
 struct PointResult {
   cv::Vec2f uv;
   int iterations = 0;
+  size_t springTerms = 0;  // springs x iterations
   double force = 0;
   double extrapolateSeconds = 0, solveSeconds = 0;
 };
@@ -80,6 +81,7 @@ class Extender {
     out.uv = cv::Vec2f(static_cast<float>(std::clamp(s.position.x / span, 0.0, 1.0)),
                        static_cast<float>(std::clamp(s.position.y / span, 0.0, 1.0)));
     out.iterations = s.iterations;
+    out.springTerms = springs.size() * static_cast<size_t>(s.iterations);
     out.force = s.force;
     out.solveSeconds = secondsSince(t1);
     return out;
@@ -220,6 +222,7 @@ UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, con
       uv.uv.at<cv::Vec2f>(front[i]) = results[i].uv;
       extender.markDone(front[i]);
       iterSum += results[i].iterations;
+      stats.springTerms += results[i].springTerms;
       forceSum += results[i].force;
       stats.maxIterations = std::max(stats.maxIterations, results[i].iterations);
       stats.maxForce = std::max(stats.maxForce, results[i].force);

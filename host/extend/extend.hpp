@@ -43,6 +43,7 @@ struct ExtendStats {
   int fronts = 0;
   double meanIterations = 0;
   int maxIterations = 0;
+  size_t springTerms = 0;              // the solves' springs times their iterations: the work of step 4
   double meanForce = 0, maxForce = 0;  // |sum of spring forces| at the solutions, texels
   double labelSeconds = 0, extrapolateSeconds = 0, solveSeconds = 0;
 };
