@@ -99,9 +99,11 @@ TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the in
 TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
   TensorPool pool(testDevice());
   GeneratorShape shape = tinyShape();
-  // The part skip with the parts in the input, and the SMPL-style input (U, V alone).
-  std::tie(shape.partsIn, shape.partSkip) = GENERATE(table<bool, double>({{true, 0.0}, {true, 1.5}, {false, 0.0}}));
-  INFO("parts in " << shape.partsIn << ", part skip " << shape.partSkip);
+  // The part skip with the parts in the input, the SMPL-style input (U, V alone), and temporal
+  // context (frames t-k..t+k in, the skips from frame t's channels).
+  std::tie(shape.partsIn, shape.partSkip, shape.context) = GENERATE(
+      table<bool, double, int>({{true, 0.0, 0}, {true, 1.5, 0}, {false, 0.0, 0}, {true, 1.5, 1}, {false, 0.0, 2}}));
+  INFO("parts in " << shape.partsIn << ", part skip " << shape.partSkip << ", context " << shape.context);
   Generator g(pool, shape, 4);
   const int n = 2, h = 6, w = 7;
   Tensor x(pool, {n, shape.inputChannels(), h, w});

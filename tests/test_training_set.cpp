@@ -125,6 +125,37 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   CHECK(mapped.uv.download() == uv);  // the target
 }
 
+TEST_CASE("training set: with context, frame t's input then its neighbours', the ends repeated", "[nn]") {
+  // Issue 41: G's input holds frames t-k..t+k. With 3 frames every window starts at frame 0, so
+  // frame 0's t-1 and frame 2's t+1 fall outside the sequence and repeat the end frames.
+  const SynthFiles files = synthFiles("training_set_context", 3);
+  TensorPool pool(testDevice());
+  for (bool partsIn : {true, false}) {
+    INFO("parts in " << partsIn);
+    TrainingSet plain(pool, files.raw, files.target, 2, partsIn),
+        context(pool, files.raw, files.target, 2, partsIn, {}, 1);
+    const int triplets = 2, crop = 10, frame = partsIn ? 27 : 2;
+    TripletBatch one = plain.batch(5, triplets, crop), three = context.batch(5, triplets, crop);
+    REQUIRE(three.input.shape() == std::vector<int64_t>{6, 3 * frame, crop, crop});
+    CHECK(three.uv.download() == one.uv.download());  // the same draws: the same targets
+    const std::vector<float> a = one.input.download(), c = three.input.download();
+    const size_t plane = size_t(crop) * crop, in = frame * plane;
+    // Item i = t * triplets + b is frame t of triplet b; its slices: t, t - 1, t + 1.
+    auto slice = [&](const std::vector<float>& v, size_t item, size_t slices, size_t which) {
+      const auto begin = v.begin() + (item * slices + which) * in;
+      return std::vector<float>(begin, begin + in);
+    };
+    for (int t = 0; t < 3; ++t)
+      for (int b = 0; b < triplets; ++b) {
+        INFO("frame " << t << " of triplet " << b);
+        const size_t item = size_t(t) * triplets + b;
+        CHECK(slice(c, item, 3, 0) == slice(a, item, 1, 0));
+        CHECK(slice(c, item, 3, 1) == slice(a, std::max(t - 1, 0) * triplets + b, 1, 0));
+        CHECK(slice(c, item, 3, 2) == slice(a, std::min(t + 1, 2) * triplets + b, 1, 0));
+      }
+  }
+}
+
 TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {
   const SynthFiles files = synthFiles("training_set_bad", 3);
   TensorPool pool(testDevice());

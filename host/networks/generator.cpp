@@ -45,10 +45,10 @@ Generator::Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t see
       channels_(pool.device()),
       add_(pool.device()) {
   if (shape.parts < 1 || shape.channels < 1 || shape.blocks < 0 || shape.kernel < 1 || shape.kernel % 2 == 0 ||
-      !(shape.partSkip >= 0) || (!shape.partsIn && shape.partSkip != 0))
+      !(shape.partSkip >= 0) || (!shape.partsIn && shape.partSkip != 0) || shape.context < 0)
     throw Error(
-        "generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel and a part skip >= 0 (0 without parts in "
-        "the input) expected");
+        "generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel, a part skip >= 0 (0 without parts in "
+        "the input) and a context >= 0 expected");
   uint64_t layer = seed;
   input_ = makeConv(pool, shape.inputChannels(), shape.channels, shape.kernel, layer++);
   for (int b = 0; b < shape.blocks; ++b) {
@@ -107,8 +107,8 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   const Nchw s = nchwOf(in, "generator", "input");
   if (s.c != shape_.inputChannels())
     throw Error("generator: input of shape " + shapeText(in.shape()) + " has not " +
-                std::to_string(shape_.inputChannels()) + " channels (" + (shape_.partsIn ? "25 parts, " : "") +
-                "U, V)");
+                std::to_string(shape_.inputChannels()) + " channels (" + (shape_.partsIn ? "25 parts, " : "") + "U, V" +
+                (shape_.context > 0 ? " of " + std::to_string(2 * shape_.context + 1) + " frames" : "") + ")");
   requireShape(out, withChannels(in, shape_.outputChannels()), "generator", "output");
   in_ = &in;
   const std::vector<int64_t> features = withChannels(in, shape_.channels);
@@ -139,15 +139,30 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   channels_.split(z_, {&zParts_, &zUv_});
   Tensor uv(pool_, zUv_.shape());
   tanh_.forward(zUv_, uv);
-  if (shape_.partsIn) {
-    Tensor inParts(pool_, withChannels(in, shape_.parts)), inUv(pool_, withChannels(in, 2));
-    channels_.split(in, {&inParts, &inUv});
-    add_.add(uv, inUv, uv);
-    if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
-  } else {
-    add_.add(uv, in, uv);
-  }
+  Tensor inParts, inUv(pool_, withChannels(in, 2)), neighbours;
+  splitInput(in, inParts, inUv, neighbours);
+  add_.add(uv, inUv, uv);
+  if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
   channels_.concat({&zParts_, &uv}, out);
+}
+
+void Generator::splitInput(const Tensor& in, Tensor& parts, Tensor& uv, Tensor& neighbours) {
+  std::vector<Tensor*> pieces;
+  if (shape_.partsIn) {
+    parts = Tensor(pool_, withChannels(in, shape_.parts));
+    pieces.push_back(&parts);
+  }
+  uv = Tensor(pool_, withChannels(in, 2));
+  pieces.push_back(&uv);
+  if (shape_.context > 0) {
+    neighbours = Tensor(pool_, withChannels(in, shape_.inputChannels() - shape_.frameChannels()));
+    pieces.push_back(&neighbours);
+  }
+  if (pieces.size() == 1) {  // U, V alone: a copy
+    channels_.concat({&in}, uv);
+    return;
+  }
+  channels_.split(in, pieces);
 }
 
 void Generator::accumulateBodyParts(Tensor& parts, const Tensor& from) {
@@ -182,16 +197,16 @@ void Generator::backward(const Tensor& dOut, Tensor* dIn) {
   leaky_.backward(a0_, dh, da);
   input_->backward(*in_, da, dIn);
   if (!dIn) return;
-  // The input's U, V (and, through the part skip, its body parts) also reach the output directly.
-  if (!shape_.partsIn) {
-    add_.add(*dIn, dUv, *dIn);
-    return;
-  }
-  Tensor dInParts(pool_, withChannels(*in_, shape_.parts)), dInUv(pool_, zUv_.shape());
-  channels_.split(*dIn, {&dInParts, &dInUv});
+  // Frame t's U, V (and, through the part skip, its body parts) also reach the output directly.
+  Tensor dInParts, dInUv, dNeighbours;
+  splitInput(*dIn, dInParts, dInUv, dNeighbours);
   add_.add(dInUv, dUv, dInUv);
   if (shape_.partSkip != 0) accumulateBodyParts(dInParts, dParts);
-  channels_.concat({&dInParts, &dInUv}, *dIn);
+  std::vector<const Tensor*> pieces;
+  if (shape_.partsIn) pieces.push_back(&dInParts);
+  pieces.push_back(&dInUv);
+  if (shape_.context > 0) pieces.push_back(&dNeighbours);
+  channels_.concat(pieces, *dIn);
 }
 
 std::vector<double> generatorReference(const GeneratorShape& s, const std::vector<std::vector<double>>& weights,
@@ -212,13 +227,14 @@ std::vector<double> generatorReference(const GeneratorShape& s, const std::vecto
     for (size_t i = 0; i < f.size(); ++i) f[i] += y[i];
   }
   std::vector<double> out = conv(f, 1 + 2 * size_t(s.blocks), s.channels, s.outputChannels());
-  const size_t outC = s.outputChannels(), inC = s.inputChannels();
+  const size_t outC = s.outputChannels(), inC = s.inputChannels(), frameC = s.frameChannels();
   for (size_t i = 0; i < out.size(); ++i) {
     const size_t image = i / plane / outC, c = i / plane % outC, p = i % plane;
-    // U, V: the last two channels of both; the parts (with parts in): the first of both
+    // U, V: the last two channels of the output and of frame t's input; the parts (with parts in):
+    // the first of both
     auto in = [&](size_t channel) { return x[(image * inC + channel) * plane + p]; };
     if (c >= size_t(s.parts))
-      out[i] = std::tanh(out[i]) + in(c - s.parts + inC - 2);
+      out[i] = std::tanh(out[i]) + in(c - s.parts + frameC - 2);
     else if (c > 0 && s.partsIn)
       out[i] += s.partSkip * in(c);
   }

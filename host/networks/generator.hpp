@@ -7,6 +7,9 @@
 // tanh is added to the input's U, V. Fully convolutional: any H, W. Not in the official: a part
 // skip, partSkip x the input's one-hot body parts added to their logits, so that G starts by
 // copying the raw part map, as it starts from the raw U, V, and learns where to change it.
+// Also not in the official: temporal context (issue 41), the input of frames t-k..t+k stacked
+// (frame t's channels first, then t-1 .. t-k, then t+1 .. t+k), the output frame t's; the skips
+// (U, V and the part skip) take frame t's.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -27,7 +30,9 @@ struct GeneratorShape {
   double slope = 0.2;   // LeakyReLU's
   double partSkip = 0;  // x the input's one-hot body parts, added to their logits (0: the official)
   bool partsIn = true;  // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
-  int inputChannels() const { return (partsIn ? parts : 0) + 2; }
+  int context = 0;      // k: the neighbours on each side in the input (0: one frame, the official)
+  int frameChannels() const { return (partsIn ? parts : 0) + 2; }  // one frame's share of the input
+  int inputChannels() const { return frameChannels() * (2 * context + 1); }
   int outputChannels() const { return parts + 2; }
   int64_t parameterCount() const;
   // The paper's: 128 channels, 30 blocks, 7 x 7 (forward + backward of 32 crops of 32 x 32: 40 s
@@ -64,6 +69,9 @@ class Generator : public Model {
   // parts' body-part channels += partSkip x from's (both N x parts x H x W; the background kept):
   // the part skip in the forward, and its input gradient in the backward.
   void accumulateBodyParts(Tensor& parts, const Tensor& from);
+  // An input (or its gradient) as frame t's parts (with partsIn), frame t's U, V and the
+  // neighbours' channels (with context).
+  void splitInput(const Tensor& in, Tensor& parts, Tensor& uv, Tensor& neighbours);
 
   TensorPool& pool_;
   GeneratorShape shape_;

@@ -43,9 +43,10 @@ HostTensor loadFrames(const std::vector<fs::path>& files, int every, int& height
 }  // namespace
 
 TrainingSet::TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target,
-                         int every, bool partsIn, const UvInputMap& inputMap)
-    : pool_(pool), partsIn_(partsIn), augment_(pool) {
+                         int every, bool partsIn, const UvInputMap& inputMap, int context)
+    : pool_(pool), partsIn_(partsIn), context_(context), augment_(pool) {
   if (every < 1) throw UsageError("training set: keep every k-th pixel with k >= 1");
+  if (context < 0) throw UsageError("training set: a context of k >= 0 frames on each side");
   if (raw.size() != target.size()) throw UsageError("training set: one target IUV per raw IUV");
   if (raw.size() < 3) throw UsageError("training set: at least 3 frames (one triplet)");
   int h = 0, w = 0;
@@ -90,6 +91,29 @@ void TrainingSet::addFrames(const std::vector<cv::Mat>& images, const std::vecto
   images_ = Tensor::fromHost(pool_, t);
 }
 
+Tensor TrainingSet::frameInput(const std::vector<TripletDraw>& draws, int offset, int crop) {
+  const int64_t items = kTripletFrames * int64_t(draws.size());
+  auto shaped = [&](int channels) { return std::vector<int64_t>{items, channels, crop, crop}; };
+  Tensor raw(pool_, shaped(3));
+  if (offset == 0) {
+    augment_.cropTriplets(raw_, draws, raw);
+  } else {  // frame-major, as cropTriplets orders them
+    std::vector<CropWindow> windows;
+    for (int t = 0; t < kTripletFrames; ++t)
+      for (const TripletDraw& d : draws)
+        windows.push_back({std::clamp(d.window.source + t + offset, 0, frames_ - 1), d.window.y, d.window.x});
+    augment_.crop(raw_, windows, raw);
+  }
+  Channels channels(pool_.device());
+  Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2));
+  channels.split(raw, {&rawParts, &rawUv});
+  if (!partsIn_) return rawUv;
+  Tensor oneHot(pool_, shaped(25)), input(pool_, shaped(27));
+  OneHot(pool_.device()).forward(rawParts, oneHot);
+  channels.concat({&oneHot, &rawUv}, input);
+  return input;
+}
+
 TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
   return batch(seed, triplets, crop, 0, triplets);
 }
@@ -100,20 +124,22 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first
   const std::vector<TripletDraw> draws(all.begin() + first, all.begin() + first + count);
   const int64_t items = 3 * int64_t(count);
   auto shaped = [&](int channels) { return std::vector<int64_t>{items, channels, crop, crop}; };
-  Tensor raw(pool_, shaped(3)), target(pool_, shaped(3));
-  augment_.cropTriplets(raw_, draws, raw);
+  Tensor target(pool_, shaped(3));
   augment_.cropTriplets(target_, draws, target);
   Channels channels(pool_.device());
-  Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2));
-  channels.split(raw, {&rawParts, &rawUv});
   TripletBatch b;
-  if (partsIn_) {
-    Tensor oneHot(pool_, shaped(25));
-    OneHot(pool_.device()).forward(rawParts, oneHot);
-    b.input = Tensor(pool_, shaped(27));
-    channels.concat({&oneHot, &rawUv}, b.input);
+  // Frame t first, then t-1 .. t-k, then t+1 .. t+k (GeneratorShape::context).
+  std::vector<Tensor> frames;
+  frames.push_back(frameInput(draws, 0, crop));
+  for (int d = 1; d <= context_; ++d) frames.push_back(frameInput(draws, -d, crop));
+  for (int d = 1; d <= context_; ++d) frames.push_back(frameInput(draws, d, crop));
+  if (frames.size() == 1) {
+    b.input = std::move(frames[0]);
   } else {
-    b.input = std::move(rawUv);
+    std::vector<const Tensor*> pieces;
+    for (const Tensor& f : frames) pieces.push_back(&f);
+    b.input = Tensor(pool_, shaped(frames[0].shape()[1] * int64_t(frames.size())));
+    channels.concat(pieces, b.input);
   }
   b.parts = Tensor(pool_, shaped(1));
   b.uv = Tensor(pool_, shaped(2));

@@ -20,10 +20,11 @@ class TrainingSet {
   // raw[i] and target[i]: frame i's IUV files (PNG or .npy, readIuv), all of one size, at least
   // 3 frames. `every`: keep every k-th pixel in both directions (the official trains on every
   // 4th; nearest, so the parts stay whole). `partsIn`: G's input has the raw parts' one-hot
-  // (GeneratorShape::partsIn; false: U, V alone). `inputMap`: the raw U, V through it. InputError
-  // naming the file that does not fit.
+  // (GeneratorShape::partsIn; false: U, V alone). `inputMap`: the raw U, V through it. `context`:
+  // G's input holds frames t-k..t+k (GeneratorShape::context; the first and last frames repeated
+  // past the ends). InputError naming the file that does not fit.
   TrainingSet(TensorPool& pool, const std::vector<fs::path>& raw, const std::vector<fs::path>& target, int every = 1,
-              bool partsIn = true, const UvInputMap& inputMap = {});
+              bool partsIn = true, const UvInputMap& inputMap = {}, int context = 0);
   // The frames' colours too (images of the IUVs' size; B, G, R in 0..1), for the image terms:
   // TripletBatch::image.
   void addFrames(const std::vector<fs::path>& frames);
@@ -45,6 +46,10 @@ class TrainingSet {
   int frames_ = 0, height_ = 0, width_ = 0;
   int every_ = 1;
   bool partsIn_ = true;
+  int context_ = 0;
+  // G's input for the draws' frames moved by `offset` (clamped to the sequence): one-hot parts
+  // and U, V, or U, V alone.
+  Tensor frameInput(const std::vector<TripletDraw>& draws, int offset, int crop);
   Tensor raw_, target_;  // frames x 3 x H x W: I, U, V
   Tensor images_;        // frames x 3 x H x W: B, G, R (empty without addFrames)
   Augment augment_;
