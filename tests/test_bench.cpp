@@ -157,18 +157,19 @@ TEST_CASE("bench compare: a kernel beyond the spread is flagged, one within it i
   const BenchReport a = sampleReport(0.001, 0.02);
   SECTION("the same times: nothing flagged; the skipped case is left out") {
     const auto d = compareReports(a, a, 0.25).differences;
-    REQUIRE(d.size() == 3);
+    REQUIRE(d.size() == 4);  // remap, gather on each device, splat_resolve
     for (const Difference& x : d) CHECK_FALSE(x.flagged);
   }
   SECTION("device 0's gather 2x slower: it alone is flagged") {
     const auto d = compareReports(a, sampleReport(0.002, 0.02), 0.25).differences;
-    REQUIRE(d.size() == 3);
+    REQUIRE(d.size() == 4);
     CHECK_FALSE(d[0].flagged);
     CHECK(d[1].name == "gather/256x256");
     CHECK(d[1].device == "#0");
     CHECK(d[1].ratio == Approx(2.0));
     CHECK(d[1].flagged);
     CHECK_FALSE(d[2].flagged);  // device 1, the same time in both
+    CHECK_FALSE(d[3].flagged);  // the part
   }
   SECTION("1.3x slower is within a spread of 0.2 (allowed 2 x (0.2 + 0.2)), beyond one of 0.02") {
     CHECK_FALSE(compareReports(sampleReport(0.001, 0.2), sampleReport(0.0013, 0.2), 0.25).differences[1].flagged);

@@ -195,8 +195,12 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
 }
 
 TEST_CASE("tuv infer --shard: the shards together write the files of one unsharded run", "[train][cluster]") {
-  const fs::path dir = freshDir("train_infer_shard");
-  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  // With temporal context (issue 41) a shard's first and last frames read their neighbours in the
+  // other shard.
+  const int context = GENERATE(0, 1);
+  INFO("context " << context);
+  const fs::path dir = freshDir("train_infer_shard_" + std::to_string(context));
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --context " + std::to_string(context) + " --quiet").exitCode == 0);
   const std::string infer =
       "infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() + " --out ";
   REQUIRE(runTuv(infer + (dir / "whole").string()).exitCode == 0);

@@ -29,6 +29,13 @@ int64_t GeneratorShape::parameterCount() const {
 
 GeneratorShape GeneratorShape::paper() { return {}; }
 
+std::vector<int> contextOffsets(int context) {
+  std::vector<int> offsets{0};
+  for (int d = 1; d <= context; ++d) offsets.push_back(-d);
+  for (int d = 1; d <= context; ++d) offsets.push_back(d);
+  return offsets;
+}
+
 GeneratorShape GeneratorShape::cpu() {
   GeneratorShape s;
   s.channels = 32;

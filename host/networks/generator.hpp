@@ -42,6 +42,9 @@ struct GeneratorShape {
   static GeneratorShape cpu();
 };
 
+// The frames of G's input relative to frame t, in the order they are stacked: 0, -1 .. -k, 1 .. k.
+std::vector<int> contextOffsets(int context);
+
 class Generator : public Model {
  public:
   Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t seed);

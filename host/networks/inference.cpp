@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "host/core/errors.hpp"
+#include "host/io/iuv_io.hpp"
 
 namespace tuv {
 
@@ -14,22 +15,26 @@ struct Grid {
   int oy, ox, every, h, w;  // sub-grid pixel (y, x) is map pixel (oy + y every, ox + x every)
 };
 
-// Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w (1 x 2 x h x w,
-// U, V alone, without `partsIn`).
-HostTensor inputOf(const UvMap& raw, const Grid& g, bool partsIn, int y0, int y1, int x0, int x1) {
+// Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w a frame (1 x 2 x
+// h x w, U, V alone, without `partsIn`), the frames' stacked.
+HostTensor inputOf(const std::vector<UvMap>& frames, const Grid& g, bool partsIn, int y0, int y1, int x0, int x1) {
   const int h = y1 - y0, w = x1 - x0, parts = partsIn ? kParts : 0;
-  const size_t plane = size_t(h) * w;
-  HostTensor t{{1, parts + 2, h, w}, std::vector<float>(plane * (parts + 2), 0.0f)};
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const int my = g.oy + (y0 + y) * g.every, mx = g.ox + (x0 + x) * g.every;
-      const size_t p = size_t(y) * w + x;
-      const int part = raw.part.at<uint8_t>(my, mx);
-      if (part < parts) t.data[size_t(part) * plane + p] = 1;
-      const cv::Vec2f uv = raw.uv.at<cv::Vec2f>(my, mx);
-      t.data[parts * plane + p] = uv[0];
-      t.data[(parts + 1) * plane + p] = uv[1];
-    }
+  const size_t plane = size_t(h) * w, channels = size_t(parts + 2);
+  HostTensor t{{1, int64_t(channels * frames.size()), h, w},
+               std::vector<float>(plane * channels * frames.size(), 0.0f)};
+  for (size_t f = 0; f < frames.size(); ++f) {
+    float* at = t.data.data() + f * channels * plane;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int my = g.oy + (y0 + y) * g.every, mx = g.ox + (x0 + x) * g.every;
+        const size_t p = size_t(y) * w + x;
+        const int part = frames[f].part.at<uint8_t>(my, mx);
+        if (part < parts) at[size_t(part) * plane + p] = 1;
+        const cv::Vec2f uv = frames[f].uv.at<cv::Vec2f>(my, mx);
+        at[parts * plane + p] = uv[0];
+        at[(parts + 1) * plane + p] = uv[1];
+      }
+  }
   return t;
 }
 
@@ -63,10 +68,40 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape) {
   return int64_t(sizeof(float)) * shape.channels * (4 * int64_t(shape.blocks) + 4);
 }
 
-UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& rawIuv, const InferenceOptions& options,
+std::vector<size_t> contextFrames(size_t t, size_t frames, int context) {
+  std::vector<size_t> out;
+  for (int offset : contextOffsets(context))
+    out.push_back(static_cast<size_t>(std::clamp<int64_t>(int64_t(t) + offset, 0, int64_t(frames) - 1)));
+  return out;
+}
+
+std::vector<UvMap> readContext(const std::vector<fs::path>& files, size_t t, int context) {
+  std::vector<UvMap> maps;
+  for (size_t k : contextFrames(t, files.size(), context)) {
+    maps.push_back(readIuv(files[k]));
+    if (maps.back().size() != maps.front().size())
+      throw InputError(files[k].string(), "is not the size of its neighbour " + files[t].filename().string());
+  }
+  return maps;
+}
+
+UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
+                  const cv::Mat& mask) {
+  return generateIuv(pool, g, std::vector<UvMap>{raw}, options, mask);
+}
+
+UvMap generateIuv(TensorPool& pool, Generator& g, const std::vector<UvMap>& context, const InferenceOptions& options,
                   const cv::Mat& mask) {
   if (options.every < 1) throw UsageError("inference: every must be >= 1");
-  const UvMap raw = options.inputMap.apply(rawIuv);  // G's input, as in training (rawIuv's pixels without a map)
+  if (context.size() != size_t(2 * g.shape().context + 1))
+    throw UsageError("inference: G takes " + std::to_string(2 * g.shape().context + 1) + " frames, not " +
+                     std::to_string(context.size()));
+  std::vector<UvMap> frames;  // G's input, as in training (the raw pixels without a map)
+  for (const UvMap& m : context) {
+    if (m.size() != context.front().size()) throw UsageError("inference: the frames of G's input differ in size");
+    frames.push_back(options.inputMap.apply(m));
+  }
+  const UvMap& raw = frames.front();
   if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != raw.size()))
     throw UsageError("inference: the mask must be 8-bit, one channel, the IUV's size");
   const int halo = receptiveRadius(g.shape());
@@ -92,7 +127,7 @@ UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& rawIuv, const Inf
           const int y1 = std::min(grid.h, y0 + side), x1 = std::min(grid.w, x0 + side);
           const int iy0 = std::max(0, y0 - halo), iy1 = std::min(grid.h, y1 + halo);
           const int ix0 = std::max(0, x0 - halo), ix1 = std::min(grid.w, x1 + halo);
-          Tensor in = Tensor::fromHost(pool, inputOf(raw, grid, g.shape().partsIn, iy0, iy1, ix0, ix1));
+          Tensor in = Tensor::fromHost(pool, inputOf(frames, grid, g.shape().partsIn, iy0, iy1, ix0, ix1));
           Tensor out(pool, {1, g.shape().outputChannels(), iy1 - iy0, ix1 - ix0});
           g.forward(in, out);
           writeOutput(out.download(), grid, iy0, iy1, ix0, ix1, y0, y1, x0, x1, mask, map);

@@ -5,6 +5,9 @@
 // into the full map. A sub-grid larger than `tilePixels` runs in tiles with a halo of G's
 // receptive radius, cut at the map's border as the whole map would be padded, so the tiles give
 // what the whole sub-grid would (up to the rounding of a different summation path).
+#include <vector>
+
+#include "host/core/files.hpp"
 #include "host/core/uvmap.hpp"
 #include "host/networks/generator.hpp"
 #include "host/networks/input_map.hpp"
@@ -25,12 +28,22 @@ int receptiveRadius(const GeneratorShape& shape);
 // cannot fit and to size inference tiles.
 int64_t generatorBytesPerPixel(const GeneratorShape& shape);
 
+// The frames G's input holds for frame t of a sequence of `frames`, in contextOffsets order, the
+// first and last repeated past the ends (as TrainingSet draws them).
+std::vector<size_t> contextFrames(size_t t, size_t frames, int context);
+// Those frames' raw IUV from `files` (readIuv; InputError naming one of another size than frame t's).
+std::vector<UvMap> readContext(const std::vector<fs::path>& files, size_t t, int context);
+
 // G's IUV for `raw` (the network input: its parts one-hot, its U, V through options.inputMap; U, V
-// alone without GeneratorShape::partsIn): parts the argmax of the
+// alone without GeneratorShape::partsIn; with GeneratorShape::context, `context` holds frame t's
+// neighbours after it, in contextOffsets order): parts the argmax of the
 // logits (0 = background, U, V = 0 there), U, V clamped to [0, 1]. With the person's `mask`
 // (CV_8UC1, nonzero = person) the silhouette is the mask's: a pixel inside it gets the best of the
 // 24 body parts, one outside gets none. Without, G's part map is the silhouette. A sub-grid runs
 // whole when it fits both limits, else in tiles whose input fits; UsageError when none does.
+UvMap generateIuv(TensorPool& pool, Generator& g, const std::vector<UvMap>& context, const InferenceOptions& options,
+                  const cv::Mat& mask = cv::Mat());
+// One frame, for a G without context.
 UvMap generateIuv(TensorPool& pool, Generator& g, const UvMap& raw, const InferenceOptions& options,
                   const cv::Mat& mask = cv::Mat());
 

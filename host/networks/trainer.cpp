@@ -124,6 +124,12 @@ void TrainOptions::declare(ParamTable& t) {
               "has 20 blocks then)",
               std::vector<std::pair<std::string, bool>>{{"iuv", true}, {"uv", false}})
       .keyedOnlyWhenChanged("iuv");  // as --slope
+  t.add("context", context,
+        "G's input holds the raw IUV of frames t-K..t+K, its output frame t's (0 = frame t alone, the official): "
+        "the neighbours tell DensePose's jitter from the person's motion; the first and last frames are repeated "
+        "past the ends, in training and in tuv infer",
+        Range::between(0, 4))
+      .keyedOnlyWhenChanged(0);
   t.add("input_map", inputMap,
         "G sees the raw U, V through a polynomial of this degree per body part, fitted by least squares to the "
         "target's on the training frames (0 = off, the official): DensePose's U, V and P^f's differ by a smooth "
@@ -195,6 +201,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.slope = slope;
   s.partSkip = partSkip;
   s.partsIn = partsIn;
+  s.context = context;
   return s;
 }
 
@@ -267,8 +274,8 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
   for (int r = 0; r < options.shards; ++r) {
     auto rep = std::make_unique<Replica>();
     rep->pool = std::make_unique<TensorPool>(*devices[r % devices.size()]);
-    rep->data =
-        std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn, data.inputMap);
+    rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn,
+                                              data.inputMap, options.context);
     if (options.usesImages()) {
       rep->data->addFrames(data.frames, data.frameNames);
       rep->atlas = atlasTensor(*rep->pool, data.atlas);

@@ -128,11 +128,8 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first
   augment_.cropTriplets(target_, draws, target);
   Channels channels(pool_.device());
   TripletBatch b;
-  // Frame t first, then t-1 .. t-k, then t+1 .. t+k (GeneratorShape::context).
-  std::vector<Tensor> frames;
-  frames.push_back(frameInput(draws, 0, crop));
-  for (int d = 1; d <= context_; ++d) frames.push_back(frameInput(draws, -d, crop));
-  for (int d = 1; d <= context_; ++d) frames.push_back(frameInput(draws, d, crop));
+  std::vector<Tensor> frames;  // frame t, then its neighbours (GeneratorShape::context)
+  for (int offset : contextOffsets(context_)) frames.push_back(frameInput(draws, offset, crop));
   if (frames.size() == 1) {
     b.input = std::move(frames[0]);
   } else {

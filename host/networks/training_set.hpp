@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "host/core/files.hpp"
+#include "host/networks/generator.hpp"
 #include "host/networks/input_map.hpp"
 #include "host/networks/phase_one.hpp"
 #include "host/nn/augment.hpp"

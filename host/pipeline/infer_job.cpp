@@ -78,13 +78,17 @@ JobReport runInferJob(const InferJob& job) {
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
   const InferenceOptions inference{model.options.every, job.tilePixels, inputPixels, model.inputMap};
+  const int context = model.options.context;
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     UvMap generated;
+    // Frame k's raw IUV and, with context, its neighbours' (past a shard's ends too).
+    std::vector<UvMap> input = readContext(iuvFiles, k, context);
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output
-      const FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], masks, false);
-      generated = generateIuv(pool, g, in.uv, inference, in.mask);
+      FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], masks, false);
+      input.front() = std::move(in.uv);
+      generated = generateIuv(pool, g, input, inference, in.mask);
     } else {
-      generated = generateIuv(pool, g, readIuv(iuvFiles[k]), inference);
+      generated = generateIuv(pool, g, input, inference);
     }
     std::vector<fs::path> written;
     if (job.png) {

@@ -274,11 +274,11 @@ void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const Tr
   std::vector<cv::Mat> rows;
   const AtlasLayout atlas = AtlasLayout::densePose(in.tile);
   for (size_t k : contactFrames(in.selected.size(), 3)) {
-    const UvMap raw = readIuv(in.raw[k]), target = readIuv(in.target[k]);
+    const UvMap target = readIuv(in.target[k]);
     InferenceOptions inference;
     inference.every = options.every;
     inference.inputMap = in.inputMap;
-    const UvMap generated = generateIuv(pool, g, raw, inference);
+    const UvMap generated = generateIuv(pool, g, readContext(in.raw, k, options.context), inference);
     Panels panels{{in.frames.read(in.selected[k]), in.frames.name(in.selected[k])}};
     if (!texture.empty()) {
       panels.emplace_back(toBgr8(gatherReference(target, texture, atlas, Sampling::Bilinear)), "T_o via P^f");
