@@ -147,6 +147,8 @@ TEST_CASE("tuv cluster submit: bad flags and configs are refused in one line, wi
   const fs::path dir = freshDir("cluster_bad");
   writeFileAtomic(dir / "run.json", kConfig);
   writeFileAtomic(dir / "bad.json", R"({"optimize": {"steps": -3}, "input": {"synth": true}})");
+  // Issue 39, 9: a finish job whose train stage would refuse its kernel.
+  writeFileAtomic(dir / "even.json", R"({"input": {"synth": true}, "train": {"enabled": true, "kernel": 4}})");
   const std::string base = "cluster submit --dry-run --out " + (dir / "run").string() + " --config ";
   const std::string ok = (dir / "run.json").string();
   for (const auto& [args, why] :
@@ -154,6 +156,7 @@ TEST_CASE("tuv cluster submit: bad flags and configs are refused in one line, wi
                                                         {ok + " --sbatch-arg mem=8G", "--sbatch-arg"},
                                                         {ok + " --cpus-per-task -1", "--cpus-per-task"},
                                                         {(dir / "bad.json").string(), "optimize.steps"},
+                                                        {(dir / "even.json").string(), "--kernel must be odd"},
                                                         {(dir / "missing.json").string(), "missing.json"}}) {
     const CommandResult r = runTuv(base + args);
     INFO(args << ": " << r.output);

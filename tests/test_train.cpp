@@ -322,6 +322,16 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK_THAT(noRelocation.output, Catch::Contains("relocate") && Catch::Contains("missing"));
   CHECK_FALSE(fs::exists(dir / "m0"));
 
+  // A crop larger than the frames (96 x 96): refused before the model folder is made, so that the
+  // next train into it is not blocked by its model.json (issue 39, 9).
+  std::string bigCropArgs = trainArgs(dir / "m1");
+  bigCropArgs.replace(bigCropArgs.find("--crop 16"), 9, "--crop 256");
+  const CommandResult bigCrop = runTuv(bigCropArgs);
+  CHECK(bigCrop.exitCode == 2);
+  CHECK(oneLine(bigCrop));
+  CHECK_THAT(bigCrop.output, Catch::Contains("--crop 256") && Catch::Contains("96x96"));
+  CHECK_FALSE(fs::exists(dir / "m1"));
+
   // Another command into a model folder: refused, the model kept.
   REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
   const std::string generator = readFile(dir / "model" / "generator.safetensors");
@@ -415,6 +425,14 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
       runTuv("infer --model " + (dir / "unfinished").string() + " --iuv " + iuv + " --out " + (dir / "pg3").string());
   CHECK(unfinished.exitCode == 1);
   CHECK_THAT(unfinished.output, Catch::Contains("not finished"));
+
+  // Issue 39, 9: --masks bound P^g by the masks of --frames; without them they were ignored.
+  const CommandResult masksAlone = runTuv("infer --model " + (dir / "model").string() + " --iuv " + iuv + " --masks " +
+                                          iuv + " --out " + (dir / "pg4").string());
+  CHECK(masksAlone.exitCode == 2);
+  CHECK(oneLine(masksAlone));
+  CHECK_THAT(masksAlone.output, Catch::Contains("--masks") && Catch::Contains("--frames"));
+  CHECK_FALSE(fs::exists(dir / "pg4"));
 
   // A model.json that cannot be read as a model: one line naming it, whatever is wrong in it.
   const std::string modelJson = readFile(dir / "model" / "model.json");

@@ -39,6 +39,8 @@ WorkerFactory generatorWorkers(const GeneratorShape& shape, const fs::path& mode
 
 JobReport runInferJob(const InferJob& job) {
   validateOptions(job);
+  if (job.frames.empty() && !job.masks.folder.empty())
+    throw UsageError("infer: --masks bounds P^g by the masks of --frames: give --frames too");
   checkDeviceSpec(job.devices);
   const TrainedModel model = readTrainedModel(job.model);
   int64_t inputPixels = 0;  // what one forward may hold: half the smallest device's memory

@@ -68,6 +68,10 @@ void validateInput(const RunConfig& c) {
 void RunConfig::validate() const {
   validateOptions(*this);
   if (inferEnabled && !trainEnabled) throw UsageError("infer.enabled needs train.enabled (the model it runs)");
+  // What the train stage would refuse of its options alone (an even kernel, a crop too small for the
+  // discriminators), refused before any stage starts: `tuv cluster submit` then writes no jobs that
+  // fail, and `tuv run` clears nothing.
+  if (trainEnabled) train.options.resolved();
   for (const auto& [key, path] : {std::pair{"report.retexture", retexture}, std::pair{"report.lpips", lpips}})
     requirePath(key, path, fs::is_regular_file, "file");
   validateInput(*this);

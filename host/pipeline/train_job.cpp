@@ -459,6 +459,13 @@ TrainReport runTrainJob(const TrainJob& job) {
   const nlohmann::json existing = fs::exists(modelFile) ? readModelJson(modelFile) : nlohmann::json();
   in.inputMap = inputMapOf(existing, modelFile, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
+  // Refused before the model folder is made (issue 39: a model.json left behind blocked the next train).
+  const int trainedWidth = (in.width + options.every - 1) / options.every,
+            trainedHeight = (in.height + options.every - 1) / options.every;
+  if (options.crop > std::min(trainedWidth, trainedHeight))
+    throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames trained on (" +
+                     std::to_string(trainedWidth) + "x" + std::to_string(trainedHeight) + " at --every " +
+                     std::to_string(options.every) + ")");
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, existing, model);
 

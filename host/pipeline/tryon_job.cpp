@@ -18,6 +18,8 @@ TryonReport runTryon(const TryonJob& job) {
   const std::string silhouette = !job.silhouette.empty() ? job.silhouette : job.frames.empty() ? "generated" : "frames";
   if (silhouette == "frames" && job.frames.empty())
     throw UsageError("--silhouette frames takes the person's outline from --frames: give them");
+  if (job.frames.empty() && !job.masks.folder.empty())
+    throw UsageError("--masks are the masks of --frames: give --frames too");
   InferJob infer = job.infer;
   static_cast<SequenceJob&>(infer) = job;  // devices, shard, quiet
   if (silhouette == "frames") {
