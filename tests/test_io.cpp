@@ -145,6 +145,12 @@ TEST_CASE("frame names sort naturally and pair with IUV files by name", "[io]") 
   CHECK(paired[0].filename() == "frame1_IUV.png");
   CHECK(paired[1].filename() == "frame2.npy");
   CHECK_THROWS_WITH(pairIuvFiles({"frame1", "frame3"}, dir / "iuv"), Catch::Contains("no IUV for frame frame3"));
+  // Listed without frames (tuv infer, tryon): one file a frame, the same one (issue 39, 8: a
+  // folder with both was read twice).
+  const auto listed = listIuvFiles(dir / "iuv");
+  REQUIRE(listed.size() == 2);
+  CHECK(listed[0].filename() == "frame1_IUV.png");
+  CHECK(listed[1].filename() == "frame2.npy");
 }
 
 TEST_CASE("frame sequences: folders, videos, single images, and empty folders", "[io]") {

@@ -230,7 +230,18 @@ std::vector<fs::path> listIuvFiles(const fs::path& iuv) {
         files.push_back(e.path());
     if (files.empty()) throw InputError(iuv.string(), "folder holds no IUV files (.png or .npy)");
     naturalSort(files);
-    return files;
+    // One file a frame: a lossless .npy wins over a PNG of the same frame (as pairIuvFiles pairs
+    // them), so that a folder holding both is not read twice.
+    std::map<std::string, size_t> byKey;
+    std::vector<fs::path> unique;
+    for (const fs::path& f : files) {
+      const auto [it, inserted] = byKey.emplace(frameKey(f), unique.size());
+      if (inserted)
+        unique.push_back(f);
+      else if (lowerExtension(f) == ".npy")
+        unique[it->second] = f;
+    }
+    return unique;
   }
   if (!fs::exists(iuv, ec)) throw InputError(iuv.string(), "no such file or folder");
   return {iuv};

@@ -84,7 +84,8 @@ std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, c
 std::vector<fs::path> pairIuvFiles(const std::vector<std::string>& frameNames, const fs::path& iuv,
                                    const std::vector<size_t>& only);
 
-// The IUV files of a folder (or the one file), natural order.
+// The IUV files of a folder (or the one file), natural order, one a frame (frameKey): its .npy
+// where a PNG of the same frame is there too.
 std::vector<fs::path> listIuvFiles(const fs::path& iuv);
 
 }  // namespace tuv
