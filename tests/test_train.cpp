@@ -440,7 +440,9 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
   noTile.erase("tile");
   otherFormat["format"] = "something-else";
   badChannels["options"]["channels"] = -3;
-  nlohmann::json badMap = nlohmann::json::parse(modelJson), noMap = badMap;
+  nlohmann::json badMap = nlohmann::json::parse(modelJson), noMap = badMap, newer = badMap, negative = badMap;
+  newer["version"] = 99;  // issue 39, 9: both were accepted
+  negative["width"] = -96;
   badMap["input_map"] = {{"degree", 9}, {"coefficients", nlohmann::json::array()}};
   noMap["options"]["input_map"] = 2;  // trained with a map it does not hold
   const std::vector<std::pair<std::string, std::string>> broken{
@@ -449,7 +451,9 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
       {otherFormat.dump(), "not a `tuv train` model"},
       {badChannels.dump(), "channels"},
       {badMap.dump(), "input_map: degree 9"},
-      {noMap.dump(), "input_map: degree 0, its options' 2"}};
+      {noMap.dump(), "input_map: degree 0, its options' 2"},
+      {newer.dump(), "version 99"},
+      {negative.dump(), "width -96"}};
   for (size_t i = 0; i < broken.size(); ++i) {
     const fs::path model = dir / ("broken" + std::to_string(i)), out = dir / ("pg_broken" + std::to_string(i));
     fs::copy(dir / "model", model, fs::copy_options::recursive);

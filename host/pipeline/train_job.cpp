@@ -46,6 +46,7 @@ void TrainJob::declareOutputs(ParamTable& t) {
 // ----------------------------------------------------------------- the model folder
 namespace {
 constexpr const char* kModelFormat = "tuv-temporaluv-generator";
+constexpr int kModelVersion = 1;  // model.json's layout; a newer one is refused
 constexpr int kKeepCheckpoints = 2;
 
 fs::path checkpointPath(const fs::path& model, int step) {
@@ -119,8 +120,8 @@ TrainingInputs findInputs(const TrainJob& job, const TrainOptions& options) {
 nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) {
   nlohmann::json names = nlohmann::json::array();
   for (size_t i : in.selected) names.push_back(in.frames.name(i));
-  nlohmann::json j{{"format", kModelFormat}, {"version", 1},      {"options", valuesOf(options)},
-                   {"frames", names},        {"width", in.width}, {"height", in.height},
+  nlohmann::json j{{"format", kModelFormat}, {"version", kModelVersion}, {"options", valuesOf(options)},
+                   {"frames", names},        {"width", in.width},        {"height", in.height},
                    {"tile", in.tile}};
   if (!in.inputMap.identity()) j["input_map"] = in.inputMap.toJson();
   return j;
@@ -524,9 +525,18 @@ TrainedModel readTrainedModel(const fs::path& model) {
     completeOlderOptions(options);
     assignValues(m.options, options, file.string());
     m.options = m.options.resolved();
+    const int version = j.at("version").get<int>();
+    if (version != kModelVersion)
+      throw InputError(file.string(), "version " + std::to_string(version) + ": this tuv reads version " +
+                                          std::to_string(kModelVersion) + " model folders");
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
     m.height = j.at("height").get<int>();
+    // The sizes model.json records, as any frame and atlas the pipeline takes them.
+    if (m.width < 1 || m.height < 1 || m.width > 65536 || m.height > 65536 || m.tile < 8 || m.tile > 2048)
+      throw InputError(file.string(), "width " + std::to_string(m.width) + ", height " + std::to_string(m.height) +
+                                          ", tile " + std::to_string(m.tile) +
+                                          ": frames of 1..65536 pixels and tiles of 8..2048 texels expected");
     if (j.contains("input_map")) m.inputMap = UvInputMap::fromJson(j["input_map"], file.string());
     if (m.inputMap.degree != m.options.inputMap)
       throw InputError(file.string(), "input_map: degree " + std::to_string(m.inputMap.degree) + ", its options' " +
