@@ -27,6 +27,8 @@ TryonReport runTryon(const TryonJob& job) {
     infer.masks = job.masks;
   }
   infer.out = report.uv;
+  // The atlas is checked before P^g is made, so that a bad one leaves no <out>_uv/ behind.
+  AtlasLayout::fromAtlasSize(readTexture(job.texture).size(), job.texture.string());
   report.infer = runInferJob(infer);
 
   RenderJob render;
