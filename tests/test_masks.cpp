@@ -211,6 +211,28 @@ TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, on
   CHECK(!fs::exists(dir / "bad"));
 }
 
+TEST_CASE("tuv masks: frames of two shapes give their masks and one contact sheet", "[masks][cli]") {
+  // Issue 39, 9: the contact sheet's panels of other heights ended the run in an OpenCV assertion,
+  // after the masks were written.
+  const fs::path dir = freshDir("masks_mixed");
+  fs::create_directories(dir / "frames");
+  fs::create_directories(dir / "iuv");
+  for (const auto& [name, size] : {std::pair{"frame0", cv::Size(64, 40)}, std::pair{"frame1", cv::Size(40, 64)}}) {
+    cv::Mat frame(size, CV_8UC4, cv::Scalar(0, 0, 0, 0));
+    cv::circle(frame, {size.width / 2, size.height / 2}, 12, cv::Scalar(40, 80, 120, 255), cv::FILLED);
+    cv::imwrite((dir / "frames" / (std::string(name) + ".png")).string(), frame);
+    UvMap iuv(size.width, size.height);
+    cv::circle(iuv.part, {size.width / 2, size.height / 2}, 10, cv::Scalar(2), cv::FILLED);
+    writeIuvNpy(dir / "iuv" / (std::string(name) + ".npy"), iuv);
+  }
+  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK(cv::imread((dir / "out" / "frame1.png").string(), cv::IMREAD_GRAYSCALE).size() == cv::Size(40, 64));
+  CHECK_FALSE(cv::imread((dir / "out" / "contact_sheet.png").string()).empty());
+}
+
 TEST_CASE("tuv run: a frame the person has left goes through every stage as an empty map", "[masks][run]") {
   const fs::path dir = writeScene(walkingPerson(8, 96, 4), freshDir("masks_run_empty"));
   const CommandResult r = runTuv("run --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +

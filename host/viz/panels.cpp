@@ -35,6 +35,12 @@ cv::Mat panelGrid(const Panels& panels, int columns, int width) {
     cv::resize(image, scaled, {width, std::max(1, image.rows * width / image.cols)}, 0, 0, cv::INTER_AREA);
     row.push_back(labelledPanel(scaled, panels[k].second));
     if (static_cast<int>(row.size()) == columns || k + 1 == panels.size()) {
+      // Frames of other shapes give panels of other heights: each padded white to the row's tallest.
+      int tallest = 0;
+      for (const cv::Mat& p : row) tallest = std::max(tallest, p.rows);
+      for (cv::Mat& p : row)
+        if (p.rows < tallest)
+          cv::copyMakeBorder(p, p, 0, tallest - p.rows, 0, 0, cv::BORDER_CONSTANT, cv::Scalar::all(255));
       while (static_cast<int>(row.size()) < columns && rows.size() > 0)  // the last row padded white
         row.push_back(cv::Mat(row[0].size(), CV_8UC3, cv::Scalar::all(255)));
       cv::Mat r;
