@@ -5,6 +5,7 @@
 
 #include "cli/commands.hpp"
 #include "host/core/errors.hpp"
+#include "host/pipeline/eval_job.hpp"
 
 namespace tuv::cli {
 
@@ -94,16 +95,18 @@ OutputRecord outputRecord(const CLI::App& app) {
 }
 
 namespace {
-// The paths an option names: its values, and for the eval variants (NAME=DIR or NAME=DIR,TEXTURE)
-// the part after the name.
+// The paths an option names: its values (none for a number: `tuv synth --frames 24` is a count),
+// and for the eval variants their folders and atlases.
 std::vector<fs::path> pathsOf(const CLI::Option& option) {
+  const std::string type = option.get_type_name();
+  for (const char* number : {"INT", "UINT", "NUMBER", "FLOAT", "BOOL"})
+    if (type.rfind(number, 0) == 0) return {};
   std::vector<fs::path> paths;
-  for (std::string value : option.results()) {
+  for (const std::string& value : option.results()) {
     if (option.get_name() == "--uv" || option.get_name() == "--renders") {
-      value = value.substr(value.find('=') + 1);
-      const size_t comma = value.find(',');
-      if (comma != std::string::npos) paths.emplace_back(value.substr(comma + 1));
-      value = value.substr(0, comma);
+      const EvalVariant v = option.get_name() == "--uv" ? parseUvVariant(value) : parseRenderVariant(value);
+      for (const fs::path& p : {v.iuv, v.texture, v.renders}) paths.push_back(p);
+      continue;
     }
     paths.emplace_back(value);
   }

@@ -180,11 +180,21 @@ TEST_CASE("an output that is, lies inside or holds an input is refused, and noth
            {"run --frames " + frames + " --iuv " + iuv + " --out " + dir.string(), " holds --frames "},
            {"train --run " + dir.string() + " --out " + dir.string(), " is --run "},
            {"import densepose " + (dir / "dump.pkl").string() + " --frames " + frames + " --out " + frames,
-            " is --frames "}}) {
+            " is --frames "},
+           // tryon writes P^g beside its --out: <out>_uv.
+           {"tryon" + model + " --iuv " + (dir / "t_uv").string() + " --texture " + texture + " --out " +
+                (dir / "t.mp4").string(),
+            " is --iuv "}}) {
     const CommandResult r = runTuv(args);
     expectError(r, 2, {says, "would overwrite"});
     CHECK(allFiles(dir) == before);
   }
+  // A number is no path: `tuv synth --frames 2` in the folder it writes.
+  const CommandResult counted = runShell("cd " + (dir / "synth").string() + " 2>/dev/null || mkdir -p " +
+                                         (dir / "synth").string() + " && cd " + (dir / "synth").string() + " && " +
+                                         TUV_BINARY + " synth --frames 2 --width 64 --height 64 --tile 8 --out .");
+  INFO(counted.output);
+  CHECK(counted.exitCode == 0);
 }
 
 TEST_CASE("a standalone stage's output folder refuses a rerun with other flags", "[cli][bad-input]") {

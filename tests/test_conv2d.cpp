@@ -158,22 +158,32 @@ TEST_CASE("conv2d: bad shapes are refused", "[nn][bad-input]") {
 
 namespace tuv::test {
 
-TEST_CASE("conv2d: every GEMM tile the tuner may pick equals the reference, the same bits on every run", "[nn]") {
+TEST_CASE("conv2d: every GEMM tile the tuner may pick equals the reference, with the same bits as the others", "[nn]") {
   // Issue 40: the tile is per device (host/nn/gemm.hpp); the untuned AVX-512 and AVX2 shapes, and
-  // the edges of the search space: vectors of 4, 8 and 16, rows from 2 to 16, 1 to 4 vectors.
+  // the edges of the search space: vectors of 4, 8 and 16, rows from 2 to 16, 1 to 4 vectors. Each
+  // sums every output in the same order, and dW's chunks and slices do not follow the tile: the
+  // same errors against the reference (the same values) for every tile, and on every run.
   const std::vector<std::array<long, 4>> tiles = {{8, 3, 16, 16}, {6, 2, 8, 16},  {4, 3, 8, 8}, {2, 1, 4, 1},
                                                   {5, 4, 4, 64},  {16, 1, 16, 2}, {7, 2, 8, 32}};
+  std::vector<DeviceErrors> first;  // the first tile's, per case
   for (const auto& [rows, vectors, vector, groups] : tiles) {
     const TuningOverride tile("gemm",
                               {{"TILE_ROWS", rows}, {"TILE_VECTORS", vectors}, {"VECTOR", vector}, {"GROUPS", groups}});
-    for (const Case& c : kCases) {
+    for (size_t k = 0; k < std::size(kCases); ++k) {
+      const Case& c = kCases[k];
       INFO(rows << " x " << vectors << " vectors of " << vector << ", " << groups << " groups: " << c.name);
-      const DeviceErrors once = runOnDevice(c, {ConvAlgorithm::Packed}),
-                         again = runOnDevice(c, {ConvAlgorithm::Packed});
+      const DeviceErrors once = runOnDevice(c, {ConvAlgorithm::Packed});
       checkDevice(once);
-      CHECK(once.y == again.y);
-      CHECK(once.dx == again.dx);
-      CHECK(once.dW == again.dW);
+      if (first.size() <= k) {
+        first.push_back(once);
+        const DeviceErrors again = runOnDevice(c, {ConvAlgorithm::Packed});
+        CHECK(once.y == again.y);
+        CHECK(once.dW == again.dW);
+      }
+      CHECK(once.y == first[k].y);
+      CHECK(once.dx == first[k].dx);
+      CHECK(once.dW == first[k].dW);
+      CHECK(once.db == first[k].db);
     }
   }
 }

@@ -75,12 +75,14 @@ std::vector<size_t> contextFrames(size_t t, size_t frames, int context) {
   return out;
 }
 
-std::vector<UvMap> readContext(const std::vector<fs::path>& files, size_t t, int context) {
+std::vector<UvMap> withNeighbours(UvMap centre, const std::vector<fs::path>& files, size_t t, int context) {
   std::vector<UvMap> maps;
-  for (size_t k : contextFrames(t, files.size(), context)) {
-    maps.push_back(readIuv(files[k]));
+  maps.push_back(std::move(centre));
+  const std::vector<size_t> frames = contextFrames(t, files.size(), context);
+  for (size_t i = 1; i < frames.size(); ++i) {  // frames[0] is t
+    maps.push_back(readIuv(files[frames[i]]));
     if (maps.back().size() != maps.front().size())
-      throw InputError(files[k].string(), "is not the size of its neighbour " + files[t].filename().string());
+      throw InputError(files[frames[i]].string(), "is not the size of its neighbour " + files[t].filename().string());
   }
   return maps;
 }

@@ -31,8 +31,9 @@ int64_t generatorBytesPerPixel(const GeneratorShape& shape);
 // The frames G's input holds for frame t of a sequence of `frames`, in contextOffsets order, the
 // first and last repeated past the ends (as TrainingSet draws them).
 std::vector<size_t> contextFrames(size_t t, size_t frames, int context);
-// Those frames' raw IUV from `files` (readIuv; InputError naming one of another size than frame t's).
-std::vector<UvMap> readContext(const std::vector<fs::path>& files, size_t t, int context);
+// G's input frames for frame t: `centre` (frame t's raw IUV, as the caller read it), then its
+// neighbours' from `files` (readIuv; InputError naming one of another size).
+std::vector<UvMap> withNeighbours(UvMap centre, const std::vector<fs::path>& files, size_t t, int context);
 
 // G's IUV for `raw` (the network input: its parts one-hot, its U, V through options.inputMap; U, V
 // alone without GeneratorShape::partsIn; with GeneratorShape::context, `context` holds frame t's

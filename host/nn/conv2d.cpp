@@ -15,6 +15,9 @@ constexpr size_t kLocal = 64;
 // a 16-core CPU), each slice at least kMinSliceDepth pixels deep.
 constexpr int64_t kMinWorkGroups = 32;
 constexpr int64_t kMinSliceDepth = 1024;
+// dW's sums depend on its chunks of images and its slices of pixels: both are chosen with one
+// fixed tile, not the device's (GemmTile::of), so that every device's tile gives the same bits.
+const GemmTile kShapeTile{};
 
 void checkClBlast(clblast::StatusCode status, const char* what) {
   if (status != clblast::StatusCode::kSuccess)
@@ -102,7 +105,7 @@ Conv2d::Geometry Conv2d::geometryOf(const Tensor& x) const {
   g.ow = shape_.outputSize(s.w);
   g.plane = int64_t(g.oh) * g.ow;
   g.rows = shape_.columnRows();
-  const size_t perImage = gemm_.packedPanels(g.rows, g.plane) * sizeof(float);
+  const size_t perImage = kShapeTile.packedPanels(g.rows, g.plane) * sizeof(float);
   g.chunk = static_cast<int>(std::clamp<size_t>(columnBudget_ / std::max<size_t>(perImage, 1), 1, std::max(g.n, 1)));
   if (g.rows * g.plane * std::max(g.n, 1) >= INT_MAX || g.rows * g.plane * g.chunk >= INT_MAX)
     throw Error("conv2d: input of shape " + shapeText(x.shape()) + " is too large for the kernels' int indices");
@@ -263,9 +266,9 @@ void Conv2d::backwardPacked(const Tensor& x, const Tensor& dy, Tensor* dx, bool 
   const Sampling fs = forwardSampling(g);
   // dW is a product of few tiles and a long depth (the pixels): the depth is cut into slices for
   // enough work-groups, chosen from the shape alone so that the bits never depend on the device.
+  const int64_t groups = kShapeTile.workGroups(g.rows, co);
   const int slices = static_cast<int>(
-      std::clamp<int64_t>((kMinWorkGroups + gemm_.workGroups(g.rows, co) - 1) / gemm_.workGroups(g.rows, co), 1,
-                          std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
+      std::clamp<int64_t>((kMinWorkGroups + groups - 1) / groups, 1, std::max<int64_t>(1, chunkCols / kMinSliceDepth)));
   const int64_t sliceStride = g.rows * co;
   Tensor padded, dyPanels(pool_, {int64_t(gemm_.packedPanels(chunkCols, co))});
   Tensor dWT(pool_, {slices * sliceStride});

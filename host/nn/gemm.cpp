@@ -123,12 +123,10 @@ PackedGemm::PackedGemm(TensorPool& pool) : pool_(pool), tile_(GemmTile::of(pool.
 }
 
 size_t PackedGemm::packedRows(int64_t rows, int64_t depth) const {
-  return static_cast<size_t>(groupsOf(rows) * depth * tile_.rows);
+  return static_cast<size_t>(tile_.rowGroups(rows) * depth * tile_.rows);
 }
 
-size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) const {
-  return static_cast<size_t>(panelsOf(cols) * depth * tile_.panel());
-}
+size_t PackedGemm::packedPanels(int64_t depth, int64_t cols) const { return tile_.packedPanels(depth, cols); }
 
 // Both packings: one work-item per (k, tile) of a depth x tiles grid; `extent` is the rows of A
 // or the columns of B.
@@ -143,17 +141,15 @@ void PackedGemm::pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth,
 
 void PackedGemm::packRows(const MatrixView& a, int64_t rows, int64_t depth, Tensor& packed) {
   checkPacked(packed, packedRows(rows, depth), "rows");
-  pack(packRows_, a, depth, rows, groupsOf(rows), packed);
+  pack(packRows_, a, depth, rows, tile_.rowGroups(rows), packed);
 }
 
 void PackedGemm::packPanels(const MatrixView& b, int64_t depth, int64_t cols, Tensor& packed) {
   checkPacked(packed, packedPanels(depth, cols), "panels");
-  pack(packPanels_, b, depth, cols, panelsOf(cols), packed);
+  pack(packPanels_, b, depth, cols, tile_.panels(cols), packed);
 }
 
-int64_t PackedGemm::workGroups(int64_t rows, int64_t cols) const {
-  return panelsOf(cols) * ((groupsOf(rows) + tile_.groups - 1) / tile_.groups);
-}
+int64_t PackedGemm::workGroups(int64_t rows, int64_t cols) const { return tile_.workGroups(rows, cols); }
 
 cl_uint PackedGemm::setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,
                                     const Tensor& packedB, const MatrixView& c, const Tensor* bias, bool accumulate) {
@@ -174,9 +170,9 @@ void PackedGemm::multiply(int64_t rows, int64_t cols, int64_t depth, const Tenso
 
 void PackedGemm::launchMultiply(cl::Kernel& kernel, int64_t rows, int64_t cols, int slices) {
   if (rows == 0 || cols == 0) return;
-  const size_t groups = static_cast<size_t>(groupsOf(rows));
-  launch3d(pool_.device().queue(), kernel, static_cast<size_t>(panelsOf(cols)), groups, static_cast<size_t>(slices), 1,
-           std::min(groups, static_cast<size_t>(tile_.groups)));
+  const size_t groups = static_cast<size_t>(tile_.rowGroups(rows));
+  launch3d(pool_.device().queue(), kernel, static_cast<size_t>(tile_.panels(cols)), groups, static_cast<size_t>(slices),
+           1, std::min(groups, static_cast<size_t>(tile_.groups)));
 }
 
 void PackedGemm::copy(const MatrixView& src, int64_t rows, int64_t cols, Tensor& dst, bool accumulate, int slices,

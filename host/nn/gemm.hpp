@@ -21,6 +21,11 @@ namespace tuv {
 struct GemmTile {
   int rows = 8, vectors = 3, vector = 16, groups = 16;
   int panel() const { return vectors * vector; }
+  int64_t rowGroups(int64_t r) const { return (r + rows - 1) / rows; }
+  int64_t panels(int64_t cols) const { return (cols + panel() - 1) / panel(); }
+  // Floats in a packed B (depth x cols), padded to whole panels; work-groups of a multiply.
+  size_t packedPanels(int64_t depth, int64_t cols) const { return static_cast<size_t>(panels(cols) * depth * panel()); }
+  int64_t workGroups(int64_t r, int64_t cols) const { return panels(cols) * ((rowGroups(r) + groups - 1) / groups); }
   std::string buildOptions() const;
   static GemmTile of(const DeviceInfo& device);
 };
@@ -77,8 +82,6 @@ class PackedGemm {
             int64_t sliceStride = 0);
 
  private:
-  int64_t groupsOf(int64_t rows) const { return (rows + tile_.rows - 1) / tile_.rows; }
-  int64_t panelsOf(int64_t cols) const { return (cols + tile_.panel() - 1) / tile_.panel(); }
   void pack(cl::Kernel& kernel, const MatrixView& view, int64_t depth, int64_t extent, int64_t tiles, Tensor& packed);
   // Sets the multiply's arguments; returns the next index.
   cl_uint setMultiplyArgs(cl::Kernel& kernel, int64_t rows, int64_t cols, int64_t depth, const Tensor& a,

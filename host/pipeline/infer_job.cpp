@@ -84,13 +84,11 @@ JobReport runInferJob(const InferJob& job) {
   auto process = [&](TensorPool& pool, Generator& g, size_t k) {
     UvMap generated;
     // Frame k's raw IUV and, with context, its neighbours' (past a shard's ends too).
-    std::vector<UvMap> input = readContext(iuvFiles, k, context);
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output
       FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], masks, false);
-      input.front() = std::move(in.uv);
-      generated = generateIuv(pool, g, input, inference, in.mask);
+      generated = generateIuv(pool, g, withNeighbours(std::move(in.uv), iuvFiles, k, context), inference, in.mask);
     } else {
-      generated = generateIuv(pool, g, input, inference);
+      generated = generateIuv(pool, g, withNeighbours(readIuv(iuvFiles[k]), iuvFiles, k, context), inference);
     }
     std::vector<fs::path> written;
     if (job.png) {

@@ -167,11 +167,17 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
                    cfg.shard.index, cfg.shard.count, name.c_str());
     return false;
   }
+  // A shard's refusal puts nothing back in a stage other shards may be writing into: the set-aside
+  // outputs stay where a run with their values takes them back. A failure to put them back leaves
+  // them there too, and the refusal is what the user sees.
   auto putBack = [&] {
-    if (!setAside) return;
-    if (!lock) lock.emplace(cfg.out / ".run.lock");
-    removeFolder(dir);
-    moveFolder(replaced, dir);
+    if (!setAside || (ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame)) return;
+    try {
+      if (!lock) lock.emplace(cfg.out / ".run.lock");
+      removeFolder(dir);
+      moveFolder(replaced, dir);
+    } catch (const std::exception&) {
+    }
   };
   try {
     p.stage->run(ctx, result);

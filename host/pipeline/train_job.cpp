@@ -279,7 +279,8 @@ void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const Tr
     InferenceOptions inference;
     inference.every = options.every;
     inference.inputMap = in.inputMap;
-    const UvMap generated = generateIuv(pool, g, readContext(in.raw, k, options.context), inference);
+    const UvMap generated =
+        generateIuv(pool, g, withNeighbours(readIuv(in.raw[k]), in.raw, k, options.context), inference);
     Panels panels{{in.frames.read(in.selected[k]), in.frames.name(in.selected[k])}};
     if (!texture.empty()) {
       panels.emplace_back(toBgr8(gatherReference(target, texture, atlas, Sampling::Bilinear)), "T_o via P^f");
@@ -521,14 +522,14 @@ TrainedModel readTrainedModel(const fs::path& model) {
   const nlohmann::json j = readModelJson(file);
   try {
     if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
+    const int version = j.at("version").get<int>();  // before the options: a newer one may have others
+    if (version != kModelVersion)
+      throw InputError(file.string(), "version " + std::to_string(version) + ": this tuv reads version " +
+                                          std::to_string(kModelVersion) + " model folders");
     nlohmann::json options = j.at("options");
     completeOlderOptions(options);
     assignValues(m.options, options, file.string());
     m.options = m.options.resolved();
-    const int version = j.at("version").get<int>();
-    if (version != kModelVersion)
-      throw InputError(file.string(), "version " + std::to_string(version) + ": this tuv reads version " +
-                                          std::to_string(kModelVersion) + " model folders");
     m.tile = j.at("tile").get<int>();
     m.width = j.at("width").get<int>();
     m.height = j.at("height").get<int>();

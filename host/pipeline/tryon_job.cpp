@@ -10,10 +10,18 @@ TryonReport runTryon(const TryonJob& job) {
   const std::vector<int> keep = parsePartList(job.keepParts);
   if (!keep.empty() && job.frames.empty()) throw UsageError("--keep-parts takes the parts from --frames: give them");
   if (job.out.empty()) throw UsageError("tryon: give --out (a video or a folder)");
-  readTexture(job.texture);  // a missing or unreadable atlas is refused before the long part
+  // A missing, unreadable or wrong atlas is refused before the long part (and before P^g is made).
+  AtlasLayout::fromAtlasSize(readTexture(job.texture).size(), job.texture.string());
   TryonReport report;
   const fs::path base = job.out.has_extension() ? job.out.parent_path() / job.out.stem() : job.out;
   report.uv = base.string() + "_uv";
+  // P^g and a video's frames go beside --out: they must not overwrite an input either.
+  refuseOutputsOverInputs({{"--out's P^g folder", report.uv}, {"--out's frames folder", base.string() + "_frames"}},
+                          {{"--iuv", job.infer.iuv},
+                           {"--model", job.infer.model},
+                           {"--frames", job.frames},
+                           {"--masks", job.masks.folder},
+                           {"--texture", job.texture}});
 
   const std::string silhouette = !job.silhouette.empty() ? job.silhouette : job.frames.empty() ? "generated" : "frames";
   if (silhouette == "frames" && job.frames.empty())
@@ -27,8 +35,6 @@ TryonReport runTryon(const TryonJob& job) {
     infer.masks = job.masks;
   }
   infer.out = report.uv;
-  // The atlas is checked before P^g is made, so that a bad one leaves no <out>_uv/ behind.
-  AtlasLayout::fromAtlasSize(readTexture(job.texture).size(), job.texture.string());
   report.infer = runInferJob(infer);
 
   RenderJob render;
