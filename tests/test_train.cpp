@@ -183,16 +183,6 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   CHECK(noOutline.exitCode == 2);
   CHECK_THAT(noOutline.output, Catch::Contains("--silhouette frames"));
   CHECK_FALSE(fs::exists(dir / "t3_uv"));
-  // A picture that is no atlas (issue 39, 9: its P^g was made, and left behind, before it was read).
-  cv::imwrite((dir / "not_atlas.png").string(), cv::Mat(37, 100, CV_8UC3, cv::Scalar(1, 2, 3)));
-  const std::string badTryon = "tryon --model " + (dir / "model").string() + " --iuv " +
-                               (smallRun() / "synth" / "iuv").string() + " --texture " +
-                               (dir / "not_atlas.png").string() + " --out " + (dir / "t5.mp4").string();
-  const CommandResult badAtlas = runTuv(badTryon);
-  CHECK(badAtlas.exitCode == 1);
-  CHECK_THAT(badAtlas.output, Catch::Contains("not_atlas.png"));
-  CHECK_FALSE(fs::exists(dir / "t5_uv"));
-  CHECK_FALSE(fs::exists(dir / "t5.mp4"));
   // No frames at all: G's part map is the mask, black around it.
   REQUIRE(runTuv(tryon + " --out " + (dir / "t4.mp4").string()).exitCode == 0);
   CHECK(fs::file_size(dir / "t4.mp4") > 0);
@@ -435,6 +425,15 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
       runTuv("infer --model " + (dir / "unfinished").string() + " --iuv " + iuv + " --out " + (dir / "pg3").string());
   CHECK(unfinished.exitCode == 1);
   CHECK_THAT(unfinished.output, Catch::Contains("not finished"));
+
+  // A try-on atlas that is no atlas (issue 39, 9: its P^g was made, and left behind, before it was read).
+  cv::imwrite((dir / "not_atlas.png").string(), cv::Mat(37, 100, CV_8UC3, cv::Scalar(1, 2, 3)));
+  const CommandResult badAtlas = runTuv("tryon --model " + (dir / "model").string() + " --iuv " + iuv + " --texture " +
+                                        (dir / "not_atlas.png").string() + " --out " + (dir / "t5.mp4").string());
+  CHECK(badAtlas.exitCode == 1);
+  CHECK_THAT(badAtlas.output, Catch::Contains("not_atlas.png"));
+  CHECK_FALSE(fs::exists(dir / "t5_uv"));
+  CHECK_FALSE(fs::exists(dir / "t5.mp4"));
 
   // Issue 39, 9: --masks bound P^g by the masks of --frames; without them they were ignored.
   const CommandResult masksAlone = runTuv("infer --model " + (dir / "model").string() + " --iuv " + iuv + " --masks " +

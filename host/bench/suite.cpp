@@ -151,6 +151,25 @@ BenchReport startReport(const SuiteOptions& options, const std::vector<std::shar
 }
 }  // namespace
 
+namespace {
+// Every row's time so far, by case name and device position (-1: the host).
+using RowSeconds = std::map<std::pair<std::string, int>, double>;
+
+// Records r's time; its ratio to its baseline (a host case, timed before it) and, for a part of a
+// step, its share of the step's time on the same device.
+void relate(const BenchCase& c, Result& r, RowSeconds& seconds) {
+  if (!r.skipped.empty() || r.timing.seconds <= 0) return;
+  seconds[{r.name, r.deviceIndex}] = r.timing.seconds;
+  const auto base = seconds.find({c.baseline, -1});
+  if (base != seconds.end()) r.baselineRatio = base->second / r.timing.seconds;
+  const auto step = seconds.find({c.step, r.deviceIndex});
+  if (!c.step.empty() && step != seconds.end()) {
+    r.step = c.step;
+    r.stepShare = r.timing.seconds / step->second;
+  }
+}
+}  // namespace
+
 BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& cases) {
   checkOptions(options);
   const std::vector<const BenchCase*> todo = selected(cases, options.filter);
@@ -161,21 +180,12 @@ BenchReport runSuite(const SuiteOptions& options, const std::vector<BenchCase>& 
   const int repetitions = options.quick ? std::min(options.repetitions, 3) : options.repetitions;
   const double minSeconds = options.quick ? 0.05 : 0.2;
   std::vector<std::vector<Timing>> timings(runs.size());
-  std::map<std::string, double> baselineSeconds;                // by name
-  std::map<std::pair<std::string, int>, double> deviceSeconds;  // by name and device: the steps of parts
+  RowSeconds seconds;
   // A case's row once its last round is timed (a skipped case's at once).
   auto finish = [&](const BenchCase& c, Result& r, size_t k) {
     r.timing = combineRounds(timings[k]);
     rateAgainst(r.deviceIndex < 0 ? report.hostLimits : report.devices[r.deviceIndex].limits, r);
-    if (!c.onDevice && r.skipped.empty() && r.timing.seconds > 0) baselineSeconds[r.name] = r.timing.seconds;
-    const auto base = baselineSeconds.find(c.baseline);
-    if (base != baselineSeconds.end() && r.timing.seconds > 0) r.baselineRatio = base->second / r.timing.seconds;
-    if (r.skipped.empty() && r.timing.seconds > 0) deviceSeconds[{r.name, r.deviceIndex}] = r.timing.seconds;
-    const auto step = deviceSeconds.find({c.step, r.deviceIndex});
-    if (!c.step.empty() && step != deviceSeconds.end() && r.timing.seconds > 0) {
-      r.step = c.step;
-      r.stepShare = r.timing.seconds / step->second;
-    }
+    relate(c, r, seconds);
     table.row(r);
     report.results.push_back(r);
   };

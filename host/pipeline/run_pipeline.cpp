@@ -141,6 +141,7 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   const std::string name = p.stage->name();
   const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
   const bool resumed = state.key == p.key;
+  const bool shardsFrames = ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame;  // this shard's alone
   // Other parameters or other inputs: what is there belongs to another run of this stage. Finished,
   // it is set aside (replacing older ones); unfinished, it goes.
   bool setAside = false;
@@ -171,7 +172,7 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   // outputs stay where a run with their values takes them back. A failure to put them back leaves
   // them there too, and the refusal is what the user sees.
   auto putBack = [&] {
-    if (!setAside || (ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame)) return;
+    if (!setAside || shardsFrames) return;
     try {
       if (!lock) lock.emplace(cfg.out / ".run.lock");
       removeFolder(dir);
@@ -190,12 +191,33 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   }
   outcome.seconds = secondsSince(start);
   // A shard has done only its frames: the stage completes in the run without --shard.
-  if (!(ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame)) {
+  if (!shardsFrames) {
     writeStageState(dir, StageState{p.key, true, outcome.seconds}, p.parameters);
     removeFolder(replaced);
   }
   result.stages.push_back(outcome);
   return true;
+}
+
+// Where the run's input lives (generated, imported, or the user's) and the masks the stages use.
+StageContext contextOf(const RunConfig& cfg) {
+  StageContext ctx{cfg,
+                   cfg.synth ? cfg.out / "synth" / "frames" : cfg.frames,
+                   cfg.synth                ? cfg.out / "synth" / "iuv"
+                   : !cfg.densepose.empty() ? cfg.out / "import"
+                                            : cfg.iuv,
+                   cfg.masks,
+                   {}};
+  if (cfg.synth) ctx.inputMasks.background = "alpha";
+  ctx.masks.folder = absoluteNormal(ctx.dir("masks"));
+  return ctx;
+}
+
+// What the stage's folder holds for this run, its own set-aside outputs taken back first. Under the run's lock.
+StageState currentState(const StageContext& ctx, const PlannedStage& p) {
+  const std::string name = p.stage->name();
+  const StageState state = readStageState(ctx.dir(name));
+  return state.key != p.key && takeBackReplaced(ctx, name, p.key) ? readStageState(ctx.dir(name)) : state;
 }
 }  // namespace
 
@@ -216,15 +238,7 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
   selectDevices(listDevices(), effectiveDeviceSpec(cfg.devices));
   std::vector<PlannedStage> plan = planStages(cfg);
 
-  StageContext ctx{cfg,
-                   cfg.synth ? cfg.out / "synth" / "frames" : cfg.frames,
-                   cfg.synth                ? cfg.out / "synth" / "iuv"
-                   : !cfg.densepose.empty() ? cfg.out / "import"
-                                            : cfg.iuv,
-                   cfg.masks,
-                   {}};
-  if (cfg.synth) ctx.inputMasks.background = "alpha";
-  ctx.masks.folder = absoluteNormal(ctx.dir("masks"));
+  const StageContext ctx = contextOf(cfg);
   makeOutputFolder(cfg.out);
   {  // for `tuv train --run`; under the run's lock, as shards started together share the folder
     FileLock lock(cfg.out / ".run.lock");
@@ -241,8 +255,7 @@ RunResult runPipeline(const RunConfig& cfg, const std::string& from, const std::
     // clear what another just began).
     std::optional<FileLock> lock;
     lock.emplace(cfg.out / ".run.lock");
-    StageState state = readStageState(ctx.dir(name));
-    if (state.key != p.key && takeBackReplaced(ctx, name, p.key)) state = readStageState(ctx.dir(name));
+    const StageState state = currentState(ctx, p);
     if (p.index < first) {
       if (state.key != p.key || !state.complete)
         throw UsageError("--from " + from + ": stage " + name +
