@@ -79,10 +79,11 @@ TEST_CASE("tuv import densepose: a pickle that runs a command, another class, or
   const fs::path frames = dir / "frames";
   makeOutputFolder(frames);
   cv::imwrite((frames / "a0.png").string(), cv::Mat(30, 40, CV_8UC3, cv::Scalar(0, 0, 0)));
-  auto refused = [&](const fs::path& dump, const std::string& why, const std::string& extra = "") {
+  auto refused = [&](const fs::path& dump, const std::string& why, const std::string& extra = "",
+                     const std::string& env = "") {
     const fs::path out = dir / ("out-" + dump.filename().string());
-    const CommandResult r =
-        runTuv("import densepose " + dump.string() + " --frames " + frames.string() + extra + " --out " + out.string());
+    const CommandResult r = runTuv(
+        "import densepose " + dump.string() + " --frames " + frames.string() + extra + " --out " + out.string(), env);
     INFO(r.output);
     CHECK(r.exitCode != 0);
     CHECK_THAT(r.output, Catch::Contains(why));
@@ -97,6 +98,18 @@ TEST_CASE("tuv import densepose: a pickle that runs a command, another class, or
   writeFileAtomic(dir / "noise.pkl", std::string(300, '\x93'));
   refused(dir / "noise.pkl", "not a readable DensePose dump");
   refused(dir / "missing.pkl", "no such file");
+  // Small files that claim large sizes or nest deeply (issue 39 item 4), read by a Python held to
+  // 1.5 GiB of address space (more than resident memory): a size refused before it is allocated.
+  const fs::path capped = dir / "python-capped";
+  writeFileAtomic(capped, "#!/bin/sh\nexec prlimit --as=1610612736 /usr/bin/python3 \"$@\"\n");
+  fs::permissions(capped, fs::perms::owner_all);
+  const std::string cap = "TUV_PYTHON=" + capped.string();
+  refused(dir / "dumps" / "expanded.pt", "a 30000 x 30000 tensor (6.7 GiB) where the storages hold", "", cap);
+  refused(dir / "dumps" / "inflated.pt", "its storages claim 32.0 MiB in a file of", "", cap);
+  refused(dir / "dumps" / "corrupt.pt", "not a readable DensePose dump (zlib.error", "", cap);
+  refused(dir / "dumps" / "deep.pkl", "not a readable DensePose dump (nested too deeply)", "", cap);
+  refused(dir / "dumps" / "empty-chart.pt", "detection 0: an empty 0 x 0 chart", "", cap);
+  refused(dir / "dumps" / "one.pt", "KiB of memory allowed by TUV_MEMORY_LIMIT", "", "TUV_MEMORY_LIMIT=10K");
   // A dump of other frames, and a --person that is none of the choices.
   refused(dir / "dumps" / "several.pt", "no entry for frame a0");
   refused(dir / "dumps" / "one.pt", "--person", " --person tallest");

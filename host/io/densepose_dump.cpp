@@ -26,7 +26,7 @@ std::string readerMessage(const fs::path& log, const fs::path& dump) {
 }
 }  // namespace
 
-std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
+std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump, uint64_t memory, const std::string& memorySource) {
   if (!fs::is_regular_file(dump)) throw InputError(dump.string(), "no such file");
   const std::string interpreter = pythonInterpreter();
   ScratchFolder scratch("tuv-densepose");
@@ -34,7 +34,9 @@ std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
   writeFileAtomic(script, densePoseReaderSource());
   int status = 0;
   try {
-    status = runProcess({interpreter, script.string(), dump.string(), scratch.path.string()}, log);
+    status = runProcess(
+        {interpreter, script.string(), dump.string(), scratch.path.string(), std::to_string(memory), memorySource},
+        log);
   } catch (const Error& e) {
     throw InputError(dump.string(), std::string(e.what()) +
                                         ": the dump reader needs Python 3 with numpy (apt-get install python3-numpy; "
@@ -43,10 +45,12 @@ std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
   if (status != 0) throw InputError(dump.string(), readerMessage(log, dump));
 
   std::vector<DensePoseImage> images;
+  std::string where;
   try {
     const nlohmann::json j = nlohmann::json::parse(readFile(scratch.path / "dump.json"));
     for (const auto& image : j.at("images")) {
       DensePoseImage im;
+      where = "entry " + std::to_string(images.size());
       im.fileName = image.at("file_name").get<std::string>();
       for (const auto& d : image.at("detections")) {
         DensePoseDetection det;
@@ -54,13 +58,18 @@ std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump) {
         const auto box = d.at("box").get<std::vector<double>>();
         if (box.size() != 4) throw Error("a box of " + std::to_string(box.size()) + " numbers");
         det.x0 = box[0], det.y0 = box[1], det.x1 = box[2], det.y1 = box[3];
-        det.chart = readIuvNpy(scratch.path / d.at("chart").get<std::string>());
+        try {
+          det.chart = readIuvNpy(scratch.path / d.at("chart").get<std::string>());
+        } catch (const InputError& e) {  // names the scratch file: say which detection instead
+          throw Error(where + ", detection " + std::to_string(im.detections.size()) + ": " +
+                      std::string(e.what()).substr(e.file.size() + 2));
+        }
         im.detections.push_back(std::move(det));
       }
       images.push_back(std::move(im));
     }
   } catch (const std::exception& e) {
-    throw InputError(dump.string(), std::string("the reader's output: ") + e.what());
+    throw InputError(dump.string(), "the reader's output: " + (where.empty() ? "" : where + ": ") + e.what());
   }
   return images;
 }

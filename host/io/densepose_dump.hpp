@@ -27,8 +27,10 @@ struct DensePoseImage {
 
 // The dump's images in its order. InputError naming `dump` for a file refused (another class, a
 // malformed entry, not a dump) or when Python or torch is missing; TUV_PYTHON overrides the
-// interpreter (default /usr/bin/python3).
-std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump);
+// interpreter (default /usr/bin/python3). Also refused: a dump whose reading would hold more than
+// `memory` bytes (`memorySource` says whose limit: "allowed by TUV_MEMORY_LIMIT"), or more than its
+// file can hold (an expanded view, a storage that inflates).
+std::vector<DensePoseImage> readDensePoseDump(const fs::path& dump, uint64_t memory, const std::string& memorySource);
 
 // Where detectron2 draws a detection's chart in the frame: at the box's corner truncated to
 // integers (its make_int_box), chart-sized. May cross the frame's border.

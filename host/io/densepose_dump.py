@@ -2,7 +2,7 @@
 
 `tuv import densepose` runs this module with /usr/bin/python3; it needs numpy only:
 
-    python3 densepose_dump.py DUMP.pkl OUTDIR
+    python3 densepose_dump.py DUMP.pkl OUTDIR [MEMORY_BYTES MEMORY_SOURCE]
 
 A dump is a list with one dict per image: file_name, scores (N), pred_boxes_XYXY (N x 4) and
 pred_densepose, one DensePoseChartResultWithConfidences per detection with `labels` (the part of
@@ -14,18 +14,26 @@ A pickle can run any code while it loads, so nothing here calls plain pickle.loa
 the unpickler maps the few classes a dump holds onto local stand-ins, rebuilds tensors as numpy
 arrays from the storages' bytes, and refuses every other class by name.
 
+A small file can also claim a huge size: a stride-0 view expanded to 30000 x 30000, a zip member
+that inflates to gigabytes, one storage read many times. So every storage and tensor is counted
+before it is made (_Budget): the storages may hold no more than the file does (torch.save stores
+them uncompressed), the tensors no more than twice their storages, and all of it no more than the
+memory tuv allows (MEMORY, from MemAvailable, the cgroup or TUV_MEMORY_LIMIT).
+
 Writes OUTDIR/dump.json, {"images": [{"file_name", "detections": [{"score", "box", "chart"}]}]},
 and per detection a box-sized IUV (H x W x 3 float32: part, U, V; the project's .npy layout) named
 by "chart". Exits 2 with one line on stderr for a file it refuses.
 """
 
 import collections
+import functools
 import io
 import json
 import os
 import pickle
 import sys
 import zipfile
+import zlib
 
 try:
     import numpy as np
@@ -36,6 +44,42 @@ except ImportError:
 
 class RefusedDump(Exception):
     pass
+
+
+def _bytes(n):
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n} B"
+
+
+class _Budget:
+    """What reading the dump holds: its storages and tensors, each counted before it is made."""
+
+    TENSORS_PER_STORAGE = 2  # a dump's tensors view their storages once; slack for shared ones
+
+    def __init__(self, file_bytes, memory=None, memory_source="allowed"):
+        self.file_bytes, self.memory, self.memory_source = file_bytes, memory, memory_source
+        self.storages = self.tensors = 0
+
+    def storage(self, nbytes):
+        if self.storages + nbytes > self.file_bytes:
+            raise RefusedDump(f"its storages claim {_bytes(self.storages + nbytes)} in a file of "
+                              f"{_bytes(self.file_bytes)} (inflated or read twice; torch.save stores them as they are)")
+        self.storages += nbytes
+        self._fits()
+
+    def tensor(self, shape, nbytes):
+        if self.tensors + nbytes > self.TENSORS_PER_STORAGE * self.storages:
+            raise RefusedDump(f"a {' x '.join(map(str, shape))} tensor ({_bytes(nbytes)}) where the storages hold "
+                              f"{_bytes(self.storages)} in all: an expanded or repeated view, which a dump does not hold")
+        self.tensors += nbytes
+        self._fits()
+
+    def _fits(self):
+        if self.memory is not None and self.storages + self.tensors > self.memory:
+            raise RefusedDump(f"reading it needs more than {_bytes(self.storages + self.tensors)}, beyond the "
+                              f"{_bytes(self.memory)} of memory {self.memory_source}")
 
 
 class ChartResult:
@@ -75,7 +119,7 @@ def _storage_ref(pid):
     return pid[1].dtype, str(pid[2]), int(pid[4])
 
 
-def _rebuild_tensor(storage, offset, size, stride, *ignored):
+def _rebuild_tensor(budget, storage, offset, size, stride, *ignored):
     """torch._utils._rebuild_tensor_v2 over a numpy storage: the strided view, copied."""
     if not isinstance(storage, np.ndarray) or storage.ndim != 1:
         raise RefusedDump("a tensor without its storage")
@@ -85,17 +129,18 @@ def _rebuild_tensor(storage, offset, size, stride, *ignored):
     last = offset + sum((n - 1) * s for n, s in zip(size, stride)) if all(size) else offset - 1
     if last >= storage.size:
         raise RefusedDump("a tensor beyond its storage")
+    budget.tensor(size, int(np.prod(size, dtype=object)) * storage.itemsize)
     view = np.lib.stride_tricks.as_strided(storage[offset:], size, tuple(s * storage.itemsize for s in stride))
     return np.array(view)
 
 
-def _load_from_bytes(data):
+def _load_from_bytes(budget, data):
     """torch.storage._load_from_bytes: a storage in torch's legacy (pre-zip) format, which a plain
     pickle of tensors holds. Read here rather than with torch.load, which unpickles it with no
     restriction."""
     f = io.BytesIO(data)
     for _ in range(3):  # magic number, protocol version, system info
-        _RestrictedUnpickler(f).load()
+        _RestrictedUnpickler(f, budget).load()
     storages = {}
 
     def persistent_load(pid):
@@ -103,10 +148,10 @@ def _load_from_bytes(data):
         storages.setdefault(key, (dtype, numel))
         return key
 
-    unpickler = _RestrictedUnpickler(f)
+    unpickler = _RestrictedUnpickler(f, budget)
     unpickler.persistent_load = persistent_load
     key = unpickler.load()
-    keys = _RestrictedUnpickler(f).load()
+    keys = _RestrictedUnpickler(f, budget).load()
     arrays = {}
     for k in keys:
         if str(k) not in storages:
@@ -115,6 +160,7 @@ def _load_from_bytes(data):
         count = np.frombuffer(f.read(8), "<i8")
         if count.size != 1 or int(count[0]) != numel:
             raise RefusedDump("a truncated storage")
+        budget.storage(numel * dtype.itemsize)
         arrays[str(k)] = np.frombuffer(f.read(numel * dtype.itemsize), dtype, numel)
     if key not in arrays:
         raise RefusedDump("a storage without data")
@@ -135,17 +181,29 @@ _CLASSES = {
 _CLASSES.update({("torch", name): storage for name, storage in _STORAGES.items()})
 
 
+_COUNTED = (_rebuild_tensor, _load_from_bytes)  # those that make arrays, given the budget first
+
+
 class _RestrictedUnpickler(pickle.Unpickler):
+    def __init__(self, file, budget):
+        super().__init__(file)
+        self.budget = budget
+
     def find_class(self, module, name):
         target = _CLASSES.get((module, name))
         if target is None:
             raise RefusedDump(f"refusing to load class {module}.{name}: not part of a DensePose dump")
-        return target
+        return functools.partial(target, self.budget) if target in _COUNTED else target
 
 
-def _load_archive(path):
+def _load_archive(path, budget):
     """torch.save's zip archive: ARCHIVE/data.pkl, each storage's bytes in ARCHIVE/data/KEY."""
     with zipfile.ZipFile(path) as z:
+
+        def member(name):  # its bytes, counted before they are inflated
+            budget.storage(z.getinfo(name).file_size)
+            return z.read(name)
+
         names = z.namelist()
         pickles = [n for n in names if n.endswith("/data.pkl") and n.count("/") == 1]
         if len(pickles) != 1:
@@ -154,32 +212,42 @@ def _load_archive(path):
         if prefix + "byteorder" in names and z.read(prefix + "byteorder").strip() != b"little":
             raise RefusedDump("a big-endian archive")
 
+        storages = {}  # key -> array: a storage named twice is read once
+
         def persistent_load(pid):
             dtype, key, numel = _storage_ref(pid)
-            data = z.read(f"{prefix}data/{key}")
-            if len(data) < numel * dtype.itemsize:
-                raise RefusedDump("a truncated storage")
-            return np.frombuffer(data, dtype, numel)
+            if key not in storages:
+                data = member(f"{prefix}data/{key}")
+                if len(data) < numel * dtype.itemsize:
+                    raise RefusedDump("a truncated storage")
+                storages[key] = np.frombuffer(data, dtype, numel)
+            if storages[key].dtype != dtype or storages[key].size != numel:
+                raise RefusedDump("one storage named with two types or sizes")
+            return storages[key]
 
-        unpickler = _RestrictedUnpickler(io.BytesIO(z.read(pickles[0])))
+        unpickler = _RestrictedUnpickler(io.BytesIO(member(pickles[0])), budget)
         unpickler.persistent_load = persistent_load
         return unpickler.load()
 
 
-def load_dump(path):
+def load_dump(path, memory=None, memory_source="allowed"):
     with open(path, "rb") as f:
         head = f.read(4)
+    budget = _Budget(os.path.getsize(path), memory, memory_source)
     try:
         if head.startswith(b"PK"):
-            return _load_archive(path)
+            return _load_archive(path, budget)
         with open(path, "rb") as f:
-            return _RestrictedUnpickler(f).load()
+            return _RestrictedUnpickler(f, budget).load()
     except RefusedDump:
         raise
-    except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, ValueError, TypeError, AttributeError,
+    except RecursionError:
+        raise RefusedDump("not a readable DensePose dump (nested too deeply)")
+    except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, zlib.error, ValueError, TypeError, AttributeError,
             IndexError, KeyError, OverflowError, MemoryError) as e:
         detail = str(e).splitlines()[0] if str(e) else ""
-        raise RefusedDump(f"not a readable DensePose dump ({type(e).__name__}: {detail})")
+        kind = "zlib.error" if isinstance(e, zlib.error) else type(e).__name__
+        raise RefusedDump(f"not a readable DensePose dump ({kind}: {detail})")
 
 
 def _tensor(value, what):
@@ -196,6 +264,9 @@ def _chart_iuv(r, what):
     if labels.ndim != 2 or tuple(uv.shape) != (2,) + tuple(labels.shape):
         raise RefusedDump(f"{what}: labels {tuple(labels.shape)} and uv {tuple(uv.shape)} do not match "
                           "(expected H x W and 2 x H x W)")
+    if labels.size == 0:
+        raise RefusedDump(f"{what}: an empty {labels.shape[0]} x {labels.shape[1]} chart (detectron2's are 1 x 1 "
+                          "at least)")
     if labels.dtype.kind not in "iub" or labels.size and (labels.min() < 0 or labels.max() > 24):
         raise RefusedDump(f"{what}: labels must be integer parts 0..24")
     uv = uv.astype(np.float32)
@@ -247,12 +318,16 @@ def _charts(images, outdir):
 
 
 def main(argv):
-    if len(argv) != 3:
-        print("usage: densepose_dump.py DUMP.pkl OUTDIR", file=sys.stderr)
+    if len(argv) not in (3, 5):
+        print("usage: densepose_dump.py DUMP.pkl OUTDIR [MEMORY_BYTES MEMORY_SOURCE]", file=sys.stderr)
         return 2
     dump, outdir = argv[1], argv[2]
+    memory, source = (int(argv[3]), argv[4]) if len(argv) == 5 else (None, "")
     try:
-        images = _charts(load_dump(dump), outdir)
+        images = _charts(load_dump(dump, memory, source), outdir)
+    except RecursionError:
+        print(f"{dump}: not a readable DensePose dump (nested too deeply)", file=sys.stderr)
+        return 2
     except RefusedDump as e:
         print(f"{dump}: {e}", file=sys.stderr)
         return 2

@@ -8,6 +8,7 @@
 #include "host/io/densepose_dump.hpp"
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/runtime/memory_budget.hpp"
 
 namespace tuv {
 
@@ -73,7 +74,9 @@ DensePoseImportReport runDensePoseImport(const DensePoseImportJob& job) {
   const PersonChoice choice = PersonChoice::parse(job.person);
   if (job.out.empty()) throw UsageError("import densepose: give --out");
   const FrameSequence frames = FrameSequence::open(job.frames);
-  const std::vector<DensePoseImage> dumped = readDensePoseDump(job.dump);
+  std::string memorySource;
+  const uint64_t memory = hostMemoryAvailable(&memorySource);
+  const std::vector<DensePoseImage> dumped = readDensePoseDump(job.dump, memory, memorySource);
   size_t unpaired = 0;
   const std::vector<size_t> entry = pairWithFrames(dumped, frames, job.dump, unpaired);
   std::vector<DensePoseImage> images;  // in frame order, for following the person

@@ -16,6 +16,7 @@ import os
 import pickle
 import sys
 import types
+import zipfile
 from typing import Optional
 
 import numpy as np
@@ -153,9 +154,61 @@ def cases(outdir):
     with open(os.path.join(outdir, "quantized.pkl"), "wb") as f:
         torch.save([{"file_name": "a0.png", "scores": torch.ones(1), "pred_boxes_XYXY": torch.zeros(1, 4),
                      "pred_densepose": [DensePoseChartResultQuantized(torch.zeros(3, 2, 2, dtype=torch.uint8))]}], f)
+    hostile(outdir)
     with open(os.path.join(outdir, "manifest.json"), "w") as f:
         json.dump({"cases": out, "planted": planted, "refused": ["planted.pkl", "planted-plain.pkl", "quantized.pkl"]},
                   f, indent=1)
+
+
+def rezipped(path):
+    """A torch.save archive rewritten with every member deflated (torch stores them as they are)."""
+    with zipfile.ZipFile(path) as z:
+        members = [(i.filename, z.read(i.filename)) for i in z.infolist()]
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in members:
+            z.writestr(name, data)
+    return path
+
+
+def broken_deflate(path, member):
+    """Makes the first block of the deflated member whose name ends with `member` one of the
+    reserved type (BTYPE 11), which zlib refuses."""
+    with zipfile.ZipFile(path) as z:
+        info = next(i for i in z.infolist() if i.filename.endswith(member))
+    with open(path, "r+b") as f:
+        f.seek(info.header_offset + 26)
+        name_length, extra_length = int.from_bytes(f.read(2), "little"), int.from_bytes(f.read(2), "little")
+        f.seek(info.header_offset + 30 + name_length + extra_length)
+        f.write(b"\x07")
+
+
+def hostile(outdir):
+    """Small files that claim large sizes or nest deeply (issue 39 item 4), each to be refused in
+    one line without the reader growing past its memory."""
+    def save(name, labels, uv, box):
+        with open(os.path.join(outdir, name), "wb") as f:
+            torch.save([entry("a0", [{"box": box, "score": 1.0, "result": DensePoseChartResultWithConfidences(
+                labels=labels, uv=uv)}])], f)
+        return os.path.join(outdir, name)
+
+    # 30000 x 30000 from one element: a stride-0 view, 14 GiB once copied, in a file of 1.5 KiB.
+    n = 30000
+    save("expanded.pt", torch.zeros(1, 1, dtype=torch.long).expand(n, n), torch.zeros(2, 1, 1).expand(2, n, n),
+         [0.0, 0.0, float(n), float(n)])
+    # 64 MiB of zeros deflated to some 70 KiB.
+    n = 2048
+    rezipped(save("inflated.pt", torch.zeros(n, n, dtype=torch.long), torch.zeros(2, n, n), [0.0, 0.0, n, n]))
+    # A deflated member whose bytes are broken: zlib's error, not a traceback.
+    small = detection([3.0, 2.0, 20.0, 25.0], 0.9)["result"]
+    broken_deflate(rezipped(save("corrupt.pt", small.labels, small.uv, [3.0, 2.0, 20.0, 25.0])), "data.pkl")
+    # A 0 x 0 chart, which detectron2 never makes.
+    save("empty-chart.pt", torch.zeros(0, 0, dtype=torch.long), torch.zeros(2, 0, 0), [3.0, 2.0, 3.0, 2.0])
+    # A legacy storage whose bytes hold a legacy storage, 2000 deep.
+    deep = pickle.dumps(1, protocol=2)
+    for _ in range(2000):
+        deep = (b"\x80\x02ctorch.storage\n_load_from_bytes\nB" + len(deep).to_bytes(4, "little") + deep + b"\x85R.")
+    with open(os.path.join(outdir, "deep.pkl"), "wb") as f:
+        f.write(deep)
 
 
 def from_npy(folder, dump):
