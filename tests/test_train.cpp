@@ -388,7 +388,26 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
                                     " --preset paper --triplets 4096 --crop 64");
   CHECK(huge.exitCode == 2);
   CHECK(oneLine(huge));
-  CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GiB"));
+  CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GB"));
+  // Networks larger than memory (issue 39, 5): every network with Adam's state counted, refused
+  // before the model folder; under TUV_MEMORY_LIMIT and under an address-space limit too, which
+  // before ended in the OpenCL driver's abort.
+  const std::string smallG = "train --run " + smallRun().string() + " --out " + (dir / "m2").string() +
+                             " --channels 8 --blocks 1 --kernel 3 --triplets 2 --crop 16";
+  const CommandResult hugeD = runTuv(smallG + " --d-channels 1024 --d-blocks 4 --d-kernel 15");
+  CHECK(hugeD.exitCode == 2);
+  CHECK(oneLine(hugeD));
+  CHECK_THAT(hugeD.output, Catch::Contains("--d-channels 1024") && Catch::Contains("need about 15"));
+  const CommandResult limited = runTuv(trainArgs(dir / "m2"), "TUV_MEMORY_LIMIT=300M");
+  CHECK(limited.exitCode == 2);
+  CHECK(oneLine(limited));
+  CHECK_THAT(limited.output, Catch::Contains("need about") && Catch::Contains("allowed by TUV_MEMORY_LIMIT"));
+#ifndef __SANITIZE_ADDRESS__  // ASan reserves its shadow memory beyond any such limit
+  const CommandResult capped = runTuv(smallG + " --d-channels 384 --d-kernel 7", "prlimit --as=3000000000");
+  CHECK(capped.exitCode == 2);
+  CHECK(oneLine(capped));
+  CHECK_THAT(capped.output, Catch::Contains("address-space limit"));
+#endif
   CHECK_FALSE(fs::exists(dir / "m2"));
 }
 

@@ -20,7 +20,9 @@
 #include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
 #include "host/networks/inference.hpp"
+#include "host/networks/training_memory.hpp"
 #include "host/pipeline/run_config.hpp"
+#include "host/runtime/memory_budget.hpp"
 #include "host/texture/texture.hpp"
 #include "host/viz/colours.hpp"
 #include "host/viz/panels.hpp"
@@ -358,20 +360,29 @@ cv::Mat readAtlas(TrainingInputs& in) {
   return atlas;
 }
 
-// Refuses a batch whose shards' activations cannot fit in their devices' memory.
-void checkMemory(const TrainOptions& options, const std::vector<Device*>& devices) {
-  for (int r = 0; r < options.shards; ++r) {
-    const Device& device = *devices[r % devices.size()];
-    const int count = options.triplets * (r + 1) / options.shards - options.triplets * r / options.shards;
-    const double need = 3.0 * count * options.crop * options.crop *
-                        double(generatorBytesPerPixel(options.generatorShape())) *
-                        std::ceil(double(options.shards) / devices.size());
-    if (device.info().globalMemory > 0 && need > double(device.info().globalMemory))
-      throw UsageError("--triplets " + std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
-                       ": a step keeps at least " + std::to_string(int(need / (1 << 30))) +
-                       " GiB of G's activations on " + device.info().name + ", which has " +
-                       std::to_string(int(device.info().globalMemory >> 30)) + " GiB");
-  }
+// Refuses networks and a batch that cannot fit: each replica's parameters, Adam's state,
+// activations, columns and frames (replicaMemory) on its device, all replicas on the host.
+// Returns what all replicas hold together.
+uint64_t checkMemory(const TrainOptions& options, const TrainingInputs& in, const std::vector<Device*>& devices) {
+  const int64_t framePixels = int64_t(in.selected.size()) * ((in.width + options.every - 1) / options.every) *
+                              ((in.height + options.every - 1) / options.every);
+  const ReplicaMemory one =
+      replicaMemory(options, (options.triplets + options.shards - 1) / options.shards, framePixels);
+  const int onEach = (options.shards + int(devices.size()) - 1) / int(devices.size());
+  std::vector<DeviceInfo> used;
+  for (size_t d = 0; d < std::min<size_t>(devices.size(), options.shards); ++d) used.push_back(devices[d]->info());
+  MemoryNeed need;
+  need.job = "train";
+  need.cause = "G (" + std::to_string(options.generatorShape().parameterCount()) +
+               " parameters), the discriminators (--d-channels " + std::to_string(options.discriminatorChannels) +
+               ", --d-blocks " + std::to_string(options.discriminatorBlocks) + ", --d-kernel " +
+               std::to_string(options.discriminatorKernel) + ") with Adam's state, and --triplets " +
+               std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
+               (onEach > 1 ? " per replica" : "");
+  need.perWorker = one.total() * uint64_t(onEach);
+  need.largestBuffer = one.largestBuffer;
+  requireMemory(need, used);
+  return one.total() * uint64_t(options.shards);
 }
 
 // The training loop's outputs around each step: loss rows and progress, samples, checkpoints.
@@ -434,7 +445,7 @@ class TrainingOutputs {
 // The run's first lines: what is trained, on which frames, for how many steps, where to; and
 // how each batch is spread when there is more than one device or shard.
 void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs& in, const nlohmann::json& model,
-               size_t devices) {
+               size_t devices, uint64_t memory) {
   if (job.quiet) return;
   const std::string variant = model["options"]["variant"];
   const std::string phases = o.usesImages() ? " (" + std::to_string(o.phase1) + " + " + std::to_string(o.phase2) +
@@ -445,6 +456,8 @@ void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs&
                "frames of %s; %d steps%s -> %s\n",
                variant.c_str(), o.preset.c_str(), o.channels, o.blocks, o.kernel, o.kernel, o.triplets, o.crop, o.crop,
                in.selected.size(), job.run.string().c_str(), o.totalSteps(), phases.c_str(), job.out.string().c_str());
+  std::fprintf(stderr, "train: about %.2f GB of memory for the networks, Adam's state, a batch and the frames\n",
+               double(memory) / 1e9);
   if (devices > 1 || o.shards > 1)
     std::fprintf(stderr, "train: %d shard(s) of each batch on %zu device(s)%s\n", o.shards,
                  std::min(devices, size_t(o.shards)),
@@ -484,8 +497,8 @@ TrainReport runTrainJob(const TrainJob& job) {
   const auto opened = openDevices(effectiveDeviceSpec(job.devices));
   std::vector<Device*> devices;
   for (const auto& d : opened) devices.push_back(d.get());
-  checkMemory(options, devices);
-  printPlan(job, options, in, model, devices.size());
+  const uint64_t memory = checkMemory(options, in, devices);
+  printPlan(job, options, in, model, devices.size(), memory);
   TrainingData data{in.raw, in.target, in.inputMap, {}, {}, atlasImage};
   if (options.usesImages()) {
     data.frames = maskedFrames(in);

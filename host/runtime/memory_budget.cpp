@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <sys/resource.h>
+
 #include "host/core/errors.hpp"
 
 namespace tuv {
@@ -60,6 +62,21 @@ uint64_t cgroupRoom() {
 }
 
 // "8G", "512M", "1000000": bytes; UsageError naming the variable otherwise.
+// The room under this process's address-space limit (ulimit -v, prlimit --as), which a failed
+// allocation inside the OpenCL driver meets as an abort rather than an error.
+uint64_t addressSpaceRoom() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) return UINT64_MAX;
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  while (in >> key) {
+    uint64_t kb = 0;
+    if (key == "VmSize:" && in >> kb) return limit.rlim_cur > kb * 1024 ? limit.rlim_cur - kb * 1024 : 0;
+    in.ignore(1 << 20, '\n');
+  }
+  return limit.rlim_cur;
+}
+
 uint64_t parseBytes(const std::string& text) {
   const std::string bad = "TUV_MEMORY_LIMIT=" + text + ": give bytes, or a number with K, M or G (such as 8G)";
   size_t used = 0;
@@ -85,6 +102,8 @@ uint64_t hostMemoryAvailable(std::string* source) {
   std::string from = "available on this host";
   const uint64_t group = cgroupRoom();
   if (group < room) room = group, from = "left under this job's memory limit (cgroup)";
+  const uint64_t space = addressSpaceRoom();
+  if (space < room) room = space, from = "left under this process's address-space limit (ulimit -v)";
   if (const char* limit = std::getenv("TUV_MEMORY_LIMIT"); limit && *limit) {
     const uint64_t own = parseBytes(limit);
     if (own < room) room = own, from = "allowed by TUV_MEMORY_LIMIT";

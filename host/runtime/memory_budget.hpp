@@ -22,7 +22,8 @@ struct MemoryNeed {
 };
 
 // The host memory a job may use: the least of MemAvailable (/proc/meminfo), the room left under
-// this process's cgroup limit (a SLURM job's --mem), and $TUV_MEMORY_LIMIT (bytes, or with K, M,
+// this process's cgroup limit (a SLURM job's --mem), its address-space limit (ulimit -v), and
+// $TUV_MEMORY_LIMIT (bytes, or with K, M,
 // G); `source` says which. UsageError for a malformed $TUV_MEMORY_LIMIT.
 uint64_t hostMemoryAvailable(std::string* source = nullptr);
 
