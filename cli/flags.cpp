@@ -78,7 +78,7 @@ OutputRecord outputRecord(const CLI::App& app) {
                                                 "--shard", "--json",     "--png", "--plot"};
   // Flags that name files or folders (compared as absolute paths).
   static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels", "--texture", "dump"};
-  OutputRecord record{app.get_name(), nlohmann::json::object()};
+  OutputRecord record{app.get_name(), nlohmann::json::object(), {}};
   for (const CLI::Option* option : app.get_options()) {
     const std::string name = option->get_name();
     if (name.empty() || ignored.count(name)) continue;

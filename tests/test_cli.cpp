@@ -253,6 +253,23 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   writeFileAtomic(empty / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
   CHECK(runTuv(base.substr(0, base.find(" --out ")) + " --out " + empty.string() + " --steps 2").exitCode == 0);
 
+  // Unless its writer is still at it (issue 39, 6: two writers with other flags into one folder
+  // both went on, mixing their frames). This process plays that writer, holding the lock each
+  // writer holds; the other's record is there, no frame yet.
+  const fs::path busy = dir / "busy";
+  fs::create_directories(busy);
+  const std::string busyArgs = base.substr(0, base.find(" --out ")) + " --out " + busy.string();
+  writeFileAtomic(busy / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
+  {
+    const FileLock writer(busy / ".tuv-writers.lock", FileLock::Mode::Shared);
+    const CommandResult raced = runTuv(busyArgs + " --steps 2");
+    CHECK(raced.exitCode == 2);
+    CHECK_THAT(raced.output, Catch::Contains("another `tuv optimize` is writing into it now"));
+    CHECK(filesIn(busy) == 0);
+    CHECK(readFile(busy / ".tuv-flags.json") == "{\"command\": \"optimize\", \"flags\": {}}");
+  }
+  CHECK(runTuv(busyArgs + " --steps 2").exitCode == 0);  // once it has gone
+
   // A damaged record is bad input, named.
   writeFileAtomic(dir / "out" / ".tuv-flags.json", "{ not json");
   const CommandResult damaged = runTuv(base + " --steps 2");

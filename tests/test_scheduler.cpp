@@ -184,3 +184,31 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
   }
   CHECK(files == 40);  // and no temporaries left behind
 }
+
+// Issue 39, 10: two PoCL `basic` devices running one kernel at once with different global sizes
+// (two frames' bounding boxes) made PoCL 3.1 abort in pocl_release_dlhandle_cache (every run of
+// this, after some 28 frames, before the per-device build define of Device::program).
+TEST_CASE("two PoCL basic devices optimize a 60-frame sequence together, three times, as one device does",
+          "[scheduler][runtime]") {
+  const fs::path dir = freshDir("basic_basic");
+  const fs::path run = dir / "run";
+  const CommandResult made = runTuv("run --synth --out " + run.string() + " --until extend");
+  INFO(made.output);
+  REQUIRE(made.exitCode == 0);
+  auto optimize = [&](const fs::path& out, const std::string& devices) {
+    return runTuv("optimize --frames " + (run / "synth" / "frames").string() + " --iuv " + (run / "extend").string() +
+                      " --masks " + (run / "masks").string() + " --steps 20 --devices " + devices + " --out " +
+                      out.string(),
+                  "POCL_DEVICES='basic basic'");
+  };
+  REQUIRE(optimize(dir / "one", "0").exitCode == 0);
+  const std::vector<fs::path> frames = listIuvFiles(dir / "one");
+  REQUIRE(frames.size() == 60);
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const fs::path out = dir / ("two-" + std::to_string(attempt));
+    const CommandResult r = optimize(out, "0,1");
+    INFO("attempt " << attempt << ": " << r.output);
+    REQUIRE(r.exitCode == 0);
+    for (const fs::path& f : frames) CHECK(readFile(out / f.filename()) == readFile(f));
+  }
+}

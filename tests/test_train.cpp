@@ -332,6 +332,19 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK_THAT(bigCrop.output, Catch::Contains("--crop 256") && Catch::Contains("96x96"));
   CHECK_FALSE(fs::exists(dir / "m1"));
 
+  // Two trains into one model folder (issue 39, 6): each appended every loss row. This process
+  // plays the first, holding the folder's writer lock; the second is refused, the folder kept.
+  fs::create_directories(dir / "m3");
+  {
+    const FileLock first(dir / "m3" / ".tuv-writers.lock");
+    const CommandResult second = runTuv(trainArgs(dir / "m3"));
+    CHECK(second.exitCode == 2);
+    CHECK(oneLine(second));
+    CHECK_THAT(second.output, Catch::Contains("another `tuv train` is writing into it now"));
+    CHECK_FALSE(fs::exists(dir / "m3" / "loss.csv"));
+    CHECK_FALSE(fs::exists(dir / "m3" / "model.json"));
+  }
+
   // Another command into a model folder: refused, the model kept.
   REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
   const std::string generator = readFile(dir / "model" / "generator.safetensors");

@@ -217,15 +217,37 @@ std::string readFile(const fs::path& path) {
   return ss.str();
 }
 
-FileLock::FileLock(const fs::path& file) {
+FileLock::FileLock(const fs::path& file, Mode mode) : FileLock(file, mode, true) {}
+
+FileLock::FileLock(const fs::path& file, Mode mode, bool wait) {
   fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) throw InputError(file.string(), std::string("cannot open lock file: ") + std::strerror(errno));
-  while (::flock(fd_, LOCK_EX) != 0) {
+  const int operation = (mode == Mode::Shared ? LOCK_SH : LOCK_EX) | (wait ? 0 : LOCK_NB);
+  while (::flock(fd_, operation) != 0) {
     if (errno == EINTR) continue;
     const int e = errno;
     ::close(fd_);
+    fd_ = -1;
+    if (!wait && e == EWOULDBLOCK) return;
     throw InputError(file.string(), std::string("cannot lock: ") + std::strerror(e));
   }
+}
+
+FileLock FileLock::ifFree(const fs::path& file, Mode mode) { return FileLock(file, mode, false); }
+
+void FileLock::share() {
+  if (fd_ >= 0) ::flock(fd_, LOCK_SH);
+}
+
+FileLock::FileLock(FileLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+
+FileLock& FileLock::operator=(FileLock&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = other.fd_;
+    other.fd_ = -1;
+  }
+  return *this;
 }
 
 FileLock::~FileLock() {

@@ -68,16 +68,24 @@ struct ScratchFolder {
   fs::path path;
 };
 
-// An exclusive advisory lock (flock) on `file`, created if need be, held while the object
-// lives: processes sharing a folder (the shards of one `tuv run`) take turns with it.
+// An advisory lock (flock) on `file`, created if need be, held while the object lives:
+// processes sharing a folder (the shards of one `tuv run`) take turns with an exclusive one, and
+// the writers of one folder hold a shared one while they write (claimOutputFolder).
 class FileLock {
  public:
-  explicit FileLock(const fs::path& file);  // waits for the lock; InputError if the file cannot be opened
+  enum class Mode { Exclusive, Shared };
+  FileLock() = default;                                                  // holds nothing
+  explicit FileLock(const fs::path& file, Mode mode = Mode::Exclusive);  // waits; InputError if it cannot
+  // The lock if no other process holds it against `mode` now, else one that holds nothing.
+  static FileLock ifFree(const fs::path& file, Mode mode);
+  bool held() const { return fd_ >= 0; }
+  void share();  // an exclusive lock made shared
+  FileLock(FileLock&& other) noexcept;
+  FileLock& operator=(FileLock&& other) noexcept;
   ~FileLock();
-  FileLock(const FileLock&) = delete;
-  FileLock& operator=(const FileLock&) = delete;
 
  private:
+  FileLock(const fs::path& file, Mode mode, bool wait);
   int fd_ = -1;
 };
 

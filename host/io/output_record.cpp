@@ -8,6 +8,8 @@
 namespace tuv {
 
 namespace {
+const char* const kWriters = ".tuv-writers.lock";  // held shared by each writer of the folder
+
 std::string shown(const nlohmann::json& value) {
   if (value.is_null() || value == "") return "(not given)";
   if (value.is_number()) {
@@ -43,15 +45,23 @@ bool holdsOutputs(const fs::path& out) {
 }
 }  // namespace
 
-void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
-  if (record.flags.is_null()) return;
-  const FileLock lock(out / ".tuv-flags.lock");  // shards started together check one at a time
+FileLock soleWriter(const fs::path& folder, const std::string& command) {
+  FileLock alone = FileLock::ifFree(folder / kWriters, FileLock::Mode::Exclusive);
+  if (!alone.held())
+    throw UsageError(folder.string() + ": another `tuv " + command +
+                     "` is writing into it now: wait for it to end, or give another --out");
+  return alone;
+}
+
+FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
+  if (record.flags.is_null()) return {};
+  const FileLock turn(out / ".tuv-flags.lock");  // shards started together check one at a time
   const fs::path file = out / ".tuv-flags.json";
   const nlohmann::json now = {{"command", record.command}, {"flags", record.flags}};
   std::error_code ec;
   if (!fs::exists(file, ec)) {
     writeFileAtomic(file, now.dump(2) + "\n");
-    return;
+    return FileLock(out / kWriters, FileLock::Mode::Shared);  // an exclusive one is only taken under `turn`
   }
   nlohmann::json before;
   try {
@@ -63,11 +73,14 @@ void claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (before.contains("flags") && before["flags"].is_object())
     for (const std::string& name : record.atDefault)
       if (!before["flags"].contains(name) && record.flags.contains(name)) before["flags"][name] = record.flags.at(name);
-  if (before == now || !holdsOutputs(out)) {
-    if (before != now) writeFileAtomic(file, now.dump(2) + "\n");  // nothing made the old way yet
-    return;
-  }
+  if (before == now) return FileLock(out / kWriters, FileLock::Mode::Shared);
   const std::string command = before.value("command", std::string("?"));
+  if (!holdsOutputs(out)) {  // nothing made the old way yet: the new flags, unless its writer is still at it
+    FileLock alone = soleWriter(out, command);
+    writeFileAtomic(file, now.dump(2) + "\n");
+    alone.share();
+    return alone;
+  }
   const std::string why =
       command != record.command
           ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"

@@ -23,7 +23,13 @@ struct OutputRecord {
 };
 
 // Call once OUT exists and before anything is written into it. Throws UsageError when OUT holds
-// files made with another command or other flags; otherwise (re)writes the record.
-void claimOutputFolder(const fs::path& out, const OutputRecord& record);
+// files made with another command or other flags, or when another tuv writes into it now with
+// other flags; otherwise (re)writes the record. Keep what it returns while writing: a shared
+// lock that tells the other writers of OUT (the shards of one job share it) that it is in use.
+[[nodiscard]] FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record);
+
+// For a folder one process writes at a time (a model folder): UsageError naming `command` when
+// another holds it; keep what it returns while writing.
+[[nodiscard]] FileLock soleWriter(const fs::path& folder, const std::string& command);
 
 }  // namespace tuv

@@ -42,7 +42,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
                      job.shard.select(frames.size()).size(), {},
                      static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
+  const FileLock writing = claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
   auto outputOf = [&](size_t i) { return job.out / (frames.name(i) + ".npy"); };
   const std::vector<size_t> selected = job.shard.select(frames.size());

@@ -84,7 +84,7 @@ DensePoseImportReport runDensePoseImport(const DensePoseImportJob& job) {
   const std::vector<int> person = choosePersons(images, choice);
 
   makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
+  const FileLock writing = claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
   DensePoseImportReport report;
   for (size_t i : job.shard.select(frames.size())) {

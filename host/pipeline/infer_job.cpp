@@ -73,7 +73,7 @@ JobReport runInferJob(const InferJob& job) {
     for (const fs::path& f : iuvFiles) names.push_back(frameKey(f));
   }
   makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
+  const FileLock writing = claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
   std::vector<fs::path> outputs;
   for (const std::string& name : names) outputs.push_back(job.out / (name + ".npy"));

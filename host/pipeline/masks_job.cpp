@@ -40,7 +40,7 @@ MasksReport runMasks(const MasksJob& job) {
   MasksReport report;
   report.source = masks.folder.empty() ? maskSource(frames.read(0), masks) : "folder";
   makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
+  const FileLock writing = claimOutputFolder(job.out, job.record);
   // The sheet's frames, panelled as they go by: no frame is read twice, no mask kept.
   const std::vector<size_t> onSheet = contactFrames(selected.size(), std::min(selected.size(), kSheetFrames));
   Panels panels;

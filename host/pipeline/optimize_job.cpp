@@ -72,7 +72,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   requireFrameMemory("optimize", AtlasLayout::densePose(job.tile), frames.read(0).size(), 40, 400,
                      job.shard.select(frames.size()).size(), selectedDevices(job.devices));
   makeOutputFolder(job.out);
-  claimOutputFolder(job.out, job.record);
+  const FileLock writing = claimOutputFolder(job.out, job.record);
   // Only IUV maps in OUT itself, so that it can be the next stage's --iuv.
   makeOutputFolder(job.out / "loss");
   if (job.png) makeOutputFolder(job.out / "png");

@@ -183,9 +183,9 @@ class RelocateRun {
   fs::path outputOf(size_t i) const { return job_.out / (frames_.name(i) + ".npy"); }
   fs::path statsOf(size_t i) const { return job_.out / "stats" / (frames_.name(i) + ".json"); }
 
-  void makeOutputFolders() const {
+  void makeOutputFolders() {
     makeOutputFolder(job_.out);
-    claimOutputFolder(job_.out, job_.record);
+    writing_ = claimOutputFolder(job_.out, job_.record);
     makeOutputFolder(job_.out / "stats");
     makeOutputFolder(job_.out / "texture");
     if (job_.png) makeOutputFolder(job_.out / "png");
@@ -378,6 +378,7 @@ class RelocateRun {
   WarpKernels mainWarp_;
   GrowingTexture to_;
   const cv::Mat reference_;  // T_o before any filling
+  FileLock writing_;         // held while this writes into job_.out (claimOutputFolder)
 };
 }  // namespace
 

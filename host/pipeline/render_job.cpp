@@ -50,9 +50,10 @@ void checkAtlasFits(const UvMap& uv, const AtlasLayout& atlas, const fs::path& i
 // flags (another --texture) are refused rather than the old frames taken for done. One .png
 // file is always redone.
 std::vector<size_t> framesToRender(const RenderJob& job, bool single, const fs::path& folder,
-                                   const std::vector<size_t>& selected, const std::vector<fs::path>& outputs) {
+                                   const std::vector<size_t>& selected, const std::vector<fs::path>& outputs,
+                                   FileLock& writing) {
   if (single) return selected;
-  claimOutputFolder(folder, job.record);
+  writing = claimOutputFolder(folder, job.record);
   return pendingOf(selected, outputs);
 }
 
@@ -135,7 +136,8 @@ JobReport renderSequence(const RenderJob& job) {
   for (const auto& n : names) outputs.push_back(single ? job.out : folder / (n + ".png"));
 
   const std::vector<size_t> selected = job.shard.select(iuvFiles.size());
-  const std::vector<size_t> pending = framesToRender(job, single, folder, selected, outputs);
+  FileLock writing;
+  const std::vector<size_t> pending = framesToRender(job, single, folder, selected, outputs, writing);
   JobReport report;
   report.frames = selected.size();
   const bool alpha = params.background == "transparent";

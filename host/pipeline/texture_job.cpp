@@ -40,7 +40,7 @@ JobReport runTextureJob(const TextureJob& job) {
   }
   report.frames = selected.size();
   // As render: a folder keeps the flags that made its atlases; one .png file is always redone.
-  if (!toFile) claimOutputFolder(job.out, job.record);
+  const FileLock writing = toFile ? FileLock() : claimOutputFolder(job.out, job.record);
   const std::vector<size_t> pending = toFile ? selected : pendingOf(selected, outputs);
   std::mutex mutex;
   auto process = [&](WarpKernels& warp, size_t i) {

@@ -18,6 +18,7 @@
 #include "host/io/frame_input.hpp"
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
+#include "host/io/output_record.hpp"
 #include "host/masks/clip_masks.hpp"
 #include "host/networks/inference.hpp"
 #include "host/networks/training_memory.hpp"
@@ -494,6 +495,8 @@ TrainReport runTrainJob(const TrainJob& job) {
     return report;
   }
 
+  // One writer at a time: two would each append every loss row.
+  FileLock writing = fs::is_directory(job.out) ? soleWriter(job.out, "train") : FileLock();
   const auto opened = openDevices(effectiveDeviceSpec(job.devices));
   std::vector<Device*> devices;
   for (const auto& d : opened) devices.push_back(d.get());
@@ -507,6 +510,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   Trainer trainer(devices, options, data);
 
   makeOutputFolder(job.out);
+  if (!writing.held()) writing = soleWriter(job.out, "train");  // a folder made since
   makeOutputFolder(job.out / "checkpoints");
   makeOutputFolder(job.out / "samples");
   writeFileAtomic(job.out / "model.json", model.dump(2) + "\n");

@@ -281,6 +281,22 @@ Device::Device(cl::Device device, DeviceInfo info)
 
 // ----------------------------------------------------------------------------- program cache
 
+namespace {
+// The options a program is built with on `device`: `options`, and on PoCL a define naming the
+// device. PoCL's CPU drivers keep one process-wide cache of loaded work-group functions (the
+// "dlhandle cache", lib/CL/devices/common.c) keyed by the kernel's build hash: source, options
+// and device type, not which device. Before PoCL 7.0 (commit c9ac4c0, "fix dlhandle cache") a
+// finished launch gives back the first entry of its hash and local size, not necessarily the one
+// it took, so two devices running one kernel at once with different global sizes (two frames'
+// bounding boxes) give back each other's entries and abort ("pocl_release_dlhandle_cache:
+// Assertion `found->ref_count > 0' failed"). With the define each device's programs hash apart.
+// The kernels do not read it.
+std::string deviceBuildOptions(const DeviceInfo& device, const std::string& options) {
+  if (device.platform.find("Portable Computing Language") == std::string::npos) return options;
+  return options + (options.empty() ? "" : " ") + "-DTUV_DEVICE_INDEX=" + std::to_string(device.index);
+}
+}  // namespace
+
 namespace program_cache {
 
 std::string directory() {
@@ -346,7 +362,7 @@ void store(const std::string& path, uint64_t key, const std::vector<unsigned cha
 std::string entryPath(const DeviceInfo& device, const std::string& source, const std::string& options) {
   const std::string dir = directory();
   if (dir.empty()) return "";
-  return dir + "/" + hex64(cacheKey(device, source, options)) + ".bin";
+  return dir + "/" + hex64(cacheKey(device, source, deviceBuildOptions(device, options))) + ".bin";
 }
 
 }  // namespace program_cache
@@ -374,13 +390,14 @@ cl::Program Device::program(const std::string& file, const std::string& options)
   const std::string source = kernelSource(file);
   const std::string path = program_cache::entryPath(info_, source, options);
   const uint64_t key = path.empty() ? 0 : std::stoull(fs::path(path).stem().string(), nullptr, 16);
+  const std::string deviceOptions = deviceBuildOptions(info_, options);
   cl::Program program;
   bool built = false;
   std::vector<unsigned char> binary;
   if (!path.empty() && program_cache::load(path, key, binary)) {
     try {
       program = cl::Program(context_, {device_}, cl::Program::Binaries{binary});
-      program.build({device_}, options.c_str());
+      program.build({device_}, deviceOptions.c_str());
       built = true;
     } catch (const cl::Error&) {
       // A stale or corrupt entry is rebuilt from source below, never fatal.
@@ -390,7 +407,7 @@ cl::Program Device::program(const std::string& file, const std::string& options)
     std::error_code ec;
     if (!path.empty()) fs::remove(path, ec);
     program = cl::Program(context_, source);
-    buildOrThrow(program, device_, file, options);
+    buildOrThrow(program, device_, file, deviceOptions);
     if (!path.empty()) {
       auto binaries = program.getInfo<CL_PROGRAM_BINARIES>();
       if (!binaries.empty() && !binaries[0].empty()) program_cache::store(path, key, binaries[0]);
