@@ -59,6 +59,12 @@ void addParamFlags(CLI::App& app, const ParamTable& table, const std::vector<std
 }
 
 namespace {
+// The flags, across commands, that name what a command writes and what it reads.
+const std::set<std::string> kWrites = {"--out", "--json", "--video"};
+const std::set<std::string> kReads = {"--frames",  "--iuv",          "--masks", "--labels",  "--texture",
+                                      "dump",      "--model",        "--run",   "--lpips",   "--retexture",
+                                      "--compare", "--ground-truth", "--uv",    "--renders", "--densepose"};
+
 // A flag's value as the record keeps it: paths absolute (a path as given depends on the folder
 // the command ran from), numbers as numbers (0.05 and 0.050 are the same rate), else the text.
 nlohmann::json recorded(const std::string& value, bool path) {
@@ -70,29 +76,6 @@ nlohmann::json recorded(const std::string& value, bool path) {
   return value;
 }
 }  // namespace
-
-OutputRecord outputRecord(const CLI::App& app) {
-  // Flags that change none of the frames' outputs: where they go, which devices or shard, the
-  // summary file, the extra pictures (`tuv extend --png` on a rerun draws the missing ones).
-  static const std::set<std::string> ignored = {"--help",  "--help-all", "--out", "--devices",
-                                                "--shard", "--json",     "--png", "--plot"};
-  // Flags that name files or folders (compared as absolute paths).
-  static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels", "--texture", "dump"};
-  OutputRecord record{app.get_name(), nlohmann::json::object(), {}};
-  for (const CLI::Option* option : app.get_options()) {
-    const std::string name = option->get_name();
-    if (name.empty() || ignored.count(name)) continue;
-    std::string value = option->get_default_str();
-    if (option->count() > 0) {
-      value.clear();
-      for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
-    }
-    record.flags[name] = recorded(value, paths.count(name) > 0);
-    if (option->count() == 0 || record.flags[name] == recorded(option->get_default_str(), paths.count(name) > 0))
-      record.atDefault.insert(name);
-  }
-  return record;
-}
 
 namespace {
 // The paths an option names: its values (none for a number: `tuv synth --frames 24` is a count),
@@ -114,17 +97,40 @@ std::vector<fs::path> pathsOf(const CLI::Option& option) {
 }
 }  // namespace
 
+OutputRecord outputRecord(const CLI::App& app) {
+  // Flags that change none of the frames' outputs: where they go, which devices or shard, the
+  // summary file, the extra pictures (`tuv extend --png` on a rerun draws the missing ones).
+  static const std::set<std::string> ignored = {"--help",  "--help-all", "--out", "--devices",
+                                                "--shard", "--json",     "--png", "--plot"};
+  // Flags that name files or folders (compared as absolute paths).
+  static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels", "--texture", "dump"};
+  OutputRecord record{app.get_name(), nlohmann::json::object(), {}};
+  for (const CLI::Option* option : app.get_options()) {
+    const std::string name = option->get_name();
+    if (name.empty() || ignored.count(name)) continue;
+    std::string value = option->get_default_str();
+    if (option->count() > 0) {
+      value.clear();
+      for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
+    }
+    record.flags[name] = recorded(value, paths.count(name) > 0);
+    if (kReads.count(name) && option->count() > 0) {  // what it names, as it is now
+      std::string what;
+      for (const fs::path& p : pathsOf(*option)) what += fingerprint(p, Content::Sampled) + "|";
+      record.inputs[name] = hex64(fnv1a64(what));
+    }
+    if (option->count() == 0 || record.flags[name] == recorded(option->get_default_str(), paths.count(name) > 0))
+      record.atDefault.insert(name);
+  }
+  return record;
+}
+
 void refuseOutputsOverInputs(const CLI::App& app) {
-  // The flags, across commands, that name what a command writes and what it reads.
-  static const std::set<std::string> writes = {"--out", "--json", "--video"};
-  static const std::set<std::string> reads = {"--frames",  "--iuv",          "--masks", "--labels",  "--texture",
-                                              "dump",      "--model",        "--run",   "--lpips",   "--retexture",
-                                              "--compare", "--ground-truth", "--uv",    "--renders", "--densepose"};
   std::vector<NamedPath> outputs, inputs;
   for (const CLI::Option* option : app.get_options()) {
     const std::string name = option->get_name();
-    if (!writes.count(name) && !reads.count(name)) continue;
-    for (const fs::path& p : pathsOf(*option)) (writes.count(name) ? outputs : inputs).push_back({name, p});
+    if (!kWrites.count(name) && !kReads.count(name)) continue;
+    for (const fs::path& p : pathsOf(*option)) (kWrites.count(name) ? outputs : inputs).push_back({name, p});
   }
   refuseOutputsOverInputs(outputs, inputs);
   for (const CLI::App* sub : app.get_subcommands()) refuseOutputsOverInputs(*sub);  // the one given

@@ -276,3 +276,47 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   CHECK(damaged.exitCode == 1);
   CHECK_THAT(damaged.output, Catch::Contains(".tuv-flags.json: not a record"));
 }
+
+TEST_CASE("a rerun over an input replaced at the same path is refused, not taken for done", "[cli][bad-input]") {
+  // Issue 39, 7: inputs kept by path alone, a texture or IUV map replaced since gave "already
+  // there". Now the record holds each input's names, sizes, times and sampled contents.
+  const fs::path dir = freshDir("input_changed");
+  makeSynth(dir / "seq", 3, 64, 32);
+  const fs::path iuv = dir / "seq" / "iuv", texture = dir / "texture.png", out = dir / "out";
+  REQUIRE(runTuv("texture --frames " + (dir / "seq" / "frames").string() + " --iuv " + iuv.string() +
+                 " --tile 32 --frame 0 --out " + texture.string())
+              .exitCode == 0);
+  const std::string render =
+      "render --iuv " + iuv.string() + " --texture " + texture.string() + " --out " + out.string();
+  REQUIRE(runTuv(render).exitCode == 0);
+  CHECK_THAT(runTuv(render).output, Catch::Contains("already there"));
+  const std::string rendered = readFile(out / "frame0.png");
+
+  // Another picture at the texture's path: its size and time differ.
+  cv::Mat other = cv::imread(texture.string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(!other.empty());
+  other = cv::Scalar::all(255) - other;
+  cv::imwrite(texture.string(), other);
+  const CommandResult retextured = runTuv(render);
+  CHECK(retextured.exitCode == 2);
+  CHECK_THAT(retextured.output, Catch::Contains("made from --texture as it was then, which has changed since"));
+  CHECK(readFile(out / "frame0.png") == rendered);
+
+  // An IUV map replaced by one of the same size and time but other contents is seen too (the
+  // sampled content): maps as .npy, one float changed in place.
+  const fs::path npy = dir / "npy", out2 = dir / "out2";
+  makeOutputFolder(npy);
+  for (const fs::path& png : listIuvFiles(iuv)) writeIuvNpy(npy / (frameKey(png) + ".npy"), readIuv(png));
+  const std::string renderNpy =
+      "render --iuv " + npy.string() + " --texture " + texture.string() + " --out " + out2.string();
+  REQUIRE(runTuv(renderNpy).exitCode == 0);
+  const fs::path map = listIuvFiles(npy).front();
+  const auto when = fs::last_write_time(map);
+  std::string bytes = readFile(map);
+  bytes[bytes.size() - 2] ^= 1;
+  writeFileAtomic(map, bytes);
+  fs::last_write_time(map, when);
+  const CommandResult remapped = runTuv(renderNpy);
+  CHECK(remapped.exitCode == 2);
+  CHECK_THAT(remapped.output, Catch::Contains("made from --iuv as it was then"));
+}

@@ -178,7 +178,7 @@ TEST_CASE("a run killed half-way leaves no corrupt output, and a rerun completes
   size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir / "out")) {
     const std::string name = e.path().filename().string();
-    if (name.rfind(".tuv-flags", 0) == 0 || name.rfind(".tuv-finished", 0) == 0) continue;  // records, locks
+    if (name.rfind(".tuv-", 0) == 0) continue;  // records, locks
     ++files;
     CHECK(bytesOf(e.path()) == bytesOf(dir / "reference" / e.path().filename()));
   }

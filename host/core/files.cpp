@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
@@ -215,6 +216,43 @@ std::string readFile(const fs::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+namespace {
+// FNV-1a of a file's first and last `span` bytes (all of it when smaller).
+uint64_t sampledHash(const fs::path& file, uintmax_t size) {
+  constexpr uintmax_t span = 64 << 10;
+  std::ifstream in(file, std::ios::binary);
+  std::string head(std::min(size, span), '\0'), tail(size > span ? std::min(size - span, span) : 0, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  if (!tail.empty()) {
+    in.seekg(std::streamoff(size - tail.size()));
+    in.read(tail.data(), std::streamsize(tail.size()));
+  }
+  return fnv1a64(tail, fnv1a64(head));
+}
+}  // namespace
+
+std::string fingerprint(const fs::path& p, Content content) {
+  std::ostringstream s;
+  std::error_code ec;
+  auto one = [&](const fs::path& f) {
+    const uintmax_t size = fs::file_size(f, ec);
+    s << f.filename().string() << ':' << size << ':' << fs::last_write_time(f, ec).time_since_epoch().count();
+    if (content == Content::Sampled && !ec) s << ':' << hex64(sampledHash(f, size));
+    s << ';';
+  };
+  if (fs::is_directory(p, ec)) {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(p, ec))
+      if (e.is_regular_file() && !(content == Content::Sampled && e.path().filename().string().rfind(".tuv-", 0) == 0))
+        files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) one(f);
+  } else if (!p.empty()) {
+    one(p);
+  }
+  return s.str();
 }
 
 FileLock::FileLock(const fs::path& file, Mode mode) : FileLock(file, mode, true) {}

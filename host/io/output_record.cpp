@@ -33,6 +33,13 @@ std::string firstDifference(const nlohmann::json& before, const nlohmann::json& 
   return "other flags";
 }
 
+// The first input flag, in name order, whose fingerprint differs.
+std::string changedInput(const nlohmann::json& before, const nlohmann::json& now) {
+  for (auto it = now.begin(); it != now.end(); ++it)
+    if (!before.contains(it.key()) || before[it.key()] != it.value()) return it.key();
+  return "an input";
+}
+
 // Whether any output is in the folder (a run that failed on its input leaves only empty
 // subfolders).
 bool holdsOutputs(const fs::path& out) {
@@ -57,7 +64,8 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (record.flags.is_null()) return {};
   const FileLock turn(out / ".tuv-flags.lock");  // shards started together check one at a time
   const fs::path file = out / ".tuv-flags.json";
-  const nlohmann::json now = {{"command", record.command}, {"flags", record.flags}};
+  nlohmann::json now = {{"command", record.command}, {"flags", record.flags}};
+  if (!record.inputs.empty()) now["inputs"] = record.inputs;
   std::error_code ec;
   if (!fs::exists(file, ec)) {
     writeFileAtomic(file, now.dump(2) + "\n");
@@ -73,7 +81,12 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (before.contains("flags") && before["flags"].is_object())
     for (const std::string& name : record.atDefault)
       if (!before["flags"].contains(name) && record.flags.contains(name)) before["flags"][name] = record.flags.at(name);
-  if (before == now) return FileLock(out / kWriters, FileLock::Mode::Shared);
+  const bool older = before.is_object() && !before.contains("inputs") && now.contains("inputs");
+  if (older) before["inputs"] = now["inputs"];  // a record from before input fingerprints
+  if (before == now) {
+    if (older) writeFileAtomic(file, now.dump(2) + "\n");
+    return FileLock(out / kWriters, FileLock::Mode::Shared);
+  }
   const std::string command = before.value("command", std::string("?"));
   if (!holdsOutputs(out)) {  // nothing made the old way yet: the new flags, unless its writer is still at it
     FileLock alone = soleWriter(out, command);
@@ -81,10 +94,13 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
     alone.share();
     return alone;
   }
-  const std::string why =
-      command != record.command
-          ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"
-          : "made with " + firstDifference(before.value("flags", nlohmann::json::object()), record.flags);
+  const nlohmann::json beforeFlags = before.value("flags", nlohmann::json::object());
+  const std::string why = command != record.command ? "made by `tuv " + command + "`, not `tuv " + record.command + "`"
+                          : beforeFlags != record.flags
+                              ? "made with " + firstDifference(beforeFlags, record.flags)
+                              : "made from " +
+                                    changedInput(before.value("inputs", nlohmann::json::object()), record.inputs) +
+                                    " as it was then, which has changed since (a file's size, time or content)";
   throw UsageError(out.string() + ": " + why +
                    "; its frames would be kept beside new ones: give another --out, or remove the folder to start "
                    "again");

@@ -20,6 +20,10 @@ struct OutputRecord {
   // The flags left at their defaults. A record made by an older tuv lacks the flags added since;
   // those still match while they are at their defaults (the older tuv's behaviour).
   std::set<std::string> atDefault;
+  // What each input flag named was when the record was made (fingerprint, Content::Sampled), so
+  // that a rerun over a model, texture or IUV folder replaced since is not taken for done. A
+  // record made by an older tuv lacks them: they match what is there now.
+  nlohmann::json inputs = nlohmann::json::object();
 };
 
 // Call once OUT exists and before anything is written into it. Throws UsageError when OUT holds

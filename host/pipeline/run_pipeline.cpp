@@ -12,26 +12,6 @@
 namespace tuv {
 
 namespace {
-// What a file or folder is, for a key: names, sizes and modification times.
-std::string fingerprint(const fs::path& p) {
-  std::ostringstream s;
-  std::error_code ec;
-  auto one = [&](const fs::path& f) {
-    s << f.filename().string() << ':' << fs::file_size(f, ec) << ':'
-      << fs::last_write_time(f, ec).time_since_epoch().count() << ';';
-  };
-  if (fs::is_directory(p, ec)) {
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(p, ec))
-      if (e.is_regular_file()) files.push_back(e.path());
-    std::sort(files.begin(), files.end());
-    for (const auto& f : files) one(f);
-  } else if (!p.empty()) {
-    one(p);
-  }
-  return s.str();
-}
-
 // The stages this run has (synth only for a generated input), each with its key and the
 // parameters that made it (kept in its stage.json for people).
 struct PlannedStage {
