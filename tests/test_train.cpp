@@ -183,6 +183,28 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   CHECK(noOutline.exitCode == 2);
   CHECK_THAT(noOutline.output, Catch::Contains("--silhouette frames"));
   CHECK_FALSE(fs::exists(dir / "t3_uv"));
+
+  // The same command after its texture or model was replaced at the same path (issue 39, 7): refused,
+  // not "already there" with the old frames.
+  fs::copy_file(smallRun() / "relocate" / "texture" / "texture.png", dir / "texture.png");
+  fs::copy(dir / "model", dir / "swapped", fs::copy_options::recursive);
+  const std::string mine = "tryon --model " + (dir / "swapped").string() + " --iuv " +
+                           (smallRun() / "synth" / "iuv").string() + " --texture " + (dir / "texture.png").string() +
+                           " --out " + (dir / "t5.mp4").string();
+  REQUIRE(runTuv(mine).exitCode == 0);
+  cv::Mat other = cv::imread((dir / "texture.png").string(), cv::IMREAD_UNCHANGED);
+  cv::imwrite((dir / "texture.png").string(), cv::Scalar::all(255) - other);
+  const CommandResult retextured = runTuv(mine);
+  CHECK(retextured.exitCode == 2);
+  CHECK_THAT(retextured.output, Catch::Contains("made from --texture as it was then"));
+  cv::imwrite((dir / "texture.png").string(), other);
+  fs::remove_all(dir / "t5_uv"), fs::remove_all(dir / "t5_frames"), fs::remove(dir / "t5.mp4");
+  REQUIRE(runTuv(mine).exitCode == 0);
+  fs::copy_file(dir / "old_model" / "model.json", dir / "swapped" / "model.json",
+                fs::copy_options::overwrite_existing);  // another model's description
+  const CommandResult remodelled = runTuv(mine);
+  CHECK(remodelled.exitCode == 2);
+  CHECK_THAT(remodelled.output, Catch::Contains("made from --model as it was then"));
   // No frames at all: G's part map is the mask, black around it.
   REQUIRE(runTuv(tryon + " --out " + (dir / "t4.mp4").string()).exitCode == 0);
   CHECK(fs::file_size(dir / "t4.mp4") > 0);
