@@ -93,6 +93,28 @@ TEST_CASE("tuv train: killed with -9, the same command ends with the files of a 
   const CommandResult again = runTuv(trainArgs(dir / "killed"));
   CHECK(again.exitCode == 0);
   CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+
+  // A loss.csv damaged before a resume (issue 39, 9): rows doubled (as two writers made them) and
+  // garbage are left out, and rows lost are said, not lost silently.
+  auto resumeWith = [&](const std::string& losses) {
+    fs::remove(dir / "killed" / "generator.safetensors");
+    fs::remove(dir / "killed" / "checkpoints" / "step-00000009.safetensors");  // resumes from step 8
+    writeFileAtomic(dir / "killed" / "loss.csv", losses);
+    if (losses.empty()) fs::remove(dir / "killed" / "loss.csv");
+    return runTuv(trainArgs(dir / "killed"));
+  };
+  const std::string full = readFile(dir / "straight" / "loss.csv");
+  const std::string header = full.substr(0, full.find('\n') + 1), rows = full.substr(header.size());
+  const CommandResult doubled = resumeWith(header + rows + "garbage,,,\n" + rows);
+  CHECK(doubled.exitCode == 0);
+  CHECK_THAT(doubled.output, !Catch::Contains("warning"));
+  CHECK(readFile(dir / "killed" / "loss.csv") == full);
+  const std::string twoRows = header + rows.substr(0, rows.find('\n', rows.find('\n') + 1) + 1);
+  const CommandResult cut = resumeWith(twoRows);
+  CHECK(cut.exitCode == 0);
+  CHECK_THAT(cut.output, Catch::Contains("loss.csv held 2 of the 8 loss rows up to step 8"));
+  const CommandResult deleted = resumeWith("");
+  CHECK_THAT(deleted.output, Catch::Contains("held 0 of the 8 loss rows"));
 }
 
 TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generator", "[train]") {

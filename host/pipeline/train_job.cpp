@@ -194,21 +194,24 @@ void claimModelFolder(const fs::path& model, nlohmann::json have, const nlohmann
                    "; give another --out, or remove it to start again");
 }
 
-// loss.csv with the rows up to `step` (a resumed run writes the rest again, the same).
-void startLossCsv(const fs::path& file, int step) {
+// loss.csv with its rows up to `step`, each step once and in order (a resumed run writes the rest
+// again, the same); the number of rows kept.
+int startLossCsv(const fs::path& file, int step) {
   std::string kept = "step,phase";
   for (const std::string& c : Trainer::lossColumns()) kept += "," + c;
   kept += "\n";
   std::ifstream in(file);
   std::string line;
   std::getline(in, line);
+  int rows = 0, last = 0;
   while (std::getline(in, line)) {
     int s = 0;
-    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s <= step &&
+    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s > last && s <= step &&
         std::count(line.begin(), line.end(), ',') == long(Trainer::lossColumns().size()) + 1)
-      kept += line + "\n";
+      kept += line + "\n", last = s, ++rows;
   }
   writeFileAtomic(file, kept);
+  return rows;
 }
 
 std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& file) {
@@ -402,7 +405,12 @@ class TrainingOutputs {
       if (!job_.quiet)
         std::fprintf(stderr, "train: resuming from %s (step %d)\n", file.string().c_str(), trainer.steps());
     }
-    startLossCsv(job_.out / "loss.csv", trainer.steps());
+    const int rows = startLossCsv(job_.out / "loss.csv", trainer.steps()), logged = trainer.steps() / job_.logEvery;
+    if (rows < logged)  // deleted, cut or garbled since: those losses are gone, and say so
+      std::fprintf(stderr,
+                   "train: warning: %s held %d of the %d loss rows up to step %d (deleted, cut or damaged since): "
+                   "the curve has a gap there\n",
+                   (job_.out / "loss.csv").string().c_str(), rows, logged, trainer.steps());
     return trainer.steps();
   }
 
