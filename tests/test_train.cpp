@@ -21,6 +21,7 @@
 #include "host/io/frames.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/networks/input_map.hpp"
+#include "host/nn/checkpoint.hpp"
 #include "host/pipeline/train_job.hpp"
 #include "host/texture/render.hpp"
 #include "tests/helpers.hpp"
@@ -327,6 +328,10 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
   unmapped.erase("input_map");
   unmapped["options"]["input_map"] = 0;
   writeFileAtomic(dir / "unmapped" / "model.json", unmapped.dump(2));
+  // ... and its generator says so too (a model.json edited alone is refused).
+  Checkpoint weights = readCheckpoint(dir / "unmapped" / "generator.safetensors");
+  weights.metadata["model"] = unmapped.dump();
+  writeCheckpoint(dir / "unmapped" / "generator.safetensors", weights);
   const fs::path raw = smallRun() / "synth" / "iuv";
   makeOutputFolder(dir / "mapped_raw");
   size_t moved = 0;
@@ -493,6 +498,21 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
   CHECK(oneLine(foreign));
   CHECK_THAT(foreign.output, Catch::Contains("generator.safetensors"));
   CHECK_FALSE(fs::exists(dir / "pg2"));
+
+  // An option edited in model.json that the weights' shapes do not show (issue 39, 9): it was
+  // followed. The generator keeps the model.json it was trained with.
+  fs::copy(dir / "model", dir / "edited", fs::copy_options::recursive);
+  nlohmann::json edited = nlohmann::json::parse(readFile(dir / "edited" / "model.json"));
+  REQUIRE(edited["options"].contains("part_skip"));
+  edited["options"]["part_skip"] = 2.5;
+  writeFileAtomic(dir / "edited" / "model.json", edited.dump(2));
+  const CommandResult skewed =
+      runTuv("infer --model " + (dir / "edited").string() + " --iuv " + iuv + " --out " + (dir / "pg6").string());
+  CHECK(skewed.exitCode == 1);
+  CHECK(oneLine(skewed));
+  CHECK_THAT(skewed.output, Catch::Contains("model.json: option part_skip is 2.5, but generator.safetensors was "
+                                            "trained with 6"));
+  CHECK_FALSE(fs::exists(dir / "pg6"));
 
   // An unfinished model.
   fs::copy(dir / "model", dir / "unfinished", fs::copy_options::recursive);

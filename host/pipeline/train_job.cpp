@@ -576,9 +576,28 @@ TrainedModel readTrainedModel(const fs::path& model) {
   return m;
 }
 
+namespace {
+// Refuses a model.json whose options were edited after its generator was trained: the weights
+// keep the model.json they were written with. Options an older model.json lacks are not compared.
+void checkTrainedWith(const fs::path& model, const Checkpoint& c) {
+  const auto written = c.metadata.find("model");
+  if (written == c.metadata.end()) return;  // a generator from before the metadata
+  const nlohmann::json then = nlohmann::json::parse(written->second, nullptr, false);
+  const fs::path file = model / "model.json";
+  const nlohmann::json now = readModelJson(file);
+  if (!then.is_object() || !then.contains("options") || !now.contains("options")) return;
+  for (auto it = now["options"].begin(); it != now["options"].end(); ++it)
+    if (then["options"].contains(it.key()) && then["options"][it.key()] != it.value())
+      throw InputError(file.string(), "option " + it.key() + " is " + it.value().dump() + ", but " +
+                                          "generator.safetensors was trained with " + then["options"][it.key()].dump() +
+                                          ": put it back, or train again");
+}
+}  // namespace
+
 void loadGenerator(const fs::path& model, Generator& g) {
   const fs::path file = model / "generator.safetensors";
   const Checkpoint c = readCheckpoint(file);
+  checkTrainedWith(model, c);
   checkCheckpointShapes(file, c, weightShapes(g));
   loadWeights(g, c, file);
 }
