@@ -233,6 +233,24 @@ TEST_CASE("tuv masks: frames of two shapes give their masks and one contact shee
   CHECK_FALSE(cv::imread((dir / "out" / "contact_sheet.png").string()).empty());
 }
 
+TEST_CASE("tuv masks: all-black frames with empty IUVs get the empty-frame warning too", "[masks][cli]") {
+  // Issue 39, 9: their masks come from the black backdrop, not the estimate, which alone warned.
+  const fs::path dir = freshDir("masks_black");
+  fs::create_directories(dir / "frames");
+  fs::create_directories(dir / "iuv");
+  for (int t = 0; t < 3; ++t) {
+    const std::string name = "frame" + std::to_string(t);
+    cv::imwrite((dir / "frames" / (name + ".png")).string(), cv::Mat(48, 48, CV_8UC3, cv::Scalar::all(0)));
+    writeIuvNpy(dir / "iuv" / (name + ".npy"), UvMap(48, 48));
+  }
+  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("from black") &&
+                           Catch::Contains("warning: 3 frame(s) with an empty IUV (nobody in the picture?): frame0"));
+}
+
 TEST_CASE("tuv run: a frame the person has left goes through every stage as an empty map", "[masks][run]") {
   const fs::path dir = writeScene(walkingPerson(8, 96, 4), freshDir("masks_run_empty"));
   const CommandResult r = runTuv("run --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +

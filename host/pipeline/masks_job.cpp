@@ -10,6 +10,7 @@
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
 #include "host/io/finished_outputs.hpp"
+#include "host/io/iuv_io.hpp"
 #include "host/masks/clip_masks.hpp"
 #include "host/viz/panels.hpp"
 
@@ -35,7 +36,8 @@ MasksReport runMasks(const MasksJob& job) {
   if (job.out.empty()) throw UsageError("masks: give --out");
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<size_t> selected = job.shard.select(frames.size());
-  pairIuvFiles(frames.names(), job.iuv, selected);  // every frame has its IUV before anything is written
+  // Every frame has its IUV before anything is written.
+  const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, selected);
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
   MasksReport report;
   report.source = masks.folder.empty() ? maskSource(frames.read(0), masks) : "folder";
@@ -57,6 +59,7 @@ MasksReport runMasks(const MasksJob& job) {
       panels.push_back(sheetPanel(image, mask, frames.name(i), cover));
     report.meanCover += cover / selected.size();
     if (cover > kLargeMask) report.large.push_back(frames.name(i));
+    if (readIuv(iuvFiles[i]).validCount() == 0) report.empty.push_back(frames.name(i));
     // A live line on a terminal; else a line each tenth of the frames.
     const size_t n = selected.size();
     if (!job.quiet && (live || (k + 1) % std::max<size_t>(1, n / 10) == 0 || k + 1 == n))
@@ -64,6 +67,9 @@ MasksReport runMasks(const MasksJob& job) {
                    formatDuration(secondsSince(start) / (k + 1) * (n - k - 1)).c_str(), live ? "   " : "\n");
   }
   report.frames = selected.size();
+  if (!job.quiet && !masks.clip && !report.empty.empty())  // the estimate names each such frame itself
+    std::fprintf(stderr, "masks: warning: %zu frame(s) with an empty IUV (nobody in the picture?): %s%s\n",
+                 report.empty.size(), report.empty.front().c_str(), report.empty.size() > 1 ? ", ..." : "");
   report.seconds = selected.empty() ? 0 : secondsSince(start) / selected.size();
   if (!job.quiet && live) std::fprintf(stderr, "\n");
   writeImageAtomic(job.out / "contact_sheet.png", panelGrid(panels, kSheetColumns, kThumbnailWidth));
