@@ -116,7 +116,7 @@ TEST_CASE("a job's kernel cache is a folder of ours no one else can write to, el
   REQUIRE(r.exitCode == 0);
   // The job's script up to `tuv run`, which is replaced by printing the cache it would use.
   std::string script = readFile(dir / "run" / "slurm" / "shards.sbatch");
-  script = script.substr(0, script.rfind("exec ")) + "echo \"$TUV_CACHE_DIR\"\n";
+  script = script.substr(0, script.rfind('\n', script.size() - 2) + 1) + "echo \"$TUV_CACHE_DIR\"\n";
   writeFileAtomic(dir / "job.sh", script);
   const fs::path ours = nodes / ("tuv-kernels-" + std::to_string(::getuid()));
   auto cacheOfJob = [&] {
@@ -129,17 +129,20 @@ TEST_CASE("a job's kernel cache is a folder of ours no one else can write to, el
   CHECK((fs::status(ours).permissions() & fs::perms::all) == fs::perms::owner_all);
   CHECK(cacheOfJob() == ours);            // and used again
   fs::permissions(ours, fs::perms::all);  // anyone may write to it now
-  const fs::path fresh = cacheOfJob();
+  // A new one for the job, removed when it ends (its name is in the job's message).
+  const CommandResult job = runShell("bash " + (dir / "job.sh").string());
+  CHECK_THAT(job.output, Catch::Contains("a new kernel cache for this job"));
+  const std::string printed = job.output.substr(0, job.output.size() - 1);
+  const fs::path fresh = fs::path(printed.substr(printed.rfind('\n') + 1)).parent_path();
   CHECK(fresh != ours);
-  CHECK((fs::status(fresh).permissions() & fs::perms::all) == fs::perms::owner_all);
-  fs::remove_all(fresh);
+  CHECK_FALSE(fs::exists(fresh));
   fs::remove_all(ours);
   fs::create_directories(dir / "elsewhere");
   fs::create_directory_symlink(dir / "elsewhere", ours);  // a link to a folder someone chose
   const fs::path instead = cacheOfJob();
   CHECK(instead != ours);
   CHECK(fs::is_empty(dir / "elsewhere"));
-  fs::remove_all(instead);
+  CHECK_FALSE(fs::exists(instead));
 }
 
 TEST_CASE("tuv cluster submit: bad flags and configs are refused in one line, with nothing written",

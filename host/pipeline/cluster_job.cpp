@@ -45,6 +45,7 @@ std::string script(const ClusterSubmit& s, const std::string& what, const std::s
   o << "if [ -L \"$cache\" ] || [ ! -O \"$cache\" ] || [ -n \"$(find \"$cache\" -maxdepth 0 -perm /022)\" ]; then\n";
   o << "  echo \"tuv: $cache is not private to $(id -un): a new kernel cache for this job\" >&2\n";
   o << "  cache=$(mktemp -d)\n";
+  o << "  trap 'rm -rf \"$cache\"' EXIT  # the job's own, removed when it ends\n";
   o << "fi\n";
   o << "export TUV_CACHE_DIR=$cache/tuv POCL_CACHE_DIR=$cache/pocl\n";
   o << run << "\n";
@@ -77,11 +78,11 @@ ClusterScripts writeClusterScripts(const ClusterSubmit& s) {
   ClusterScripts out;
   out.shards = dir / "shards.sbatch";
   out.finish = dir / "finish.sbatch";
-  out.shardsText = script(
-      s, "the per-frame stages, one array task per shard (its --shard from SLURM_ARRAY_TASK_ID)", "tuv-shards",
-      {"--array=0-" + std::to_string(s.tasks - 1), "--output=" + (logs / "shard-%a.log").string()}, "exec " + run);
+  out.shardsText =
+      script(s, "the per-frame stages, one array task per shard (its --shard from SLURM_ARRAY_TASK_ID)", "tuv-shards",
+             {"--array=0-" + std::to_string(s.tasks - 1), "--output=" + (logs / "shard-%a.log").string()}, run);
   out.finishText = script(s, "the stages that need every frame, once every shard is done", "tuv-finish",
-                          {"--output=" + (logs / "finish.log").string()}, "exec " + run + " --shard 0/1");
+                          {"--output=" + (logs / "finish.log").string()}, run + " --shard 0/1");
   makeOutputFolder(logs);
   writeFileAtomic(out.shards, out.shardsText);
   writeFileAtomic(out.finish, out.finishText);
