@@ -96,6 +96,15 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   setRunConfigValue("relocate.reference=frame99", refused);
   CHECK_THROWS_AS(runPipeline(refused), UsageError);
   CHECK(allFiles(dir / "run") == finished);
+  // Issue 39, 6: a stage another run is writing now (this process holds its writers' lock, as
+  // each run of it does) is not replaced by a run with other parameters; the run left as it was.
+  {
+    const FileLock writer(dir / "run" / ".optimize.writers.lock", FileLock::Mode::Shared);
+    RunConfig racing = cfg;
+    setRunConfigValue("optimize.steps=12", racing);
+    CHECK_THROWS_WITH(runPipeline(racing), Catch::Contains("optimize: another `tuv run` is writing it now"));
+    CHECK(allFiles(dir / "run") == finished);
+  }
   // A rerun with other values stopped in a stage (killed) leaves the finished outputs aside; the
   // first values take them back rather than making them again.
   fs::rename(dir / "run" / "optimize", dir / "run" / ".optimize.replaced");

@@ -122,6 +122,19 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
   const bool resumed = state.key == p.key;
   const bool shardsFrames = ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame;  // this shard's alone
+  // Its writers hold this shared while they run it (shards of one run share it); replacing what
+  // another run is writing is refused, as two runs with other parameters would mix their frames.
+  const fs::path writersFile = cfg.out / ("." + name + ".writers.lock");
+  FileLock writing;
+  if (!resumed && fs::exists(dir)) {
+    writing = FileLock::ifFree(writersFile, FileLock::Mode::Exclusive);
+    if (!writing.held())
+      throw UsageError(dir.string() + ": another `tuv run` is writing it now with other parameters (key " + state.key +
+                       "): wait for it to end, or give another --out");
+    writing.share();
+  } else {
+    writing = FileLock(writersFile, FileLock::Mode::Shared);  // an exclusive one is only taken under the run's lock
+  }
   // Other parameters or other inputs: what is there belongs to another run of this stage. Finished,
   // it is set aside (replacing older ones); unfinished, it goes.
   bool setAside = false;
