@@ -34,6 +34,7 @@ Command addInferCommand(CLI::App& root);
 Command addTryonCommand(CLI::App& root);
 Command addImportCommand(CLI::App& root);  // its densepose subcommand
 Command addMasksCommand(CLI::App& root);
+Command addSmoothCommand(CLI::App& root);
 Command addClusterCommand(CLI::App& root);  // submit, status
 Command addBenchCommand(CLI::App& root);
 

@@ -27,8 +27,8 @@ int main(int argc, char** argv) {
       cli::addSynthCommand(app),    cli::addExtendCommand(app),  cli::addOptimizeCommand(app),
       cli::addRelocateCommand(app), cli::addEvalCommand(app),    cli::addRunCommand(app),
       cli::addTrainCommand(app),    cli::addInferCommand(app),   cli::addTryonCommand(app),
-      cli::addImportCommand(app),   cli::addMasksCommand(app),   cli::addClusterCommand(app),
-      cli::addBenchCommand(app),    cli::addDemoCommand(app)};
+      cli::addImportCommand(app),   cli::addMasksCommand(app),   cli::addSmoothCommand(app),
+      cli::addClusterCommand(app),  cli::addBenchCommand(app),   cli::addDemoCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

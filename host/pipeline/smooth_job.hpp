@@ -1,0 +1,22 @@
+#pragma once
+// `tuv smooth`: the trivial temporal baseline of the raw IUV (host/metrics/temporal_mean.hpp),
+// each frame's U, V averaged with its neighbours' where the part is the same, for tuv eval to
+// set beside P^g. Writes OUT/<frame>.npy; resumable and sharded like the other per-frame jobs.
+#include "host/pipeline/job.hpp"
+
+namespace tuv {
+
+struct SmoothJob : SequenceJob {
+  fs::path iuv, out;
+  int radius = 2;  // the frames t - radius .. t + radius (clipped at the ends of the sequence)
+  void declare(ParamTable& table);
+};
+
+struct SmoothReport {
+  size_t frames = 0, made = 0;  // this shard's frames, and those made now (the others were there)
+  double seconds = 0;
+};
+
+SmoothReport runSmoothJob(const SmoothJob& job);
+
+}  // namespace tuv
