@@ -23,8 +23,7 @@ UvMap twoPixels(uint8_t p0, float u0, float shift) {
 }
 }  // namespace
 
-TEST_CASE("the temporal mean averages U, V over the frames whose part is frame t's, and keeps t's parts",
-          "[metrics]") {
+TEST_CASE("the temporal mean averages U, V over the frames whose part is frame t's, and keeps t's parts", "[metrics]") {
   // Pixel 0: part 1 in frames 0 and 2 (U 0.1, 0.3), part 2 in frame 1 (U 0.9), none in frame 3.
   const std::vector<UvMap> window = {twoPixels(1, 0.1f, 0.0f), twoPixels(2, 0.9f, 0.1f), twoPixels(1, 0.3f, 0.2f),
                                      twoPixels(0, 0, 0.3f)};
@@ -46,7 +45,8 @@ TEST_CASE("the temporal mean averages U, V over the frames whose part is frame t
 TEST_CASE("tuv smooth: each frame from its clipped window, resumable; bad input gets one line", "[metrics][cli]") {
   const fs::path dir = freshDir("smooth");
   makeOutputFolder(dir / "iuv");
-  for (int t = 0; t < 5; ++t) writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(t) + ".npy"), twoPixels(1, 0.1f * t, 0));
+  for (int t = 0; t < 5; ++t)
+    writeIuvNpy(dir / "iuv" / ("frame" + std::to_string(t) + ".npy"), twoPixels(1, 0.1f * t, 0));
   const std::string args = "smooth --iuv " + (dir / "iuv").string() + " --radius 1 --out " + (dir / "out").string();
   const CommandResult r = runTuv(args);
   INFO(r.output);

@@ -207,27 +207,6 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   CHECK_THAT(noOutline.output, Catch::Contains("--silhouette frames"));
   CHECK_FALSE(fs::exists(dir / "t3_uv"));
 
-  // The same command after its texture or model was replaced at the same path (issue 39, 7): refused,
-  // not "already there" with the old frames.
-  fs::copy_file(smallRun() / "relocate" / "texture" / "texture.png", dir / "texture.png");
-  fs::copy(dir / "model", dir / "swapped", fs::copy_options::recursive);
-  const std::string mine = "tryon --model " + (dir / "swapped").string() + " --iuv " +
-                           (smallRun() / "synth" / "iuv").string() + " --texture " + (dir / "texture.png").string() +
-                           " --out " + (dir / "t5.mp4").string();
-  REQUIRE(runTuv(mine).exitCode == 0);
-  cv::Mat other = cv::imread((dir / "texture.png").string(), cv::IMREAD_UNCHANGED);
-  cv::imwrite((dir / "texture.png").string(), cv::Scalar::all(255) - other);
-  const CommandResult retextured = runTuv(mine);
-  CHECK(retextured.exitCode == 2);
-  CHECK_THAT(retextured.output, Catch::Contains("made from --texture as it was then"));
-  cv::imwrite((dir / "texture.png").string(), other);
-  fs::remove_all(dir / "t5_uv"), fs::remove_all(dir / "t5_frames"), fs::remove(dir / "t5.mp4");
-  REQUIRE(runTuv(mine).exitCode == 0);
-  fs::copy_file(dir / "old_model" / "model.json", dir / "swapped" / "model.json",
-                fs::copy_options::overwrite_existing);  // another model's description
-  const CommandResult remodelled = runTuv(mine);
-  CHECK(remodelled.exitCode == 2);
-  CHECK_THAT(remodelled.output, Catch::Contains("made from --model as it was then"));
   // No frames at all: G's part map is the mask, black around it.
   REQUIRE(runTuv(tryon + " --out " + (dir / "t4.mp4").string()).exitCode == 0);
   CHECK(fs::file_size(dir / "t4.mp4") > 0);
@@ -451,6 +430,11 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK(huge.exitCode == 2);
   CHECK(oneLine(huge));
   CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GB"));
+  CHECK_FALSE(fs::exists(dir / "m2"));
+}
+
+TEST_CASE("tuv train: networks larger than memory are refused before the model folder", "[train][bad-input]") {
+  const fs::path dir = freshDir("train_memory");
   // Networks larger than memory (issue 39, 5): every network with Adam's state counted, refused
   // before the model folder; under TUV_MEMORY_LIMIT and under an address-space limit too, which
   // before ended in the OpenCL driver's abort.
@@ -471,6 +455,50 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK_THAT(capped.output, Catch::Contains("address-space limit"));
 #endif
   CHECK_FALSE(fs::exists(dir / "m2"));
+}
+
+TEST_CASE("tuv infer and tryon: a model or texture changed since refuses, with what changed", "[train][bad-input]") {
+  const fs::path dir = freshDir("train_changed");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const std::string iuv = (smallRun() / "synth" / "iuv").string();
+  // An option edited in model.json that the weights' shapes do not show (issue 39, 9): it was
+  // followed. The generator keeps the model.json it was trained with.
+  fs::copy(dir / "model", dir / "edited", fs::copy_options::recursive);
+  nlohmann::json edited = nlohmann::json::parse(readFile(dir / "edited" / "model.json"));
+  REQUIRE(edited["options"].contains("part_skip"));
+  edited["options"]["part_skip"] = 2.5;
+  writeFileAtomic(dir / "edited" / "model.json", edited.dump(2));
+  const CommandResult skewed =
+      runTuv("infer --model " + (dir / "edited").string() + " --iuv " + iuv + " --out " + (dir / "pg6").string());
+  CHECK(skewed.exitCode == 1);
+  CHECK(oneLine(skewed));
+  CHECK_THAT(skewed.output, Catch::Contains("model.json: option part_skip is 2.5, but generator.safetensors was "
+                                            "trained with 6"));
+  CHECK_FALSE(fs::exists(dir / "pg6"));
+
+  // The same command after its texture or model was replaced at the same path (issue 39, 7): refused,
+  // not "already there" with the old frames.
+  fs::copy_file(smallRun() / "relocate" / "texture" / "texture.png", dir / "texture.png");
+  fs::copy(dir / "model", dir / "swapped", fs::copy_options::recursive);
+  const nlohmann::json trained = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
+  const std::string mine = "tryon --model " + (dir / "swapped").string() + " --iuv " +
+                           (smallRun() / "synth" / "iuv").string() + " --texture " + (dir / "texture.png").string() +
+                           " --out " + (dir / "t5.mp4").string();
+  REQUIRE(runTuv(mine).exitCode == 0);
+  cv::Mat other = cv::imread((dir / "texture.png").string(), cv::IMREAD_UNCHANGED);
+  cv::imwrite((dir / "texture.png").string(), cv::Scalar::all(255) - other);
+  const CommandResult retextured = runTuv(mine);
+  CHECK(retextured.exitCode == 2);
+  CHECK_THAT(retextured.output, Catch::Contains("made from --texture as it was then"));
+  cv::imwrite((dir / "texture.png").string(), other);
+  fs::remove_all(dir / "t5_uv"), fs::remove_all(dir / "t5_frames"), fs::remove(dir / "t5.mp4");
+  REQUIRE(runTuv(mine).exitCode == 0);
+  nlohmann::json another = trained;  // another model's description
+  another["options"].erase("part_skip");
+  writeFileAtomic(dir / "swapped" / "model.json", another.dump(2));
+  const CommandResult remodelled = runTuv(mine);
+  CHECK(remodelled.exitCode == 2);
+  CHECK_THAT(remodelled.output, Catch::Contains("made from --model as it was then"));
 }
 
 TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line and no output", "[train][bad-input]") {
@@ -498,21 +526,6 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
   CHECK(oneLine(foreign));
   CHECK_THAT(foreign.output, Catch::Contains("generator.safetensors"));
   CHECK_FALSE(fs::exists(dir / "pg2"));
-
-  // An option edited in model.json that the weights' shapes do not show (issue 39, 9): it was
-  // followed. The generator keeps the model.json it was trained with.
-  fs::copy(dir / "model", dir / "edited", fs::copy_options::recursive);
-  nlohmann::json edited = nlohmann::json::parse(readFile(dir / "edited" / "model.json"));
-  REQUIRE(edited["options"].contains("part_skip"));
-  edited["options"]["part_skip"] = 2.5;
-  writeFileAtomic(dir / "edited" / "model.json", edited.dump(2));
-  const CommandResult skewed =
-      runTuv("infer --model " + (dir / "edited").string() + " --iuv " + iuv + " --out " + (dir / "pg6").string());
-  CHECK(skewed.exitCode == 1);
-  CHECK(oneLine(skewed));
-  CHECK_THAT(skewed.output, Catch::Contains("model.json: option part_skip is 2.5, but generator.safetensors was "
-                                            "trained with 6"));
-  CHECK_FALSE(fs::exists(dir / "pg6"));
 
   // An unfinished model.
   fs::copy(dir / "model", dir / "unfinished", fs::copy_options::recursive);
