@@ -105,9 +105,9 @@ TEST_CASE("tuv import densepose: a pickle that runs a command, another class, or
   fs::permissions(capped, fs::perms::owner_all);
   const std::string cap = "TUV_PYTHON=" + capped.string();
   refused(dir / "dumps" / "expanded.pt", "a 30000 x 30000 tensor (6.7 GiB) where the storages hold", "", cap);
-  refused(dir / "dumps" / "inflated.pt", "its storages claim 32.0 MiB in a file of", "", cap);
-  refused(dir / "dumps" / "corrupt.pt", "not a readable DensePose dump (zlib.error", "", cap);
-  refused(dir / "dumps" / "deep.pkl", "not a readable DensePose dump (nested too deeply)", "", cap);
+  refused(dir / "dumps" / "inflated.pt", "is compressed (", "", cap);  // torch.save stores its members
+  refused(dir / "dumps" / "corrupt.pt", "is compressed (", "", cap);
+  refused(dir / "dumps" / "deep.pkl", "a storage that holds a _load_from_bytes", "", cap);
   refused(dir / "dumps" / "empty-chart.pt", "detection 0: an empty 0 x 0 chart", "", cap);
   refused(dir / "dumps" / "one.pt", "KiB of memory allowed by TUV_MEMORY_LIMIT", "", "TUV_MEMORY_LIMIT=10K");
   // A dump of other frames, and a --person that is none of the choices.

@@ -15,10 +15,11 @@ the unpickler maps the few classes a dump holds onto local stand-ins, rebuilds t
 arrays from the storages' bytes, and refuses every other class by name.
 
 A small file can also claim a huge size: a stride-0 view expanded to 30000 x 30000, a zip member
-that inflates to gigabytes, one storage read many times. So every storage and tensor is counted
-before it is made (_Budget): the storages may hold no more than the file does (torch.save stores
-them uncompressed), the tensors no more than twice their storages, and all of it no more than the
-memory tuv allows (MEMORY, from MemAvailable, the cgroup or TUV_MEMORY_LIMIT).
+that inflates to gigabytes, one storage read many times. So an archive's members must be stored
+(torch.save never compresses them), legacy storages hold no storages of their own, and every
+storage and tensor is counted before it is made (_Budget): the storages may hold no more than the
+file does, the tensors no more than twice their storages, and all of it no more than the memory
+tuv allows (MEMORY, from MemAvailable, the cgroup or TUV_MEMORY_LIMIT).
 
 Writes OUTDIR/dump.json, {"images": [{"file_name", "detections": [{"score", "box", "chart"}]}]},
 and per detection a box-sized IUV (H x W x 3 float32: part, U, V; the project's .npy layout) named
@@ -63,6 +64,8 @@ class _Budget:
         self.storages = self.tensors = 0
 
     def storage(self, nbytes):
+        if nbytes < 0:
+            raise RefusedDump("a storage of a negative size")
         if self.storages + nbytes > self.file_bytes:
             raise RefusedDump(f"its storages claim {_bytes(self.storages + nbytes)} in a file of "
                               f"{_bytes(self.file_bytes)} (inflated or read twice; torch.save stores them as they are)")
@@ -70,6 +73,8 @@ class _Budget:
         self._fits()
 
     def tensor(self, shape, nbytes):
+        if nbytes < 0:
+            raise RefusedDump("a tensor of a negative size")
         if self.tensors + nbytes > self.TENSORS_PER_STORAGE * self.storages:
             raise RefusedDump(f"a {' x '.join(map(str, shape))} tensor ({_bytes(nbytes)}) where the storages hold "
                               f"{_bytes(self.storages)} in all: an expanded or repeated view, which a dump does not hold")
@@ -116,7 +121,10 @@ def _storage_ref(pid):
     """A persistent id ('storage', type, key, location, numel, ...): (dtype, key, numel)."""
     if not isinstance(pid, tuple) or len(pid) < 5 or pid[0] != "storage" or not isinstance(pid[1], _Storage):
         raise RefusedDump("a storage reference of an unexpected form")
-    return pid[1].dtype, str(pid[2]), int(pid[4])
+    numel = int(pid[4])
+    if numel < 0:
+        raise RefusedDump("a storage of a negative size")
+    return pid[1].dtype, str(pid[2]), numel
 
 
 def _rebuild_tensor(budget, storage, offset, size, stride, *ignored):
@@ -138,9 +146,12 @@ def _load_from_bytes(budget, data):
     """torch.storage._load_from_bytes: a storage in torch's legacy (pre-zip) format, which a plain
     pickle of tensors holds. Read here rather than with torch.load, which unpickles it with no
     restriction."""
+    if not isinstance(data, bytes):
+        raise RefusedDump("a legacy storage without its bytes")
+    budget.storage(len(data))  # a copy of bytes the file holds: counted, so nesting cannot multiply them
     f = io.BytesIO(data)
     for _ in range(3):  # magic number, protocol version, system info
-        _RestrictedUnpickler(f, budget).load()
+        _RestrictedUnpickler(f, budget, inner=True).load()
     storages = {}
 
     def persistent_load(pid):
@@ -148,10 +159,10 @@ def _load_from_bytes(budget, data):
         storages.setdefault(key, (dtype, numel))
         return key
 
-    unpickler = _RestrictedUnpickler(f, budget)
+    unpickler = _RestrictedUnpickler(f, budget, inner=True)
     unpickler.persistent_load = persistent_load
     key = unpickler.load()
-    keys = _RestrictedUnpickler(f, budget).load()
+    keys = _RestrictedUnpickler(f, budget, inner=True).load()
     arrays = {}
     for k in keys:
         if str(k) not in storages:
@@ -160,7 +171,6 @@ def _load_from_bytes(budget, data):
         count = np.frombuffer(f.read(8), "<i8")
         if count.size != 1 or int(count[0]) != numel:
             raise RefusedDump("a truncated storage")
-        budget.storage(numel * dtype.itemsize)
         arrays[str(k)] = np.frombuffer(f.read(numel * dtype.itemsize), dtype, numel)
     if key not in arrays:
         raise RefusedDump("a storage without data")
@@ -185,14 +195,16 @@ _COUNTED = (_rebuild_tensor, _load_from_bytes)  # those that make arrays, given 
 
 
 class _RestrictedUnpickler(pickle.Unpickler):
-    def __init__(self, file, budget):
+    def __init__(self, file, budget, inner=False):
         super().__init__(file)
-        self.budget = budget
+        self.budget, self.inner = budget, inner  # inner: a legacy storage's own pickles, which hold no tensors
 
     def find_class(self, module, name):
         target = _CLASSES.get((module, name))
         if target is None:
             raise RefusedDump(f"refusing to load class {module}.{name}: not part of a DensePose dump")
+        if self.inner and target in _COUNTED:
+            raise RefusedDump(f"a storage that holds a {name}: not part of a DensePose dump")
         return functools.partial(target, self.budget) if target in _COUNTED else target
 
 
@@ -200,8 +212,12 @@ def _load_archive(path, budget):
     """torch.save's zip archive: ARCHIVE/data.pkl, each storage's bytes in ARCHIVE/data/KEY."""
     with zipfile.ZipFile(path) as z:
 
-        def member(name):  # its bytes, counted before they are inflated
-            budget.storage(z.getinfo(name).file_size)
+        def member(name):  # its bytes, counted; stored as torch.save stores them, never inflated
+            info = z.getinfo(name)
+            if info.compress_type != zipfile.ZIP_STORED or info.compress_size != info.file_size:
+                raise RefusedDump(f"{name} is compressed ({info.compress_size} bytes for {info.file_size}): "
+                                  "torch.save stores its members as they are")
+            budget.storage(info.file_size)
             return z.read(name)
 
         names = z.namelist()
@@ -209,7 +225,7 @@ def _load_archive(path, budget):
         if len(pickles) != 1:
             raise RefusedDump("a zip archive but not torch.save's (no ARCHIVE/data.pkl)")
         prefix = pickles[0][: -len("data.pkl")]
-        if prefix + "byteorder" in names and z.read(prefix + "byteorder").strip() != b"little":
+        if prefix + "byteorder" in names and member(prefix + "byteorder").strip() != b"little":
             raise RefusedDump("a big-endian archive")
 
         storages = {}  # key -> array: a storage named twice is read once
@@ -244,7 +260,7 @@ def load_dump(path, memory=None, memory_source="allowed"):
     except RecursionError:
         raise RefusedDump("not a readable DensePose dump (nested too deeply)")
     except (pickle.UnpicklingError, EOFError, zipfile.BadZipFile, zlib.error, ValueError, TypeError, AttributeError,
-            IndexError, KeyError, OverflowError, MemoryError) as e:
+            IndexError, KeyError, OverflowError, MemoryError, RuntimeError, NotImplementedError) as e:
         detail = str(e).splitlines()[0] if str(e) else ""
         kind = "zlib.error" if isinstance(e, zlib.error) else type(e).__name__
         raise RefusedDump(f"not a readable DensePose dump ({kind}: {detail})")
@@ -332,7 +348,7 @@ def main(argv):
         print(f"{dump}: {e}", file=sys.stderr)
         return 2
     except OSError as e:
-        print(f"{dump}: {e.strerror}", file=sys.stderr)
+        print(f"{dump}: {e.strerror or e}", file=sys.stderr)
         return 2
     with open(os.path.join(outdir, "dump.json"), "w") as f:
         json.dump({"images": images}, f)
