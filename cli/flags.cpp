@@ -78,14 +78,17 @@ nlohmann::json recorded(const std::string& value, bool path) {
 }  // namespace
 
 namespace {
-// The paths an option names: its values (none for a number: `tuv synth --frames 24` is a count),
-// and for the eval variants their folders and atlases.
-std::vector<fs::path> pathsOf(const CLI::Option& option) {
+// The paths an option names: its values, or its default when `orDefault` and it was not given
+// (none for a number: `tuv synth --frames 24` is a count), and for the eval variants their
+// folders and atlases.
+std::vector<fs::path> pathsOf(const CLI::Option& option, bool orDefault = false) {
   const std::string type = option.get_type_name();
   for (const char* number : {"INT", "UINT", "NUMBER", "FLOAT", "BOOL"})
     if (type.rfind(number, 0) == 0) return {};
+  std::vector<std::string> values = option.results();
+  if (orDefault && option.count() == 0 && !option.get_default_str().empty()) values = {option.get_default_str()};
   std::vector<fs::path> paths;
-  for (const std::string& value : option.results()) {
+  for (const std::string& value : values) {
     if (option.get_name() == "--uv" || option.get_name() == "--renders") {
       const EvalVariant v = option.get_name() == "--uv" ? parseUvVariant(value) : parseRenderVariant(value);
       for (const fs::path& p : {v.iuv, v.texture, v.renders}) paths.push_back(p);
@@ -114,10 +117,10 @@ OutputRecord outputRecord(const CLI::App& app) {
       for (const std::string& r : option->results()) value += (value.empty() ? "" : ",") + r;
     }
     record.flags[name] = recorded(value, paths.count(name) > 0);
-    if (kReads.count(name) && option->count() > 0) {  // what it names, as it is now
+    if (kReads.count(name) && !value.empty()) {  // what it names, as it is now (given or by default)
       std::string what;
-      for (const fs::path& p : pathsOf(*option)) what += fingerprint(p, Content::Sampled) + "|";
-      record.inputs[name] = hex64(fnv1a64(what));
+      for (const fs::path& p : pathsOf(*option, true)) what += contentFingerprint(p) + "|";
+      record.inputs[name] = what;
     }
     if (option->count() == 0 || record.flags[name] == recorded(option->get_default_str(), paths.count(name) > 0))
       record.atDefault.insert(name);

@@ -279,7 +279,7 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
 
 TEST_CASE("a rerun over an input replaced at the same path is refused, not taken for done", "[cli][bad-input]") {
   // Issue 39, 7: inputs kept by path alone, a texture or IUV map replaced since gave "already
-  // there". Now the record holds each input's names, sizes, times and sampled contents.
+  // there". Now the record holds each input's names, sizes and contents' CRC-32s.
   const fs::path dir = freshDir("input_changed");
   makeSynth(dir / "seq", 3, 64, 32);
   const fs::path iuv = dir / "seq" / "iuv", texture = dir / "texture.png", out = dir / "out";
@@ -292,7 +292,13 @@ TEST_CASE("a rerun over an input replaced at the same path is refused, not taken
   CHECK_THAT(runTuv(render).output, Catch::Contains("already there"));
   const std::string rendered = readFile(out / "frame0.png");
 
-  // Another picture at the texture's path: its size and time differ.
+  // The same bytes written again (the command before it rerun): the same input, still done.
+  const std::string picture = readFile(texture);
+  fs::remove(texture);
+  writeFileAtomic(texture, picture);
+  CHECK_THAT(runTuv(render).output, Catch::Contains("already there"));
+
+  // Another picture at the texture's path.
   cv::Mat other = cv::imread(texture.string(), cv::IMREAD_UNCHANGED);
   REQUIRE(!other.empty());
   other = cv::Scalar::all(255) - other;
@@ -302,8 +308,8 @@ TEST_CASE("a rerun over an input replaced at the same path is refused, not taken
   CHECK_THAT(retextured.output, Catch::Contains("made from --texture as it was then, which has changed since"));
   CHECK(readFile(out / "frame0.png") == rendered);
 
-  // An IUV map replaced by one of the same size and time but other contents is seen too (the
-  // sampled content): maps as .npy, one float changed in place.
+  // An IUV map replaced by one of the same size and time but other contents is seen too: maps as
+  // .npy, one float changed in place.
   const fs::path npy = dir / "npy", out2 = dir / "out2";
   makeOutputFolder(npy);
   for (const fs::path& png : listIuvFiles(iuv)) writeIuvNpy(npy / (frameKey(png) + ".npy"), readIuv(png));

@@ -218,35 +218,17 @@ std::string readFile(const fs::path& path) {
   return ss.str();
 }
 
-namespace {
-// FNV-1a of a file's first and last `span` bytes (all of it when smaller).
-uint64_t sampledHash(const fs::path& file, uintmax_t size) {
-  constexpr uintmax_t span = 64 << 10;
-  std::ifstream in(file, std::ios::binary);
-  std::string head(std::min(size, span), '\0'), tail(size > span ? std::min(size - span, span) : 0, '\0');
-  in.read(head.data(), std::streamsize(head.size()));
-  if (!tail.empty()) {
-    in.seekg(std::streamoff(size - tail.size()));
-    in.read(tail.data(), std::streamsize(tail.size()));
-  }
-  return fnv1a64(tail, fnv1a64(head));
-}
-}  // namespace
-
-std::string fingerprint(const fs::path& p, Content content) {
+std::string fingerprint(const fs::path& p) {
   std::ostringstream s;
   std::error_code ec;
   auto one = [&](const fs::path& f) {
-    const uintmax_t size = fs::file_size(f, ec);
-    s << f.filename().string() << ':' << size << ':' << fs::last_write_time(f, ec).time_since_epoch().count();
-    if (content == Content::Sampled && !ec) s << ':' << hex64(sampledHash(f, size));
-    s << ';';
+    s << f.filename().string() << ':' << fs::file_size(f, ec) << ':'
+      << fs::last_write_time(f, ec).time_since_epoch().count() << ';';
   };
   if (fs::is_directory(p, ec)) {
     std::vector<fs::path> files;
     for (const auto& e : fs::directory_iterator(p, ec))
-      if (e.is_regular_file() && !(content == Content::Sampled && e.path().filename().string().rfind(".tuv-", 0) == 0))
-        files.push_back(e.path());
+      if (e.is_regular_file() && e.path().filename() != ".tuv-writers.lock") files.push_back(e.path());
     std::sort(files.begin(), files.end());
     for (const auto& f : files) one(f);
   } else if (!p.empty()) {
@@ -274,7 +256,8 @@ FileLock::FileLock(const fs::path& file, Mode mode, bool wait) {
 FileLock FileLock::ifFree(const fs::path& file, Mode mode) { return FileLock(file, mode, false); }
 
 void FileLock::share() {
-  if (fd_ >= 0) ::flock(fd_, LOCK_SH);
+  while (fd_ >= 0 && ::flock(fd_, LOCK_SH) != 0)
+    if (errno != EINTR) throw Error(std::string("cannot share a lock: ") + std::strerror(errno));
 }
 
 FileLock::FileLock(FileLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }

@@ -57,11 +57,9 @@ std::string hex64(uint64_t v);
 
 std::string readFile(const fs::path& path);  // throws InputError
 
-// What a file or a folder (its own files) is, for a key: each file's name, size and modification
-// time; with Content::Sampled also a hash of its first and last 64 KiB (a file replaced by one of
-// the same size and time), leaving out a folder's .tuv-* bookkeeping. "" for an empty path.
-enum class Content { Skip, Sampled };
-std::string fingerprint(const fs::path& p, Content content = Content::Skip);
+// What a file or a folder (its own files) is, for `tuv run`'s keys: each file's name, size and
+// modification time (a folder's writers' lock, .tuv-writers.lock, left out). "" for an empty path.
+std::string fingerprint(const fs::path& p);
 
 // A private folder under the system's temporary one ("<prefix>-" and six random characters, mode
 // 0700, made by mkdtemp), removed with everything in it when the object goes: where an embedded

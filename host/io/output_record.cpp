@@ -3,6 +3,11 @@
 #include <cstdio>
 #include <set>
 
+#include <zlib.h>
+
+#include <algorithm>
+#include <fstream>
+
 #include "host/core/errors.hpp"
 
 namespace tuv {
@@ -52,6 +57,29 @@ bool holdsOutputs(const fs::path& out) {
 }
 }  // namespace
 
+std::string contentFingerprint(const fs::path& p) {
+  if (p.empty()) return "";
+  std::error_code ec;
+  std::vector<fs::path> files;
+  if (fs::is_directory(p, ec)) {
+    for (const auto& e : fs::directory_iterator(p, ec))
+      if (e.is_regular_file() && e.path().filename().string().rfind(".tuv-", 0) != 0) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+  } else {
+    files.push_back(p);
+  }
+  std::string listing;
+  std::vector<char> buffer(1 << 20);
+  for (const fs::path& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    uLong crc = crc32(0L, Z_NULL, 0);
+    while (in.read(buffer.data(), std::streamsize(buffer.size())) || in.gcount() > 0)
+      crc = crc32(crc, reinterpret_cast<const Bytef*>(buffer.data()), static_cast<uInt>(in.gcount()));
+    listing += f.filename().string() + ':' + std::to_string(fs::file_size(f, ec)) + ':' + std::to_string(crc) + ';';
+  }
+  return hex64(fnv1a64(listing));
+}
+
 FileLock soleWriter(const fs::path& folder, const std::string& command) {
   FileLock alone = FileLock::ifFree(folder / kWriters, FileLock::Mode::Exclusive);
   if (!alone.held())
@@ -59,6 +87,17 @@ FileLock soleWriter(const fs::path& folder, const std::string& command) {
                      "` is writing into it now: wait for it to end, or give another --out");
   return alone;
 }
+
+namespace {
+// A writer's share of OUT's lock; refused when a sole writer (tuv train) holds it.
+FileLock sharedWriter(const fs::path& out, const std::string& command) {
+  FileLock shared = FileLock::ifFree(out / kWriters, FileLock::Mode::Shared);
+  if (!shared.held())
+    throw UsageError(out.string() + ": another tuv holds it alone (a `tuv train`?): give `tuv " + command +
+                     "` another --out");
+  return shared;
+}
+}  // namespace
 
 FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (record.flags.is_null()) return {};
@@ -69,7 +108,7 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   std::error_code ec;
   if (!fs::exists(file, ec)) {
     writeFileAtomic(file, now.dump(2) + "\n");
-    return FileLock(out / kWriters, FileLock::Mode::Shared);  // an exclusive one is only taken under `turn`
+    return sharedWriter(out, record.command);
   }
   nlohmann::json before;
   try {
@@ -81,12 +120,10 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   if (before.contains("flags") && before["flags"].is_object())
     for (const std::string& name : record.atDefault)
       if (!before["flags"].contains(name) && record.flags.contains(name)) before["flags"][name] = record.flags.at(name);
-  const bool older = before.is_object() && !before.contains("inputs") && now.contains("inputs");
-  if (older) before["inputs"] = now["inputs"];  // a record from before input fingerprints
-  if (before == now) {
-    if (older) writeFileAtomic(file, now.dump(2) + "\n");
-    return FileLock(out / kWriters, FileLock::Mode::Shared);
-  }
+  // A record from before input fingerprints matches the inputs as they are; it is not rewritten
+  // (a run keyed on this folder would see it change).
+  if (before.is_object() && !before.contains("inputs") && now.contains("inputs")) before["inputs"] = now["inputs"];
+  if (before == now) return sharedWriter(out, record.command);
   const std::string command = before.value("command", std::string("?"));
   if (!holdsOutputs(out)) {  // nothing made the old way yet: the new flags, unless its writer is still at it
     FileLock alone = soleWriter(out, command);

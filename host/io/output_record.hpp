@@ -20,11 +20,16 @@ struct OutputRecord {
   // The flags left at their defaults. A record made by an older tuv lacks the flags added since;
   // those still match while they are at their defaults (the older tuv's behaviour).
   std::set<std::string> atDefault;
-  // What each input flag named was when the record was made (fingerprint, Content::Sampled), so
-  // that a rerun over a model, texture or IUV folder replaced since is not taken for done. A
-  // record made by an older tuv lacks them: they match what is there now.
+  // What each input flag named was when the record was made (contentFingerprint), so that a
+  // rerun over a model, texture or IUV folder replaced since is not taken for done, while one over
+  // inputs made again the same (a rerun of the command before) is. A record made by an older tuv
+  // lacks them: they match what is there now.
   nlohmann::json inputs = nlohmann::json::object();
 };
+
+// What a file or a folder (its own files, not its .tuv-* bookkeeping) holds: each file's name,
+// size and the CRC-32 of all its bytes, hashed; times left out. "" for an empty path.
+std::string contentFingerprint(const fs::path& p);
 
 // Call once OUT exists and before anything is written into it. Throws UsageError when OUT holds
 // files made with another command or other flags, or when another tuv writes into it now with
