@@ -38,6 +38,8 @@ double discriminatorFloatsPerPixel(const DiscriminatorShape& s) {
 uint64_t columnsOf(int kernel, int in, int64_t pixels) { return kFloat * uint64_t(kernel) * kernel * in * pixels; }
 }  // namespace
 
+uint64_t trainingProcessBytes() { return kProcessBytes; }
+
 ReplicaMemory replicaMemory(const TrainOptions& options, int triplets, int64_t framePixels) {
   const GeneratorShape g = options.generatorShape();
   const DiscriminatorShape ds[] = {options.discriminatorShape(2), options.discriminatorShape(6),
@@ -62,7 +64,7 @@ ReplicaMemory replicaMemory(const TrainOptions& options, int triplets, int64_t f
   const uint64_t chunk = std::max({uint64_t(ConvOptions().columnBudget), columnsOf(g.kernel, g.channels, pixels),
                                    columnsOf(widest.kernel, widest.channels, pixels / 4)});
   m.columns = 3 * chunk;
-  m.process = kProcessBytes;
+  m.hostCopy = m.data + kFloat * uint64_t(parameters);
   m.data = kFloat * kFrameFloats * (options.usesImages() ? 3 : 2) * uint64_t(framePixels);
   m.largestBuffer = std::max({kFloat * uint64_t(largestWeights), chunk,
                               uint64_t(generatorBytesPerPixel(g) / (4 * int64_t(g.blocks) + 4)) * crops * pixels});

@@ -13,10 +13,13 @@ struct ReplicaMemory {
   uint64_t activations = 0;    // the forward state backward keeps, and as much again of gradients
   uint64_t columns = 0;        // one convolution's im2col panels at a time
   uint64_t data = 0;           // the frames on the device: raw IUV, P^f, and v3's images
-  uint64_t process = 0;        // the process and its OpenCL driver
+  uint64_t hostCopy = 0;       // what the host keeps itself beside a GPU: the frames, a copy of the weights
   uint64_t largestBuffer = 0;  // the largest single tensor among them
-  uint64_t total() const { return parameters + activations + columns + data + process; }
+  uint64_t total() const { return parameters + activations + columns + data; }  // on its device
 };
+
+// The process and its OpenCL driver, once whatever the replicas.
+uint64_t trainingProcessBytes();
 
 // `options` resolved; `triplets` the replica's share of a batch; `framePixels` the training
 // frames' pixels, summed (at TrainOptions::every).

@@ -48,6 +48,8 @@ std::string script(const ClusterSubmit& s, const std::string& what, const std::s
   o << "  trap 'rm -rf \"$cache\"' EXIT  # the job's own, removed when it ends\n";
   o << "fi\n";
   o << "export TUV_CACHE_DIR=$cache/tuv POCL_CACHE_DIR=$cache/pocl\n";
+  // Not exec'd, so that the EXIT trap can remove a job's own cache; SLURM signals every process of
+  // the job (scancel, the time limit), tuv included.
   o << run << "\n";
   return o.str();
 }

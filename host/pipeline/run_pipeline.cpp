@@ -101,11 +101,19 @@ void moveFolder(const fs::path& from, const fs::path& to) {
   if (ec) throw InputError(from.string(), "cannot move to " + to.string() + ": " + ec.message());
 }
 
-// The set-aside outputs made with `key`, when there are: back in the stage's folder. Under the run's lock.
+// Its writers hold this shared while they run the stage (shards of one run share it).
+fs::path writersLock(const StageContext& ctx, const std::string& name) {
+  return ctx.config.out / ("." + name + ".writers.lock");
+}
+
+// The set-aside outputs made with `key`, when there are: back in the stage's folder, unless
+// another run is writing that folder now. Under the run's lock.
 bool takeBackReplaced(const StageContext& ctx, const std::string& name, const std::string& key) {
   const fs::path replaced = replacedDir(ctx, name);
   const StageState was = readStageState(replaced);
   if (was.key != key || !was.complete) return false;
+  const FileLock alone = FileLock::ifFree(writersLock(ctx, name), FileLock::Mode::Exclusive);
+  if (!alone.held()) return false;  // runStage refuses to replace it
   removeFolder(ctx.dir(name));
   moveFolder(replaced, ctx.dir(name));
   if (!ctx.config.quiet)
@@ -122,9 +130,9 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
   const bool resumed = state.key == p.key;
   const bool shardsFrames = ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame;  // this shard's alone
-  // Its writers hold this shared while they run it (shards of one run share it); replacing what
-  // another run is writing is refused, as two runs with other parameters would mix their frames.
-  const fs::path writersFile = cfg.out / ("." + name + ".writers.lock");
+  // Replacing what another run is writing is refused: two runs with other parameters would mix
+  // their frames.
+  const fs::path writersFile = writersLock(ctx, name);
   FileLock writing;
   if (!resumed && fs::exists(dir)) {
     writing = FileLock::ifFree(writersFile, FileLock::Mode::Exclusive);

@@ -383,10 +383,17 @@ uint64_t checkMemory(const TrainOptions& options, const TrainingInputs& in, cons
                std::to_string(options.discriminatorKernel) + ") with Adam's state, and --triplets " +
                std::to_string(options.triplets) + " of --crop " + std::to_string(options.crop) +
                (onEach > 1 ? " per replica" : "");
+  // Each device holds its replicas; the host the process once, and each replica whole where the
+  // device is the host's CPU, else the frames and a copy of the weights.
   need.perWorker = one.total() * uint64_t(onEach);
   need.largestBuffer = one.largestBuffer;
-  requireMemory(need, used);
-  return one.total() * uint64_t(options.shards);
+  requireMemory(need, used, 0, UINT64_MAX, "");
+  uint64_t host = trainingProcessBytes();
+  for (int r = 0; r < options.shards; ++r)
+    host += devices[r % devices.size()]->info().type == "cpu" ? one.total() : one.hostCopy;
+  need.perWorker = host;
+  requireMemory(need, {}, 1);
+  return host;
 }
 
 // The training loop's outputs around each step: loss rows and progress, samples, checkpoints.

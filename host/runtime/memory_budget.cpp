@@ -61,7 +61,6 @@ uint64_t cgroupRoom() {
   return room;
 }
 
-// "8G", "512M", "1000000": bytes; UsageError naming the variable otherwise.
 // The room under this process's address-space limit (ulimit -v, prlimit --as), which a failed
 // allocation inside the OpenCL driver meets as an abort rather than an error.
 uint64_t addressSpaceRoom() {
@@ -77,6 +76,7 @@ uint64_t addressSpaceRoom() {
   return limit.rlim_cur;
 }
 
+// "8G", "512M", "1000000": bytes; UsageError naming the variable otherwise.
 uint64_t parseBytes(const std::string& text) {
   const std::string bad = "TUV_MEMORY_LIMIT=" + text + ": give bytes, or a number with K, M or G (such as 8G)";
   size_t used = 0;
