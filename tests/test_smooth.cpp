@@ -42,7 +42,7 @@ TEST_CASE("the temporal mean averages U, V over the frames whose part is frame t
   CHECK_THROWS(temporalMean(window, 4));
 }
 
-TEST_CASE("tuv smooth: each frame from its clipped window, resumable; bad input gets one line", "[metrics][cli]") {
+TEST_CASE("tuv smooth: each frame from its clipped window, resumable, and bad input gets one line", "[metrics][cli]") {
   const fs::path dir = freshDir("smooth");
   makeOutputFolder(dir / "iuv");
   for (int t = 0; t < 5; ++t)
