@@ -406,13 +406,18 @@ class TrainingOutputs {
   // The newest checkpoint into `trainer`, and loss.csv cut back to it; the step resumed from.
   int resume(Trainer& trainer) {
     const std::vector<int> saved = checkpointSteps(job_.out);
+    int logged = 0;  // the loss rows written up to the checkpoint (older ones: a row every --log-every)
     if (!saved.empty()) {
       const fs::path file = checkpointPath(job_.out, saved.back());
-      trainer.load(readCheckpoint(file), file);
+      const Checkpoint c = readCheckpoint(file);
+      trainer.load(c, file);
+      const auto rows = c.metadata.find("loss_rows");
+      logged = rows != c.metadata.end() ? std::atoi(rows->second.c_str()) : trainer.steps() / job_.logEvery;
       if (!job_.quiet)
         std::fprintf(stderr, "train: resuming from %s (step %d)\n", file.string().c_str(), trainer.steps());
     }
-    const int rows = startLossCsv(job_.out / "loss.csv", trainer.steps()), logged = trainer.steps() / job_.logEvery;
+    const int rows = startLossCsv(job_.out / "loss.csv", trainer.steps());
+    rows_ = rows;
     if (rows < logged)  // deleted, cut or garbled since: those losses are gone, and say so
       std::fprintf(stderr,
                    "train: warning: %s held %d of the %d loss rows up to step %d (deleted, cut or damaged since): "
@@ -426,6 +431,7 @@ class TrainingOutputs {
     if (s % job_.logEvery == 0 || s == total) {
       losses = trainer.losses();
       std::ofstream(job_.out / "loss.csv", std::ios::app) << csvRow(s, trainer.phase(), losses);
+      ++rows_;
       progress.show(s, trainer.phase(), losses);
     }
     if (s % job_.sampleEvery == 0 || s == total) {
@@ -437,6 +443,7 @@ class TrainingOutputs {
       Checkpoint c;
       trainer.save(c);
       c.metadata["model"] = model_;
+      c.metadata["loss_rows"] = std::to_string(rows_);  // what a resume from it should find in loss.csv
       writeCheckpoint(checkpointPath(job_.out, s), c);
       pruneCheckpoints(job_.out);
       plotLosses(job_.out);
@@ -456,6 +463,7 @@ class TrainingOutputs {
   const TrainOptions& options_;
   const cv::Mat& atlas_;
   std::string model_;
+  int rows_ = 0;  // loss.csv's rows, for the checkpoints' metadata
 };
 
 // The run's first lines: what is trained, on which frames, for how many steps, where to; and
@@ -525,7 +533,10 @@ TrainReport runTrainJob(const TrainJob& job) {
   Trainer trainer(devices, options, data);
 
   makeOutputFolder(job.out);
-  if (!writing.held()) writing = soleWriter(job.out, "train");  // a folder made since
+  if (!writing.held()) {  // a folder made since: another train may have begun it meanwhile
+    writing = soleWriter(job.out, "train");
+    if (fs::exists(modelFile)) claimModelFolder(job.out, readModelJson(modelFile), model);
+  }
   makeOutputFolder(job.out / "checkpoints");
   makeOutputFolder(job.out / "samples");
   writeFileAtomic(job.out / "model.json", model.dump(2) + "\n");
