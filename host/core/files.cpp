@@ -218,22 +218,24 @@ std::string readFile(const fs::path& path) {
   return ss.str();
 }
 
+std::vector<fs::path> ownFiles(const fs::path& p, const std::string& leftOut) {
+  std::error_code ec;
+  if (p.empty()) return {};
+  if (!fs::is_directory(p, ec)) return {p};
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(p, ec))
+    if (e.is_regular_file() && (leftOut.empty() || e.path().filename().string().rfind(leftOut, 0) != 0))
+      files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 std::string fingerprint(const fs::path& p) {
   std::ostringstream s;
   std::error_code ec;
-  auto one = [&](const fs::path& f) {
+  for (const fs::path& f : ownFiles(p, ".tuv-writers.lock"))
     s << f.filename().string() << ':' << fs::file_size(f, ec) << ':'
       << fs::last_write_time(f, ec).time_since_epoch().count() << ';';
-  };
-  if (fs::is_directory(p, ec)) {
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(p, ec))
-      if (e.is_regular_file() && e.path().filename() != ".tuv-writers.lock") files.push_back(e.path());
-    std::sort(files.begin(), files.end());
-    for (const auto& f : files) one(f);
-  } else if (!p.empty()) {
-    one(p);
-  }
   return s.str();
 }
 
@@ -254,6 +256,12 @@ FileLock::FileLock(const fs::path& file, Mode mode, bool wait) {
 }
 
 FileLock FileLock::ifFree(const fs::path& file, Mode mode) { return FileLock(file, mode, false); }
+
+FileLock FileLock::ifFreeOr(const fs::path& file, Mode mode, const std::string& refusal) {
+  FileLock lock(file, mode, false);
+  if (!lock.held()) throw UsageError(refusal);
+  return lock;
+}
 
 void FileLock::share() {
   while (fd_ >= 0 && ::flock(fd_, LOCK_SH) != 0)

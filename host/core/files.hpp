@@ -57,6 +57,10 @@ std::string hex64(uint64_t v);
 
 std::string readFile(const fs::path& path);  // throws InputError
 
+// A folder's own regular files, sorted, but those whose names start with `leftOut` (when given);
+// a file alone; nothing for an empty path.
+std::vector<fs::path> ownFiles(const fs::path& p, const std::string& leftOut = "");
+
 // What a file or a folder (its own files) is, for `tuv run`'s keys: each file's name, size and
 // modification time (a folder's writers' lock, .tuv-writers.lock, left out). "" for an empty path.
 std::string fingerprint(const fs::path& p);
@@ -82,6 +86,8 @@ class FileLock {
   explicit FileLock(const fs::path& file, Mode mode = Mode::Exclusive);  // waits; InputError if it cannot
   // The lock if no other process holds it against `mode` now, else one that holds nothing.
   static FileLock ifFree(const fs::path& file, Mode mode);
+  // The same, or UsageError(`refusal`) when another holds it.
+  static FileLock ifFreeOr(const fs::path& file, Mode mode, const std::string& refusal);
   bool held() const { return fd_ >= 0; }
   void share();  // an exclusive lock made shared
   FileLock(FileLock&& other) noexcept;

@@ -17,11 +17,6 @@
 
 namespace tuv {
 
-namespace {
-constexpr const char* kRecordName = ".tuv-finished.jsonl";
-constexpr const char* kLockName = ".tuv-finished.lock";
-
-// The CRC-32 of a file's bytes; false when it cannot be read.
 bool crcOf(const fs::path& file, uint32_t& crc) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return false;
@@ -36,6 +31,10 @@ bool crcOf(const fs::path& file, uint32_t& crc) {
   crc = static_cast<uint32_t>(c);
   return true;
 }
+
+namespace {
+constexpr const char* kRecordName = ".tuv-finished.jsonl";
+constexpr const char* kLockName = ".tuv-finished.lock";
 
 std::string relativeName(const fs::path& folder, const fs::path& file) {
   const fs::path rel = file.lexically_relative(folder);

@@ -15,6 +15,9 @@
 
 namespace tuv {
 
+// The CRC-32 of a file's bytes; false when it cannot be read.
+bool crcOf(const fs::path& file, uint32_t& crc);
+
 class FinishedOutputs {
  public:
   // The record of `folder` as it is now (none yet: nothing is finished).

@@ -3,12 +3,8 @@
 #include <cstdio>
 #include <set>
 
-#include <zlib.h>
-
-#include <algorithm>
-#include <fstream>
-
 #include "host/core/errors.hpp"
+#include "host/io/finished_outputs.hpp"
 
 namespace tuv {
 
@@ -60,42 +56,27 @@ bool holdsOutputs(const fs::path& out) {
 std::string contentFingerprint(const fs::path& p) {
   if (p.empty()) return "";
   std::error_code ec;
-  std::vector<fs::path> files;
-  if (fs::is_directory(p, ec)) {
-    for (const auto& e : fs::directory_iterator(p, ec))
-      if (e.is_regular_file() && e.path().filename().string().rfind(".tuv-", 0) != 0) files.push_back(e.path());
-    std::sort(files.begin(), files.end());
-  } else {
-    files.push_back(p);
-  }
   std::string listing;
-  std::vector<char> buffer(1 << 20);
-  for (const fs::path& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    uLong crc = crc32(0L, Z_NULL, 0);
-    while (in.read(buffer.data(), std::streamsize(buffer.size())) || in.gcount() > 0)
-      crc = crc32(crc, reinterpret_cast<const Bytef*>(buffer.data()), static_cast<uInt>(in.gcount()));
+  for (const fs::path& f : ownFiles(p, ".tuv-")) {
+    uint32_t crc = 0;
+    crcOf(f, crc);  // an unreadable file hashes as 0, and the job that reads it says why
     listing += f.filename().string() + ':' + std::to_string(fs::file_size(f, ec)) + ':' + std::to_string(crc) + ';';
   }
   return hex64(fnv1a64(listing));
 }
 
 FileLock soleWriter(const fs::path& folder, const std::string& command) {
-  FileLock alone = FileLock::ifFree(folder / kWriters, FileLock::Mode::Exclusive);
-  if (!alone.held())
-    throw UsageError(folder.string() + ": another `tuv " + command +
-                     "` is writing into it now: wait for it to end, or give another --out");
-  return alone;
+  return FileLock::ifFreeOr(folder / kWriters, FileLock::Mode::Exclusive,
+                            folder.string() + ": another `tuv " + command +
+                                "` is writing into it now: wait for it to end, or give another --out");
 }
 
 namespace {
 // A writer's share of OUT's lock; refused when a sole writer (tuv train) holds it.
 FileLock sharedWriter(const fs::path& out, const std::string& command) {
-  FileLock shared = FileLock::ifFree(out / kWriters, FileLock::Mode::Shared);
-  if (!shared.held())
-    throw UsageError(out.string() + ": another tuv holds it alone (a `tuv train`?): give `tuv " + command +
-                     "` another --out");
-  return shared;
+  return FileLock::ifFreeOr(
+      out / kWriters, FileLock::Mode::Shared,
+      out.string() + ": another tuv holds it alone (a `tuv train`?): give `tuv " + command + "` another --out");
 }
 }  // namespace
 

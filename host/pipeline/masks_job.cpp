@@ -59,7 +59,8 @@ MasksReport runMasks(const MasksJob& job) {
       panels.push_back(sheetPanel(image, mask, frames.name(i), cover));
     report.meanCover += cover / selected.size();
     if (cover > kLargeMask) report.large.push_back(frames.name(i));
-    if (readIuv(iuvFiles[i]).validCount() == 0) report.empty.push_back(frames.name(i));
+    // The estimate reads the IUV and warns of an empty one itself; other sources are told here.
+    if (!masks.clip && readIuv(iuvFiles[i]).validCount() == 0) report.empty.push_back(frames.name(i));
     // A live line on a terminal; else a line each tenth of the frames.
     const size_t n = selected.size();
     if (!job.quiet && (live || (k + 1) % std::max<size_t>(1, n / 10) == 0 || k + 1 == n))
@@ -67,7 +68,7 @@ MasksReport runMasks(const MasksJob& job) {
                    formatDuration(secondsSince(start) / (k + 1) * (n - k - 1)).c_str(), live ? "   " : "\n");
   }
   report.frames = selected.size();
-  if (!job.quiet && !masks.clip && !report.empty.empty())  // the estimate names each such frame itself
+  if (!job.quiet && !report.empty.empty())
     std::fprintf(stderr, "masks: warning: %zu frame(s) with an empty IUV (nobody in the picture?): %s%s\n",
                  report.empty.size(), report.empty.front().c_str(), report.empty.size() > 1 ? ", ..." : "");
   report.seconds = selected.empty() ? 0 : secondsSince(start) / selected.size();

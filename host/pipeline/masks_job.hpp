@@ -22,7 +22,7 @@ struct MasksReport {
   double meanCover = 0;            // mean fraction of the frame the masks cover
   double seconds = 0;              // the time it took, per frame
   std::vector<std::string> large;  // frames whose mask covers more than 60 % of the frame
-  std::vector<std::string> empty;  // frames whose IUV is empty (nobody in the picture?)
+  std::vector<std::string> empty;  // not estimated (the estimate warns itself): frames with an empty IUV
 };
 MasksReport runMasks(const MasksJob& job);
 

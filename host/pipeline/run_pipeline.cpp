@@ -133,12 +133,12 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   // Replacing what another run is writing is refused: two runs with other parameters would mix
   // their frames.
   const fs::path writersFile = writersLock(ctx, name);
+  const bool replacing = !resumed && fs::exists(dir);
   FileLock writing;
-  if (!resumed && fs::exists(dir)) {
-    writing = FileLock::ifFree(writersFile, FileLock::Mode::Exclusive);
-    if (!writing.held())
-      throw UsageError(dir.string() + ": another `tuv run` is writing it now with other parameters (key " + state.key +
-                       "): wait for it to end, or give another --out");
+  if (replacing) {
+    writing = FileLock::ifFreeOr(writersFile, FileLock::Mode::Exclusive,
+                                 dir.string() + ": another `tuv run` is writing it now with other parameters (key " +
+                                     state.key + "): wait for it to end, or give another --out");
     writing.share();
   } else {
     writing = FileLock(writersFile, FileLock::Mode::Shared);  // an exclusive one is only taken under the run's lock
@@ -146,7 +146,7 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   // Other parameters or other inputs: what is there belongs to another run of this stage. Finished,
   // it is set aside (replacing older ones); unfinished, it goes.
   bool setAside = false;
-  if (!resumed && fs::exists(dir)) {
+  if (replacing) {
     if (state.complete) {
       removeFolder(replaced);
       moveFolder(dir, replaced);

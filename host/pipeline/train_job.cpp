@@ -364,12 +364,17 @@ cv::Mat readAtlas(TrainingInputs& in) {
   return atlas;
 }
 
+// The frames' size at TrainOptions::every, as G trains on them.
+cv::Size trainedSize(const TrainingInputs& in, const TrainOptions& options) {
+  return {(in.width + options.every - 1) / options.every, (in.height + options.every - 1) / options.every};
+}
+
 // Refuses networks and a batch that cannot fit: each replica's parameters, Adam's state,
 // activations, columns and frames (replicaMemory) on its device, all replicas on the host.
 // Returns what all replicas hold together.
 uint64_t checkMemory(const TrainOptions& options, const TrainingInputs& in, const std::vector<Device*>& devices) {
-  const int64_t framePixels = int64_t(in.selected.size()) * ((in.width + options.every - 1) / options.every) *
-                              ((in.height + options.every - 1) / options.every);
+  const cv::Size trained = trainedSize(in, options);
+  const int64_t framePixels = int64_t(in.selected.size()) * trained.area();
   const ReplicaMemory one =
       replicaMemory(options, (options.triplets + options.shards - 1) / options.shards, framePixels);
   const int onEach = (options.shards + int(devices.size()) - 1) / int(devices.size());
@@ -499,11 +504,10 @@ TrainReport runTrainJob(const TrainJob& job) {
   in.inputMap = inputMapOf(existing, modelFile, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
   // Refused before the model folder is made (issue 39: a model.json left behind blocked the next train).
-  const int trainedWidth = (in.width + options.every - 1) / options.every,
-            trainedHeight = (in.height + options.every - 1) / options.every;
-  if (options.crop > std::min(trainedWidth, trainedHeight))
+  const cv::Size trained = trainedSize(in, options);
+  if (options.crop > std::min(trained.width, trained.height))
     throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames trained on (" +
-                     std::to_string(trainedWidth) + "x" + std::to_string(trainedHeight) + " at --every " +
+                     std::to_string(trained.width) + "x" + std::to_string(trained.height) + " at --every " +
                      std::to_string(options.every) + ")");
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, existing, model);
