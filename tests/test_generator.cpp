@@ -99,11 +99,18 @@ TEST_CASE("generator: zeroUvResidual keeps the part logits and makes U, V the in
 TEST_CASE("generator: device forward and backward against the double reference and its central differences", "[nn]") {
   TensorPool pool(testDevice());
   GeneratorShape shape = tinyShape();
-  // The part skip with the parts in the input, the SMPL-style input (U, V alone), and temporal
-  // context (frames t-k..t+k in, the skips from frame t's channels).
-  std::tie(shape.partsIn, shape.partSkip, shape.context) = GENERATE(
-      table<bool, double, int>({{true, 0.0, 0}, {true, 1.5, 0}, {false, 0.0, 0}, {true, 1.5, 1}, {false, 0.0, 2}}));
-  INFO("parts in " << shape.partsIn << ", part skip " << shape.partSkip << ", context " << shape.context);
+  // The part skip with the parts in the input, the SMPL-style input (U, V alone), temporal
+  // context (frames t-k..t+k in, the skips from frame t's channels), and U, V's skip from their
+  // mean over the frames (--uv-base mean).
+  std::tie(shape.partsIn, shape.partSkip, shape.context, shape.meanBase) =
+      GENERATE(table<bool, double, int, bool>({{true, 0.0, 0, false},
+                                               {true, 1.5, 0, false},
+                                               {false, 0.0, 0, false},
+                                               {true, 1.5, 1, false},
+                                               {false, 0.0, 2, false},
+                                               {true, 1.5, 2, true}}));
+  INFO("parts in " << shape.partsIn << ", part skip " << shape.partSkip << ", context " << shape.context
+                   << ", mean base " << shape.meanBase);
   Generator g(pool, shape, 4);
   const int n = 2, h = 6, w = 7;
   Tensor x(pool, {n, shape.inputChannels(), h, w});

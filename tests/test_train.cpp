@@ -220,11 +220,13 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
 
 TEST_CASE("tuv infer --shard: the shards together write the files of one unsharded run", "[train][cluster]") {
   // With temporal context (issue 41) a shard's first and last frames read their neighbours in the
-  // other shard.
+  // other shard (for G's input and for the mean its U, V start from).
   const int context = GENERATE(0, 1);
   INFO("context " << context);
   const fs::path dir = freshDir("train_infer_shard_" + std::to_string(context));
-  REQUIRE(runTuv(trainArgs(dir / "model") + " --context " + std::to_string(context) + " --quiet").exitCode == 0);
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --context " + std::to_string(context) +
+                 (context > 0 ? " --uv-base mean" : "") + " --quiet")
+              .exitCode == 0);
   const std::string infer =
       "infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() + " --out ";
   REQUIRE(runTuv(infer + (dir / "whole").string()).exitCode == 0);
@@ -359,6 +361,11 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK(oneLine(bigCrop));
   CHECK_THAT(bigCrop.output, Catch::Contains("--crop 256") && Catch::Contains("96x96"));
   CHECK_FALSE(fs::exists(dir / "m1"));
+  const CommandResult meanAlone = runTuv(trainArgs(dir / "mean") + " --uv-base mean");  // no --context
+  CHECK(meanAlone.exitCode == 2);
+  CHECK(oneLine(meanAlone));
+  CHECK_THAT(meanAlone.output, Catch::Contains("--uv-base mean needs --context"));
+  CHECK_FALSE(fs::exists(dir / "mean"));
 
   // Two trains into one model folder (issue 39, 6): each appended every loss row. This process
   // plays the first, holding the folder's writer lock; the second is refused, the folder kept.

@@ -52,10 +52,12 @@ Generator::Generator(TensorPool& pool, const GeneratorShape& shape, uint64_t see
       channels_(pool.device()),
       add_(pool.device()) {
   if (shape.parts < 1 || shape.channels < 1 || shape.blocks < 0 || shape.kernel < 1 || shape.kernel % 2 == 0 ||
-      !(shape.partSkip >= 0) || (!shape.partsIn && shape.partSkip != 0) || shape.context < 0)
+      !(shape.partSkip >= 0) || (!shape.partsIn && shape.partSkip != 0) || shape.context < 0 ||
+      (shape.meanBase && (shape.context < 1 || !shape.partsIn)))
     throw Error(
         "generator: parts >= 1, channels >= 1, blocks >= 0, an odd kernel, a part skip >= 0 (0 without parts in "
-        "the input) and a context >= 0 expected");
+        "the input), a context >= 0 and a mean base only with context and parts in expected");
+  if (shape.meanBase) mean_ = std::make_unique<ContextMean>(pool.device(), 2 * shape.context + 1, shape.parts);
   uint64_t layer = seed;
   input_ = makeConv(pool, shape.inputChannels(), shape.channels, shape.kernel, layer++);
   for (int b = 0; b < shape.blocks; ++b) {
@@ -148,6 +150,7 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   tanh_.forward(zUv_, uv);
   Tensor inParts, inUv(pool_, withChannels(in, 2)), neighbours;
   splitInput(in, inParts, inUv, neighbours);
+  if (mean_) mean_->forward(in, inUv);
   add_.add(uv, inUv, uv);
   if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
   channels_.concat({&zParts_, &uv}, out);
@@ -204,10 +207,12 @@ void Generator::backward(const Tensor& dOut, Tensor* dIn) {
   leaky_.backward(a0_, dh, da);
   input_->backward(*in_, da, dIn);
   if (!dIn) return;
-  // Frame t's U, V (and, through the part skip, its body parts) also reach the output directly.
+  // Frame t's U, V (the frames' of its mean with meanBase; and, through the part skip, its body
+  // parts) also reach the output directly.
+  if (mean_) mean_->backwardAccumulate(*in_, dUv, *dIn);
   Tensor dInParts, dInUv, dNeighbours;
   splitInput(*dIn, dInParts, dInUv, dNeighbours);
-  add_.add(dInUv, dUv, dInUv);
+  if (!mean_) add_.add(dInUv, dUv, dInUv);
   if (shape_.partSkip != 0) accumulateBodyParts(dInParts, dParts);
   std::vector<const Tensor*> pieces;
   if (shape_.partsIn) pieces.push_back(&dInParts);
@@ -235,13 +240,16 @@ std::vector<double> generatorReference(const GeneratorShape& s, const std::vecto
   }
   std::vector<double> out = conv(f, 1 + 2 * size_t(s.blocks), s.channels, s.outputChannels());
   const size_t outC = s.outputChannels(), inC = s.inputChannels(), frameC = s.frameChannels();
+  const std::vector<double> mean =
+      s.meanBase ? contextMeanReference(x, n, int(plane), 2 * s.context + 1, s.parts) : std::vector<double>();
   for (size_t i = 0; i < out.size(); ++i) {
     const size_t image = i / plane / outC, c = i / plane % outC, p = i % plane;
     // U, V: the last two channels of the output and of frame t's input; the parts (with parts in):
     // the first of both
     auto in = [&](size_t channel) { return x[(image * inC + channel) * plane + p]; };
     if (c >= size_t(s.parts))
-      out[i] = std::tanh(out[i]) + in(c - s.parts + frameC - 2);
+      out[i] =
+          std::tanh(out[i]) + (s.meanBase ? mean[(image * 2 + c - s.parts) * plane + p] : in(c - s.parts + frameC - 2));
     else if (c > 0 && s.partsIn)
       out[i] += s.partSkip * in(c);
   }

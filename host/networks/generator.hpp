@@ -9,13 +9,15 @@
 // copying the raw part map, as it starts from the raw U, V, and learns where to change it.
 // Also not in the official: temporal context (issue 41), the input of frames t-k..t+k stacked
 // (frame t's channels first, then t-1 .. t-k, then t+1 .. t+k), the output frame t's; the skips
-// (U, V and the part skip) take frame t's.
+// (U, V and the part skip) take frame t's; with `meanBase`, U, V's skip takes the mean of the
+// frames' U, V where their part is frame t's (ContextMean, the trivial baseline of tuv smooth).
 #include <cstdint>
 #include <memory>
 #include <vector>
 
 #include "host/nn/activation.hpp"
 #include "host/nn/channels.hpp"
+#include "host/nn/context_mean.hpp"
 #include "host/nn/conv2d.hpp"
 #include "host/nn/elementwise.hpp"
 #include "host/nn/model.hpp"
@@ -23,14 +25,15 @@
 namespace tuv {
 
 struct GeneratorShape {
-  int parts = 25;       // one-hot part channels in, part logits out
-  int channels = 128;   // C
-  int blocks = 30;      // B (the official 20 for SMPL input)
-  int kernel = 7;       // K, every convolution (padding K / 2: the size is kept)
-  double slope = 0.2;   // LeakyReLU's
-  double partSkip = 0;  // x the input's one-hot body parts, added to their logits (0: the official)
-  bool partsIn = true;  // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
-  int context = 0;      // k: the neighbours on each side in the input (0: one frame, the official)
+  int parts = 25;         // one-hot part channels in, part logits out
+  int channels = 128;     // C
+  int blocks = 30;        // B (the official 20 for SMPL input)
+  int kernel = 7;         // K, every convolution (padding K / 2: the size is kept)
+  double slope = 0.2;     // LeakyReLU's
+  double partSkip = 0;    // x the input's one-hot body parts, added to their logits (0: the official)
+  bool partsIn = true;    // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
+  int context = 0;        // k: the neighbours on each side in the input (0: one frame, the official)
+  bool meanBase = false;  // U, V's skip from ContextMean, not frame t's (needs context and parts in)
   int frameChannels() const { return (partsIn ? parts : 0) + 2; }  // one frame's share of the input
   int inputChannels() const { return frameChannels() * (2 * context + 1); }
   int outputChannels() const { return parts + 2; }
@@ -83,10 +86,11 @@ class Generator : public Model {
   ActivationLayer leaky_, tanh_;
   Channels channels_;
   Elementwise add_;
-  const Tensor* in_ = nullptr;    // the last forward's input
-  Tensor a0_;                     // input conv's pre-activation
-  std::vector<Tensor> features_;  // the blocks' inputs, then the output conv's input
-  Tensor z_, zParts_, zUv_;       // output conv and its split
+  std::unique_ptr<ContextMean> mean_;  // with shape.meanBase
+  const Tensor* in_ = nullptr;         // the last forward's input
+  Tensor a0_;                          // input conv's pre-activation
+  std::vector<Tensor> features_;       // the blocks' inputs, then the output conv's input
+  Tensor z_, zParts_, zUv_;            // output conv and its split
 };
 
 // The forward in double, for the tests: `weights` in namedParameters() order, x N x inputChannels() x H x W.

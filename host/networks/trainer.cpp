@@ -130,6 +130,12 @@ void TrainOptions::declare(ParamTable& t) {
         "past the ends, in training and in tuv infer",
         Range::between(0, 4))
       .keyedOnlyWhenChanged(0);
+  t.addChoice("uv_base", meanBase,
+              "what G's U, V residual is added to: frame (frame t's raw U, V) or mean (with --context, each pixel's "
+              "raw U, V averaged over the frames t-K..t+K whose part there is frame t's: G starts as the trivial "
+              "baseline of tuv smooth and learns what it misses)",
+              std::vector<std::pair<std::string, bool>>{{"frame", false}, {"mean", true}})
+      .keyedOnlyWhenChanged("frame");
   t.add("input_map", inputMap,
         "G sees the raw U, V through a polynomial of this degree per body part, fitted by least squares to the "
         "target's on the training frames (0 = off, the official): DensePose's U, V and P^f's differ by a smooth "
@@ -186,6 +192,9 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.decayFrom, p.decayFrom);
   if (!r.partsIn) r.partSkip = 0;  // it adds the input's parts
   r.adam.rate = r.rate;
+  if (r.meanBase && (r.context < 1 || !r.partsIn))
+    throw UsageError(
+        "--uv-base mean needs --context 1 or more and --input iuv (it averages over the frames of one part)");
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
   if (r.crop >> r.discriminatorBlocks < 1)
     throw UsageError("--crop " + std::to_string(r.crop) + " is too small for " + std::to_string(r.discriminatorBlocks) +
@@ -202,6 +211,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.partSkip = partSkip;
   s.partsIn = partsIn;
   s.context = context;
+  s.meanBase = meanBase;
   return s;
 }
 

@@ -65,6 +65,7 @@ struct TrainOptions {
   double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
   bool partsIn = true;                     // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
   int context = 0;                         // GeneratorShape::context (0: one frame, the official; models before it: 0)
+  bool meanBase = false;                   // GeneratorShape::meanBase: --uv-base frame (false) or mean
   int inputMap = 0;                        // UvInputMap's degree (0: none, the official)
   bool foregroundUvLoss = true;            // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
