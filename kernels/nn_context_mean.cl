@@ -42,8 +42,7 @@ kernel void nn_context_mean_backward(global const float* in, int frames, int par
   const int part = context_part(in, first, parts, plane);
   const int counted = part == 0 ? 1 : frames;
   int count = 0;
-  for (int f = 0; f < counted; ++f)
-    count += f == 0 || context_part(in, first + f * frame, parts, plane) == part;
+  for (int f = 0; f < counted; ++f) count += f == 0 || context_part(in, first + f * frame, parts, plane) == part;
   const float du = dBase[(b * 2) * plane + p] / count, dv = dBase[(b * 2 + 1) * plane + p] / count;
   for (int f = 0; f < counted; ++f) {
     const int at = first + f * frame;

@@ -119,7 +119,8 @@ TEST_CASE("context mean: a G on it with no residual and a part skip gives tuv sm
   CHECK(averaged > 5);
 }
 
-TEST_CASE("context mean: inputs of other shapes are refused, and a G with it needs context and parts", "[nn][bad-input]") {
+TEST_CASE("context mean: inputs of other shapes are refused, and a G with it needs context and parts",
+          "[nn][bad-input]") {
   TensorPool pool(testDevice());
   ContextMean mean(pool.device(), kFrames, kParts);
   Tensor oneFrame(pool, {1, kParts + 2, 3, 3}), whole(pool, {1, kFrames * (kParts + 2), 3, 3}),

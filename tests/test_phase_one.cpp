@@ -211,21 +211,24 @@ TEST_CASE("phase one: the U, V L2 counts the target's body parts only, every pix
   }
 }
 
-TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame with the target's", "[nn]") {
+TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame with the target's or its base's",
+          "[nn]") {
   TensorPool pool(testDevice());
   const TripletBatch batch = syntheticBatch(pool);
   const int64_t plane = int64_t(kSize) * kSize, frame = int64_t(kTriplets) * 2 * plane;
   LossSchedule schedule = LossSchedule::atStep(1);
   schedule.temporalL2 = 3;
-  for (bool foregroundOnly : {true, false}) {
-    INFO((foregroundOnly ? "body parts only" : "every pixel"));
+  const std::vector<float> rawUv = randomRawIuv(kItems, kSize, 21, 0).uv;  // G's base: its input's U, V
+  for (const auto& [foregroundOnly, ofResidual] : {std::pair{true, false}, {false, false}, {true, true}}) {
+    INFO((foregroundOnly ? "body parts only" : "every pixel") << (ofResidual ? ", of the residual" : ""));
+    schedule.temporalL2OfResidual = ofResidual;
     Networks n(pool, 9);
     Tensor out(pool, {kItems, 27, kSize, kSize}), logits(pool, {kItems, 25, kSize, kSize}),
         uvTensor(pool, {kItems, 2, kSize, kSize});
     n.g.forward(batch.input, out);
     Channels(pool.device()).split(out, {&logits, &uvTensor});
-    const std::vector<float> uv = uvTensor.download(), target = const_cast<Tensor&>(batch.uv).download(),
-                             parts = const_cast<Tensor&>(batch.parts).download();
+    const std::vector<float> uv = uvTensor.download(), parts = const_cast<Tensor&>(batch.parts).download();
+    const std::vector<float> target = ofResidual ? rawUv : const_cast<Tensor&>(batch.uv).download();
     // sum over t of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2 over one frame's elements
     double expected = 0;
     for (int t = 0; t < 2; ++t)

@@ -148,10 +148,10 @@ void Generator::forward(const Tensor& in, Tensor& out) {
   channels_.split(z_, {&zParts_, &zUv_});
   Tensor uv(pool_, zUv_.shape());
   tanh_.forward(zUv_, uv);
-  Tensor inParts, inUv(pool_, withChannels(in, 2)), neighbours;
-  splitInput(in, inParts, inUv, neighbours);
-  if (mean_) mean_->forward(in, inUv);
-  add_.add(uv, inUv, uv);
+  Tensor inParts, neighbours;
+  splitInput(in, inParts, base_, neighbours);
+  if (mean_) mean_->forward(in, base_);
+  add_.add(uv, base_, uv);
   if (shape_.partSkip != 0) accumulateBodyParts(zParts_, inParts);  // backward reads only its shape
   channels_.concat({&zParts_, &uv}, out);
 }

@@ -61,6 +61,9 @@ class Generator : public Model {
   // The U, V rows of the output convolution set to zero: G then starts as the identity on U, V
   // (the tanh residual is 0) and training starts from the raw UVs rather than from noise.
   void zeroUvResidual();
+  // What the last forward added U, V's residual to (N x 2 x H x W): frame t's U, V, or their mean
+  // with meanBase.
+  const Tensor& uvBase() const { return base_; }
 
   std::vector<std::pair<std::string, Tensor*>> namedParameters() override;
   std::vector<Tensor*> gradients() override;
@@ -91,6 +94,7 @@ class Generator : public Model {
   Tensor a0_;                          // input conv's pre-activation
   std::vector<Tensor> features_;       // the blocks' inputs, then the output conv's input
   Tensor z_, zParts_, zUv_;            // output conv and its split
+  Tensor base_;                        // uvBase()
 };
 
 // The forward in double, for the tests: `weights` in namedParameters() order, x N x inputChannels() x H x W.

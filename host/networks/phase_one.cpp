@@ -213,7 +213,9 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
   if (variant_ != Variant::V1) tripletTerms(uv, logits, schedule, dUv);
-  if (schedule.temporalL2 > 0) temporalL2Term(uv, batch.uv, foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
+  if (schedule.temporalL2 > 0)
+    temporalL2Term(uv, schedule.temporalL2OfResidual ? g_.uvBase() : batch.uv,
+                   foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);

@@ -4,7 +4,8 @@
 // smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's.
 // Not in the official: the temporal L2 (LossSchedule::temporalL2), on all three frames, compares
 // the change of G's U, V from one frame of a triplet to the next at each pixel with P^f's: the
-// L2 alone lets G's error change freely from frame to frame, and that change is the drift.
+// L2 alone lets G's error change freely from frame to frame, and that change is the drift. With
+// temporalL2OfResidual, G's change is compared with its base's (Generator::uvBase) instead.
 // As the official's session calls: G and D_s are updated from the same weights, then D_t on the
 // updated G's output (a second forward of G).
 //
@@ -63,10 +64,11 @@ struct ScheduleRates {
 
 struct LossSchedule {
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
-  double crossEntropy = 1;           // not scheduled by the official; a multiplier (TrainOptions)
-  double temporalL2 = 0;             // not in the official: the temporal L2, x the L2 term's weight
-  double gan = official_loss::kGan;  // G's UV adversarial terms (D_s, D_t)
-  double image = 0, imageL2 = 0;     // phase 3: D_img's term and the image L2 term
+  double crossEntropy = 1;            // not scheduled by the official; a multiplier (TrainOptions)
+  double temporalL2 = 0;              // not in the official: the temporal L2, x the L2 term's weight
+  bool temporalL2OfResidual = false;  // its error: G's U, V minus its base (Generator::uvBase), not P^f's
+  double gan = official_loss::kGan;   // G's UV adversarial terms (D_s, D_t)
+  double image = 0, imageL2 = 0;      // phase 3: D_img's term and the image L2 term
   // Phase 1's factors at `step` (from 1), phase 3's at its step `step`.
   static LossSchedule atStep(int step, const ScheduleRates& rates = {});
   static LossSchedule phaseThreeAtStep(int step, const ScheduleRates& rates = {});

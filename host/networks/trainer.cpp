@@ -39,6 +39,12 @@ void LossWeights::declare(ParamTable& t) {
         "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
         "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants",
         r);
+  t.addChoice("temporal_l2_of", temporalL2OfResidual,
+              "what the temporal L2 keeps steady: error (G's U, V minus P^f's: G changes as P^f does, P^f's own "
+              "jitter included) or residual (G's U, V minus what its residual is added to, --uv-base: G changes as "
+              "that base does, steadier than P^f with --uv-base mean)",
+              std::vector<std::pair<std::string, bool>>{{"error", false}, {"residual", true}})
+      .keyedOnlyWhenChanged("error");
   t.add("lambda_gan_s", spatialGan, "G's term of D_s" + x, r);
   t.add("lambda_gan_t", temporalGan, "G's term of D_t (v2, v3)" + x, r);
   t.add("lambda_smooth", smoothness, "the U, V smoothness terms (v2, v3)" + x, r);
@@ -69,6 +75,7 @@ LossSchedule LossWeights::apply(LossSchedule s) const {
   s.gradient *= gradient;
   s.crossEntropy *= crossEntropy;
   s.temporalL2 = temporalL2;  // the official has none to multiply
+  s.temporalL2OfResidual = temporalL2OfResidual;
   s.uv *= spatialGan;
   s.temporal *= temporalGan;
   s.smoothness *= smoothness;

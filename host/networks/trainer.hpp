@@ -41,6 +41,7 @@ struct LossWeights {
   double l2 = 1, gradient = 1;             // the supervised U, V terms
   double crossEntropy = 10;                // the part cross-entropy: 10, not the official 1 (README, "Training")
   double temporalL2 = 100;                 // not in the official: x the L2's weight (0 = off)
+  bool temporalL2OfResidual = false;       // LossSchedule::temporalL2OfResidual (--temporal-l2-of)
   double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
   double smoothness = 1;                   // the three UV smoothness terms
   double imageL2 = 1, imageGan = 1;        // phase 3's image terms
