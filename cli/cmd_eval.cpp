@@ -10,17 +10,18 @@
 namespace tuv::cli {
 
 Command addEvalCommand(CLI::App& root) {
-  auto* app = addCommand(root, "eval", "the paper's measures (PSNR, SSIM, tOF, T-diff, drift, LPIPS) as a table",
-                         "Measures variants of a sequence against its input frames and prints a table laid out like\n"
-                         "the paper's Table 1. A variant is a UV sequence (--uv NAME=DIR, rendered from frame 0's\n"
-                         "texture through those UVs, or --uv NAME=DIR,TEXTURE from one atlas such as `tuv relocate`'s\n"
-                         "T_o) or frames rendered elsewhere (--renders NAME=DIR). Texel drift needs the true flow: it\n"
-                         "is measured when --frames is a `tuv synth` folder's frames (or give --ground-truth).\n"
-                         "LPIPS and tLP need an LPIPS model (--lpips model.onnx; the README shows how to export one\n"
-                         "from the lpips Python package); without one they are reported as unavailable.\n"
-                         "Writes OUT/eval.md, eval.json, eval.csv, and per variant OUT/NAME/render/ and frames.csv.\n"
-                         "Example: tuv eval --frames seq/frames --uv raw=seq/iuv --uv optimized=opt \\\n"
-                         "           --uv relocated=rel,rel/texture/texture.png --out eval");
+  auto* app =
+      addCommand(root, "eval", "the paper's measures (PSNR, SSIM, tOF, T-diff, drift, LPIPS) as a table",
+                 "Measures variants of a sequence against its input frames and prints a table laid out like\n"
+                 "the paper's Table 1. A variant is a UV sequence (--uv NAME=DIR, rendered from frame 0's\n"
+                 "texture through those UVs, or --uv NAME=DIR,TEXTURE from one atlas such as `tuv relocate`'s\n"
+                 "T_o) or frames rendered elsewhere (--renders NAME=DIR). Texel drift needs the true flow: it\n"
+                 "is measured when --frames is a `tuv synth` folder's frames (or give --ground-truth).\n"
+                 "LPIPS and tLP need an LPIPS model (--lpips model.onnx; docs/DEVELOPING.md shows how to export one\n"
+                 "from the lpips Python package); without one they are reported as unavailable.\n"
+                 "Writes OUT/eval.md, eval.json, eval.csv, and per variant OUT/NAME/render/ and frames.csv.\n"
+                 "Example: tuv eval --frames seq/frames --uv raw=seq/iuv --uv optimized=opt \\\n"
+                 "           --uv relocated=rel,rel/texture/texture.png --out eval");
   struct Flags {
     EvalJob job;
     ParamTable params;

@@ -25,7 +25,7 @@ LpipsModel::LpipsModel(const fs::path& file) : impl_(std::make_unique<Impl>()) {
 LpipsModel::~LpipsModel() = default;
 
 double LpipsModel::distance(const cv::Mat& a8, const cv::Mat& b8) {
-  // RGB in [-1, 1], as the lpips package expects; inputs named in0 and in1 (see the README).
+  // RGB in [-1, 1], as the lpips package expects; inputs named in0 and in1 (docs/DEVELOPING.md, "`tuv eval`").
   auto blob = [](const cv::Mat& m) { return cv::dnn::blobFromImage(m, 1.0 / 127.5, {}, cv::Scalar::all(127.5), true); };
   impl_->net.setInput(blob(a8), "in0");
   impl_->net.setInput(blob(b8), "in1");
@@ -33,7 +33,7 @@ double LpipsModel::distance(const cv::Mat& a8, const cv::Mat& b8) {
   if (!std::isfinite(d))
     throw InputError(impl_->file,
                      "the model gave " + std::to_string(d) +
-                         " (OpenCV's ONNX importer mis-runs some reductions: see the README's export recipe)");
+                         " (OpenCV's ONNX importer mis-runs some reductions: see docs/DEVELOPING.md's export recipe)");
   return d;
 }
 

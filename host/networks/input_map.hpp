@@ -6,7 +6,8 @@
 // relocated P^f's differ by a smooth warp of each part (T_o's texels are not DensePose's): on
 // `tuv synth`'s skirt, frames 48-71, the cubic fitted on 0-47 takes the raw U, V from 9.2 to 5.5
 // texels of P^f's (median where the raw part is P^f's). G trained from it with the default losses
-// moves away from it again (README, "Figures measured here", "Where G's error lies").
+// moves away from it again (docs/RESULTS.md, "What the cpu preset learns: the synthetic sequence", "Where G's error
+// lies").
 #include <string>
 #include <vector>
 

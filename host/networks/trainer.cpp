@@ -16,7 +16,8 @@ struct Preset {
   double rate, phase3Rate, imageGradientFloor, decayFrom;
 };
 const std::map<std::string, Preset>& presets() {
-  // cpu: 20 to 75 minutes on 2 cores, by the day (README, "Training"); paper: the paper's networks and steps.
+  // cpu: 20 to 75 minutes on 2 cores, by the day (docs/RESULTS.md, "Training the generator", "Speed"); paper: the
+  // paper's networks and steps.
   static const std::map<std::string, Preset> p{
       {"paper", {128, 30, 20, 7, 128, 32, 50000, 50000, 100000, 1e-5, 1e-6, 100, 1}},
       {"cpu", {32, 6, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};

@@ -34,12 +34,13 @@ namespace tuv {
 // floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
 // the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate is constant, as
 // the official's: --decay-from 0.5 helped synth v1 but cost synth v3 (the default) the drift bar
-// and the UBC v1 0.25 dB, one run each: README, "Training".)
+// and the UBC v1 0.25 dB, one run each: docs/RESULTS.md, "What the cpu preset learns: the synthetic sequence".)
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {
-  double l2 = 1, gradient = 1;             // the supervised U, V terms
-  double crossEntropy = 10;                // the part cross-entropy: 10, not the official 1 (README, "Training")
+  double l2 = 1, gradient = 1;  // the supervised U, V terms
+  double crossEntropy =
+      10;  // the part cross-entropy: 10, not the official 1 (docs/RESULTS.md, "What the cpu preset learns")
   double temporalL2 = 100;                 // not in the official: x the L2's weight (0 = off)
   bool temporalL2OfResidual = false;       // LossSchedule::temporalL2OfResidual (--temporal-l2-of)
   double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
