@@ -40,7 +40,7 @@ struct GeneratorShape {
   int64_t parameterCount() const;
   // The paper's: 128 channels, 30 blocks, 7 x 7 (forward + backward of 32 crops of 32 x 32: 40 s
   // on a 2-core Xeon). The CPU preset: 32 channels, 6 blocks, 5 x 5 (8 triplets, 24 crops: 0.34 s
-  // there; benchmarks/bench_generator.cpp). Not yet tuned for what it learns.
+  // there; `tuv bench`, generator_step). Not yet tuned for what it learns.
   static GeneratorShape paper();
   static GeneratorShape cpu();
 };

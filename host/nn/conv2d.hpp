@@ -5,7 +5,7 @@
 //            nn_gemm.cl), a chunk of images at a time so the columns fit kColumnBudget;
 //   ClBlast  clBLAST's Im2col / Gemm / Col2im per image, the library's tuned kernels.
 // Auto picks Packed on CPU devices, where it measured several times faster on PoCL
-// (benchmarks/bench_conv.cpp), and clBLAST on GPUs and accelerators, whose vendors' parameters
+// (`tuv bench`: conv_packed, conv_clblast), and clBLAST on GPUs and accelerators, whose vendors' parameters
 // clBLAST carries. The choice is fixed per device type, not timed at run time, so a seed gives
 // the same bits on every run.
 #include <cstdint>
