@@ -42,8 +42,11 @@ TEST_CASE("tuv eval: true UVs beat raw ones on every measure, LPIPS is unavailab
   CHECK(t["variant"] == "true");
   CHECK(t["psnr_fg"].get<double>() > raw["psnr_fg"].get<double>());
   CHECK(t["coverage"].get<double>() > raw["coverage"].get<double>());
-  CHECK(t["drift_mean"].get<double>() < 0.01);   // the true UVs are coherent
-  CHECK(raw["drift_mean"].get<double>() > 0.3);  // texels of a 32-texel tile
+  CHECK(t["drift_mean"].get<double>() < 0.01);        // the true UVs are coherent
+  CHECK(raw["drift_mean"].get<double>() > 0.3);       // texels of a 32-texel tile
+  CHECK(t["drift_part_changes"].get<double>() == 0);  // the true parts follow the true flow
+  CHECK(raw["drift_part_changes"].get<double>() > 0);
+  CHECK(raw["drift_part_changes"].get<double>() < 0.5);
   CHECK(t["tof"].get<double>() < raw["tof"].get<double>());
   CHECK(t["lpips"].is_null());
   // The input frames as a rendered variant: a perfect score, and no UV measures.

@@ -22,6 +22,8 @@ struct DriftOptions {
 struct DriftStats {
   double mean = 0, p95 = 0;
   size_t pixels = 0, partChanges = 0;
+  // The share of the followed pixels whose part changed: how much of the mean is part flicker.
+  double partChangeShare() const { return pixels ? double(partChanges) / pixels : 0.0; }
 };
 class DriftAccumulator {
  public:

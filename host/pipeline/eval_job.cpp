@@ -521,37 +521,42 @@ std::string evalMarkdown(const EvalReport& r) {
 }
 
 void writeEvalOutputs(const fs::path& out, const EvalReport& r) {
-  writeFileAtomic(out / "eval.md",
-                  evalMarkdown(r) +
-                      "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
-                      "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
-                      "difference between a frame and its neighbour warped by the motion the UV maps "
-                      "give. drift: texel drift against the true flow, in texels of a --tile tile "
-                      "(tuv synth only). UV variants show the input frame outside the mask.\n" +
-                      (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
+  writeFileAtomic(
+      out / "eval.md",
+      evalMarkdown(r) +
+          "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
+          "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
+          "difference between a frame and its neighbour warped by the motion the UV maps "
+          "give. drift: texel drift against the true flow, in texels of a --tile tile "
+          "(tuv synth only; a pixel whose part changed counts a tenth of a tile, and "
+          "eval.json's drift_part_changes is their share). UV variants show the input frame outside the mask.\n" +
+          (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
   nlohmann::json rows = nlohmann::json::array();
   std::ostringstream csv;
-  csv << "variant,frames,coverage,psnr_fg,psnr,ssim,lpips,tof,tlp,tdiff,drift_mean,drift_p95,seconds\n";
+  csv << "variant,frames,coverage,psnr_fg,psnr,ssim,lpips,tof,tlp,tdiff,drift_mean,drift_p95,drift_part_changes,"
+         "seconds\n";
   auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
   auto optCsv = [](const std::optional<double>& v) { return v ? std::to_string(*v) : std::string(); };
   for (const auto& m : r.rows) {
-    rows.push_back({{"variant", m.name},
-                    {"frames", m.frames},
-                    {"coverage", opt(m.coverage)},
-                    {"psnr_fg", m.psnrForeground},
-                    {"psnr", m.psnr},
-                    {"ssim", m.ssim},
-                    {"lpips", opt(m.lpips)},
-                    {"tof", m.tof},
-                    {"tlp", opt(m.tlp)},
-                    {"tdiff", opt(m.tdiff)},
-                    {"drift_mean", m.drift ? nlohmann::json(m.drift->mean) : nlohmann::json(nullptr)},
-                    {"drift_p95", m.drift ? nlohmann::json(m.drift->p95) : nlohmann::json(nullptr)},
-                    {"seconds", m.seconds}});
+    rows.push_back(
+        {{"variant", m.name},
+         {"frames", m.frames},
+         {"coverage", opt(m.coverage)},
+         {"psnr_fg", m.psnrForeground},
+         {"psnr", m.psnr},
+         {"ssim", m.ssim},
+         {"lpips", opt(m.lpips)},
+         {"tof", m.tof},
+         {"tlp", opt(m.tlp)},
+         {"tdiff", opt(m.tdiff)},
+         {"drift_mean", m.drift ? nlohmann::json(m.drift->mean) : nlohmann::json(nullptr)},
+         {"drift_p95", m.drift ? nlohmann::json(m.drift->p95) : nlohmann::json(nullptr)},
+         {"drift_part_changes", m.drift ? nlohmann::json(m.drift->partChangeShare()) : nlohmann::json(nullptr)},
+         {"seconds", m.seconds}});
     csv << m.name << ',' << m.frames << ',' << optCsv(m.coverage) << ',' << m.psnrForeground << ',' << m.psnr << ','
         << m.ssim << ',' << optCsv(m.lpips) << ',' << m.tof << ',' << optCsv(m.tlp) << ',' << optCsv(m.tdiff) << ','
         << (m.drift ? std::to_string(m.drift->mean) : "") << ',' << (m.drift ? std::to_string(m.drift->p95) : "") << ','
-        << m.seconds << '\n';
+        << (m.drift ? std::to_string(m.drift->partChangeShare()) : "") << ',' << m.seconds << '\n';
   }
   writeFileAtomic(
       out / "eval.json",
