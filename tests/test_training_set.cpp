@@ -156,6 +156,39 @@ TEST_CASE("training set: with context, frame t's input then its neighbours', the
   }
 }
 
+TEST_CASE("training set: drawn on the person, each first frame's crop holds at least that share of it", "[nn]") {
+  const SynthFiles files = synthFiles("training_set_person", 5);
+  TensorPool pool(testDevice());
+  TrainingSet uniform(pool, files.raw, files.target), onPerson(pool, files.raw, files.target);
+  onPerson.drawOnPerson(0.3);
+  const int triplets = 16, crop = 16;
+  const size_t plane = size_t(crop) * crop;
+  // The target's person in frame 0 of triplet b (items 0 .. triplets - 1): its share of the crop.
+  auto shares = [&](const TripletBatch& b, int count) {
+    const std::vector<float> parts = const_cast<Tensor&>(b.parts).download();
+    std::vector<double> s;
+    for (int i = 0; i < count; ++i)
+      s.push_back(
+          std::count_if(parts.begin() + i * plane, parts.begin() + (i + 1) * plane, [](float p) { return p > 0; }) /
+          double(plane));
+    return s;
+  };
+  const std::vector<double> before = shares(uniform.batch(3, triplets, crop), triplets);
+  const std::vector<double> after = shares(onPerson.batch(3, triplets, crop), triplets);
+  CHECK(*std::min_element(before.begin(), before.end()) < 0.3);  // uniform crops miss the person
+  for (int b = 0; b < triplets; ++b) {
+    INFO("triplet " << b << ": " << before[b] << " of the crop before, " << after[b] << " after");
+    CHECK(after[b] >= 0.3);
+    if (before[b] >= 0.3) CHECK(after[b] == before[b]);  // a crop on the person is kept
+  }
+  // A shard draws the whole batch's triplets; 0 draws the official's.
+  const std::vector<double> shard = shares(onPerson.batch(3, triplets, crop, 4, 4), 4);
+  CHECK(shard == std::vector<double>(after.begin() + 4, after.begin() + 8));
+  onPerson.drawOnPerson(0);
+  CHECK(onPerson.batch(3, triplets, crop).input.download() == uniform.batch(3, triplets, crop).input.download());
+  CHECK_THROWS_AS(onPerson.drawOnPerson(1.5), UsageError);
+}
+
 TEST_CASE("training set: too few frames and frames of another size are refused", "[nn][bad-input]") {
   const SynthFiles files = synthFiles("training_set_bad", 3);
   TensorPool pool(testDevice());

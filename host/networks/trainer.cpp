@@ -121,6 +121,12 @@ void TrainOptions::declare(ParamTable& t) {
       .keyedOnlyWhenChanged(official.degrees);
   t.add("triplets", triplets, "triplets per batch" + fromPreset, Range::between(0, 4096));
   t.add("crop", crop, "crop size in pixels (after --every)", Range::between(8, 1024));
+  t.add("crop_person", cropPerson,
+        "each triplet's crop is drawn again (up to 32 times) until the target's person fills at least this share of "
+        "it in the triplet's first frame (0 = the official's uniform crops, most of them background where the "
+        "person fills a quarter of the frame)",
+        Range::between(0, 1))
+      .keyedOnlyWhenChanged(0);
   t.add("every", every, "train and infer at every k-th pixel (the official: 4 on 940x720 frames)",
         Range::between(1, 16));
   t.add("identity_start", identityStart,
@@ -294,6 +300,7 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
     rep->pool = std::make_unique<TensorPool>(*devices[r % devices.size()]);
     rep->data = std::make_unique<TrainingSet>(*rep->pool, data.raw, data.target, options.every, options.partsIn,
                                               data.inputMap, options.context);
+    rep->data->drawOnPerson(options.cropPerson);
     if (options.usesImages()) {
       rep->data->addFrames(data.frames, data.frameNames);
       rep->atlas = atlasTensor(*rep->pool, data.atlas);

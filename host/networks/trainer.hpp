@@ -63,6 +63,7 @@ struct TrainOptions {
   int triplets = 0;                                       // per batch
   int crop = 32;
   int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
+  double cropPerson = 0;                   // TrainingSet::drawOnPerson (0: the official's uniform windows)
   bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)
   double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
   bool partsIn = true;                     // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)

@@ -6,6 +6,7 @@
 #include "host/io/image_file.hpp"
 #include "host/io/iuv_io.hpp"
 #include "host/nn/channels.hpp"
+#include "host/nn/init.hpp"
 #include "host/nn/onehot.hpp"
 
 namespace tuv {
@@ -114,6 +115,41 @@ Tensor TrainingSet::frameInput(const std::vector<TripletDraw>& draws, int offset
   return input;
 }
 
+void TrainingSet::drawOnPerson(double share) {
+  if (!(share >= 0 && share <= 1)) throw UsageError("training set: a person share between 0 and 1");
+  personShare_ = share;
+  if (share == 0 || !personSums_.empty()) return;
+  const HostTensor target = target_.toHost();
+  const size_t plane = size_t(height_) * width_;
+  for (int i = 0; i < frames_; ++i) {
+    cv::Mat person(height_, width_, CV_8UC1);
+    for (size_t p = 0; p < plane; ++p) person.data[p] = target.data[size_t(i) * 3 * plane + p] > 0;
+    cv::Mat sums;
+    cv::integral(person, sums, CV_32S);
+    personSums_.push_back(sums);
+  }
+}
+
+double TrainingSet::personShareOf(const CropWindow& w, int crop) const {
+  const cv::Mat& s = personSums_[size_t(w.source)];
+  const int y1 = w.y + crop, x1 = w.x + crop;
+  const int inside = s.at<int>(y1, x1) - s.at<int>(w.y, x1) - s.at<int>(y1, w.x) + s.at<int>(w.y, w.x);
+  return double(inside) / (double(crop) * crop);
+}
+
+void TrainingSet::moveOntoPerson(std::vector<TripletDraw>& draws, uint64_t seed, int first, int crop) const {
+  for (size_t i = 0; i < draws.size(); ++i) {
+    // Each triplet's own stream, from the batch's seed and its index in the whole batch, so
+    // that a shard draws what the whole batch does.
+    SplitMix64 rng{seed ^ (0xD1B54A32D192ED03ull * (uint64_t(first) + i + 1))};
+    CropWindow& w = draws[i].window;
+    for (int k = 0; k < kPersonRedraws && personShareOf(w, crop) < personShare_; ++k) {
+      w.y = rng.below(height_ - crop);  // the official draw's range
+      w.x = rng.below(width_ - crop);
+    }
+  }
+}
+
 TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
   return batch(seed, triplets, crop, 0, triplets);
 }
@@ -121,7 +157,8 @@ TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop) {
 TripletBatch TrainingSet::batch(uint64_t seed, int triplets, int crop, int first, int count, const TransformRanges& f) {
   if (first < 0 || count < 1 || first + count > triplets) throw Error("training set: a shard outside the batch");
   const std::vector<TripletDraw> all = drawTriplets(seed, triplets, frames_, height_, width_, crop, crop, f);
-  const std::vector<TripletDraw> draws(all.begin() + first, all.begin() + first + count);
+  std::vector<TripletDraw> draws(all.begin() + first, all.begin() + first + count);
+  if (personShare_ > 0) moveOntoPerson(draws, seed, first, crop);
   const int64_t items = 3 * int64_t(count);
   auto shaped = [&](int channels) { return std::vector<int64_t>{items, channels, crop, crop}; };
   Tensor target(pool_, shaped(3));

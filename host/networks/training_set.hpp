@@ -32,6 +32,12 @@ class TrainingSet {
   // The same from images in memory (8-bit, B, G, R or B, G, R, A; the alpha is dropped), one per
   // frame; `names` name them in errors.
   void addFrames(const std::vector<cv::Mat>& images, const std::vector<std::string>& names);
+  // Not in the official: each triplet's window drawn again (up to kPersonRedraws times, its frame
+  // and f kept) until the target's person fills at least `share` of the crop in its first frame
+  // (0: the official's uniform windows). Uniform windows over a frame the person fills a quarter
+  // of spend most crops on background, where the U, V terms count nothing.
+  void drawOnPerson(double share);
+  static constexpr int kPersonRedraws = 32;
 
   int frames() const { return frames_; }
   int height() const { return height_; }
@@ -51,8 +57,14 @@ class TrainingSet {
   // G's input for the draws' frames moved by `offset` (clamped to the sequence): one-hot parts
   // and U, V, or U, V alone.
   Tensor frameInput(const std::vector<TripletDraw>& draws, int offset, int crop);
-  Tensor raw_, target_;  // frames x 3 x H x W: I, U, V
-  Tensor images_;        // frames x 3 x H x W: B, G, R (empty without addFrames)
+  // The share of a crop x crop window of its frame that the target's person fills.
+  double personShareOf(const CropWindow& window, int crop) const;
+  // drawOnPerson's redraws of draws [first, first + draws.size()) of the batch of `seed`.
+  void moveOntoPerson(std::vector<TripletDraw>& draws, uint64_t seed, int first, int crop) const;
+  double personShare_ = 0;
+  std::vector<cv::Mat> personSums_;  // per frame: the integral image (CV_32S) of the target's body parts
+  Tensor raw_, target_;              // frames x 3 x H x W: I, U, V
+  Tensor images_;                    // frames x 3 x H x W: B, G, R (empty without addFrames)
   Augment augment_;
 };
 
