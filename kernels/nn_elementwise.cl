@@ -7,6 +7,11 @@ kernel void nn_add(global const float* a, global const float* b, int n, global f
   if (i < n) y[i] = a[i] + b[i];
 }
 
+kernel void nn_multiply(global const float* a, global const float* b, int n, global float* y) {
+  const int i = get_global_id(0);
+  if (i < n) y[i] = a[i] * b[i];
+}
+
 kernel void nn_accumulate(global float* dst, global const float* src, float factor, int n) {
   const int i = get_global_id(0);
   if (i < n) dst[i] += factor * src[i];

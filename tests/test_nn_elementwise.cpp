@@ -9,7 +9,7 @@
 
 namespace tuv::test {
 
-TEST_CASE("elementwise: add, accumulate and scale on the device equal the reference within 1e-6", "[nn]") {
+TEST_CASE("elementwise: add, multiply, accumulate and scale on the device equal the reference within 1e-6", "[nn]") {
   TensorPool pool(testDevice());
   Elementwise ops(pool.device());
   const std::vector<int64_t> shape{2, 3, 5, 7};  // 210 values: not a multiple of the group size
@@ -20,6 +20,10 @@ TEST_CASE("elementwise: add, accumulate and scale on the device equal the refere
   ops.add(a, b, y);
   const std::vector<double> sum = addReference(toDouble(av), toDouble(bv));
   const double worstAdd = worstRelative(y.download(), sum);
+  Tensor product(pool, shape);
+  ops.multiply(a, b, product);
+  const double worstMultiply = worstRelative(product.download(), multiplyReference(toDouble(av), toDouble(bv)));
+  CHECK(worstMultiply <= 1e-6);
 
   // Each step against the reference applied to the device's own inputs: one float rounding each.
   const std::vector<float> yv = y.download();
@@ -63,6 +67,7 @@ TEST_CASE("elementwise: tensors of other shapes are refused", "[nn][bad-input]")
   CHECK_THROWS_AS(ops.add(a, b, c), Error);
   CHECK_THROWS_AS(ops.add(a, c, b), Error);
   CHECK_THROWS_AS(ops.accumulate(a, b), Error);
+  CHECK_THROWS_WITH(ops.multiply(a, b, c), Catch::Contains("second factor"));
   CHECK_THROWS_WITH(ops.scale(a, 2, b), Catch::Contains("[3, 2]") && Catch::Contains("[2, 3]"));
 }
 

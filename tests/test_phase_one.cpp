@@ -214,34 +214,41 @@ TEST_CASE("phase one: the U, V L2 counts the target's body parts only, every pix
 TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame with the target's or its base's",
           "[nn]") {
   TensorPool pool(testDevice());
-  const TripletBatch batch = syntheticBatch(pool);
   const int64_t plane = int64_t(kSize) * kSize, frame = int64_t(kTriplets) * 2 * plane;
   LossSchedule schedule = LossSchedule::atStep(1);
   schedule.temporalL2 = 3;
-  const std::vector<float> rawUv = randomRawIuv(kItems, kSize, 21, 0).uv;  // G's base: its input's U, V
+  // G's base is its input's U, V; where the raw IUV covers a pixel in both frames the residual
+  // term compares with it, where it covers neither with the target (whose parts cover every
+  // pixel here, so that both kinds of pixel count).
+  const RawIuv raw = randomRawIuv(kItems, kSize, 21, 0);
   for (const auto& [foregroundOnly, ofResidual] : {std::pair{true, false}, {false, false}, {true, true}}) {
     INFO((foregroundOnly ? "body parts only" : "every pixel") << (ofResidual ? ", of the residual" : ""));
     schedule.temporalL2OfResidual = ofResidual;
+    TripletBatch batch = syntheticBatch(pool);
+    if (ofResidual) batch.parts.fill(1);
     Networks n(pool, 9);
     Tensor out(pool, {kItems, 27, kSize, kSize}), logits(pool, {kItems, 25, kSize, kSize}),
         uvTensor(pool, {kItems, 2, kSize, kSize});
     n.g.forward(batch.input, out);
     Channels(pool.device()).split(out, {&logits, &uvTensor});
-    const std::vector<float> uv = uvTensor.download(), parts = const_cast<Tensor&>(batch.parts).download();
-    const std::vector<float> target = ofResidual ? rawUv : const_cast<Tensor&>(batch.uv).download();
+    const std::vector<float> uv = uvTensor.download(), parts = batch.parts.download(), target = batch.uv.download();
     // sum over t of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2 over one frame's elements
     double expected = 0;
+    int covered = 0, uncovered = 0;
     for (int t = 0; t < 2; ++t)
       for (int64_t e = 0; e < frame; ++e) {
         const int64_t item = e / (2 * plane), pixel = item * plane + e % plane;
-        const int64_t a = t * frame + e, b = a + frame;
-        const double m = !foregroundOnly ? 1.0
-                                         : (parts[t * kTriplets * plane + pixel] > 0) *
-                                               (parts[(t + 1) * kTriplets * plane + pixel] > 0);
-        const double d = (double(uv[b]) - uv[a]) - (double(target[b]) - target[a]);
+        const int64_t a = t * frame + e, b = a + frame, pa = t * kTriplets * plane + pixel, pb = pa + kTriplets * plane;
+        const double m = !foregroundOnly ? 1.0 : (parts[pa] > 0) * (parts[pb] > 0);
+        const bool both = raw.parts[pa] > 0 && raw.parts[pb] > 0, neither = raw.parts[pa] == 0 && raw.parts[pb] == 0;
+        const std::vector<float>& reference = ofResidual && both ? raw.uv : target;
+        if (ofResidual && !both && !neither) continue;  // covered in one frame only: neither term
+        covered += ofResidual && both, uncovered += ofResidual && neither;
+        const double d = (double(uv[b]) - uv[a]) - (double(reference[b]) - reference[a]);
         expected += m * d * d;
       }
     expected /= frame;
+    CHECK((!ofResidual || (covered > 0 && uncovered > 0)));
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V1, foregroundOnly);
     phase.generatorGradients(batch, schedule);
     CHECK(valueOf(phase.losses().temporalL2) == Approx(expected).epsilon(1e-4));

@@ -140,15 +140,51 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
 
 // The temporal L2 on the triplets' frames t, t+1: sum of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2,
 // G's U, V u against P^f's p, which is the temporal smoothness of the error u - p, weighted as
-// the L2 (x 255^2), into dUv (3B items; the error's gradient is the U, V's).
-void PhaseOne::temporalL2Term(const Tensor& uv, const Tensor& target, const Tensor* foreground,
+// the L2 (x 255^2), into dUv (3B items; the error's gradient is the U, V's). With
+// temporalL2OfResidual, p is G's base (Generator::uvBase) where the raw IUV covers the pixel in
+// both frames, and P^f's where it covers it in neither.
+void PhaseOne::temporalL2Term(const TripletBatch& batch, const Tensor& uv, const Tensor* foreground,
                               const LossSchedule& schedule, Tensor& dUv) {
+  const double weight = ol::kUvL2 * schedule.l2 * schedule.temporalL2;
+  if (!schedule.temporalL2OfResidual) {
+    losses_.temporalL2 = errorChange(uv, batch.uv, foreground, weight, dUv);
+    return;
+  }
+  Tensor covered = rawCoverage(batch.input), uncovered(pool_, covered.shape());
+  uncovered.fill(1);
+  elementwise_.accumulate(uncovered, covered, -1);
+  if (foreground) {
+    elementwise_.multiply(covered, *foreground, covered);
+    elementwise_.multiply(uncovered, *foreground, uncovered);
+  }
+  const Tensor ofBase = errorChange(uv, g_.uvBase(), &covered, weight, dUv);
+  const Tensor ofTarget = errorChange(uv, batch.uv, &uncovered, weight, dUv);
+  losses_.temporalL2 = Tensor(pool_, ofBase.shape());
+  elementwise_.add(ofBase, ofTarget, losses_.temporalL2);
+}
+
+Tensor PhaseOne::errorChange(const Tensor& uv, const Tensor& reference, const Tensor* mask, double weight,
+                             Tensor& dUv) {
   Tensor error(pool_, uv.shape());
   elementwise_.scale(uv, 1, error);
-  elementwise_.accumulate(error, target, -1);
-  losses_.temporalL2 = errorChange_.forward(error, foreground);
-  errorChange_.backward(error, foreground, ol::kUvL2 * schedule.l2 * schedule.temporalL2, dUv,
-                        GradientMode::Accumulate);
+  elementwise_.accumulate(error, reference, -1);
+  errorChange_.backward(error, mask, weight, dUv, GradientMode::Accumulate);
+  return errorChange_.forward(error, mask);
+}
+
+// 1 where the raw IUV of G's input (frame t's one-hot background, its first channel) covers the
+// pixel, N x 1 x H x W; everywhere for U, V alone.
+Tensor PhaseOne::rawCoverage(const Tensor& input) {
+  std::vector<int64_t> one = input.shape(), rest = input.shape();
+  one[1] = 1;
+  rest[1] -= 1;
+  Tensor covered(pool_, one);
+  covered.fill(1);
+  if (!g_.shape().partsIn) return covered;
+  Tensor background(pool_, one), others(pool_, rest);
+  channels_.split(input, {&background, &others});
+  elementwise_.accumulate(covered, background, -1);
+  return covered;
 }
 
 void PhaseOne::step(const TripletBatch& batch, const LossSchedule& schedule) {
@@ -213,9 +249,7 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
   if (variant_ != Variant::V1) tripletTerms(uv, logits, schedule, dUv);
-  if (schedule.temporalL2 > 0)
-    temporalL2Term(uv, schedule.temporalL2OfResidual ? g_.uvBase() : batch.uv,
-                   foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
+  if (schedule.temporalL2 > 0) temporalL2Term(batch, uv, foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);

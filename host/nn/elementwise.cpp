@@ -17,6 +17,7 @@ int sameCount(const Tensor& a, const Tensor& b, const char* what) {
 
 Elementwise::Elementwise(Device& device) : device_(device) {
   add_ = device.kernel("nn_elementwise.cl", "nn_add");
+  multiply_ = device.kernel("nn_elementwise.cl", "nn_multiply");
   accumulate_ = device.kernel("nn_elementwise.cl", "nn_accumulate");
   scale_ = device.kernel("nn_elementwise.cl", "nn_scale");
   zeroBelow_ = device.kernel("nn_elementwise.cl", "nn_zero_below");
@@ -28,6 +29,14 @@ void Elementwise::add(const Tensor& a, const Tensor& b, Tensor& y) {
   if (n == 0) return;
   setArgs(add_, a.buffer(), b.buffer(), n, y.buffer());
   launch(device_.queue(), add_, n, kLayerLocal);
+}
+
+void Elementwise::multiply(const Tensor& a, const Tensor& b, Tensor& y) {
+  const int n = sameCount(a, b, "second factor");
+  sameCount(a, y, "product");
+  if (n == 0) return;
+  setArgs(multiply_, a.buffer(), b.buffer(), n, y.buffer());
+  launch(device_.queue(), multiply_, n, kLayerLocal);
 }
 
 void Elementwise::accumulate(Tensor& dst, const Tensor& src, double factor) {
@@ -55,6 +64,13 @@ std::vector<double> addReference(const std::vector<double>& a, const std::vector
   if (a.size() != b.size()) throw Error("addReference: terms of different sizes");
   std::vector<double> y(a.size());
   for (size_t i = 0; i < a.size(); ++i) y[i] = a[i] + b[i];
+  return y;
+}
+
+std::vector<double> multiplyReference(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) throw Error("multiplyReference: factors of different sizes");
+  std::vector<double> y(a.size());
+  for (size_t i = 0; i < a.size(); ++i) y[i] = a[i] * b[i];
   return y;
 }
 

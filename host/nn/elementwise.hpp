@@ -17,6 +17,8 @@ class Elementwise {
   explicit Elementwise(Device& device);
   // y = a + b. y may be a or b.
   void add(const Tensor& a, const Tensor& b, Tensor& y);
+  // y = a b, value by value (masks: their intersection). y may be a or b.
+  void multiply(const Tensor& a, const Tensor& b, Tensor& y);
   // dst += factor * src (factor 1: the gradients of two branches summed).
   void accumulate(Tensor& dst, const Tensor& src, double factor = 1);
   // y = factor * x. y may be x.
@@ -26,11 +28,12 @@ class Elementwise {
 
  private:
   Device& device_;
-  cl::Kernel add_, accumulate_, scale_, zeroBelow_;
+  cl::Kernel add_, multiply_, accumulate_, scale_, zeroBelow_;
 };
 
 // The reference, in double.
 std::vector<double> addReference(const std::vector<double>& a, const std::vector<double>& b);
+std::vector<double> multiplyReference(const std::vector<double>& a, const std::vector<double>& b);
 void accumulateReference(std::vector<double>& dst, const std::vector<double>& src, double factor);
 std::vector<double> scaleReference(const std::vector<double>& x, double factor);
 void zeroBelowReference(std::vector<double>& x, double threshold);
