@@ -218,8 +218,8 @@ TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame wi
   LossSchedule schedule = LossSchedule::atStep(1);
   schedule.temporalL2 = 3;
   // G's base is its input's U, V; where the raw IUV covers a pixel in both frames the residual
-  // term compares with it, where it covers neither with the target (whose parts cover every
-  // pixel here, so that both kinds of pixel count).
+  // term compares with it too, besides the target (whose parts cover every pixel here, so that
+  // pixels the raw IUV covers in one frame or none count).
   const RawIuv raw = randomRawIuv(kItems, kSize, 21, 0);
   for (const auto& [foregroundOnly, ofResidual] : {std::pair{true, false}, {false, false}, {true, true}}) {
     INFO((foregroundOnly ? "body parts only" : "every pixel") << (ofResidual ? ", of the residual" : ""));
@@ -240,12 +240,11 @@ TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame wi
         const int64_t item = e / (2 * plane), pixel = item * plane + e % plane;
         const int64_t a = t * frame + e, b = a + frame, pa = t * kTriplets * plane + pixel, pb = pa + kTriplets * plane;
         const double m = !foregroundOnly ? 1.0 : (parts[pa] > 0) * (parts[pb] > 0);
-        const bool both = raw.parts[pa] > 0 && raw.parts[pb] > 0, neither = raw.parts[pa] == 0 && raw.parts[pb] == 0;
-        const std::vector<float>& reference = ofResidual && both ? raw.uv : target;
-        if (ofResidual && !both && !neither) continue;  // covered in one frame only: neither term
-        covered += ofResidual && both, uncovered += ofResidual && neither;
-        const double d = (double(uv[b]) - uv[a]) - (double(reference[b]) - reference[a]);
-        expected += m * d * d;
+        const bool both = raw.parts[pa] > 0 && raw.parts[pb] > 0;
+        covered += ofResidual && both, uncovered += ofResidual && !both;
+        const double d = (double(uv[b]) - uv[a]) - (double(target[b]) - target[a]);
+        const double dBase = (double(uv[b]) - uv[a]) - (double(raw.uv[b]) - raw.uv[a]);
+        expected += m * d * d + (ofResidual && both ? m * dBase * dBase : 0.0);
       }
     expected /= frame;
     CHECK((!ofResidual || (covered > 0 && uncovered > 0)));

@@ -133,12 +133,15 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   fs::copy(dir / "model", dir / "old_model", fs::copy_options::recursive);
   nlohmann::json old = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
   old["options"].erase("part_skip");
-  old["options"].erase("input");      // and before --input: G saw the one-hot parts
-  old["options"].erase("input_map");  // and before --input-map: no map
+  old["options"].erase("input");        // and before --input: G saw the one-hot parts
+  old["options"].erase("input_map");    // and before --input-map: no map
+  old["options"].erase("crop_person");  // and before --crop-person: the official's uniform crops
   writeFileAtomic(dir / "old_model" / "model.json", old.dump(2));
   CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partSkip == 0);
   CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partsIn);
   CHECK(readTrainedModel(dir / "old_model").inputMap.identity());
+  CHECK(readTrainedModel(dir / "old_model").options.cropPerson == 0);
+  CHECK(readTrainedModel(dir / "model").options.cropPerson == 0.3);
   // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
   const fs::path frames = smallRun() / "synth" / "frames";
   const CommandResult masked =

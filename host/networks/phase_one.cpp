@@ -141,24 +141,21 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
 // The temporal L2 on the triplets' frames t, t+1: sum of m_t m_t+1 ((u_t+1 - u_t) - (p_t+1 - p_t))^2,
 // G's U, V u against P^f's p, which is the temporal smoothness of the error u - p, weighted as
 // the L2 (x 255^2), into dUv (3B items; the error's gradient is the U, V's). With
-// temporalL2OfResidual, p is G's base (Generator::uvBase) where the raw IUV covers the pixel in
-// both frames, and P^f's where it covers it in neither.
+// temporalL2OfResidual, the same term again where the raw IUV covers the pixel in both frames,
+// with G's base (Generator::uvBase) for p: there G's change is pulled halfway to its base's.
+// (The base term alone, P^f's only where the raw IUV covers neither frame, left the pixels it
+// covers in one frame free, at the edge of the raw support, where the base jumps to 0: drift 5.0.)
 void PhaseOne::temporalL2Term(const TripletBatch& batch, const Tensor& uv, const Tensor* foreground,
                               const LossSchedule& schedule, Tensor& dUv) {
   const double weight = ol::kUvL2 * schedule.l2 * schedule.temporalL2;
+  Tensor ofTarget = errorChange(uv, batch.uv, foreground, weight, dUv);
   if (!schedule.temporalL2OfResidual) {
-    losses_.temporalL2 = errorChange(uv, batch.uv, foreground, weight, dUv);
+    losses_.temporalL2 = std::move(ofTarget);
     return;
   }
-  Tensor covered = rawCoverage(batch.input), uncovered(pool_, covered.shape());
-  uncovered.fill(1);
-  elementwise_.accumulate(uncovered, covered, -1);
-  if (foreground) {
-    elementwise_.multiply(covered, *foreground, covered);
-    elementwise_.multiply(uncovered, *foreground, uncovered);
-  }
+  Tensor covered = rawCoverage(batch.input);
+  if (foreground) elementwise_.multiply(covered, *foreground, covered);
   const Tensor ofBase = errorChange(uv, g_.uvBase(), &covered, weight, dUv);
-  const Tensor ofTarget = errorChange(uv, batch.uv, &uncovered, weight, dUv);
   losses_.temporalL2 = Tensor(pool_, ofBase.shape());
   elementwise_.add(ofBase, ofTarget, losses_.temporalL2);
 }

@@ -42,9 +42,9 @@ void LossWeights::declare(ParamTable& t) {
         r);
   t.addChoice("temporal_l2_of", temporalL2OfResidual,
               "what the temporal L2 keeps steady: error (G's U, V minus P^f's: G changes as P^f does, P^f's own "
-              "jitter included) or residual (where the raw IUV covers the pixel, G's U, V minus what its residual is "
-              "added to, --uv-base: G changes as that base does, steadier than P^f with --uv-base mean; P^f's "
-              "elsewhere)",
+              "jitter included) or residual (the same and, where the raw IUV covers the pixel, as much again for "
+              "G's U, V minus what its residual is added to, --uv-base: G's change is pulled halfway to that "
+              "base's, steadier than P^f's with --uv-base mean)",
               std::vector<std::pair<std::string, bool>>{{"error", false}, {"residual", true}})
       .keyedOnlyWhenChanged("error");
   t.add("lambda_gan_s", spatialGan, "G's term of D_s" + x, r);

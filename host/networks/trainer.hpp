@@ -62,15 +62,15 @@ struct TrainOptions {
   TransformRanges transforms;                             // the random f of D_t's real triplets
   int triplets = 0;                                       // per batch
   int crop = 32;
-  int every = 1;                           // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
-  double cropPerson = 0;                   // TrainingSet::drawOnPerson (0: the official's uniform windows)
-  bool identityStart = true;               // Generator::zeroUvResidual at the start (the official: Xavier)
-  double partSkip = 6;                     // GeneratorShape::partSkip (0: the official; models before it: 0)
-  bool partsIn = true;                     // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
-  int context = 0;                         // GeneratorShape::context (0: one frame, the official; models before it: 0)
-  bool meanBase = false;                   // GeneratorShape::meanBase: --uv-base frame (false) or mean
-  int inputMap = 0;                        // UvInputMap's degree (0: none, the official)
-  bool foregroundUvLoss = true;            // U, V L2 on the target's body parts only (the official: every pixel)
+  int every = 1;                 // train (and infer) at every k-th pixel; the official: 4 on 940 x 720 frames
+  double cropPerson = 0.3;       // TrainingSet::drawOnPerson (0: the official's uniform windows; models before it: 0)
+  bool identityStart = true;     // Generator::zeroUvResidual at the start (the official: Xavier)
+  double partSkip = 6;           // GeneratorShape::partSkip (0: the official; models before it: 0)
+  bool partsIn = true;           // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
+  int context = 0;               // GeneratorShape::context (0: one frame, the official; models before it: 0)
+  bool meanBase = false;         // GeneratorShape::meanBase: --uv-base frame (false) or mean
+  int inputMap = 0;              // UvInputMap's degree (0: none, the official)
+  bool foregroundUvLoss = true;  // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
   AdamOptions adam;                        // phases 1 and 2 (its rate: `rate`)
   double rate = 0, phase3Rate = 0;

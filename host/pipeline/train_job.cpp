@@ -153,12 +153,13 @@ UvInputMap inputMapOf(const nlohmann::json& existing, const fs::path& file, cons
 }
 
 // A model.json's options as the code behaved before the ones it lacks existed: those whose
-// default changed what training does at their value before them (2026-12-16 to 12-18); any
+// default changed what training does at their value before them (2026-12-16 to 12-24); any
 // other at its resolved default, which is what the code did before it.
 void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
   static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
-                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0}};
+                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0},
+                                     {"crop_person", 0.0}};
   TrainOptions defaults;
   if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
   const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
