@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "host/core/errors.hpp"
 #include "host/nn/layer_shapes.hpp"
