@@ -118,6 +118,26 @@ TEST_CASE("tuv train: killed with -9, the same command ends with the files of a 
   CHECK_THAT(deleted.output, Catch::Contains("held 0 of the 8 loss rows"));
 }
 
+namespace {
+// The part skip and the person crops go into the model; a model from before them had neither
+// (nor --input nor --input-map), and is read so.
+void checkOlderModelsReadAsTrained(const fs::path& model, const fs::path& oldModel) {
+  CHECK(readTrainedModel(model).options.generatorShape().partSkip == 6);
+  fs::copy(model, oldModel, fs::copy_options::recursive);
+  nlohmann::json old = nlohmann::json::parse(readFile(model / "model.json"));
+  old["options"].erase("part_skip");
+  old["options"].erase("input");        // and before --input: G saw the one-hot parts
+  old["options"].erase("input_map");    // and before --input-map: no map
+  old["options"].erase("crop_person");  // and before --crop-person: the official's uniform crops
+  writeFileAtomic(oldModel / "model.json", old.dump(2));
+  CHECK(readTrainedModel(oldModel).options.generatorShape().partSkip == 0);
+  CHECK(readTrainedModel(oldModel).options.generatorShape().partsIn);
+  CHECK(readTrainedModel(oldModel).inputMap.identity());
+  CHECK(readTrainedModel(oldModel).options.cropPerson == 0);
+  CHECK(readTrainedModel(model).options.cropPerson == 0.3);
+}
+}  // namespace
+
 TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generator", "[train]") {
   const fs::path dir = freshDir("train_infer");
   REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
@@ -128,20 +148,7 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
     const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
     CHECK(m.width() == 96);
   }
-  // The part skip goes into the model; a model from before it had none, and is read so.
-  CHECK(readTrainedModel(dir / "model").options.generatorShape().partSkip == 6);
-  fs::copy(dir / "model", dir / "old_model", fs::copy_options::recursive);
-  nlohmann::json old = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
-  old["options"].erase("part_skip");
-  old["options"].erase("input");        // and before --input: G saw the one-hot parts
-  old["options"].erase("input_map");    // and before --input-map: no map
-  old["options"].erase("crop_person");  // and before --crop-person: the official's uniform crops
-  writeFileAtomic(dir / "old_model" / "model.json", old.dump(2));
-  CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partSkip == 0);
-  CHECK(readTrainedModel(dir / "old_model").options.generatorShape().partsIn);
-  CHECK(readTrainedModel(dir / "old_model").inputMap.identity());
-  CHECK(readTrainedModel(dir / "old_model").options.cropPerson == 0);
-  CHECK(readTrainedModel(dir / "model").options.cropPerson == 0.3);
+  checkOlderModelsReadAsTrained(dir / "model", dir / "old_model");
   // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
   const fs::path frames = smallRun() / "synth" / "frames";
   const CommandResult masked =

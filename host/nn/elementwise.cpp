@@ -23,20 +23,19 @@ Elementwise::Elementwise(Device& device) : device_(device) {
   zeroBelow_ = device.kernel("nn_elementwise.cl", "nn_zero_below");
 }
 
-void Elementwise::add(const Tensor& a, const Tensor& b, Tensor& y) {
-  const int n = sameCount(a, b, "second term");
-  sameCount(a, y, "sum");
+void Elementwise::binary(cl::Kernel& kernel, const Tensor& a, const Tensor& b, Tensor& y, const char* second,
+                         const char* result) {
+  const int n = sameCount(a, b, second);
+  sameCount(a, y, result);
   if (n == 0) return;
-  setArgs(add_, a.buffer(), b.buffer(), n, y.buffer());
-  launch(device_.queue(), add_, n, kLayerLocal);
+  setArgs(kernel, a.buffer(), b.buffer(), n, y.buffer());
+  launch(device_.queue(), kernel, n, kLayerLocal);
 }
 
+void Elementwise::add(const Tensor& a, const Tensor& b, Tensor& y) { binary(add_, a, b, y, "second term", "sum"); }
+
 void Elementwise::multiply(const Tensor& a, const Tensor& b, Tensor& y) {
-  const int n = sameCount(a, b, "second factor");
-  sameCount(a, y, "product");
-  if (n == 0) return;
-  setArgs(multiply_, a.buffer(), b.buffer(), n, y.buffer());
-  launch(device_.queue(), multiply_, n, kLayerLocal);
+  binary(multiply_, a, b, y, "second factor", "product");
 }
 
 void Elementwise::accumulate(Tensor& dst, const Tensor& src, double factor) {

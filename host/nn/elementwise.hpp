@@ -27,6 +27,8 @@ class Elementwise {
   void zeroBelow(Tensor& x, double threshold);
 
  private:
+  // y = kernel(a, b), value by value; `second`, `result` name b and y in a shape error.
+  void binary(cl::Kernel& kernel, const Tensor& a, const Tensor& b, Tensor& y, const char* second, const char* result);
   Device& device_;
   cl::Kernel add_, multiply_, accumulate_, scale_, zeroBelow_;
 };
