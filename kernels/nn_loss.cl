@@ -59,26 +59,33 @@ inline Pixel pixelAt(global const float* logits, global const float* target, int
   return px;
 }
 
-kernel void nn_ce_terms(global const float* logits, global const float* target, int pixels, int plane,
-                        global float* terms) {
+// Pixel p's weight: pixelWeight[p] when hasWeight, else 1.
+inline float weightAt(global const float* pixelWeight, int hasWeight, int p) {
+  return hasWeight ? pixelWeight[p] : 1.0f;
+}
+
+kernel void nn_ce_terms(global const float* logits, global const float* target, global const float* pixelWeight,
+                        int hasWeight, int pixels, int plane, global float* terms) {
   const int p = get_global_id(0);
   if (p >= pixels) return;
   const Pixel px = pixelAt(logits, target, p, plane);
   // log(sum exp x_c) - x_k = log1p(others) - (x_k - m)
-  terms[p] = px.k < 0 ? NAN : log1p(px.others) - (logits[px.base + px.k * plane] - px.m);
+  terms[p] = px.k < 0
+                 ? NAN
+                 : weightAt(pixelWeight, hasWeight, p) * (log1p(px.others) - (logits[px.base + px.k * plane] - px.m));
 }
 
-kernel void nn_ce_backward(global const float* logits, global const float* target, int pixels, int plane, float scale,
-                           int accumulate, global float* grad) {
+kernel void nn_ce_backward(global const float* logits, global const float* target, global const float* pixelWeight,
+                           int hasWeight, int pixels, int plane, float scale, int accumulate, global float* grad) {
   const int p = get_global_id(0);
   if (p >= pixels) return;
   const Pixel px = pixelAt(logits, target, p, plane);
-  const float total = 1.0f + px.others;
+  const float total = 1.0f + px.others, s = scale * weightAt(pixelWeight, hasWeight, p);
   for (int c = 0; c < PARTS; ++c) {
     const int i = px.base + c * plane;
     float g = exp(logits[i] - px.m) / total;  // softmax_c
     if (c == px.k) g = c == px.top ? -px.others / total : g - 1.0f;
-    store(grad, i, px.k < 0 ? 0.0f : scale * g, accumulate);
+    store(grad, i, px.k < 0 ? 0.0f : s * g, accumulate);
   }
 }
 

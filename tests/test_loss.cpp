@@ -148,6 +148,36 @@ TEST_CASE("loss: softmax cross-entropy, reference vs finite differences and devi
       [&](double w, Tensor& g, GradientMode m) { ce.backward(x, t, w, g, m); }));
 }
 
+TEST_CASE("loss: a pixel-weighted cross-entropy, reference vs finite differences and device vs reference", "[nn]") {
+  {
+    const RefTensor target = classes({2, 1, 3, 4}, 2), weight = uniform({2, 1, 3, 4}, 0, 5, 9);
+    const RefLoss ref = [&](const RefTensor& x, std::vector<double>* g) {
+      return crossEntropyReference(x, target, g, &weight);
+    };
+    const double fd = finiteDifferenceError(ref, uniform({2, 25, 3, 4}, -3, 3, 1));
+    INFO("finite differences " << fd);
+    CHECK(fd <= 1e-3);
+  }
+  TensorPool pool(testDevice());
+  SoftmaxCrossEntropy ce(pool);
+  const RefTensor logits = uniform({2, 25, 16, 16}, -4, 4, 3), target = classes({2, 1, 16, 16}, 4);
+  RefTensor weight = uniform({2, 1, 16, 16}, 0, 5, 10);
+  weight.data[7] = 0;  // a pixel left out
+  Tensor x = toDevice(pool, logits), t = toDevice(pool, target), w = toDevice(pool, weight);
+  const RefLoss ref = [&](const RefTensor& v, std::vector<double>* g) {
+    return crossEntropyReference(v, target, g, &weight);
+  };
+  CHECK_DEVICE(checkDevice(
+      pool, ref, logits, [&] { return ce.forward(x, t, &w); },
+      [&](double s, Tensor& g, GradientMode m) { ce.backward(x, t, &w, s, g, m); }));
+  // Weights of 1 give the plain cross-entropy's bits.
+  Tensor ones(pool, target.shape);
+  ones.fill(1);
+  CHECK(ce.forward(x, t, &ones).download() == ce.forward(x, t).download());
+  Tensor wrong(pool, {2, 1, 16, 8});
+  CHECK_THROWS_WITH(ce.forward(x, t, &wrong), Catch::Contains("pixel weight"));
+}
+
 TEST_CASE("loss: cross-entropy keeps its digits where one class dominates", "[nn]") {
   TensorPool pool(testDevice());
   SoftmaxCrossEntropy ce(pool);

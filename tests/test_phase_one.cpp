@@ -259,6 +259,44 @@ TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame wi
   }
 }
 
+TEST_CASE(
+    "phase one: --lambda-ce-change weighs the cross-entropy up where the raw IUV and the target disagree "
+    "on the person",
+    "[nn]") {
+  TensorPool pool(testDevice());
+  const int64_t plane = int64_t(kSize) * kSize, b = kTriplets;
+  TripletBatch batch = syntheticBatch(pool);
+  // Every 7th pixel of the target's parts: person where the raw IUV has none, background where it has one.
+  std::vector<float> parts = batch.parts.download();
+  const std::vector<float> rawParts = parts;
+  for (size_t i = 0; i < parts.size(); i += 7) parts[i] = parts[i] > 0 ? 0.0f : 3.0f;
+  batch.parts.upload(parts);
+  Networks n(pool, 11);
+  Tensor out(pool, {kItems, 27, kSize, kSize}), logits(pool, {kItems, 25, kSize, kSize}),
+      uv(pool, {kItems, 2, kSize, kSize});
+  n.g.forward(batch.input, out);
+  Channels(pool.device()).split(out, {&logits, &uv});
+  const std::vector<float> all = logits.download();
+  RefTensor logits0{{b, 25, kSize, kSize}, std::vector<double>(all.begin(), all.begin() + b * 25 * plane)};
+  RefTensor target0{{b, 1, kSize, kSize}, std::vector<double>(parts.begin(), parts.begin() + b * plane)};
+  RefTensor weight{target0.shape, std::vector<double>(b * plane, 1.0)};
+  const double extra = 4;
+  int changed = 0;
+  for (int64_t p = 0; p < b * plane; ++p)
+    if ((rawParts[p] > 0) != (parts[p] > 0)) weight.data[p] += extra, ++changed;
+  REQUIRE(changed > 0);
+  LossSchedule schedule = LossSchedule::atStep(1);
+  PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V1);
+  phase.generatorGradients(batch, schedule);
+  CHECK(valueOf(phase.losses().crossEntropy) == Approx(crossEntropyReference(logits0, target0, nullptr)).epsilon(1e-5));
+  const std::vector<float> plain = flatGradients(n.g);
+  schedule.crossEntropyOfChange = extra;
+  phase.generatorGradients(batch, schedule);
+  CHECK(valueOf(phase.losses().crossEntropy) ==
+        Approx(crossEntropyReference(logits0, target0, nullptr, &weight)).epsilon(1e-5));
+  CHECK(flatGradients(n.g) != plain);  // the weight reaches G
+}
+
 TEST_CASE("phase one: save -> load -> continue gives the same bits as never stopping", "[nn]") {
   TensorPool pool(testDevice());
   const TripletBatch batch = syntheticBatch(pool);

@@ -119,8 +119,9 @@ TEST_CASE("tuv train: killed with -9, the same command ends with the files of a 
 }
 
 namespace {
-// The part skip and the person crops go into the model; a model from before them had neither
-// (nor --input nor --input-map), and is read so.
+// The part skip, the person crops and the context (its mean base, the residual's temporal L2) go
+// into the model; a model from before them had none of them (nor --input nor --input-map), and is
+// read so.
 void checkOlderModelsReadAsTrained(const fs::path& model, const fs::path& oldModel) {
   CHECK(readTrainedModel(model).options.generatorShape().partSkip == 6);
   fs::copy(model, oldModel, fs::copy_options::recursive);
@@ -129,12 +130,16 @@ void checkOlderModelsReadAsTrained(const fs::path& model, const fs::path& oldMod
   old["options"].erase("input");        // and before --input: G saw the one-hot parts
   old["options"].erase("input_map");    // and before --input-map: no map
   old["options"].erase("crop_person");  // and before --crop-person: the official's uniform crops
+  for (const char* key : {"context", "uv_base", "temporal_l2_of"}) old["options"].erase(key);  // one frame in
   writeFileAtomic(oldModel / "model.json", old.dump(2));
   CHECK(readTrainedModel(oldModel).options.generatorShape().partSkip == 0);
   CHECK(readTrainedModel(oldModel).options.generatorShape().partsIn);
   CHECK(readTrainedModel(oldModel).inputMap.identity());
   CHECK(readTrainedModel(oldModel).options.cropPerson == 0);
   CHECK(readTrainedModel(model).options.cropPerson == 0.3);
+  const TrainOptions now = readTrainedModel(model).options, then = readTrainedModel(oldModel).options;
+  CHECK((now.context == 2 && now.generatorShape().meanBase && now.weights.temporalL2OfResidual));
+  CHECK((then.context == 0 && !then.generatorShape().meanBase && !then.weights.temporalL2OfResidual));
 }
 }  // namespace
 
@@ -371,7 +376,7 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK(oneLine(bigCrop));
   CHECK_THAT(bigCrop.output, Catch::Contains("--crop 256") && Catch::Contains("96x96"));
   CHECK_FALSE(fs::exists(dir / "m1"));
-  const CommandResult meanAlone = runTuv(trainArgs(dir / "mean") + " --uv-base mean");  // no --context
+  const CommandResult meanAlone = runTuv(trainArgs(dir / "mean") + " --context 0 --uv-base mean");
   CHECK(meanAlone.exitCode == 2);
   CHECK(oneLine(meanAlone));
   CHECK_THAT(meanAlone.output, Catch::Contains("--uv-base mean needs --context"));

@@ -98,10 +98,18 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK(leaky.generatorShape().slope == 0.1);
   CHECK(cpu.generatorShape().partSkip == 6);  // both copy the raw part map at the start
   CHECK(paper.generatorShape().partSkip == 6);
+  CHECK(cpu.context == 2);  // --uv-base auto: the mean of the context's frames, where there is one
+  CHECK(cpu.generatorShape().meanBase);
+  TrainOptions single = o;
+  single.context = 0;
+  CHECK(single.resolved().uvBase == UvBase::Frame);
+  single.uvBase = UvBase::Mean;  // asked for, it is refused rather than dropped
+  CHECK_THROWS_WITH(single.resolved(), Catch::Contains("--uv-base mean needs --context"));
   o.partsIn = false;  // --input uv: no parts in the input, so no part skip
   CHECK(o.resolved().generatorShape().partSkip == 0);
-  CHECK(o.resolved().generatorShape().inputChannels() == 2);
-  CHECK(o.resolved().blocks == 3);  // the flag's
+  CHECK(o.resolved().generatorShape().inputChannels() == 2 * 5);  // U, V of frames t-2..t+2, the default context
+  CHECK(o.resolved().uvBase == UvBase::Frame);                    // auto: no parts to average within
+  CHECK(o.resolved().blocks == 3);                                // the flag's
   o.blocks = 0;
   CHECK(o.resolved().blocks == 20);  // the paper's G for SMPL input
   o.partsIn = true;

@@ -101,14 +101,14 @@ void PhaseOne::realTriplets(const Tensor& real, Tensor& out) {
 // The supervised terms and D_s on the first frame of each triplet (the official [:batch_size]):
 // into dUv0 and dLogits0 (B items).
 void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                               const Tensor* foreground0, const LossSchedule& schedule, Tensor& dUv0,
-                               Tensor& dLogits0) {
+                               const Tensor* foreground0, const Tensor* ceWeight0, const LossSchedule& schedule,
+                               Tensor& dUv0, Tensor& dLogits0) {
   losses_.l2 = l2_.forward(uv0, target0, foreground0);
   l2_.backward(uv0, target0, foreground0, ol::kUvL2 * schedule.l2, dUv0);
   losses_.gradient = gradient_.forward(uv0, target0);
   gradient_.backward(uv0, target0, ol::kUvGradient * kUvScale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
-  losses_.crossEntropy = crossEntropy_.forward(logits0, parts0);
-  crossEntropy_.backward(logits0, parts0, ol::kCrossEntropy * schedule.crossEntropy, dLogits0);
+  losses_.crossEntropy = crossEntropy_.forward(logits0, parts0, ceWeight0);
+  crossEntropy_.backward(logits0, parts0, ceWeight0, ol::kCrossEntropy * schedule.crossEntropy, dLogits0);
   Tensor dGan(pool_, uv0.shape());
   losses_.ganSpatial = adversary_.term(spatial_, uv0, 1, schedule.gan * schedule.uv, &dGan);
   elementwise_.accumulate(dUv0, dGan);
@@ -185,6 +185,19 @@ Tensor PhaseOne::rawCoverage(const Tensor& input) {
   return covered;
 }
 
+// 1 + extra where the raw IUV and the target disagree on whether the pixel is the person's (where
+// P^f extends the raw support, skirts and hair, or drops DensePose's spill), else 1: N x 1 x H x W.
+// G's silhouette is wrong there alone, and those pixels are few in a crop.
+Tensor PhaseOne::silhouetteWeight(const TripletBatch& batch, const Tensor& targetBackground, double extra) {
+  Tensor change = rawCoverage(batch.input), weight(pool_, targetBackground.shape());
+  weight.fill(1);
+  elementwise_.accumulate(change, targetBackground);  // covered - person: 0 where they agree, +-1 where not
+  elementwise_.accumulate(change, weight, -1);
+  elementwise_.multiply(change, change, change);
+  elementwise_.accumulate(weight, change, extra);
+  return weight;
+}
+
 void PhaseOne::step(const TripletBatch& batch, const LossSchedule& schedule) {
   generatorStep(batch, schedule);
   temporalStep(batch);
@@ -229,17 +242,23 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(batch.uv, 0, target0, 0, b);
   copyItems(logits, 0, logits0, 0, b);
   copyItems(batch.parts, 0, parts0, 0, b);
-  Tensor foreground, foreground0;  // the target's body parts, of the 3B items and of the first B
+  Tensor background(pool_, shaped(s.n, 1)), foreground, foreground0;  // the target's, of the 3B items; its parts
+  background_.forward(batch.parts, background);
   if (foregroundUvLoss_) {
     foreground = Tensor(pool_, shaped(s.n, 1));
-    Tensor background(pool_, shaped(s.n, 1));
-    background_.forward(batch.parts, background);
     foreground.fill(1);
     elementwise_.accumulate(foreground, background, -1);
     foreground0 = Tensor(pool_, shaped(b, 1));
     copyItems(foreground, 0, foreground0, 0, b);
   }
-  firstFrameTerms(uv0, target0, logits0, parts0, foregroundUvLoss_ ? &foreground0 : nullptr, schedule, dUv0, dLogits0);
+  Tensor ceWeight0;
+  if (schedule.crossEntropyOfChange > 0) {
+    const Tensor all = silhouetteWeight(batch, background, schedule.crossEntropyOfChange);
+    ceWeight0 = Tensor(pool_, shaped(b, 1));
+    copyItems(all, 0, ceWeight0, 0, b);
+  }
+  firstFrameTerms(uv0, target0, logits0, parts0, foregroundUvLoss_ ? &foreground0 : nullptr,
+                  schedule.crossEntropyOfChange > 0 ? &ceWeight0 : nullptr, schedule, dUv0, dLogits0);
 
   Tensor dUv(pool_, uv.shape()), dLogits(pool_, logits.shape());
   dUv.fill(0);

@@ -65,6 +65,7 @@ struct ScheduleRates {
 struct LossSchedule {
   double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
   double crossEntropy = 1;            // not scheduled by the official; a multiplier (TrainOptions)
+  double crossEntropyOfChange = 0;    // not in the official: the cross-entropy's extra weight, silhouetteWeight
   double temporalL2 = 0;              // not in the official: the temporal L2, x the L2 term's weight
   bool temporalL2OfResidual = false;  // where the raw IUV covers: G's U, V minus its base (Generator::uvBase)
   double gan = official_loss::kGan;   // G's UV adversarial terms (D_s, D_t)
@@ -117,13 +118,15 @@ class PhaseOne {
  private:
   void realTriplets(const Tensor& real, Tensor& out);
   void firstFrameTerms(const Tensor& uv0, const Tensor& target0, const Tensor& logits0, const Tensor& parts0,
-                       const Tensor* foreground0, const LossSchedule& schedule, Tensor& dUv0, Tensor& dLogits0);
+                       const Tensor* foreground0, const Tensor* ceWeight0, const LossSchedule& schedule, Tensor& dUv0,
+                       Tensor& dLogits0);
   void tripletTerms(const Tensor& uv, const Tensor& logits, const LossSchedule& schedule, Tensor& dUv);
   void temporalL2Term(const TripletBatch& batch, const Tensor& uv, const Tensor* foreground,
                       const LossSchedule& schedule, Tensor& dUv);
   // The temporal smoothness of uv - reference under `mask`: its gradient x weight into dUv, its value.
   Tensor errorChange(const Tensor& uv, const Tensor& reference, const Tensor* mask, double weight, Tensor& dUv);
   Tensor rawCoverage(const Tensor& input);
+  Tensor silhouetteWeight(const TripletBatch& batch, const Tensor& targetBackground, double extra);
 
   TensorPool& pool_;
   Generator& g_;

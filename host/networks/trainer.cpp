@@ -36,6 +36,12 @@ void LossWeights::declare(ParamTable& t) {
   t.add("lambda_gradient", gradient, "the U, V gradient loss" + x, r);
   t.add("lambda_ce", crossEntropy,
         "the part cross-entropy" + x + "; 10 by default, which weighs G's part map up against the U, V terms", r);
+  t.add("lambda_ce_change", crossEntropyOfChange,
+        "not in the official: the part cross-entropy counts 1 + this at the pixels where the raw IUV and P^f "
+        "disagree on whether they are the person's (skirts, hair, DensePose's spill), where G's own silhouette "
+        "goes wrong (0 = off)",
+        r)
+      .keyedOnlyWhenChanged(0);
   t.add("lambda_temporal_l2", temporalL2,
         "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
         "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants",
@@ -77,6 +83,7 @@ LossSchedule LossWeights::apply(LossSchedule s) const {
   s.gradient *= gradient;
   s.crossEntropy *= crossEntropy;
   s.temporalL2 = temporalL2;  // the official has none to multiply
+  s.crossEntropyOfChange = crossEntropyOfChange;
   s.temporalL2OfResidual = temporalL2OfResidual;
   s.uv *= spatialGan;
   s.temporal *= temporalGan;
@@ -145,11 +152,13 @@ void TrainOptions::declare(ParamTable& t) {
         "past the ends, in training and in tuv infer",
         Range::between(0, 4))
       .keyedOnlyWhenChanged(0);
-  t.addChoice("uv_base", meanBase,
-              "what G's U, V residual is added to: frame (frame t's raw U, V) or mean (with --context, each pixel's "
+  t.addChoice("uv_base", uvBase,
+              "what G's U, V residual is added to: frame (frame t's raw U, V), mean (with --context, each pixel's "
               "raw U, V averaged over the frames t-K..t+K whose part there is frame t's: G starts as the trivial "
-              "baseline of tuv smooth and learns what it misses)",
-              std::vector<std::pair<std::string, bool>>{{"frame", false}, {"mean", true}})
+              "baseline of tuv smooth and learns what it misses) or auto (mean with --context 1 or more and --input "
+              "iuv, else frame)",
+              std::vector<std::pair<std::string, UvBase>>{
+                  {"auto", UvBase::Auto}, {"frame", UvBase::Frame}, {"mean", UvBase::Mean}})
       .keyedOnlyWhenChanged("frame");
   t.add("input_map", inputMap,
         "G sees the raw U, V through a polynomial of this degree per body part, fitted by least squares to the "
@@ -207,7 +216,9 @@ TrainOptions TrainOptions::resolved() const {
   orPreset(r.decayFrom, p.decayFrom);
   if (!r.partsIn) r.partSkip = 0;  // it adds the input's parts
   r.adam.rate = r.rate;
-  if (r.meanBase && (r.context < 1 || !r.partsIn))
+  const bool meanPossible = r.context >= 1 && r.partsIn;
+  if (r.uvBase == UvBase::Auto) r.uvBase = meanPossible ? UvBase::Mean : UvBase::Frame;
+  if (r.uvBase == UvBase::Mean && !meanPossible)
     throw UsageError(
         "--uv-base mean needs --context 1 or more and --input iuv (it averages over the frames of one part)");
   if (r.kernel % 2 == 0) throw UsageError("--kernel must be odd, not " + std::to_string(r.kernel));
@@ -226,7 +237,7 @@ GeneratorShape TrainOptions::generatorShape() const {
   s.partSkip = partSkip;
   s.partsIn = partsIn;
   s.context = context;
-  s.meanBase = meanBase;
+  s.meanBase = uvBase == UvBase::Mean;
   return s;
 }
 

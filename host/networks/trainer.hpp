@@ -41,8 +41,9 @@ struct LossWeights {
   double l2 = 1, gradient = 1;  // the supervised U, V terms
   double crossEntropy =
       10;  // the part cross-entropy: 10, not the official 1 (docs/RESULTS.md, "What the cpu preset learns")
-  double temporalL2 = 100;                 // not in the official: x the L2's weight (0 = off)
-  bool temporalL2OfResidual = false;       // LossSchedule::temporalL2OfResidual (--temporal-l2-of)
+  double crossEntropyOfChange = 0;   // LossSchedule::crossEntropyOfChange (--lambda-ce-change; 0 = off)
+  double temporalL2 = 100;           // not in the official: x the L2's weight (0 = off)
+  bool temporalL2OfResidual = true;  // LossSchedule::temporalL2OfResidual (--temporal-l2-of; models before it: false)
   double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
   double smoothness = 1;                   // the three UV smoothness terms
   double imageL2 = 1, imageGan = 1;        // phase 3's image terms
@@ -50,6 +51,9 @@ struct LossWeights {
   void declare(ParamTable& table);
   LossSchedule apply(LossSchedule schedule) const;  // `schedule` with these multipliers
 };
+
+// What G's U, V residual is added to (--uv-base); resolved() turns Auto into one of the others.
+enum class UvBase { Auto, Frame, Mean };
 
 struct TrainOptions {
   std::string preset = "cpu";  // cpu | paper
@@ -67,8 +71,8 @@ struct TrainOptions {
   bool identityStart = true;     // Generator::zeroUvResidual at the start (the official: Xavier)
   double partSkip = 6;           // GeneratorShape::partSkip (0: the official; models before it: 0)
   bool partsIn = true;           // GeneratorShape::partsIn: --input iuv (true) or uv (SMPL-style)
-  int context = 0;               // GeneratorShape::context (0: one frame, the official; models before it: 0)
-  bool meanBase = false;         // GeneratorShape::meanBase: --uv-base frame (false) or mean
+  int context = 2;               // GeneratorShape::context (0: one frame, the official; models before it: 0)
+  UvBase uvBase = UvBase::Auto;  // GeneratorShape::meanBase (models before it: frame)
   int inputMap = 0;              // UvInputMap's degree (0: none, the official)
   bool foregroundUvLoss = true;  // U, V L2 on the target's body parts only (the official: every pixel)
   int phase1 = 0, phase2 = 0, phase3 = 0;  // steps of each phase
@@ -81,8 +85,8 @@ struct TrainOptions {
   uint64_t seed = 1;
 
   void declare(ParamTable& table);
-  // A copy with the preset's values where this has 0 (and no part skip without parts in the
-  // input); UsageError for an unknown preset.
+  // A copy with the preset's values where this has 0 (no part skip without parts in the input,
+  // --uv-base auto made frame or mean); UsageError for an unknown preset.
   TrainOptions resolved() const;
   GeneratorShape generatorShape() const;  // of a resolved() copy
   DiscriminatorShape discriminatorShape(int inputChannels) const;

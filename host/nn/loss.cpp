@@ -110,19 +110,28 @@ void checkClassLogits(const char* loss, const Tensor& logits, const char* what, 
 
 SoftmaxCrossEntropy::SoftmaxCrossEntropy(TensorPool& pool) : LossKernels(pool, "nn_ce_terms", "nn_ce_backward") {}
 
-Tensor SoftmaxCrossEntropy::forward(const Tensor& logits, const Tensor& target) {
+Tensor SoftmaxCrossEntropy::forward(const Tensor& logits, const Tensor& target, const Tensor* pixelWeight) {
   checkClassLogits("cross-entropy", logits, "target", target);
+  if (pixelWeight) requireShape("cross-entropy", "pixel weight", pixelWeight->shape(), target.shape());
   const size_t pixels = target.count();
-  setArgs(terms_, logits.buffer(), target.buffer(), asInt(pixels), static_cast<int>(planeOf(logits.shape())));
-  return sumTerms(4, pixels, 1.0 / pixels);
+  setArgs(terms_, logits.buffer(), target.buffer(), pixelWeight ? pixelWeight->buffer() : target.buffer(),
+          pixelWeight ? 1 : 0, asInt(pixels), static_cast<int>(planeOf(logits.shape())));
+  return sumTerms(6, pixels, 1.0 / pixels);
 }
 
 void SoftmaxCrossEntropy::backward(const Tensor& logits, const Tensor& target, double weight, Tensor& dLogits,
                                    GradientMode mode) {
+  backward(logits, target, nullptr, weight, dLogits, mode);
+}
+
+void SoftmaxCrossEntropy::backward(const Tensor& logits, const Tensor& target, const Tensor* pixelWeight, double weight,
+                                   Tensor& dLogits, GradientMode mode) {
   checkClassLogits("cross-entropy", logits, "target", target);
   requireShape("cross-entropy", "gradient", dLogits.shape(), logits.shape());
+  if (pixelWeight) requireShape("cross-entropy", "pixel weight", pixelWeight->shape(), target.shape());
   const size_t pixels = target.count();
-  setArgs(backward_, logits.buffer(), target.buffer(), asInt(pixels), static_cast<int>(planeOf(logits.shape())),
+  setArgs(backward_, logits.buffer(), target.buffer(), pixelWeight ? pixelWeight->buffer() : target.buffer(),
+          pixelWeight ? 1 : 0, asInt(pixels), static_cast<int>(planeOf(logits.shape())),
           static_cast<float>(weight / pixels), accumulates(mode), dLogits.buffer());
   runBackward(pixels);
 }
@@ -394,7 +403,8 @@ double pixelMask(const RefTensor* mask, const std::vector<int64_t>& shape, size_
 // 0.training_with_UV.py, training graph: loss_I = tf.reduce_mean(tf.nn.softmax_cross_entropy_with_logits(
 // logits = IUV_fulfilled[:batch_size,:,:,:25], labels = out_col[:batch_size,:,:,:25])), the labels the
 // one-hot np.eye(25)[ref_I].
-double crossEntropyReference(const RefTensor& logits, const RefTensor& target, std::vector<double>* gradient) {
+double crossEntropyReference(const RefTensor& logits, const RefTensor& target, std::vector<double>* gradient,
+                             const RefTensor* pixelWeight) {
   const int64_t plane = logits.shape[2] * logits.shape[3];
   const size_t pixels = target.data.size();
   clearGradient(gradient, logits.data.size());
@@ -411,10 +421,11 @@ double crossEntropyReference(const RefTensor& logits, const RefTensor& target, s
       continue;
     }
     const int k = static_cast<int>(t);
-    sum += m + std::log(z) - logits.data[base + k * plane];
+    const double w = pixelWeight ? pixelWeight->data[p] : 1;
+    sum += w * (m + std::log(z) - logits.data[base + k * plane]);
     if (gradient)
       for (int c = 0; c < kClasses; ++c)
-        (*gradient)[base + c * plane] = (std::exp(logits.data[base + c * plane] - m) / z - (c == k)) / pixels;
+        (*gradient)[base + c * plane] = (std::exp(logits.data[base + c * plane] - m) / z - (c == k)) * w / pixels;
   }
   return sum / pixels;
 }

@@ -61,12 +61,16 @@ class LossKernels {
 // logits N x 25 x H x W; target N x 1 x H x W, the class index as an integer-valued float 0..24.
 // Mean over the N*H*W pixels; gradient (softmax - onehot) / pixels. A pixel whose target is not an
 // integer in 0..24 (NaN included) cannot be refused without a download: it makes the value NaN (seen
-// at the first download of the value) and gets a zero gradient (the weights stay finite).
+// at the first download of the value) and gets a zero gradient (the weights stay finite). With a
+// pixel weight (N x 1 x H x W), each pixel's term and gradient are multiplied by its weight (the
+// mean still over the N*H*W pixels).
 class SoftmaxCrossEntropy : LossKernels {
  public:
   explicit SoftmaxCrossEntropy(TensorPool& pool);
-  Tensor forward(const Tensor& logits, const Tensor& target);
+  Tensor forward(const Tensor& logits, const Tensor& target, const Tensor* pixelWeight = nullptr);
   void backward(const Tensor& logits, const Tensor& target, double weight, Tensor& dLogits,
+                GradientMode mode = GradientMode::Overwrite);
+  void backward(const Tensor& logits, const Tensor& target, const Tensor* pixelWeight, double weight, Tensor& dLogits,
                 GradientMode mode = GradientMode::Overwrite);
 };
 
@@ -175,7 +179,8 @@ struct RefTensor {
   std::vector<int64_t> shape;
   std::vector<double> data;
 };
-double crossEntropyReference(const RefTensor& logits, const RefTensor& target, std::vector<double>* gradient);
+double crossEntropyReference(const RefTensor& logits, const RefTensor& target, std::vector<double>* gradient,
+                             const RefTensor* pixelWeight = nullptr);
 double bceReference(const RefTensor& logits, const RefTensor* target, double label, std::vector<double>* gradient);
 double distanceReference(Distance kind, const RefTensor& prediction, const RefTensor& target, const RefTensor* mask,
                          std::vector<double>* gradient);

@@ -159,7 +159,8 @@ void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
   static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
                                      {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0},
-                                     {"crop_person", 0.0}};
+                                     {"crop_person", 0.0},        {"context", 0},      {"uv_base", "frame"},
+                                     {"temporal_l2_of", "error"}};
   TrainOptions defaults;
   if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
   const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
