@@ -50,6 +50,7 @@ std::string tinyFlags() {
          " --phase2 2 --phase3 3 --rate 1e-3 --phase3-rate 1e-4 --image-gradient-floor 0.01 --log-every 1"
          " --checkpoint-every 2 --sample-every 3";
 }
+bool oneLine(const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; }
 std::string trainArgs(const fs::path& model) {
   return "train --run " + smallRun().string() + " --out " + model.string() + tinyFlags();
 }
@@ -263,6 +264,35 @@ TEST_CASE("tuv infer --shard: the shards together write the files of one unshard
   }
 }
 
+TEST_CASE("tuv infer --temporal-mean: P^g is tuv smooth's mean of G's own frames, 0 gives those frames", "[train]") {
+  const fs::path dir = freshDir("train_infer_mean");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --variant v1 --quiet").exitCode == 0);
+  const std::string infer =
+      "infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() + " --out ";
+  REQUIRE(runTuv(infer + (dir / "steady").string()).exitCode == 0);  // --temporal-mean 2, the default
+  REQUIRE(runTuv(infer + (dir / "alone").string() + " --temporal-mean 0").exitCode == 0);
+  CHECK_FALSE(fs::exists(dir / "alone" / "generator"));
+  fs::remove(dir / "steady" / "frame3.npy");  // made again from G's frames kept
+  REQUIRE(runTuv(infer + (dir / "steady").string()).exitCode == 0);
+  REQUIRE(runTuv("smooth --iuv " + (dir / "steady" / "generator").string() + " --out " + (dir / "smoothed").string() +
+                 " --quiet")
+              .exitCode == 0);
+  int changed = 0;
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i) + ".npy";
+    INFO(name);
+    CHECK(readFile(dir / "steady" / "generator" / name) == readFile(dir / "alone" / name));
+    CHECK(readFile(dir / "steady" / name) == readFile(dir / "smoothed" / name));
+    changed += readFile(dir / "steady" / name) != readFile(dir / "alone" / name);
+  }
+  CHECK(changed > 0);
+  const CommandResult bad = runTuv(infer + (dir / "bad").string() + " --temporal-mean -1");
+  CHECK(bad.exitCode == 2);
+  CHECK(oneLine(bad));
+  CHECK_THAT(bad.output, Catch::Contains("--temporal-mean"));
+  CHECK_FALSE(fs::exists(dir / "bad"));
+}
+
 TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input), and infer reads it so", "[train]") {
   const fs::path dir = freshDir("train_uv_input");
   REQUIRE(runTuv(trainArgs(dir / "model") + " --variant v1 --input uv --quiet").exitCode == 0);
@@ -349,10 +379,6 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
     CHECK(readFile(dir / "pg" / name) == readFile(dir / "pg_unmapped" / name));
   }
 }
-
-namespace {
-bool oneLine(const CommandResult& r) { return std::count(r.output.begin(), r.output.end(), '\n') == 1; }
-}  // namespace
 
 TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
   const fs::path dir = freshDir("train_bad");

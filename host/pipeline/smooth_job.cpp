@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <map>
 
 #include "host/core/errors.hpp"
 #include "host/core/timing.hpp"
@@ -17,28 +16,22 @@ void SmoothJob::declare(ParamTable& t) {
         Range::between(1, 50));
 }
 
-namespace {
-// The maps of frames [first, last] of `files`, read once each as the window slides.
-class WindowReader {
- public:
-  explicit WindowReader(const std::vector<fs::path>& files) : files_(files) {}
-  std::vector<UvMap> window(size_t first, size_t last) {
-    for (auto it = kept_.begin(); it != kept_.end();) it = it->first < first ? kept_.erase(it) : std::next(it);
-    std::vector<UvMap> maps;
-    for (size_t i = first; i <= last; ++i) {
-      if (!kept_.count(i)) kept_[i] = readIuv(files_[i]);
-      if (!maps.empty() && kept_[i].size() != maps.front().size())
-        throw InputError(files_[i].string(), "is not the size of " + files_[first].filename().string());
-      maps.push_back(kept_[i]);
-    }
-    return maps;
+std::vector<UvMap> WindowReader::window(size_t first, size_t last) {
+  for (auto it = kept_.begin(); it != kept_.end();) it = it->first < first ? kept_.erase(it) : std::next(it);
+  std::vector<UvMap> maps;
+  for (size_t i = first; i <= last; ++i) {
+    if (!kept_.count(i)) kept_[i] = readIuv(files_[i]);
+    if (!maps.empty() && kept_[i].size() != maps.front().size())
+      throw InputError(files_[i].string(), "is not the size of " + files_[first].filename().string());
+    maps.push_back(kept_[i]);
   }
+  return maps;
+}
 
- private:
-  const std::vector<fs::path>& files_;
-  std::map<size_t, UvMap> kept_;
-};
-}  // namespace
+UvMap WindowReader::meanAt(size_t i, size_t radius) {
+  const size_t first = i >= radius ? i - radius : 0, last = std::min(files_.size() - 1, i + radius);
+  return temporalMean(window(first, last), i - first);
+}
 
 SmoothReport runSmoothJob(const SmoothJob& job) {
   const auto start = Clock::now();
@@ -57,10 +50,9 @@ SmoothReport runSmoothJob(const SmoothJob& job) {
   const std::vector<size_t> selected = job.shard.select(files.size());
   const std::vector<size_t> pending = pendingOf(selected, outputs);
   WindowReader reader(files);
-  const size_t r = static_cast<size_t>(job.radius), n = files.size();
   for (size_t k = 0; k < pending.size(); ++k) {
-    const size_t i = pending[k], first = i >= r ? i - r : 0, last = std::min(n - 1, i + r);
-    writeIuvNpy(outputs[i], temporalMean(reader.window(first, last), i - first));
+    const size_t i = pending[k];
+    writeIuvNpy(outputs[i], reader.meanAt(i, static_cast<size_t>(job.radius)));
     FinishedOutputs::record(job.out, outputs[i]);
     if (!job.quiet && ((k + 1) % std::max<size_t>(1, pending.size() / 10) == 0 || k + 1 == pending.size()))
       std::fprintf(stderr, "smooth: %zu/%zu frames, ETA %s\n", k + 1, pending.size(),
