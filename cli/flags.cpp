@@ -1,6 +1,7 @@
 // The flags and helpers every command shares (cli/commands.hpp).
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <set>
 
 #include "cli/commands.hpp"
@@ -107,6 +108,8 @@ OutputRecord outputRecord(const CLI::App& app) {
                                                 "--shard", "--json",     "--png", "--plot"};
   // Flags that name files or folders (compared as absolute paths).
   static const std::set<std::string> paths = {"--frames", "--iuv", "--masks", "--labels", "--texture", "dump"};
+  // Flags whose default changed the outputs, and the value a folder from before them was made at.
+  static const std::map<std::string, std::string> behavedBefore = {{"--temporal-mean", "0"}};
   OutputRecord record{app.get_name(), nlohmann::json::object(), {}};
   for (const CLI::Option* option : app.get_options()) {
     const std::string name = option->get_name();
@@ -124,6 +127,7 @@ OutputRecord outputRecord(const CLI::App& app) {
     }
     if (option->count() == 0 || record.flags[name] == recorded(option->get_default_str(), paths.count(name) > 0))
       record.atDefault.insert(name);
+    if (behavedBefore.count(name)) record.behavedBefore[name] = recorded(behavedBefore.at(name), false);
   }
   return record;
 }

@@ -286,6 +286,15 @@ TEST_CASE("tuv infer --temporal-mean: P^g is tuv smooth's mean of G's own frames
     changed += readFile(dir / "steady" / name) != readFile(dir / "alone" / name);
   }
   CHECK(changed > 0);
+  // A folder of G's frames made before --temporal-mean (its record lacks it) is refused under the
+  // default, and taken with --temporal-mean 0, which is what it holds.
+  nlohmann::json record = nlohmann::json::parse(readFile(dir / "alone" / ".tuv-flags.json"));
+  record["flags"].erase("--temporal-mean");
+  writeFileAtomic(dir / "alone" / ".tuv-flags.json", record.dump(2));
+  const CommandResult older = runTuv(infer + (dir / "alone").string());
+  CHECK(older.exitCode == 2);
+  CHECK_THAT(older.output, Catch::Contains("--temporal-mean"));
+  CHECK(runTuv(infer + (dir / "alone").string() + " --temporal-mean 0").exitCode == 0);
   const CommandResult bad = runTuv(infer + (dir / "bad").string() + " --temporal-mean -1");
   CHECK(bad.exitCode == 2);
   CHECK(oneLine(bad));

@@ -78,6 +78,18 @@ FileLock sharedWriter(const fs::path& out, const std::string& command) {
       out / kWriters, FileLock::Mode::Shared,
       out.string() + ": another tuv holds it alone (a `tuv train`?): give `tuv " + command + "` another --out");
 }
+
+// Flags added to tuv after the folder `before` records was made, still at their defaults, change
+// nothing; those whose default changed the outputs read as what the older tuv did.
+void completeOlderRecord(nlohmann::json& before, const OutputRecord& record) {
+  if (!before.contains("flags") || !before["flags"].is_object()) return;
+  nlohmann::json& flags = before["flags"];
+  for (const std::string& name : record.atDefault)
+    if (!flags.contains(name) && record.flags.contains(name) && !record.behavedBefore.contains(name))
+      flags[name] = record.flags.at(name);
+  for (const auto& [name, value] : record.behavedBefore.items())
+    if (!flags.contains(name) && record.flags.contains(name)) flags[name] = value;
+}
 }  // namespace
 
 FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
@@ -97,10 +109,7 @@ FileLock claimOutputFolder(const fs::path& out, const OutputRecord& record) {
   } catch (const nlohmann::json::exception&) {
     throw InputError(file.string(), "not a record of the flags that made this folder; remove it to go on");
   }
-  // Flags added to tuv after the folder was made, still at their defaults, change nothing.
-  if (before.contains("flags") && before["flags"].is_object())
-    for (const std::string& name : record.atDefault)
-      if (!before["flags"].contains(name) && record.flags.contains(name)) before["flags"][name] = record.flags.at(name);
+  completeOlderRecord(before, record);
   // A record from before input fingerprints matches the inputs as they are; it is not rewritten
   // (a run keyed on this folder would see it change).
   if (before.is_object() && !before.contains("inputs") && now.contains("inputs")) before["inputs"] = now["inputs"];

@@ -20,6 +20,9 @@ struct OutputRecord {
   // The flags left at their defaults. A record made by an older tuv lacks the flags added since;
   // those still match while they are at their defaults (the older tuv's behaviour).
   std::set<std::string> atDefault;
+  // Flags whose default changed what the command writes (tuv infer --temporal-mean): the value an
+  // older tuv, which lacked them, wrote as. A record without one matches that value, given or not.
+  nlohmann::json behavedBefore = nlohmann::json::object();
   // What each input flag named was when the record was made (contentFingerprint), so that a
   // rerun over a model, texture or IUV folder replaced since is not taken for done, while one over
   // inputs made again the same (a rerun of the command before) is. A record made by an older tuv
