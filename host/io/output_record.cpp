@@ -84,11 +84,13 @@ FileLock sharedWriter(const fs::path& out, const std::string& command) {
 void completeOlderRecord(nlohmann::json& before, const OutputRecord& record) {
   if (!before.contains("flags") || !before["flags"].is_object()) return;
   nlohmann::json& flags = before["flags"];
-  for (const std::string& name : record.atDefault)
-    if (!flags.contains(name) && record.flags.contains(name) && !record.behavedBefore.contains(name))
-      flags[name] = record.flags.at(name);
-  for (const auto& [name, value] : record.behavedBefore.items())
-    if (!flags.contains(name) && record.flags.contains(name)) flags[name] = value;
+  for (const auto& [name, value] : record.flags.items()) {
+    if (flags.contains(name)) continue;
+    if (record.behavedBefore.contains(name))
+      flags[name] = record.behavedBefore.at(name);
+    else if (record.atDefault.count(name))
+      flags[name] = value;
+  }
 }
 }  // namespace
 
