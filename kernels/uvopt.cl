@@ -7,8 +7,9 @@
 //                    bilinear footprint (a counting sort)
 //   uvopt_bin_texture   per bin: N(t) = sum w I, D(t) = sum w over the pixels that reach its
 //                    texels; T(t) = N / D, stored with D
-//   uvopt_residual   R(x) = sum_t w T, r = R - I
-//   uvopt_bin_adjoint   per bin: the adjoint G(t) = sum w r, stored as G / D and (G / D) . T
+//   uvopt_bin_adjoint   per bin: the adjoint G(t) = sum w r, stored as G / D and (G / D) . T,
+//                    where r = R - I, R(x) = sum_t w T: each pass that needs r rebuilds it from
+//                    the texels its footprint reads anyway (no pass of its own, no buffer)
 //   uvopt_gradient   dL/dp of the image term: its lookup and texture paths
 //   uvopt_smoothness adds dL/dp of the smoothness terms (13-point stencils)
 //   uvopt_adam / uvopt_descend   the update, kept inside the tile
@@ -38,9 +39,10 @@ inline long8 toFixed8(float8 value) { return convert_long8(value * FIXED_ONE + c
 inline float fromFixed(long q) { return (float)q * (1.0f / FIXED_ONE); }
 
 // The sums of a bin's texels, four quantities each ((B, G, R, weight) or the residual's
-// (B, G, R, unused)), and how many footprints touched each, over the bin and a border of one
-// texel: every texel of a member's footprint falls inside, so the sums need no tests. Only the
-// texels some footprint touches are read this step, and only those are written.
+// (B, G, R, unused)), over the bin and a border of one texel: every texel of a member's
+// footprint falls inside, so the sums need no tests. A sparse bin (below) also counts the
+// footprints that touched each texel, to list them: it writes those alone. A full one writes
+// all its texels (0 where no footprint reached, which no pixel reads).
 #define PADDED (BIN + 2)
 
 typedef struct {
@@ -61,13 +63,14 @@ inline int paddedCorner(const Bin* bin, int tile, float2 p, float2* f) {
 
 // Adds w * value to the texels of the footprint at p: the footprint's two rows are each two
 // neighbouring texels, eight sums side by side, added as one vector.
-inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, BinSums* s) {
+inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, bool sparse, BinSums* s) {
   float2 f;
   const int j = paddedCorner(bin, tile, p, &f);
   const float8 top = (float8)((1.0f - f.x) * (1.0f - f.y) * value, f.x * (1.0f - f.y) * value);
   const float8 bottom = (float8)((1.0f - f.x) * f.y * value, f.x * f.y * value);
   vstore8(vload8(0, s->sum + 4 * j) + toFixed8(top), 0, s->sum + 4 * j);
   vstore8(vload8(0, s->sum + 4 * (j + PADDED)) + toFixed8(bottom), 0, s->sum + 4 * (j + PADDED));
+  if (!sparse) return;
   vstore2(vload2(0, s->hits + j) + (int2)(1), 0, s->hits + j);
   vstore2(vload2(0, s->hits + j + PADDED) + (int2)(1), 0, s->hits + j + PADDED);
 }
@@ -79,19 +82,49 @@ inline void clearFootprint(int j, BinSums* s) {
   vstore2((int2)(0), 0, s->hits + j + PADDED);
 }
 
-// The sums over bin b's member pixels (binPixels[first, end)) of w * (value.xyz, 1).
-inline void sumBin(const Bin* bin, uint first, uint end, global const int* binPixels, global const float2* pos,
-                   global const float4* values, int tile, BinSums* s) {
+// The four texels of the footprint whose top-left texel is t (top-left, right, below, below right).
+inline void footprintTexels(global const float4* texture, int t, int texWidth, float4* T) {
+  T[0] = texture[t];
+  T[1] = texture[t + 1];
+  T[2] = texture[t + texWidth];
+  T[3] = texture[t + texWidth + 1];
+}
+
+// The residual r = R - I: the colour rebuilt from the footprint's texels T (fractions f), minus
+// the pixel's own I.
+inline float3 residualOf(float2 f, const float4* T, float3 I) {
+  return (1.0f - f.x) * (1.0f - f.y) * T[0].xyz + f.x * (1.0f - f.y) * T[1].xyz + (1.0f - f.x) * f.y * T[2].xyz +
+         f.x * f.y * T[3].xyz - I;
+}
+
+// The residual at a pixel of part k at texel position p.
+inline float3 residualAt(float2 p, float3 I, int k, global const float4* texture, constant int* tileOffsets, int tile,
+                         int texWidth) {
   float2 f;
-  if (end - first < SPARSE_BIN) {
+  const int2 c = footprintAt(p, tile, &f);
+  float4 T[4];
+  footprintTexels(texture, tileOffsets[k] + c.y * texWidth + c.x, texWidth, T);
+  return residualOf(f, T, I);
+}
+
+// The sums over bin b's member pixels (binPixels[first, end)) of w * (value.xyz, 1), value the
+// pixel's colour, or its residual where texture is given.
+inline void sumBin(const Bin* bin, uint first, uint end, global const int* binPixels, global const float2* pos,
+                   global const float4* image, global const float4* texture, constant int* tileOffsets, int tile,
+                   int texWidth, BinSums* s) {
+  float2 f;
+  const bool sparse = end - first < SPARSE_BIN;
+  if (sparse) {
     for (uint j = first; j < end; ++j) clearFootprint(paddedCorner(bin, tile, pos[binPixels[j]], &f), s);
   } else {
     for (int j = 0; j < 4 * PADDED * PADDED; ++j) s->sum[j] = 0;
-    for (int j = 0; j < PADDED * PADDED; ++j) s->hits[j] = 0;
   }
   for (uint j = first; j < end; ++j) {
     const int i = binPixels[j];
-    gatherPixel(bin, tile, pos[i], (float4)(values[i].xyz, 1.0f), s);
+    const float2 p = pos[i];
+    const float3 I = image[i].xyz;
+    const float3 v = texture ? residualAt(p, I, bin->part, texture, tileOffsets, tile, texWidth) : I;
+    gatherPixel(bin, tile, p, (float4)(v, 1.0f), sparse, s);
   }
 }
 
@@ -100,8 +133,8 @@ inline bool inBin(const Bin* bin, int j) {
   return x >= 0 && y >= 0 && x < bin->size.x && y < bin->size.y;
 }
 
-// The bin's own texels that some member's footprint touched, each once (padded indices into
-// list); returns how many.
+// The texels the bin writes (padded indices into list): a sparse bin's that some member's
+// footprint touched, each once; all of a full bin's. Returns how many.
 inline int touchedTexels(const Bin* bin, uint first, uint end, global const int* binPixels, global const float2* pos,
                          int tile, BinSums* s, int* list) {
   int n = 0;
@@ -118,21 +151,19 @@ inline int touchedTexels(const Bin* bin, uint first, uint end, global const int*
     }
   } else {
     for (int y = 0; y < bin->size.y; ++y)
-      for (int x = 0; x < bin->size.x; ++x) {
-        const int j = (y + 1) * PADDED + x + 1;
-        if (s->hits[j] != 0) list[n++] = j;
-      }
+      for (int x = 0; x < bin->size.x; ++x) list[n++] = (y + 1) * PADDED + x + 1;
   }
   return n;
 }
 
 // Bin b's sums over its members and the texels they touched (list); returns how many, 0 for a
 // bin without members (whose texels no pixel reads).
-inline int sumTouchedTexels(int b, int binsPerSide, int tile, global const uint* binStart, global const int* binPixels,
-                            global const float2* pos, global const float4* values, Bin* bin, BinSums* s, int* list) {
+inline int sumTouchedTexels(int b, int binsPerSide, int tile, int texWidth, global const uint* binStart,
+                            global const int* binPixels, global const float2* pos, global const float4* image,
+                            global const float4* texture, constant int* tileOffsets, Bin* bin, BinSums* s, int* list) {
   if (binStart[b + 1] == binStart[b]) return 0;
   *bin = binAt(b, binsPerSide, tile);
-  sumBin(bin, binStart[b], binStart[b + 1], binPixels, pos, values, tile, s);
+  sumBin(bin, binStart[b], binStart[b + 1], binPixels, pos, image, texture, tileOffsets, tile, texWidth, s);
   return touchedTexels(bin, binStart[b], binStart[b + 1], binPixels, pos, tile, s, list);
 }
 
@@ -150,7 +181,8 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
   Bin bin;
   BinSums s;
   int list[BIN * BIN];
-  const int n = sumTouchedTexels(b, binsPerSide, tile, binStart, binPixels, pos, image, &bin, &s, list);
+  const int n =
+      sumTouchedTexels(b, binsPerSide, tile, texWidth, binStart, binPixels, pos, image, 0, tileOffsets, &bin, &s, list);
   for (int k = 0; k < n; ++k) {
     const long* sum = s.sum + 4 * list[k];
     const float d = fromFixed(sum[3]);
@@ -159,38 +191,25 @@ kernel void uvopt_bin_texture(global const float2* pos, global const float4* ima
   }
 }
 
-// The footprint along one coordinate: the first texel of the two, and the fraction.
-inline int cornerAt(float p, int tile, float* f) {
-  const float q = fmin(fmax(p, 0.0f), (float)(tile - 1));
-  const int c = min((int)q, tile - 2);
-  *f = q - (float)c;
-  return c;
-}
-
-// Written with scalars and without branches (background pixels read texels of tile 0's corner,
-// which may be stale, and store 0): PoCL then runs a work-group's items as SIMD lanes.
-kernel void uvopt_residual(global const uchar* part, global const float* pos, global const float* image,
-                           global const float* texture, constant int* tileOffsets, int tile, int texWidth,
-                           global float* residual) {
-  const int i = get_global_id(0);
-  const int k = part[i];
-  float fx, fy;
-  const int cx = cornerAt(pos[2 * i], tile, &fx), cy = cornerAt(pos[2 * i + 1], tile, &fy);
-  global const float* T = texture + 4 * (tileOffsets[k] + cy * texWidth + cx);
-  const int right = 4, down = 4 * texWidth;
-  const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
-#define REBUILT(c) (w00 * T[c] + w10 * T[right + c] + w01 * T[down + c] + w11 * T[down + right + c])
-  residual[4 * i] = k != 0 ? REBUILT(0) - image[4 * i] : 0.0f;
-  residual[4 * i + 1] = k != 0 ? REBUILT(1) - image[4 * i + 1] : 0.0f;
-  residual[4 * i + 2] = k != 0 ? REBUILT(2) - image[4 * i + 2] : 0.0f;
-#undef REBUILT
-  residual[4 * i + 3] = 0.0f;
+// dL/dp of the image term at a pixel: fractions f, residual r, colour I, and its footprint's
+// texels T and adjoints A (see uvopt_bin_adjoint): the lookup path, then the texture path. Kept
+// as its own pass: computing it in uvopt_bin_adjoint for the pixels of one bin measured no
+// faster (the arithmetic, not the texel reads, is its cost).
+inline float2 imageGradient(float2 f, float3 r, float3 I, const float4* T, const float4* A, float cImage) {
+  const float dwdx[4] = {-(1.0f - f.y), 1.0f - f.y, -f.y, f.y};
+  const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
+  float2 g = (float2)(0.0f);
+  for (int n = 0; n < 4; ++n) {
+    const float sn = dot(r, T[n].xyz) + dot(A[n].xyz, I) - A[n].w;
+    g += (float2)(dwdx[n], dwdy[n]) * sn;
+  }
+  return 2.0f * cImage * g;
 }
 
 // The adjoint of the texture, G(t) = sum_x w r(x), stored for the gradient as
 // adjoint[t] = (G / D, (G / D) . T) (0 where D = 0): moving p(x) moves T(t) by dw (I - T) / D,
 // which changes the loss by dw (G / D) . (I - T).
-kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* residual, global const float4* texture,
+kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* image, global const float4* texture,
                               global const uint* binStart, global const int* binPixels, constant int* tileOffsets,
                               int bins, int binsPerSide, int tile, int texWidth, global float4* adjoint) {
   const int b = get_global_id(0);
@@ -198,7 +217,8 @@ kernel void uvopt_bin_adjoint(global const float2* pos, global const float4* res
   Bin bin;
   BinSums s;
   int list[BIN * BIN];
-  const int n = sumTouchedTexels(b, binsPerSide, tile, binStart, binPixels, pos, residual, &bin, &s, list);
+  const int n = sumTouchedTexels(b, binsPerSide, tile, texWidth, binStart, binPixels, pos, image, texture, tileOffsets,
+                                 &bin, &s, list);
   for (int k = 0; k < n; ++k) {
     const long* sum = s.sum + 4 * list[k];
     const int t = atlasTexel(&bin, list[k], tileOffsets, texWidth);
@@ -258,12 +278,11 @@ kernel void uvopt_terms(global const uchar* part, int width, int height, global 
   terms[i] = (ushort)m;
 }
 
-// The image term's gradient: the lookup and texture paths (0 at background pixels and past the
-// frame's end, where the smoothness pass adds its part).
+// The image term's gradient (0 at background pixels and past the frame's end, where the
+// smoothness pass adds its part).
 kernel void uvopt_gradient(global const uchar* part, global const float2* pos, global const float4* image,
-                           global const float4* residual, global const float4* texture, global const float4* adjoint,
-                           constant int* tileOffsets, int pixels, int tile, int texWidth, float cImage,
-                           global float2* grad) {
+                           global const float4* texture, global const float4* adjoint, constant int* tileOffsets,
+                           int pixels, int tile, int texWidth, float cImage, global float2* grad) {
   const int i = get_global_id(0);
   const int k = i < pixels ? part[i] : 0;
   if (k == 0 || cImage == 0.0f) {
@@ -271,20 +290,13 @@ kernel void uvopt_gradient(global const uchar* part, global const float2* pos, g
     return;
   }
   float2 f;
-  const int2 c0 = footprintAt(pos[i], tile, &f);
-  const int t0 = tileOffsets[k] + c0.y * texWidth + c0.x;
-  const int ts[4] = {t0, t0 + 1, t0 + texWidth, t0 + texWidth + 1};
-  const float dwdx[4] = {-(1.0f - f.y), 1.0f - f.y, -f.y, f.y};
-  const float dwdy[4] = {-(1.0f - f.x), -f.x, 1.0f - f.x, f.x};
-  const float3 r = residual[i].xyz, I = image[i].xyz;
-  float2 g = (float2)(0.0f);
-  for (int n = 0; n < 4; ++n) {
-    // Lookup path, then texture path (see uvopt_bin_adjoint).
-    const float4 T = texture[ts[n]], A = adjoint[ts[n]];
-    const float sn = dot(r, T.xyz) + dot(A.xyz, I) - A.w;
-    g += (float2)(dwdx[n], dwdy[n]) * sn;
-  }
-  grad[i] = 2.0f * cImage * g;
+  const int2 c = footprintAt(pos[i], tile, &f);
+  const int t = tileOffsets[k] + c.y * texWidth + c.x;
+  float4 T[4], A[4];
+  footprintTexels(texture, t, texWidth, T);
+  footprintTexels(adjoint, t, texWidth, A);
+  const float3 I = image[i].xyz;
+  grad[i] = imageGradient(f, residualOf(f, T, I), I, T, A, cImage);
 }
 
 // The smoothness terms read positions up to two pixels away. `padded` holds the frame's
@@ -390,13 +402,14 @@ kernel void uvopt_adam(global const uchar* part, global const float* grad, float
 // ------------------------------------------------------------------- the loss
 
 kernel void uvopt_loss(global const uchar* part, global const ushort* terms, global const float* padded, int margin,
-                       global const float4* residual, int pixels, int width, float cImage, Smoothness s,
-                       global float4* partial) {
+                       global const float2* pos, global const float4* image, global const float4* texture,
+                       constant int* tileOffsets, int pixels, int width, int tile, int texWidth, float cImage,
+                       Smoothness s, global float4* partial) {
   local float4 sums[LOSS_GROUP];
   const int i = get_global_id(0), l = get_local_id(0);
   float4 e = (float4)(0.0f);  // (image, first, second, 0), each term counted at one pixel
   if (i < pixels && part[i] != 0) {
-    const float3 r = residual[i].xyz;
+    const float3 r = residualAt(pos[i], image[i].xyz, part[i], texture, tileOffsets, tile, texWidth);
     e.x = cImage * dot(r, r);
     const uint m = terms[i];
     e.yz = smoothnessTerms(m, s, neighbourhood(padded, margin, width, i, 0)) +

@@ -142,23 +142,22 @@ double touchedTexels(const UvOptInputs& in) {
 double UvOptRoutine::bytesPerStep(const UvOptInputs& in) {
   // Each buffer a pass reads or writes, once (caches ignored), per pixel, counting one bin a
   // pixel: bin count (part, position, 4 bins and places, the bins read again: 57 B), scatter
-  // (bins, places, start, index: 40), texture (index, position, colour: 28), residual (part,
-  // position, colour, 4 texels, residual: 105), adjoint (index, position, residual: 28),
-  // image gradient (part, position, colour, residual, 4 texels and adjoints, gradient: 169),
-  // smoothness (terms, positions, gradient both ways: 26), Adam (gradient, m and v both ways,
-  // position both ways, part: 57).
+  // (bins, places, start, index: 40), texture (index, position, colour: 28), adjoint (index,
+  // position, colour, 4 texels for the residual: 92), image gradient (part, position, colour, 4
+  // texels and adjoints, gradient: 153), smoothness (terms, positions, gradient both ways: 26),
+  // Adam (gradient, m and v both ways, position both ways, part: 57).
   const double pixels = in.problem.part.total();
-  const double perPixel = 57 + 40 + 28 + 105 + 28 + 169 + 26 + 57;
+  const double perPixel = 57 + 40 + 28 + 92 + 153 + 26 + 57;
   // Per texel reached: the texture pass writes (T, D), the adjoint pass reads T and writes A.
   return pixels * perPixel + touchedTexels(in) * (16 + 16 + 16);
 }
 
 double UvOptRoutine::flopsPerStep(const UvOptInputs& in) {
   // Counted from the kernels per foreground pixel: bins (10), texture sums (4 texels x 4
-  // quantities x 2 and the fixed-point conversion: 40), residual (29), adjoint sums (40), image
-  // gradient (4 texels x 14 + 8: 64), smoothness stencils (2 coordinates x 14 terms x 5: 140),
-  // Adam (2 coordinates x 12: 24).
-  return static_cast<double>(cv::countNonZero(in.problem.part)) * (10 + 40 + 29 + 40 + 64 + 140 + 24);
+  // quantities x 2 and the fixed-point conversion: 40), adjoint (the residual: 29, and its sums:
+  // 40), image gradient (the residual again: 29, 4 texels x 14 + 8: 64), smoothness stencils (2
+  // coordinates x 14 terms x 5: 140), Adam (2 coordinates x 12: 24).
+  return static_cast<double>(cv::countNonZero(in.problem.part)) * (10 + 40 + 29 + 40 + 29 + 64 + 140 + 24);
 }
 
 }  // namespace tuv::bench

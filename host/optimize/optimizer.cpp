@@ -37,11 +37,17 @@ UvOptimizer::UvOptimizer(Device& device) : device_(device) {
   binLocal_ = tuning.at("BIN_LOCAL");
   bin_ = static_cast<int>(tuning.at("BIN"));
   binRun_ = static_cast<int>(tuning.at("BIN_RUN"));
-  const std::pair<cl::Kernel*, const char*> kernels[] = {
-      {&binCount_, "uvopt_bin_count"},   {&binScan_, "uvopt_bin_scan"},  {&binScatter_, "uvopt_bin_scatter"},
-      {&texture_, "uvopt_bin_texture"},  {&residual_, "uvopt_residual"}, {&adjoint_, "uvopt_bin_adjoint"},
-      {&termBitsKernel_, "uvopt_terms"}, {&gradient_, "uvopt_gradient"}, {&smoothnessKernel_, "uvopt_smoothness"},
-      {&descend_, "uvopt_descend"},      {&adam_, "uvopt_adam"},         {&loss_, "uvopt_loss"}};
+  const std::pair<cl::Kernel*, const char*> kernels[] = {{&binCount_, "uvopt_bin_count"},
+                                                         {&binScan_, "uvopt_bin_scan"},
+                                                         {&binScatter_, "uvopt_bin_scatter"},
+                                                         {&texture_, "uvopt_bin_texture"},
+                                                         {&adjoint_, "uvopt_bin_adjoint"},
+                                                         {&termBitsKernel_, "uvopt_terms"},
+                                                         {&gradient_, "uvopt_gradient"},
+                                                         {&smoothnessKernel_, "uvopt_smoothness"},
+                                                         {&descend_, "uvopt_descend"},
+                                                         {&adam_, "uvopt_adam"},
+                                                         {&loss_, "uvopt_loss"}};
   const std::string options = uvoptBuildOptions(tuning);
   for (const auto& [kernel, name] : kernels) *kernel = device.kernel("uvopt.cl", name, options);
 }
@@ -75,7 +81,6 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   };
   part_ = padded(CL_MEM_READ_ONLY, 1, part.data);
   image_ = padded(CL_MEM_READ_ONLY, 16, image.data);
-  res_ = padded(CL_MEM_READ_WRITE, 16, nullptr);
   grad_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
   m_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
   v_ = padded(CL_MEM_READ_WRITE, 8, nullptr);
@@ -123,21 +128,20 @@ void UvOptimizer::computeGradient() {
   run(binScatter_, pixels, local_);
   setArgs(texture_, pos_, image_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, tex_);
   run(texture_, bins_, binLocal_);
-  setArgs(residual_, part_, pos_, image_, tex_, offsets_, tile_, texWidth_, res_);
-  run(residual_, pixels, local_);
-  setArgs(adjoint_, pos_, res_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
+  setArgs(adjoint_, pos_, image_, tex_, binStart_, binPixels_, offsets_, bins_, binsPerSide_, tile_, texWidth_, adj_);
   run(adjoint_, bins_, binLocal_);
-  setArgs(gradient_, part_, pos_, image_, res_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
+  setArgs(gradient_, part_, pos_, image_, tex_, adj_, offsets_, pixels, tile_, texWidth_, cImage_, grad_);
   run(gradient_, pixels, local_);
   setArgs(smoothnessKernel_, termBits_, posPadded_, margin_, width_, smoothness_, grad_);
   run(smoothnessKernel_, pixels, local_);
 }
 
 ObjectiveValue UvOptimizer::loss() {
-  // Uses the residuals of the last computeGradient().
+  // Uses the texture of the last computeGradient().
   auto& q = device_.queue();
   const int pixels = width_ * height_;
-  setArgs(loss_, part_, termBits_, posPadded_, margin_, res_, pixels, width_, cImage_, smoothness_, partial_);
+  setArgs(loss_, part_, termBits_, posPadded_, margin_, pos_, image_, tex_, offsets_, pixels, width_, tile_, texWidth_,
+          cImage_, smoothness_, partial_);
   launch(q, loss_, pixels, local_);
   const size_t groups = roundUp(pixels, local_) / local_;
   std::vector<cl_float4> partial(groups);
@@ -190,9 +194,9 @@ std::vector<std::pair<std::string, cl::Event>> UvOptimizer::enqueueStepPasses(co
 }
 
 const std::vector<std::string>& UvOptimizer::adamStepKernels() {
-  static const std::vector<std::string> names{"uvopt_bin_count",   "uvopt_bin_scan",   "uvopt_bin_scatter",
-                                              "uvopt_bin_texture", "uvopt_residual",   "uvopt_bin_adjoint",
-                                              "uvopt_gradient",    "uvopt_smoothness", "uvopt_adam"};
+  static const std::vector<std::string> names{"uvopt_bin_count",   "uvopt_bin_scan",    "uvopt_bin_scatter",
+                                              "uvopt_bin_texture", "uvopt_bin_adjoint", "uvopt_gradient",
+                                              "uvopt_smoothness",  "uvopt_adam"};
   return names;
 }
 

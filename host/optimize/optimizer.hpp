@@ -59,9 +59,9 @@ class UvOptimizer {
   Device& device_;
   size_t local_, binLocal_;  // uvoptTuning()'s values on this device
   int bin_, binRun_;
-  cl::Kernel binCount_, binScan_, binScatter_, texture_, residual_, adjoint_, termBitsKernel_, gradient_,
-      smoothnessKernel_, descend_, adam_, loss_;
-  cl::Buffer part_, pos_, image_, offsets_, tex_, res_, adj_, grad_, m_, v_, partial_;
+  cl::Kernel binCount_, binScan_, binScatter_, texture_, adjoint_, termBitsKernel_, gradient_, smoothnessKernel_,
+      descend_, adam_, loss_;
+  cl::Buffer part_, pos_, image_, offsets_, tex_, adj_, grad_, m_, v_, partial_;
   cl::Buffer termBits_;   // the smoothness terms each pixel takes part in (uvopt_terms)
   cl::Buffer posPadded_;  // pos_ with margins of margin_ positions (uvopt_smoothness)
   int margin_ = 0;
