@@ -10,7 +10,8 @@
 
 namespace tuv {
 
-constexpr int kMaxPart = 24;  // DensePose parts 1..24; 0 = background / invalid
+constexpr int kMaxPart = 24;                // DensePose parts 1..24; 0 = background / invalid
+constexpr int kPartClasses = kMaxPart + 1;  // background and the 24 parts: one-hot channels, G's part logits
 
 // Per pixel: part (0 = invalid), U and V in [0,1].
 struct UvMap {

@@ -1,5 +1,5 @@
 #pragma once
-// Raw UVs from today's DensePose (issue 19): detectron2's `apply_net.py dump` files. The dump is a
+// Raw UVs from today's DensePose: detectron2's `apply_net.py dump` files. The dump is a
 // pickle of torch tensors and detectron2 classes, so it is read by a small Python module
 // (host/io/densepose_dump.py, embedded in the binary, run with /usr/bin/python3 and Debian's
 // python3-torch) whose restricted unpickler refuses every class a dump does not hold: a pickle

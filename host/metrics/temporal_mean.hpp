@@ -1,5 +1,5 @@
 #pragma once
-// The trivial temporal baseline a generator with context must beat (issue 41): no training, each
+// The trivial temporal baseline a generator with context must beat: no training, each
 // pixel's raw U, V averaged over the frames t - r .. t + r where its raw part is frame t's part.
 // It steadies DensePose's frame-to-frame jitter where the person holds still, and follows the
 // part map of frame t exactly (a pixel keeps its part; one no part covers stays empty).

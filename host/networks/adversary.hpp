@@ -1,5 +1,5 @@
 #pragma once
-// What every phase does with a discriminator D (issue 14): G's adversarial term, BCE(D(fake), 1)
+// What every phase does with a discriminator D: G's adversarial term, BCE(D(fake), 1)
 // times its weight, with its gradient into the fake input; and D's own loss, BCE(D(real), 1) +
 // BCE(D(fake), 0), both from D's current weights, with D's gradients of it. The sigmoid is in the
 // loss (BceWithLogits), as the official sigmoid_cross_entropy_with_logits.

@@ -1,5 +1,5 @@
 #pragma once
-// The TemporalUV discriminators D_s, D_t, D_img (issue 14; the official tools/net.py
+// The TemporalUV discriminators D_s, D_t, D_img (the official tools/net.py
 // `discriminator`): a 4x4 convolution to C channels and ReLU; blocks of a 4x4 stride-2
 // convolution without bias (DiscriminatorShape::kernel: 4, the official's, for both), batch norm (always batch
 // statistics, as the official is_training=True; no learned scale) and ReLU; a per-pixel dense layer to one logit.

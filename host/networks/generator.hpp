@@ -1,5 +1,5 @@
 #pragma once
-// The TemporalUV generator G (issue 14; the official tools/net.py `generator`): raw IUV in,
+// The TemporalUV generator G (the official tools/net.py `generator`): raw IUV in,
 // coherent IUV out. Input N x (25 one-hot parts + U + V) x H x W (the SMPL-style input: U, V
 // alone, N x 2 x H x W); a K x K convolution to C
 // channels and LeakyReLU; B residual blocks (conv - LeakyReLU - conv - LeakyReLU, plus the
@@ -7,7 +7,7 @@
 // tanh is added to the input's U, V. Fully convolutional: any H, W. Not in the official: a part
 // skip, partSkip x the input's one-hot body parts added to their logits, so that G starts by
 // copying the raw part map, as it starts from the raw U, V, and learns where to change it.
-// Also not in the official: temporal context (issue 41), the input of frames t-k..t+k stacked
+// Also not in the official: temporal context, the input of frames t-k..t+k stacked
 // (frame t's channels first, then t-1 .. t-k, then t+1 .. t+k), the output frame t's; the skips
 // (U, V and the part skip) take frame t's; with `meanBase`, U, V's skip takes the mean of the
 // frames' U, V where their part is frame t's (ContextMean, the trivial baseline of tuv smooth).
@@ -15,6 +15,7 @@
 #include <memory>
 #include <vector>
 
+#include "host/core/uvmap.hpp"
 #include "host/nn/activation.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/context_mean.hpp"
@@ -25,15 +26,15 @@
 namespace tuv {
 
 struct GeneratorShape {
-  int parts = 25;         // one-hot part channels in, part logits out
-  int channels = 128;     // C
-  int blocks = 30;        // B (the official 20 for SMPL input)
-  int kernel = 7;         // K, every convolution (padding K / 2: the size is kept)
-  double slope = 0.2;     // LeakyReLU's
-  double partSkip = 0;    // x the input's one-hot body parts, added to their logits (0: the official)
-  bool partsIn = true;    // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
-  int context = 0;        // k: the neighbours on each side in the input (0: one frame, the official)
-  bool meanBase = false;  // U, V's skip from ContextMean, not frame t's (needs context and parts in)
+  int parts = kPartClasses;  // one-hot part channels in, part logits out
+  int channels = 128;        // C
+  int blocks = 30;           // B (the official 20 for SMPL input)
+  int kernel = 7;            // K, every convolution (padding K / 2: the size is kept)
+  double slope = 0.2;        // LeakyReLU's
+  double partSkip = 0;       // x the input's one-hot body parts, added to their logits (0: the official)
+  bool partsIn = true;       // the raw parts' one-hot in the input (false: the SMPL-style input, U, V alone)
+  int context = 0;           // k: the neighbours on each side in the input (0: one frame, the official)
+  bool meanBase = false;     // U, V's skip from ContextMean, not frame t's (needs context and parts in)
   int frameChannels() const { return (partsIn ? parts : 0) + 2; }  // one frame's share of the input
   int inputChannels() const { return frameChannels() * (2 * context + 1); }
   int outputChannels() const { return parts + 2; }

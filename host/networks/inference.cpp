@@ -9,7 +9,6 @@
 namespace tuv {
 
 namespace {
-constexpr int kParts = 25;
 
 struct Grid {
   int oy, ox, every, h, w;  // sub-grid pixel (y, x) is map pixel (oy + y every, ox + x every)
@@ -18,7 +17,7 @@ struct Grid {
 // Rows [y0, y1) x columns [x0, x1) of the sub-grid as G's input, 1 x 27 x h x w a frame (1 x 2 x
 // h x w, U, V alone, without `partsIn`), the frames' stacked.
 HostTensor inputOf(const std::vector<UvMap>& frames, const Grid& g, bool partsIn, int y0, int y1, int x0, int x1) {
-  const int h = y1 - y0, w = x1 - x0, parts = partsIn ? kParts : 0;
+  const int h = y1 - y0, w = x1 - x0, parts = partsIn ? kPartClasses : 0;
   const size_t plane = size_t(h) * w, channels = size_t(parts + 2);
   HostTensor t{{1, int64_t(channels * frames.size()), h, w},
                std::vector<float>(plane * channels * frames.size(), 0.0f)};
@@ -52,11 +51,11 @@ void writeOutput(const std::vector<float>& out, const Grid& g, int iy0, int iy1,
       // inside it and background outside.
       const int first = mask.empty() ? 0 : mask.at<uint8_t>(my, mx) != 0 ? 1 : -1;
       int best = std::max(first, 0);
-      for (int c = best + 1; first >= 0 && c < kParts; ++c)
+      for (int c = best + 1; first >= 0 && c < kPartClasses; ++c)
         if (out[c * plane + p] > out[best * plane + p]) best = c;
       map.part.at<uint8_t>(my, mx) = static_cast<uint8_t>(best);
-      const float u = std::clamp(out[kParts * plane + p], 0.0f, 1.0f),
-                  v = std::clamp(out[(kParts + 1) * plane + p], 0.0f, 1.0f);
+      const float u = std::clamp(out[kPartClasses * plane + p], 0.0f, 1.0f),
+                  v = std::clamp(out[(kPartClasses + 1) * plane + p], 0.0f, 1.0f);
       map.uv.at<cv::Vec2f>(my, mx) = best == 0 ? cv::Vec2f(0, 0) : cv::Vec2f(u, v);
     }
 }

@@ -1,5 +1,5 @@
 #pragma once
-// P^g: the generator on whole raw IUV maps (issue 14). G learnt at every k-th pixel
+// P^g: the generator on whole raw IUV maps. G learnt at every k-th pixel
 // (TrainOptions::every), so it runs on each of the k x k sub-grids of a map (offset oy, ox) apart:
 // every pixel gets its own prediction, at the scale G learnt, and the sub-grids are woven back
 // into the full map. A sub-grid larger than `tilePixels` runs in tiles with a halo of G's

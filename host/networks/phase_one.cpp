@@ -10,9 +10,7 @@
 namespace tuv {
 
 namespace {
-constexpr int kParts = 25;
 namespace ol = official_loss;
-constexpr double kUvScale2 = ol::kUvScale * ol::kUvScale;  // the 0..255 terms are quadratic in U, V
 }  // namespace
 
 LossSchedule LossSchedule::atStep(int step, const ScheduleRates& r) {
@@ -56,7 +54,7 @@ PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discr
       errorChange_(pool, Smoothness::Temporal),
       mask_(pool.device()),
       adversary_(pool) {
-  if (g.shape().parts != kParts) throw Error("phase one: a generator of the 25 DensePose parts expected");
+  if (g.shape().parts != kPartClasses) throw Error("phase one: a generator of the 25 DensePose parts expected");
   if (spatial.shape().inputChannels != 2 || temporal.shape().inputChannels != 6)
     throw Error("phase one: D_s takes 2 channels (U, V) and D_t 6 (a triplet of U, V)");
 }
@@ -106,7 +104,7 @@ void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const T
   losses_.l2 = l2_.forward(uv0, target0, foreground0);
   l2_.backward(uv0, target0, foreground0, ol::kUvL2 * schedule.l2, dUv0);
   losses_.gradient = gradient_.forward(uv0, target0);
-  gradient_.backward(uv0, target0, ol::kUvGradient * kUvScale2 * schedule.gradient, dUv0, GradientMode::Accumulate);
+  gradient_.backward(uv0, target0, ol::kUvGradient * ol::kUvL2 * schedule.gradient, dUv0, GradientMode::Accumulate);
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0, ceWeight0);
   crossEntropy_.backward(logits0, parts0, ceWeight0, ol::kCrossEntropy * schedule.crossEntropy, dLogits0);
   Tensor dGan(pool_, uv0.shape());
@@ -126,7 +124,7 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
   Tensor predicted(pool_, one), mask(pool_, one);
   mask_.partsFromLogits(logits, predicted);
   mask_.fromParts(predicted, mask);
-  const double w = kUvScale2 * schedule.smoothness;
+  const double w = ol::kUvL2 * schedule.smoothness;
   losses_.spatialSmoothness = spatialSmooth_.forward(uv, &mask);
   spatialSmooth_.backward(uv, &mask, ol::kSpatialSmoothness * w, dUv, GradientMode::Accumulate);
   losses_.temporalSmoothness = temporalSmooth_.forward(uv, &mask);
@@ -232,12 +230,12 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   requireShape(batch.uv, shaped(s.n, 2), "phase one", "target U, V");
   requireShape(batch.real, shaped(s.n, 3), "phase one", "real triplets");
 
-  Tensor out(pool_, shaped(s.n, kParts + 2)), logits(pool_, shaped(s.n, kParts)), uv(pool_, shaped(s.n, 2));
+  Tensor out(pool_, shaped(s.n, kPartClasses + 2)), logits(pool_, shaped(s.n, kPartClasses)), uv(pool_, shaped(s.n, 2));
   g_.forward(batch.input, out);
   channels_.split(out, {&logits, &uv});
 
-  Tensor uv0(pool_, shaped(b, 2)), target0(pool_, shaped(b, 2)), logits0(pool_, shaped(b, kParts));
-  Tensor parts0(pool_, shaped(b, 1)), dUv0(pool_, shaped(b, 2)), dLogits0(pool_, shaped(b, kParts));
+  Tensor uv0(pool_, shaped(b, 2)), target0(pool_, shaped(b, 2)), logits0(pool_, shaped(b, kPartClasses));
+  Tensor parts0(pool_, shaped(b, 1)), dUv0(pool_, shaped(b, 2)), dLogits0(pool_, shaped(b, kPartClasses));
   copyItems(uv, 0, uv0, 0, b);
   copyItems(batch.uv, 0, target0, 0, b);
   copyItems(logits, 0, logits0, 0, b);
@@ -279,7 +277,7 @@ void PhaseOne::temporalGradients(const TripletBatch& batch) {
   const Nchw s = nchwOf(batch.input, "phase one", "input");
   const int64_t b = s.n / 3;
   auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
-  Tensor out(pool_, shaped(s.n, kParts + 2)), logits(pool_, shaped(s.n, kParts)), uv(pool_, shaped(s.n, 2));
+  Tensor out(pool_, shaped(s.n, kPartClasses + 2)), logits(pool_, shaped(s.n, kPartClasses)), uv(pool_, shaped(s.n, 2));
   g_.forward(batch.input, out);
   channels_.split(out, {&logits, &uv});
   Tensor fakeTriplet(pool_, shaped(b, 6)), realTriplet(pool_, shaped(b, 6));

@@ -1,5 +1,5 @@
 #pragma once
-// Phase 1 of TemporalUV's training (issue 14; the official 5.model_training/0.training_with_UV.py):
+// Phase 1 of TemporalUV's training (the official 5.model_training/0.training_with_UV.py):
 // G on the three frames of each triplet, its supervised losses on the first frame, the UV
 // smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's.
 // Not in the official: the temporal L2 (LossSchedule::temporalL2), on all three frames, compares

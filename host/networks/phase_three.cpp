@@ -4,9 +4,7 @@
 
 namespace tuv {
 
-namespace {
-constexpr int kParts = 25;
-}
+namespace {}
 
 PhaseThree::PhaseThree(TensorPool& pool, Generator& g, PhaseOne& one, ImageTerms& image, const AdamOptions& options,
                        double gradientFloor)
@@ -29,7 +27,7 @@ void PhaseThree::step(const TripletBatch& batch, const LossSchedule& schedule) {
 void PhaseThree::imageGradients(const TripletBatch& batch, const LossSchedule& schedule) {
   const Nchw s = nchwOf(batch.input, "phase three", "input");
   auto shaped = [&](int channels) { return std::vector<int64_t>{s.n, channels, s.h, s.w}; };
-  Tensor out(pool_, shaped(kParts + 2)), dLogits(pool_, shaped(kParts)), dUv(pool_, shaped(2));
+  Tensor out(pool_, shaped(kPartClasses + 2)), dLogits(pool_, shaped(kPartClasses)), dUv(pool_, shaped(2));
   Tensor dOut(pool_, out.shape());
   g_.forward(batch.input, out);
   image_.render(batch, out);

@@ -1,5 +1,5 @@
 #pragma once
-// Phase 3 of TemporalUV's training (issue 14; the official 5.model_training/2.trianing_with_UV_img.py):
+// Phase 3 of TemporalUV's training (the official 5.model_training/2.trianing_with_UV_img.py):
 // everything together at the lower rate. One step is the official's three session calls, each on
 // the weights the one before left:
 //   1. G on phase 1's UV terms (LossSchedule::phaseThreeAtStep: the UV adversaries x30, no

@@ -6,7 +6,6 @@
 namespace tuv {
 
 namespace {
-constexpr int kParts = 25;
 constexpr double kColourScale = 255;  // the official images and T_o are 0..255
 constexpr double kImageL2 = 1e-2;     // img_loss * 1e-2
 constexpr double kImageGan = 10;      // gen_GAN_loss_img * 10
@@ -54,9 +53,9 @@ void ImageTerms::render(const TripletBatch& batch, const Tensor& out) {
   if (s.n % 3 != 0 || s.n == 0) throw Error("image terms: a batch of whole triplets (3B items) expected");
   if (batch.image.count() == 0) throw Error("image terms: a batch with the frames' colours expected (addFrames)");
   requireShape(batch.image, {s.n, kRenderChannels, s.h, s.w}, "image terms", "frames");
-  requireShape(out, {s.n, kParts + 2, s.h, s.w}, "image terms", "G's output");
+  requireShape(out, {s.n, kPartClasses + 2, s.h, s.w}, "image terms", "G's output");
   auto shaped = [&](int64_t items, int channels) { return std::vector<int64_t>{items, channels, s.h, s.w}; };
-  Tensor logits(pool_, shaped(s.n, kParts));
+  Tensor logits(pool_, shaped(s.n, kPartClasses));
   uv_ = Tensor(pool_, shaped(s.n, 2));
   partMap_ = Tensor(pool_, shaped(s.n, 1));
   frames_ = Tensor(pool_, shaped(s.n, kRenderChannels));
@@ -107,7 +106,7 @@ void PhaseTwo::step(const TripletBatch& batch) {
 
 void PhaseTwo::gradients(const TripletBatch& batch) {
   const Nchw s = nchwOf(batch.input, "phase two", "input");
-  Tensor out(pool_, {s.n, kParts + 2, s.h, s.w});
+  Tensor out(pool_, {s.n, kPartClasses + 2, s.h, s.w});
   g_.forward(batch.input, out);
   image_.render(batch, out);
   image_.discriminatorGradients();

@@ -1,5 +1,5 @@
 #pragma once
-// The image-space terms of TemporalUV's training (issue 14), and phase 2.
+// The image-space terms of TemporalUV's training, and phase 2.
 //
 // ImageTerms: G's parts and U, V on the three frames of each triplet render T_o
 // (host/nn/render.hpp), masked by where the real frames are not black (the official get_mask over

@@ -1,5 +1,5 @@
 #pragma once
-// TemporalUV's training schedule (issue 14): the three phases one after another, as the
+// TemporalUV's training schedule: the three phases one after another, as the
 // official three scripts run them, over one TrainingSet.
 //   phase 1  G, D_s, D_t (PhaseOne; Adam at `rate`)
 //   phase 2  D_img alone, G frozen (PhaseTwo; Adam at `rate`)
@@ -29,12 +29,9 @@ namespace tuv {
 //   paper       128     30     7       128        32    50000  50000 100000  1e-5     1e-6     100      1
 //   cpu          32      6     5        32         8     1800    150    350  2e-4     2e-5       1      1
 // (blocks with --input uv, the SMPL-style input: paper 20, as the paper's; cpu 6)
-// (the cpu preset's rates are the paper's x20: at 1e-5 its 1,800 steps leave G predicting
-// background almost everywhere; 2e-4 is DCGAN's rate with the same beta1 0.5. Its image-gradient
-// floor: the official 100 zeroes every image gradient of the small G (image_gradient_kept 0 on
-// the synth sequence), 1 keeps 1.3 % of them at the start of phase 3. Its rate is constant, as
-// the official's: --decay-from 0.5 helped synth v1 but cost synth v3 (the default) the drift bar
-// and the UBC v1 0.25 dB, one run each: docs/RESULTS.md, "What the cpu preset learns: the synthetic sequence".)
+// (why the cpu preset's rates are the paper's x20, its image-gradient floor 1 and its rate
+// constant: docs/RESULTS.md, "The cpu preset's rates and image-gradient floor" and "What the cpu
+// preset learns")
 // Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
 // the schedule (LossSchedule) scales them over the steps.
 struct LossWeights {

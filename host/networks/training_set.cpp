@@ -109,7 +109,7 @@ Tensor TrainingSet::frameInput(const std::vector<TripletDraw>& draws, int offset
   Tensor rawParts(pool_, shaped(1)), rawUv(pool_, shaped(2));
   channels.split(raw, {&rawParts, &rawUv});
   if (!partsIn_) return rawUv;
-  Tensor oneHot(pool_, shaped(25)), input(pool_, shaped(27));
+  Tensor oneHot(pool_, shaped(kPartClasses)), input(pool_, shaped(kPartClasses + 2));
   OneHot(pool_.device()).forward(rawParts, oneHot);
   channels.concat({&oneHot, &rawUv}, input);
   return input;

@@ -1,5 +1,5 @@
 #pragma once
-// The frames a generator trains on, on the device (issue 14): each frame's raw IUV (the
+// The frames a generator trains on, on the device: each frame's raw IUV (the
 // network's input) and its target IUV (P^f), and batches of triplets drawn from a seed as the
 // official next_train_batch draws them (host/nn/augment.hpp: one window and start frame per
 // triplet, the real triplets from the target by the random f).

@@ -1,5 +1,5 @@
 #pragma once
-// Element-wise activations of the network engine (issue 13), forward and backward on the device
+// Element-wise activations of the network engine, forward and backward on the device
 // (kernels/nn_activation.cl), with their C++ reference in double.
 #include <vector>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Adam for the network engine (issue 13): the paper's beta1 0.5, gradient-norm clipping over all
+// Adam for the network engine: the paper's beta1 0.5, gradient-norm clipping over all
 // parameters together, every step on the device (kernels/nn_adam.cl) with nothing copied to the
 // host. The global norm is summed in a fixed order, so a step gives the same bits every run.
 #include <vector>

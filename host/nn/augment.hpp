@@ -1,5 +1,5 @@
 #pragma once
-// Training data augmentation on the device for the network engine (issue 13)
+// Training data augmentation on the device for the network engine
 // (kernels/nn_augment.cl), with the C++ references. What the official code does, in
 // 5.model_training/0.training_with_UV.py (the same in 1.training_img_discriminator.py and
 // 2.trianing_with_UV_img.py), next_train_batch():

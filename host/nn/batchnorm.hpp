@@ -1,5 +1,5 @@
 #pragma once
-// 2-D batch normalisation of the network engine (issue 13) on the device
+// 2-D batch normalisation of the network engine on the device
 // (kernels/nn_batchnorm.cl), with the C++ reference in double. Per channel c, over N, H and W:
 //   y = gamma_c (x - mean_c) / sqrt(var_c + epsilon) + beta_c
 // Train mode: mean and var of the batch (var biased, divided by the count M = N H W), and the

@@ -1,5 +1,5 @@
 #pragma once
-// Channel concatenation and split of the network engine (issue 13) on the device
+// Channel concatenation and split of the network engine on the device
 // (kernels/nn_channels.cl), with the C++ reference in double. All tensors N x C x H x W with
 // the same N, H and W; the pieces' channels, in order, make up the whole's.
 //   concat: the generator's input (25 one-hot channels, U, V), a discriminator's triplets

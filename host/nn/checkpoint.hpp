@@ -1,5 +1,5 @@
 #pragma once
-// Checkpoints of the network engine (issue 13) in the safetensors format, so that Python's
+// Checkpoints of the network engine in the safetensors format, so that Python's
 // `safetensors` and a plain numpy reader open them: an 8-byte little-endian header length, a
 // JSON header {"name": {"dtype": "F32", "shape": [...], "data_offsets": [begin, end]}, ...,
 // "__metadata__": {"key": "text"}}, then the raw little-endian data, tensor after tensor, in

@@ -1,5 +1,5 @@
 #pragma once
-// The U, V base of a generator with temporal context (issue 41, `tuv train --uv-base mean`) on the
+// The U, V base of a generator with temporal context (`tuv train --uv-base mean`) on the
 // device (kernels/nn_context_mean.cl), with the C++ reference in double: each pixel's U, V
 // averaged over the frames of the input whose part there is frame t's, the trivial baseline of
 // `tuv smooth` (host/metrics/temporal_mean.hpp) on G's input. G adds its residual to this rather

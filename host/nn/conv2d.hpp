@@ -1,5 +1,5 @@
 #pragma once
-// 2-D convolution of the network engine (issue 13), forward and backward (dW, db, dx), with a
+// 2-D convolution of the network engine, forward and backward (dW, db, dx), with a
 // C++ reference in double. Two ways to run it, the same arithmetic:
 //   Packed   the columns of x written straight into the packed GEMM's panels (kernels/nn_conv.cl,
 //            nn_gemm.cl), a chunk of images at a time so the columns fit kColumnBudget;

@@ -1,5 +1,5 @@
 #pragma once
-// Data-parallel training steps over several devices (issue 13). A batch is cut into a fixed
+// Data-parallel training steps over several devices. A batch is cut into a fixed
 // number of shards; shard s runs on device s mod D, every device on its own thread with its own
 // replica of the model. The shards' gradients are added on the host in shard order, Adam steps
 // on replica 0, and its new weights go to the other replicas. The arithmetic depends on the

@@ -1,5 +1,5 @@
 #pragma once
-// Fully connected layer of the network engine (issue 13) on the device (kernels/nn_dense.cl),
+// Fully connected layer of the network engine on the device (kernels/nn_dense.cl),
 // with the C++ reference in double. x (N x C x H x W) is read as N x F x P and
 //   y[n, o, p] = sum_f W[o, f] x[n, f, p] + b[o]       (W: O x F, b: O)
 // Flatten: F = C H W, P = 1, y is N x O x 1 x 1 (the brief's head: F = 128 x 2 x 2, O = 1).

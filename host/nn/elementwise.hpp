@@ -1,5 +1,5 @@
 #pragma once
-// Element-wise tensor arithmetic of the network engine (issue 13) on the device
+// Element-wise tensor arithmetic of the network engine on the device
 // (kernels/nn_elementwise.cl), with the C++ reference in double: the residual add, the sum of
 // gradients where branches meet, and scaling by a constant. Tensors of any shape, all the same.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// The packed GEMM of the network engine (issue 13, kernels/nn_gemm.cl): C (+)= A B (+ bias),
+// The packed GEMM of the network engine (kernels/nn_gemm.cl): C (+)= A B (+ bias),
 // with A packed into row groups and B into column panels first, so that the multiply reads
 // memory in order and keeps its tile in registers. It is what Conv2d runs on CPU devices, where
 // it measures several times faster than clBLAST's untuned kernels (`tuv bench`, conv_packed against conv_clblast).

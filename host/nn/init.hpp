@@ -1,5 +1,5 @@
 #pragma once
-// Seeded weight initialisation for the network engine (issue 13): He (Kaiming) normal for layers
+// Seeded weight initialisation for the network engine: He (Kaiming) normal for layers
 // followed by a (leaky) ReLU, Xavier (Glorot) uniform otherwise. The generator is written out
 // (splitmix64 and Box-Muller) rather than std::normal_distribution, whose values differ between
 // standard libraries: the same seed gives the same bits everywhere.

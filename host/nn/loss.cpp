@@ -11,8 +11,7 @@
 namespace tuv {
 
 namespace {
-constexpr int kLossChunk = 256;         // terms per work-item of nn_loss_chunk_sums; LOSS_CHUNK
-constexpr int kClasses = kMaxPart + 1;  // background and the DensePose parts; PARTS
+constexpr int kLossChunk = 256;  // terms per work-item of nn_loss_chunk_sums; LOSS_CHUNK
 constexpr size_t kLocal = 64;
 
 constexpr long smoothPartBits() {
@@ -23,7 +22,7 @@ constexpr long smoothPartBits() {
 
 std::string lossBuildOptions() {
   return buildOptions({{"LOSS_CHUNK", kLossChunk},
-                       {"PARTS", kClasses},
+                       {"PARTS", kPartClasses},
                        {"SMOOTH_PARTS", smoothPartBits()},
                        {"EDGE_RADIUS", official_loss::kSmoothEdgeRadius}});
 }
@@ -101,9 +100,9 @@ namespace {
 // logits N x 25 x H x W and a per-pixel tensor (`what`) N x 1 x H x W.
 void checkClassLogits(const char* loss, const Tensor& logits, const char* what, const Tensor& perPixel) {
   requireImage(loss, "logits", logits);
-  if (logits.shape()[1] != kClasses)
+  if (logits.shape()[1] != kPartClasses)
     throw Error(std::string(loss) + ": logits of shape " + shapeText(logits.shape()) + " need " +
-                std::to_string(kClasses) + " channels");
+                std::to_string(kPartClasses) + " channels");
   requireShape(loss, what, perPixel.shape(), withChannels(logits.shape(), 1));
 }
 }  // namespace
@@ -410,11 +409,11 @@ double crossEntropyReference(const RefTensor& logits, const RefTensor& target, s
   clearGradient(gradient, logits.data.size());
   double sum = 0;
   for (size_t p = 0; p < pixels; ++p) {
-    const size_t base = (p / plane) * kClasses * plane + p % plane;
+    const size_t base = (p / plane) * kPartClasses * plane + p % plane;
     double m = -INFINITY;
-    for (int c = 0; c < kClasses; ++c) m = std::max(m, logits.data[base + c * plane]);
+    for (int c = 0; c < kPartClasses; ++c) m = std::max(m, logits.data[base + c * plane]);
     double z = 0;
-    for (int c = 0; c < kClasses; ++c) z += std::exp(logits.data[base + c * plane] - m);
+    for (int c = 0; c < kPartClasses; ++c) z += std::exp(logits.data[base + c * plane] - m);
     const double t = target.data[p];
     if (!(t >= 0 && t <= kMaxPart && t == std::floor(t))) {
       sum = kNaN;
@@ -424,7 +423,7 @@ double crossEntropyReference(const RefTensor& logits, const RefTensor& target, s
     const double w = pixelWeight ? pixelWeight->data[p] : 1;
     sum += w * (m + std::log(z) - logits.data[base + k * plane]);
     if (gradient)
-      for (int c = 0; c < kClasses; ++c)
+      for (int c = 0; c < kPartClasses; ++c)
         (*gradient)[base + c * plane] = (std::exp(logits.data[base + c * plane] - m) / z - (c == k)) * w / pixels;
   }
   return sum / pixels;
@@ -537,9 +536,9 @@ RefTensor partsFromLogitsReference(const RefTensor& logits) {
   const int64_t plane = planeOf(shape);
   RefTensor parts{shape, std::vector<double>(shape[0] * plane)};
   for (size_t p = 0; p < parts.data.size(); ++p) {
-    const size_t base = (p / plane) * kClasses * plane + p % plane;
+    const size_t base = (p / plane) * kPartClasses * plane + p % plane;
     int best = 0;
-    for (int c = 1; c < kClasses; ++c)
+    for (int c = 1; c < kPartClasses; ++c)
       if (logits.data[base + c * plane] > logits.data[base + best * plane]) best = c;
     parts.data[p] = best;
   }

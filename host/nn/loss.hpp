@@ -1,5 +1,5 @@
 #pragma once
-// Losses of the network engine (issue 13), on the device (kernels/nn_loss.cl), each with a C++
+// Losses of the network engine, on the device (kernels/nn_loss.cl), each with a C++
 // reference in double (for the tests). Every loss has
 //   Tensor forward(inputs...)      the loss as a 1-element device tensor; nothing is copied to the
 //                                  host (download it to read it);

@@ -1,5 +1,5 @@
 #pragma once
-// What training needs of a network (issue 13): its parameters by name and their gradients, in
+// What training needs of a network: its parameters by name and their gradients, in
 // one fixed order, and their checkpoint tensors. A network (the generator, a discriminator, a
 // test's small net) owns its layers and implements these two lists.
 #include <string>

@@ -1,6 +1,6 @@
 #pragma once
 // Differentiable rendering of a texture atlas through predicted UVs for the network engine
-// (issue 13), on the device (kernels/nn_render.cl), with its C++ reference in double: the image
+//, on the device (kernels/nn_render.cl), with its C++ reference in double: the image
 // losses see the generator's UVs through it.
 //
 // Tensors (NCHW float32):

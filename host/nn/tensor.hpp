@@ -1,5 +1,5 @@
 #pragma once
-// Device tensors of the network engine (issue 13): float32, NCHW, contiguous, in buffers taken
+// Device tensors of the network engine: float32, NCHW, contiguous, in buffers taken
 // from a per-device pool. A training step allocates the same sizes every time, so the pool keeps
 // released buffers by size and hands them out again instead of going back to the driver; a
 // tensor returns its buffer when it is destroyed. Host copies only through upload/download.

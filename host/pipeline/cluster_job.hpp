@@ -1,5 +1,5 @@
 #pragma once
-// `tuv cluster` (issue 15): a `tuv run` as SLURM batch jobs, with SLURM doing the launching. One
+// `tuv cluster`: a `tuv run` as SLURM batch jobs, with SLURM doing the launching. One
 // job array runs the per-frame stages, a task per shard (each `tuv run` finds its shard in
 // SLURM_ARRAY_TASK_ID); a job that depends on it (afterok) runs the stages that need every frame.
 // Both are plain `tuv run`s of one config into one run folder, so a task that is requeued, run

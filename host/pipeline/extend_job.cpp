@@ -37,8 +37,9 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
-  // Measured on PoCL: 1 byte per atlas texel and 40 per frame pixel of peak memory per thread.
-  requireFrameMemory("extend", AtlasLayout::densePose(job.params.tile), frames.read(0).size(), 4, 64,
+  // Measured: 1 byte per atlas texel and 40 per frame pixel per thread.
+  constexpr WorkerMemory kPerThread{4, 64};
+  requireFrameMemory("extend", AtlasLayout::densePose(job.params.tile), frames.read(0).size(), kPerThread,
                      job.shard.select(frames.size()).size(), {},
                      static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   makeOutputFolder(job.out);

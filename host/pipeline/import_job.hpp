@@ -1,5 +1,5 @@
 #pragma once
-// `tuv import densepose` (issue 19): a detectron2 DensePose dump (host/io/densepose_dump.hpp) as
+// `tuv import densepose`: a detectron2 DensePose dump (host/io/densepose_dump.hpp) as
 // one full-frame raw IUV per frame, which the other stages take as --iuv. Each frame pairs with
 // the dump entry whose file's stem is its name (other entries are left out); the frames give the
 // sizes. Nothing is written

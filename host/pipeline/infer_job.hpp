@@ -1,5 +1,5 @@
 #pragma once
-// `tuv infer` (issue 14): P^g, the trained generator's IUV for any frames, from their raw IUV
+// `tuv infer`: P^g, the trained generator's IUV for any frames, from their raw IUV
 // alone (host/networks/inference.hpp: full frames, every pixel, tiled when large). With the
 // frames, the person's mask (MaskOptions, as every stage takes it) is the silhouette: each pixel
 // in it gets a body part, none outside; without, G's own part map is. Frames are

@@ -25,8 +25,8 @@ size_t findFrame(const FrameSequence& frames, const std::string& spec, const std
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices) { selectDevices(listDevices(), effectiveDeviceSpec(devices)); }
 
-void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, double perTexel,
-                        double perPixel, size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers) {
+void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, WorkerMemory worker,
+                        size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers) {
   frames = std::max<size_t>(frames, 1);
   if (devices.size() > frames) devices.resize(frames);
   cpuWorkers = static_cast<int>(std::min<size_t>(std::max(cpuWorkers, 0), frames));
@@ -35,7 +35,7 @@ void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Si
   need.job = job;
   need.cause = "--tile " + std::to_string(atlas.tile) + " and " + std::to_string(frame.width) + "x" +
                std::to_string(frame.height) + " frames";
-  need.perWorker = MemoryNeed::estimate(perTexel, texels, perPixel, pixels);
+  need.perWorker = MemoryNeed::estimate(worker.perTexel, texels, worker.perPixel, pixels);
   need.largestBuffer = uint64_t(texels) * 16;
   requireMemory(need, devices, cpuWorkers);
 }

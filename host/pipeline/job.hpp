@@ -59,13 +59,19 @@ void validateJob(const Job& job, TileOf tileOf) {
 // A bad --devices is a usage error: say so before reading inputs or creating folders.
 void checkDeviceSpec(const std::string& devices);
 
+// What one worker of a job holds at once, in bytes per atlas texel and per frame pixel: its peak
+// resident memory measured on PoCL (2 frames, tiles 256 and 1024, frames 128² and 512²), rounded
+// up. Each job's constant gives the measurement beside it.
+struct WorkerMemory {
+  double perTexel, perPixel;
+};
+
 // Refuses, before anything is written, a job whose workers would not fit in memory
-// (host/runtime/memory_budget.hpp). Each worker holds about `perTexel` bytes per texel of `atlas`
-// and `perPixel` per pixel of a `frame`-sized frame (measured for the job), its largest buffer a
-// float4 atlas. The workers: one per device of `devices`, plus `cpuWorkers`, and no more than
-// `frames` (a worker takes one frame at a time).
-void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, double perTexel,
-                        double perPixel, size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers = 0);
+// (host/runtime/memory_budget.hpp): each holds `worker` for `atlas` and a `frame`-sized frame,
+// its largest buffer a float4 atlas. The workers: one per device of `devices`, plus
+// `cpuWorkers`, and no more than `frames` (a worker takes one frame at a time).
+void requireFrameMemory(const std::string& job, const AtlasLayout& atlas, cv::Size frame, WorkerMemory worker,
+                        size_t frames, std::vector<DeviceInfo> devices, int cpuWorkers = 0);
 
 // The frames of `frames` whose output is not finished (host/io/finished_outputs.hpp): never
 // written, damaged since, or written without a record.

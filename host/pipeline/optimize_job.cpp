@@ -67,9 +67,9 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
   // A shard's frames only: with --shard, the stage before may have made only those.
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv, job.shard.select(frames.size()));
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
-  // Allocated per worker: two float4 atlases (32 bytes a texel); peak memory measured on PoCL: up
-  // to 360 bytes per frame pixel.
-  requireFrameMemory("optimize", AtlasLayout::densePose(job.tile), frames.read(0).size(), 40, 400,
+  // Measured: two float4 atlases allocated (32 bytes a texel), up to 360 bytes per frame pixel.
+  constexpr WorkerMemory kPerWorker{40, 400};
+  requireFrameMemory("optimize", AtlasLayout::densePose(job.tile), frames.read(0).size(), kPerWorker,
                      job.shard.select(frames.size()).size(), selectedDevices(job.devices));
   makeOutputFolder(job.out);
   const FileLock writing = claimOutputFolder(job.out, job.record);

@@ -386,9 +386,10 @@ RelocateReport runRelocateJob(const RelocateJob& job) {
   validateJob(job, [](RelocateJob& j) -> int& { return j.tile; });
   checkRelocateJob(job);
   FrameSequence frames = FrameSequence::open(job.frames);
-  // Measured on PoCL: 170 bytes per atlas texel (T_o and the textures it grows from) and 50 per
-  // frame pixel of peak memory; independent frames: that for each device, else on the first.
-  requireFrameMemory("relocate", AtlasLayout::densePose(job.tile), frames.read(0).size(), 188, 64,
+  // Measured: 170 bytes per atlas texel (T_o and the textures it grows from) and 50 per frame
+  // pixel; independent frames: that for each device, else on the first.
+  constexpr WorkerMemory kPerWorker{188, 64};
+  requireFrameMemory("relocate", AtlasLayout::densePose(job.tile), frames.read(0).size(), kPerWorker,
                      job.independent ? frames.size() : 1, selectedDevices(job.devices));
   return RelocateRun(job, std::move(frames)).run();
 }

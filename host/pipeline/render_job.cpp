@@ -120,8 +120,9 @@ JobReport renderSequence(const RenderJob& job) {
   const std::optional<FrameSequence> frames = pairFrames(job, params, iuvFiles, names, frameOf);
   const MaskOptions masks = frames ? withClipMasks(job.masks, *frames, job.iuv, job.quiet) : job.masks;
   const std::vector<fs::path> keepFiles = keepIuvFiles(job, params, frames.has_value(), names);
-  // Measured on PoCL: 31 bytes per atlas texel and 57 per frame pixel of peak memory per worker.
-  requireFrameMemory("render", params.atlas, readIuv(iuvFiles.front()).size(), 36, 64,
+  // Measured: 31 bytes per atlas texel and 57 per frame pixel.
+  constexpr WorkerMemory kPerWorker{36, 64};
+  requireFrameMemory("render", params.atlas, readIuv(iuvFiles.front()).size(), kPerWorker,
                      job.shard.select(iuvFiles.size()).size(), selectedDevices(job.devices));
 
   const std::string ext = lowerExtension(job.out);

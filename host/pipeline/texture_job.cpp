@@ -15,8 +15,9 @@ JobReport runTextureJob(const TextureJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
-  // Measured on PoCL: 69 bytes per atlas texel and 57 per frame pixel of peak memory per worker.
-  requireFrameMemory("texture", job.params.atlas, frames.read(0).size(), 76, 64,
+  // Measured: 69 bytes per atlas texel and 57 per frame pixel.
+  constexpr WorkerMemory kPerWorker{76, 64};
+  requireFrameMemory("texture", job.params.atlas, frames.read(0).size(), kPerWorker,
                      job.frame.empty() ? job.shard.select(frames.size()).size() : 1, selectedDevices(job.devices));
   JobReport report;
   std::vector<fs::path> outputs(frames.size());

@@ -505,7 +505,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   const nlohmann::json existing = fs::exists(modelFile) ? readModelJson(modelFile) : nlohmann::json();
   in.inputMap = inputMapOf(existing, modelFile, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
-  // Refused before the model folder is made (issue 39: a model.json left behind blocked the next train).
+  // Refused before the model folder is made (a model.json left behind would block the next train).
   const cv::Size trained = trainedSize(in, options);
   if (options.crop > std::min(trained.width, trained.height))
     throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames trained on (" +

@@ -1,5 +1,5 @@
 #pragma once
-// `tuv train` (issue 14): the TemporalUV generator trained on a finished `tuv run` folder.
+// `tuv train`: the TemporalUV generator trained on a finished `tuv run` folder.
 // Network input: each frame's raw IUV (the run's input); target: its P^f (RUN/relocate/<frame>.npy);
 // image terms (v3): the frames, black outside their masks, and T_o (RUN/relocate/texture/texture.png).
 // The run's input comes from RUN/run.json (written by `tuv run`), or from --frames and --iuv.

@@ -1,5 +1,5 @@
 #pragma once
-// `tuv tryon` (issue 14): virtual try-on. The trained generator gives coherent UVs (P^g) for the
+// `tuv tryon`: virtual try-on. The trained generator gives coherent UVs (P^g) for the
 // poses of RAW, which may come from another video; the garment and person it learnt are then
 // rendered with ATLAS (T_o, or a new pattern in T_o's layout) through them. With the driving
 // video's frames, the person's silhouette in them bounds G's output as in `tuv infer --frames`
