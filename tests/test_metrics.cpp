@@ -148,7 +148,7 @@ TEST_CASE("T-diff's motion on the host gives the bits of the device's gather", "
       b.uv.part.at<uint8_t>(3, 5 + static_cast<int>(k)) = 2;
       b.uv.uv.at<cv::Vec2f>(3, 5 + static_cast<int>(k)) = edges[k];
     }
-    const TexelPositions prev = texelPositionsOf(a.uv, atlas), cur = texelPositionsOf(b.uv, atlas);
+    const TexelPixelPositions prev = texelPixelPositions(a.uv, atlas), cur = texelPixelPositions(b.uv, atlas);
     // The texels' motion over the whole atlas, every texel weighing fully, gathered by the kernel.
     cv::Mat motion(atlas.size(), CV_32FC4);
     for (int y = 0; y < motion.rows; ++y)
@@ -176,6 +176,6 @@ TEST_CASE("T-diff's motion on the host gives the bits of the device's gather", "
   }
   UvMap beyond(8, 8);
   beyond.part.at<uint8_t>(2, 2) = 25;  // a part the atlas has no tile for
-  const TexelPositions none = texelPositionsOf(UvMap(8, 8), AtlasLayout::densePose(8));
+  const TexelPixelPositions none = texelPixelPositions(UvMap(8, 8), AtlasLayout::densePose(8));
   CHECK_THROWS_WITH(pixelMotion(none, none, beyond, AtlasLayout::densePose(8)), Catch::Contains("only 24 tiles"));
 }

@@ -240,7 +240,7 @@ TEST_CASE("coarse to fine: the moves found on smaller copies carry down and the 
   std::vector<LossRecord> curve;
   const UvMap out = opt.optimize(image, start, scene.atlas(), params, &curve);
   const ObjectiveValue before =
-      evaluateObjective({scene.atlas(), image, start.part}, texelPositions(start, 64), params.weights);
+      evaluateObjective({scene.atlas(), image, start.part}, pixelTilePositions(start, 64), params.weights);
   CHECK(curve.back().value.total() < before.total());
   CHECK(cv::countNonZero(out.part != start.part) == 0);  // parts stay fixed
   double lo, hi;

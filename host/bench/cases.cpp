@@ -200,7 +200,7 @@ Prepared uvoptTorch(FrameSize s, int steps) {
   cv::Mat bgr;
   cv::cvtColor(in.problem.image, bgr, cv::COLOR_BGRA2BGR);
   writeFloatNpy(scratch.path / "image.npy", bgr);
-  writeIuvNpy(scratch.path / "iuv.npy", fromTexelPositions(in.positions, in.problem.part, in.problem.atlas.tile));
+  writeIuvNpy(scratch.path / "iuv.npy", fromPixelTilePositions(in.positions, in.problem.part, in.problem.atlas.tile));
   Prepared p;
   p.work = {double(cv::countNonZero(in.problem.part)), UvOptRoutine::bytesPerStep(in), UvOptRoutine::flopsPerStep(in)};
   pythonBaseline(uvoptTorchSource(),

@@ -31,7 +31,7 @@ UvOptInputs UvOptRoutine::benchmarkInputs(cv::Size frame) {
   const AtlasLayout atlas = AtlasLayout::densePose(200);
   const UvMap uv = blockUvMap(frame.width, frame.height);
   const cv::Mat image = gatherReference(uv, patternedAtlas(atlas.tile), atlas, Sampling::Bilinear);
-  return {{atlas, image, uv.part}, texelPositions(uv, atlas.tile)};
+  return {{atlas, image, uv.part}, pixelTilePositions(uv, atlas.tile)};
 }
 
 ObjectiveValue UvOptRoutine::run(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w,
@@ -56,9 +56,9 @@ cv::Mat UvOptRoutine::descentMoves(UvOptimizer& opt, const UvOptInputs& in, cons
   params.lossEvery = 0;
   const int tile = in.problem.atlas.tile;
   // The device starts from float UVs: its moves are measured from where those put the pixels.
-  const UvMap start = fromTexelPositions(in.positions, in.problem.part, tile);
-  const cv::Mat from = texelPositions(start, tile);
-  return texelPositions(opt.optimize(in.problem.image, start, in.problem.atlas, params), tile) - from;
+  const UvMap start = fromPixelTilePositions(in.positions, in.problem.part, tile);
+  const cv::Mat from = pixelTilePositions(start, tile);
+  return pixelTilePositions(opt.optimize(in.problem.image, start, in.problem.atlas, params), tile) - from;
 }
 
 cv::Mat UvOptRoutine::descentMovesReference(const UvOptInputs& in, const ObjectiveWeights& w, int steps, double rate) {
@@ -77,15 +77,15 @@ cv::Mat UvOptRoutine::descentMovesReference(const UvOptInputs& in, const Objecti
 std::vector<cv::Mat> UvOptRoutine::adamPositions(UvOptimizer& opt, const UvOptInputs& in, const ObjectiveWeights& w,
                                                  int steps, double rate) {
   const int tile = in.problem.atlas.tile;
-  const UvMap start = fromTexelPositions(in.positions, in.problem.part, tile);
-  std::vector<cv::Mat> after{texelPositions(start, tile)};
+  const UvMap start = fromPixelTilePositions(in.positions, in.problem.part, tile);
+  std::vector<cv::Mat> after{pixelTilePositions(start, tile)};
   OptimizeParams params;
   params.weights = w;
   params.rate = rate;
   params.lossEvery = 0;
   for (int k = 1; k <= steps; ++k) {
     params.steps = k;  // every run starts afresh (zero moments) from the same UVs
-    after.push_back(texelPositions(opt.optimize(in.problem.image, start, in.problem.atlas, params), tile));
+    after.push_back(pixelTilePositions(opt.optimize(in.problem.image, start, in.problem.atlas, params), tile));
   }
   return after;
 }

@@ -96,14 +96,14 @@ double temporalFlowError(const cv::Mat& outPrev8, const cv::Mat& outCur8, const 
   return flowDistance(tofFlow(outPrev8, outCur8), tofFlow(refPrev8, refCur8));
 }
 
-TexelPositions texelPositionsOf(const UvMap& uv, const AtlasLayout& atlas) {
+TexelPixelPositions texelPixelPositions(const UvMap& uv, const AtlasLayout& atlas) {
   thread_local cv::Mat coords;  // each pixel's own position, made once per frame size and thread
   if (coords.size() != uv.size()) {
     coords.create(uv.size(), CV_32FC4);
     for (int y = 0; y < coords.rows; ++y)
       for (int x = 0; x < coords.cols; ++x) coords.at<cv::Vec4f>(y, x) = {float(x), float(y), 0, 1};
   }
-  TexelPositions p;
+  TexelPixelPositions p;
   // On the host: a frame covers a small part of the atlas, and the kernel's splat would clear,
   // resolve and read back all of it (the same bits either way).
   p.positions = splatSparse(coords, uv, atlas);
@@ -129,14 +129,15 @@ TexelPositions texelPositionsOf(const UvMap& uv, const AtlasLayout& atlas) {
 TDiff temporalDifference(const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
                          const AtlasLayout& atlas) {
   CV_Assert(uvPrev.size() == uvCur.size());
-  return temporalDifference(texelPositionsOf(uvPrev, atlas), texelPositionsOf(uvCur, atlas), uvCur, renderPrev8,
+  return temporalDifference(texelPixelPositions(uvPrev, atlas), texelPixelPositions(uvCur, atlas), uvCur, renderPrev8,
                             renderCur8, atlas);
 }
 
 // Only the four texels around each pixel are differenced, not the whole atlas.
-cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const UvMap& uv, const AtlasLayout& atlas) {
+cv::Mat pixelMotion(const TexelPixelPositions& prev, const TexelPixelPositions& cur, const UvMap& uv,
+                    const AtlasLayout& atlas) {
   checkParts(uv, atlas);
-  for (const TexelPositions* t : {&prev, &cur})
+  for (const TexelPixelPositions* t : {&prev, &cur})
     CV_Assert(t->positions.type() == CV_32FC4 && t->positions.size() == atlas.size() && t->positions.isContinuous());
   const int tile = atlas.tile, width = atlas.width();
   const std::vector<int32_t> offsets = atlas.tileOffsetTable();
@@ -162,8 +163,9 @@ cv::Mat pixelMotion(const TexelPositions& prev, const TexelPositions& cur, const
   return v;
 }
 
-TDiff temporalDifference(const TexelPositions& texelsPrev, const TexelPositions& texelsCur, const UvMap& uvCur,
-                         const cv::Mat& renderPrev8, const cv::Mat& renderCur8, const AtlasLayout& atlas) {
+TDiff temporalDifference(const TexelPixelPositions& texelsPrev, const TexelPixelPositions& texelsCur,
+                         const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
+                         const AtlasLayout& atlas) {
   CV_Assert(renderPrev8.size() == uvCur.size() && renderCur8.size() == uvCur.size());
   // Texels seen in both frames; the others' motion is unknown (a part coming into view).
   const cv::Mat seenBoth = texelsCur.seen & texelsPrev.seen;

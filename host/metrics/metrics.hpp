@@ -71,21 +71,22 @@ struct TDiff {
 };
 TDiff temporalDifference(const UvMap& uvPrev, const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
                          const AtlasLayout& atlas);
-// The same from each frame's texel positions (what T-diff's motion is made of: each texel's
+// The same from each frame's texel pixel positions (what T-diff's motion is made of: each texel's
 // pixel position through a UV map, holes filled, and which texels the frame saw), so that a
 // sequence computes each frame's once rather than for both of its pairs.
-struct TexelPositions {
+struct TexelPixelPositions {
   cv::Mat positions;  // CV_32FC4 atlas: (x, y, 0, weight)
   cv::Mat seen;       // CV_8UC1 atlas: 255 where the frame's pixels covered the texel
 };
 // Both are computed on the host, in the kernels' arithmetic (splatSparse, warp.cl's gather):
 // a frame covers a small part of the atlas, and the device would handle all of it.
-TexelPositions texelPositionsOf(const UvMap& uv, const AtlasLayout& atlas);
-TDiff temporalDifference(const TexelPositions& texelsPrev, const TexelPositions& texelsCur, const UvMap& uvCur,
-                         const cv::Mat& renderPrev8, const cv::Mat& renderCur8, const AtlasLayout& atlas);
+TexelPixelPositions texelPixelPositions(const UvMap& uv, const AtlasLayout& atlas);
+TDiff temporalDifference(const TexelPixelPositions& texelsPrev, const TexelPixelPositions& texelsCur,
+                         const UvMap& uvCur, const cv::Mat& renderPrev8, const cv::Mat& renderCur8,
+                         const AtlasLayout& atlas);
 // v(x) of the pixels of `uvCur` (CV_32FC2; 0 without a UV): the texels' motion, current minus
 // previous position, looked up bilinearly as warp.cl's gather does, every texel weighing fully.
-cv::Mat pixelMotion(const TexelPositions& texelsPrev, const TexelPositions& texelsCur, const UvMap& uvCur,
+cv::Mat pixelMotion(const TexelPixelPositions& texelsPrev, const TexelPixelPositions& texelsCur, const UvMap& uvCur,
                     const AtlasLayout& atlas);
 
 }  // namespace tuv

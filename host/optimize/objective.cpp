@@ -6,7 +6,7 @@
 
 namespace tuv {
 
-cv::Mat texelPositions(const UvMap& uv, int tile) {
+cv::Mat pixelTilePositions(const UvMap& uv, int tile) {
   cv::Mat p(uv.size(), CV_64FC2, cv::Scalar(0, 0));
   const double span = tile - 1;
   for (int y = 0; y < uv.height(); ++y)
@@ -18,7 +18,7 @@ cv::Mat texelPositions(const UvMap& uv, int tile) {
   return p;
 }
 
-UvMap fromTexelPositions(const cv::Mat& positions, const cv::Mat& part, int tile) {
+UvMap fromPixelTilePositions(const cv::Mat& positions, const cv::Mat& part, int tile) {
   UvMap uv(part.cols, part.rows);
   part.copyTo(uv.part);
   const double span = tile - 1;

@@ -48,9 +48,9 @@ struct SmoothnessCounts {
 };
 SmoothnessCounts countSmoothnessTerms(const cv::Mat& part);
 
-// Texel positions (CV_64FC2) of a UV map's valid pixels, and back.
-cv::Mat texelPositions(const UvMap& uv, int tile);
-UvMap fromTexelPositions(const cv::Mat& positions, const cv::Mat& part, int tile);
+// Per valid pixel of a UV map, the texel position (CV_64FC2) its UV points at inside its part's tile, and back.
+cv::Mat pixelTilePositions(const UvMap& uv, int tile);
+UvMap fromPixelTilePositions(const cv::Mat& positions, const cv::Mat& part, int tile);
 
 // L at `positions` (CV_64FC2, texel positions; pixels with part 0 ignored); with `gradient`
 // (CV_64FC2, same size) also dL/dp.

@@ -298,7 +298,7 @@ UvMap UvOptimizer::optimize(const cv::Mat& image, const UvMap& uv, const AtlasLa
 
 UvMap UvOptimizer::optimizeBox(const cv::Mat& image, const UvMap& uv, const AtlasLayout& atlas,
                                const OptimizeParams& params, std::vector<LossRecord>* curve) {
-  std::vector<Level> pyramid{{image, uv.part, texelPositions(uv, atlas.tile)}};
+  std::vector<Level> pyramid{{image, uv.part, pixelTilePositions(uv, atlas.tile)}};
   while (static_cast<int>(pyramid.size()) < params.levels && pyramid.back().part.cols >= 64 &&
          pyramid.back().part.rows >= 64)
     pyramid.push_back(halve(pyramid.back()));
@@ -318,7 +318,7 @@ UvMap UvOptimizer::optimizeBox(const cv::Mat& image, const UvMap& uv, const Atla
       }
   }
   const cv::Mat result = run({atlas, image, uv.part}, pyramid[0].positions, params, curve);
-  return fromTexelPositions(result, uv.part, atlas.tile);
+  return fromPixelTilePositions(result, uv.part, atlas.tile);
 }
 
 }  // namespace tuv

@@ -232,7 +232,7 @@ class VariantMeter {
 
   // Frame i as the one before the run: what the first frame's temporal measures compare with.
   void prime(const FrameInput& in, const cv::Mat& out) {
-    if (isUv_) curPositions_ = texelPositionsOf(in.uv, atlas_);
+    if (isUv_) curPositions_ = texelPixelPositions(in.uv, atlas_);
     keep(in, out, toBgr8(in.image));
   }
 
@@ -250,7 +250,7 @@ class VariantMeter {
       f.tof = flowDistance(tofFlow(prevOut_, out), flows_.into(i, prevRef_, ref));
       if (isUv_) f.tdiff = addTemporalDifference(i, in.uv, out);
     }
-    if (isUv_ && i == 0) curPositions_ = texelPositionsOf(in.uv, atlas_);
+    if (isUv_ && i == 0) curPositions_ = texelPixelPositions(in.uv, atlas_);
     keep(in, out, ref);
     return f;
   }
@@ -275,7 +275,7 @@ class VariantMeter {
 
   // T-diff between frames i - 1 and i, and the texel drift against the true flow; returns T-diff.
   double addTemporalDifference(size_t i, const UvMap& uv, const cv::Mat& out) {
-    curPositions_ = texelPositionsOf(uv, atlas_);
+    curPositions_ = texelPixelPositions(uv, atlas_);
     const double td = temporalDifference(prevPositions_, curPositions_, uv, prevOut_, out, atlas_).mean;
     if (!inputs_.gt.empty()) {
       const fs::path gt = inputs_.gt / "gt";
@@ -293,7 +293,7 @@ class VariantMeter {
   DriftAccumulator drift_;
   cv::Mat prevOut_, prevRef_;
   UvMap prevUv_;
-  TexelPositions prevPositions_, curPositions_;  // T-diff's, of frames i - 1 and i
+  TexelPixelPositions prevPositions_, curPositions_;  // T-diff's, of frames i - 1 and i
 };
 
 // A UV variant's texture: the one given, or (the constant-texture protocol) frame 0's texture

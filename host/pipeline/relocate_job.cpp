@@ -72,7 +72,7 @@ void markLookups(const UvMap& uv, const AtlasLayout& atlas, cv::Mat& used) {
 }
 
 // Per pixel, the atlas texel position (x, y) its UV points at, as a CV_32FC4 image (alpha 1).
-cv::Mat atlasPositions(const UvMap& uv, const AtlasLayout& atlas) {
+cv::Mat pixelAtlasPositions(const UvMap& uv, const AtlasLayout& atlas) {
   cv::Mat out(uv.size(), CV_32FC4, cv::Scalar::all(0));
   for (int y = 0; y < uv.height(); ++y)
     for (int x = 0; x < uv.width(); ++x) {
@@ -280,7 +280,7 @@ class RelocateRun {
     if (n != ref_) textures.erase(n);  // the reference's serves both sides
     UvMap pf = readIuv(outputOf(n));
     pf.keepInside(neighbour.mask);
-    link.q = denseTexture(mainWarp_, atlasPositions(pf, atlas_), neighbour.uv, atlas_);
+    link.q = denseTexture(mainWarp_, pixelAtlasPositions(pf, atlas_), neighbour.uv, atlas_);
     return link;
   }
 
