@@ -12,6 +12,7 @@
 #include "host/bench/suite.hpp"
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
+#include "host/core/parallel.hpp"
 #include "host/core/timing.hpp"
 
 namespace tuv::bench {
@@ -116,13 +117,6 @@ void hostTriadSlice(float* a, const float* b, const float* c, size_t n) {
   isa == Isa::Avx512 ? triadAvx512(a, b, c, n) : isa == Isa::Avx2 ? triadAvx2(a, b, c, n) : triadLoop(a, b, c, n);
 }
 
-template <class Work>
-void onEveryCore(unsigned threads, Work&& work) {
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < threads; ++t) pool.emplace_back([&, t] { work(t); });
-  for (auto& t : pool) t.join();
-}
-
 // The limits `key` names, from its cache file, or measured and stored.
 template <class Measure>
 Limits cachedLimits(const std::string& key, bool remeasure, Measure&& measure) {
@@ -197,15 +191,15 @@ Limits measureHostLimits() {
   Limits l;
   std::vector<float> a(kStreamFloats), b(kStreamFloats, 1.0f), c(kStreamFloats, 1.0f);
   const size_t slice = (kStreamFloats + threads - 1) / threads;
-  auto range = [&](unsigned t) { return std::pair{t * slice, std::min(kStreamFloats, (t + 1) * slice)}; };
+  auto range = [&](size_t t) { return std::pair{t * slice, std::min(kStreamFloats, (t + 1) * slice)}; };
   const double copy = bestSeconds([&] {
-    onEveryCore(threads, [&](unsigned t) {
+    onThreads(threads, [&](size_t t) {
       const auto [from, to] = range(t);
       std::copy(b.begin() + from, b.begin() + to, a.begin() + from);
     });
   });
   const double triad = bestSeconds([&] {
-    onEveryCore(threads, [&](unsigned t) {
+    onThreads(threads, [&](size_t t) {
       const auto [from, to] = range(t);
       hostTriadSlice(a.data() + from, b.data() + from, c.data() + from, to - from);
     });
@@ -214,7 +208,7 @@ Limits measureHostLimits() {
   l.triadGBs = 12.0 * kStreamFloats / triad * 1e-9;
   const long iterations = 1 << 20;
   std::vector<float> sink(threads);
-  const double fma = bestSeconds([&] { onEveryCore(threads, [&](unsigned t) { sink[t] = hostFmaLoop(iterations); }); });
+  const double fma = bestSeconds([&] { onThreads(threads, [&](size_t t) { sink[t] = hostFmaLoop(iterations); }); });
   l.fmaGFlops = 2.0 * 16 * kHostChains * double(iterations) * threads / fma * 1e-9;
   return l;
 }

@@ -1,11 +1,10 @@
 #include "host/networks/trainer.hpp"
 
 #include <cmath>
-#include <exception>
 #include <map>
-#include <thread>
 
 #include "host/core/errors.hpp"
+#include "host/core/parallel.hpp"
 #include "host/nn/init.hpp"
 
 namespace tuv {
@@ -368,19 +367,7 @@ void Trainer::together(const std::function<void(Replica&)>& compute, const Model
     apply(first);
     return;
   }
-  std::vector<std::exception_ptr> failed(replicas_.size());
-  std::vector<std::thread> threads;
-  for (size_t r = 0; r < replicas_.size(); ++r)
-    threads.emplace_back([&, r] {
-      try {
-        compute(*replicas_[r]);
-      } catch (...) {
-        failed[r] = std::current_exception();
-      }
-    });
-  for (auto& t : threads) t.join();
-  for (auto& f : failed)
-    if (f) std::rethrow_exception(f);
+  onThreads(replicas_.size(), [&](size_t r) { compute(*replicas_[r]); });
   // The batch gradient: the replicas' in order, each weighted by its share.
   const std::vector<Model*> into = models(first);
   for (size_t m = 0; m < into.size(); ++m) {

@@ -1,9 +1,7 @@
 #include "host/nn/data_parallel.hpp"
 
-#include <exception>
-#include <thread>
-
 #include "host/core/errors.hpp"
+#include "host/core/parallel.hpp"
 
 namespace tuv {
 
@@ -44,22 +42,12 @@ void DataParallel::step(const ComputeShard& compute) {
   // Every shard's gradients on the host, computed by its device's thread.
   const size_t devices = replicas_.size();
   std::vector<std::vector<std::vector<float>>> shardGradients(shards_);
-  std::vector<std::exception_ptr> failures(devices);
-  std::vector<std::thread> threads;
-  for (size_t d = 0; d < devices; ++d)
-    threads.emplace_back([&, d] {
-      try {
-        for (int s = static_cast<int>(d); s < shards_; s += static_cast<int>(devices)) {
-          compute(*replicas_[d].model, s);
-          for (Tensor* g : replicas_[d].model->gradients()) shardGradients[s].push_back(g->download());
-        }
-      } catch (...) {
-        failures[d] = std::current_exception();
-      }
-    });
-  for (std::thread& t : threads) t.join();
-  for (const std::exception_ptr& f : failures)
-    if (f) std::rethrow_exception(f);
+  onThreads(devices, [&](size_t d) {
+    for (int s = static_cast<int>(d); s < shards_; s += static_cast<int>(devices)) {
+      compute(*replicas_[d].model, s);
+      for (Tensor* g : replicas_[d].model->gradients()) shardGradients[s].push_back(g->download());
+    }
+  });
   // Added in shard order: the same bits whichever device ran which shard.
   for (size_t i = 0; i < sum_.size(); ++i) {
     std::vector<float> total = shardGradients[0][i];

@@ -15,6 +15,7 @@
 
 #include "host/core/errors.hpp"
 #include "host/core/files.hpp"
+#include "host/core/parallel.hpp"
 #include "host/core/timing.hpp"
 #include "host/io/flow_io.hpp"
 #include "host/io/frame_input.hpp"
@@ -445,30 +446,11 @@ size_t cores() { return std::max(1u, std::thread::hardware_concurrency()); }
 // fn(kernels, k) for k in [0, tasks), a thread per core taking the next task, each thread with
 // its own kernels on `device`; the first exception stops the others and is rethrown here.
 void onEveryCore(Device& device, size_t tasks, const std::function<void(WarpKernels&, size_t)>& fn) {
-  std::atomic<size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failureLock;
-  auto work = [&] {
-    try {
-      WarpKernels own(device);
-      for (size_t k = next++; k < tasks; k = next++) {
-        {
-          std::lock_guard<std::mutex> lock(failureLock);
-          if (failure) return;
-        }
-        fn(own, k);
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(failureLock);
-      if (!failure) failure = std::current_exception();
-    }
-  };
-  const size_t threads = std::min(tasks, cores());
-  std::vector<std::thread> pool;
-  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  std::vector<std::unique_ptr<WarpKernels>> own(cores());
+  parallelFor(tasks, cores(), [&](size_t thread, size_t k) {
+    if (!own[thread]) own[thread] = std::make_unique<WarpKernels>(device);
+    fn(*own[thread], k);
+  });
 }
 }  // namespace
 
