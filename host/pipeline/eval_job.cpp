@@ -10,7 +10,6 @@
 #include <sstream>
 #include <thread>
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "host/core/errors.hpp"
@@ -51,12 +50,6 @@ cv::Mat renderVariant(WarpKernels& warp, const FrameInput& in, const cv::Mat& at
 }
 
 constexpr double kPsnrCap = 100;  // dB: an exact frame, for the means
-
-std::string fmt(double v, const char* f) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 }  // namespace
 
 EvalVariant parseUvVariant(const std::string& spec) {
@@ -485,65 +478,6 @@ EvalReport runEvalJob(const EvalJob& job) {
   for (size_t vi = 0; vi < job.variants.size(); ++vi) report.rows.push_back(variantMetrics(job, inputs, runs, vi));
   if (!job.video.empty()) writeSideBySideVideo(job, inputs, warp);
   return report;
-}
-
-std::string evalMarkdown(const EvalReport& r) {
-  std::ostringstream s;
-  s << "| variant | coverage | PSNR fg (dB) | PSNR (dB) | SSIM | LPIPS | tOF (px) | tLP | T-diff | drift (texels) |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|\n";
-  const std::string na = r.lpipsAvailable ? "-" : "unavailable";
-  for (const auto& m : r.rows) {
-    s << "| " << m.name << " | " << (m.coverage ? fmt(100 * *m.coverage, "%.1f %%") : "-") << " | "
-      << fmt(m.psnrForeground, "%.2f") << " | " << fmt(m.psnr, "%.2f") << " | " << fmt(m.ssim, "%.4f") << " | "
-      << (m.lpips ? fmt(*m.lpips, "%.4f") : na) << " | " << fmt(m.tof, "%.4f") << " | "
-      << (m.tlp ? fmt(*m.tlp, "%.4f") : na) << " | " << (m.tdiff ? fmt(*m.tdiff, "%.3f") : "-") << " | "
-      << (m.drift ? fmt(m.drift->mean, "%.3f") : "-") << " |\n";
-  }
-  return s.str();
-}
-
-void writeEvalOutputs(const fs::path& out, const EvalReport& r) {
-  writeFileAtomic(
-      out / "eval.md",
-      evalMarkdown(r) +
-          "\nPSNR: mean over frames, an exact frame counted as 100 dB. T-diff: mean per "
-          "foreground pixel (whose texel both frames saw) of the L1 (B+G+R, 0..255) "
-          "difference between a frame and its neighbour warped by the motion the UV maps "
-          "give. drift: texel drift against the true flow, in texels of a --tile tile "
-          "(tuv synth only; a pixel whose part changed counts a tenth of a tile, and "
-          "eval.json's drift_part_changes is their share). UV variants show the input frame outside the mask.\n" +
-          (r.lpipsAvailable ? "" : "LPIPS, tLP: no LPIPS model given (--lpips model.onnx).\n"));
-  nlohmann::json rows = nlohmann::json::array();
-  std::ostringstream csv;
-  csv << "variant,frames,coverage,psnr_fg,psnr,ssim,lpips,tof,tlp,tdiff,drift_mean,drift_p95,drift_part_changes,"
-         "seconds\n";
-  auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
-  auto optCsv = [](const std::optional<double>& v) { return v ? std::to_string(*v) : std::string(); };
-  for (const auto& m : r.rows) {
-    rows.push_back(
-        {{"variant", m.name},
-         {"frames", m.frames},
-         {"coverage", opt(m.coverage)},
-         {"psnr_fg", m.psnrForeground},
-         {"psnr", m.psnr},
-         {"ssim", m.ssim},
-         {"lpips", opt(m.lpips)},
-         {"tof", m.tof},
-         {"tlp", opt(m.tlp)},
-         {"tdiff", opt(m.tdiff)},
-         {"drift_mean", m.drift ? nlohmann::json(m.drift->mean) : nlohmann::json(nullptr)},
-         {"drift_p95", m.drift ? nlohmann::json(m.drift->p95) : nlohmann::json(nullptr)},
-         {"drift_part_changes", m.drift ? nlohmann::json(m.drift->partChangeShare()) : nlohmann::json(nullptr)},
-         {"seconds", m.seconds}});
-    csv << m.name << ',' << m.frames << ',' << optCsv(m.coverage) << ',' << m.psnrForeground << ',' << m.psnr << ','
-        << m.ssim << ',' << optCsv(m.lpips) << ',' << m.tof << ',' << optCsv(m.tlp) << ',' << optCsv(m.tdiff) << ','
-        << (m.drift ? std::to_string(m.drift->mean) : "") << ',' << (m.drift ? std::to_string(m.drift->p95) : "") << ','
-        << (m.drift ? std::to_string(m.drift->partChangeShare()) : "") << ',' << m.seconds << '\n';
-  }
-  writeFileAtomic(
-      out / "eval.json",
-      nlohmann::json{{"command", "eval"}, {"lpips_available", r.lpipsAvailable}, {"variants", rows}}.dump(2) + "\n");
-  writeFileAtomic(out / "eval.csv", csv.str());
 }
 
 }  // namespace tuv

@@ -63,5 +63,6 @@ struct EvalReport {
 EvalReport runEvalJob(const EvalJob& job);
 std::string evalMarkdown(const EvalReport& report);                    // the table, for people
 void writeEvalOutputs(const fs::path& out, const EvalReport& report);  // eval.md, eval.json, eval.csv
+// (both in eval_outputs.cpp, from one table of the metrics)
 
 }  // namespace tuv
