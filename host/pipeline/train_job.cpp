@@ -1,13 +1,10 @@
 #include "host/pipeline/train_job.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -22,12 +19,13 @@
 #include "host/masks/clip_masks.hpp"
 #include "host/networks/inference.hpp"
 #include "host/networks/training_memory.hpp"
+#include "host/pipeline/model_folder.hpp"
 #include "host/pipeline/run_config.hpp"
+#include "host/pipeline/training_log.hpp"
 #include "host/runtime/memory_budget.hpp"
 #include "host/texture/texture.hpp"
 #include "host/viz/colours.hpp"
 #include "host/viz/panels.hpp"
-#include "host/viz/plot.hpp"
 #include "host/warp/warp.hpp"
 
 namespace tuv {
@@ -48,30 +46,6 @@ void TrainJob::declareOutputs(ParamTable& t) {
 
 // ----------------------------------------------------------------- the model folder
 namespace {
-constexpr const char* kModelFormat = "tuv-temporaluv-generator";
-constexpr int kModelVersion = 1;  // model.json's layout; a newer one is refused
-constexpr int kKeepCheckpoints = 2;
-
-fs::path checkpointPath(const fs::path& model, int step) {
-  char name[64];
-  std::snprintf(name, sizeof name, "step-%08d.safetensors", step);
-  return model / "checkpoints" / name;
-}
-
-// The checkpoints' steps, in order.
-std::vector<int> checkpointSteps(const fs::path& model) {
-  std::vector<int> steps;
-  if (!fs::exists(model / "checkpoints")) return steps;
-  for (const auto& e : fs::directory_iterator(model / "checkpoints")) {
-    int step = 0;
-    const std::string name = e.path().filename().string();
-    if (std::sscanf(name.c_str(), "step-%d.safetensors", &step) == 1 && name == checkpointPath(model, step).filename())
-      steps.push_back(step);
-  }
-  std::sort(steps.begin(), steps.end());
-  return steps;
-}
-
 // What the model learns from: the files, the frames' size, T_o.
 struct TrainingInputs {
   FrameSequence frames;
@@ -130,15 +104,6 @@ nlohmann::json modelJson(const TrainOptions& options, const TrainingInputs& in) 
   return j;
 }
 
-nlohmann::json readModelJson(const fs::path& file) {
-  try {
-    std::ifstream s(file);
-    return nlohmann::json::parse(s);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string(), std::string("unreadable: ") + e.what());
-  }
-}
-
 // The map G's input goes through: a model folder's own when it has one of the degree asked for
 // (a resumed run goes on with the map its checkpoints learnt with, whatever build fits it now),
 // else fitted on the training frames.
@@ -150,119 +115,6 @@ UvInputMap inputMapOf(const nlohmann::json& existing, const fs::path& file, cons
     if (stored.degree == options.inputMap) return stored;
   }
   return UvInputMap::fit(in.raw, in.target, options.inputMap);
-}
-
-// A model.json's options as the code behaved before the ones it lacks existed: those whose
-// default changed what training does at their value before them (2026-12-16 to 12-24); any
-// other at its resolved default, which is what the code did before it.
-void completeOlderOptions(nlohmann::json& options) {
-  if (!options.is_object()) return;  // assignValues names the file
-  static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
-                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0},
-                                     {"crop_person", 0.0},        {"context", 0},      {"uv_base", "frame"},
-                                     {"temporal_l2_of", "error"}};
-  TrainOptions defaults;
-  if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
-  const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive
-  for (const nlohmann::json* values : {&before, &resolved})
-    for (const auto& [key, value] : values->items())
-      if (!options.contains(key)) options[key] = value;
-}
-
-// The same command resumes (a folder from before an option, trained as that option's value
-// then, too); another one is refused before anything is written. `have`: the folder's
-// model.json (null when there is none).
-void claimModelFolder(const fs::path& model, nlohmann::json have, const nlohmann::json& wanted) {
-  if (have.is_null()) return;
-  if (have.contains("options")) completeOlderOptions(have["options"]);
-  if (have == wanted) return;
-  std::string why = "other settings";
-  for (const auto& [key, value] : wanted.items()) {
-    if (!have.contains(key)) continue;
-    if (key == "options") {
-      for (const auto& [k, v] : value.items())
-        if (have[key].value(k, nlohmann::json()) != v) {
-          std::string flag = k;  // the key as the command line spells it
-          std::replace(flag.begin(), flag.end(), '_', '-');
-          why = "--" + flag + " " + have[key].value(k, nlohmann::json()).dump() + ", not " + v.dump();
-          break;
-        }
-    } else if (have[key] != value) {
-      why = key + " " + have[key].dump().substr(0, 60) + ", not " + value.dump().substr(0, 60);
-    }
-    if (why != "other settings") break;
-  }
-  throw UsageError(model.string() + " holds a model trained with " + why +
-                   "; give another --out, or remove it to start again");
-}
-
-// loss.csv with its rows up to `step`, each step once and in order (a resumed run writes the rest
-// again, the same); the number of rows kept.
-int startLossCsv(const fs::path& file, int step) {
-  std::string kept = "step,phase";
-  for (const std::string& c : Trainer::lossColumns()) kept += "," + c;
-  kept += "\n";
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  int rows = 0, last = 0;
-  while (std::getline(in, line)) {
-    int s = 0;
-    if (std::sscanf(line.c_str(), "%d,", &s) == 1 && s > last && s <= step &&
-        std::count(line.begin(), line.end(), ',') == long(Trainer::lossColumns().size()) + 1)
-      kept += line + "\n", last = s, ++rows;
-  }
-  writeFileAtomic(file, kept);
-  return rows;
-}
-
-std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& file) {
-  std::vector<std::pair<int, std::vector<double>>> rows;
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string cell;
-    std::vector<double> v;
-    while (std::getline(s, cell, ',')) v.push_back(cell == "nan" ? NAN : std::atof(cell.c_str()));
-    if (v.size() != Trainer::lossColumns().size() + 2) continue;
-    rows.emplace_back(int(v[0]), std::vector<double>(v.begin() + 2, v.end()));
-  }
-  return rows;
-}
-
-void plotLosses(const fs::path& model) {
-  const auto rows = readLossCsv(model / "loss.csv");
-  if (rows.empty()) return;
-  const std::vector<std::string>& columns = Trainer::lossColumns();
-  std::vector<CurveSeries> series;
-  for (size_t c = 0; c < columns.size(); ++c) {
-    CurveSeries s{columns[c], cv::Scalar(hueColour(double(c) / columns.size(), 0.9, 0.8) * 255), {}};
-    for (const auto& [step, v] : rows)
-      if (std::isfinite(v[c])) s.points.emplace_back(step, v[c]);
-    if (!s.points.empty()) series.push_back(std::move(s));
-  }
-  // The x axis runs to the first series' last step: put the longest first.
-  std::stable_sort(series.begin(), series.end(), [](const CurveSeries& a, const CurveSeries& b) {
-    return a.points.back().first > b.points.back().first;
-  });
-  writeImageAtomic(model / "loss.png", plotCurves(series, "tuv train: losses"));
-}
-
-std::string csvRow(int step, int phase, const std::vector<double>& losses) {
-  std::ostringstream s;
-  s.precision(7);
-  s << step << ',' << phase;
-  for (double v : losses) {
-    s << ',';
-    if (std::isfinite(v))
-      s << v;
-    else
-      s << "nan";
-  }
-  s << '\n';
-  return s.str();
 }
 
 // The frames (B, G, R, 8-bit) black outside their masks, as the official's matted frames.
@@ -302,50 +154,6 @@ void writeSamples(const fs::path& file, TensorPool& pool, Generator& g, const Tr
   cv::Mat sheet;
   cv::vconcat(rows, sheet);
   writeImageAtomic(file, sheet);
-}
-
-class Progress {
- public:
-  Progress(bool quiet, int total, int start)
-      : quiet_(quiet), live_(!quiet && ::isatty(2)), total_(total), start_(start), shown_(start) {}
-  // A live line on a terminal; otherwise a line each 1/20th of the run.
-  void show(int step, int phase, const std::vector<double>& losses) {
-    if (quiet_ || (!live_ && step != total_ && step - shown_ < std::max(1, total_ / 20))) return;
-    shown_ = step;
-    const double rate = (step - start_) / std::max(secondsSince(begin_), 1e-9);
-    std::string terms;
-    const std::vector<std::string>& names = Trainer::lossColumns();
-    auto term = [&](const std::string& name, double value) {
-      char buf[48];
-      std::snprintf(buf, sizeof buf, " %s %.3g", name.c_str(), value);
-      terms += buf;
-    };
-    for (size_t i = 0; i < losses.size(); ++i) {
-      if (!std::isfinite(losses[i])) continue;
-      if (i == 3)  // the paper's one L_smo: the sum of its three terms (each its own column in loss.csv)
-        term("smooth", losses[3] + losses[4] + losses[5]);
-      else if (i < 3 || i >= 6)
-        term(names[i], losses[i]);
-    }
-    std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.3g steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
-                 phase, terms.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
-                 live_ ? "   " : "\n");
-  }
-  void finish() {
-    if (live_) std::fprintf(stderr, "\n");
-  }
-  double seconds() const { return secondsSince(begin_); }
-
- private:
-  bool quiet_, live_;
-  int total_, start_, shown_;
-  Clock::time_point begin_ = Clock::now();
-};
-
-// Keeps the newest kKeepCheckpoints.
-void pruneCheckpoints(const fs::path& model) {
-  std::vector<int> steps = checkpointSteps(model);
-  for (size_t i = 0; i + kKeepCheckpoints < steps.size(); ++i) fs::remove(checkpointPath(model, steps[i]));
 }
 
 void validateTrainJob(const TrainJob& job) {
@@ -561,69 +369,6 @@ TrainReport runTrainJob(const TrainJob& job) {
   report.seconds = progress.seconds();
   report.stepsPerSecond = (report.steps - report.resumedFrom) / std::max(report.seconds, 1e-9);
   return report;
-}
-
-TrainedModel readTrainedModel(const fs::path& model) {
-  const fs::path file = model / "model.json";
-  if (!fs::exists(model)) throw InputError(model.string(), "no such model folder");
-  if (!fs::exists(file)) throw InputError(file.string(), "missing: not a `tuv train` model folder");
-  TrainedModel m;
-  const nlohmann::json j = readModelJson(file);
-  try {
-    if (j.value("format", "") != kModelFormat) throw InputError(file.string(), "not a `tuv train` model");
-    const int version = j.at("version").get<int>();  // before the options: a newer one may have others
-    if (version != kModelVersion)
-      throw InputError(file.string(), "version " + std::to_string(version) + ": this tuv reads version " +
-                                          std::to_string(kModelVersion) + " model folders");
-    nlohmann::json options = j.at("options");
-    completeOlderOptions(options);
-    assignValues(m.options, options, file.string());
-    m.options = m.options.resolved();
-    m.tile = j.at("tile").get<int>();
-    m.width = j.at("width").get<int>();
-    m.height = j.at("height").get<int>();
-    // The sizes model.json records, as any frame and atlas the pipeline takes them.
-    if (m.width < 1 || m.height < 1 || m.width > 65536 || m.height > 65536 || m.tile < 8 || m.tile > 2048)
-      throw InputError(file.string(), "width " + std::to_string(m.width) + ", height " + std::to_string(m.height) +
-                                          ", tile " + std::to_string(m.tile) +
-                                          ": frames of 1..65536 pixels and tiles of 8..2048 texels expected");
-    if (j.contains("input_map")) m.inputMap = UvInputMap::fromJson(j["input_map"], file.string());
-    if (m.inputMap.degree != m.options.inputMap)
-      throw InputError(file.string(), "input_map: degree " + std::to_string(m.inputMap.degree) + ", its options' " +
-                                          std::to_string(m.options.inputMap));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(file.string(), std::string("unreadable: ") + e.what());
-  }
-  if (!fs::exists(model / "generator.safetensors"))
-    throw InputError((model / "generator.safetensors").string(),
-                     "missing: training has not finished (run the same `tuv train` again to resume it)");
-  return m;
-}
-
-namespace {
-// Refuses a model.json whose options were edited after its generator was trained: the weights
-// keep the model.json they were written with. Options an older model.json lacks are not compared.
-void checkTrainedWith(const fs::path& model, const Checkpoint& c) {
-  const auto written = c.metadata.find("model");
-  if (written == c.metadata.end()) return;  // a generator from before the metadata
-  const nlohmann::json then = nlohmann::json::parse(written->second, nullptr, false);
-  const fs::path file = model / "model.json";
-  const nlohmann::json now = readModelJson(file);
-  if (!then.is_object() || !then.contains("options") || !now.contains("options")) return;
-  for (auto it = now["options"].begin(); it != now["options"].end(); ++it)
-    if (then["options"].contains(it.key()) && then["options"][it.key()] != it.value())
-      throw InputError(file.string(), "option " + it.key() + " is " + it.value().dump() + ", but " +
-                                          "generator.safetensors was trained with " + then["options"][it.key()].dump() +
-                                          ": put it back, or train again");
-}
-}  // namespace
-
-void loadGenerator(const fs::path& model, Generator& g) {
-  const fs::path file = model / "generator.safetensors";
-  const Checkpoint c = readCheckpoint(file);
-  checkTrainedWith(model, c);
-  checkCheckpointShapes(file, c, weightShapes(g));
-  loadWeights(g, c, file);
 }
 
 }  // namespace tuv

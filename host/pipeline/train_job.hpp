@@ -20,6 +20,7 @@
 #include "host/io/frames.hpp"
 #include "host/networks/trainer.hpp"
 #include "host/pipeline/job.hpp"
+#include "host/pipeline/model_folder.hpp"  // readTrainedModel, loadGenerator
 
 namespace tuv {
 
@@ -46,16 +47,5 @@ struct TrainReport {
 };
 
 TrainReport runTrainJob(const TrainJob& job);
-
-// A model folder's G: the options it was trained with and its weights (InputError naming the
-// file when the model is unfinished, corrupt or of another shape).
-struct TrainedModel {
-  TrainOptions options;  // resolved
-  int tile = 0;          // the atlas tile of the T_o it learnt with (0: none)
-  int width = 0, height = 0;
-  UvInputMap inputMap;  // G's input through it (identity: none)
-};
-TrainedModel readTrainedModel(const fs::path& model);
-void loadGenerator(const fs::path& model, Generator& g);
 
 }  // namespace tuv
