@@ -225,8 +225,8 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
     CHECK(t.phase() == 3);
     straight = flatWeights(t.generator());
     const std::vector<double> losses = t.losses();
-    CHECK(std::isfinite(losses[0]));   // l2
-    CHECK(std::isfinite(losses[12]));  // d_img
+    CHECK(std::isfinite(losses[Trainer::columnOf("l2")]));
+    CHECK(std::isfinite(losses[Trainer::columnOf("d_img")]));
   }
   // Stopped after each step in turn, even at the ends of phases 1 and 2.
   for (int stop = 1; stop < o.totalSteps(); ++stop) {

@@ -419,59 +419,83 @@ void Trainer::step() {
   steps_ = s;
 }
 
+// The losses loss.csv logs, a column each, in this order: where each is read (a phase-one loss,
+// an image term, or neither: the trainer's own), and the progress line's term it is shown in. A
+// replica's loss is weighted by its share of the triplets. A new column is one entry here
+// (an older loss.csv takes it as nan: training_log.cpp).
+struct Trainer::LossColumn {
+  const char* name;
+  Tensor PhaseOneLosses::*phaseOne;
+  const Tensor& (ImageTerms::*image)() const;
+  const char* shownAs;
+};
+
+const std::vector<Trainer::LossColumn>& Trainer::lossTable() {
+  using L = PhaseOneLosses;
+  using I = ImageTerms;
+  static const std::vector<LossColumn> table{
+      {"l2", &L::l2, nullptr, "l2"},
+      {"gradient", &L::gradient, nullptr, "gradient"},
+      {"cross_entropy", &L::crossEntropy, nullptr, "cross_entropy"},
+      {"smooth_spatial", &L::spatialSmoothness, nullptr, "smooth"},  // the paper's one L_smo: the sum of three
+      {"smooth_temporal", &L::temporalSmoothness, nullptr, "smooth"},
+      {"smooth_second", &L::secondOrderSmoothness, nullptr, "smooth"},
+      {"gan_s", &L::ganSpatial, nullptr, "gan_s"},
+      {"gan_t", &L::ganTemporal, nullptr, "gan_t"},
+      {"d_s", &L::discSpatial, nullptr, "d_s"},
+      {"d_t", &L::discTemporal, nullptr, "d_t"},
+      {"image_l2", nullptr, &I::imageL2, "image_l2"},
+      {"gan_img", nullptr, &I::ganImage, "gan_img"},
+      {"d_img", nullptr, &I::discriminatorLoss, "d_img"},
+      {"image_gradient_kept", nullptr, nullptr, "image_gradient_kept"},  // of G's image gradients, over the floor
+      {"temporal_l2", &L::temporalL2, nullptr, "temporal_l2"}};
+  return table;
+}
+
 const std::vector<std::string>& Trainer::lossColumns() {
-  static const std::vector<std::string> c{"l2",
-                                          "gradient",
-                                          "cross_entropy",
-                                          "smooth_spatial",
-                                          "smooth_temporal",
-                                          "smooth_second",
-                                          "gan_s",
-                                          "gan_t",
-                                          "d_s",
-                                          "d_t",
-                                          "image_l2",
-                                          "gan_img",
-                                          "d_img",
-                                          "image_gradient_kept",
-                                          "temporal_l2"};
-  return c;
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const LossColumn& c : lossTable()) n.push_back(c.name);
+    return n;
+  }();
+  return names;
+}
+
+const std::vector<std::string>& Trainer::lossProgressTerms() {
+  static const std::vector<std::string> terms = [] {
+    std::vector<std::string> t;
+    for (const LossColumn& c : lossTable()) t.push_back(c.shownAs);
+    return t;
+  }();
+  return terms;
 }
 
 std::vector<double> Trainer::losses() {
-  std::vector<double> v(lossColumns().size(), NAN);
-  auto read = [](const Tensor& t) { return t.count() == 0 ? NAN : double(const_cast<Tensor&>(t).download()[0]); };
-  auto add = [&](size_t column, double share, double value) {
-    v[column] = (std::isnan(v[column]) ? 0 : v[column]) + share * value;
-  };
+  const std::vector<LossColumn>& table = lossTable();
+  std::vector<double> v(table.size(), NAN);
   for (size_t r = 0; r < replicas_.size(); ++r) {
-    Replica& rep = *replicas_[r];
-    const double share = shares_[r];
-    if (rep.one && rep.one->steps() > 0) {
-      const PhaseOneLosses& l = rep.one->losses();
-      const Tensor* terms[] = {&l.l2,
-                               &l.gradient,
-                               &l.crossEntropy,
-                               &l.spatialSmoothness,
-                               &l.temporalSmoothness,
-                               &l.secondOrderSmoothness,
-                               &l.ganSpatial,
-                               &l.ganTemporal,
-                               &l.discSpatial,
-                               &l.discTemporal};
-      for (size_t i = 0; i < 10; ++i) add(i, share, read(*terms[i]));
-      add(14, share, read(l.temporalL2));
-    }
-    if (rep.imageTerms) {
-      add(10, share, read(rep.imageTerms->imageL2()));
-      add(11, share, read(rep.imageTerms->ganImage()));
-      add(12, share, read(rep.imageTerms->discriminatorLoss()));
+    const Replica& rep = *replicas_[r];
+    const bool phaseOne = rep.one && rep.one->steps() > 0;
+    for (size_t c = 0; c < table.size(); ++c) {
+      const Tensor* t = table[c].phaseOne && phaseOne      ? &(rep.one->losses().*table[c].phaseOne)
+                        : table[c].image && rep.imageTerms ? &((*rep.imageTerms).*table[c].image)()
+                                                           : nullptr;
+      if (!t) continue;
+      const double value = t->count() == 0 ? NAN : double(const_cast<Tensor&>(*t).download()[0]);
+      v[c] = (std::isnan(v[c]) ? 0 : v[c]) + shares_[r] * value;
     }
   }
   Replica& first = *replicas_.front();
   if (first.three && first.three->imageAdam().steps() > 0)
-    v[13] = first.three->keptFraction();  // of G's batch image gradients, over the floor
+    v[columnOf("image_gradient_kept")] = first.three->keptFraction();
   return v;
+}
+
+size_t Trainer::columnOf(const std::string& name) {
+  const std::vector<std::string>& names = lossColumns();
+  const auto at = std::find(names.begin(), names.end(), name);
+  if (at == names.end()) throw Error("trainer: no loss column " + name);
+  return size_t(at - names.begin());
 }
 
 namespace {

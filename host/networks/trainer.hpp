@@ -125,6 +125,9 @@ class Trainer {
   // shares; NaN for a term of another phase.
   std::vector<double> losses();
   static const std::vector<std::string>& lossColumns();
+  // Per column, the progress line's term it is shown in (columns of one term are summed).
+  static const std::vector<std::string>& lossProgressTerms();
+  static size_t columnOf(const std::string& name);  // Error for a name that is no column
 
   // Every network's weights ("g.", "ds.", "dt.", "dimg.") and the Adam state of the phase in
   // progress ("adam.*"), with the step in the metadata. load() refuses a checkpoint of another
@@ -137,6 +140,8 @@ class Trainer {
 
  private:
   struct Replica;
+  struct LossColumn;
+  static const std::vector<LossColumn>& lossTable();
   static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);  // of its phase in progress
   void enterPhase(int phase);  // every replica's phase objects, with fresh Adams
   // The sync point: `compute` on every replica (a thread each), then the gradients of `models`

@@ -107,28 +107,31 @@ std::string csvRow(int step, int phase, const std::vector<double>& losses) {
 }
 
 Progress::Progress(bool quiet, int total, int start)
-  : quiet_(quiet), live_(!quiet && ::isatty(2)), total_(total), start_(start), shown_(start) {}
+    : quiet_(quiet), live_(!quiet && ::isatty(2)), total_(total), start_(start), shown_(start) {}
 
 void Progress::show(int step, int phase, const std::vector<double>& losses) {
   if (quiet_ || (!live_ && step != total_ && step - shown_ < std::max(1, total_ / 20))) return;
   shown_ = step;
   const double rate = (step - start_) / std::max(secondsSince(begin_), 1e-9);
-  std::string terms;
-  const std::vector<std::string>& names = Trainer::lossColumns();
-  auto term = [&](const std::string& name, double value) {
+  // Each term once, in the order of its first column; a term of several columns is their sum.
+  std::vector<std::pair<std::string, double>> shown;
+  const std::vector<std::string>& terms = Trainer::lossProgressTerms();
+  for (size_t i = 0; i < losses.size(); ++i) {
+    if (!std::isfinite(losses[i]) || terms[i].empty()) continue;
+    const auto at = std::find_if(shown.begin(), shown.end(), [&](const auto& t) { return t.first == terms[i]; });
+    if (at == shown.end())
+      shown.emplace_back(terms[i], losses[i]);
+    else
+      at->second += losses[i];
+  }
+  std::string line;
+  for (const auto& [name, value] : shown) {
     char buf[48];
     std::snprintf(buf, sizeof buf, " %s %.3g", name.c_str(), value);
-    terms += buf;
-  };
-  for (size_t i = 0; i < losses.size(); ++i) {
-    if (!std::isfinite(losses[i])) continue;
-    if (i == 3)  // the paper's one L_smo: the sum of its three terms (each its own column in loss.csv)
-      term("smooth", losses[3] + losses[4] + losses[5]);
-    else if (i < 3 || i >= 6)
-      term(names[i], losses[i]);
+    line += buf;
   }
-  std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.3g steps/s  ETA %s%s", live_ ? "\r" : "", step, total_,
-               phase, terms.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
+  std::fprintf(stderr, "%strain: step %d/%d phase %d%s  %.3g steps/s  ETA %s%s", live_ ? "\r" : "", step, total_, phase,
+               line.c_str(), rate, formatDuration((total_ - step) / std::max(rate, 1e-9)).c_str(),
                live_ ? "   " : "\n");
 }
 
