@@ -452,21 +452,19 @@ const std::vector<Trainer::LossColumn>& Trainer::lossTable() {
   return table;
 }
 
+std::vector<std::string> Trainer::eachColumns(const char* LossColumn::*field) {
+  std::vector<std::string> values;
+  for (const LossColumn& c : lossTable()) values.push_back(c.*field);
+  return values;
+}
+
 const std::vector<std::string>& Trainer::lossColumns() {
-  static const std::vector<std::string> names = [] {
-    std::vector<std::string> n;
-    for (const LossColumn& c : lossTable()) n.push_back(c.name);
-    return n;
-  }();
+  static const std::vector<std::string> names = eachColumns(&LossColumn::name);
   return names;
 }
 
 const std::vector<std::string>& Trainer::lossProgressTerms() {
-  static const std::vector<std::string> terms = [] {
-    std::vector<std::string> t;
-    for (const LossColumn& c : lossTable()) t.push_back(c.shownAs);
-    return t;
-  }();
+  static const std::vector<std::string> terms = eachColumns(&LossColumn::shownAs);
   return terms;
 }
 

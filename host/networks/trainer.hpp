@@ -142,7 +142,8 @@ class Trainer {
   struct Replica;
   struct LossColumn;
   static const std::vector<LossColumn>& lossTable();
-  static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);  // of its phase in progress
+  static std::vector<std::string> eachColumns(const char* LossColumn::*field);  // that field of every column
+  static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);     // of its phase in progress
   void enterPhase(int phase);  // every replica's phase objects, with fresh Adams
   // The sync point: `compute` on every replica (a thread each), then the gradients of `models`
   // summed into replica 0, `apply` there, and the models' weights to the other replicas.
