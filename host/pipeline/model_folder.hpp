@@ -1,8 +1,9 @@
 #pragma once
 // A `tuv train` model folder (host/pipeline/train_job.hpp has its layout): model.json, its
 // checkpoints, and reading a finished one back (what `tuv infer`, `tuv tryon` load).
-#include <nlohmann/json.hpp>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "host/core/files.hpp"
 #include "host/networks/generator.hpp"
