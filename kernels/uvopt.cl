@@ -58,17 +58,20 @@ typedef struct {
 // The order in which a bin visits its members (see sumBin).
 #define MEMBER_STRIDE 8
 
-// The padded index of the top-left texel of the footprint at p, and its fractions.
-inline int paddedCorner(const Bin* bin, int tile, float2 p, float2* f) {
-  const int2 c = footprintAt(p, tile, f) - bin->origin + (int2)(1);
-  return c.y * PADDED + c.x;
+// The padded index of the tile's texel c in the bin.
+inline int paddedIndex(const Bin* bin, int2 c) {
+  const int2 q = c - bin->origin + (int2)(1);
+  return q.y * PADDED + q.x;
 }
 
-// Adds w * value to the texels of the footprint at p: the footprint's two rows are each two
+// The padded index of the top-left texel of the footprint at p, and its fractions.
+inline int paddedCorner(const Bin* bin, int tile, float2 p, float2* f) {
+  return paddedIndex(bin, footprintAt(p, tile, f));
+}
+
+// Adds w * value to the texels of the footprint at padded texel j, fractions f: the footprint's two rows are each two
 // neighbouring texels, eight sums side by side, added as one vector.
-inline void gatherPixel(const Bin* bin, int tile, float2 p, float4 value, bool sparse, BinSums* s) {
-  float2 f;
-  const int j = paddedCorner(bin, tile, p, &f);
+inline void gatherPixel(int j, float2 f, float4 value, bool sparse, BinSums* s) {
   const float8 top = (float8)((1.0f - f.x) * (1.0f - f.y) * value, f.x * (1.0f - f.y) * value);
   const float8 bottom = (float8)((1.0f - f.x) * f.y * value, f.x * f.y * value);
   vstore8(vload8(0, s->sum + 4 * j) + toFixed8(top), 0, s->sum + 4 * j);
@@ -129,9 +132,15 @@ inline void sumBin(const Bin* bin, uint first, uint end, global const int* binPi
     for (uint j = j0; j < end; j += MEMBER_STRIDE) {
       const int i = binPixels[j];
       const float2 p = pos[i];
+      const int2 c = footprintAt(p, tile, &f);  // once for the residual and the sums
       const float3 I = image[i].xyz;
-      const float3 v = texture ? residualAt(p, I, bin->part, texture, tileOffsets, tile, texWidth) : I;
-      gatherPixel(bin, tile, p, (float4)(v, 1.0f), sparse, s);
+      float3 v = I;
+      if (texture) {
+        float4 T[4];
+        footprintTexels(texture, tileOffsets[bin->part] + c.y * texWidth + c.x, texWidth, T);
+        v = residualOf(f, T, I);
+      }
+      gatherPixel(paddedIndex(bin, c), f, (float4)(v, 1.0f), sparse, s);
     }
 }
 

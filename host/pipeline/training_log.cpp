@@ -63,10 +63,8 @@ std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& fil
   std::string line;
   std::getline(in, line);
   while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string cell;
     std::vector<double> v;
-    while (std::getline(s, cell, ',')) v.push_back(cell == "nan" ? NAN : std::atof(cell.c_str()));
+    for (const std::string& cell : cells(line)) v.push_back(cell == "nan" ? NAN : std::atof(cell.c_str()));
     if (v.size() != Trainer::lossColumns().size() + 2) continue;
     rows.emplace_back(int(v[0]), std::vector<double>(v.begin() + 2, v.end()));
   }
