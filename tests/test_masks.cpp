@@ -117,6 +117,31 @@ TEST_CASE("the background model finds what a pixel shows while the person is awa
   CHECK(clearanceWeight(cv::Mat::zeros(3, 3, CV_8UC1), 4).at<float>(1, 1) == 1);  // nobody: all background
 }
 
+TEST_CASE("the support past its spill band stays the person's; a frame the model disagrees with is cut without it",
+          "[masks]") {
+  // A garment of exactly the scene's colour, where the model knows the scene: colour says
+  // background everywhere, but DensePose's spill is a thin band at the support's edge.
+  const cv::Mat scene = texture({96, 96}, {40, 100, 30}, {120, 200, 100}, 1);
+  BackgroundModel model;
+  scene.convertTo(model.colour, CV_32FC3);
+  model.weight = cv::Mat(96, 96, CV_32F, cv::Scalar(10));
+  model.agreement = 1;
+  cv::Mat support = cv::Mat::zeros(96, 96, CV_8UC1);
+  cv::ellipse(support, {48, 48}, {14, 36}, 0, 0, 360, 255, cv::FILLED);
+  const cv::Mat mask = segmentPerson(scene, support, model, PersonMaskParams{});
+  cv::Mat deep;
+  cv::erode(support, deep, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));  // 3 px: past 2 % of 72 px
+  CHECK(cv::countNonZero(deep & ~mask) == 0);
+  CHECK(cv::countNonZero(mask & ~support) == 0);  // nothing of the scene taken
+  CHECK(frameAgreement(model, scene, support, 8, 12) == 1);
+  // A frame of another scene (a cut, a fade): the model says nothing about it.
+  const cv::Mat other = texture({96, 96}, {0, 0, 0}, {255, 255, 255}, 7);
+  CHECK(frameAgreement(model, other, support, 8, 12) < kStillAgreement);
+  const cv::Mat without = segmentPerson(other, support, BackgroundModel{}, PersonMaskParams{});
+  CHECK(cv::countNonZero(segmentPerson(other, support, model, PersonMaskParams{}) != without) == 0);
+  CHECK(frameAgreement(model, other, cv::Mat(96, 96, CV_8UC1, cv::Scalar(255)), 8, 12) == 1);  // nothing clear
+}
+
 TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene", "[masks]") {
   const Scene scene = walkingPerson(20, 96, 10);
   const fs::path dir = writeScene(scene, freshDir("masks_estimate"));
@@ -209,6 +234,51 @@ TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, on
   CHECK_THAT(missing.output, Catch::Contains("no IUV for frame frame3"));
   CHECK_FALSE(fs::exists(dir / "partial"));
   CHECK(!fs::exists(dir / "bad"));
+}
+
+TEST_CASE("auto masks are decided once for the clip: a video fading in from black is estimated throughout",
+          "[masks][cli]") {
+  // Megamind.avi's first frames are black at the border: they keyed on black, and the next
+  // frame, estimated, found no clip masks made ("estimated masks were not made", exit 1).
+  Scene scene = walkingPerson(12, 96);
+  scene.frames[0] = cv::Mat::zeros(96, 96, CV_8UC3);
+  scene.frames[1] *= 0.05;
+  const fs::path dir = writeScene(scene, freshDir("masks_fade_in"));
+  CHECK(maskSource(scene.frames[0], MaskOptions{}) == "black");
+  const FrameSequence frames = FrameSequence::open(dir / "frames");
+  CHECK(clipMaskSource(frames, MaskOptions{}) == "estimate");
+  MaskOptions white;
+  white.background = "white";
+  CHECK(clipMaskSource(frames, white) == "white");  // what the user asked for, as it is
+  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("12 frame(s) from estimate"));
+  const cv::Mat last = cv::imread((dir / "out" / "frame11.png").string(), cv::IMREAD_GRAYSCALE);
+  CHECK(iou(last > 0, scene.truth[11]) >= 0.9);
+}
+
+TEST_CASE("a cut that drops much of the support falls back to the support and says so", "[masks][cli]") {
+  // DensePose sees a thin figure whose colours are the scene's, where the model knows the scene:
+  // the cut hands the whole support to the background. The support is kept, with a warning.
+  Scene scene;
+  const cv::Mat background = texture({96, 96}, {40, 100, 30}, {120, 200, 100}, 1);
+  for (int t = 0; t < 12; ++t) {
+    UvMap iuv(96, 96);
+    iuv.part(cv::Rect(10 + 6 * t, 20, 2, 60)).setTo(2);
+    scene.frames.push_back(background.clone());
+    scene.iuv.push_back(iuv);
+  }
+  const fs::path dir = writeScene(scene, freshDir("masks_lost_support"));
+  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
+                                 " --out " + (dir / "out").string());
+  INFO(r.output);
+  REQUIRE(r.exitCode == 0);
+  CHECK_THAT(r.output, Catch::Contains("frame5 dropped 100 % of the DensePose support") &&
+                           Catch::Contains("the support is kept"));
+  const cv::Mat mask = cv::imread((dir / "out" / "frame5.png").string(), cv::IMREAD_GRAYSCALE);
+  CHECK(cv::countNonZero((mask > 0) != (scene.iuv[5].part > 0)) == 0);
 }
 
 TEST_CASE("tuv masks: frames of two shapes give their masks and one contact sheet", "[masks][cli]") {

@@ -45,6 +45,17 @@ def square(image, size):
     return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
+def video(name, n, gain=1.0):
+    """The first n frames of an opencv-doc video, squared to 256x256, times gain."""
+    frames, capture = [], cv2.VideoCapture(SAMPLES + name)
+    while len(frames) < n:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(np.clip(square(frame, 256) * gain, 0, 255).astype(np.uint8))
+    return frames
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('out')
@@ -52,13 +63,7 @@ def main():
     args = ap.parse_args()
     n = args.frames
     backgrounds = {name: [square(cv2.imread(SAMPLES + name + '.jpg'), 256)] for name in STILLS}
-    video, capture = [], cv2.VideoCapture(SAMPLES + 'vtest.avi')
-    while len(video) < n:
-        ok, frame = capture.read()
-        if not ok:
-            break
-        video.append(square(frame, 256))
-    backgrounds['vtest'] = video
+    backgrounds['vtest'] = video('vtest.avi', n)
     # A camera panning 1 px a frame across building.jpg: no one background to learn.
     wide = square(cv2.imread(SAMPLES + 'building.jpg'), 384)
     backgrounds['pan'] = [wide[64:320, i:i + 256] for i in range(min(n, 128))]

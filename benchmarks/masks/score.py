@@ -2,7 +2,9 @@
 """Scores person masks against the truth: intersection over union (mean and worst frame) and the
 boundary F-score at 2 px (precision and recall of outline pixels within 2 px of the other's).
 
-  score.py TRUTH_DIR NAME=MASK_DIR ... [--iuv IUV_DIR]   (--iuv: the DensePose support's own row)
+  score.py TRUTH_DIR NAME=MASK_DIR ... [--iuv IUV_DIR]
+--iuv: the DensePose support's own row first, and for every other row the frames whose IoU is
+below the support's (the floor a mask must never go under).
 """
 import argparse
 import os
@@ -46,13 +48,15 @@ def main():
         label, folder = spec.split('=', 1)
         rows.append((label, {n: cv2.imread(os.path.join(folder, n + '.png'), cv2.IMREAD_GRAYSCALE) > 0
                              for n in names}))
-    print('| masks | IoU mean | IoU worst frame | boundary F (2 px) |')
-    print('|---|---|---|---|')
-    for label, masks in rows:
+    print('| masks | IoU mean | IoU worst frame | boundary F (2 px) | frames below the support |')
+    print('|---|---|---|---|---|')
+    floor = [iou(rows[0][1][n], truth[n]) for n in names] if args.iuv else None
+    for k, (label, masks) in enumerate(rows):
         ious = [iou(masks[n], truth[n]) for n in names]
         fs = [boundary_f(masks[n], truth[n]) for n in names]
         worst = names[int(np.argmin(ious))]
-        print(f'| {label} | {np.mean(ious):.3f} | {np.min(ious):.3f} ({worst}) | {np.mean(fs):.3f} |')
+        below = '-' if floor is None or (args.iuv and k == 0) else str(sum(a < b for a, b in zip(ious, floor)))
+        print(f'| {label} | {np.mean(ious):.3f} | {np.min(ious):.3f} ({worst}) | {np.mean(fs):.3f} | {below} |')
 
 
 if __name__ == '__main__':

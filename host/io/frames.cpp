@@ -1,5 +1,6 @@
 #include "host/io/frames.hpp"
 
+#include <algorithm>
 #include <map>
 
 #include <opencv2/imgcodecs.hpp>
@@ -134,6 +135,25 @@ std::string maskSource(const cv::Mat& image, const MaskOptions& options) {
   if (white >= 0.9) return "white";
   if (black >= 0.9) return "black";
   return "estimate";
+}
+
+std::string clipMaskSource(const FrameSequence& frames, const MaskOptions& options) {
+  if (!options.folder.empty()) return "folder";
+  if (options.background != "auto" || frames.size() == 0) return options.background;
+  // Five frames: enough to outvote a few odd ones at either end, cheap to read from a video.
+  constexpr size_t kVoters = 5;
+  const size_t n = frames.size(), k = std::min(n, kVoters);
+  std::vector<std::pair<std::string, int>> votes;  // in the order first seen
+  for (size_t s = 0; s < k; ++s) {
+    const std::string how = maskSource(frames.read(k == 1 ? 0 : s * (n - 1) / (k - 1)), options);
+    auto at = std::find_if(votes.begin(), votes.end(), [&](const auto& v) { return v.first == how; });
+    if (at == votes.end())
+      votes.emplace_back(how, 1);
+    else
+      ++at->second;
+  }
+  return std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) { return a.second < b.second; })
+      ->first;
 }
 
 namespace {

@@ -61,6 +61,11 @@ struct MaskOptions {
 // "estimate" or "none". auto: the alpha channel if it has any transparency, else a white or
 // black backdrop when the image border is mostly that colour, else estimate.
 std::string maskSource(const cv::Mat& image, const MaskOptions& options);
+// maskSource for a whole clip: auto decided once, by the most frequent answer of a few frames
+// spread over it (ties to the earliest frame's), so that every frame's mask comes the same way.
+// A video that fades in from black would otherwise key its first frames on black and estimate
+// the rest. Other modes are returned as they are.
+std::string clipMaskSource(const FrameSequence& frames, const MaskOptions& options);
 // The foreground mask (CV_8UC1, 255 = foreground) of frame `name` stored in `image`. An
 // estimated mask needs options.clip (host/masks/clip_masks.hpp makes it).
 cv::Mat computeMask(const cv::Mat& image, const std::string& name, const std::string& source,

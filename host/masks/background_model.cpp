@@ -48,19 +48,35 @@ void modeOfSamples(const std::vector<cv::Vec3b>& c, const std::vector<float>& w,
   weight = total;
 }
 
+// The clear pixels of one frame (weight 1) and how many of them agree with the model.
+std::pair<double, double> agreeingPixels(const BackgroundModel& model, const cv::Mat& frame, const cv::Mat& weight,
+                                         int tolerance) {
+  double agree = 0, clear = 0;
+  for (int y = 0; y < frame.rows; ++y)
+    for (int x = 0; x < frame.cols; ++x) {
+      if (weight.at<float>(y, x) < 1) continue;
+      clear += 1;
+      agree += colourDistance(frame.at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x)) <= tolerance;
+    }
+  return {agree, clear};
+}
+
 double agreementOf(const BackgroundModel& model, const std::vector<cv::Mat>& frames,
                    const std::vector<cv::Mat>& weights, int tolerance) {
   double agree = 0, clear = 0;
-  for (size_t k = 0; k < frames.size(); ++k)
-    for (int y = 0; y < frames[k].rows; ++y)
-      for (int x = 0; x < frames[k].cols; ++x) {
-        if (weights[k].at<float>(y, x) < 1) continue;
-        clear += 1;
-        agree += colourDistance(frames[k].at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x)) <= tolerance;
-      }
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const auto [a, c] = agreeingPixels(model, frames[k], weights[k], tolerance);
+    agree += a, clear += c;
+  }
   return clear > 0 ? agree / clear : 0;
 }
 }  // namespace
+
+double frameAgreement(const BackgroundModel& model, const cv::Mat& frame, const cv::Mat& support, double clearance,
+                      int tolerance) {
+  const auto [agree, clear] = agreeingPixels(model, frame, clearanceWeight(support, clearance), tolerance);
+  return clear > 0 ? agree / clear : 1;
+}
 
 BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& supports,
                                      const BackgroundModelOptions& options) {

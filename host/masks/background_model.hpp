@@ -29,10 +29,20 @@ struct BackgroundModelOptions {
   int tolerance = 12;
 };
 
+// The least share of the clear background that must agree with the model for it to hold: 0.97
+// to 1.00 on the still and vtest composites, 0.48 for a camera panning 1 px a frame. For the
+// clip (BackgroundModel::agreement) and for each frame (a scene that changes, a fade from black).
+constexpr double kStillAgreement = 0.8;
+
 // `frames`: CV_8UC3; `supports`: CV_8UC1, nonzero where the raw IUV has a body part. All of one
 // size. A frame with an empty support (nobody in the picture) is background everywhere.
 BackgroundModel buildBackgroundModel(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& supports,
                                      const BackgroundModelOptions& options);
+
+// The share of one frame's pixels at `clearance` or more from its support whose colour agrees
+// with the model (within `tolerance`); 1 when there are none.
+double frameAgreement(const BackgroundModel& model, const cv::Mat& frame, const cv::Mat& support, double clearance,
+                      int tolerance);
 
 // How far apart a frame's colour and the model's are: the largest channel difference (0..255).
 inline float colourDistance(const cv::Vec3b& c, const cv::Vec3f& b) {

@@ -21,15 +21,16 @@ constexpr size_t kModelFrames = 40;
 // The clearance of a background sample from the support (BackgroundModelOptions), as a fraction
 // of the person's height: past it, no skirt or hair reaches in most frames.
 constexpr double kClearance = 0.07;
-// The least fraction of the clear background that must agree with the model for the camera to
-// count as still: 0.97 to 1.00 on the still and vtest composites, 0.48 on one panning 1 px a frame.
-constexpr double kStillAgreement = 0.8;
 // Masks kept for frames asked for again (relocation reads a frame and then its neighbour):
 // the last few only, so a long clip's masks do not pile up in memory.
 constexpr size_t kKeptMasks = 16;
 // A mask covering more of its frame than this is probably not a person (a moving camera, a
 // scene that fooled the model): say so.
 constexpr double kLargeMask = 0.6;
+// DensePose's spill is a thin band at its support's edge (host/masks/person_mask.cpp): a cut
+// that drops more of the support than this has taken a garment of the background's colour for
+// the background. The support is kept then, and the user told.
+constexpr double kLostSupport = 0.1;
 
 cv::Mat supportOf(const UvMap& iuv) { return iuv.part != 0; }
 
@@ -52,8 +53,9 @@ class EstimatedMasks : public ClipMasks {
     // A frame outside the model's pairing has no IUV: pairing it alone names what is missing.
     const fs::path file = !iuvFiles_[i].empty() ? iuvFiles_[i] : pairIuvFiles(frames_.names(), iuv_, {i})[i];
     const cv::Mat support = supportOf(readIuv(file));
-    const cv::Mat m = segmentPerson(bgrOf(image), support, model_, params_, height_);
+    cv::Mat m = segmentPerson(bgrOf(image), support, model_, params_, height_);
     warnAbout(name, support, m);
+    keepSupport(name, support, m);
     std::lock_guard<std::mutex> lock(mutex_);
     kept_.emplace_back(i, m);
     if (kept_.size() > kKeptMasks) kept_.pop_front();
@@ -111,6 +113,19 @@ class EstimatedMasks : public ClipMasks {
                    name.c_str(), 100 * cover);
   }
 
+  void keepSupport(const std::string& name, const cv::Mat& support, cv::Mat& mask) const {
+    const int supportPixels = cv::countNonZero(support);
+    if (supportPixels == 0) return;
+    const double lost = cv::countNonZero(support & ~mask) / static_cast<double>(supportPixels);
+    if (lost <= kLostSupport) return;
+    mask |= support;
+    if (!quiet_)
+      std::fprintf(stderr,
+                   "masks: warning: the estimate of frame %s dropped %.0f %% of the DensePose support (a garment of "
+                   "the background's colour?): the support is kept; check it (tuv masks)\n",
+                   name.c_str(), 100 * lost);
+  }
+
   FrameSequence frames_;
   fs::path iuv_;
   mutable std::vector<fs::path> iuvFiles_;  // per frame; empty for frames without an IUV
@@ -126,14 +141,14 @@ class EstimatedMasks : public ClipMasks {
 
 MaskOptions withClipMasks(const MaskOptions& options, const FrameSequence& frames, const fs::path& iuv, bool quiet) {
   if (options.clip || !options.folder.empty()) return options;
-  if (options.background != "auto" && options.background != "estimate") return options;
-  if (maskSource(frames.read(0), options) != "estimate") return options;
+  MaskOptions out = options;
+  out.background = clipMaskSource(frames, options);  // auto, once for the clip
+  if (out.background != "estimate") return out;
   if (!quiet)
     std::fprintf(stderr,
                  "masks: %s: no alpha channel and no backdrop: estimating the person from the frames and the raw "
                  "IUV (--background estimate; `tuv masks` shows them)\n",
                  frames.source(0).c_str());
-  MaskOptions out = options;
   out.clip = std::make_shared<EstimatedMasks>(frames, iuv, options.estimate, quiet);
   return out;
 }

@@ -9,9 +9,9 @@
 
 namespace tuv {
 
-// `options` with options.clip set when its masks must be estimated for `frames` (the job's open
-// sequence; judged on its first frame), and a line on stderr saying so unless `quiet`; else
-// `options` as given. `iuv`: the raw IUV (a folder, paired with the frames by name), whose
+// `options` with auto decided once for `frames` (the job's open sequence; clipMaskSource), and
+// options.clip set when its masks must be estimated, with a line on stderr saying so unless
+// `quiet`. `iuv`: the raw IUV (a folder, paired with the frames by name), whose
 // support seeds the masks.
 MaskOptions withClipMasks(const MaskOptions& options, const FrameSequence& frames, const fs::path& iuv,
                           bool quiet = false);

@@ -20,6 +20,13 @@ namespace {
 constexpr float kKnownWeight = 4, kDoubtfulWeight = 1.5;
 // Data-term slope: the colour distance over which "background" turns into "person".
 constexpr double kThresholdSoftness = 5;
+// DensePose spills past the body in a thin band at its support's edge (on UBC clip 1: 90 % of
+// the spilled pixels within 2 px of the edge, 95 % within 5, at a person 234 px tall). Deeper
+// inside the support than this share of the person's height, a pixel is the person's whatever
+// its colour: a dark dress over a dark scene must not hand strips of itself to the background.
+constexpr double kSpillWidth = 0.02;
+// The cost of giving a pixel the label it certainly does not have.
+constexpr float kCertain = 1e4f;
 
 struct Energies {
   cv::Mat fg, bg;  // CV_32F: the cost of labelling each pixel person, background
@@ -98,12 +105,17 @@ ColourModel learnColours(const cv::Mat& frame, const Evidence& ev, double reach)
 }
 
 Energies dataTerm(const cv::Mat& frame, const cv::Mat& support, const BackgroundModel& model,
-                  const PersonMaskParams& params, double reach) {
+                  const PersonMaskParams& params, double reach, double spill) {
   const Evidence ev = evidenceOf(frame, support, model, params, reach);
   const ColourModel colours = learnColours(frame, ev, reach);
   Energies e{cv::Mat(frame.size(), CV_32F), cv::Mat(frame.size(), CV_32F)};
   for (int y = 0; y < frame.rows; ++y)
     for (int x = 0; x < frame.cols; ++x) {
+      if (ev.inside.at<float>(y, x) > spill) {
+        e.fg.at<float>(y, x) = 0;
+        e.bg.at<float>(y, x) = kCertain;
+        continue;
+      }
       const double guess = combine(ev.prior.at<float>(y, x), colours.person(frame.at<cv::Vec3b>(y, x)));
       const double c = ev.confidence.at<float>(y, x);
       // Where the background is known, the model decides; colour and support fill the gaps.
@@ -215,10 +227,14 @@ cv::Mat segmentPerson(const cv::Mat& frame, const cv::Mat& support, const Backgr
   const int margin = static_cast<int>(std::ceil(reach)) + 2;
   const cv::Rect roi = (cv::boundingRect(support) + cv::Size(2 * margin, 2 * margin) - cv::Point(margin, margin)) &
                        cv::Rect(0, 0, frame.cols, frame.rows);
+  // A model the frame disagrees with (the scene changed, a fade from black) is no model for it.
   BackgroundModel local;
-  if (!model.empty()) local = {model.colour(roi), model.weight(roi)};
+  if (!model.empty() &&
+      frameAgreement(model, frame, support, reach, BackgroundModelOptions{}.tolerance) >= kStillAgreement)
+    local = {model.colour(roi), model.weight(roi)};
   const cv::Mat f = frame(roi), s = support(roi);
-  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach), params.smoothness);
+  const double spill = std::max(1.0, kSpillWidth * height);
+  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach, spill), params.smoothness);
   if (!local.empty()) splitEdgePixels(f, local, params.threshold, cutMask);
   cleanUp(cutMask, s, std::max(16, supportPixels / 200)).copyTo(mask(roi));
   return mask;
