@@ -117,7 +117,7 @@ TEST_CASE("the background model finds what a pixel shows while the person is awa
   CHECK(clearanceWeight(cv::Mat::zeros(3, 3, CV_8UC1), 4).at<float>(1, 1) == 1);  // nobody: all background
 }
 
-TEST_CASE("the support past its spill band stays the person's; a frame the model disagrees with is cut without it",
+TEST_CASE("the support past its spill band stays the person's and a frame the model disagrees with is cut without it",
           "[masks]") {
   // A garment of exactly the scene's colour, where the model knows the scene: colour says
   // background everywhere, but DensePose's spill is a thin band at the support's edge.
