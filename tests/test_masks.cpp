@@ -142,6 +142,28 @@ TEST_CASE("the support past its spill band stays the person's and a frame the mo
   CHECK(frameAgreement(model, other, cv::Mat(96, 96, CV_8UC1, cv::Scalar(255)), 8, 12) == 1);  // nothing clear
 }
 
+TEST_CASE("a figure moving in the scene beside the person is not taken for the person", "[masks]") {
+  // The model knows the still scene; in this frame a figure of a colour the person does not wear
+  // stands against the person's side and reaches far past them. It differs from the model, as
+  // the person does: the colours decide there.
+  const cv::Mat scene = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
+  BackgroundModel model;
+  scene.convertTo(model.colour, CV_32FC3);
+  model.weight = cv::Mat(128, 128, CV_32F, cv::Scalar(10));
+  model.agreement = 1;
+  cv::Mat support = cv::Mat::zeros(128, 128, CV_8UC1), figure = support.clone();
+  cv::ellipse(support, {50, 64}, {10, 40}, 0, 0, 360, 255, cv::FILLED);
+  cv::rectangle(figure, cv::Rect(58, 30, 22, 60), 255, cv::FILLED);  // small: the frame still agrees with the model
+  figure &= ~support;
+  cv::Mat frame = scene.clone();
+  frame.setTo(cv::Scalar(230, 60, 200), support);  // the person's clothes
+  frame.setTo(cv::Scalar(20, 20, 20), figure);      // the figure: dark, never the person's colour
+  const cv::Mat mask = segmentPerson(frame, support, model, PersonMaskParams{});
+  INFO("figure pixels taken: " << cv::countNonZero(mask & figure) << " of " << cv::countNonZero(figure));
+  CHECK(cv::countNonZero(mask & figure) < 0.05 * cv::countNonZero(figure));
+  CHECK(iou(mask, support) >= 0.9);
+}
+
 TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene", "[masks]") {
   const Scene scene = walkingPerson(20, 96, 10);
   const fs::path dir = writeScene(scene, freshDir("masks_estimate"));

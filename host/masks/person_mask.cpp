@@ -25,6 +25,12 @@ constexpr double kThresholdSoftness = 5;
 // inside the support than this share of the person's height, a pixel is the person's whatever
 // its colour: a dark dress over a dark scene must not hand strips of itself to the background.
 constexpr double kSpillWidth = 0.02;
+// Where more than this share of the clear background around a pixel differs from the model,
+// something moves in the scene there (another person, a figure in a film): the model alone does
+// not decide there. Its judgement is held within kMovingTrust and combined with the colours, so
+// that a colour the person does not wear overrules "differs from the background".
+constexpr double kMovingShare = 0.1;
+constexpr double kMovingTrust[2] = {0.1, 0.95};
 // The cost of giving a pixel the label it certainly does not have.
 constexpr float kCertain = 1e4f;
 
@@ -105,10 +111,11 @@ ColourModel learnColours(const cv::Mat& frame, const Evidence& ev, double reach)
 }
 
 Energies dataTerm(const cv::Mat& frame, const cv::Mat& support, const BackgroundModel& model,
-                  const PersonMaskParams& params, double reach, double spill) {
+                  const PersonMaskParams& params, double reach, double spill, const cv::Mat& moving) {
   const Evidence ev = evidenceOf(frame, support, model, params, reach);
   const ColourModel colours = learnColours(frame, ev, reach);
   Energies e{cv::Mat(frame.size(), CV_32F), cv::Mat(frame.size(), CV_32F)};
+  const bool modelled = !model.empty();
   for (int y = 0; y < frame.rows; ++y)
     for (int x = 0; x < frame.cols; ++x) {
       if (ev.inside.at<float>(y, x) > spill) {
@@ -116,11 +123,17 @@ Energies dataTerm(const cv::Mat& frame, const cv::Mat& support, const Background
         e.bg.at<float>(y, x) = kCertain;
         continue;
       }
-      const double guess = combine(ev.prior.at<float>(y, x), colours.person(frame.at<cv::Vec3b>(y, x)));
+      const double colour = colours.person(frame.at<cv::Vec3b>(y, x));
+      const double guess = combine(ev.prior.at<float>(y, x), colour);
       const double c = ev.confidence.at<float>(y, x);
-      // Where the background is known, the model decides; colour and support fill the gaps.
-      double p = c * ev.judged.at<float>(y, x) + (1 - c) * guess;
-      if (!model.empty() && ev.outside.at<float>(y, x) > reach) p = 0;
+      // Where the background is known, the model decides (with the colours where the scene
+      // moves); colour and support fill the gaps.
+      const double byModel = ev.judged.at<float>(y, x);
+      const double judged = moving.at<float>(y, x) < kMovingShare
+                                ? byModel
+                                : combine(std::clamp(byModel, kMovingTrust[0], kMovingTrust[1]), colour);
+      double p = c * judged + (1 - c) * guess;
+      if (modelled && ev.outside.at<float>(y, x) > reach) p = 0;
       e.fg.at<float>(y, x) = cost(p);
       e.bg.at<float>(y, x) = cost(1 - p);
     }
@@ -214,6 +227,26 @@ void splitEdgePixels(const cv::Mat& frame, const BackgroundModel& model, double 
       mask.at<uint8_t>(y, x) = alpha >= 0.5 ? 255 : 0;
     }
 }
+
+// Per pixel, the share of the clear background (past the reach, the model sure of it) within
+// two reaches that differs from the model by more than the threshold.
+cv::Mat movingScene(const cv::Mat& frame, const cv::Mat& support, const BackgroundModel& model,
+                    const PersonMaskParams& params, double reach) {
+  cv::Mat outside;
+  cv::distanceTransform(support == 0, outside, cv::DIST_L2, 3);
+  cv::Mat clear(frame.size(), CV_32F, cv::Scalar(0)), differs(frame.size(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < frame.rows; ++y)
+    for (int x = 0; x < frame.cols; ++x) {
+      if (outside.at<float>(y, x) <= reach || model.weight.at<float>(y, x) < kKnownWeight) continue;
+      clear.at<float>(y, x) = 1;
+      differs.at<float>(y, x) =
+          colourDistance(frame.at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x)) > params.threshold;
+    }
+  const int k = 2 * static_cast<int>(std::ceil(2 * reach)) + 1;
+  cv::boxFilter(clear, clear, CV_32F, {k, k}, {-1, -1}, false);
+  cv::boxFilter(differs, differs, CV_32F, {k, k}, {-1, -1}, false);
+  return differs / cv::max(clear, 1.0);
+}
 }  // namespace
 
 cv::Mat segmentPerson(const cv::Mat& frame, const cv::Mat& support, const BackgroundModel& model,
@@ -234,7 +267,9 @@ cv::Mat segmentPerson(const cv::Mat& frame, const cv::Mat& support, const Backgr
     local = {model.colour(roi), model.weight(roi)};
   const cv::Mat f = frame(roi), s = support(roi);
   const double spill = std::max(1.0, kSpillWidth * height);
-  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach, spill), params.smoothness);
+  const cv::Mat moving =
+      local.empty() ? cv::Mat::zeros(frame.size(), CV_32F) : movingScene(frame, support, model, params, reach);
+  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach, spill, moving(roi)), params.smoothness);
   if (!local.empty()) splitEdgePixels(f, local, params.threshold, cutMask);
   cleanUp(cutMask, s, std::max(16, supportPixels / 200)).copyTo(mask(roi));
   return mask;
