@@ -157,7 +157,7 @@ TEST_CASE("a figure moving in the scene beside the person is not taken for the p
   figure &= ~support;
   cv::Mat frame = scene.clone();
   frame.setTo(cv::Scalar(230, 60, 200), support);  // the person's clothes
-  frame.setTo(cv::Scalar(20, 20, 20), figure);      // the figure: dark, never the person's colour
+  frame.setTo(cv::Scalar(20, 20, 20), figure);     // the figure: dark, never the person's colour
   const cv::Mat mask = segmentPerson(frame, support, model, PersonMaskParams{});
   INFO("figure pixels taken: " << cv::countNonZero(mask & figure) << " of " << cv::countNonZero(figure));
   CHECK(cv::countNonZero(mask & figure) < 0.05 * cv::countNonZero(figure));
