@@ -19,8 +19,12 @@ namespace {
 // second per megapixel.
 constexpr size_t kModelFrames = 40;
 // The clearance of a background sample from the support (BackgroundModelOptions), as a fraction
-// of the person's height: past it, no skirt or hair reaches in most frames.
-constexpr double kClearance = 0.07;
+// of the person's height: past it, no skirt or hair reaches in most frames. Nearer, a garment
+// that holds still beside the body is learnt as the scene (benchmarks/masks hard cases, mean IoU
+// at 0.07 / 0.1 / 0.15: mean-dark 0.890 / 0.899 / 0.903, black-night 0.918 / 0.936 / 0.946); but
+// the farther, the less the model knows near the body (the natural set's messi5 0.953 / 0.952 /
+// 0.949).
+constexpr double kClearance = 0.1;
 // Masks kept for frames asked for again (relocation reads a frame and then its neighbour):
 // the last few only, so a long clip's masks do not pile up in memory.
 constexpr size_t kKeptMasks = 16;
