@@ -4,7 +4,9 @@
 // cv::grabCut) whose data term is the colour distance to the background model where the model
 // knows the background, and the support where it does not, and whose smoothness term follows
 // the frame's colour edges. The support alone is not the silhouette: a skirt or hair flares past
-// it, and DensePose bleeds a little past the body's edge.
+// it, and DensePose bleeds a little past the body's edge, in a thin band only: deeper inside the
+// support the person is certain. A frame that disagrees with the model is cut without it, and
+// where the scene moves beside the person the colours must agree with the model.
 #include <opencv2/core.hpp>
 
 #include "host/core/mask_params.hpp"
