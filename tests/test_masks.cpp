@@ -78,6 +78,12 @@ Scene walkingPerson(int count, int size, int empty = -1) {
   return scene;
 }
 
+// `tuv masks` on a folder laid out as writeScene writes it, into DIR/out unless `out` says.
+CommandResult runMasks(const fs::path& dir, const std::string& flags = "", const std::string& out = "out") {
+  return runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() + " " + flags +
+                " --out " + (dir / out).string());
+}
+
 fs::path writeScene(const Scene& scene, const fs::path& dir) {
   fs::create_directories(dir / "frames");
   fs::create_directories(dir / "iuv");
@@ -228,8 +234,7 @@ TEST_CASE("mattes from other tools through --masks: nonzero is the person", "[ma
 
 TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, one-line errors", "[masks][cli]") {
   const fs::path dir = writeScene(walkingPerson(12, 96, 5), freshDir("masks_cli"));
-  const std::string in = "--frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string();
-  const CommandResult r = runTuv("masks " + in + " --out " + (dir / "out").string());
+  const CommandResult r = runMasks(dir);
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, Catch::Contains("12 frame(s) from estimate") &&
@@ -239,19 +244,19 @@ TEST_CASE("tuv masks: PNGs and a contact sheet, a warning for an empty frame, on
   CHECK(sheet.cols == 10 * 160);
   CHECK(cv::countNonZero(cv::imread((dir / "out" / "frame5.png").string(), cv::IMREAD_GRAYSCALE)) == 0);
 
-  const CommandResult none = runTuv("masks " + in + " --background none --out " + (dir / "none").string());
+  const CommandResult none = runMasks(dir, "--background none", "none");
   CHECK(none.exitCode == 0);
   CHECK_THAT(none.output, Catch::Contains("from none, covering 100.0 %"));
 
   for (const std::string& bad : {"--mask-threshold nan", "--mask-reach -1", "--mask-smoothness inf"}) {
-    const CommandResult b = runTuv("masks " + in + " " + bad + " --out " + (dir / "bad").string());
+    const CommandResult b = runMasks(dir, bad, "bad");
     INFO(bad << ": " << b.output);
     CHECK(b.exitCode == 2);
     CHECK_THAT(b.output, Catch::Contains(bad.substr(0, bad.find(' '))));
     CHECK(std::count(b.output.begin(), b.output.end(), '\n') == 1);
   }
   fs::remove(dir / "iuv" / "frame3.npy");
-  const CommandResult missing = runTuv("masks " + in + " --out " + (dir / "partial").string());
+  const CommandResult missing = runMasks(dir, "", "partial");
   CHECK(missing.exitCode == 1);
   CHECK_THAT(missing.output, Catch::Contains("no IUV for frame frame3"));
   CHECK_FALSE(fs::exists(dir / "partial"));
@@ -272,8 +277,7 @@ TEST_CASE("auto masks are decided once for the clip: a video fading in from blac
   MaskOptions white;
   white.background = "white";
   CHECK(clipMaskSource(frames, white) == "white");  // what the user asked for, as it is
-  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
-                                 " --out " + (dir / "out").string());
+  const CommandResult r = runMasks(dir);
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, Catch::Contains("12 frame(s) from estimate"));
@@ -293,8 +297,7 @@ TEST_CASE("a cut that drops much of the support falls back to the support and sa
     scene.iuv.push_back(iuv);
   }
   const fs::path dir = writeScene(scene, freshDir("masks_lost_support"));
-  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
-                                 " --out " + (dir / "out").string());
+  const CommandResult r = runMasks(dir);
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, Catch::Contains("frame5 dropped 100 % of the DensePose support") &&
@@ -317,8 +320,7 @@ TEST_CASE("tuv masks: frames of two shapes give their masks and one contact shee
     cv::circle(iuv.part, {size.width / 2, size.height / 2}, 10, cv::Scalar(2), cv::FILLED);
     writeIuvNpy(dir / "iuv" / (std::string(name) + ".npy"), iuv);
   }
-  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
-                                 " --out " + (dir / "out").string());
+  const CommandResult r = runMasks(dir);
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK(cv::imread((dir / "out" / "frame1.png").string(), cv::IMREAD_GRAYSCALE).size() == cv::Size(40, 64));
@@ -335,8 +337,7 @@ TEST_CASE("tuv masks: all-black frames with empty IUVs get the empty-frame warni
     cv::imwrite((dir / "frames" / (name + ".png")).string(), cv::Mat(48, 48, CV_8UC3, cv::Scalar::all(0)));
     writeIuvNpy(dir / "iuv" / (name + ".npy"), UvMap(48, 48));
   }
-  const CommandResult r = runTuv("masks --frames " + (dir / "frames").string() + " --iuv " + (dir / "iuv").string() +
-                                 " --out " + (dir / "out").string());
+  const CommandResult r = runMasks(dir);
   INFO(r.output);
   REQUIRE(r.exitCode == 0);
   CHECK_THAT(r.output, Catch::Contains("from black") &&
