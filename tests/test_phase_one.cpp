@@ -76,23 +76,35 @@ float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 
 TEST_CASE("phase one: the official loss schedule", "[nn]") {
-  const LossSchedule first = LossSchedule::atStep(1);
-  CHECK(first.l2 == 1);
-  CHECK(first.temporal == Approx(0.1));
-  const LossSchedule second = LossSchedule::atStep(2000);
-  CHECK(second.l2 == Approx(0.99));
-  CHECK(second.smoothness == Approx(0.11));
-  CHECK(LossSchedule::atStep(3999).l2 == Approx(0.99));
-  CHECK(LossSchedule::atStep(50000).temporal == 1);  // 0.1 x 1.1^25 capped
-  CHECK(LossSchedule::atStep(240000).l2 == 0.3);     // 0.99^120 = 0.299, floored
+  CHECK(scheduleFactor(Term::L2, 1, 1) == 1);
+  CHECK(scheduleFactor(Term::TemporalGan, 1, 1) == Approx(0.1));
+  CHECK(scheduleFactor(Term::L2, 1, 2000) == Approx(0.99));
+  CHECK(scheduleFactor(Term::Smoothness, 1, 2000) == Approx(0.11));
+  CHECK(scheduleFactor(Term::L2, 1, 3999) == Approx(0.99));
+  CHECK(scheduleFactor(Term::TemporalGan, 1, 50000) == 1);    // 0.1 x 1.1^25 capped
+  CHECK(scheduleFactor(Term::L2, 1, 240000) == 0.3);          // 0.99^120 = 0.299, floored
+  CHECK(scheduleFactor(Term::CrossEntropy, 1, 240000) == 1);  // not scheduled
   ScheduleRates r;
   r.floor = 0.5;
   r.ceiling = 0.2;
-  CHECK(LossSchedule::atStep(240000, r).l2 == 0.5);
-  CHECK(LossSchedule::atStep(240000, r).temporal == 0.2);
-  CHECK(LossSchedule::atStep(2000, r).smoothness == Approx(0.11));  // under the ceiling yet
-  CHECK(LossSchedule::phaseThreeAtStep(240000, r).l2 == 0.5);
-  CHECK(LossSchedule::phaseThreeAtStep(1, r).image == 0.2);  // 0.8 from the start, capped
+  CHECK(scheduleFactor(Term::L2, 1, 240000, r) == 0.5);
+  CHECK(scheduleFactor(Term::TemporalGan, 1, 240000, r) == 0.2);
+  CHECK(scheduleFactor(Term::Smoothness, 1, 2000, r) == Approx(0.11));  // under the ceiling yet
+  CHECK(scheduleFactor(Term::L2, 3, 240000, r) == 0.5);
+  CHECK(scheduleFactor(Term::ImageGan, 3, 1, r) == 0.2);  // 0.8 from the start, capped
+  // The weights: the official's times the factor; the terms not in the official at 0.
+  namespace ol = official_loss;
+  const LossSchedule first = LossSchedule::official(1, 1), third = LossSchedule::official(3, 1);
+  CHECK(first[Term::L2] == ol::kUvL2);
+  CHECK(first[Term::Gradient] == ol::kUvGradient * ol::kUvL2);
+  CHECK(first[Term::SpatialGan] == ol::kGan);
+  CHECK(first[Term::TemporalGan] == Approx(ol::kGan * 0.1));
+  CHECK(first[Term::Smoothness] == Approx(ol::kUvL2 * 0.1));
+  CHECK((first[Term::ImageL2] == 0 && first[Term::ImageGan] == 0));  // phase 3's
+  CHECK((first[Term::TemporalL2] == 0 && first[Term::CrossEntropyOfChange] == 0));
+  CHECK(third[Term::SpatialGan] == Approx(30 * 0.8));
+  CHECK(third[Term::Smoothness] == 0);  // the official's phase 3 has none
+  CHECK(third[Term::ImageL2] == Approx(ol::kImageL2 * 0.8));
 }
 
 TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
@@ -102,7 +114,7 @@ TEST_CASE("phase one: the same seeds give the same bits", "[nn]") {
   for (auto& run : runs) {
     Networks n(pool, 5);
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
-    for (int step = 1; step <= 3; ++step) phase.step(batch, LossSchedule::atStep(step));
+    for (int step = 1; step <= 3; ++step) phase.step(batch, LossSchedule::official(1, step));
     run = weightsOf(n.g);
     for (auto& w : weightsOf(n.temporal)) run.push_back(w);
   }
@@ -119,7 +131,7 @@ TEST_CASE("phase one: the supervised terms fall with both adversaries on, and V1
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), variant);
     double firstL2 = 0, firstCe = 0;
     for (int step = 1; step <= 60; ++step) {
-      phase.step(batch, LossSchedule::atStep(step));
+      phase.step(batch, LossSchedule::official(1, step));
       if (step == 1) firstL2 = valueOf(phase.losses().l2), firstCe = valueOf(phase.losses().crossEntropy);
     }
     const PhaseOneLosses& l = phase.losses();
@@ -162,10 +174,10 @@ TEST_CASE("phase one: each adversary alone moves G's U, V outputs", "[nn]") {
     REQUIRE(out);
     const std::vector<float> before = out->download();
     PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), c.variant);
-    LossSchedule schedule;
-    schedule.l2 = schedule.gradient = schedule.smoothness = 0;
-    schedule.uv = c.uv;
-    schedule.temporal = c.temporal;
+    LossSchedule schedule;  // every weight 0 but these
+    schedule[Term::CrossEntropy] = 1;
+    schedule[Term::SpatialGan] = official_loss::kGan * c.uv;
+    schedule[Term::TemporalGan] = official_loss::kGan * c.temporal;
     phase.step(batch, schedule);
     const std::vector<float> after = out->download();
     const size_t uvRows = before.size() / 27 * 25;  // rows 25 and 26 of 27
@@ -192,9 +204,8 @@ TEST_CASE("phase one: the U, V L2 counts the target's body parts only, every pix
   REQUIRE(background > 0);
   moved.uv.upload(uv);
   // The gradient loss and D_s off: G's gradients see the target's U, V through the L2 alone.
-  LossSchedule schedule = LossSchedule::atStep(1);
-  schedule.gradient = 0;
-  schedule.gan = 0;
+  LossSchedule schedule = LossSchedule::official(1, 1);
+  schedule[Term::Gradient] = schedule[Term::SpatialGan] = schedule[Term::TemporalGan] = 0;
   for (bool foregroundOnly : {true, false}) {
     INFO((foregroundOnly ? "body parts only" : "every pixel"));
     std::vector<float> gradients[2], l2[2];
@@ -215,8 +226,8 @@ TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame wi
           "[nn]") {
   TensorPool pool(testDevice());
   const int64_t plane = int64_t(kSize) * kSize, frame = int64_t(kTriplets) * 2 * plane;
-  LossSchedule schedule = LossSchedule::atStep(1);
-  schedule.temporalL2 = 3;
+  LossSchedule schedule = LossSchedule::official(1, 1);
+  schedule[Term::TemporalL2] = 3 * schedule[Term::L2];
   // G's base is its input's U, V; where the raw IUV covers a pixel in both frames the residual
   // term compares with it too, besides the target (whose parts cover every pixel here, so that
   // pixels the raw IUV covers in one frame or none count).
@@ -253,7 +264,7 @@ TEST_CASE("phase one: the temporal L2 compares G's change from frame to frame wi
     CHECK(valueOf(phase.losses().temporalL2) == Approx(expected).epsilon(1e-4));
     const std::vector<float> with = flatGradients(n.g);
     LossSchedule off = schedule;
-    off.temporalL2 = 0;
+    off[Term::TemporalL2] = 0;
     phase.generatorGradients(batch, off);
     CHECK(flatGradients(n.g) != with);  // the term reaches G
   }
@@ -285,12 +296,12 @@ TEST_CASE(
   for (int64_t p = 0; p < b * plane; ++p)
     if ((rawParts[p] > 0) != (parts[p] > 0)) weight.data[p] += extra, ++changed;
   REQUIRE(changed > 0);
-  LossSchedule schedule = LossSchedule::atStep(1);
+  LossSchedule schedule = LossSchedule::official(1, 1);
   PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V1);
   phase.generatorGradients(batch, schedule);
   CHECK(valueOf(phase.losses().crossEntropy) == Approx(crossEntropyReference(logits0, target0, nullptr)).epsilon(1e-5));
   const std::vector<float> plain = flatGradients(n.g);
-  schedule.crossEntropyOfChange = extra;
+  schedule[Term::CrossEntropyOfChange] = extra;
   phase.generatorGradients(batch, schedule);
   CHECK(valueOf(phase.losses().crossEntropy) ==
         Approx(crossEntropyReference(logits0, target0, nullptr, &weight)).epsilon(1e-5));
@@ -303,11 +314,11 @@ TEST_CASE("phase one: save -> load -> continue gives the same bits as never stop
   const fs::path file = freshDir("phase_one_resume") / "step2.safetensors";
   Networks straight(pool, 13);
   PhaseOne once(pool, straight.g, straight.spatial, straight.temporal, testAdam(), Variant::V2);
-  for (int step = 1; step <= 4; ++step) once.step(batch, LossSchedule::atStep(step));
+  for (int step = 1; step <= 4; ++step) once.step(batch, LossSchedule::official(1, step));
   {
     Networks first(pool, 13);
     PhaseOne phase(pool, first.g, first.spatial, first.temporal, testAdam(), Variant::V2);
-    for (int step = 1; step <= 2; ++step) phase.step(batch, LossSchedule::atStep(step));
+    for (int step = 1; step <= 2; ++step) phase.step(batch, LossSchedule::official(1, step));
     Checkpoint c;
     phase.save(c);
     writeCheckpoint(file, c);
@@ -316,7 +327,7 @@ TEST_CASE("phase one: save -> load -> continue gives the same bits as never stop
   PhaseOne phase(pool, resumed.g, resumed.spatial, resumed.temporal, testAdam(), Variant::V2);
   phase.load(readCheckpoint(file), file);
   CHECK(phase.steps() == 2);
-  for (int step = 3; step <= 4; ++step) phase.step(batch, LossSchedule::atStep(step));
+  for (int step = 3; step <= 4; ++step) phase.step(batch, LossSchedule::official(1, step));
   CHECK(weightsOf(resumed.g) == weightsOf(straight.g));
   CHECK(weightsOf(resumed.spatial) == weightsOf(straight.spatial));
   CHECK(weightsOf(resumed.temporal) == weightsOf(straight.temporal));
@@ -332,7 +343,7 @@ TEST_CASE("phase one: a batch of no whole triplets and discriminators of other i
   PhaseOne phase(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V2);
   TripletBatch bad;
   bad.input = Tensor(pool, {4, 27, kSize, kSize});
-  CHECK_THROWS_WITH(phase.step(bad, LossSchedule::atStep(1)), Catch::Contains("whole triplets"));
+  CHECK_THROWS_WITH(phase.step(bad, LossSchedule::official(1, 1)), Catch::Contains("whole triplets"));
 }
 
 }  // namespace tuv::test

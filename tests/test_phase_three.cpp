@@ -84,15 +84,14 @@ float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 
 TEST_CASE("phase three: the official schedule", "[nn]") {
-  const LossSchedule first = LossSchedule::phaseThreeAtStep(1);
-  CHECK(first.l2 == Approx(0.8));
-  CHECK(first.image == Approx(0.8));
-  CHECK(first.temporal == Approx(0.8));
-  CHECK(first.smoothness == 0);  // the official factor_uv_gradient starts at 0.0
-  CHECK(first.gan == 30);
-  CHECK(LossSchedule::phaseThreeAtStep(2000).l2 == Approx(0.792));
-  CHECK(LossSchedule::phaseThreeAtStep(2000).imageL2 == Approx(0.88));
-  CHECK(LossSchedule::phaseThreeAtStep(6000).image == 1);  // 0.8 x 1.1^3 capped
+  CHECK(scheduleFactor(Term::L2, 3, 1) == Approx(0.8));
+  CHECK(scheduleFactor(Term::ImageGan, 3, 1) == Approx(0.8));
+  CHECK(scheduleFactor(Term::TemporalGan, 3, 1) == Approx(0.8));
+  CHECK(scheduleFactor(Term::Smoothness, 3, 1) == 0);  // the official factor_uv_gradient starts at 0.0
+  CHECK(LossSchedule::official(3, 1)[Term::SpatialGan] == Approx(30 * 0.8));  // the UV adversaries x30
+  CHECK(scheduleFactor(Term::L2, 3, 2000) == Approx(0.792));
+  CHECK(scheduleFactor(Term::ImageL2, 3, 2000) == Approx(0.88));
+  CHECK(scheduleFactor(Term::ImageGan, 3, 6000) == 1);  // 0.8 x 1.1^3 capped
 }
 
 TEST_CASE("phase three: the image terms' gradient in U, V equals the central difference of their loss", "[nn]") {
@@ -104,8 +103,9 @@ TEST_CASE("phase three: the image terms' gradient in U, V equals the central dif
   const size_t plane = size_t(kSize) * kSize;
   const std::vector<float> logits = randomFloats(kItems * 25 * plane, 44, -2, 2);
   const std::vector<float> uv = randomFloats(kItems * 2 * plane, 45, 0.1f, 0.9f);
-  LossSchedule schedule = LossSchedule::phaseThreeAtStep(1);
-  schedule.image = schedule.imageL2 = 1;
+  LossSchedule schedule = LossSchedule::official(3, 1);
+  schedule[Term::ImageGan] = official_loss::kImageGan;
+  schedule[Term::ImageL2] = official_loss::kImageL2;
   Tensor dUv(pool, {kItems, 2, kSize, kSize});
   // The loss G sees: 1e-2 x the image L2 terms + 10 x D_img's adversarial term.
   auto loss = [&](const Tensors& x) {
@@ -132,7 +132,7 @@ TEST_CASE("phase three: the image Adam moves exactly the weights whose image gra
   TensorPool pool(testDevice());
   Texture texture(pool);
   const TripletBatch batch = fullBatch(pool);
-  LossSchedule schedule = LossSchedule::phaseThreeAtStep(1);
+  LossSchedule schedule = LossSchedule::official(3, 1);
 
   // Phase 1's calls alone: G after generatorStep, then D_t.
   Networks plain(pool, 9);
@@ -181,7 +181,7 @@ TEST_CASE("phase three: the image Adam moves exactly the weights whose image gra
   PhaseOne oneZero(pool, zero.g, zero.spatial, zero.temporal, testAdam(), Variant::V3);
   ImageTerms imageZero(pool, zero.image, texture.t, texture.atlas, testAdam());
   PhaseThree phaseZero(pool, zero.g, oneZero, imageZero, testAdam(), kFloor);
-  schedule.image = schedule.imageL2 = 0;
+  schedule[Term::ImageGan] = schedule[Term::ImageL2] = 0;
   phaseZero.step(batch, schedule);
   CHECK(flatWeights(zero.g) == gPlain);
 }
@@ -196,7 +196,7 @@ TEST_CASE("phase three: the same seeds give the same bits", "[nn]") {
     PhaseOne one(pool, n.g, n.spatial, n.temporal, testAdam(), Variant::V3);
     ImageTerms image(pool, n.image, texture.t, texture.atlas, testAdam());
     PhaseThree phase(pool, n.g, one, image, testAdam());
-    for (int step = 1; step <= 2; ++step) phase.step(batch, LossSchedule::phaseThreeAtStep(step));
+    for (int step = 1; step <= 2; ++step) phase.step(batch, LossSchedule::official(3, step));
     run = flatWeights(n.g);
     for (float w : flatWeights(n.image)) run.push_back(w);
   }

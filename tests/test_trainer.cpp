@@ -6,6 +6,9 @@
 #include <catch2/catch.hpp>
 
 #include <cstring>
+#include <map>
+#include <set>
+
 #include "host/core/errors.hpp"
 
 #include "host/io/frames.hpp"
@@ -113,8 +116,8 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   o.blocks = 0;
   CHECK(o.resolved().blocks == 20);  // the paper's G for SMPL input
   o.partsIn = true;
-  CHECK(cpu.scheduleAt(1, 1).crossEntropy == 10);  // both weigh the part cross-entropy x10
-  CHECK(paper.scheduleAt(1, 1).crossEntropy == 10);
+  CHECK(cpu.scheduleAt(1, 1)[Term::CrossEntropy] == 10);  // both weigh the part cross-entropy x10
+  CHECK(paper.scheduleAt(1, 1)[Term::CrossEntropy] == 10);
   CHECK(paper.totalSteps() == 50000 + 50000 + 100000);
   CHECK(paper.phaseOf(50000) == std::pair{1, 50000});
   CHECK(paper.phaseOf(50001) == std::pair{2, 1});
@@ -128,33 +131,65 @@ TEST_CASE("trainer: presets fill what is 0, and the phases follow each other", "
   CHECK_THROWS_WITH(o.resolved(), Catch::Contains("odd"));
 }
 
+TEST_CASE("loss terms: one table gives the flags, what older folders were trained with, and the columns", "[nn]") {
+  LossWeights w;
+  ParamTable table;
+  w.declare(table);
+  const nlohmann::json values = table.values({""}), keyed = table.keyValues({""});
+  std::set<std::string> flags, columns;
+  for (const LossTerm& t : lossTerms()) {
+    INFO("term " << int(t.term));
+    if (t.relativeTo != Term::Count) CHECK(int(t.relativeTo) < int(t.term));  // LossSchedule::at reads it first
+    for (const LossColumn& c : t.columns) CHECK(columns.insert(c.name).second);
+    if (!t.flag) continue;
+    const std::string key = std::string("lambda_") + t.flag;
+    CHECK(flags.insert(key).second);
+    CHECK(values.at(key) == t.multiplier);
+    CHECK(keyed.contains(key) == (t.older != t.multiplier));  // a term added off: keyed once changed
+  }
+  CHECK(flags.size() == 10);
+  CHECK(lossColumns().size() == columns.size());
+  CHECK(lossColumns().front() == "l2");
+  CHECK(lossProgressTerms()[columnOf("smooth_second")] == "smooth");
+  CHECK_THROWS_AS(columnOf("nothing"), Error);
+  const auto older = LossWeights::olderValues();
+  const std::map<std::string, double> before(older.begin(), older.end());
+  CHECK(before.at("lambda_ce") == 1);  // the official's, before the default of 10
+  CHECK(before.at("lambda_temporal_l2") == 0);
+  CHECK(before.count("lambda_l2") == 0);  // always there
+}
+
 TEST_CASE("trainer: the loss weights multiply the official schedule, and reach the step", "[nn]") {
+  namespace ol = official_loss;
   TrainOptions o;
-  const LossSchedule plain = o.scheduleAt(1, 4000), official = LossSchedule::atStep(4000);
-  CHECK(plain.l2 == official.l2);
-  CHECK(plain.temporal == official.temporal);
-  o.weights.l2 = 2;
-  o.weights.crossEntropy = 3;
-  o.weights.imageGan = 0.5;
+  const LossSchedule plain = o.scheduleAt(1, 4000), official = LossSchedule::official(1, 4000);
+  CHECK(plain[Term::L2] == official[Term::L2]);
+  CHECK(plain[Term::TemporalGan] == official[Term::TemporalGan]);
+  CHECK(plain[Term::CrossEntropy] == 10 * official[Term::CrossEntropy]);  // the default multiplier
+  CHECK(plain[Term::TemporalL2] == 100 * plain[Term::L2]);                // x the L2's weight
+  o.weights[Term::L2] = 2;
+  o.weights[Term::CrossEntropy] = 3;
+  o.weights[Term::ImageGan] = 0.5;
   o.weights.schedule.every = 10;
-  CHECK(o.scheduleAt(1, 10).l2 == Approx(2 * 0.99));  // one update after 10 steps
+  CHECK(o.scheduleAt(1, 10)[Term::L2] == Approx(ol::kUvL2 * 2 * 0.99));                // one update after 10 steps
+  CHECK(o.scheduleAt(1, 10)[Term::TemporalL2] == Approx(ol::kUvL2 * 2 * 0.99 * 100));  // follows the L2
   o.weights.schedule.decay = 0.5;
   o.weights.schedule.growth = 2;
-  CHECK(o.scheduleAt(1, 10).l2 == Approx(2 * 0.5));
-  CHECK(o.scheduleAt(1, 20).l2 == Approx(2 * 0.3));  // floored as the official
-  CHECK(o.scheduleAt(1, 10).temporal == Approx(0.1 * 2));
-  CHECK(o.scheduleAt(3, 10).image == Approx(1 * 0.5));  // 0.8 x 2 capped at 1, x imageGan
+  CHECK(o.scheduleAt(1, 10)[Term::L2] == Approx(ol::kUvL2 * 2 * 0.5));
+  CHECK(o.scheduleAt(1, 20)[Term::L2] == Approx(ol::kUvL2 * 2 * 0.3));  // floored as the official
+  CHECK(o.scheduleAt(1, 10)[Term::TemporalGan] == Approx(ol::kGan * 0.1 * 2));
+  CHECK(o.scheduleAt(3, 10)[Term::ImageGan] == Approx(ol::kImageGan * 1 * 0.5));  // 0.8 x 2 capped at 1
   o.weights.schedule = {};
   o.weights.schedule.every = 10;
-  CHECK(o.scheduleAt(1, 10).crossEntropy == 3);
-  CHECK(o.scheduleAt(3, 1).image == Approx(0.8 * 0.5));
+  CHECK(o.scheduleAt(1, 10)[Term::CrossEntropy] == 3);
+  CHECK(o.scheduleAt(3, 1)[Term::ImageGan] == Approx(ol::kImageGan * 0.8 * 0.5));
 
   const Data data("trainer_weights");
   TensorPool pool(testDevice());
   std::vector<float> g[2];
   for (int k = 0; k < 2; ++k) {
     TrainOptions t = tinyOptions();
-    t.weights.crossEntropy = k;  // 0: no part cross-entropy
+    t.weights[Term::CrossEntropy] = k;  // 0: no part cross-entropy
     Trainer trainer({&pool.device()}, t, trainingData(data));
     trainer.step();
     g[k] = flatWeights(trainer.generator());
@@ -225,8 +260,8 @@ TEST_CASE("trainer: save -> load -> continue across the phases gives the bits of
     CHECK(t.phase() == 3);
     straight = flatWeights(t.generator());
     const std::vector<double> losses = t.losses();
-    CHECK(std::isfinite(losses[Trainer::columnOf("l2")]));
-    CHECK(std::isfinite(losses[Trainer::columnOf("d_img")]));
+    CHECK(std::isfinite(losses[columnOf("l2")]));
+    CHECK(std::isfinite(losses[columnOf("d_img")]));
   }
   // Stopped after each step in turn, even at the ends of phases 1 and 2.
   for (int stop = 1; stop < o.totalSteps(); ++stop) {

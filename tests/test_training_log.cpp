@@ -10,7 +10,7 @@ using namespace tuv;
 
 TEST_CASE("loss.csv from an older tuv keeps its rows by column name, nan in a column added since") {
   const fs::path dir = test::freshDir("training_log");
-  const std::vector<std::string>& columns = Trainer::lossColumns();
+  const std::vector<std::string>& columns = lossColumns();
   REQUIRE(columns.size() >= 3);
   // An older file: the first two of today's loss columns, in the other order, and one retired column.
   const std::string a = columns[0], b = columns[1];

@@ -13,24 +13,6 @@ namespace {
 namespace ol = official_loss;
 }  // namespace
 
-LossSchedule LossSchedule::atStep(int step, const ScheduleRates& r) {
-  const int updates = std::max(step, 0) / std::max(r.every, 1);
-  LossSchedule s;
-  s.l2 = s.gradient = s.uv = std::max(r.floor, std::pow(r.decay, updates));
-  s.temporal = s.smoothness = std::min(r.ceiling, 0.1 * std::pow(r.growth, updates));
-  return s;
-}
-
-LossSchedule LossSchedule::phaseThreeAtStep(int step, const ScheduleRates& r) {
-  const int updates = std::max(step, 0) / std::max(r.every, 1);
-  LossSchedule s;
-  s.l2 = s.gradient = s.uv = std::max(r.floor, 0.8 * std::pow(r.decay, updates));
-  s.temporal = s.image = s.imageL2 = std::min(r.ceiling, 0.8 * std::pow(r.growth, updates));
-  s.smoothness = 0;  // the official factor_uv_gradient = 0.0, multiplied by 1.1
-  s.gan = 30;
-  return s;
-}
-
 PhaseOne::PhaseOne(TensorPool& pool, Generator& g, Discriminator& spatial, Discriminator& temporal,
                    const AdamOptions& options, Variant variant, bool foregroundUvLoss)
     : pool_(pool),
@@ -102,13 +84,13 @@ void PhaseOne::firstFrameTerms(const Tensor& uv0, const Tensor& target0, const T
                                const Tensor* foreground0, const Tensor* ceWeight0, const LossSchedule& schedule,
                                Tensor& dUv0, Tensor& dLogits0) {
   losses_.l2 = l2_.forward(uv0, target0, foreground0);
-  l2_.backward(uv0, target0, foreground0, ol::kUvL2 * schedule.l2, dUv0);
+  l2_.backward(uv0, target0, foreground0, schedule[Term::L2], dUv0);
   losses_.gradient = gradient_.forward(uv0, target0);
-  gradient_.backward(uv0, target0, ol::kUvGradient * ol::kUvL2 * schedule.gradient, dUv0, GradientMode::Accumulate);
+  gradient_.backward(uv0, target0, schedule[Term::Gradient], dUv0, GradientMode::Accumulate);
   losses_.crossEntropy = crossEntropy_.forward(logits0, parts0, ceWeight0);
-  crossEntropy_.backward(logits0, parts0, ceWeight0, ol::kCrossEntropy * schedule.crossEntropy, dLogits0);
+  crossEntropy_.backward(logits0, parts0, ceWeight0, schedule[Term::CrossEntropy], dLogits0);
   Tensor dGan(pool_, uv0.shape());
-  losses_.ganSpatial = adversary_.term(spatial_, uv0, 1, schedule.gan * schedule.uv, &dGan);
+  losses_.ganSpatial = adversary_.term(spatial_, uv0, 1, schedule[Term::SpatialGan], &dGan);
   elementwise_.accumulate(dUv0, dGan);
   adversary_.discriminatorLoss(spatial_, target0, uv0, losses_.discSpatial);  // the official updates D_s with G
 }
@@ -124,7 +106,7 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
   Tensor predicted(pool_, one), mask(pool_, one);
   mask_.partsFromLogits(logits, predicted);
   mask_.fromParts(predicted, mask);
-  const double w = ol::kUvL2 * schedule.smoothness;
+  const double w = schedule[Term::Smoothness];
   losses_.spatialSmoothness = spatialSmooth_.forward(uv, &mask);
   spatialSmooth_.backward(uv, &mask, ol::kSpatialSmoothness * w, dUv, GradientMode::Accumulate);
   losses_.temporalSmoothness = temporalSmooth_.forward(uv, &mask);
@@ -133,7 +115,7 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
   secondSmooth_.backward(uv, &mask, ol::kSecondOrderSmoothness * w, dUv, GradientMode::Accumulate);
   Tensor fakeTriplet(pool_, six), dFake(pool_, six);
   framesSideBySide(pool_, uv, ol::kUvScale, fakeTriplet);
-  losses_.ganTemporal = adversary_.term(temporal_, fakeTriplet, 1, schedule.gan * schedule.temporal, &dFake);
+  losses_.ganTemporal = adversary_.term(temporal_, fakeTriplet, 1, schedule[Term::TemporalGan], &dFake);
   accumulateFramesApart(pool_, dFake, ol::kUvScale, dUv);
 }
 
@@ -146,7 +128,7 @@ void PhaseOne::tripletTerms(const Tensor& uv, const Tensor& logits, const LossSc
 // covers in one frame free, at the edge of the raw support, where the base jumps to 0: drift 5.0.)
 void PhaseOne::temporalL2Term(const TripletBatch& batch, const Tensor& uv, const Tensor* foreground,
                               const LossSchedule& schedule, Tensor& dUv) {
-  const double weight = ol::kUvL2 * schedule.l2 * schedule.temporalL2;
+  const double weight = schedule[Term::TemporalL2];
   Tensor ofTarget = errorChange(uv, batch.uv, foreground, weight, dUv);
   if (!schedule.temporalL2OfResidual) {
     losses_.temporalL2 = std::move(ofTarget);
@@ -250,13 +232,13 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
     copyItems(foreground, 0, foreground0, 0, b);
   }
   Tensor ceWeight0;
-  if (schedule.crossEntropyOfChange > 0) {
-    const Tensor all = silhouetteWeight(batch, background, schedule.crossEntropyOfChange);
+  if (schedule[Term::CrossEntropyOfChange] > 0) {
+    const Tensor all = silhouetteWeight(batch, background, schedule[Term::CrossEntropyOfChange]);
     ceWeight0 = Tensor(pool_, shaped(b, 1));
     copyItems(all, 0, ceWeight0, 0, b);
   }
   firstFrameTerms(uv0, target0, logits0, parts0, foregroundUvLoss_ ? &foreground0 : nullptr,
-                  schedule.crossEntropyOfChange > 0 ? &ceWeight0 : nullptr, schedule, dUv0, dLogits0);
+                  schedule[Term::CrossEntropyOfChange] > 0 ? &ceWeight0 : nullptr, schedule, dUv0, dLogits0);
 
   Tensor dUv(pool_, uv.shape()), dLogits(pool_, logits.shape());
   dUv.fill(0);
@@ -264,7 +246,8 @@ void PhaseOne::generatorGradients(const TripletBatch& batch, const LossSchedule&
   copyItems(dUv0, 0, dUv, 0, b);
   copyItems(dLogits0, 0, dLogits, 0, b);
   if (variant_ != Variant::V1) tripletTerms(uv, logits, schedule, dUv);
-  if (schedule.temporalL2 > 0) temporalL2Term(batch, uv, foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
+  if (schedule[Term::TemporalL2] > 0)
+    temporalL2Term(batch, uv, foregroundUvLoss_ ? &foreground : nullptr, schedule, dUv);
 
   Tensor dOut(pool_, out.shape());
   channels_.concat({&dLogits, &dUv}, dOut);

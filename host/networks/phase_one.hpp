@@ -2,7 +2,7 @@
 // Phase 1 of TemporalUV's training (the official 5.model_training/0.training_with_UV.py):
 // G on the three frames of each triplet, its supervised losses on the first frame, the UV
 // smoothness terms and two adversaries, D_s on the first frame's U, V and D_t on the triplet's.
-// Not in the official: the temporal L2 (LossSchedule::temporalL2), on all three frames, compares
+// Not in the official: the temporal L2 (Term::TemporalL2), on all three frames, compares
 // the change of G's U, V from one frame of a triplet to the next at each pixel with P^f's: the
 // L2 alone lets G's error change freely from frame to frame, and that change is the drift. With
 // temporalL2OfResidual, G's change is compared with its base's (Generator::uvBase) instead.
@@ -17,6 +17,7 @@
 #include "host/networks/adversary.hpp"
 #include "host/networks/discriminator.hpp"
 #include "host/networks/generator.hpp"
+#include "host/networks/loss_terms.hpp"
 #include "host/nn/adam.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/elementwise.hpp"
@@ -46,34 +47,6 @@ struct TripletBatch {
 void framesSideBySide(TensorPool& pool, const Tensor& frames, double scale, Tensor& out);
 // Its reverse for gradients: dFrames (3B x C) += scale times the pieces of dTriplet (B x 3C).
 void accumulateFramesApart(TensorPool& pool, const Tensor& dTriplet, double scale, Tensor& dFrames);
-
-// The loss weights' schedule, the official factors, updated every 2000 steps of a phase.
-// Phase 1 (0.training_with_UV.py): L2, gradient and D_s from 1, x0.99 (down to 0.3); D_t and the
-// smoothness terms from 0.1, x1.1 (up to 1); the adversarial terms x10.
-// Phase 3 (2.trianing_with_UV_img.py): L2, gradient and D_s from 0.8, x0.99 (down to 0.3); D_t
-// and the image terms from 0.8, x1.1 (up to 1); the smoothness factor starts at 0 there (so it
-// stays 0: no smoothness terms); the UV adversarial terms x30, D_img's x10.
-// How the schedule moves: the official's factors and decay_step.
-struct ScheduleRates {
-  int every = 2000;     // steps between updates
-  double decay = 0.99;  // the L2, gradient and D_s factors' per update
-  double growth = 1.1;  // the D_t, smoothness and image factors' per update
-  double floor = 0.3;   // the decaying factors stop here
-  double ceiling = 1;   // the growing factors stop here
-};
-
-struct LossSchedule {
-  double l2 = 1, gradient = 1, uv = 1, temporal = 0.1, smoothness = 0.1;
-  double crossEntropy = 1;            // not scheduled by the official; a multiplier (TrainOptions)
-  double crossEntropyOfChange = 0;    // not in the official: the cross-entropy's extra weight, silhouetteWeight
-  double temporalL2 = 0;              // not in the official: the temporal L2, x the L2 term's weight
-  bool temporalL2OfResidual = false;  // where the raw IUV covers: G's U, V minus its base (Generator::uvBase)
-  double gan = official_loss::kGan;   // G's UV adversarial terms (D_s, D_t)
-  double image = 0, imageL2 = 0;      // phase 3: D_img's term and the image L2 term
-  // Phase 1's factors at `step` (from 1), phase 3's at its step `step`.
-  static LossSchedule atStep(int step, const ScheduleRates& rates = {});
-  static LossSchedule phaseThreeAtStep(int step, const ScheduleRates& rates = {});
-};
 
 // Each loss as a 1-element device tensor of the last step (download to read: progress lines).
 struct PhaseOneLosses {

@@ -2,7 +2,7 @@
 // Phase 3 of TemporalUV's training (the official 5.model_training/2.trianing_with_UV_img.py):
 // everything together at the lower rate. One step is the official's three session calls, each on
 // the weights the one before left:
-//   1. G on phase 1's UV terms (LossSchedule::phaseThreeAtStep: the UV adversaries x30, no
+//   1. G on phase 1's UV terms (phase 3 of lossTerms(): the UV adversaries x30, no
 //      smoothness terms) and D_s, from the same weights (PhaseOne::generatorStep);
 //   2. G on the image terms (ImageTerms::generatorGradient) with an Adam of its own whose
 //      gradients are zeroed where |g| < 1e2, as the official clips them, and D_img, from the

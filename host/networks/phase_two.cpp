@@ -7,8 +7,6 @@ namespace tuv {
 
 namespace {
 constexpr double kColourScale = 255;  // the official images and T_o are 0..255
-constexpr double kImageL2 = 1e-2;     // img_loss * 1e-2
-constexpr double kImageGan = 10;      // gen_GAN_loss_img * 10
 }  // namespace
 
 ImageTerms::ImageTerms(TensorPool& pool, Discriminator& image, const Tensor& texture, const AtlasLayout& atlas,
@@ -70,13 +68,13 @@ void ImageTerms::render(const TripletBatch& batch, const Tensor& out) {
 }
 
 void ImageTerms::generatorGradient(const LossSchedule& schedule, Tensor& dUv) {
-  const double l2Weight = kImageL2 * schedule.imageL2;
+  const double l2Weight = schedule[Term::ImageL2];
   // The masked triplet against the real one, and the unmasked renders of consecutive frames.
   Tensor dFake(pool_, fake_.shape());
   imageL2_ = l2_.forward(fake_, real_);
   l2_.backward(fake_, real_, nullptr, l2Weight, dFake);
   Tensor dGan(pool_, fake_.shape());
-  ganImage_ = adversary_.term(d_, fake_, 1, kImageGan * schedule.image, &dGan);
+  ganImage_ = adversary_.term(d_, fake_, 1, schedule[Term::ImageGan], &dGan);
   elementwise_.accumulate(dFake, dGan);
   mask(dFake);  // fake = mask * render: no gradient where the real frames are black
   // dRendered (3B x 3, 0..1 units): the triplet's pieces times 255, plus the temporal term's.

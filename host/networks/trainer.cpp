@@ -28,73 +28,8 @@ void orPreset(T& value, T preset) {
 }
 }  // namespace
 
-void LossWeights::declare(ParamTable& t) {
-  const Range r = Range::between(0, 1e6);
-  const std::string x = " (x the official weight)";
-  t.add("lambda_l2", l2, "the U, V L2 term" + x, r);
-  t.add("lambda_gradient", gradient, "the U, V gradient loss" + x, r);
-  t.add("lambda_ce", crossEntropy,
-        "the part cross-entropy" + x + "; 10 by default, which weighs G's part map up against the U, V terms", r);
-  t.add("lambda_ce_change", crossEntropyOfChange,
-        "not in the official: the part cross-entropy counts 1 + this at the pixels where the raw IUV and P^f "
-        "disagree on whether they are the person's (skirts, hair, DensePose's spill), where G's own silhouette "
-        "goes wrong (0 = off)",
-        r)
-      .keyedOnlyWhenChanged(0);
-  t.add("lambda_temporal_l2", temporalL2,
-        "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
-        "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants",
-        r);
-  t.addChoice("temporal_l2_of", temporalL2OfResidual,
-              "what the temporal L2 keeps steady: error (G's U, V minus P^f's: G changes as P^f does, P^f's own "
-              "jitter included) or residual (the same and, where the raw IUV covers the pixel, as much again for "
-              "G's U, V minus what its residual is added to, --uv-base: G's change is pulled halfway to that "
-              "base's, steadier than P^f's with --uv-base mean)",
-              std::vector<std::pair<std::string, bool>>{{"error", false}, {"residual", true}})
-      .keyedOnlyWhenChanged("error");
-  t.add("lambda_gan_s", spatialGan, "G's term of D_s" + x, r);
-  t.add("lambda_gan_t", temporalGan, "G's term of D_t (v2, v3)" + x, r);
-  t.add("lambda_smooth", smoothness, "the U, V smoothness terms (v2, v3)" + x, r);
-  t.add("lambda_img_l2", imageL2, "phase 3's image L2 term" + x, r);
-  t.add("lambda_gan_img", imageGan, "phase 3: G's term of D_img" + x, r);
-  t.add("schedule_every", schedule.every, "steps between the loss schedule's updates (the official 2000)",
-        Range::between(1, 10000000));
-  t.add("schedule_decay", schedule.decay,
-        "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under "
-        "--schedule-floor)",
-        Range::between(0, 10))
-      .keyedOnlyWhenChanged(ScheduleRates().decay);
-  t.add("schedule_growth", schedule.growth,
-        "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over "
-        "--schedule-ceiling)",
-        Range::between(0, 10))
-      .keyedOnlyWhenChanged(ScheduleRates().growth);
-  t.add("schedule_floor", schedule.floor,
-        "the decaying weights (L2, gradient, D_s) stop at this factor (the official 0.3)", Range::between(0, 10))
-      .keyedOnlyWhenChanged(ScheduleRates().floor);
-  t.add("schedule_ceiling", schedule.ceiling,
-        "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)", Range::between(0, 10))
-      .keyedOnlyWhenChanged(ScheduleRates().ceiling);
-}
-
-LossSchedule LossWeights::apply(LossSchedule s) const {
-  s.l2 *= l2;
-  s.gradient *= gradient;
-  s.crossEntropy *= crossEntropy;
-  s.temporalL2 = temporalL2;  // the official has none to multiply
-  s.crossEntropyOfChange = crossEntropyOfChange;
-  s.temporalL2OfResidual = temporalL2OfResidual;
-  s.uv *= spatialGan;
-  s.temporal *= temporalGan;
-  s.smoothness *= smoothness;
-  s.imageL2 *= imageL2;
-  s.image *= imageGan;
-  return s;
-}
-
 LossSchedule TrainOptions::scheduleAt(int phase, int inPhase) const {
-  return weights.apply(phase == 3 ? LossSchedule::phaseThreeAtStep(inPhase, weights.schedule)
-                                  : LossSchedule::atStep(inPhase, weights.schedule));
+  return LossSchedule::at(phase, inPhase, weights);
 }
 
 void TrainOptions::declare(ParamTable& t) {
@@ -419,57 +354,8 @@ void Trainer::step() {
   steps_ = s;
 }
 
-// The losses loss.csv logs, a column each, in this order: where each is read (a phase-one loss,
-// an image term, or neither: the trainer's own), and the progress line's term it is shown in. A
-// replica's loss is weighted by its share of the triplets. A new column is one entry here
-// (an older loss.csv takes it as nan: training_log.cpp).
-struct Trainer::LossColumn {
-  const char* name;
-  Tensor PhaseOneLosses::*phaseOne;
-  const Tensor& (ImageTerms::*image)() const;
-  const char* shownAs;
-};
-
-const std::vector<Trainer::LossColumn>& Trainer::lossTable() {
-  using L = PhaseOneLosses;
-  using I = ImageTerms;
-  static const std::vector<LossColumn> table{
-      {"l2", &L::l2, nullptr, "l2"},
-      {"gradient", &L::gradient, nullptr, "gradient"},
-      {"cross_entropy", &L::crossEntropy, nullptr, "cross_entropy"},
-      {"smooth_spatial", &L::spatialSmoothness, nullptr, "smooth"},  // the paper's one L_smo: the sum of three
-      {"smooth_temporal", &L::temporalSmoothness, nullptr, "smooth"},
-      {"smooth_second", &L::secondOrderSmoothness, nullptr, "smooth"},
-      {"gan_s", &L::ganSpatial, nullptr, "gan_s"},
-      {"gan_t", &L::ganTemporal, nullptr, "gan_t"},
-      {"d_s", &L::discSpatial, nullptr, "d_s"},
-      {"d_t", &L::discTemporal, nullptr, "d_t"},
-      {"image_l2", nullptr, &I::imageL2, "image_l2"},
-      {"gan_img", nullptr, &I::ganImage, "gan_img"},
-      {"d_img", nullptr, &I::discriminatorLoss, "d_img"},
-      {"image_gradient_kept", nullptr, nullptr, "image_gradient_kept"},  // of G's image gradients, over the floor
-      {"temporal_l2", &L::temporalL2, nullptr, "temporal_l2"}};
-  return table;
-}
-
-std::vector<std::string> Trainer::eachColumns(const char* LossColumn::*field) {
-  std::vector<std::string> values;
-  for (const LossColumn& c : lossTable()) values.push_back(c.*field);
-  return values;
-}
-
-const std::vector<std::string>& Trainer::lossColumns() {
-  static const std::vector<std::string> names = eachColumns(&LossColumn::name);
-  return names;
-}
-
-const std::vector<std::string>& Trainer::lossProgressTerms() {
-  static const std::vector<std::string> terms = eachColumns(&LossColumn::shownAs);
-  return terms;
-}
-
 std::vector<double> Trainer::losses() {
-  const std::vector<LossColumn>& table = lossTable();
+  const std::vector<LossColumn>& table = lossColumnTable();
   std::vector<double> v(table.size(), NAN);
   for (size_t r = 0; r < replicas_.size(); ++r) {
     const Replica& rep = *replicas_[r];
@@ -487,13 +373,6 @@ std::vector<double> Trainer::losses() {
   if (first.three && first.three->imageAdam().steps() > 0)
     v[columnOf("image_gradient_kept")] = first.three->keptFraction();
   return v;
-}
-
-size_t Trainer::columnOf(const std::string& name) {
-  const std::vector<std::string>& names = lossColumns();
-  const auto at = std::find(names.begin(), names.end(), name);
-  if (at == names.end()) throw Error("trainer: no loss column " + name);
-  return size_t(at - names.begin());
 }
 
 namespace {

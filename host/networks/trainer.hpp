@@ -19,6 +19,7 @@
 
 #include "host/core/params.hpp"
 #include "host/networks/input_map.hpp"
+#include "host/networks/loss_terms.hpp"
 #include "host/networks/phase_three.hpp"
 #include "host/networks/training_set.hpp"
 
@@ -32,23 +33,6 @@ namespace tuv {
 // (why the cpu preset's rates are the paper's x20, its image-gradient floor 1 and its rate
 // constant: docs/RESULTS.md, "The cpu preset's rates and image-gradient floor" and "What the cpu
 // preset learns")
-// Multipliers of the official loss weights (official_loss, phase_two.cpp), 1 = the official's;
-// the schedule (LossSchedule) scales them over the steps.
-struct LossWeights {
-  double l2 = 1, gradient = 1;  // the supervised U, V terms
-  double crossEntropy =
-      10;  // the part cross-entropy: 10, not the official 1 (docs/RESULTS.md, "What the cpu preset learns")
-  double crossEntropyOfChange = 0;   // LossSchedule::crossEntropyOfChange (--lambda-ce-change; 0 = off)
-  double temporalL2 = 100;           // not in the official: x the L2's weight (0 = off)
-  bool temporalL2OfResidual = true;  // LossSchedule::temporalL2OfResidual (--temporal-l2-of; models before it: false)
-  double spatialGan = 1, temporalGan = 1;  // G's terms of D_s, D_t
-  double smoothness = 1;                   // the three UV smoothness terms
-  double imageL2 = 1, imageGan = 1;        // phase 3's image terms
-  ScheduleRates schedule;                  // how the official schedule moves over the steps
-  void declare(ParamTable& table);
-  LossSchedule apply(LossSchedule schedule) const;  // `schedule` with these multipliers
-};
-
 // What G's U, V residual is added to (--uv-base); resolved() turns Auto into one of the others.
 enum class UvBase { Auto, Frame, Mean };
 
@@ -124,10 +108,6 @@ class Trainer {
   // The last step's losses by column (lossColumns() order), the replicas' weighted by their
   // shares; NaN for a term of another phase.
   std::vector<double> losses();
-  static const std::vector<std::string>& lossColumns();
-  // Per column, the progress line's term it is shown in (columns of one term are summed).
-  static const std::vector<std::string>& lossProgressTerms();
-  static size_t columnOf(const std::string& name);  // Error for a name that is no column
 
   // Every network's weights ("g.", "ds.", "dt.", "dimg.") and the Adam state of the phase in
   // progress ("adam.*"), with the step in the metadata. load() refuses a checkpoint of another
@@ -140,10 +120,7 @@ class Trainer {
 
  private:
   struct Replica;
-  struct LossColumn;
-  static const std::vector<LossColumn>& lossTable();
-  static std::vector<std::string> eachColumns(const char* LossColumn::*field);  // that field of every column
-  static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);     // of its phase in progress
+  static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);  // of its phase in progress
   void enterPhase(int phase);  // every replica's phase objects, with fresh Adams
   // The sync point: `compute` on every replica (a thread each), then the gradients of `models`
   // summed into replica 0, `apply` there, and the models' weights to the other replicas.

@@ -27,13 +27,16 @@ namespace tuv {
 // in 0..255 (IUV_fulfilled = raw * 255) except loss_l2, which is on the raw network UV (0..1) times
 // 255^2. For UV in 0..1, as this project keeps it, multiply the gradient and smoothness weights by
 // kUvScale^2 (every one of those terms is quadratic in UV). The schedules (l2_factor, uv_factor,
-// uv_gradient_factor, ...) are the trainer's.
+// uv_gradient_factor, ...) and each term's weight: host/networks/loss_terms.hpp.
 namespace official_loss {
 constexpr double kUvScale = 255;               // UV 0..1 -> 0..255
 constexpr double kUvL2 = kUvScale * kUvScale;  // loss_l2 * 255 * 255
 constexpr double kUvGradient = 0.2;            // loss_gradient's "* 2 / 10"
 constexpr double kCrossEntropy = 1;            // loss_I
-constexpr double kGan = 10;                    // gen_GAN_loss_UV / _temp * 10 (30 in 2.trianing_with_UV_img.py)
+constexpr double kGan = 10;                    // gen_GAN_loss_UV / _temp * 10
+constexpr double kGanPhaseThree = 30;          // the same in 2.trianing_with_UV_img.py
+constexpr double kImageL2 = 1e-2;              // img_loss * 1e-2 (2.trianing_with_UV_img.py)
+constexpr double kImageGan = 10;               // gen_GAN_loss_img * 10
 constexpr double kSpatialSmoothness = 0.1;     // loss_uv_gradient_spatial * 1e-1 (all three * uv_gradient_factor)
 constexpr double kTemporalSmoothness = 1;      // loss_uv_gradient_temporal * 1
 constexpr double kSecondOrderSmoothness = 1;   // loss_uv_second_gradient_temporal * 1

@@ -51,10 +51,13 @@ nlohmann::json readModelJson(const fs::path& file) {
 // other at its resolved default, which is what the code did before it.
 void completeOlderOptions(nlohmann::json& options) {
   if (!options.is_object()) return;  // assignValues names the file
-  static const nlohmann::json before{{"identity_start", false},   {"lambda_ce", 1.0},  {"foreground_uv_loss", false},
-                                     {"lambda_temporal_l2", 0.0}, {"decay_from", 1.0}, {"part_skip", 0.0},
-                                     {"crop_person", 0.0},        {"context", 0},      {"uv_base", "frame"},
-                                     {"temporal_l2_of", "error"}};
+  static const nlohmann::json before = [] {
+    nlohmann::json b{{"identity_start", false}, {"foreground_uv_loss", false}, {"decay_from", 1.0},
+                     {"part_skip", 0.0},        {"crop_person", 0.0},          {"context", 0},
+                     {"uv_base", "frame"},      {"temporal_l2_of", "error"}};
+    for (const auto& [flag, value] : LossWeights::olderValues()) b[flag] = value;  // the loss terms' own
+    return b;
+  }();
   TrainOptions defaults;
   if (options.contains("preset") && options["preset"].is_string()) defaults.preset = options["preset"];
   const nlohmann::json resolved = valuesOf(defaults.resolved());  // items() does not keep a temporary alive

@@ -29,7 +29,7 @@ std::vector<std::string> cells(const std::string& line) {
 
 int startLossCsv(const fs::path& file, int step) {
   std::vector<std::string> columns{"step", "phase"};
-  for (const std::string& c : Trainer::lossColumns()) columns.push_back(c);
+  for (const std::string& c : lossColumns()) columns.push_back(c);
   std::string kept;
   for (const std::string& c : columns) kept += (kept.empty() ? "" : ",") + c;
   kept += "\n";
@@ -65,7 +65,7 @@ std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& fil
   while (std::getline(in, line)) {
     std::vector<double> v;
     for (const std::string& cell : cells(line)) v.push_back(cell == "nan" ? NAN : std::atof(cell.c_str()));
-    if (v.size() != Trainer::lossColumns().size() + 2) continue;
+    if (v.size() != lossColumns().size() + 2) continue;
     rows.emplace_back(int(v[0]), std::vector<double>(v.begin() + 2, v.end()));
   }
   return rows;
@@ -74,7 +74,7 @@ std::vector<std::pair<int, std::vector<double>>> readLossCsv(const fs::path& fil
 void plotLosses(const fs::path& model) {
   const auto rows = readLossCsv(model / "loss.csv");
   if (rows.empty()) return;
-  const std::vector<std::string>& columns = Trainer::lossColumns();
+  const std::vector<std::string>& columns = lossColumns();
   std::vector<CurveSeries> series;
   for (size_t c = 0; c < columns.size(); ++c) {
     CurveSeries s{columns[c], cv::Scalar(hueColour(double(c) / columns.size(), 0.9, 0.8) * 255), {}};
@@ -113,7 +113,7 @@ void Progress::show(int step, int phase, const std::vector<double>& losses) {
   const double rate = (step - start_) / std::max(secondsSince(begin_), 1e-9);
   // Each term once, in the order of its first column; a term of several columns is their sum.
   std::vector<std::pair<std::string, double>> shown;
-  const std::vector<std::string>& terms = Trainer::lossProgressTerms();
+  const std::vector<std::string>& terms = lossProgressTerms();
   for (size_t i = 0; i < losses.size(); ++i) {
     if (!std::isfinite(losses[i]) || terms[i].empty()) continue;
     const auto at = std::find_if(shown.begin(), shown.end(), [&](const auto& t) { return t.first == terms[i]; });

@@ -1,6 +1,6 @@
 #pragma once
 // A `tuv train` model folder's log: loss.csv (a row per --log-every steps, its columns
-// Trainer::lossColumns() by name), loss.png, and the progress line with its ETA.
+// lossColumns() by name), loss.png, and the progress line with its ETA.
 #include <string>
 #include <utility>
 #include <vector>
