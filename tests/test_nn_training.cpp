@@ -1,13 +1,14 @@
 // Training with the network engine end to end (host/nn/model.hpp, data_parallel.hpp): a small
 // convolutional net fits a 16x16 UV field until its loss falls 100x; save -> load -> continue
-// gives the same bits as never stopping; two devices give the same weights as one; bad
-// checkpoints are refused.
+// gives the same bits as never stopping, in one shard or two; two devices give the same weights
+// as one; bad checkpoints are refused.
 #include <catch2/catch.hpp>
 
 #include <cmath>
 
 #include "host/core/errors.hpp"
 #include "host/nn/activation.hpp"
+#include "host/nn/adam.hpp"
 #include "host/nn/conv2d.hpp"
 #include "host/nn/data_parallel.hpp"
 #include "host/nn/loss.hpp"
@@ -91,46 +92,74 @@ Field field(int begin, int end) {
   return f;
 }
 
-DataParallel::MakeModel makeTinyNet(uint64_t seed) {
-  return [seed](TensorPool& pool) { return std::make_unique<TinyNet>(pool, seed); };
-}
-
-// Shard s of the kImages-image batch: its images' mean L2 times its share of the batch.
-double trainStep(DataParallel& training) {
-  std::vector<double> losses(training.shards());
-  training.step([&](Model& model, int shard) {
-    TinyNet& net = static_cast<TinyNet&>(model);
-    const int per = kImages / training.shards(), begin = shard * per;
-    const Field f = field(begin, begin + per);
-    Tensor x = Tensor::fromHost(net.pool, f.input), target = Tensor::fromHost(net.pool, f.target);
-    const double share = double(per) / kImages;
-    losses[shard] = share * net.lossAndGradients(x, target, share).download()[0];
-  });
-  double total = 0;
-  for (double l : losses) total += l;
-  return total;
-}
-
-std::vector<std::vector<float>> weightsOf(Model& model) {
-  std::vector<std::vector<float>> w;
-  for (Tensor* p : model.parameters()) w.push_back(p->download());
-  return w;
-}
-
 AdamOptions fastAdam() {
   AdamOptions o;
   o.rate = 3e-3;
   o.beta1 = 0.9;
   return o;
 }
+
+// The tiny net trained data-parallel: shard s on its own replica on devices[s mod D], Adam on
+// shard 0's, its weights and Adam's state in a checkpoint and back.
+struct TinyTraining {
+  TinyTraining(const std::vector<Device*>& devices, uint64_t seed, int shards) : parallel(kImages, shards) {
+    for (int s = 0; s < shards; ++s) {
+      pools.push_back(std::make_unique<TensorPool>(*devices[s % devices.size()]));
+      nets.push_back(std::make_unique<TinyNet>(*pools.back(), seed));
+    }
+    adam = std::make_unique<Adam>(*pools[0], fastAdam(), model().parameters());
+  }
+  TinyNet& model() { return *nets[0]; }
+  std::vector<Model*> modelsOf(int shard) { return {nets[shard].get()}; }
+
+  // Each shard: its images' mean L2; the batch's loss: the shards' weighted by their shares.
+  double step() {
+    std::vector<double> losses(parallel.shards());
+    parallel.step(
+        [&](int shard) {
+          TinyNet& net = *nets[shard];
+          const Field f = field(parallel.first(shard), parallel.first(shard) + parallel.count(shard));
+          Tensor x = Tensor::fromHost(net.pool, f.input), target = Tensor::fromHost(net.pool, f.target);
+          losses[shard] = net.lossAndGradients(x, target, 1).download()[0];
+        },
+        [&](int shard) { return modelsOf(shard); }, [&] { adam->step(model().gradients()); });
+    double total = 0;
+    for (int s = 0; s < parallel.shards(); ++s) total += parallel.share(s) * losses[s];
+    return total;
+  }
+  void save(Checkpoint& c) {
+    saveWeights(model(), c);
+    adam->save(c);
+  }
+  // Refuses (InputError naming `file`) a checkpoint with missing, extra or other-shaped tensors.
+  void load(const Checkpoint& c, const fs::path& file) {
+    std::map<std::string, std::vector<int64_t>> expected = weightShapes(model());
+    expected.merge(adam->stateShapes());
+    checkCheckpointShapes(file, c, expected);
+    adam->load(c, file);
+    loadWeights(model(), c, file);
+    parallel.broadcast([&](int shard) { return modelsOf(shard); });
+  }
+
+  DataParallel parallel;
+  std::vector<std::unique_ptr<TensorPool>> pools;
+  std::vector<std::unique_ptr<TinyNet>> nets;
+  std::unique_ptr<Adam> adam;
+};
+
+std::vector<std::vector<float>> weightsOf(Model& model) {
+  std::vector<std::vector<float>> w;
+  for (Tensor* p : model.parameters()) w.push_back(p->download());
+  return w;
+}
 }  // namespace
 
 TEST_CASE("training: a small conv net fits a 16x16 UV field until its loss falls 100x", "[nn]") {
-  DataParallel training({&testDevice(0)}, makeTinyNet(7), 1, fastAdam());
-  const double first = trainStep(training);
+  TinyTraining training({&testDevice(0)}, 7, 1);
+  const double first = training.step();
   double last = first;
   int steps = 1;
-  for (; steps < 1500 && last > first / 100; ++steps) last = trainStep(training);
+  for (; steps < 1500 && last > first / 100; ++steps) last = training.step();
   INFO("loss " << first << " -> " << last << " after " << steps << " steps");
   CHECK(last <= first / 100);
 }
@@ -139,20 +168,20 @@ TEST_CASE("training: save -> load -> continue gives the same bits as never stopp
   const fs::path dir = freshDir("nn_training_resume");
   for (int shards : {1, 2}) {
     INFO(shards << " shard(s)");
-    DataParallel straight({&testDevice(0)}, makeTinyNet(3), shards, fastAdam());
-    for (int i = 0; i < 6; ++i) trainStep(straight);
+    TinyTraining straight({&testDevice(0)}, 3, shards);
+    for (int i = 0; i < 6; ++i) straight.step();
     const fs::path file = dir / ("step3-" + std::to_string(shards) + ".safetensors");
     {
-      DataParallel first({&testDevice(0)}, makeTinyNet(3), shards, fastAdam());
-      for (int i = 0; i < 3; ++i) trainStep(first);
+      TinyTraining first({&testDevice(0)}, 3, shards);
+      for (int i = 0; i < 3; ++i) first.step();
       Checkpoint c;
       first.save(c);
       writeCheckpoint(file, c);
     }
-    DataParallel resumed({&testDevice(0)}, makeTinyNet(99), shards, fastAdam());  // other initial weights
+    TinyTraining resumed({&testDevice(0)}, 99, shards);  // other initial weights
     resumed.load(readCheckpoint(file), file);
-    CHECK(resumed.optimizer().steps() == 3);
-    for (int i = 0; i < 3; ++i) trainStep(resumed);
+    CHECK(resumed.adam->steps() == 3);
+    for (int i = 0; i < 3; ++i) resumed.step();
     CHECK(weightsOf(resumed.model()) == weightsOf(straight.model()));
   }
 }
@@ -162,10 +191,10 @@ TEST_CASE("training: two devices give the same weights after 10 steps as one", "
     WARN("skipped: one OpenCL device (tests/main.cpp asks PoCL for two unless POCL_DEVICES is set)");
     return;
   }
-  DataParallel one({&testDevice(0)}, makeTinyNet(5), 2, fastAdam());
-  DataParallel two({&testDevice(0), &testDevice(1)}, makeTinyNet(5), 2, fastAdam());
+  TinyTraining one({&testDevice(0)}, 5, 2);
+  TinyTraining two({&testDevice(0), &testDevice(1)}, 5, 2);
   for (int i = 0; i < 10; ++i) {
-    const double a = trainStep(one), b = trainStep(two);
+    const double a = one.step(), b = two.step();
     CHECK(a == b);
   }
   CHECK(weightsOf(one.model()) == weightsOf(two.model()));
@@ -173,7 +202,7 @@ TEST_CASE("training: two devices give the same weights after 10 steps as one", "
 
 TEST_CASE("training: checkpoints of another model or with tensors missing are refused", "[nn][bad-input]") {
   const fs::path dir = freshDir("nn_training_bad");
-  DataParallel training({&testDevice(0)}, makeTinyNet(1), 1, fastAdam());
+  TinyTraining training({&testDevice(0)}, 1, 1);
   Checkpoint good;
   training.save(good);
   Checkpoint missing = good;

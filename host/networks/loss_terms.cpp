@@ -22,41 +22,164 @@ const std::vector<LossTerm>& lossTerms() {
   const Term own = Term::Count;
   static const std::vector<LossTerm> terms{
       // term                       flag          x   older official       moves   start    relative
-      {Term::L2, "l2", 1, always, true, {ol::kUvL2, ol::kUvL2}, decays, {1, 0.8}, own, {{"l2", &L::l2}},
+      {Term::L2,
+       "l2",
+       1,
+       always,
+       true,
+       {ol::kUvL2, ol::kUvL2},
+       decays,
+       {1, 0.8},
+       own,
+       {{"l2", &L::l2}},
        "the U, V L2 term"},
-      {Term::Gradient, "gradient", 1, always, true, {ol::kUvGradient * ol::kUvL2, ol::kUvGradient * ol::kUvL2},
-       decays, {1, 0.8}, own, {{"gradient", &L::gradient}}, "the U, V gradient loss"},
-      {Term::CrossEntropy, "ce", 10, 1, true, {ol::kCrossEntropy, ol::kCrossEntropy}, never, {1, 1}, own,
+      {Term::Gradient,
+       "gradient",
+       1,
+       always,
+       true,
+       {ol::kUvGradient * ol::kUvL2, ol::kUvGradient * ol::kUvL2},
+       decays,
+       {1, 0.8},
+       own,
+       {{"gradient", &L::gradient}},
+       "the U, V gradient loss"},
+      {Term::CrossEntropy,
+       "ce",
+       10,
+       1,
+       true,
+       {ol::kCrossEntropy, ol::kCrossEntropy},
+       never,
+       {1, 1},
+       own,
        {{"cross_entropy", &L::crossEntropy}},
        "the part cross-entropy; 10 by default, which weighs G's part map up against the U, V terms "
        "(docs/RESULTS.md, \"What the cpu preset learns\")"},
-      {Term::CrossEntropyOfChange, "ce_change", 0, 0, false, {1, 1}, never, {1, 1}, own, {},
+      {Term::CrossEntropyOfChange,
+       "ce_change",
+       0,
+       0,
+       false,
+       {1, 1},
+       never,
+       {1, 1},
+       own,
+       {},
        "not in the official: the part cross-entropy counts 1 + this at the pixels where the raw IUV and P^f "
        "disagree on whether they are the person's (skirts, hair, DensePose's spill), where G's own silhouette "
        "goes wrong (0 = off)"},
       // The paper's one L_smo; the official's weights of its three terms are in PhaseOne::tripletTerms.
-      {Term::Smoothness, "smooth", 1, always, true, {ol::kUvL2, ol::kUvL2}, grows, {0.1, 0}, own,
+      {Term::Smoothness,
+       "smooth",
+       1,
+       always,
+       true,
+       {ol::kUvL2, ol::kUvL2},
+       grows,
+       {0.1, 0},
+       own,
        {{"smooth_spatial", &L::spatialSmoothness, nullptr, "smooth"},
         {"smooth_temporal", &L::temporalSmoothness, nullptr, "smooth"},
         {"smooth_second", &L::secondOrderSmoothness, nullptr, "smooth"}},
        "the U, V smoothness terms (v2, v3)"},
-      {Term::SpatialGan, "gan_s", 1, always, true, {ol::kGan, ol::kGanPhaseThree}, decays, {1, 0.8}, own,
-       {{"gan_s", &L::ganSpatial}}, "G's term of D_s"},
-      {Term::TemporalGan, "gan_t", 1, always, true, {ol::kGan, ol::kGanPhaseThree}, grows, {0.1, 0.8}, own,
-       {{"gan_t", &L::ganTemporal}}, "G's term of D_t (v2, v3)"},
-      {Term::SpatialDiscriminator, nullptr, 1, always, true, {0, 0}, never, {1, 1}, own,
-       {{"d_s", &L::discSpatial}}, "D_s's own loss"},
-      {Term::TemporalDiscriminator, nullptr, 1, always, true, {0, 0}, never, {1, 1}, own,
-       {{"d_t", &L::discTemporal}}, "D_t's own loss"},
-      {Term::ImageL2, "img_l2", 1, always, true, {ol::kImageL2, ol::kImageL2}, grows, {0, 0.8}, own,
-       {{"image_l2", nullptr, &I::imageL2}}, "phase 3's image L2 term"},
-      {Term::ImageGan, "gan_img", 1, always, true, {ol::kImageGan, ol::kImageGan}, grows, {0, 0.8}, own,
-       {{"gan_img", nullptr, &I::ganImage}}, "phase 3: G's term of D_img"},
-      {Term::ImageDiscriminator, nullptr, 1, always, true, {0, 0}, never, {1, 1}, own,
-       {{"d_img", nullptr, &I::discriminatorLoss}}, "D_img's own loss"},
-      {Term::ImageGradientKept, nullptr, 1, always, true, {0, 0}, never, {1, 1}, own,
-       {{"image_gradient_kept"}}, "of G's image gradients, the share over --image-gradient-floor (the trainer's)"},
-      {Term::TemporalL2, "temporal_l2", 100, 0, false, {0, 0}, never, {1, 1}, Term::L2,
+      {Term::SpatialGan,
+       "gan_s",
+       1,
+       always,
+       true,
+       {ol::kGan, ol::kGanPhaseThree},
+       decays,
+       {1, 0.8},
+       own,
+       {{"gan_s", &L::ganSpatial}},
+       "G's term of D_s"},
+      {Term::TemporalGan,
+       "gan_t",
+       1,
+       always,
+       true,
+       {ol::kGan, ol::kGanPhaseThree},
+       grows,
+       {0.1, 0.8},
+       own,
+       {{"gan_t", &L::ganTemporal}},
+       "G's term of D_t (v2, v3)"},
+      {Term::SpatialDiscriminator,
+       nullptr,
+       1,
+       always,
+       true,
+       {0, 0},
+       never,
+       {1, 1},
+       own,
+       {{"d_s", &L::discSpatial}},
+       "D_s's own loss"},
+      {Term::TemporalDiscriminator,
+       nullptr,
+       1,
+       always,
+       true,
+       {0, 0},
+       never,
+       {1, 1},
+       own,
+       {{"d_t", &L::discTemporal}},
+       "D_t's own loss"},
+      {Term::ImageL2,
+       "img_l2",
+       1,
+       always,
+       true,
+       {ol::kImageL2, ol::kImageL2},
+       grows,
+       {0, 0.8},
+       own,
+       {{"image_l2", nullptr, &I::imageL2}},
+       "phase 3's image L2 term"},
+      {Term::ImageGan,
+       "gan_img",
+       1,
+       always,
+       true,
+       {ol::kImageGan, ol::kImageGan},
+       grows,
+       {0, 0.8},
+       own,
+       {{"gan_img", nullptr, &I::ganImage}},
+       "phase 3: G's term of D_img"},
+      {Term::ImageDiscriminator,
+       nullptr,
+       1,
+       always,
+       true,
+       {0, 0},
+       never,
+       {1, 1},
+       own,
+       {{"d_img", nullptr, &I::discriminatorLoss}},
+       "D_img's own loss"},
+      {Term::ImageGradientKept,
+       nullptr,
+       1,
+       always,
+       true,
+       {0, 0},
+       never,
+       {1, 1},
+       own,
+       {{"image_gradient_kept"}},
+       "of G's image gradients, the share over --image-gradient-floor (the trainer's)"},
+      {Term::TemporalL2,
+       "temporal_l2",
+       100,
+       0,
+       false,
+       {0, 0},
+       never,
+       {1, 1},
+       Term::L2,
        {{"temporal_l2", &L::temporalL2}},
        "the temporal L2, not in the official: from each frame of a triplet to the next, the change of G's U, V "
        "at each pixel against P^f's, x the L2 term's weight (0 = off); all variants"}};
@@ -81,13 +204,12 @@ void LossWeights::declare(ParamTable& table) {
     if (t.older == t.multiplier) p.keyedOnlyWhenChanged(t.older);
   }
   table
-      .addChoice(
-          "temporal_l2_of", temporalL2OfResidual,
-          "what the temporal L2 keeps steady: error (G's U, V minus P^f's: G changes as P^f does, P^f's own "
-          "jitter included) or residual (the same and, where the raw IUV covers the pixel, as much again for "
-          "G's U, V minus what its residual is added to, --uv-base: G's change is pulled halfway to that "
-          "base's, steadier than P^f's with --uv-base mean)",
-          std::vector<std::pair<std::string, bool>>{{"error", false}, {"residual", true}})
+      .addChoice("temporal_l2_of", temporalL2OfResidual,
+                 "what the temporal L2 keeps steady: error (G's U, V minus P^f's: G changes as P^f does, P^f's own "
+                 "jitter included) or residual (the same and, where the raw IUV covers the pixel, as much again for "
+                 "G's U, V minus what its residual is added to, --uv-base: G's change is pulled halfway to that "
+                 "base's, steadier than P^f's with --uv-base mean)",
+                 std::vector<std::pair<std::string, bool>>{{"error", false}, {"residual", true}})
       .keyedOnlyWhenChanged("error");
   const ScheduleRates official;
   table.add("schedule_every", schedule.every, "steps between the loss schedule's updates (the official 2000)",
@@ -110,8 +232,7 @@ void LossWeights::declare(ParamTable& table) {
       .keyedOnlyWhenChanged(official.floor);
   table
       .add("schedule_ceiling", schedule.ceiling,
-           "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)",
-           Range::between(0, 10))
+           "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)", Range::between(0, 10))
       .keyedOnlyWhenChanged(official.ceiling);
 }
 
@@ -141,9 +262,9 @@ LossSchedule LossSchedule::at(int phase, int step, const LossWeights& weights) {
   LossSchedule s;
   for (const LossTerm& t : lossTerms()) {
     const double multiplier = weights[t.term];
-    s[t.term] = t.relativeTo != Term::Count
-                    ? s[t.relativeTo] * multiplier  // listed after it
-                    : t.official[phase == 3 ? 1 : 0] * (scheduleFactor(t.term, phase, step, weights.schedule) * multiplier);
+    s[t.term] = t.relativeTo != Term::Count ? s[t.relativeTo] * multiplier  // listed after it
+                                            : t.official[phase == 3 ? 1 : 0] *
+                                                  (scheduleFactor(t.term, phase, step, weights.schedule) * multiplier);
   }
   s.temporalL2OfResidual = weights.temporalL2OfResidual;
   return s;

@@ -68,8 +68,8 @@ struct LossTerm {
   bool inOfficial;     // false: not in the official code (LossSchedule::official leaves it at 0)
   double official[2];  // the official weight in phases 1 and 3
   Moves moves;
-  double start[2];      // the schedule's factor at the start of phases 1 and 3 (0: not in that phase)
-  Term relativeTo;      // its weight is that term's times the multiplier (Count: its own)
+  double start[2];  // the schedule's factor at the start of phases 1 and 3 (0: not in that phase)
+  Term relativeTo;  // its weight is that term's times the multiplier (Count: its own)
   std::vector<LossColumn> columns;
   const char* help;  // of its flag
 };

@@ -4,7 +4,6 @@
 #include <map>
 
 #include "host/core/errors.hpp"
-#include "host/core/parallel.hpp"
 #include "host/nn/init.hpp"
 
 namespace tuv {
@@ -22,6 +21,8 @@ const std::map<std::string, Preset>& presets() {
       {"cpu", {32, 6, 6, 5, 32, 8, 1800, 150, 350, 2e-4, 2e-5, 1, 1}}};
   return p;
 }
+const std::string kFromPreset = " (0 = the preset's)";  // the help of a flag whose 0 is the preset's
+
 template <class T>
 void orPreset(T& value, T preset) {
   if (value == 0) value = preset;
@@ -33,18 +34,24 @@ LossSchedule TrainOptions::scheduleAt(int phase, int inPhase) const {
 }
 
 void TrainOptions::declare(ParamTable& t) {
+  declareNetworks(t);
+  declareInput(t);
+  declareSteps(t);
+}
+
+// The networks' shapes and D_t's random f.
+void TrainOptions::declareNetworks(ParamTable& t) {
   t.add("preset", preset, "network sizes and steps: cpu (2 cores, minutes) or paper (the paper's)", {"cpu", "paper"});
   t.addChoice("variant", variant,
               "the paper's ablations: v1 = L2 + D_s; v2 = v1 + smoothness + D_t; v3 = all, image terms",
               {{"v3", Variant::V3}, {"v2", Variant::V2}, {"v1", Variant::V1}});
-  const std::string fromPreset = " (0 = the preset's)";
-  t.add("channels", channels, "G's channels" + fromPreset, Range::between(0, 1024));
-  t.add("blocks", blocks, "G's residual blocks" + fromPreset, Range::between(0, 200));
-  t.add("kernel", kernel, "G's kernel size, odd" + fromPreset, Range::between(0, 15));
+  t.add("channels", channels, "G's channels" + kFromPreset, Range::between(0, 1024));
+  t.add("blocks", blocks, "G's residual blocks" + kFromPreset, Range::between(0, 200));
+  t.add("kernel", kernel, "G's kernel size, odd" + kFromPreset, Range::between(0, 15));
   // keyedOnlyWhenChanged: added after run folders trained with the train stage, which keep their keys.
   t.add("slope", slope, "G's LeakyReLU slope (the official 0.2)", Range::between(0, 1))
       .keyedOnlyWhenChanged(GeneratorShape().slope);
-  t.add("d_channels", discriminatorChannels, "the discriminators' channels" + fromPreset, Range::between(0, 1024));
+  t.add("d_channels", discriminatorChannels, "the discriminators' channels" + kFromPreset, Range::between(0, 1024));
   t.add("d_blocks", discriminatorBlocks, "the discriminators' stride-2 blocks", Range::between(1, 8));
   t.add("d_kernel", discriminatorKernel, "the discriminators' kernel size (the official 4)", Range::between(2, 15))
       .keyedOnlyWhenChanged(DiscriminatorShape().kernel);  // as --slope
@@ -61,7 +68,11 @@ void TrainOptions::declare(ParamTable& t) {
   t.add("f_degrees", transforms.degrees,
         "the random f: its rotations, -N..N-1 whole degrees (the official 2; 0: no rotations)", Range::between(0, 45))
       .keyedOnlyWhenChanged(official.degrees);
-  t.add("triplets", triplets, "triplets per batch" + fromPreset, Range::between(0, 4096));
+}
+
+// G's input and the batches: what a step learns from.
+void TrainOptions::declareInput(ParamTable& t) {
+  t.add("triplets", triplets, "triplets per batch" + kFromPreset, Range::between(0, 4096));
   t.add("crop", crop, "crop size in pixels (after --every)", Range::between(8, 1024));
   t.add("crop_person", cropPerson,
         "each triplet's crop is drawn again (up to 32 times) until the target's person fills at least this share of "
@@ -109,19 +120,23 @@ void TrainOptions::declare(ParamTable& t) {
         "the U, V L2 counts only pixels whose target is a body part (the official: every pixel; G's U, V on "
         "background are never used, infer writes 0 there, and matching them there made G learn to erase the raw "
         "IUV's spill instead of the person's UVs)");
-  t.add("phase1", phase1, "steps of phase 1 (G, D_s, D_t)" + fromPreset, Range::between(0, 10000000));
-  t.add("phase2", phase2, "steps of phase 2 (D_img alone; v3)" + fromPreset, Range::between(0, 10000000));
-  t.add("phase3", phase3, "steps of phase 3 (everything; v3)" + fromPreset, Range::between(0, 10000000));
-  t.add("rate", rate, "Adam's learning rate in phases 1 and 2" + fromPreset, Range::between(0, 1));
+}
+
+// The steps, the rates and the loss weights.
+void TrainOptions::declareSteps(ParamTable& t) {
+  t.add("phase1", phase1, "steps of phase 1 (G, D_s, D_t)" + kFromPreset, Range::between(0, 10000000));
+  t.add("phase2", phase2, "steps of phase 2 (D_img alone; v3)" + kFromPreset, Range::between(0, 10000000));
+  t.add("phase3", phase3, "steps of phase 3 (everything; v3)" + kFromPreset, Range::between(0, 10000000));
+  t.add("rate", rate, "Adam's learning rate in phases 1 and 2" + kFromPreset, Range::between(0, 1));
   adam.declare(t, false);
-  t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3" + fromPreset, Range::between(0, 1));
+  t.add("phase3_rate", phase3Rate, "Adam's learning rate in phase 3" + kFromPreset, Range::between(0, 1));
   t.add("decay_from", decayFrom,
         "phase 1's rate falls geometrically from --rate, after this fraction of phase 1, to --phase3-rate at its "
         "end (1 = constant, the official)" +
-            fromPreset,
+            kFromPreset,
         Range::between(0, 1));
   t.add("image_gradient_floor", imageGradientFloor,
-        "phase 3: G's image-term gradients under this in magnitude are zeroed (paper: the official 100)" + fromPreset,
+        "phase 3: G's image-term gradients under this in magnitude are zeroed (paper: the official 100)" + kFromPreset,
         Range::between(0, 1e9));
   weights.declare(t);
   t.add("shards", shards,
@@ -210,12 +225,6 @@ Tensor atlasTensor(TensorPool& pool, const cv::Mat& atlas) {
     }
   return Tensor::fromHost(pool, t);
 }
-
-// `to`'s weights = `from`'s (replicas on other devices: through the host).
-void copyWeights(Model& from, Model& to) {
-  std::vector<Tensor*> source = from.parameters(), target = to.parameters();
-  for (size_t i = 0; i < source.size(); ++i) target[i]->upload(source[i]->download());
-}
 }  // namespace
 
 // One copy of everything a shard needs, on one device.
@@ -230,16 +239,21 @@ struct Trainer::Replica {
   std::unique_ptr<ImageTerms> imageTerms;
   std::unique_ptr<PhaseTwo> two;
   std::unique_ptr<PhaseThree> three;
-  int first = 0, count = 0;  // its triplets of each batch
-  TripletBatch batch;        // of the step in progress
+  TripletBatch batch;  // its shard of the step in progress
 };
 
-Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& options, const TrainingData& data)
-    : options_(options) {
-  if (devices.empty()) throw Error("trainer: no device");
+namespace {
+DataParallel shardsOf(const TrainOptions& options) {
   if (options.shards < 1 || options.shards > options.triplets)
     throw UsageError("--shards " + std::to_string(options.shards) + ": between 1 and --triplets (" +
                      std::to_string(options.triplets) + ")");
+  return DataParallel(options.triplets, options.shards);
+}
+}  // namespace
+
+Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& options, const TrainingData& data)
+    : options_(options), parallel_(shardsOf(options)) {
+  if (devices.empty()) throw Error("trainer: no device");
   if (options.usesImages() && data.atlas.empty()) throw Error("trainer: v3 needs T_o for its image terms");
   for (int r = 0; r < options.shards; ++r) {
     auto rep = std::make_unique<Replica>();
@@ -259,9 +273,6 @@ Trainer::Trainer(const std::vector<Device*>& devices, const TrainOptions& option
     rep->temporal = std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(6), seeds.next());
     rep->image =
         std::make_unique<Discriminator>(*rep->pool, options.discriminatorShape(3 * kRenderChannels), seeds.next());
-    rep->first = options.triplets * r / options.shards;
-    rep->count = options.triplets * (r + 1) / options.shards - rep->first;
-    shares_.push_back(double(rep->count) / options.triplets);
     replicas_.push_back(std::move(rep));
   }
   enterPhase(1);
@@ -296,30 +307,8 @@ void Trainer::enterPhase(int phase) {
 
 void Trainer::together(const std::function<void(Replica&)>& compute, const ModelsOf& models,
                        const std::function<void(Replica&)>& apply) {
-  Replica& first = *replicas_.front();
-  if (replicas_.size() == 1) {  // nothing leaves the device
-    compute(first);
-    apply(first);
-    return;
-  }
-  onThreads(replicas_.size(), [&](size_t r) { compute(*replicas_[r]); });
-  // The batch gradient: the replicas' in order, each weighted by its share.
-  const std::vector<Model*> into = models(first);
-  for (size_t m = 0; m < into.size(); ++m) {
-    std::vector<Tensor*> sum = into[m]->gradients();
-    for (size_t k = 0; k < sum.size(); ++k) {
-      std::vector<float> total(sum[k]->count(), 0.0f);
-      for (size_t r = 0; r < replicas_.size(); ++r) {
-        const std::vector<float> part = models(*replicas_[r])[m]->gradients()[k]->download();
-        const float share = static_cast<float>(shares_[r]);
-        for (size_t i = 0; i < total.size(); ++i) total[i] += share * part[i];
-      }
-      sum[k]->upload(total);
-    }
-  }
-  apply(first);
-  for (size_t m = 0; m < into.size(); ++m)
-    for (size_t r = 1; r < replicas_.size(); ++r) copyWeights(*into[m], *models(*replicas_[r])[m]);
+  parallel_.step([&](int shard) { compute(*replicas_[shard]); }, [&](int shard) { return models(*replicas_[shard]); },
+                 [&] { apply(*replicas_.front()); });
 }
 
 void Trainer::step() {
@@ -331,8 +320,11 @@ void Trainer::step() {
     for (auto& [prefix, adam] : optimizers(*r)) adam->setRate(rate);
   SplitMix64 mix{options_.seed ^ (uint64_t(s) * 0xD1B54A32D192ED03ull)};
   const uint64_t seed = mix.next();
-  for (auto& r : replicas_)
-    r->batch = r->data->batch(seed, options_.triplets, options_.crop, r->first, r->count, options_.transforms);
+  for (int k = 0; k < parallel_.shards(); ++k) {
+    Replica& r = *replicas_[k];
+    r.batch = r.data->batch(seed, options_.triplets, options_.crop, parallel_.first(k), parallel_.count(k),
+                            options_.transforms);
+  }
   const LossSchedule schedule = options_.scheduleAt(phase, inPhase);
   const ModelsOf gAndSpatial = [](Replica& r) { return std::vector<Model*>{r.g.get(), r.spatial.get()}; };
   const ModelsOf temporal = [](Replica& r) { return std::vector<Model*>{r.temporal.get()}; };
@@ -366,7 +358,7 @@ std::vector<double> Trainer::losses() {
                                                            : nullptr;
       if (!t) continue;
       const double value = t->count() == 0 ? NAN : double(const_cast<Tensor&>(*t).download()[0]);
-      v[c] = (std::isnan(v[c]) ? 0 : v[c]) + shares_[r] * value;
+      v[c] = (std::isnan(v[c]) ? 0 : v[c]) + parallel_.share(int(r)) * value;
     }
   }
   Replica& first = *replicas_.front();
@@ -419,11 +411,12 @@ void Trainer::load(const Checkpoint& checkpoint, const fs::path& file) {
   }
   for (auto& [prefix, model] : models) loadWeights(*model, checkpoint, file, prefix);
   for (auto& [prefix, adam] : optimizers(r)) adam->load(checkpoint, file, "adam." + prefix);
-  for (size_t k = 1; k < replicas_.size(); ++k) {  // the other replicas start from the same weights
-    Replica& o = *replicas_[k];
-    const auto theirs = modelsByPrefix(*o.g, *o.spatial, *o.temporal, *o.image);
-    for (size_t m = 0; m < models.size(); ++m) copyWeights(*models[m].second, *theirs[m].second);
-  }
+  parallel_.broadcast([&](int shard) {  // the other replicas start from the same weights
+    Replica& o = *replicas_[shard];
+    std::vector<Model*> all;
+    for (auto& [prefix, model] : modelsByPrefix(*o.g, *o.spatial, *o.temporal, *o.image)) all.push_back(model);
+    return all;
+  });
   steps_ = step;
 }
 

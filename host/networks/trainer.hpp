@@ -22,6 +22,7 @@
 #include "host/networks/loss_terms.hpp"
 #include "host/networks/phase_three.hpp"
 #include "host/networks/training_set.hpp"
+#include "host/nn/data_parallel.hpp"
 
 namespace tuv {
 
@@ -80,6 +81,11 @@ struct TrainOptions {
   // Adam's rate at step `inPhase` of `phase`: `rate`, falling geometrically over phase 1's steps
   // after decayFrom to phase3Rate at its end (then phase 3's); phase 2's D_img at `rate`.
   double rateAt(int phase, int inPhase) const;
+
+ private:
+  void declareNetworks(ParamTable& table);  // declare()'s, in --help's order
+  void declareInput(ParamTable& table);
+  void declareSteps(ParamTable& table);
 };
 
 // What a trainer learns from, on the host; each replica loads it onto its device.
@@ -93,10 +99,9 @@ struct TrainingData {
 
 // The phases on `shards` replicas (TrainOptions::shards): replica r on devices[r mod D], each
 // with its own copy of the networks and the data, each step's batch cut into shards of whole
-// triplets. At each of a step's sync points (the official's session calls) every replica
-// computes its shard's gradients, the host adds them in replica order weighted by the shard's
-// share of the triplets, Adam steps on replica 0, and its weights go to the others. The bits
-// depend on the number of shards, not of devices. One shard: nothing leaves the device.
+// triplets (DataParallel). Each of a step's sync points (the official's session calls) is one
+// DataParallel::step: the batch gradient on replica 0, Adam there, its weights to the others.
+// The bits depend on the number of shards, not of devices. One shard: nothing leaves the device.
 class Trainer {
  public:
   Trainer(const std::vector<Device*>& devices, const TrainOptions& options, const TrainingData& data);
@@ -122,15 +127,15 @@ class Trainer {
   struct Replica;
   static std::vector<std::pair<std::string, Adam*>> optimizers(Replica& r);  // of its phase in progress
   void enterPhase(int phase);  // every replica's phase objects, with fresh Adams
-  // The sync point: `compute` on every replica (a thread each), then the gradients of `models`
-  // summed into replica 0, `apply` there, and the models' weights to the other replicas.
+  // The sync point (DataParallel::step): `compute` on every replica, the batch gradient of
+  // `models` into replica 0's, `apply` there, and the models' weights to the other replicas.
   using ModelsOf = std::function<std::vector<Model*>(Replica&)>;
   void together(const std::function<void(Replica&)>& compute, const ModelsOf& models,
                 const std::function<void(Replica&)>& apply);
 
   TrainOptions options_;
+  DataParallel parallel_;  // replica r runs shard r
   std::vector<std::unique_ptr<Replica>> replicas_;
-  std::vector<double> shares_;  // each replica's share of the triplets
   int steps_ = 0, phase_ = 0;
 };
 

@@ -5,74 +5,49 @@
 
 namespace tuv {
 
-DataParallel::DataParallel(const std::vector<Device*>& devices, const MakeModel& make, int shards,
-                           const AdamOptions& options)
-    : shards_(shards) {
-  if (devices.empty()) throw Error("data parallel: no device");
-  if (shards < 1) throw Error("data parallel: at least one shard");
-  for (Device* d : devices) {
-    Replica r;
-    r.pool = std::make_unique<TensorPool>(*d);
-    r.model = make(*r.pool);
-    replicas_.push_back(std::move(r));
-  }
-  Model& main = model();
-  if (shards_ > 1)
-    for (Tensor* p : main.parameters()) sum_.emplace_back(*replicas_[0].pool, p->shape());
-  adam_ = std::make_unique<Adam>(*replicas_[0].pool, options, main.parameters());
-  broadcastWeights();
+DataParallel::DataParallel(int items, int shards) : items_(items), shards_(shards) {
+  if (shards < 1 || shards > items)
+    throw Error("data parallel: " + std::to_string(shards) + " shards of " + std::to_string(items) +
+                " items (1 to the items)");
 }
 
-void DataParallel::broadcastWeights() {
-  if (replicas_.size() < 2) return;
-  std::vector<std::vector<float>> weights;
-  for (Tensor* p : model().parameters()) weights.push_back(p->download());
-  for (size_t r = 1; r < replicas_.size(); ++r) {
-    const std::vector<Tensor*> params = replicas_[r].model->parameters();
-    for (size_t i = 0; i < params.size(); ++i) params[i]->upload(weights[i]);
-  }
-}
-
-void DataParallel::step(const ComputeShard& compute) {
-  if (shards_ == 1) {
-    compute(model(), 0);
-    adam_->step(model().gradients());
+void DataParallel::step(const Compute& compute, const ModelsOf& models, const std::function<void()>& apply) const {
+  if (shards_ == 1) {  // nothing leaves the device
+    compute(0);
+    apply();
     return;
   }
-  // Every shard's gradients on the host, computed by its device's thread.
-  const size_t devices = replicas_.size();
-  std::vector<std::vector<std::vector<float>>> shardGradients(shards_);
-  onThreads(devices, [&](size_t d) {
-    for (int s = static_cast<int>(d); s < shards_; s += static_cast<int>(devices)) {
-      compute(*replicas_[d].model, s);
-      for (Tensor* g : replicas_[d].model->gradients()) shardGradients[s].push_back(g->download());
+  onThreads(size_t(shards_), [&](size_t s) { compute(int(s)); });
+  // Added in shard order, each weighted by its share: the same bits whichever device ran which shard.
+  const std::vector<Model*> into = models(0);
+  for (size_t m = 0; m < into.size(); ++m) {
+    std::vector<Tensor*> sum = into[m]->gradients();
+    for (size_t k = 0; k < sum.size(); ++k) {
+      std::vector<float> total(sum[k]->count(), 0.0f);
+      for (int s = 0; s < shards_; ++s) {
+        const std::vector<float> part = models(s)[m]->gradients()[k]->download();
+        const float share = static_cast<float>(this->share(s));
+        for (size_t i = 0; i < total.size(); ++i) total[i] += share * part[i];
+      }
+      sum[k]->upload(total);
     }
-  });
-  // Added in shard order: the same bits whichever device ran which shard.
-  for (size_t i = 0; i < sum_.size(); ++i) {
-    std::vector<float> total = shardGradients[0][i];
-    for (int s = 1; s < shards_; ++s)
-      for (size_t k = 0; k < total.size(); ++k) total[k] += shardGradients[s][i][k];
-    sum_[i].upload(total);
   }
-  std::vector<Tensor*> sums;
-  for (Tensor& t : sum_) sums.push_back(&t);
-  adam_->step(sums);
-  broadcastWeights();
+  apply();
+  broadcast(models);
 }
 
-void DataParallel::save(Checkpoint& checkpoint) {
-  saveWeights(model(), checkpoint);
-  adam_->save(checkpoint);
-}
-
-void DataParallel::load(const Checkpoint& checkpoint, const fs::path& file) {
-  std::map<std::string, std::vector<int64_t>> expected = weightShapes(model());
-  expected.merge(adam_->stateShapes());
-  checkCheckpointShapes(file, checkpoint, expected);
-  adam_->load(checkpoint, file);
-  loadWeights(model(), checkpoint, file);
-  broadcastWeights();
+void DataParallel::broadcast(const ModelsOf& models) const {
+  if (shards_ == 1) return;
+  const std::vector<Model*> from = models(0);
+  for (size_t m = 0; m < from.size(); ++m) {
+    const std::vector<Tensor*> source = from[m]->parameters();
+    std::vector<std::vector<float>> weights;
+    for (Tensor* p : source) weights.push_back(p->download());
+    for (int s = 1; s < shards_; ++s) {
+      const std::vector<Tensor*> target = models(s)[m]->parameters();
+      for (size_t i = 0; i < target.size(); ++i) target[i]->upload(weights[i]);
+    }
+  }
 }
 
 }  // namespace tuv

@@ -1,57 +1,43 @@
 #pragma once
-// Data-parallel training steps over several devices. A batch is cut into a fixed
-// number of shards; shard s runs on device s mod D, every device on its own thread with its own
-// replica of the model. The shards' gradients are added on the host in shard order, Adam steps
-// on replica 0, and its new weights go to the other replicas. The arithmetic depends on the
-// number of shards, never on the number of devices: one device running both shards of a batch
-// gives the same bits as two devices running one each (tests/test_nn_training.cpp).
+// Data-parallel training: each batch of `items` items is cut into a fixed number of shards of
+// whole items, and shard s runs on a replica of its own of the models (on whichever device the
+// caller put it), each shard on its own thread. At each sync point every shard computes its
+// gradients, the host adds them in shard order, each weighted by the shard's share of the batch,
+// the optimizer steps on shard 0's models, and their weights go to the other shards. So the
+// bits depend on the number of shards, never on the devices: two shards on one device give the
+// same bits as on two (tests/test_nn_training.cpp, tests/test_trainer.cpp).
 //
-// With one shard nothing leaves the device: Adam takes the replica's gradients as they are.
-// With more, each step downloads every shard's gradients and uploads their sum and the weights
-// (OpenCL buffers cannot be shared between the devices' contexts).
+// With one shard nothing leaves the device: the optimizer takes the replica's gradients as they
+// are. With more, each sync point downloads every shard's gradients and uploads their sum and
+// the weights (OpenCL buffers cannot be shared between the devices' contexts).
 #include <functional>
-#include <memory>
 #include <vector>
 
-#include "host/nn/adam.hpp"
 #include "host/nn/model.hpp"
 
 namespace tuv {
 
 class DataParallel {
  public:
-  using MakeModel = std::function<std::unique_ptr<Model>(TensorPool& pool)>;
-  // Fills the replica's gradients (overwriting them) with shard `shard`'s share of the batch
-  // gradient: the loss of its part of the batch, weighted so that the shares add up to the
-  // batch's loss (e.g. a mean over the batch: the shard's mean times its share of the items).
-  using ComputeShard = std::function<void(Model& replica, int shard)>;
-
-  // `make` builds one replica per device; replica 0's weights are copied to the others.
-  DataParallel(const std::vector<Device*>& devices, const MakeModel& make, int shards, const AdamOptions& options);
-  void step(const ComputeShard& compute);
+  DataParallel(int items, int shards);  // Error unless 1 <= shards <= items
 
   int shards() const { return shards_; }
-  int devices() const { return static_cast<int>(replicas_.size()); }
-  Model& model() { return *replicas_[0].model; }  // replica 0, which holds the weights
-  Adam& optimizer() { return *adam_; }
+  // Shard s takes the batch's items [first(s), first(s) + count(s)), a share count / items.
+  int first(int shard) const { return items_ * shard / shards_; }
+  int count(int shard) const { return first(shard + 1) - first(shard); }
+  double share(int shard) const { return double(count(shard)) / items_; }
 
-  // Weights ("<name>") and Adam's state ("adam.*") in a checkpoint and back; load() refuses a
-  // checkpoint with missing, extra or other-shaped tensors (InputError naming `file`) and then
-  // copies the weights to every replica.
-  void save(Checkpoint& checkpoint);
-  void load(const Checkpoint& checkpoint, const fs::path& file);
+  // Fills the gradients of models(shard) (overwriting them) with the mean gradient of the
+  // shard's items, as if they were the whole batch.
+  using Compute = std::function<void(int shard)>;
+  using ModelsOf = std::function<std::vector<Model*>(int shard)>;  // the same models, in order
+  // One sync point: compute() on every shard, the batch gradient into shard 0's models, apply()
+  // there (an optimizer step on their gradients), and their weights to the other shards.
+  void step(const Compute& compute, const ModelsOf& models, const std::function<void()>& apply) const;
+  void broadcast(const ModelsOf& models) const;  // shard 0's weights to the others (after a load)
 
  private:
-  struct Replica {
-    std::unique_ptr<TensorPool> pool;
-    std::unique_ptr<Model> model;
-  };
-  void broadcastWeights();
-
-  std::vector<Replica> replicas_;
-  int shards_;
-  std::vector<Tensor> sum_;  // on replica 0: the batch gradient, when there are several shards
-  std::unique_ptr<Adam> adam_;
+  int items_, shards_;
 };
 
 }  // namespace tuv
