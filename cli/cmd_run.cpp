@@ -6,6 +6,47 @@
 
 namespace tuv::cli {
 
+namespace {
+struct RunFlags {
+  std::string config, from, until, shard = "0/1";
+  std::vector<std::string> set;
+  RunConfig flags;  // what the flags say; only the flags given override the config
+  ParamTable params, synth;
+};
+
+// The config file, then --set, then the flags given.
+RunConfig configOf(const RunFlags& f, const CLI::App& app) {
+  RunConfig cfg;
+  if (!f.config.empty()) loadRunConfig(f.config, cfg);
+  for (const auto& s : f.set) setRunConfigValue(s, cfg);
+  const RunConfig& given = f.flags;
+  if (!given.frames.empty()) cfg.frames = given.frames;
+  if (!given.iuv.empty()) cfg.iuv = given.iuv;
+  if (!given.densepose.empty()) cfg.densepose = given.densepose;
+  if (given.synth) cfg.synth = true;
+  if (app.count("--synth-frames")) cfg.synthParams.frames = given.synthParams.frames;
+  if (app.count("--masks")) cfg.masks.folder = given.masks.folder;
+  if (app.count("--background")) cfg.masks.background = given.masks.background;
+  if (app.count("--black-is-background")) cfg.masks.blackIsBackground = given.masks.blackIsBackground;
+  cfg.out = given.out;
+  if (app.count("--devices")) cfg.devices = given.devices;
+  cfg.shard = shardOf(app, f.shard);
+  return cfg;
+}
+
+// Each stage's outcome, then the metrics table.
+void printRun(const RunConfig& cfg, const RunResult& r) {
+  std::printf("\nrun: %s\n", cfg.out.string().c_str());
+  for (const auto& s : r.stages) {
+    if (s.status == "up to date")
+      std::printf("  %-9s %s\n", s.stage.c_str(), s.status.c_str());
+    else
+      std::printf("  %-9s %-26s %.1f s\n", s.stage.c_str(), s.status.c_str(), s.seconds);
+  }
+  if (!r.table.empty()) std::printf("\n%s\nreport: %s/\n", r.table.c_str(), r.report.string().c_str());
+}
+}  // namespace
+
 Command addRunCommand(CLI::App& root) {
   auto* app = addCommand(
       root, "run", "the whole pipeline into one run folder, resumable, with a report",
@@ -19,13 +60,7 @@ Command addRunCommand(CLI::App& root) {
           runConfigReference() +
           "Example config: {\"input\": {\"frames\": \"ubc/frames\", \"iuv\": \"ubc/iuv\", \"background\": \"white\"},\n"
           "                 \"optimize\": {\"steps\": 200}}");
-  struct Flags {
-    std::string config, from, until, shard = "0/1";
-    std::vector<std::string> set;
-    RunConfig flags;  // what the flags below say; only the flags given override the config
-    ParamTable params, synth;
-  };
-  auto f = std::make_shared<Flags>();
+  auto f = std::make_shared<RunFlags>();
   app->add_option("--config", f->config, "a JSON config (keys below; paths relative to the file)");
   app->add_option("--set", f->set, "override one key: --set optimize.steps=100 (repeatable)");
   app->add_option("--frames", f->flags.frames, "input frames (input.frames)");
@@ -46,30 +81,8 @@ Command addRunCommand(CLI::App& root) {
   addDeviceFlags(*app, f->flags.devices);
   addShardFlag(*app, f->shard);
   return {app, [f, app] {
-            RunConfig cfg;
-            if (!f->config.empty()) loadRunConfig(f->config, cfg);
-            for (const auto& s : f->set) setRunConfigValue(s, cfg);
-            const RunConfig& given = f->flags;
-            if (!given.frames.empty()) cfg.frames = given.frames;
-            if (!given.iuv.empty()) cfg.iuv = given.iuv;
-            if (!given.densepose.empty()) cfg.densepose = given.densepose;
-            if (given.synth) cfg.synth = true;
-            if (app->count("--synth-frames")) cfg.synthParams.frames = given.synthParams.frames;
-            if (app->count("--masks")) cfg.masks.folder = given.masks.folder;
-            if (app->count("--background")) cfg.masks.background = given.masks.background;
-            if (app->count("--black-is-background")) cfg.masks.blackIsBackground = given.masks.blackIsBackground;
-            cfg.out = given.out;
-            if (app->count("--devices")) cfg.devices = given.devices;
-            cfg.shard = shardOf(*app, f->shard);
-            const RunResult r = runPipeline(cfg, f->from, f->until);
-            std::printf("\nrun: %s\n", cfg.out.string().c_str());
-            for (const auto& s : r.stages) {
-              if (s.status == "up to date")
-                std::printf("  %-9s %s\n", s.stage.c_str(), s.status.c_str());
-              else
-                std::printf("  %-9s %-26s %.1f s\n", s.stage.c_str(), s.status.c_str(), s.seconds);
-            }
-            if (!r.table.empty()) std::printf("\n%s\nreport: %s/\n", r.table.c_str(), r.report.string().c_str());
+            const RunConfig cfg = configOf(*f, *app);
+            printRun(cfg, runPipeline(cfg, f->from, f->until));
             return 0;
           }};
 }

@@ -406,82 +406,97 @@ Prepared generatorStep(const GeneratorPreset& p, Device* device) {
 
 }  // namespace
 
-std::vector<BenchCase> benchCases(bool quick) {
+namespace {
+// benchCases()'s list as it is built.
+struct CaseList {
   std::vector<BenchCase> cases;
-  auto add = [&](std::string family, std::string size, std::string baseline, bool onDevice, std::string what,
-                 std::function<Prepared(Device*)> prepare) {
+  void add(std::string family, std::string size, std::string baseline, bool onDevice, std::string what,
+           std::function<Prepared(Device*)> prepare) {
     cases.push_back(
         {std::move(family), std::move(size), std::move(baseline), onDevice, std::move(what), std::move(prepare)});
-  };
+  }
   // A part of `step`'s case timed alone: its row gives its share of the step's time.
-  auto addPart = [&](std::string family, std::string size, std::string step, bool onDevice, std::string what,
-                     std::function<Prepared(Device*)> prepare) {
+  void addPart(std::string family, std::string size, std::string step, bool onDevice, std::string what,
+               std::function<Prepared(Device*)> prepare) {
     add(std::move(family), std::move(size), "", onDevice, std::move(what), std::move(prepare));
     cases.back().step = std::move(step);
-  };
+  }
+};
+
+// The warps, the UV step, extend and relocate at one frame size, each after its baseline.
+void addFrameCases(CaseList& list, const FrameSize& s, bool quick) {
   const WarpRoutine gather{WarpDirection::Gather, Sampling::Bilinear, {}};
   const WarpRoutine splat{WarpDirection::Splat, Sampling::Bilinear, {}};
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int partCalls = quick ? 3 : 7;  // timed calls behind the rows of a step's parts
-  for (const FrameSize& s : kSizes) {
-    const std::string n = s.name();
-    add("remap_cv", n, "", false, "cv::remap, bilinear: the same lookups as gather",
-        [s](Device*) { return remapBaseline(s); });
-    add("gather", n, "remap_cv/" + n, true, "atlas -> frame, bilinear (kernels/warp.cl)",
-        [gather, s](Device* d) { return warpKernel(gather, s, d); });
-    add("splat_reference", n, "", false, "splat's C++ reference, one thread",
-        [s](Device*) { return splatBaseline(s); });
-    add("splat", n, "splat_reference/" + n, true, "frame -> atlas, normalised bilinear splat",
-        [splat, s](Device* d) { return warpKernel(splat, s, d); });
-    for (const char* kernel : {"splat_accumulate", "splat_resolve"})
-      addPart(kernel, n, "splat/" + n, true, std::string("splat's kernel ") + kernel + " alone (its own time)",
-              [s, kernel, partCalls](Device* d) {
-                return partRow("splat " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
-                               [&] { return splatPassTimes(s, *d, partCalls); });
-              });
-    add("uvopt_torch", n, "", false, "the same objective and Adam step in PyTorch (CPU)",
-        [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
-    add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",
-        [s](Device* d) { return uvoptStep(s, d); });
-    for (const std::string& kernel : UvOptimizer::adamStepKernels())
-      addPart(kernel, n, "uvopt_step/" + n, true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
-              [s, kernel, partCalls](Device* d) {
-                return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
-                               [&] { return uvoptPassTimes(s, *d, partCalls); });
-              });
-    add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
-        [s](Device*) { return extendFrame(s, 1); });
-    add("extend", n, "extend_1_thread/" + n, false,
-        "UV extension of a synthetic frame, " + std::to_string(cores) + " threads",
-        [s](Device*) { return extendFrame(s, 0); });
-    add("relocate_1_thread", n, "", false, "relocation flow + check + match, one thread",
-        [s](Device* d) { return relocateFrame(s, 1, d); });
-    add("relocate", n, "relocate_1_thread/" + n, false, "relocation of a synthetic frame's texture (per texel)",
-        [s](Device* d) { return relocateFrame(s, 0, d); });
-    for (const char* step : {"flow", "check", "match"})
-      addPart(std::string("relocate_") + step, n, "relocate/" + n, false,
-              std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
-              [s, step, partCalls](Device* d) {
-                return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d, partCalls); });
-              });
-  }
+  const std::string n = s.name();
+  list.add("remap_cv", n, "", false, "cv::remap, bilinear: the same lookups as gather",
+           [s](Device*) { return remapBaseline(s); });
+  list.add("gather", n, "remap_cv/" + n, true, "atlas -> frame, bilinear (kernels/warp.cl)",
+           [gather, s](Device* d) { return warpKernel(gather, s, d); });
+  list.add("splat_reference", n, "", false, "splat's C++ reference, one thread",
+           [s](Device*) { return splatBaseline(s); });
+  list.add("splat", n, "splat_reference/" + n, true, "frame -> atlas, normalised bilinear splat",
+           [splat, s](Device* d) { return warpKernel(splat, s, d); });
+  for (const char* kernel : {"splat_accumulate", "splat_resolve"})
+    list.addPart(kernel, n, "splat/" + n, true, std::string("splat's kernel ") + kernel + " alone (its own time)",
+                 [s, kernel, partCalls](Device* d) {
+                   return partRow("splat " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                                  [&] { return splatPassTimes(s, *d, partCalls); });
+                 });
+  list.add("uvopt_torch", n, "", false, "the same objective and Adam step in PyTorch (CPU)",
+           [s, quick](Device*) { return uvoptTorch(s, quick ? 2 : 5); });
+  list.add("uvopt_step", n, "uvopt_torch/" + n, true, "one UV-optimization step: passes + Adam (kernels/uvopt.cl)",
+           [s](Device* d) { return uvoptStep(s, d); });
+  for (const std::string& kernel : UvOptimizer::adamStepKernels())
+    list.addPart(kernel, n, "uvopt_step/" + n, true, "the UV step's pass " + kernel + " alone (its kernel's own time)",
+                 [s, kernel, partCalls](Device* d) {
+                   return partRow("uvopt " + std::to_string(reinterpret_cast<uintptr_t>(d)) + " " + s.name(), kernel,
+                                  [&] { return uvoptPassTimes(s, *d, partCalls); });
+                 });
+  list.add("extend_1_thread", n, "", false, "UV extension (Ceres mass-spring), one thread",
+           [s](Device*) { return extendFrame(s, 1); });
+  list.add("extend", n, "extend_1_thread/" + n, false,
+           "UV extension of a synthetic frame, " + std::to_string(cores) + " threads",
+           [s](Device*) { return extendFrame(s, 0); });
+  list.add("relocate_1_thread", n, "", false, "relocation flow + check + match, one thread",
+           [s](Device* d) { return relocateFrame(s, 1, d); });
+  list.add("relocate", n, "relocate_1_thread/" + n, false, "relocation of a synthetic frame's texture (per texel)",
+           [s](Device* d) { return relocateFrame(s, 0, d); });
+  for (const char* step : {"flow", "check", "match"})
+    list.addPart(std::string("relocate_") + step, n, "relocate/" + n, false,
+                 std::string("relocation's ") + step + " step alone, every core (relocate()'s own timing)",
+                 [s, step, partCalls](Device* d) {
+                   return partRow("relocate " + s.name(), step, [&] { return relocateStepTimes(s, *d, partCalls); });
+                 });
+}
+
+// The convolution layers against PyTorch and clBLAST, and G's training step.
+void addNetworkCases(CaseList& list, bool quick) {
   for (const ConvLayer& c : kLayers) {
-    add("conv_torch", c.name, "", false, "Conv2d forward + backward in PyTorch (CPU)",
-        [&c, quick](Device*) { return convTorch(c, quick); });
-    add("conv_packed", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, packed GEMM",
-        [&c](Device* d) { return convLayer(c, ConvAlgorithm::Packed, d); });
+    list.add("conv_torch", c.name, "", false, "Conv2d forward + backward in PyTorch (CPU)",
+             [&c, quick](Device*) { return convTorch(c, quick); });
+    list.add("conv_packed", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, packed GEMM",
+             [&c](Device* d) { return convLayer(c, ConvAlgorithm::Packed, d); });
     if (!quick || c.shape.kernel < 7)  // clBLAST takes 10 s a call for the paper layer on PoCL
-      add("conv_clblast", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, clBLAST",
-          [&c](Device* d) { return convLayer(c, ConvAlgorithm::ClBlast, d); });
+      list.add("conv_clblast", c.name, std::string("conv_torch/") + c.name, true, "Conv2d forward + backward, clBLAST",
+               [&c](Device* d) { return convLayer(c, ConvAlgorithm::ClBlast, d); });
   }
   static const GeneratorPreset cpu{"cpu_b24", GeneratorShape::cpu(), 24},
       paper{"paper_b32", GeneratorShape::paper(), 32};
-  add("generator_step", cpu.name, "", true, "G forward + backward, one training step (cpu preset)",
-      [](Device* d) { return generatorStep(cpu, d); });
+  list.add("generator_step", cpu.name, "", true, "G forward + backward, one training step (cpu preset)",
+           [](Device* d) { return generatorStep(cpu, d); });
   if (!quick)
-    add("generator_step", paper.name, "", true, "G forward + backward, one training step (paper preset)",
-        [](Device* d) { return generatorStep(paper, d); });
-  return cases;
+    list.add("generator_step", paper.name, "", true, "G forward + backward, one training step (paper preset)",
+             [](Device* d) { return generatorStep(paper, d); });
+}
+}  // namespace
+
+std::vector<BenchCase> benchCases(bool quick) {
+  CaseList list;
+  for (const FrameSize& s : kSizes) addFrameCases(list, s, quick);
+  addNetworkCases(list, quick);
+  return list.cases;
 }
 
 }  // namespace bench

@@ -170,6 +170,26 @@ class TexelOccupancy {
   std::vector<cv::Point> offsets_;
 };
 
+// The texels the known UVs occupy (none without --free-texel-radius).
+TexelOccupancy occupiedBy(const UvMap& uv, const cv::Mat& known, const ExtendParams& params) {
+  TexelOccupancy occupancy(params.tile, params.freeTexelRadius);
+  if (params.freeTexelRadius > 0)
+    for (int y = 0; y < uv.height(); ++y)
+      for (int x = 0; x < uv.width(); ++x)
+        if (known.at<uint8_t>(y, x)) occupancy.mark(uv.part.at<uint8_t>(y, x), uv.uv.at<cv::Vec2f>(y, x));
+  return occupancy;
+}
+
+// One point's solve in the stats; its iterations and force also into the sums of their means.
+void addToStats(const PointResult& r, ExtendStats& stats, double& iterSum, double& forceSum) {
+  iterSum += r.iterations;
+  forceSum += r.force;
+  stats.springTerms += r.springTerms;
+  stats.maxIterations = std::max(stats.maxIterations, r.iterations);
+  stats.maxForce = std::max(stats.maxForce, r.force);
+  stats.extrapolateSeconds += r.extrapolateSeconds;
+  stats.solveSeconds += r.solveSeconds;
+}
 }  // namespace
 
 UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, const ExtendParams& params,
@@ -200,11 +220,7 @@ UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, con
   MassSpringSolver::Options solverOptions;
   solverOptions.maxIterations = params.maxIterations;
   double iterSum = 0, forceSum = 0;
-  TexelOccupancy occupancy(params.tile, params.freeTexelRadius);
-  if (params.freeTexelRadius > 0)
-    for (int y = 0; y < uv.height(); ++y)
-      for (int x = 0; x < uv.width(); ++x)
-        if (known.at<uint8_t>(y, x)) occupancy.mark(uv.part.at<uint8_t>(y, x), uv.uv.at<cv::Vec2f>(y, x));
+  TexelOccupancy occupancy = occupiedBy(uv, known, params);
   for (const auto& front : fronts) {
     std::vector<PointResult> results(front.size());
     cv::parallel_for_(cv::Range(0, static_cast<int>(front.size())), [&](const cv::Range& range) {
@@ -221,13 +237,7 @@ UvMap extendUv(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, con
       }
       uv.uv.at<cv::Vec2f>(front[i]) = results[i].uv;
       extender.markDone(front[i]);
-      iterSum += results[i].iterations;
-      stats.springTerms += results[i].springTerms;
-      forceSum += results[i].force;
-      stats.maxIterations = std::max(stats.maxIterations, results[i].iterations);
-      stats.maxForce = std::max(stats.maxForce, results[i].force);
-      stats.extrapolateSeconds += results[i].extrapolateSeconds;
-      stats.solveSeconds += results[i].solveSeconds;
+      addToStats(results[i], stats, iterSum, forceSum);
     }
     stats.pointsAdded += front.size();
   }

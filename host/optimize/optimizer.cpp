@@ -93,21 +93,15 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   pos_ = posPadded_.createSubBuffer(CL_MEM_READ_WRITE, CL_BUFFER_CREATE_TYPE_REGION, &frame);
   q.enqueueWriteBuffer(pos_, CL_TRUE, 0, n * 8, pos32.data);
   offsets_ = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, offsets.size() * 4, offsets.data());
-  tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
-  adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
-  binsPerSide_ = (tile_ + bin_ - 1) / bin_;
-  bins_ = problem.atlas.parts() * binsPerSide_ * binsPerSide_;
-  binCounts_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_) * 4);
-  q.enqueueFillBuffer(binCounts_, cl_uint(0), 0, static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
-  binStart_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_ + 1) * 4);
-  memberBin_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
-  memberSlot_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);
-  binPixels_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, n * 16);  // up to four bins a pixel
+  allocateBins(problem.atlas.parts(), n);
   partial_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, groups / local_ * 16);
   setArgs(termBitsKernel_, part_, width_, height_, termBits_);
   launch(q, termBitsKernel_, groups, local_);
+  normaliseWeights(part, weights);
+}
 
-  // The terms' normalisations, as in the reference.
+// The terms' normalisations, as in the reference.
+void UvOptimizer::normaliseWeights(const cv::Mat& part, const ObjectiveWeights& weights) {
   const SmoothnessCounts c = countSmoothnessTerms(part);
   cImage_ = c.foreground ? static_cast<float>(weights.image * 255.0 * 255.0 / (3.0 * c.foreground)) : 0.0f;
   auto per = [](double w, size_t count) { return count ? static_cast<cl_float>(w / count) : 0.0f; };
@@ -116,6 +110,23 @@ void UvOptimizer::load(const UvProblem& problem, const cv::Mat& positions, const
   smoothness_.k[2] = per(weights.alpha2, c.triples[0]);
   smoothness_.k[3] = per(weights.alpha2, c.triples[1]);
   smoothness_.k[4] = per(2 * weights.alpha2, c.quads);
+}
+
+// The texture, its adjoint and the bins of the atlas' texels: each pixel's footprint is a member
+// of up to four bins.
+void UvOptimizer::allocateBins(int parts, size_t pixels) {
+  auto& ctx = device_.context();
+  tex_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  adj_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(texels_) * 16);
+  binsPerSide_ = (tile_ + bin_ - 1) / bin_;
+  bins_ = parts * binsPerSide_ * binsPerSide_;
+  binCounts_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_) * 4);
+  device_.queue().enqueueFillBuffer(binCounts_, cl_uint(0), 0,
+                                    static_cast<size_t>(bins_) * 4);  // then kept zero by the scan
+  binStart_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, static_cast<size_t>(bins_ + 1) * 4);
+  memberBin_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, pixels * 16);
+  memberSlot_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, pixels * 16);
+  binPixels_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, pixels * 16);  // up to four bins a pixel
 }
 
 void UvOptimizer::computeGradient() {

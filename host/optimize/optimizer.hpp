@@ -47,6 +47,8 @@ class UvOptimizer {
   // `steps` steps from `positions` (CV_64FC2) on one image; returns the new positions.
   cv::Mat run(const UvProblem& problem, const cv::Mat& positions, const OptimizeParams& params,
               std::vector<LossRecord>* curve);
+  void allocateBins(int parts, size_t pixels);  // load()'s
+  void normaliseWeights(const cv::Mat& part, const ObjectiveWeights& weights);
   void computeGradient();
   ObjectiveValue loss();
   void step(const OptimizeParams& params, int t);

@@ -20,11 +20,45 @@
 namespace tuv {
 
 namespace {
-// Nobody in the picture (an empty mask): nothing to extend, an empty map.
+// Nobody in the picture (an empty mask): nothing to extend, an empty map. An error of the
+// extension names the frame's raw IUV, `file`: bad input for this frame.
 UvMap extendOrEmpty(const UvMap& raw, const cv::Mat& mask, const cv::Mat& labels, const ExtendParams& params,
-                    ExtendStats& stats) {
+                    ExtendStats& stats, const fs::path& file) {
   if (cv::countNonZero(mask) == 0) return UvMap(raw.width(), raw.height());
-  return extendUv(raw, mask, labels, params, &stats);
+  try {
+    return extendUv(raw, mask, labels, params, &stats);
+  } catch (const InputError&) {
+    throw;
+  } catch (const Error& e) {
+    throw InputError(file.string(), e.what());
+  }
+}
+
+// The raw IUV of `file` as extend takes it: checked here, on the user's file (later stages would
+// name their own), and with --black-is-spill its pixels on black frame pixels dropped.
+void checkRawIuv(const ExtendJob& job, FrameInput& in, const fs::path& file) {
+  UvMap& raw = in.uv;
+  checkUvRange(raw, file);
+  if (job.params.singleChart && raw.maxPart() > 1)
+    throw InputError(file.string(),
+                     "--layout single expects part 1 (or 0) everywhere, found part " + std::to_string(raw.maxPart()));
+  if (job.blackRawIsSpill) {
+    std::vector<cv::Mat> ch;
+    cv::split(in.image, ch);
+    raw.part.setTo(0, (ch[0] + ch[1] + ch[2]) == 0);
+    raw.uv.setTo(cv::Scalar(0, 0), raw.part == 0);
+  }
+}
+
+// A frame's label map (--labels): 8-bit, one channel, the frame's size, labels 0..24.
+cv::Mat readLabels(const fs::path& file, cv::Size frame) {
+  const cv::Mat labels = readImage(file);
+  if (labels.channels() != 1 || labels.depth() != CV_8U || labels.size() != frame)
+    throw InputError(file.string(), "a label map must be an 8-bit, 1-channel image of the frame's size");
+  double maxLabel = 0;
+  cv::minMaxLoc(labels, nullptr, &maxLabel);
+  if (maxLabel > kMaxPart) throw InputError(file.string(), "label above 24");
+  return labels;
 }
 }  // namespace
 
@@ -37,7 +71,7 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   const FrameSequence frames = FrameSequence::open(job.frames);
   const std::vector<fs::path> iuvFiles = pairIuvFiles(frames.names(), job.iuv);
   const MaskOptions masks = withClipMasks(job.masks, frames, job.iuv, job.quiet);
-  // Measured: 1 byte per atlas texel and 40 per frame pixel per thread.
+  // Measured: 1 byte per atlas texel and 40 per frame pixel per thread; rounded up.
   constexpr WorkerMemory kPerThread{4, 64};
   requireFrameMemory("extend", AtlasLayout::densePose(job.params.tile), frames.read(0).size(), kPerThread,
                      job.shard.select(frames.size()).size(), {},
@@ -62,37 +96,11 @@ ExtendReport runExtendJob(const ExtendJob& job) {
   auto process = [&](size_t i) {
     FrameInput in = loadFrameInput(frames, i, iuvFiles[i], masks);  // raw UVs outside the mask dropped
     UvMap& raw = in.uv;
-    checkUvRange(raw, iuvFiles[i]);  // here, on the user's file: later stages would name their own
-    if (job.params.singleChart) {
-      if (raw.maxPart() > 1)
-        throw InputError(iuvFiles[i].string(), "--layout single expects part 1 (or 0) everywhere, found part " +
-                                                   std::to_string(raw.maxPart()));
-    }
-    if (job.blackRawIsSpill) {
-      std::vector<cv::Mat> ch;
-      cv::split(in.image, ch);
-      raw.part.setTo(0, (ch[0] + ch[1] + ch[2]) == 0);
-      raw.uv.setTo(cv::Scalar(0, 0), raw.part == 0);
-    }
-    cv::Mat labels;
-    if (!job.labels.empty()) {
-      const fs::path file = job.labels / (frames.name(i) + ".png");
-      labels = readImage(file);
-      if (labels.channels() != 1 || labels.depth() != CV_8U || labels.size() != raw.size())
-        throw InputError(file.string(), "a label map must be an 8-bit, 1-channel image of the frame's size");
-      double maxLabel = 0;
-      cv::minMaxLoc(labels, nullptr, &maxLabel);
-      if (maxLabel > kMaxPart) throw InputError(file.string(), "label above 24");
-    }
+    checkRawIuv(job, in, iuvFiles[i]);
+    const cv::Mat labels =
+        job.labels.empty() ? cv::Mat() : readLabels(job.labels / (frames.name(i) + ".png"), raw.size());
     ExtendStats stats;
-    UvMap extended;
-    try {
-      extended = extendOrEmpty(raw, in.mask, labels, job.params, stats);
-    } catch (const InputError&) {
-      throw;
-    } catch (const Error& e) {
-      throw InputError(iuvFiles[i].string(), e.what());  // bad input for this frame, named
-    }
+    const UvMap extended = extendOrEmpty(raw, in.mask, labels, job.params, stats, iuvFiles[i]);
     std::vector<fs::path> written;
     if (job.png) {
       written.push_back(pictureOf(i));

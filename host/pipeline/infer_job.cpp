@@ -69,6 +69,27 @@ int64_t forwardPixels(const InferJob& job, const TrainedModel& model) {
   return inputPixels;
 }
 
+// Each frame's name and raw IUV: the frames' names when they are given, else the files'.
+struct InferInput {
+  std::optional<FrameSequence> frames;
+  std::vector<std::string> names;
+  std::vector<fs::path> iuvFiles;
+  MaskOptions masks;
+};
+InferInput inferInput(const InferJob& job) {
+  InferInput in;
+  if (!job.frames.empty()) {
+    in.frames = FrameSequence::open(job.frames);
+    in.names = in.frames->names();
+    in.iuvFiles = pairIuvFiles(in.names, job.iuv);
+    in.masks = withClipMasks(job.masks, *in.frames, job.iuv, job.quiet);
+  } else {
+    in.iuvFiles = listIuvFiles(job.iuv);
+    for (const fs::path& f : in.iuvFiles) in.names.push_back(frameKey(f));
+  }
+  return in;
+}
+
 }  // namespace
 
 JobReport runInferJob(const InferJob& job) {
@@ -78,20 +99,10 @@ JobReport runInferJob(const InferJob& job) {
   checkDeviceSpec(job.devices);
   const TrainedModel model = readTrainedModel(job.model);
   const int64_t inputPixels = forwardPixels(job, model);
-  // Each frame's name and raw IUV: the frames' names when they are given, else the files'.
-  std::optional<FrameSequence> frames;
-  std::vector<std::string> names;
-  std::vector<fs::path> iuvFiles;
-  MaskOptions masks;
-  if (!job.frames.empty()) {
-    frames = FrameSequence::open(job.frames);
-    names = frames->names();
-    iuvFiles = pairIuvFiles(names, job.iuv);
-    masks = withClipMasks(job.masks, *frames, job.iuv, job.quiet);
-  } else {
-    iuvFiles = listIuvFiles(job.iuv);
-    for (const fs::path& f : iuvFiles) names.push_back(frameKey(f));
-  }
+  const InferInput input = inferInput(job);
+  const std::optional<FrameSequence>& frames = input.frames;
+  const std::vector<std::string>& names = input.names;
+  const std::vector<fs::path>& iuvFiles = input.iuvFiles;
   makeOutputFolder(job.out);
   const FileLock writing = claimOutputFolder(job.out, job.record);
   if (job.png) makeOutputFolder(job.out / "png");
@@ -122,7 +133,7 @@ JobReport runInferJob(const InferJob& job) {
     UvMap map;
     // Frame k's raw IUV and, with context, its neighbours' (past a shard's ends too).
     if (frames) {  // G sees the raw IUV as in training (nothing dropped); the mask bounds its output
-      FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], masks, false);
+      FrameInput in = loadFrameInput(*frames, k, iuvFiles[k], input.masks, false);
       map = generateIuv(pool, g, withNeighbours(std::move(in.uv), iuvFiles, k, context), inference, in.mask);
     } else {
       map = generateIuv(pool, g, withNeighbours(readIuv(iuvFiles[k]), iuvFiles, k, context), inference);

@@ -58,6 +58,22 @@ void checkConverging(const std::vector<LossRecord>& curve, const std::string& fr
     throw UsageError(buf);
   }
 }
+
+// What a frame writes before its IUV map: its loss curve (and its plot, --plot; its picture, --png).
+std::vector<fs::path> writeBeside(const OptimizeJob& job, const std::string& name, const std::vector<LossRecord>& curve,
+                                  const UvMap& out) {
+  std::vector<fs::path> written{job.out / "loss" / (name + ".csv")};
+  writeFileAtomic(written.back(), csvOf(curve));
+  if (job.plot) {
+    written.push_back(job.out / "loss" / (name + ".png"));
+    writeImageAtomic(written.back(), plotLossCurve(curve, name + ": loss"));
+  }
+  if (job.png) {
+    written.push_back(job.out / "png" / (name + "_IUV.png"));
+    writeIuvPng(written.back(), out);
+  }
+  return written;
+}
 }  // namespace
 
 OptimizeReport runOptimizeJob(const OptimizeJob& job) {
@@ -100,16 +116,7 @@ OptimizeReport runOptimizeJob(const OptimizeJob& job) {
     const UvMap out = optimizer.optimize(in.image, in.uv, atlas, job.params, &curve);
     const std::string name = frames.name(i);
     checkConverging(curve, name);
-    std::vector<fs::path> written{job.out / "loss" / (name + ".csv")};
-    writeFileAtomic(written.back(), csvOf(curve));
-    if (job.plot) {
-      written.push_back(job.out / "loss" / (name + ".png"));
-      writeImageAtomic(written.back(), plotLossCurve(curve, name + ": loss"));
-    }
-    if (job.png) {
-      written.push_back(job.out / "png" / (name + "_IUV.png"));
-      writeIuvPng(written.back(), out);
-    }
+    const std::vector<fs::path> written = writeBeside(job, name, curve, out);
     writeIuvNpy(outputOf(i), out);  // last: the frame's marker
     FinishedOutputs::record(job.out, outputOf(i), written);
     OptimizeFrameStats s;

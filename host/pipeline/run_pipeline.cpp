@@ -121,6 +121,30 @@ bool takeBackReplaced(const StageContext& ctx, const std::string& name, const st
   return true;
 }
 
+// The stage's writers' lock, held shared while this run writes its folder. `replacing` (other
+// parameters or other inputs): what is there belongs to another run of this stage. Replacing what
+// another run is writing is refused (two runs with other parameters would mix their frames);
+// finished, it is set aside (replacing older ones: `setAside`); unfinished, it goes.
+FileLock claimStageFolder(const StageContext& ctx, const std::string& name, const StageState& state, bool replacing,
+                          bool& setAside) {
+  const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
+  setAside = false;
+  if (!replacing)  // an exclusive one is only taken under the run's lock
+    return FileLock(writersLock(ctx, name), FileLock::Mode::Shared);
+  FileLock writing = FileLock::ifFreeOr(writersLock(ctx, name), FileLock::Mode::Exclusive,
+                                        dir.string() + ": another `tuv run` is writing it now with other parameters " +
+                                            "(key " + state.key + "): wait for it to end, or give another --out");
+  writing.share();
+  if (state.complete) {
+    removeFolder(replaced);
+    moveFolder(dir, replaced);
+    setAside = true;
+  } else {
+    removeFolder(dir);
+  }
+  return writing;
+}
+
 // Runs one stage that is not up to date; false when it waits for other shards. `state`: what its
 // folder holds now.
 bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state, std::optional<FileLock>& lock,
@@ -130,31 +154,8 @@ bool runStage(PlannedStage& p, const StageContext& ctx, const StageState& state,
   const fs::path dir = ctx.dir(name), replaced = replacedDir(ctx, name);
   const bool resumed = state.key == p.key;
   const bool shardsFrames = ctx.sharded() && p.stage->sharding() == Stage::Sharding::PerFrame;  // this shard's alone
-  // Replacing what another run is writing is refused: two runs with other parameters would mix
-  // their frames.
-  const fs::path writersFile = writersLock(ctx, name);
-  const bool replacing = !resumed && fs::exists(dir);
-  FileLock writing;
-  if (replacing) {
-    writing = FileLock::ifFreeOr(writersFile, FileLock::Mode::Exclusive,
-                                 dir.string() + ": another `tuv run` is writing it now with other parameters (key " +
-                                     state.key + "): wait for it to end, or give another --out");
-    writing.share();
-  } else {
-    writing = FileLock(writersFile, FileLock::Mode::Shared);  // an exclusive one is only taken under the run's lock
-  }
-  // Other parameters or other inputs: what is there belongs to another run of this stage. Finished,
-  // it is set aside (replacing older ones); unfinished, it goes.
   bool setAside = false;
-  if (replacing) {
-    if (state.complete) {
-      removeFolder(replaced);
-      moveFolder(dir, replaced);
-      setAside = true;
-    } else {
-      removeFolder(dir);
-    }
-  }
+  const FileLock writing = claimStageFolder(ctx, name, state, !resumed && fs::exists(dir), setAside);
   makeOutputFolder(dir);
   writeStageState(dir, StageState{p.key, false, 0}, p.parameters);
   // A stage run whole keeps the lock: the first shard does it for all, the others find it done.

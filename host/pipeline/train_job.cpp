@@ -302,6 +302,24 @@ void printPlan(const TrainJob& job, const TrainOptions& o, const TrainingInputs&
                  std::min(devices, size_t(o.shards)),
                  o.shards == 1 && devices > 1 ? " (--shards N spreads a batch over N)" : "");
 }
+
+void checkCrop(const TrainingInputs& in, const TrainOptions& options) {
+  const cv::Size trained = trainedSize(in, options);
+  if (options.crop > std::min(trained.width, trained.height))
+    throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames trained on (" +
+                     std::to_string(trained.width) + "x" + std::to_string(trained.height) + " at --every " +
+                     std::to_string(options.every) + ")");
+}
+
+// What the trainer learns from: v3 adds the frames, masked, and T_o.
+TrainingData trainingDataOf(const TrainingInputs& in, const TrainOptions& options, const cv::Mat& atlas) {
+  TrainingData data{in.raw, in.target, in.inputMap, {}, {}, atlas};
+  if (options.usesImages()) {
+    data.frames = maskedFrames(in);
+    for (size_t i : in.selected) data.frameNames.push_back(in.frames.source(i));
+  }
+  return data;
+}
 }  // namespace
 
 TrainReport runTrainJob(const TrainJob& job) {
@@ -313,12 +331,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   const nlohmann::json existing = fs::exists(modelFile) ? readModelJson(modelFile) : nlohmann::json();
   in.inputMap = inputMapOf(existing, modelFile, options, in);
   const cv::Mat atlasImage = in.texture.empty() ? cv::Mat() : readAtlas(in);
-  // Refused before the model folder is made (a model.json left behind would block the next train).
-  const cv::Size trained = trainedSize(in, options);
-  if (options.crop > std::min(trained.width, trained.height))
-    throw UsageError("--crop " + std::to_string(options.crop) + " is larger than the frames trained on (" +
-                     std::to_string(trained.width) + "x" + std::to_string(trained.height) + " at --every " +
-                     std::to_string(options.every) + ")");
+  checkCrop(in, options);  // before the model folder is made (a model.json left behind would block the next train)
   const nlohmann::json model = modelJson(options, in);
   claimModelFolder(job.out, existing, model);
 
@@ -339,12 +352,7 @@ TrainReport runTrainJob(const TrainJob& job) {
   for (const auto& d : opened) devices.push_back(d.get());
   const uint64_t memory = checkMemory(options, in, devices);
   printPlan(job, options, in, model, devices.size(), memory);
-  TrainingData data{in.raw, in.target, in.inputMap, {}, {}, atlasImage};
-  if (options.usesImages()) {
-    data.frames = maskedFrames(in);
-    for (size_t i : in.selected) data.frameNames.push_back(in.frames.source(i));
-  }
-  Trainer trainer(devices, options, data);
+  Trainer trainer(devices, options, trainingDataOf(in, options, atlasImage));
 
   makeOutputFolder(job.out);
   if (!writing.held()) {  // a folder made since: another train may have begun it meanwhile

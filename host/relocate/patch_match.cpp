@@ -79,15 +79,41 @@ cv::Mat predictedPositions(const Correspondence& c, const cv::Rect& tile) {
     }
   return prior;
 }
-}  // namespace
 
-void matchPatches(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold,
-                  const PatchMatchParams& params, float scale, uint64_t seed, Correspondence& c) {
-  std::vector<cv::Point> todo;  // T_t texels without a correspondence
+// The T_t texels of the tile that have colour and no correspondence yet.
+std::vector<cv::Point> withoutCorrespondence(const cv::Mat& textureT, const cv::Rect& tile, const Correspondence& c) {
+  std::vector<cv::Point> todo;
   for (int y = tile.y; y < tile.y + tile.height; ++y)
     for (int x = tile.x; x < tile.x + tile.width; ++x)
       if (c.source.at<uint8_t>(y, x) == uint8_t(TexelSource::None) && textureT.at<cv::Vec4f>(y, x)[3] >= 1)
         todo.push_back({x, y});
+  return todo;
+}
+
+// Each texel's match (`match`, per tile texel) kept where its colours agree within `threshold`;
+// else the prediction, in the tile, unresolved.
+void settle(const std::vector<cv::Point>& todo, const cv::Mat& match, const TileMatcher& m, double threshold,
+            Correspondence& c) {
+  const cv::Rect& tile = m.tile;
+  for (const cv::Point& u : todo) {
+    const cv::Vec2i q = match.at<cv::Vec2i>(u.y - tile.y, u.x - tile.x);
+    uint8_t& source = c.source.at<uint8_t>(u.y, u.x);
+    if (q[0] >= 0 && m.rmsColour(u.x, u.y, q[0], q[1]) <= threshold) {
+      c.q.at<cv::Vec2f>(u.y, u.x) = {float(q[0]), float(q[1])};
+      source = uint8_t(TexelSource::Matched);
+    } else {
+      const cv::Vec2f p = m.prior.at<cv::Vec2f>(u.y - tile.y, u.x - tile.x);
+      c.q.at<cv::Vec2f>(u.y, u.x) = {std::clamp(p[0], float(tile.x), float(tile.x + tile.width - 1)),
+                                     std::clamp(p[1], float(tile.y), float(tile.y + tile.height - 1))};
+      source = uint8_t(TexelSource::Unresolved);
+    }
+  }
+}
+}  // namespace
+
+void matchPatches(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Rect& tile, double threshold,
+                  const PatchMatchParams& params, float scale, uint64_t seed, Correspondence& c) {
+  const std::vector<cv::Point> todo = withoutCorrespondence(textureT, tile, c);
   if (todo.empty()) return;
   TileMatcher m{textureT, textureO, tile, params, std::max(1, cvRound(scale)), predictedPositions(c, tile)};
   // Current match (integer T_o texel) and its cost, per texel to do.
@@ -135,19 +161,7 @@ void matchPatches(const cv::Mat& textureT, const cv::Mat& textureO, const cv::Re
         tryMatch(u, {current[0] + rng.uniform(-r, r + 1), current[1] + rng.uniform(-r, r + 1)});
     }
   }
-  for (const cv::Point& u : todo) {
-    const cv::Vec2i q = at(match, u);
-    uint8_t& source = c.source.at<uint8_t>(u.y, u.x);
-    if (q[0] >= 0 && m.rmsColour(u.x, u.y, q[0], q[1]) <= threshold) {
-      c.q.at<cv::Vec2f>(u.y, u.x) = {float(q[0]), float(q[1])};
-      source = uint8_t(TexelSource::Matched);
-    } else {
-      const cv::Vec2f p = m.prior.at<cv::Vec2f>(u.y - tile.y, u.x - tile.x);
-      c.q.at<cv::Vec2f>(u.y, u.x) = {std::clamp(p[0], float(tile.x), float(tile.x + tile.width - 1)),
-                                     std::clamp(p[1], float(tile.y), float(tile.y + tile.height - 1))};
-      source = uint8_t(TexelSource::Unresolved);
-    }
-  }
+  settle(todo, match, m, threshold, c);
 }
 
 }  // namespace tuv

@@ -179,6 +179,31 @@ Element strip(cv::Point2d origin, double angle0, double bend, double length, dou
   return e;
 }
 
+// The garment over the legs, after the torso (`out` holds the hair, the legs and the torso):
+// at phase `ph` of the motion, amplitude `k`.
+void addGarment(const SynthParams& p, cv::Point2d hip, double lean, double ph, double k, std::vector<Element>& out) {
+  const double H = p.height;
+  if (p.garment == "trousers") {
+    // Flared trouser legs over the lower legs, mapped to the outer half of the lower-leg tiles.
+    for (int side : {+1, -1}) {
+      const Element& lower = out[side > 0 ? 2 : 5];
+      const cv::Point2d knee = lower.centre - lower.a * along(lower.angle);
+      out.push_back(strip(knee, lower.angle, 0.12 * k * std::sin(ph - 1.0 + side), 0.20 * H, 0.036 * H, 0.075 * H, 1.2,
+                          single(side < 0 ? 11 : 12, {0.55f, 0.95f, 0.1f, 0.9f})));
+    }
+  }
+  if (p.garment == "skirt" || p.garment == "dress") {
+    // The skirt swings with a lag behind the hips: its top band continues the torso tile, its
+    // lower halves the outer halves of the upper-leg tiles.
+    const bool dress = p.garment == "dress";
+    out.push_back(
+        strip(hip - 0.035 * H * along(lean), lean + 0.10 * k * std::sin(ph - 0.8),
+              std::clamp(0.22 * k * std::sin(ph - 1.6), -0.45, 0.45), (dress ? 0.34 : 0.25) * H, 0.083 * H,
+              (dress ? 0.19 : 0.16) * H, 1.3,
+              {0.3f, 2, {0.05f, 0.95f, 0.05f, 0.38f}, 7, {0.55f, 0.95f, 0.1f, 0.9f}, 8, {0.55f, 0.95f, 0.1f, 0.9f}}));
+  }
+}
+
 // The figure at frame t, back to front. Lengths are in units of the frame height.
 std::vector<Element> pose(const SynthParams& p, int t) {
   const double k = p.motion == "large" ? 2.0 : 1.0;
@@ -188,7 +213,6 @@ std::vector<Element> pose(const SynthParams& p, int t) {
   const double lean = 0.04 * k * std::sin(ph + 0.5);
   const cv::Point2d neck = hip - 0.30 * H * along(lean);
   const cv::Point2d headCentre = neck - 0.075 * H * along(1.5 * lean);
-  const bool skirt = p.garment == "skirt" || p.garment == "dress";
   std::vector<Element> out;
 
   // Hair: a strip hanging from the crown behind the head, swinging with a lag.
@@ -211,25 +235,7 @@ std::vector<Element> pose(const SynthParams& p, int t) {
   }
   // Torso: a rounded box.
   out.push_back(ellipse((hip + neck) / 2, lean, 0.15 * H, 0.085 * H, single(2, {0.1f, 0.9f, 0.42f, 0.95f}), 4));
-  if (p.garment == "trousers") {
-    // Flared trouser legs over the lower legs, mapped to the outer half of the lower-leg tiles.
-    for (int side : {+1, -1}) {
-      const Element& lower = out[side > 0 ? 2 : 5];
-      const cv::Point2d knee = lower.centre - lower.a * along(lower.angle);
-      out.push_back(strip(knee, lower.angle, 0.12 * k * std::sin(ph - 1.0 + side), 0.20 * H, 0.036 * H, 0.075 * H, 1.2,
-                          single(side < 0 ? 11 : 12, {0.55f, 0.95f, 0.1f, 0.9f})));
-    }
-  }
-  if (skirt) {
-    // The skirt swings with a lag behind the hips: its top band continues the torso tile, its
-    // lower halves the outer halves of the upper-leg tiles.
-    const bool dress = p.garment == "dress";
-    out.push_back(
-        strip(hip - 0.035 * H * along(lean), lean + 0.10 * k * std::sin(ph - 0.8),
-              std::clamp(0.22 * k * std::sin(ph - 1.6), -0.45, 0.45), (dress ? 0.34 : 0.25) * H, 0.083 * H,
-              (dress ? 0.19 : 0.16) * H, 1.3,
-              {0.3f, 2, {0.05f, 0.95f, 0.05f, 0.38f}, 7, {0.55f, 0.95f, 0.1f, 0.9f}, 8, {0.55f, 0.95f, 0.1f, 0.9f}}));
-  }
+  addGarment(p, hip, lean, ph, k, out);
   // Arms, swinging against the legs.
   for (int side : {+1, -1}) {
     const cv::Point2d shoulder = neck + 0.025 * H * along(lean) + side * 0.105 * H * across(lean);
