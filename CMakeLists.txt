@@ -130,7 +130,9 @@ target_compile_options(tuv_test_support PRIVATE -Wall -Wextra)
 
 # --- tests ------------------------------------------------------------------
 enable_testing()
-file(GLOB TUV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
+# tests/<module>/test_<what>.cpp, one folder per module of host/ (and cli, bench), beside the shared
+# tests/main.cpp and tests/helpers.cpp.
+file(GLOB TUV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp ${CMAKE_SOURCE_DIR}/tests/*/test_*.cpp)
 add_executable(tuv_tests ${TUV_TEST_SOURCES})
 target_link_libraries(tuv_tests PRIVATE tuv_cli tuv_test_support Catch2::Catch2)
 target_include_directories(tuv_tests PRIVATE ${CMAKE_SOURCE_DIR})

@@ -3,7 +3,7 @@
 // CLBlast's test/routines: how its inputs are made, the device runs of its objective and
 // gradient passes and of its steps, the C++ reference (host/optimize/objective.cpp) with the
 // tolerances the two must meet, and the bytes and flops of one step. The tests
-// (tests/test_optimize.cpp) and `tuv bench` (host/bench/cases.cpp) both go through it.
+// (tests/optimize/test_optimize.cpp) and `tuv bench` (host/bench/cases.cpp) both go through it.
 #include <cstdint>
 
 #include <opencv2/core.hpp>

@@ -2,7 +2,7 @@
 // The warp kernel family's descriptor (kernels/warp.cl, host/warp), after CLBlast's
 // test/routines: for each variant (gather or splat, in each Sampling mode) how its inputs are
 // made, the device run, the C++ reference and how close the two must be, and the bytes and
-// flops one call moves. The tests (tests/test_warp.cpp) and `tuv bench`
+// flops one call moves. The tests (tests/warp/test_warp.cpp) and `tuv bench`
 // (host/bench/cases.cpp) both go through it.
 #include <random>
 #include <string>

@@ -4,7 +4,7 @@
 // with their key, help and range, written there and nowhere else. The table declare() builds
 // feeds everything that reads or shows a parameter: the JSON config and --set of `tuv run`, the
 // command-line flags, --help, the stage keys and validate(). All of them parse and check a value
-// the same way, so they accept and refuse the same values (tests/test_params.cpp walks the
+// the same way, so they accept and refuse the same values (tests/core/test_params.cpp walks the
 // tables to check that).
 #include <cstdint>
 #include <deque>

@@ -5,7 +5,7 @@
 // gradients, the host adds them in shard order, each weighted by the shard's share of the batch,
 // the optimizer steps on shard 0's models, and their weights go to the other shards. So the
 // bits depend on the number of shards, never on the devices: two shards on one device give the
-// same bits as on two (tests/test_nn_training.cpp, tests/test_trainer.cpp).
+// same bits as on two (tests/nn/test_training.cpp, tests/networks/test_trainer.cpp).
 //
 // With one shard nothing leaves the device: the optimizer takes the replica's gradients as they
 // are. With more, each sync point downloads every shard's gradients and uploads their sum and

@@ -27,7 +27,7 @@ foreach(entry ${TUV_FUZZ_HARNESSES})
 endforeach()
 
 # The inputs a harness once crashed on (tests/data/fuzz/<reader>/, also read by the Catch2 suite,
-# tests/test_fuzz_regressions.cpp), replayed under the sanitizers: `ctest --test-dir build-fuzz`.
+# tests/io/test_fuzz_regressions.cpp), replayed under the sanitizers: `ctest --test-dir build-fuzz`.
 # Some crashes (an unaligned load) are undefined behaviour that only the sanitizers see.
 foreach(entry ${TUV_FUZZ_HARNESSES})
   string(REGEX REPLACE ":.*" "" reader "${entry}")

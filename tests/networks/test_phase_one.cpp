@@ -8,8 +8,8 @@
 #include "host/core/errors.hpp"
 #include "host/networks/phase_one.hpp"
 #include "tests/helpers.hpp"
-#include "tests/networks_checks.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/networks/checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

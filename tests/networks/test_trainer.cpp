@@ -16,8 +16,8 @@
 #include "host/networks/inference.hpp"
 #include "host/networks/trainer.hpp"
 #include "tests/helpers.hpp"
-#include "tests/networks_checks.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/networks/checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

@@ -11,8 +11,8 @@
 #include "host/networks/inference.hpp"
 #include "host/nn/context_mean.hpp"
 #include "tests/helpers.hpp"
-#include "tests/networks_checks.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/networks/checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

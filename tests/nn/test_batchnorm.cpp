@@ -10,7 +10,7 @@
 #include "host/core/errors.hpp"
 #include "host/nn/batchnorm.hpp"
 #include "tests/helpers.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

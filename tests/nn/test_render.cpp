@@ -11,7 +11,7 @@
 #include "host/nn/render.hpp"
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Shared by the structural layers' tests (tests/test_nn_*.cpp): random inputs, the relative
+// Shared by the structural layers' tests (tests/nn/test_*.cpp): random inputs, the relative
 // error measure, and central finite differences of a scalar loss.
 #include <algorithm>
 #include <cmath>

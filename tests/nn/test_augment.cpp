@@ -13,7 +13,7 @@
 #include "host/core/errors.hpp"
 #include "host/nn/augment.hpp"
 #include "tests/helpers.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

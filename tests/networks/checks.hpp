@@ -1,5 +1,5 @@
 #pragma once
-// Shared by the networks' tests (tests/test_generator.cpp, test_discriminator.cpp,
+// Shared by the networks' tests (tests/networks/test_generator.cpp, test_discriminator.cpp,
 // test_phase_*.cpp): small shapes, and the generator's input from parts and U, V.
 #include <cmath>
 #include <vector>
@@ -8,7 +8,7 @@
 #include "host/networks/generator.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/onehot.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

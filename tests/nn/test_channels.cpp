@@ -9,7 +9,7 @@
 #include "host/nn/channels.hpp"
 #include "host/nn/onehot.hpp"
 #include "tests/helpers.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

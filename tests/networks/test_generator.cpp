@@ -12,8 +12,8 @@
 #include "host/nn/loss.hpp"
 #include "host/nn/onehot.hpp"
 #include "tests/helpers.hpp"
-#include "tests/networks_checks.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/networks/checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 

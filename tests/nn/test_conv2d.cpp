@@ -10,7 +10,7 @@
 #include "host/nn/gemm.hpp"
 #include "host/runtime/tuning.hpp"
 #include "tests/helpers.hpp"
-#include "tests/nn_layer_checks.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 
