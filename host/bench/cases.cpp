@@ -1,7 +1,5 @@
 #include "host/bench/cases.hpp"
 
-#include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -323,6 +321,7 @@ struct ConvLayer {
     return 4.0 * (2.0 * batch * size * size * (shape.inChannels + shape.outChannels) +
                   2.0 * shape.columnRows() * shape.outChannels);
   }
+  Work work() const { return {double(batch) * size * size, bytes(), flops()}; }
 };
 const ConvLayer kLayers[] = {
     {"paper_128x128_7x7_32x32_b32", {128, 128, 7, 1, 3, true}, 32, 32},
@@ -353,13 +352,13 @@ Prepared convLayer(const ConvLayer& c, ConvAlgorithm algorithm, Device* device) 
             st->conv.backward(st->x, st->dy, &st->dx);
             device->queue().finish();
           },
-          {double(c.batch) * c.size * c.size, c.bytes(), c.flops()}};
+          c.work()};
 }
 
 Prepared convTorch(const ConvLayer& c, bool quick) {
   ScratchFolder scratch("tuv-bench");
   Prepared p;
-  p.work = {double(c.batch) * c.size * c.size, c.bytes(), c.flops()};
+  p.work = c.work();
   pythonBaseline(convTorchSource(),
                  {"--batch", std::to_string(c.batch), "--in", std::to_string(c.shape.inChannels), "--out",
                   std::to_string(c.shape.outChannels), "--kernel", std::to_string(c.shape.kernel), "--size",
@@ -404,9 +403,6 @@ Prepared generatorStep(const GeneratorPreset& p, Device* device) {
           {pixels, 0, 3 * 2 * pixels * macs}};
 }
 
-}  // namespace
-
-namespace {
 // benchCases()'s list as it is built.
 struct CaseList {
   std::vector<BenchCase> cases;

@@ -197,6 +197,34 @@ TEST_CASE("an output that is, lies inside or holds an input is refused, and noth
   CHECK(counted.exitCode == 0);
 }
 
+namespace {
+// `command` (tuv optimize without --out) into folders under `dir` whose record holds no flags.
+void checkEmptyFolderTakesFlags(const fs::path& dir, const std::string& command) {
+  // A folder that holds nothing yet takes the new flags.
+  const fs::path empty = dir / "empty";
+  fs::create_directories(empty / "loss");
+  writeFileAtomic(empty / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
+  CHECK(runTuv(command + " --out " + empty.string() + " --steps 2").exitCode == 0);
+
+  // Unless its writer is still at it (issue 39, 6: two writers with other flags into one folder
+  // both went on, mixing their frames). This process plays that writer, holding the lock each
+  // writer holds; the other's record is there, no frame yet.
+  const fs::path busy = dir / "busy";
+  fs::create_directories(busy);
+  const std::string busyArgs = command + " --out " + busy.string();
+  writeFileAtomic(busy / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
+  {
+    const FileLock writer(busy / ".tuv-writers.lock", FileLock::Mode::Shared);
+    const CommandResult raced = runTuv(busyArgs + " --steps 2");
+    CHECK(raced.exitCode == 2);
+    CHECK_THAT(raced.output, Catch::Contains("another `tuv optimize` is writing into it now"));
+    CHECK(filesIn(busy) == 0);
+    CHECK(readFile(busy / ".tuv-flags.json") == "{\"command\": \"optimize\", \"flags\": {}}");
+  }
+  CHECK(runTuv(busyArgs + " --steps 2").exitCode == 0);  // once it has gone
+}
+}  // namespace
+
 TEST_CASE("a standalone stage's output folder refuses a rerun with other flags", "[cli][bad-input]") {
   // The stages resume by keeping the frames already in OUT: with other flags, new frames would
   // sit beside ones made the old way.
@@ -247,28 +275,7 @@ TEST_CASE("a standalone stage's output folder refuses a rerun with other flags",
   CHECK(added.exitCode == 2);
   CHECK_THAT(added.output, Catch::Contains("--loss-every (not given) (now 5)"));
 
-  // A folder that holds nothing yet takes the new flags.
-  const fs::path empty = dir / "empty";
-  fs::create_directories(empty / "loss");
-  writeFileAtomic(empty / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
-  CHECK(runTuv(base.substr(0, base.find(" --out ")) + " --out " + empty.string() + " --steps 2").exitCode == 0);
-
-  // Unless its writer is still at it (issue 39, 6: two writers with other flags into one folder
-  // both went on, mixing their frames). This process plays that writer, holding the lock each
-  // writer holds; the other's record is there, no frame yet.
-  const fs::path busy = dir / "busy";
-  fs::create_directories(busy);
-  const std::string busyArgs = base.substr(0, base.find(" --out ")) + " --out " + busy.string();
-  writeFileAtomic(busy / ".tuv-flags.json", "{\"command\": \"optimize\", \"flags\": {}}");
-  {
-    const FileLock writer(busy / ".tuv-writers.lock", FileLock::Mode::Shared);
-    const CommandResult raced = runTuv(busyArgs + " --steps 2");
-    CHECK(raced.exitCode == 2);
-    CHECK_THAT(raced.output, Catch::Contains("another `tuv optimize` is writing into it now"));
-    CHECK(filesIn(busy) == 0);
-    CHECK(readFile(busy / ".tuv-flags.json") == "{\"command\": \"optimize\", \"flags\": {}}");
-  }
-  CHECK(runTuv(busyArgs + " --steps 2").exitCode == 0);  // once it has gone
+  checkEmptyFolderTakesFlags(dir, base.substr(0, base.find(" --out ")));
 
   // A damaged record is bad input, named.
   writeFileAtomic(dir / "out" / ".tuv-flags.json", "{ not json");

@@ -27,6 +27,79 @@ SynthFiles synthFiles(const std::string& name, int frames) {
   naturalSort(f.frames);
   return f;
 }
+
+constexpr int kTriplets = 2, kCrop = 12;  // the batch of the test below
+const size_t kPlane = size_t(kCrop) * kCrop;
+
+// f's ranges (TrainOptions::transforms) reach the real triplets: with none, each is its start
+// frame's target three times; the rest of the batch (`batch`, its input `input`) is as it was.
+void checkRealTriplets(TrainingSet& set, const SynthFiles& files, const std::vector<TripletDraw>& draws,
+                       TripletBatch& batch, const std::vector<float>& input) {
+  const int triplets = kTriplets, crop = kCrop;
+  const size_t plane = kPlane;
+  TransformRanges none{0, 0, 0};
+  TripletBatch still = set.batch(9, triplets, crop, 0, triplets, none);
+  CHECK(still.input.download() == input);
+  const std::vector<float> real = still.real.download();
+  CHECK(real != batch.real.download());
+  for (int b = 0; b < triplets; ++b) {
+    const CropWindow& win = draws[b].window;
+    const UvMap start = readIuv(files.target[win.source]);
+    for (int t = 0; t < 3; ++t)
+      for (int y = 0; y < crop; ++y)
+        for (int x = 0; x < crop; ++x) {
+          const size_t p = size_t(y) * crop + x, item = size_t(t) * triplets + b;
+          INFO("triplet " << b << " frame " << t << " pixel " << x << "," << y);
+          REQUIRE(real[(item * 3 + 1) * plane + p] == start.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
+        }
+  }
+}
+
+// The SMPL-style input (--input uv): the same batch's raw U, V alone.
+void checkUvInput(TensorPool& pool, const SynthFiles& files, const std::vector<float>& input,
+                  const std::vector<float>& parts) {
+  const int triplets = kTriplets, crop = kCrop;
+  const size_t plane = kPlane;
+  TrainingSet uvOnly(pool, files.raw, files.target, 2, false);
+  TripletBatch uvBatch = uvOnly.batch(9, triplets, crop);
+  REQUIRE(uvBatch.input.shape() == std::vector<int64_t>{6, 2, crop, crop});
+  const std::vector<float> uvInput = uvBatch.input.download();
+  for (size_t item = 0; item < 6; ++item)
+    REQUIRE(std::equal(uvInput.begin() + item * 2 * plane, uvInput.begin() + (item + 1) * 2 * plane,
+                       input.begin() + (item * 27 + 25) * plane));
+  CHECK(uvBatch.parts.download() == parts);
+}
+
+// With an input map: G's input U, V are the raw ones through it, the rest as it was.
+void checkInputMap(TensorPool& pool, const SynthFiles& files, const std::vector<TripletDraw>& draws,
+                   const std::vector<float>& input, const std::vector<float>& uv) {
+  const int triplets = kTriplets, crop = kCrop;
+  const size_t plane = kPlane;
+  const UvInputMap map = UvInputMap::fit(files.raw, files.target, 2);
+  REQUIRE_FALSE(map.coefficients[1].empty());
+  TrainingSet mappedSet(pool, files.raw, files.target, 2, true, map);
+  TripletBatch mapped = mappedSet.batch(9, triplets, crop);
+  const std::vector<float> mappedInput = mapped.input.download();
+  size_t moved = 0;
+  for (int b = 0; b < triplets; ++b)
+    for (int t = 0; t < 3; ++t) {
+      const CropWindow& win = draws[b].window;
+      const UvMap raw = map.apply(readIuv(files.raw[win.source + t]));
+      const size_t item = size_t(t) * triplets + b;
+      for (int y = 0; y < crop; ++y)
+        for (int x = 0; x < crop; ++x) {
+          const size_t p = size_t(y) * crop + x, u = (item * 27 + 25) * plane + p;
+          REQUIRE(mappedInput[u] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
+          REQUIRE(mappedInput[u + plane] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[1]);
+          moved += mappedInput[u] != input[u];
+        }
+    }
+  CHECK(moved > 0);
+  for (size_t item = 0; item < 6; ++item)  // the parts' one-hot as without the map
+    CHECK(std::equal(mappedInput.begin() + item * 27 * plane, mappedInput.begin() + (item * 27 + 25) * plane,
+                     input.begin() + item * 27 * plane));
+  CHECK(mapped.uv.download() == uv);  // the target
+}
 }  // namespace
 
 TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows", "[nn]") {
@@ -37,13 +110,13 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   set.addFrames(files.frames);
   CHECK(set.height() == 32);
   CHECK(set.width() == 32);
-  const int triplets = 2, crop = 12;
+  const int triplets = kTriplets, crop = kCrop;
   TripletBatch batch = set.batch(9, triplets, crop);
   CHECK(batch.input.shape() == std::vector<int64_t>{6, 27, crop, crop});
   const std::vector<float> input = batch.input.download(), parts = batch.parts.download(), uv = batch.uv.download();
   const std::vector<float> colours = batch.image.download();
   const std::vector<TripletDraw> draws = drawTriplets(9, triplets, 5, 32, 32, crop, crop);
-  const size_t plane = size_t(crop) * crop;
+  const size_t plane = kPlane;
   for (int b = 0; b < triplets; ++b)
     for (int t = 0; t < 3; ++t) {
       const CropWindow& win = draws[b].window;
@@ -69,60 +142,9 @@ TEST_CASE("training set: a batch holds the frames' pixels at the drawn windows",
   CHECK(again.real.download() == batch.real.download());
   CHECK(other.input.download() != input);
 
-  // f's ranges (TrainOptions::transforms) reach the real triplets: with none, each is its start
-  // frame's target three times; the rest of the batch is as it was.
-  TransformRanges none{0, 0, 0};
-  TripletBatch still = set.batch(9, triplets, crop, 0, triplets, none);
-  CHECK(still.input.download() == input);
-  const std::vector<float> real = still.real.download();
-  CHECK(real != batch.real.download());
-  for (int b = 0; b < triplets; ++b) {
-    const CropWindow& win = draws[b].window;
-    const UvMap start = readIuv(files.target[win.source]);
-    for (int t = 0; t < 3; ++t)
-      for (int y = 0; y < crop; ++y)
-        for (int x = 0; x < crop; ++x) {
-          const size_t p = size_t(y) * crop + x, item = size_t(t) * triplets + b;
-          INFO("triplet " << b << " frame " << t << " pixel " << x << "," << y);
-          REQUIRE(real[(item * 3 + 1) * plane + p] == start.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
-        }
-  }
-
-  // The SMPL-style input (--input uv): the same batch's raw U, V alone.
-  TrainingSet uvOnly(pool, files.raw, files.target, 2, false);
-  TripletBatch uvBatch = uvOnly.batch(9, triplets, crop);
-  REQUIRE(uvBatch.input.shape() == std::vector<int64_t>{6, 2, crop, crop});
-  const std::vector<float> uvInput = uvBatch.input.download();
-  for (size_t item = 0; item < 6; ++item)
-    REQUIRE(std::equal(uvInput.begin() + item * 2 * plane, uvInput.begin() + (item + 1) * 2 * plane,
-                       input.begin() + (item * 27 + 25) * plane));
-  CHECK(uvBatch.parts.download() == parts);
-
-  // With an input map: G's input U, V are the raw ones through it, the rest as it was.
-  const UvInputMap map = UvInputMap::fit(files.raw, files.target, 2);
-  REQUIRE_FALSE(map.coefficients[1].empty());
-  TrainingSet mappedSet(pool, files.raw, files.target, 2, true, map);
-  TripletBatch mapped = mappedSet.batch(9, triplets, crop);
-  const std::vector<float> mappedInput = mapped.input.download();
-  size_t moved = 0;
-  for (int b = 0; b < triplets; ++b)
-    for (int t = 0; t < 3; ++t) {
-      const CropWindow& win = draws[b].window;
-      const UvMap raw = map.apply(readIuv(files.raw[win.source + t]));
-      const size_t item = size_t(t) * triplets + b;
-      for (int y = 0; y < crop; ++y)
-        for (int x = 0; x < crop; ++x) {
-          const size_t p = size_t(y) * crop + x, u = (item * 27 + 25) * plane + p;
-          REQUIRE(mappedInput[u] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[0]);
-          REQUIRE(mappedInput[u + plane] == raw.uv.at<cv::Vec2f>(2 * (win.y + y), 2 * (win.x + x))[1]);
-          moved += mappedInput[u] != input[u];
-        }
-    }
-  CHECK(moved > 0);
-  for (size_t item = 0; item < 6; ++item)  // the parts' one-hot as without the map
-    CHECK(std::equal(mappedInput.begin() + item * 27 * plane, mappedInput.begin() + (item * 27 + 25) * plane,
-                     input.begin() + item * 27 * plane));
-  CHECK(mapped.uv.download() == uv);  // the target
+  checkRealTriplets(set, files, draws, batch, input);
+  checkUvInput(pool, files, input, parts);
+  checkInputMap(pool, files, draws, input, uv);
 }
 
 TEST_CASE("training set: with context, frame t's input then its neighbours', the ends repeated", "[nn]") {

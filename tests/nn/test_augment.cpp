@@ -87,7 +87,7 @@ TEST_CASE("augment: crops and triplet crops equal the host reference bit for bit
   CHECK(triplets.download() == cropReference(values, shape, frameMajor, 6, 7));
 }
 
-TEST_CASE("augment: seeded draws are reproducible and follow the official distributions", "[nn]") {
+TEST_CASE("augment: seeded draws are reproducible, the first one's values fixed", "[nn]") {
   const int batch = 4000, frames = 121, h = 64, w = 48, crop = 32;
   const std::vector<TripletDraw> a = drawTriplets(2024, batch, frames, h, w, crop, crop);
   const std::vector<TripletDraw> b = drawTriplets(2024, batch, frames, h, w, crop, crop);
@@ -115,7 +115,11 @@ TEST_CASE("augment: seeded draws are reproducible and follow the official distri
   CHECK(a[0].f.colScale == 0.927);
   CHECK((a[0].f.shiftRows == -3 && a[0].f.shiftCols == 2 && a[0].f.degrees == 0));
   CHECK((a[0].f.centerX == 3 && a[0].f.centerY == 20));
+}
 
+TEST_CASE("augment: the draws follow the official distributions", "[nn]") {
+  const int batch = 4000, frames = 121, h = 64, w = 48, crop = 32;
+  const std::vector<TripletDraw> a = drawTriplets(2024, batch, frames, h, w, crop, crop);
   std::map<AffineKind, int> kinds;
   std::set<int> sources, ys, xs, shifts, degrees, centerXs, centerYs, scales;
   for (const TripletDraw& d : a) {

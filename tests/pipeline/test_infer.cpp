@@ -45,42 +45,11 @@ void checkOlderModelsReadAsTrained(const fs::path& model, const fs::path& oldMod
 }
 }  // namespace
 
-TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generator", "[train]") {
-  const fs::path dir = freshDir("train_infer");
-  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
-  const CommandResult r = runTuv("infer --model " + (dir / "model").string() + " --iuv " +
-                                 (smallRun() / "synth" / "iuv").string() + " --out " + (dir / "pg").string());
-  REQUIRE(r.exitCode == 0);
-  for (int i = 0; i < 6; ++i) {
-    const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
-    CHECK(m.width() == 96);
-  }
-  checkOlderModelsReadAsTrained(dir / "model", dir / "old_model");
-  // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
-  const fs::path frames = smallRun() / "synth" / "frames";
-  const CommandResult masked =
-      runTuv("infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() +
-             " --frames " + frames.string() + " --out " + (dir / "pg_masked").string());
-  REQUIRE(masked.exitCode == 0);
-  for (int i = 0; i < 6; ++i) {
-    const std::string name = "frame" + std::to_string(i);
-    const cv::Mat person = computeMask(FrameSequence::open(frames / (name + ".png")).read(0), name, name, {});
-    const UvMap m = readIuvNpy(dir / "pg_masked" / (name + ".npy"));
-    CHECK(cv::countNonZero(person) > 0);
-    CHECK(cv::countNonZero((m.part > 0) != (person > 0)) == 0);
-  }
-  // Frames larger than the training's: only the tiling changes.
-  UvMap big(150, 120);
-  big.part.setTo(2);
-  big.uv.setTo(cv::Scalar(0.3, 0.6));
-  makeOutputFolder(dir / "big");
-  writeIuvNpy(dir / "big" / "wide.npy", big);
-  const CommandResult wide = runTuv("infer --model " + (dir / "model").string() + " --iuv " + (dir / "big").string() +
-                                    " --out " + (dir / "pg_big").string() + " --tile-pixels 1024");
-  REQUIRE(wide.exitCode == 0);
-  CHECK(readIuvNpy(dir / "pg_big" / "wide.npy").width() == 150);
-
-  // Try-on: P^g of the poses, then the atlas through it, head and hands from the frames.
+namespace {
+// tuv tryon with the model `dir`/model, whose P^g of the small run is in `dir`/pg (and bounded by
+// the frames' masks in `dir`/pg_masked): P^g of the poses, then the atlas through it, head and
+// hands from the frames.
+void checkTryOn(const fs::path& dir) {
   const std::string tryon = "tryon --model " + (dir / "model").string() + " --iuv " +
                             (smallRun() / "synth" / "iuv").string() + " --texture " +
                             (smallRun() / "relocate" / "texture" / "texture.png").string();
@@ -133,6 +102,45 @@ TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generato
   REQUIRE(cv::countNonZero(generatedParts) > 0);
   CHECK(cv::countNonZero(alone & (generatedParts == 0)) == 0);
   CHECK(cv::countNonZero(alone & (generatedParts > 0)) > 0);
+}
+}  // namespace
+
+TEST_CASE("tuv infer: P^g for every raw IUV, any size, from the trained generator", "[train]") {
+  const fs::path dir = freshDir("train_infer");
+  REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
+  const CommandResult r = runTuv("infer --model " + (dir / "model").string() + " --iuv " +
+                                 (smallRun() / "synth" / "iuv").string() + " --out " + (dir / "pg").string());
+  REQUIRE(r.exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const UvMap m = readIuvNpy(dir / "pg" / ("frame" + std::to_string(i) + ".npy"));
+    CHECK(m.width() == 96);
+  }
+  checkOlderModelsReadAsTrained(dir / "model", dir / "old_model");
+  // With the frames, their masks are the silhouette: a body part in every person pixel, none outside.
+  const fs::path frames = smallRun() / "synth" / "frames";
+  const CommandResult masked =
+      runTuv("infer --model " + (dir / "model").string() + " --iuv " + (smallRun() / "synth" / "iuv").string() +
+             " --frames " + frames.string() + " --out " + (dir / "pg_masked").string());
+  REQUIRE(masked.exitCode == 0);
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i);
+    const cv::Mat person = computeMask(FrameSequence::open(frames / (name + ".png")).read(0), name, name, {});
+    const UvMap m = readIuvNpy(dir / "pg_masked" / (name + ".npy"));
+    CHECK(cv::countNonZero(person) > 0);
+    CHECK(cv::countNonZero((m.part > 0) != (person > 0)) == 0);
+  }
+  // Frames larger than the training's: only the tiling changes.
+  UvMap big(150, 120);
+  big.part.setTo(2);
+  big.uv.setTo(cv::Scalar(0.3, 0.6));
+  makeOutputFolder(dir / "big");
+  writeIuvNpy(dir / "big" / "wide.npy", big);
+  const CommandResult wide = runTuv("infer --model " + (dir / "model").string() + " --iuv " + (dir / "big").string() +
+                                    " --out " + (dir / "pg_big").string() + " --tile-pixels 1024");
+  REQUIRE(wide.exitCode == 0);
+  CHECK(readIuvNpy(dir / "pg_big" / "wide.npy").width() == 150);
+
+  checkTryOn(dir);
 }
 
 TEST_CASE("tuv infer --shard: the shards together write the files of one unsharded run", "[train][cluster]") {
@@ -247,6 +255,43 @@ TEST_CASE("tuv infer and tryon: a model or texture changed since refuses, with w
   CHECK_THAT(remodelled.output, Catch::Contains("made from --model as it was then"));
 }
 
+namespace {
+// A model.json that cannot be read as a model (copies of `dir`/model edited): one line naming it,
+// whatever is wrong in it, and no output.
+void checkBrokenModelJsons(const fs::path& dir, const std::string& iuv) {
+  const std::string modelJson = readFile(dir / "model" / "model.json");
+  nlohmann::json noTile = nlohmann::json::parse(modelJson), otherFormat = noTile, badChannels = noTile;
+  noTile.erase("tile");
+  otherFormat["format"] = "something-else";
+  badChannels["options"]["channels"] = -3;
+  nlohmann::json badMap = nlohmann::json::parse(modelJson), noMap = badMap, newer = badMap, negative = badMap;
+  newer["version"] = 99;  // issue 39, 9: both were accepted
+  negative["width"] = -96;
+  badMap["input_map"] = {{"degree", 9}, {"coefficients", nlohmann::json::array()}};
+  noMap["options"]["input_map"] = 2;  // trained with a map it does not hold
+  const std::vector<std::pair<std::string, std::string>> broken{
+      {modelJson.substr(0, modelJson.size() / 2), "unreadable"},
+      {noTile.dump(), "unreadable"},
+      {otherFormat.dump(), "not a `tuv train` model"},
+      {badChannels.dump(), "channels"},
+      {badMap.dump(), "input_map: degree 9"},
+      {noMap.dump(), "input_map: degree 0, its options' 2"},
+      {newer.dump(), "version 99"},
+      {negative.dump(), "width -96"}};
+  for (size_t i = 0; i < broken.size(); ++i) {
+    const fs::path model = dir / ("broken" + std::to_string(i)), out = dir / ("pg_broken" + std::to_string(i));
+    fs::copy(dir / "model", model, fs::copy_options::recursive);
+    writeFileAtomic(model / "model.json", broken[i].first);
+    const CommandResult r = runTuv("infer --model " + model.string() + " --iuv " + iuv + " --out " + out.string());
+    INFO(broken[i].second << ": " << r.output);
+    CHECK(r.exitCode != 0);
+    CHECK(oneLine(r));
+    CHECK_THAT(r.output, Catch::Contains("model.json") && Catch::Contains(broken[i].second));
+    CHECK_FALSE(fs::exists(out));
+  }
+}
+}  // namespace
+
 TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line and no output", "[train][bad-input]") {
   const fs::path dir = freshDir("train_bad_infer");
   REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
@@ -298,37 +343,7 @@ TEST_CASE("tuv infer: a corrupt, foreign or unfinished generator gets one line a
   CHECK_THAT(masksAlone.output, Catch::Contains("--masks") && Catch::Contains("--frames"));
   CHECK_FALSE(fs::exists(dir / "pg4"));
 
-  // A model.json that cannot be read as a model: one line naming it, whatever is wrong in it.
-  const std::string modelJson = readFile(dir / "model" / "model.json");
-  nlohmann::json noTile = nlohmann::json::parse(modelJson), otherFormat = noTile, badChannels = noTile;
-  noTile.erase("tile");
-  otherFormat["format"] = "something-else";
-  badChannels["options"]["channels"] = -3;
-  nlohmann::json badMap = nlohmann::json::parse(modelJson), noMap = badMap, newer = badMap, negative = badMap;
-  newer["version"] = 99;  // issue 39, 9: both were accepted
-  negative["width"] = -96;
-  badMap["input_map"] = {{"degree", 9}, {"coefficients", nlohmann::json::array()}};
-  noMap["options"]["input_map"] = 2;  // trained with a map it does not hold
-  const std::vector<std::pair<std::string, std::string>> broken{
-      {modelJson.substr(0, modelJson.size() / 2), "unreadable"},
-      {noTile.dump(), "unreadable"},
-      {otherFormat.dump(), "not a `tuv train` model"},
-      {badChannels.dump(), "channels"},
-      {badMap.dump(), "input_map: degree 9"},
-      {noMap.dump(), "input_map: degree 0, its options' 2"},
-      {newer.dump(), "version 99"},
-      {negative.dump(), "width -96"}};
-  for (size_t i = 0; i < broken.size(); ++i) {
-    const fs::path model = dir / ("broken" + std::to_string(i)), out = dir / ("pg_broken" + std::to_string(i));
-    fs::copy(dir / "model", model, fs::copy_options::recursive);
-    writeFileAtomic(model / "model.json", broken[i].first);
-    const CommandResult r = runTuv("infer --model " + model.string() + " --iuv " + iuv + " --out " + out.string());
-    INFO(broken[i].second << ": " << r.output);
-    CHECK(r.exitCode != 0);
-    CHECK(oneLine(r));
-    CHECK_THAT(r.output, Catch::Contains("model.json") && Catch::Contains(broken[i].second));
-    CHECK_FALSE(fs::exists(out));
-  }
+  checkBrokenModelJsons(dir, iuv);
   const CommandResult noModel =
       runTuv("infer --model " + (dir / "absent").string() + " --iuv " + iuv + " --out " + (dir / "pg4").string());
   CHECK(noModel.exitCode == 1);

@@ -34,28 +34,10 @@ std::map<std::string, std::string> statusOf(const RunResult& r) {
 }
 }  // namespace
 
-TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter redoes its stage and the later ones",
-          "[run]") {
-  const fs::path dir = freshDir("run_keys");
-  RunConfig cfg = smallRun(dir / "run");
-  const RunResult first = runPipeline(cfg);
-  REQUIRE(first.stages.size() == 7);
-  for (const auto& s : first.stages) CHECK(s.status == "done");
-  // The masks every stage used, kept for people to check (the synthetic frames' alpha).
-  CHECK(fs::exists(dir / "run" / "masks" / "frame0.png"));
-  CHECK(fs::exists(dir / "run" / "masks" / "contact_sheet.png"));
-  CHECK_THAT(first.table, Catch::Contains("| relocated |") && Catch::Contains("| true |"));
-  for (const char* f :
-       {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4", "loss.png"})
-    CHECK(fs::exists(dir / "run" / "report" / f));
-  CHECK(fs::exists(dir / "run" / "render" / "final.mp4"));
-
-  const RunResult again = runPipeline(cfg);
-  for (const auto& s : again.stages) CHECK(s.status == "up to date");
-  CHECK(again.table == first.table);
-
-  // An output damaged after its stage finished (a full disk, a copy cut short) is made again; the
-  // stages after it keep theirs.
+namespace {
+// On the finished run `dir`/run of `cfg`: an output damaged after its stage finished (a full disk,
+// a copy cut short) is made again; the stages after it keep theirs.
+void checkDamagedOutputsMadeAgain(const fs::path& dir, const RunConfig& cfg) {
   const std::string extended2 = readFile(dir / "run" / "extend" / "frame2.npy");
   const std::string optimized1 = readFile(dir / "run" / "optimize" / "frame1.npy");
   fs::resize_file(dir / "run" / "extend" / "frame2.npy", 200);
@@ -67,28 +49,11 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   for (const char* s : {"relocate", "render", "eval"}) CHECK(mended.at(s) == "up to date");
   CHECK(readFile(dir / "run" / "extend" / "frame2.npy") == extended2);
   CHECK(readFile(dir / "run" / "optimize" / "frame1.npy") == optimized1);
+}
 
-  const auto extendTime = fs::last_write_time(dir / "run" / "extend" / "frame0.npy");
-  const std::string extended = readFile(dir / "run" / "extend" / "frame0.npy");
-  setRunConfigValue("optimize.steps=10", cfg);
-  const auto changed = statusOf(runPipeline(cfg));
-  CHECK(changed.at("synth") == "up to date");
-  CHECK(changed.at("masks") == "up to date");
-  CHECK(changed.at("extend") == "up to date");
-  for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(changed.at(s) == "done");
-  CHECK(fs::last_write_time(dir / "run" / "extend" / "frame0.npy") == extendTime);
-  CHECK(readFile(dir / "run" / "extend" / "frame0.npy") == extended);
-
-  // An interrupted stage resumes: its frames already there are kept.
-  nlohmann::json state = nlohmann::json::parse(readFile(dir / "run" / "relocate" / "stage.json"));
-  state["complete"] = false;
-  writeFileAtomic(dir / "run" / "relocate" / "stage.json", state.dump());
-  fs::remove(dir / "run" / "relocate" / "frame4.npy");
-  const auto resumed = statusOf(runPipeline(cfg));
-  CHECK(resumed.at("optimize") == "up to date");
-  CHECK(resumed.at("relocate") == "resumed");
-  CHECK(fs::exists(dir / "run" / "relocate" / "frame4.npy"));
-
+// On the finished run `dir`/run of `cfg`: refused and racing reruns leave every finished stage as
+// it was, and a rerun stopped in a stage leaves the finished outputs aside for the first values.
+void checkFinishedStagesKept(const fs::path& dir, const RunConfig& cfg) {
   // Issue 39, 3: a rerun refused by a stage (a reference frame the input lacks) leaves every
   // finished stage as it was.
   const auto finished = allFiles(dir / "run");
@@ -114,6 +79,53 @@ TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter r
   for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(takenBack.at(s) == "up to date");
   CHECK(allFiles(dir / "run") == finished);
   CHECK_FALSE(fs::exists(dir / "run" / ".optimize.replaced"));
+}
+}  // namespace
+
+TEST_CASE("tuv run: every stage, then nothing to redo, and a changed parameter redoes its stage and the later ones",
+          "[run]") {
+  const fs::path dir = freshDir("run_keys");
+  RunConfig cfg = smallRun(dir / "run");
+  const RunResult first = runPipeline(cfg);
+  REQUIRE(first.stages.size() == 7);
+  for (const auto& s : first.stages) CHECK(s.status == "done");
+  // The masks every stage used, kept for people to check (the synthetic frames' alpha).
+  CHECK(fs::exists(dir / "run" / "masks" / "frame0.png"));
+  CHECK(fs::exists(dir / "run" / "masks" / "contact_sheet.png"));
+  CHECK_THAT(first.table, Catch::Contains("| relocated |") && Catch::Contains("| true |"));
+  for (const char* f :
+       {"metrics.md", "metrics.json", "contact_raw.png", "contact_relocated.png", "side_by_side.mp4", "loss.png"})
+    CHECK(fs::exists(dir / "run" / "report" / f));
+  CHECK(fs::exists(dir / "run" / "render" / "final.mp4"));
+
+  const RunResult again = runPipeline(cfg);
+  for (const auto& s : again.stages) CHECK(s.status == "up to date");
+  CHECK(again.table == first.table);
+
+  checkDamagedOutputsMadeAgain(dir, cfg);
+
+  const auto extendTime = fs::last_write_time(dir / "run" / "extend" / "frame0.npy");
+  const std::string extended = readFile(dir / "run" / "extend" / "frame0.npy");
+  setRunConfigValue("optimize.steps=10", cfg);
+  const auto changed = statusOf(runPipeline(cfg));
+  CHECK(changed.at("synth") == "up to date");
+  CHECK(changed.at("masks") == "up to date");
+  CHECK(changed.at("extend") == "up to date");
+  for (const char* s : {"optimize", "relocate", "render", "eval"}) CHECK(changed.at(s) == "done");
+  CHECK(fs::last_write_time(dir / "run" / "extend" / "frame0.npy") == extendTime);
+  CHECK(readFile(dir / "run" / "extend" / "frame0.npy") == extended);
+
+  // An interrupted stage resumes: its frames already there are kept.
+  nlohmann::json state = nlohmann::json::parse(readFile(dir / "run" / "relocate" / "stage.json"));
+  state["complete"] = false;
+  writeFileAtomic(dir / "run" / "relocate" / "stage.json", state.dump());
+  fs::remove(dir / "run" / "relocate" / "frame4.npy");
+  const auto resumed = statusOf(runPipeline(cfg));
+  CHECK(resumed.at("optimize") == "up to date");
+  CHECK(resumed.at("relocate") == "resumed");
+  CHECK(fs::exists(dir / "run" / "relocate" / "frame4.npy"));
+
+  checkFinishedStagesKept(dir, cfg);
 
   // --from needs the stages before it done with these parameters; --until stops early.
   RunConfig other = cfg;

@@ -27,6 +27,33 @@
 
 namespace tuv::test {
 
+namespace {
+// A loss.csv damaged before a resume of the finished model `dir`/killed (the same as
+// `dir`/straight): rows doubled (as two writers made them) and garbage are left out, and rows
+// lost are said, not lost silently.
+void checkDamagedLossCsv(const fs::path& dir) {
+  auto resumeWith = [&](const std::string& losses) {
+    fs::remove(dir / "killed" / "generator.safetensors");
+    fs::remove(dir / "killed" / "checkpoints" / "step-00000009.safetensors");  // resumes from step 8
+    writeFileAtomic(dir / "killed" / "loss.csv", losses);
+    if (losses.empty()) fs::remove(dir / "killed" / "loss.csv");
+    return runTuv(trainArgs(dir / "killed"));
+  };
+  const std::string full = readFile(dir / "straight" / "loss.csv");
+  const std::string header = full.substr(0, full.find('\n') + 1), rows = full.substr(header.size());
+  const CommandResult doubled = resumeWith(header + rows + "garbage,,,\n" + rows);
+  CHECK(doubled.exitCode == 0);
+  CHECK_THAT(doubled.output, !Catch::Contains("warning"));
+  CHECK(readFile(dir / "killed" / "loss.csv") == full);
+  const std::string twoRows = header + rows.substr(0, rows.find('\n', rows.find('\n') + 1) + 1);
+  const CommandResult cut = resumeWith(twoRows);
+  CHECK(cut.exitCode == 0);
+  CHECK_THAT(cut.output, Catch::Contains("loss.csv held 2 of the 8 loss rows up to step 8"));
+  const CommandResult deleted = resumeWith("");
+  CHECK_THAT(deleted.output, Catch::Contains("held 0 of the 8 loss rows"));
+}
+}  // namespace
+
 TEST_CASE("tuv train: killed with -9, the same command ends with the files of a run never stopped", "[train]") {
   const fs::path dir = freshDir("train_kill");
   const CommandResult straight = runTuv(trainArgs(dir / "straight"));
@@ -67,27 +94,7 @@ TEST_CASE("tuv train: killed with -9, the same command ends with the files of a 
   CHECK(again.exitCode == 0);
   CHECK_THAT(again.output, Catch::Contains("nothing to do"));
 
-  // A loss.csv damaged before a resume (issue 39, 9): rows doubled (as two writers made them) and
-  // garbage are left out, and rows lost are said, not lost silently.
-  auto resumeWith = [&](const std::string& losses) {
-    fs::remove(dir / "killed" / "generator.safetensors");
-    fs::remove(dir / "killed" / "checkpoints" / "step-00000009.safetensors");  // resumes from step 8
-    writeFileAtomic(dir / "killed" / "loss.csv", losses);
-    if (losses.empty()) fs::remove(dir / "killed" / "loss.csv");
-    return runTuv(trainArgs(dir / "killed"));
-  };
-  const std::string full = readFile(dir / "straight" / "loss.csv");
-  const std::string header = full.substr(0, full.find('\n') + 1), rows = full.substr(header.size());
-  const CommandResult doubled = resumeWith(header + rows + "garbage,,,\n" + rows);
-  CHECK(doubled.exitCode == 0);
-  CHECK_THAT(doubled.output, !Catch::Contains("warning"));
-  CHECK(readFile(dir / "killed" / "loss.csv") == full);
-  const std::string twoRows = header + rows.substr(0, rows.find('\n', rows.find('\n') + 1) + 1);
-  const CommandResult cut = resumeWith(twoRows);
-  CHECK(cut.exitCode == 0);
-  CHECK_THAT(cut.output, Catch::Contains("loss.csv held 2 of the 8 loss rows up to step 8"));
-  const CommandResult deleted = resumeWith("");
-  CHECK_THAT(deleted.output, Catch::Contains("held 0 of the 8 loss rows"));
+  checkDamagedLossCsv(dir);
 }
 
 TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input), and infer reads it so", "[train]") {
@@ -115,21 +122,10 @@ TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input
   }
 }
 
-TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted map, and infer maps them so",
-          "[train]") {
-  const fs::path dir = freshDir("train_input_map");
-  const std::string train = trainArgs(dir / "model") + " --variant v1 --input-map 2 --quiet";
-  REQUIRE(runTuv(train).exitCode == 0);
-  const nlohmann::json model = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
-  CHECK(model["options"]["input_map"] == 2);
-  const UvInputMap map = UvInputMap::fromJson(model.at("input_map"), "model.json");
-  CHECK(map.degree == 2);
-  // The fit is the same every time: the same command finds the model done.
-  const CommandResult again = runTuv(trainArgs(dir / "model") + " --variant v1 --input-map 2");
-  CHECK(again.exitCode == 0);
-  CHECK_THAT(again.output, Catch::Contains("nothing to do"));
-  // A resumed run goes on with the folder's own map, not a new fit (another build may fit
-  // other last bits): a map edited in model.json resumes, and stays.
+namespace {
+// A resumed run goes on with the folder's own map, not a new fit (another build may fit other last
+// bits): a map edited in model.json resumes, and stays. `model`: dir/model's model.json.
+void checkResumeKeepsItsMap(const fs::path& dir, const nlohmann::json& model) {
   fs::copy(dir / "model", dir / "edited", fs::copy_options::recursive);
   fs::remove(dir / "edited" / "generator.safetensors");
   nlohmann::json edited = model;
@@ -145,6 +141,23 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
   CHECK(resumed.exitCode == 0);
   CHECK_THAT(resumed.output, Catch::Contains("resuming from"));
   CHECK(nlohmann::json::parse(readFile(dir / "edited" / "model.json"))["input_map"] == edited["input_map"]);
+}
+}  // namespace
+
+TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted map, and infer maps them so",
+          "[train]") {
+  const fs::path dir = freshDir("train_input_map");
+  const std::string train = trainArgs(dir / "model") + " --variant v1 --input-map 2 --quiet";
+  REQUIRE(runTuv(train).exitCode == 0);
+  const nlohmann::json model = nlohmann::json::parse(readFile(dir / "model" / "model.json"));
+  CHECK(model["options"]["input_map"] == 2);
+  const UvInputMap map = UvInputMap::fromJson(model.at("input_map"), "model.json");
+  CHECK(map.degree == 2);
+  // The fit is the same every time: the same command finds the model done.
+  const CommandResult again = runTuv(trainArgs(dir / "model") + " --variant v1 --input-map 2");
+  CHECK(again.exitCode == 0);
+  CHECK_THAT(again.output, Catch::Contains("nothing to do"));
+  checkResumeKeepsItsMap(dir, model);
   // infer on the raw IUV = infer without the map on the raw IUV mapped beforehand.
   fs::copy(dir / "model", dir / "unmapped", fs::copy_options::recursive);
   nlohmann::json unmapped = model;
@@ -177,7 +190,7 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
   }
 }
 
-TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[train][bad-input]") {
+TEST_CASE("tuv train: bad input gets one line and nothing is written", "[train][bad-input]") {
   const fs::path dir = freshDir("train_bad");
 
   // A run folder without relocation.
@@ -218,6 +231,24 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
     CHECK_FALSE(fs::exists(dir / "m3" / "model.json"));
   }
 
+  // A bad numeric flag.
+  const CommandResult nanRate = runTuv(trainArgs(dir / "m1") + " --rate nan");
+  CHECK(nanRate.exitCode == 2);
+  CHECK_THAT(nanRate.output, Catch::Contains("--rate"));
+  CHECK_FALSE(fs::exists(dir / "m1"));
+
+  // A batch that cannot fit in the device's memory.
+  const CommandResult huge = runTuv("train --run " + smallRun().string() + " --out " + (dir / "m2").string() +
+                                    " --preset paper --triplets 4096 --crop 64");
+  CHECK(huge.exitCode == 2);
+  CHECK(oneLine(huge));
+  CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GB"));
+  CHECK_FALSE(fs::exists(dir / "m2"));
+}
+
+TEST_CASE("tuv train: a model folder of another command or with a corrupt checkpoint is refused and kept",
+          "[train][bad-input]") {
+  const fs::path dir = freshDir("train_bad_model");
   // Another command into a model folder: refused, the model kept.
   REQUIRE(runTuv(trainArgs(dir / "model") + " --quiet").exitCode == 0);
   const std::string generator = readFile(dir / "model" / "generator.safetensors");
@@ -262,20 +293,6 @@ TEST_CASE("tuv train: bad input gets one line and nothing is overwritten", "[tra
   CHECK(readFile(dir / "bad_checkpoint" / "loss.csv") == losses);
   CHECK(fs::exists(dir / "bad_checkpoint" / "checkpoints" / "step-00000008.safetensors"));
   CHECK_FALSE(fs::exists(dir / "bad_checkpoint" / "generator.safetensors"));
-
-  // A bad numeric flag.
-  const CommandResult nanRate = runTuv(trainArgs(dir / "m1") + " --rate nan");
-  CHECK(nanRate.exitCode == 2);
-  CHECK_THAT(nanRate.output, Catch::Contains("--rate"));
-  CHECK_FALSE(fs::exists(dir / "m1"));
-
-  // A batch that cannot fit in the device's memory.
-  const CommandResult huge = runTuv("train --run " + smallRun().string() + " --out " + (dir / "m2").string() +
-                                    " --preset paper --triplets 4096 --crop 64");
-  CHECK(huge.exitCode == 2);
-  CHECK(oneLine(huge));
-  CHECK_THAT(huge.output, Catch::Contains("--triplets 4096") && Catch::Contains("GB"));
-  CHECK_FALSE(fs::exists(dir / "m2"));
 }
 
 TEST_CASE("tuv train: networks larger than memory are refused before the model folder", "[train][bad-input]") {
