@@ -23,15 +23,21 @@ inline std::vector<float> randomFloats(size_t n, uint32_t seed, float lo = -1.0f
 
 inline std::vector<double> toDouble(const std::vector<float>& v) { return {v.begin(), v.end()}; }
 
-// The worst |a - ref| / max(1e-3, |ref|) over all values: relative, with a floor of 1e-3 where
-// the reference nears 0 (there the float device can only be close in absolute terms).
+// The worst |a - ref| / max(floor, |ref|) over all values: relative, with a floor where the
+// reference nears 0 (there the float device can only be close in absolute terms). The floor is
+// 1e-3 for values of order 1; for values of any scale, 1e-3 of the largest (scaledFloor).
 template <class T>
-double worstRelative(const std::vector<T>& a, const std::vector<double>& ref) {
+double worstRelative(const std::vector<T>& a, const std::vector<double>& ref, double floor = 1e-3) {
   if (a.size() != ref.size()) return INFINITY;
   double worst = 0;
   for (size_t i = 0; i < a.size(); ++i)
-    worst = std::max(worst, std::abs(double(a[i]) - ref[i]) / std::max(1e-3, std::abs(ref[i])));
+    worst = std::max(worst, std::abs(double(a[i]) - ref[i]) / std::max(floor, std::abs(ref[i])));
   return worst;
+}
+inline double scaledFloor(const std::vector<double>& ref) {
+  double largest = 0;
+  for (double r : ref) largest = std::max(largest, std::abs(r));
+  return 1e-3 * largest;
 }
 
 // The largest |a - ref| over the largest |ref|: the measure for sums of many terms (batch

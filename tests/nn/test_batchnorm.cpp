@@ -1,6 +1,6 @@
-// Batch normalisation (host/nn/batchnorm.hpp): the reference's backward against central finite
-// differences in both modes, the device against the reference (forward, backward, running
-// averages), eval against train mode, the same bits every run, and refused shapes. The device
+// Batch normalisation (host/nn/batchnorm.hpp) beyond the op table (tests/nn/test_ops.cpp: train
+// mode on the device and its reference's backward): the reference's backward in eval mode, the
+// running averages, eval against train mode, the same bits every run, and refused shapes. The device
 // is measured norm-relative (worstNormRelative: the largest error over the largest value), the
 // finite differences value by value (worstRelative, floor 1e-3).
 #include <catch2/catch.hpp>
@@ -47,33 +47,26 @@ void load(BatchNorm2d& bn, const BnCase& k) {
 }
 }  // namespace
 
-TEST_CASE("batchnorm: the reference's backward agrees with central finite differences in both modes", "[nn]") {
+TEST_CASE("batchnorm: in eval mode the reference's backward agrees with central finite differences", "[nn]") {
+  // Train mode: the op table (tests/nn/test_ops.cpp).
   const BnCase k({2, 3, 4, 5}, 11);
   const std::vector<double> x = toDouble(k.x), gamma = toDouble(k.gamma), beta = toDouble(k.beta);
   const std::vector<double> w = toDouble(k.dy);  // L = w . y, so dy = w
   const BatchNormStatistics running{{0.3, -1.0, 4.0}, {0.5, 2.0, 9.0}};
-  for (bool training : {true, false}) {
-    const auto forward = [&](const std::vector<double>& xs, const std::vector<double>& g,
-                             const std::vector<double>& b) {
-      const BatchNormStatistics s = training ? batchStatisticsReference(xs, k.shape) : running;
-      return dot(w, batchNormReference(xs, k.shape, g, b, s, kEpsilon));
-    };
-    const BatchNormGradients g = batchNormBackwardReference(x, k.shape, gamma, w, training, running, kEpsilon);
-    const auto byX = [&](const std::vector<double>& v) { return forward(v, gamma, beta); };
-    const auto byGamma = [&](const std::vector<double>& v) { return forward(x, v, beta); };
-    const auto byBeta = [&](const std::vector<double>& v) { return forward(x, gamma, v); };
-    const double worstX = worstRelative(numericGradient(byX, x), g.dx);
-    const double worstGamma = worstRelative(numericGradient(byGamma, gamma), g.dGamma);
-    const double worstBeta = worstRelative(numericGradient(byBeta, beta), g.dBeta);
-    INFO((training ? "train" : "eval") << " mode, worst relative: dx " << worstX << ", dgamma " << worstGamma
-                                       << ", dbeta " << worstBeta);
-    CHECK(worstX <= 1e-3);
-    CHECK(worstGamma <= 1e-3);
-    CHECK(worstBeta <= 1e-3);
-  }
+  const auto loss = [&](const std::vector<double>& xs, const std::vector<double>& g, const std::vector<double>& b) {
+    return dot(w, batchNormReference(xs, k.shape, g, b, running, kEpsilon));
+  };
+  const BatchNormGradients g = batchNormBackwardReference(x, k.shape, gamma, w, false, running, kEpsilon);
+  const auto byX = [&](const std::vector<double>& v) { return loss(v, gamma, beta); };
+  const auto byGamma = [&](const std::vector<double>& v) { return loss(x, v, beta); };
+  const auto byBeta = [&](const std::vector<double>& v) { return loss(x, gamma, v); };
+  checkErrors({{"dx", worstRelative(numericGradient(byX, x), g.dx)},
+               {"dgamma", worstRelative(numericGradient(byGamma, gamma), g.dGamma)},
+               {"dbeta", worstRelative(numericGradient(byBeta, beta), g.dBeta)}},
+              1e-3);
 }
 
-TEST_CASE("batchnorm: train-mode forward, backward and running averages on the device equal the reference", "[nn]") {
+TEST_CASE("batchnorm: train mode's running averages on the device equal the reference", "[nn]") {
   TensorPool pool(testDevice());
   // 576 values per channel: chunks of 256, the last one short; then a discriminator block's
   // 128 channels (batch 32, 8 x 8), 2048 values per channel, offsets up to 379.
@@ -82,24 +75,12 @@ TEST_CASE("batchnorm: train-mode forward, backward and running averages on the d
     const int channels = static_cast<int>(shape[1]);
     BatchNorm2d bn(pool, channels);
     load(bn, k);
-    Tensor x = Tensor::fromHost(pool, {k.shape, k.x}), dy = Tensor::fromHost(pool, {k.shape, k.dy});
-    Tensor y(pool, k.shape), dx(pool, k.shape);
-    bn.forward(x, y);
-    bn.backward(x, dy, dx);
-
-    const std::vector<double> xs = toDouble(k.x), gamma = toDouble(k.gamma);
-    const BatchNormStatistics batch = batchStatisticsReference(xs, k.shape);
+    Tensor y(pool, k.shape);
+    bn.forward(Tensor::fromHost(pool, {k.shape, k.x}), y);
     BatchNormStatistics running = initialRunning(channels);
-    runningUpdateReference(running, batch, k.count(), 0.9);
-    const BatchNormGradients g =
-        batchNormBackwardReference(xs, k.shape, gamma, toDouble(k.dy), true, running, kEpsilon);
+    runningUpdateReference(running, batchStatisticsReference(toDouble(k.x), k.shape), k.count(), 0.9);
     INFO(shapeText(shape) << ", worst norm-relative");
-    checkErrors({{"y", worstNormRelative(y.download(),
-                                         batchNormReference(xs, k.shape, gamma, toDouble(k.beta), batch, kEpsilon))},
-                 {"dx", worstNormRelative(dx.download(), g.dx)},
-                 {"dgamma", worstNormRelative(bn.dGamma.download(), g.dGamma)},
-                 {"dbeta", worstNormRelative(bn.dBeta.download(), g.dBeta)},
-                 {"running mean", worstNormRelative(bn.runningMean.download(), running.mean)},
+    checkErrors({{"running mean", worstNormRelative(bn.runningMean.download(), running.mean)},
                  {"running var", worstNormRelative(bn.runningVar.download(), running.var)}},
                 1e-4);
   }

@@ -1,6 +1,6 @@
-// Channel concatenation and split (host/nn/channels.hpp) and the one-hot part index
-// (host/nn/onehot.hpp): the device against the C++ reference (copies, so bit for bit), concat's
-// backward (the split) against finite differences, and refused shapes.
+// Channel concatenation and split (host/nn/channels.hpp) beyond the op table
+// (tests/nn/test_ops.cpp: concat and its backward, the split, bit for bit), and the one-hot part
+// index (host/nn/onehot.hpp): the device against the C++ reference, and refused shapes.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -14,54 +14,8 @@
 namespace tuv::test {
 
 namespace {
-const std::vector<int> kPieces{25, 2, 3};  // the generator's input layout and one more piece
 constexpr int kN = 2, kH = 5, kW = 7, kPlane = kH * kW;
 }  // namespace
-
-TEST_CASE("channels: concat and split on the device equal the reference bit for bit", "[nn]") {
-  TensorPool pool(testDevice());
-  Channels channels(pool.device());
-  std::vector<Tensor> pieces;
-  std::vector<std::vector<double>> values;
-  for (size_t k = 0; k < kPieces.size(); ++k) {
-    const std::vector<float> v = randomFloats(size_t(kN) * kPieces[k] * kPlane, 100 + k, -5, 5);
-    pieces.push_back(Tensor::fromHost(pool, {{kN, kPieces[k], kH, kW}, v}));
-    values.push_back(toDouble(v));
-  }
-  Tensor whole(pool, {kN, 30, kH, kW});
-  channels.concat({&pieces[0], &pieces[1], &pieces[2]}, whole);
-  const std::vector<double> expected = concatReference(values, kPieces, kN, kPlane);
-  CHECK(toDouble(whole.download()) == expected);
-
-  // split, the other way, into fresh tensors: the pieces again.
-  std::vector<Tensor> back;
-  for (int c : kPieces) back.emplace_back(pool, std::vector<int64_t>{kN, c, kH, kW});
-  channels.split(whole, {&back[0], &back[1], &back[2]});
-  const std::vector<std::vector<double>> parts = splitReference(expected, kPieces, kN, kPlane);
-  for (size_t k = 0; k < kPieces.size(); ++k) {
-    INFO("piece " << k);
-    CHECK(toDouble(back[k].download()) == parts[k]);
-    CHECK(parts[k] == values[k]);
-  }
-}
-
-TEST_CASE("channels: concat's backward, the split of dy, agrees with central finite differences", "[nn]") {
-  std::vector<std::vector<double>> values;
-  for (size_t k = 0; k < kPieces.size(); ++k)
-    values.push_back(toDouble(randomFloats(size_t(kN) * kPieces[k] * kPlane, 200 + k)));
-  const std::vector<double> dy = toDouble(randomFloats(size_t(kN) * 30 * kPlane, 300));  // L = dy . concat
-  const std::vector<std::vector<double>> grads = splitReference(dy, kPieces, kN, kPlane);
-  for (size_t k = 0; k < kPieces.size(); ++k) {
-    const auto loss = [&](const std::vector<double>& v) {
-      std::vector<std::vector<double>> p = values;
-      p[k] = v;
-      return dot(dy, concatReference(p, kPieces, kN, kPlane));
-    };
-    const double worst = worstRelative(numericGradient(loss, values[k]), grads[k]);
-    INFO("piece " << k << ", worst relative " << worst);
-    CHECK(worst <= 1e-3);
-  }
-}
 
 TEST_CASE("channels: pieces that do not make up the whole are refused", "[nn][bad-input]") {
   TensorPool pool(testDevice());

@@ -1,6 +1,6 @@
-// Conv2d (host/nn/conv2d.hpp): the reference's backward against central finite differences, and
-// both device paths (packed GEMM, clBLAST) against the reference, forward and backward, over
-// kernel sizes, strides, padding, no bias, chunked images and accumulated gradients.
+// Conv2d (host/nn/conv2d.hpp) beyond the op table (tests/nn/test_ops.cpp, which checks both
+// device paths and the reference's backward): chunked images, accumulated gradients, every GEMM
+// tile the tuner may pick, the path Auto takes, and refused shapes.
 #include <catch2/catch.hpp>
 
 #include <array>
@@ -10,6 +10,7 @@
 #include "host/nn/gemm.hpp"
 #include "host/runtime/tuning.hpp"
 #include "tests/helpers.hpp"
+#include "tests/nn/conv_cases.hpp"
 #include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
@@ -19,61 +20,6 @@ namespace {
 std::vector<double> randomDoubles(size_t n, uint32_t seed) { return toDouble(randomFloats(n, seed)); }
 std::vector<float> toFloat(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
 
-struct Case {
-  const char* name;
-  Conv2dShape shape;
-  int n, h, w;
-};
-const Case kCases[] = {
-    {"3x3 same", {3, 5, 3, 1, 1, true}, 2, 7, 6},
-    {"4x4 stride 2 (the discriminators')", {4, 6, 4, 2, 1, true}, 3, 8, 8},
-    {"7x7 same (the generator's)", {2, 9, 7, 1, 3, true}, 2, 9, 10},
-    {"1x1 without bias", {5, 3, 1, 1, 0, false}, 2, 4, 5},
-    {"5x5 stride 3, no padding", {2, 4, 5, 3, 0, true}, 1, 11, 12},
-    // Output rows of 33: whole vectors of 16 pixels and a scalar tail (the column kernels' fast path).
-    {"3x3 same, rows wider than a vector", {3, 4, 3, 1, 1, true}, 2, 5, 33},
-    // Output rows of whole vectors: the implicit GEMM (the forward; for 3x3 same dx too).
-    {"5x5 padding 1, output rows of 16", {2, 3, 5, 1, 1, true}, 1, 6, 18},
-    {"3x3 same, rows of 32", {3, 5, 3, 1, 1, true}, 2, 4, 32},
-    // 3200 pixels: dW's depth in three slices (kMinSliceDepth 1024).
-    {"3x3 same, dW in depth slices", {2, 3, 3, 1, 1, true}, 2, 40, 40},
-};
-}  // namespace
-
-TEST_CASE("conv2d: the reference's backward agrees with central finite differences", "[nn]") {
-  for (const Case& c : kCases) {
-    INFO(c.name);
-    const Conv2dShape& s = c.shape;
-    std::vector<double> x = randomDoubles(size_t(c.n) * s.inChannels * c.h * c.w, 1);
-    std::vector<double> w = randomDoubles(size_t(s.outChannels) * s.columnRows(), 2);
-    std::vector<double> b = randomDoubles(s.outChannels, 3);
-    const size_t outCount = size_t(c.n) * s.outChannels * s.outputSize(c.h) * s.outputSize(c.w);
-    const std::vector<double> r = randomDoubles(outCount, 4);  // L = sum(y * r), so dy = r
-    const ConvGradients g = conv2dBackwardReference(x, c.n, c.h, c.w, s, w, r);
-    // Every third value of x, W and b moved by +-h; L is linear in each, so h can be small.
-    auto check = [&](std::vector<double>& param, const std::vector<double>& analytic, const char* what) {
-      const double h = 1e-6;
-      double worst = 0;
-      for (size_t i = 0; i < param.size(); i += 3) {
-        const double keep = param[i];
-        param[i] = keep + h;
-        const double up = dot(conv2dReference(x, c.n, c.h, c.w, s, w, b), r);
-        param[i] = keep - h;
-        const double down = dot(conv2dReference(x, c.n, c.h, c.w, s, w, b), r);
-        param[i] = keep;
-        const double fd = (up - down) / (2 * h);
-        worst = std::max(worst, std::abs(fd - analytic[i]) / std::max(1e-3, std::abs(analytic[i])));
-      }
-      INFO(what << " worst relative error " << worst);
-      CHECK(worst <= 1e-3);
-    };
-    check(x, g.dx, "dx");
-    check(w, g.dWeight, "dW");
-    if (s.bias) check(b, g.dBias, "db");
-  }
-}
-
-namespace {
 // One forward and backward of `c` on the device against the reference; the worst norm-relative
 // errors (sums of many signed terms cancel to near zero in places, where a per-value relative
 // error measures float rounding, not the kernel) of y, dx, dW and db, after `passes` backward passes (more than one:
@@ -81,7 +27,7 @@ namespace {
 struct DeviceErrors {
   double y = 0, dx = 0, dW = 0, db = 0;
 };
-DeviceErrors runOnDevice(const Case& c, const ConvOptions& options, int passes = 1) {
+DeviceErrors runOnDevice(const ConvCase& c, const ConvOptions& options, int passes = 1) {
   TensorPool pool(testDevice());
   const Conv2dShape& s = c.shape;
   const std::vector<double> x = randomDoubles(size_t(c.n) * s.inChannels * c.h * c.w, 11);
@@ -117,22 +63,14 @@ void checkDevice(const DeviceErrors& e) {
 }
 }  // namespace
 
-TEST_CASE("conv2d: both device paths equal the reference, forward and backward", "[nn]") {
-  for (ConvAlgorithm algorithm : {ConvAlgorithm::Packed, ConvAlgorithm::ClBlast})
-    for (const Case& c : kCases) {
-      INFO(convAlgorithmName(algorithm) << ": " << c.name);
-      checkDevice(runOnDevice(c, {algorithm}));
-    }
-}
-
 TEST_CASE("conv2d: the packed path gives the same result one image per chunk, and accumulates", "[nn]") {
-  for (const Case& c : kCases) {
+  for (const ConvCase& c : kConvCases) {
     INFO(c.name);
     ConvOptions oneImage{ConvAlgorithm::Packed, 1};  // a budget of 1 byte: every chunk is one image
     checkDevice(runOnDevice(c, oneImage));
     checkDevice(runOnDevice(c, {ConvAlgorithm::Packed}, 2));
   }
-  checkDevice(runOnDevice(kCases[1], {ConvAlgorithm::ClBlast}, 2));
+  checkDevice(runOnDevice(kConvCases[1], {ConvAlgorithm::ClBlast}, 2));
 }
 
 TEST_CASE("conv2d: Auto takes the packed path on a CPU device", "[nn]") {
@@ -169,8 +107,8 @@ TEST_CASE("conv2d: every GEMM tile the tuner may pick equals the reference, with
   for (const auto& [rows, vectors, vector, groups] : tiles) {
     const TuningOverride tile("gemm",
                               {{"TILE_ROWS", rows}, {"TILE_VECTORS", vectors}, {"VECTOR", vector}, {"GROUPS", groups}});
-    for (size_t k = 0; k < std::size(kCases); ++k) {
-      const Case& c = kCases[k];
+    for (size_t k = 0; k < std::size(kConvCases); ++k) {
+      const ConvCase& c = kConvCases[k];
       INFO(rows << " x " << vectors << " vectors of " << vector << ", " << groups << " groups: " << c.name);
       const DeviceErrors once = runOnDevice(c, {ConvAlgorithm::Packed});
       checkDevice(once);

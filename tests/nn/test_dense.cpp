@@ -1,7 +1,6 @@
-// The fully connected layer (host/nn/dense.hpp), flattened and per pixel: the reference's
-// backward against central finite differences, the device against the reference, refusals.
-// The device is measured norm-relative (worstNormRelative: the largest error over the largest
-// value; dot products of 512 terms cancel near 0), the finite differences value by value.
+// The fully connected layer (host/nn/dense.hpp), flattened and per pixel, beyond the op table
+// (tests/nn/test_ops.cpp: the device against the reference, the reference's backward against
+// central differences): the output's shape, accumulated gradients, initialisation, refusals.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -13,79 +12,24 @@
 
 namespace tuv::test {
 
-namespace {
-struct DenseCase {
-  DenseMode mode;
-  std::vector<int64_t> shape;  // x, N x C x H x W
-  int outputs;
-  int64_t features() const { return mode == DenseMode::Flatten ? shape[1] * shape[2] * shape[3] : shape[1]; }
-  int64_t positions() const { return mode == DenseMode::Flatten ? 1 : shape[2] * shape[3]; }
-  int64_t inputs() const { return shape[0] * shape[1] * shape[2] * shape[3]; }
-  const char* name() const { return mode == DenseMode::Flatten ? "flatten" : "per pixel"; }
-};
-}  // namespace
-
-TEST_CASE("dense: the reference's backward agrees with central finite differences", "[nn]") {
-  for (const DenseCase k :
-       {DenseCase{DenseMode::Flatten, {3, 2, 2, 3}, 4}, DenseCase{DenseMode::PerPixel, {2, 3, 2, 3}, 2}}) {
-    const int64_t n = k.shape[0], p = k.positions();
-    const std::vector<double> x = toDouble(randomFloats(k.inputs(), 1));
-    const std::vector<double> w = toDouble(randomFloats(k.outputs * k.features(), 2));
-    const std::vector<double> b = toDouble(randomFloats(k.outputs, 3));
-    const std::vector<double> dy = toDouble(randomFloats(n * k.outputs * p, 4));  // L = dy . y
-    const DenseGradients g = denseBackwardReference(x, n, p, w, dy);
-    const auto byX = [&](const std::vector<double>& v) { return dot(dy, denseReference(v, n, p, w, b)); };
-    const auto byW = [&](const std::vector<double>& v) { return dot(dy, denseReference(x, n, p, v, b)); };
-    const auto byB = [&](const std::vector<double>& v) { return dot(dy, denseReference(x, n, p, w, v)); };
-    const double worstX = worstRelative(numericGradient(byX, x), g.dx);
-    const double worstW = worstRelative(numericGradient(byW, w), g.dWeight);
-    const double worstB = worstRelative(numericGradient(byB, b), g.dBias);
-    INFO(k.name() << ", worst relative: dx " << worstX << ", dW " << worstW << ", db " << worstB);
-    CHECK(worstX <= 1e-3);
-    CHECK(worstW <= 1e-3);
-    CHECK(worstB <= 1e-3);
-  }
-}
-
-TEST_CASE("dense: device forward and backward equal the reference within 1e-5 of their scale", "[nn]") {
+TEST_CASE("dense: the output's shape in both modes, and Accumulate adds a second backward's gradients", "[nn]") {
   TensorPool pool(testDevice());
-  // The discriminator's head (batch 32, 128 x 2 x 2 -> 1) flattened and per pixel, and a wider one.
-  for (const DenseCase k :
-       {DenseCase{DenseMode::Flatten, {32, 128, 2, 2}, 1}, DenseCase{DenseMode::PerPixel, {32, 128, 2, 2}, 1},
-        DenseCase{DenseMode::Flatten, {5, 6, 3, 3}, 7}, DenseCase{DenseMode::PerPixel, {3, 9, 4, 5}, 6}}) {
-    Dense dense(pool, static_cast<int>(k.features()), k.outputs, k.mode);
+  for (const DenseMode mode : {DenseMode::Flatten, DenseMode::PerPixel}) {
+    const bool flat = mode == DenseMode::Flatten;
+    const std::vector<int64_t> shape{3, 9, 4, 5};
+    Dense dense(pool, flat ? 9 * 4 * 5 : 9, 6, mode);
     dense.initialise(7);
-    const std::vector<float> bv = randomFloats(k.outputs, 8);  // a bias that is not 0
-    dense.bias.upload(bv);
-    const std::vector<float> xv = randomFloats(k.inputs(), 9, -2, 2);
-    Tensor x = Tensor::fromHost(pool, {k.shape, xv}), dx(pool, k.shape);
+    Tensor x = Tensor::fromHost(pool, {shape, randomFloats(3 * 9 * 4 * 5, 9, -2, 2)}), dx(pool, shape);
     const std::vector<int64_t> outShape = dense.outputShape(x);
-    Tensor y(pool, outShape);
-    const std::vector<float> dyv = randomFloats(y.count(), 10);
-    Tensor dy = Tensor::fromHost(pool, {outShape, dyv});
+    CHECK(outShape == (flat ? std::vector<int64_t>{3, 6, 1, 1} : std::vector<int64_t>{3, 6, 4, 5}));
+    Tensor y(pool, outShape), dy = Tensor::fromHost(pool, {outShape, randomFloats(y.count(), 10)});
     dense.forward(x, y);
     dense.backward(x, dy, dx);
-
-    const int64_t n = k.shape[0], p = k.positions();
-    const std::vector<double> w = toDouble(dense.weight.download());
-    const DenseGradients g = denseBackwardReference(toDouble(xv), n, p, w, toDouble(dyv));
-    const double worstY = worstNormRelative(y.download(), denseReference(toDouble(xv), n, p, w, toDouble(bv)));
-    const double worstX = worstNormRelative(dx.download(), g.dx);
-    const double worstW = worstNormRelative(dense.dWeight.download(), g.dWeight);
-    const double worstB = worstNormRelative(dense.dBias.download(), g.dBias);
-    // Accumulate adds a second backward's gradients to the first's.
-    dense.backward(x, dy, dx, GradientMode::Accumulate);
-    std::vector<double> twice = g.dWeight;
+    std::vector<double> twice = toDouble(dense.dWeight.download());
     for (double& v : twice) v *= 2;
-    INFO(k.name() << " " << shapeText(k.shape) << " -> " << k.outputs << ", worst norm-relative");
-    CHECK(outShape == (k.mode == DenseMode::Flatten ? std::vector<int64_t>{n, k.outputs, 1, 1}
-                                                    : std::vector<int64_t>{n, k.outputs, k.shape[2], k.shape[3]}));
-    checkErrors({{"y", worstY},
-                 {"dx", worstX},
-                 {"dW", worstW},
-                 {"db", worstB},
-                 {"dW accumulated", worstNormRelative(dense.dWeight.download(), twice)}},
-                1e-5);
+    dense.backward(x, dy, dx, GradientMode::Accumulate);
+    INFO((flat ? "flatten" : "per pixel"));
+    CHECK(worstNormRelative(dense.dWeight.download(), twice) <= 1e-6);
   }
 }
 

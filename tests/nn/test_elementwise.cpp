@@ -1,5 +1,6 @@
-// Element-wise arithmetic (host/nn/elementwise.hpp): the device against the C++ reference, and
-// the backward rules (identity for add, the factor for scale) against finite differences.
+// Element-wise arithmetic (host/nn/elementwise.hpp) beyond the op table (tests/nn/test_ops.cpp:
+// add, multiply and scale, and their backward rules): accumulate, an output that is an input,
+// zeroBelow, refused shapes.
 #include <catch2/catch.hpp>
 
 #include "host/core/errors.hpp"
@@ -9,7 +10,8 @@
 
 namespace tuv::test {
 
-TEST_CASE("elementwise: add, multiply, accumulate and scale on the device equal the reference within 1e-6", "[nn]") {
+TEST_CASE("elementwise: accumulate, and add into one of its inputs, on the device equal the reference within 1e-6",
+          "[nn]") {
   TensorPool pool(testDevice());
   Elementwise ops(pool.device());
   const std::vector<int64_t> shape{2, 3, 5, 7};  // 210 values: not a multiple of the group size
@@ -18,46 +20,16 @@ TEST_CASE("elementwise: add, multiply, accumulate and scale on the device equal 
   a.upload(av);
   b.upload(bv);
   ops.add(a, b, y);
-  const std::vector<double> sum = addReference(toDouble(av), toDouble(bv));
-  const double worstAdd = worstRelative(y.download(), sum);
-  Tensor product(pool, shape);
-  ops.multiply(a, b, product);
-  const double worstMultiply = worstRelative(product.download(), multiplyReference(toDouble(av), toDouble(bv)));
-  CHECK(worstMultiply <= 1e-6);
-
   // Each step against the reference applied to the device's own inputs: one float rounding each.
   const std::vector<float> yv = y.download();
-  std::vector<double> acc = toDouble(yv);  // y += -0.5 b, then b = 2.5 b in place
+  std::vector<double> acc = toDouble(yv);  // y += -0.5 b
   accumulateReference(acc, toDouble(bv), -0.5);
   ops.accumulate(y, b, -0.5);
   const std::vector<float> accumulated = y.download();
-  const double worstAccumulate = worstRelative(accumulated, acc);
-  ops.scale(b, 2.5, b);
-  const double worstScale = worstRelative(b.download(), scaleReference(toDouble(bv), 2.5));
-
   ops.add(a, y, a);  // the output may be an input
-  const double worstInPlace = worstRelative(a.download(), addReference(toDouble(av), toDouble(accumulated)));
-  INFO("worst relative: add " << worstAdd << ", accumulate " << worstAccumulate << ", scale " << worstScale
-                              << ", add in place " << worstInPlace);
-  CHECK(worstAdd <= 1e-6);
-  CHECK(worstAccumulate <= 1e-6);
-  CHECK(worstScale <= 1e-6);
-  CHECK(worstInPlace <= 1e-6);
-}
-
-TEST_CASE("elementwise: add passes dy to both terms and scale multiplies it, as finite differences say", "[nn]") {
-  const std::vector<double> a = toDouble(randomFloats(30, 3)), b = toDouble(randomFloats(30, 4));
-  const std::vector<double> w = toDouble(randomFloats(30, 5));  // dL/dy of L = w . y
-  const auto lossA = [&](const std::vector<double>& x) { return dot(w, addReference(x, b)); };
-  const auto lossB = [&](const std::vector<double>& x) { return dot(w, addReference(a, x)); };
-  const auto lossScale = [&](const std::vector<double>& x) { return dot(w, scaleReference(x, -1.75)); };
-  const double worstA = worstRelative(numericGradient(lossA, a), w);
-  const double worstB = worstRelative(numericGradient(lossB, b), w);
-  const double worstScale = worstRelative(numericGradient(lossScale, a), scaleReference(w, -1.75));
-  INFO("worst relative: d/da " << worstA << ", d/db " << worstB << ", scale " << worstScale);
-  CHECK(worstA <= 1e-3);
-  CHECK(worstB <= 1e-3);
-  CHECK(worstScale <= 1e-3);
+  checkErrors({{"accumulate", worstRelative(accumulated, acc)},
+               {"add in place", worstRelative(a.download(), addReference(toDouble(av), toDouble(accumulated)))}},
+              1e-6);
 }
 
 TEST_CASE("elementwise: tensors of other shapes are refused", "[nn][bad-input]") {

@@ -38,7 +38,8 @@ Product referenceProduct(int64_t rows, int64_t cols, int64_t depth, const std::v
   return p;
 }
 
-double worstRelative(const std::vector<float>& got, const Product& want) {
+// The worst error over its value's magnitude, the sum of |terms| (the bound of float rounding).
+double worstOverMagnitude(const std::vector<float>& got, const Product& want) {
   double worst = 0;
   for (size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - want.value[i]) / want.magnitude[i]);
   return worst;
@@ -68,7 +69,7 @@ TEST_CASE("gemm: packed product equals the double reference over row-major, tran
       gemm.packPanels(bv, depth, cols, pb);
       gemm.multiply(rows, cols, depth, pa, pb, cv, &tbias, accumulate);
       const Product want = referenceProduct(rows, cols, depth, a, av, b, bv, c0, cv, bias, accumulate);
-      const double worst = worstRelative(tc.download(), want);
+      const double worst = worstOverMagnitude(tc.download(), want);
       INFO("worst relative error " << worst);
       CHECK(worst <= 1e-6);  // float's 6e-8 times a few dozen roundings
     }

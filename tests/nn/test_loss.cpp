@@ -13,6 +13,7 @@
 #include "host/core/errors.hpp"
 #include "host/nn/loss.hpp"
 #include "tests/helpers.hpp"
+#include "tests/nn/layer_checks.hpp"
 
 namespace tuv::test {
 
@@ -54,15 +55,6 @@ Tensor toDevice(TensorPool& pool, const RefTensor& r) {
   return t;
 }
 
-template <class T>
-double worstRelative(const std::vector<T>& a, const std::vector<double>& ref) {
-  double largest = 0, worst = 0;
-  for (double r : ref) largest = std::max(largest, std::abs(r));
-  for (size_t i = 0; i < ref.size(); ++i)
-    worst = std::max(worst, std::abs(double(a[i]) - ref[i]) / std::max(std::abs(ref[i]), 1e-3 * largest));
-  return worst;
-}
-
 // The reference loss of x (with its gradient when asked), the other inputs bound.
 using RefLoss = std::function<double(const RefTensor& x, std::vector<double>* gradient)>;
 
@@ -80,7 +72,7 @@ double finiteDifferenceError(const RefLoss& loss, RefTensor x) {
     x.data[i] = keep;
     fd[i] = (up - down) / (2 * h);
   }
-  return worstRelative(fd, analytic);
+  return worstRelative(fd, analytic, scaledFloor(analytic));
 }
 
 struct DeviceErrors {
@@ -105,7 +97,7 @@ DeviceErrors checkDevice(TensorPool& pool, const RefLoss& reference, const RefTe
   const std::vector<float> written = g.download();
   std::vector<double> expected(refGradient.size());
   for (size_t i = 0; i < expected.size(); ++i) expected[i] = 0.7 * refGradient[i];
-  e.overwrite = worstRelative(written, expected);
+  e.overwrite = worstRelative(written, expected, scaledFloor(expected));
   backward(0.7, g, GradientMode::Overwrite);
   e.sameBits = std::memcmp(&value, &again, sizeof value) == 0 &&
                std::memcmp(written.data(), g.download().data(), written.size() * sizeof(float)) == 0;
@@ -115,7 +107,7 @@ DeviceErrors checkDevice(TensorPool& pool, const RefLoss& reference, const RefTe
   g.upload(std::vector<float>(before.data.begin(), before.data.end()));
   backward(-1.3, g, GradientMode::Accumulate);
   for (size_t i = 0; i < expected.size(); ++i) expected[i] = before.data[i] - 1.3 * refGradient[i];
-  e.accumulate = worstRelative(g.download(), expected);
+  e.accumulate = worstRelative(g.download(), expected, scaledFloor(expected));
   return e;
 }
 
@@ -208,7 +200,7 @@ TEST_CASE("loss: a cross-entropy target outside 0..24 makes the value NaN and it
   const std::vector<float> dev = g.download();
   for (int c = 0; c < 25; ++c)
     for (int p : {1, 4, 6}) CHECK(dev[c * 8 + p] == 0.0f);
-  CHECK(worstRelative(dev, ref) <= 1e-4);  // the valid pixels as the reference has them
+  CHECK(worstRelative(dev, ref, scaledFloor(ref)) <= 1e-4);  // the valid pixels as the reference has them
 }
 
 TEST_CASE("loss: BCE with logits, a constant label or a target tensor", "[nn]") {
