@@ -6,6 +6,7 @@
 
 #include "host/networks/discriminator.hpp"
 #include "host/networks/generator.hpp"
+#include "host/nn/adam.hpp"
 #include "host/nn/channels.hpp"
 #include "host/nn/onehot.hpp"
 #include "tests/nn/layer_checks.hpp"
@@ -63,6 +64,14 @@ inline std::vector<float> flatOf(const std::vector<Tensor*>& tensors) {
     for (float v : t->download()) all.push_back(v);
   return all;
 }
+// The phases' Adam (1e-3: a few steps move the weights), and a 1-element loss's value.
+inline AdamOptions testAdam() {
+  AdamOptions o;
+  o.rate = 1e-3;
+  return o;
+}
+inline float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
+
 inline std::vector<float> flatWeights(Model& m) { return flatOf(m.parameters()); }
 inline std::vector<float> flatGradients(Model& m) { return flatOf(m.gradients()); }
 

@@ -66,13 +66,6 @@ struct Networks {
   }
 };
 
-AdamOptions testAdam() {
-  AdamOptions o;
-  o.rate = 1e-3;
-  return o;
-}
-
-float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 
 TEST_CASE("phase one: the official loss schedule", "[nn]") {

@@ -74,13 +74,6 @@ struct Texture {
   }
 };
 
-AdamOptions testAdam() {
-  AdamOptions o;
-  o.rate = 1e-3;
-  return o;
-}
-
-float valueOf(const Tensor& t) { return const_cast<Tensor&>(t).download()[0]; }
 }  // namespace
 
 TEST_CASE("phase three: the official schedule", "[nn]") {

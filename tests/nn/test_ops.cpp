@@ -141,8 +141,9 @@ OpCase elementwiseCase(const std::string& op) {
   c.measure = Measure::Relative;
   c.deviceLimit = 1e-6;
   c.forward = [op](const Values& v) {
-    return op == "add" ? addReference(v[0], v[1]) : op == "multiply" ? multiplyReference(v[0], v[1])
-                                                                       : scaleReference(v[0], -1.75);
+    return op == "add"        ? addReference(v[0], v[1])
+           : op == "multiply" ? multiplyReference(v[0], v[1])
+                              : scaleReference(v[0], -1.75);
   };
   c.backward = [op](const Values& v, const std::vector<double>& dy) {  // the rules the layers' callers apply
     if (op == "add") return Values{dy, dy};
@@ -166,7 +167,8 @@ OpCase concatCase() {
   const int n = 2, h = 5, w = 7, plane = h * w;
   OpCase c{"channels concat", {}};
   for (size_t k = 0; k < pieces.size(); ++k)
-    c.inputs.push_back({"piece " + std::to_string(k), {n, pieces[k], h, w},
+    c.inputs.push_back({"piece " + std::to_string(k),
+                        {n, pieces[k], h, w},
                         uniform(size_t(n) * pieces[k] * plane, uint32_t(100 + k), -5, 5)});
   c.outputShape = {n, 30, h, w};
   c.measure = Measure::Relative;
@@ -192,11 +194,11 @@ OpCase denseCase(DenseMode mode, std::vector<int64_t> shape, int outputs) {
   const bool flat = mode == DenseMode::Flatten;
   const int64_t n = shape[0], features = flat ? shape[1] * shape[2] * shape[3] : shape[1];
   const int64_t positions = flat ? 1 : shape[2] * shape[3];
-  OpCase c{std::string("dense ") + (flat ? "flatten " : "per pixel ") + shapeText(shape) + " -> " +
-               std::to_string(outputs),
-           {{"x", shape, uniform(countOf(shape), 9, -2, 2)},
-            {"W", {outputs, features}, uniform(size_t(outputs * features), 7, -0.2f, 0.2f)},
-            {"b", {outputs}, uniform(size_t(outputs), 8)}}};
+  OpCase c{
+      std::string("dense ") + (flat ? "flatten " : "per pixel ") + shapeText(shape) + " -> " + std::to_string(outputs),
+      {{"x", shape, uniform(countOf(shape), 9, -2, 2)},
+       {"W", {outputs, features}, uniform(size_t(outputs * features), 7, -0.2f, 0.2f)},
+       {"b", {outputs}, uniform(size_t(outputs), 8)}}};
   c.outputShape = flat ? std::vector<int64_t>{n, outputs, 1, 1} : std::vector<int64_t>{n, outputs, shape[2], shape[3]};
   c.stride = std::max<size_t>(1, countOf(shape) / 300);
   c.forward = [=](const Values& v) { return denseReference(v[0], n, positions, v[1], v[2]); };
@@ -277,8 +279,8 @@ OpCase batchNormCase(std::vector<int64_t> shape) {
     Tensor y(pool, shape), dx(pool, shape);
     bn.forward(in[0], y);
     bn.backward(in[0], dy, dx);
-    return std::pair{toDouble(y.download()), Values{toDouble(dx.download()), toDouble(bn.dGamma.download()),
-                                                    toDouble(bn.dBeta.download())}};
+    return std::pair{toDouble(y.download()),
+                     Values{toDouble(dx.download()), toDouble(bn.dGamma.download()), toDouble(bn.dBeta.download())}};
   };
   return c;
 }
@@ -287,8 +289,10 @@ OpCase batchNormCase(std::vector<int64_t> shape) {
 
 // The table, a test case per family (Oclgrind runs the small ones: .ci/sanitizers/oclgrind_tests.txt).
 TEST_CASE("ops: activations against their reference, forward and backward", "[nn]") {
-  for (const auto& [kind, name] : {std::pair{Activation::ReLU, "relu"}, {Activation::LeakyReLU, "leaky"},
-                                   {Activation::Tanh, "tanh"}, {Activation::Sigmoid, "sigmoid"}})
+  for (const auto& [kind, name] : {std::pair{Activation::ReLU, "relu"},
+                                   {Activation::LeakyReLU, "leaky"},
+                                   {Activation::Tanh, "tanh"},
+                                   {Activation::Sigmoid, "sigmoid"}})
     checkOp(activationCase(kind, name));
 }
 
