@@ -3,13 +3,14 @@
 // L = dy . y with a random dy; checkOp() measures every case the same way:
 //   1. the device's y against the reference's forward,
 //   2. the device's dL/d of every input it differentiates against the reference's backward,
-//   3. the reference's backward against central differences of the reference's L.
+//   3. the reference's backward against central differences of the reference's L (and not all 0).
 // The device is measured norm-relative (worstNormRelative: sums of many terms cancel near 0) or,
 // for ops of one rounding a value, value by value (worstRelative, floor 1e-3); the differences
 // value by value. A case's limits are the accuracy its arithmetic allows (a copy: 0).
 // An op's other properties (refusals, modes, the same bits every run) stay in its own file.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <functional>
 #include <random>
 
@@ -19,9 +20,11 @@
 #include "host/nn/conv2d.hpp"
 #include "host/nn/dense.hpp"
 #include "host/nn/elementwise.hpp"
+#include "host/nn/render.hpp"
 #include "tests/helpers.hpp"
 #include "tests/nn/conv_cases.hpp"
 #include "tests/nn/layer_checks.hpp"
+#include "tests/nn/render_inputs.hpp"
 
 namespace tuv::test {
 
@@ -32,6 +35,8 @@ struct OpInput {
   std::string name;
   std::vector<int64_t> shape;
   std::vector<double> values;  // float-representable: the device sees the same
+  bool differentiable = true;  // false: indices, masks (no gradient; no differences)
+  double step = 1e-5;          // of the central differences
 };
 enum class Measure { NormRelative, Relative };
 
@@ -45,7 +50,7 @@ struct OpCase {
   std::function<std::vector<double>(const Values& inputs)> forward;
   std::function<Values(const Values& inputs, const std::vector<double>& dy)> backward;
   std::vector<int64_t> outputShape;
-  Measure measure = Measure::NormRelative;
+  Measure measure = Measure::NormRelative, gradientMeasure = Measure::NormRelative;  // y's, the gradients'
   double deviceLimit = 1e-5, differenceLimit = 1e-3;
   size_t stride = 1;  // central differences at every stride-th value of each input
 };
@@ -69,12 +74,13 @@ void checkOp(const OpCase& c) {
   const Values gradients = c.backward(values, dy);
   NamedErrors device{{"y", measured(c.measure, deviceY, y)}}, differences;
   for (size_t k = 0; k < c.inputs.size(); ++k) {
+    if (!c.inputs[k].differentiable) continue;
     if (!deviceGradients[k].empty())
-      device.push_back({"dL/d" + c.inputs[k].name, measured(c.measure, deviceGradients[k], gradients[k])});
+      device.push_back({"dL/d" + c.inputs[k].name, measured(c.gradientMeasure, deviceGradients[k], gradients[k])});
     std::vector<double> numeric, analytic;
     Values at = values;
     for (size_t i = 0; i < at[k].size(); i += c.stride) {
-      const double keep = at[k][i], h = 1e-5;
+      const double keep = at[k][i], h = c.inputs[k].step;
       at[k][i] = keep + h;
       const double up = dot(dy, c.forward(at));
       at[k][i] = keep - h;
@@ -84,6 +90,8 @@ void checkOp(const OpCase& c) {
       analytic.push_back(gradients[k][i]);
     }
     differences.push_back({"dL/d" + c.inputs[k].name, worstRelative(numeric, analytic)});
+    INFO(c.name << ": dL/d" << c.inputs[k].name << " is not all 0");
+    CHECK(std::any_of(gradients[k].begin(), gradients[k].end(), [](double g) { return g != 0; }));
   }
   {
     INFO(c.name << ": the device against the reference");
@@ -103,6 +111,49 @@ size_t countOf(const std::vector<int64_t>& shape) {
 }
 
 // ---------------------------------------------------------------- the table: a case per op and shape
+
+// The render of T_o through G's parts and U, V (3 channels), with or without T_o's coverage; U, V
+// away from the texel grid (finite differences across a grid line measure nothing). The image
+// is measured value by value, the gradients norm-relative: dUV is a difference of the
+// footprint's texels and dTexture a sum of pixels' terms of both signs.
+OpCase renderCase(int tile, int n, int h, int w, bool withCoverage, uint32_t seed) {
+  const AtlasLayout atlas = AtlasLayout::densePose(tile);
+  RenderInputs in = randomInputs(atlas, n, h, w, withCoverage, seed);
+  in.part[5] = 2.5;  // not a part: the background
+  in.part[6] = 25;
+  for (auto* v : {&in.uv, &in.part, &in.texture, &in.coverage}) *v = toDouble(std::vector<float>(v->begin(), v->end()));
+  const std::vector<int64_t> plane{1, atlas.height(), atlas.width()};
+  OpCase c{"render " + std::to_string(n) + "x" + std::to_string(h) + "x" + std::to_string(w) + " tile " +
+               std::to_string(tile) + (withCoverage ? " with coverage" : ""),
+           {{"uv", {n, 2, h, w}, in.uv, true, 1e-6},
+            {"part", {n, 1, h, w}, in.part, false},
+            {"texture", {kRenderChannels, atlas.height(), atlas.width()}, in.texture}}};
+  if (withCoverage) c.inputs.push_back({"coverage", plane, in.coverage, false});
+  c.outputShape = {n, kRenderChannels, h, w};
+  c.measure = Measure::Relative;
+  c.deviceLimit = 1e-4;
+  c.stride = std::max<size_t>(1, in.texture.size() / 2000);
+  const auto inputsOf = [=](const Values& v) {
+    RenderInputs r{n, h, w, v[0], v[1], v[2], withCoverage ? v[3] : std::vector<double>()};
+    return r;
+  };
+  c.forward = [=](const Values& v) { return renderReference(inputsOf(v), atlas, kBackground); };
+  c.backward = [=](const Values& v, const std::vector<double>& dy) {
+    const RenderGradients g = renderBackwardReference(inputsOf(v), atlas, dy);
+    return Values{g.dUv, {}, g.dTexture, {}};
+  };
+  c.device = [=](TensorPool& pool, const std::vector<Tensor>& t, const Tensor& dy) {
+    Render render(pool, atlas, kBackgroundF);
+    Tensor image(pool, {n, kRenderChannels, h, w}), dUv(pool, t[0].shape()), dTexture(pool, t[2].shape());
+    const Tensor* coverage = withCoverage ? &t[3] : nullptr;
+    render.forward(t[0], t[1], t[2], image, coverage);
+    render.backward(t[0], t[1], t[2], dy, dUv, dTexture, GradientMode::Overwrite, coverage);
+    return std::pair{toDouble(image.download()),
+                     Values{toDouble(dUv.download()), {}, toDouble(dTexture.download()), {}}};
+  };
+  return c;
+}
+
 OpCase activationCase(Activation kind, const char* name) {
   // Values away from ReLU's kink (finite differences across it are meaningless), both signs.
   std::mt19937 rng(5);
@@ -111,7 +162,7 @@ OpCase activationCase(Activation kind, const char* name) {
   for (size_t i = 0; i < x.size(); ++i) x[i] = (i % 2 ? -1.0f : 1.0f) * u(rng);
   OpCase c{std::string("activation ") + name, {{"x", {10, 100}, x}}};
   c.outputShape = {10, 100};
-  c.measure = Measure::Relative;
+  c.measure = c.gradientMeasure = Measure::Relative;
   c.forward = [kind](const Values& v) {
     std::vector<double> y;
     for (double x : v[0]) y.push_back(activationReference(kind, 0.2, x));
@@ -171,7 +222,7 @@ OpCase concatCase() {
                         {n, pieces[k], h, w},
                         uniform(size_t(n) * pieces[k] * plane, uint32_t(100 + k), -5, 5)});
   c.outputShape = {n, 30, h, w};
-  c.measure = Measure::Relative;
+  c.measure = c.gradientMeasure = Measure::Relative;
   c.deviceLimit = 0;  // copies
   c.forward = [=](const Values& v) { return concatReference(v, pieces, n, plane); };
   c.backward = [=](const Values&, const std::vector<double>& dy) { return splitReference(dy, pieces, n, plane); };
@@ -313,6 +364,13 @@ TEST_CASE("ops: dense, flattened and per pixel, against its reference", "[nn]") 
 TEST_CASE("ops: batchnorm in train mode against its reference", "[nn]") {
   checkOp(batchNormCase({4, 3, 12, 12}));
   checkOp(batchNormCase({32, 128, 8, 8}));
+}
+
+TEST_CASE("ops: the render against its reference, with and without coverage", "[nn]") {
+  for (const bool withCoverage : {false, true}) {
+    checkOp(renderCase(6, 2, 5, 4, withCoverage, withCoverage ? 11 : 12));
+    checkOp(renderCase(16, 3, 20, 24, withCoverage, withCoverage ? 21 : 22));
+  }
 }
 
 TEST_CASE("ops: conv2d, both device paths, against its reference", "[nn]") {

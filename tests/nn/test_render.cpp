@@ -1,8 +1,6 @@
-// The differentiable render (host/nn/render.hpp): the reference's gradients against central
-// finite differences, the device against the reference, the forward against the warp's gather,
-// the same bits every run, refusals. The device's gradients are measured norm-relative
-// (worstNormRelative): dUV is a difference of the footprint's texels and dTexture a sum of
-// pixels' terms of both signs, values near 0 carry errors of the terms' size, not their own.
+// The differentiable render (host/nn/render.hpp) beyond the op table (tests/nn/test_ops.cpp: the
+// device against the reference, the reference's gradients against central differences): the
+// forward against the warp's gather, the same bits every run, Accumulate, refusals.
 #include <catch2/catch.hpp>
 
 #include <cstring>
@@ -12,47 +10,11 @@
 #include "host/warp/warp.hpp"
 #include "tests/helpers.hpp"
 #include "tests/nn/layer_checks.hpp"
+#include "tests/nn/render_inputs.hpp"
 
 namespace tuv::test {
 
 namespace {
-const std::array<double, 3> kBackground = {0.2, 0.4, 0.6};
-const std::array<float, 3> kBackgroundF = {0.2f, 0.4f, 0.6f};
-
-// A coordinate whose texel position lies inside a cell, at least 0.15 texel from its grid
-// lines (finite differences across one, or across a clamp, measure nothing), or one outside
-// [0, 1] (clamped: a constant). `flip` for V, whose row is (1 - V)(tile - 1).
-double coordinate(std::mt19937& rng, int tile, bool flip) {
-  std::uniform_real_distribution<double> u(0, 1);
-  if (u(rng) < 0.1) return u(rng) < 0.5 ? -0.2 : 1.3;
-  const int cell = std::uniform_int_distribution<int>(0, tile - 2)(rng);
-  const double t = (cell + 0.15 + 0.7 * u(rng)) / (tile - 1);
-  return flip ? 1 - t : t;
-}
-
-// Parts 0..P (a fifth background); textures in [0, 1]; coverage 1, 0.5 or 0 (a hole).
-RenderInputs randomInputs(const AtlasLayout& atlas, int n, int h, int w, bool withCoverage, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  RenderInputs in{n, h, w, {}, {}, {}, {}};
-  const size_t pixels = size_t(n) * h * w, texPlane = size_t(atlas.width()) * atlas.height();
-  for (size_t i = 0; i < pixels; ++i)
-    in.part.push_back(u(rng) < 0.2 ? 0 : std::uniform_int_distribution<int>(1, atlas.parts())(rng));
-  in.uv.resize(2 * pixels);
-  for (int b = 0; b < n; ++b)
-    for (int q = 0; q < h * w; ++q) {
-      in.uv[(2 * b) * h * w + q] = coordinate(rng, atlas.tile, false);
-      in.uv[(2 * b + 1) * h * w + q] = coordinate(rng, atlas.tile, true);
-    }
-  for (size_t i = 0; i < kRenderChannels * texPlane; ++i) in.texture.push_back(u(rng));
-  if (withCoverage)
-    for (size_t i = 0; i < texPlane; ++i) {
-      const double r = u(rng);
-      in.coverage.push_back(r < 0.15 ? 0.0 : r < 0.3 ? 0.5 : 1.0);
-    }
-  return in;
-}
-
 std::vector<float> toFloat(const std::vector<double>& v) { return {v.begin(), v.end()}; }
 
 // The inputs as the device holds them (floats), and the reference's inputs made of those floats.
@@ -78,59 +40,6 @@ bool sameBits(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
 }  // namespace
-
-TEST_CASE("render: the reference's dUV and dTexture agree with central finite differences", "[nn]") {
-  const AtlasLayout atlas = AtlasLayout::densePose(6);
-  for (const bool withCoverage : {false, true}) {
-    const RenderInputs in = randomInputs(atlas, 2, 5, 4, withCoverage, withCoverage ? 11 : 12);
-    const std::vector<double> dImage =
-        toDouble(randomFloats(size_t(in.n) * 3 * in.h * in.w, 13));  // L = dImage . image
-    const RenderGradients g = renderBackwardReference(in, atlas, dImage);
-    const auto byUv = [&](const std::vector<double>& uv) {
-      RenderInputs x = in;
-      x.uv = uv;
-      return dot(dImage, renderReference(x, atlas, kBackground));
-    };
-    const auto byTexture = [&](const std::vector<double>& texture) {
-      RenderInputs x = in;
-      x.texture = texture;
-      return dot(dImage, renderReference(x, atlas, kBackground));
-    };
-    const double worstUv = worstRelative(numericGradient(byUv, in.uv, 1e-6), g.dUv);
-    const double worstTexture = worstRelative(numericGradient(byTexture, in.texture), g.dTexture);
-    double largestUv = 0;
-    for (double d : g.dUv) largestUv = std::max(largestUv, std::abs(d));
-    INFO((withCoverage ? "with" : "without") << " coverage, worst relative: dUV " << worstUv << " (largest |dUV| "
-                                             << largestUv << "), dTexture " << worstTexture);
-    CHECK(largestUv > 0.1);  // the gradients are not all 0
-    CHECK(worstUv <= 1e-3);
-    CHECK(worstTexture <= 1e-3);
-  }
-}
-
-TEST_CASE("render: device forward and backward equal the reference", "[nn]") {
-  TensorPool pool(testDevice());
-  const AtlasLayout atlas = AtlasLayout::densePose(16);
-  Render render(pool, atlas, kBackgroundF);
-  for (const bool withCoverage : {false, true}) {
-    RenderInputs in = randomInputs(atlas, 3, 20, 24, withCoverage, withCoverage ? 21 : 22);
-    in.part[5] = 2.5;  // not a part: the background
-    in.part[6] = 25;
-    DeviceInputs d(pool, atlas, in);
-    Tensor image(pool, {in.n, 3, in.h, in.w}), dUv(pool, d.uv.shape()), dTexture(pool, d.texture.shape());
-    const std::vector<float> dImageValues = randomFloats(image.count(), 23);
-    Tensor dImage = Tensor::fromHost(pool, {image.shape(), dImageValues});
-    render.forward(d.uv, d.part, d.texture, image, d.coverageOrNull());
-    render.backward(d.uv, d.part, d.texture, dImage, dUv, dTexture, GradientMode::Overwrite, d.coverageOrNull());
-    const RenderGradients g = renderBackwardReference(d.exact, atlas, toDouble(dImageValues));
-    const NamedErrors errors = {
-        {"image (relative, floor 1e-3)", worstRelative(image.download(), renderReference(d.exact, atlas, kBackground))},
-        {"dUV (norm-relative)", worstNormRelative(dUv.download(), g.dUv)},
-        {"dTexture (norm-relative)", worstNormRelative(dTexture.download(), g.dTexture)}};
-    INFO((withCoverage ? "with" : "without") << " coverage");
-    checkErrors(errors, 1e-4);
-  }
-}
 
 TEST_CASE("render: the forward equals the warp's bilinear gather of the same atlas", "[nn]") {
   std::mt19937 rng(31);
