@@ -147,7 +147,9 @@ TEST_CASE("loss terms: one table gives the flags, what older folders were traine
     CHECK(values.at(key) == t.multiplier);
     CHECK(keyed.contains(key) == (t.older != t.multiplier));  // a term added off: keyed once changed
   }
-  CHECK(flags.size() == 10);
+  for (const char* key : {"lambda_l2", "lambda_ce", "lambda_ce_change", "lambda_smooth", "lambda_gan_img",
+                          "lambda_temporal_l2"})  // model folders hold these keys
+    CHECK(flags.count(key) == 1);
   CHECK(lossColumns().size() == columns.size());
   CHECK(lossColumns().front() == "l2");
   CHECK(lossProgressTerms()[columnOf("smooth_second")] == "smooth");
