@@ -41,7 +41,7 @@ struct TrainJob : SequenceJob {
 struct TrainReport {
   int steps = 0, resumedFrom = 0;  // the steps done in all, and the checkpoint it started from
   double seconds = 0, stepsPerSecond = 0;
-  std::vector<double> losses;  // the last row (Trainer::lossColumns)
+  std::vector<double> losses;  // the last row (lossColumns())
   fs::path generator;          // MODEL/generator.safetensors
   bool alreadyDone = false;
 };
