@@ -98,9 +98,9 @@ struct LossSchedule {
   bool temporalL2OfResidual = false;  // where the raw IUV covers: G's U, V minus its base (Generator::uvBase)
   double& operator[](Term t) { return weight[size_t(t)]; }
   double operator[](Term t) const { return weight[size_t(t)]; }
-  // At step `step` of phase `phase` (1 or 3); the official weights with the default `weights`
-  // but every multiplier 1.
+  // At step `step` (from 1) of phase `phase` (1 or 3), with these multipliers and rates.
   static LossSchedule at(int phase, int step, const LossWeights& weights);
+  // The official code's: every multiplier 1, the terms it does not have at 0.
   static LossSchedule official(int phase, int step, const ScheduleRates& rates = {});
 };
 
