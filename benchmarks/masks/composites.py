@@ -56,11 +56,36 @@ def video(name, n, gain=1.0):
     return frames
 
 
-def main():
+def arguments(frames):
+    """The output folder and the number of frames (`frames` by default) from the command line."""
     ap = argparse.ArgumentParser()
     ap.add_argument('out')
-    ap.add_argument('--frames', type=int, default=120)
-    args = ap.parse_args()
+    ap.add_argument('--frames', type=int, default=frames)
+    return ap.parse_args()
+
+
+def make_case(out, name):
+    """OUT/NAME/frames/, and OUT/NAME/iuv linked to the clip's raw IUV."""
+    os.makedirs(os.path.join(out, name, 'frames'), exist_ok=True)
+    link = os.path.join(out, name, 'iuv')
+    if not os.path.exists(link):
+        os.symlink(os.path.abspath(os.path.join(CLIP, 'iuv')), link)
+
+
+def soft_alpha(mask):
+    """The person's mask as an alpha with a 1-pixel soft edge, H x W x 1."""
+    return cv2.GaussianBlur(mask, (3, 3), 0).astype(np.float32)[..., None] / 255
+
+
+def write_composite(out, name, i, person, alpha, scene):
+    """Frame i of case NAME: the person over the scene through alpha, rounded to 8 bits."""
+    composite = person * alpha + scene.astype(np.float32) * (1 - alpha)
+    cv2.imwrite(os.path.join(out, name, 'frames', f'frame{i}.png'),
+                np.clip(composite + 0.5, 0, 255).astype(np.uint8))
+
+
+def main():
+    args = arguments(120)
     n = args.frames
     backgrounds = {name: [square(cv2.imread(SAMPLES + name + '.jpg'), 256)] for name in STILLS}
     backgrounds['vtest'] = video('vtest.avi', n)
@@ -69,19 +94,14 @@ def main():
     backgrounds['pan'] = [wide[64:320, i:i + 256] for i in range(min(n, 128))]
     os.makedirs(os.path.join(args.out, 'truth'), exist_ok=True)
     for name in backgrounds:
-        os.makedirs(os.path.join(args.out, name, 'frames'), exist_ok=True)
-        link = os.path.join(args.out, name, 'iuv')
-        if not os.path.exists(link):
-            os.symlink(os.path.abspath(os.path.join(CLIP, 'iuv')), link)
+        make_case(args.out, name)
     for i in range(n):
         frame = cv2.imread(os.path.join(CLIP, 'frames', f'frame{i}.png'))
         mask = true_mask(frame)
         cv2.imwrite(os.path.join(args.out, 'truth', f'frame{i}.png'), mask)
-        alpha = cv2.GaussianBlur(mask, (3, 3), 0).astype(np.float32)[..., None] / 255
+        alpha = soft_alpha(mask)
         for name, frames in backgrounds.items():
-            out = frame * alpha + frames[i % len(frames)].astype(np.float32) * (1 - alpha)
-            cv2.imwrite(os.path.join(args.out, name, 'frames', f'frame{i}.png'),
-                        np.clip(out + 0.5, 0, 255).astype(np.uint8))
+            write_composite(args.out, name, i, frame, alpha, frames[i % len(frames)])
 
 
 if __name__ == '__main__':

@@ -18,13 +18,12 @@ Scenes (256x256):
   shake    fruits.jpg, the camera shaking up to 2 px a frame
 OUT/truth/frameK.png, OUT/<dress>-<scene>/frames/, OUT/<dress>-<scene>/iuv (a link to the clip's IUV).
 """
-import argparse
 import os
 
 import cv2
 import numpy as np
 
-from composites import CLIP, SAMPLES, square, true_mask, video
+from composites import CLIP, SAMPLES, arguments, make_case, soft_alpha, square, true_mask, video, write_composite
 
 DRESS_PARTS = [1, 2, 7, 8, 9, 10, 15, 16, 17, 18]  # DensePose I: torso, upper legs, upper arms
 HEAD_PARTS = [23, 24]
@@ -80,19 +79,13 @@ def recolour(frame, dress, how, scene_mean):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('out')
-    ap.add_argument('--frames', type=int, default=60)
-    args = ap.parse_args()
+    args = arguments(60)
     n = args.frames
     backgrounds = scenes(n)
     os.makedirs(os.path.join(args.out, 'truth'), exist_ok=True)
     cases = [(d, s) for d in ('black', 'mean', 'pattern') for s in backgrounds]
     for d, s in cases:
-        os.makedirs(os.path.join(args.out, f'{d}-{s}', 'frames'), exist_ok=True)
-        link = os.path.join(args.out, f'{d}-{s}', 'iuv')
-        if not os.path.exists(link):
-            os.symlink(os.path.abspath(os.path.join(CLIP, 'iuv')), link)
+        make_case(args.out, f'{d}-{s}')
     means = {s: np.mean([f.reshape(-1, 3).mean(axis=0) for f in frames], axis=0) for s, frames in backgrounds.items()}
     for i in range(n):
         frame = cv2.imread(os.path.join(CLIP, 'frames', f'frame{i}.png'))
@@ -100,13 +93,10 @@ def main():
         mask = true_mask(frame)
         cv2.imwrite(os.path.join(args.out, 'truth', f'frame{i}.png'), mask)
         dress = dress_of(mask, iuv)
-        alpha = cv2.GaussianBlur(mask, (3, 3), 0).astype(np.float32)[..., None] / 255
+        alpha = soft_alpha(mask)
         for d, s in cases:
-            person = recolour(frame, dress, d, means[s])
-            scene = backgrounds[s][i % len(backgrounds[s])].astype(np.float32)
-            out = person * alpha + scene * (1 - alpha)
-            cv2.imwrite(os.path.join(args.out, f'{d}-{s}', 'frames', f'frame{i}.png'),
-                        np.clip(out + 0.5, 0, 255).astype(np.uint8))
+            write_composite(args.out, f'{d}-{s}', i, recolour(frame, dress, d, means[s]), alpha,
+                            backgrounds[s][i % len(backgrounds[s])])
 
 
 if __name__ == '__main__':

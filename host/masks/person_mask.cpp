@@ -228,24 +228,30 @@ void splitEdgePixels(const cv::Mat& frame, const BackgroundModel& model, double 
     }
 }
 
-// Per pixel, the share of the clear background (past the reach, the model sure of it) within
-// two reaches that differs from the model by more than the threshold.
-cv::Mat movingScene(const cv::Mat& frame, const cv::Mat& support, const BackgroundModel& model,
-                    const PersonMaskParams& params, double reach) {
+// Per pixel of `roi`, the share of the clear background (past the reach, the model sure of it)
+// within two reaches that differs from the model by more than the threshold. Computed on `roi`
+// grown by the window alone: the support lies inside it, so its distances and the windows' sums
+// there are the whole frame's.
+cv::Mat movingScene(const cv::Mat& fullFrame, const cv::Mat& fullSupport, const BackgroundModel& model,
+                    const PersonMaskParams& params, double reach, const cv::Rect& roi) {
+  const int half = static_cast<int>(std::ceil(2 * reach)), k = 2 * half + 1;
+  const cv::Rect area =
+      (roi + cv::Size(2 * half, 2 * half) - cv::Point(half, half)) & cv::Rect(0, 0, fullFrame.cols, fullFrame.rows);
+  const cv::Mat frame = fullFrame(area), colour = model.colour(area), weight = model.weight(area);
   cv::Mat outside;
-  cv::distanceTransform(support == 0, outside, cv::DIST_L2, 3);
+  cv::distanceTransform(fullSupport(area) == 0, outside, cv::DIST_L2, 3);
   cv::Mat clear(frame.size(), CV_32F, cv::Scalar(0)), differs(frame.size(), CV_32F, cv::Scalar(0));
   for (int y = 0; y < frame.rows; ++y)
     for (int x = 0; x < frame.cols; ++x) {
-      if (outside.at<float>(y, x) <= reach || model.weight.at<float>(y, x) < kKnownWeight) continue;
+      if (outside.at<float>(y, x) <= reach || weight.at<float>(y, x) < kKnownWeight) continue;
       clear.at<float>(y, x) = 1;
       differs.at<float>(y, x) =
-          colourDistance(frame.at<cv::Vec3b>(y, x), model.colour.at<cv::Vec3f>(y, x)) > params.threshold;
+          colourDistance(frame.at<cv::Vec3b>(y, x), colour.at<cv::Vec3f>(y, x)) > params.threshold;
     }
-  const int k = 2 * static_cast<int>(std::ceil(2 * reach)) + 1;
   cv::boxFilter(clear, clear, CV_32F, {k, k}, {-1, -1}, false);
   cv::boxFilter(differs, differs, CV_32F, {k, k}, {-1, -1}, false);
-  return differs / cv::max(clear, 1.0);
+  const cv::Mat share = differs / cv::max(clear, 1.0);
+  return share(roi - area.tl()).clone();
 }
 }  // namespace
 
@@ -268,8 +274,8 @@ cv::Mat segmentPerson(const cv::Mat& frame, const cv::Mat& support, const Backgr
   const cv::Mat f = frame(roi), s = support(roi);
   const double spill = std::max(1.0, kSpillWidth * height);
   const cv::Mat moving =
-      local.empty() ? cv::Mat::zeros(frame.size(), CV_32F) : movingScene(frame, support, model, params, reach);
-  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach, spill, moving(roi)), params.smoothness);
+      local.empty() ? cv::Mat::zeros(roi.size(), CV_32F) : movingScene(frame, support, model, params, reach, roi);
+  cv::Mat cutMask = cut(f, dataTerm(f, s, local, params, reach, spill, moving), params.smoothness);
   if (!local.empty()) splitEdgePixels(f, local, params.threshold, cutMask);
   cleanUp(cutMask, s, std::max(16, supportPixels / 200)).copyTo(mask(roi));
   return mask;

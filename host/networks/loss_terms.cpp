@@ -94,26 +94,20 @@ void LossWeights::declare(ParamTable& table) {
   const ScheduleRates official;
   table.add("schedule_every", schedule.every, "steps between the loss schedule's updates (the official 2000)",
             Range::between(1, 10000000));
-  table
-      .add("schedule_decay", schedule.decay,
-           "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under "
-           "--schedule-floor)",
-           Range::between(0, 10))
-      .keyedOnlyWhenChanged(official.decay);
-  table
-      .add("schedule_growth", schedule.growth,
-           "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over "
-           "--schedule-ceiling)",
-           Range::between(0, 10))
-      .keyedOnlyWhenChanged(official.growth);
-  table
-      .add("schedule_floor", schedule.floor,
-           "the decaying weights (L2, gradient, D_s) stop at this factor (the official 0.3)", Range::between(0, 10))
-      .keyedOnlyWhenChanged(official.floor);
-  table
-      .add("schedule_ceiling", schedule.ceiling,
-           "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)", Range::between(0, 10))
-      .keyedOnlyWhenChanged(official.ceiling);
+  // The rates, keyed only when changed (older folders trained at the official's).
+  const auto rate = [&](const char* key, double ScheduleRates::*field, const char* help) {
+    table.add(key, schedule.*field, help, Range::between(0, 10)).keyedOnlyWhenChanged(official.*field);
+  };
+  rate("schedule_decay", &ScheduleRates::decay,
+       "each update multiplies the L2, gradient and D_s weights by this (the official 0.99; not under "
+       "--schedule-floor)");
+  rate("schedule_growth", &ScheduleRates::growth,
+       "each update multiplies the D_t, smoothness and image weights by this (the official 1.1; not over "
+       "--schedule-ceiling)");
+  rate("schedule_floor", &ScheduleRates::floor,
+       "the decaying weights (L2, gradient, D_s) stop at this factor (the official 0.3)");
+  rate("schedule_ceiling", &ScheduleRates::ceiling,
+       "the growing weights (D_t, smoothness, image) stop at this factor (the official 1)");
 }
 
 std::vector<std::pair<std::string, double>> LossWeights::olderValues() {

@@ -166,11 +166,7 @@ TEST_CASE("tuv infer --shard: the shards together write the files of one unshard
   CHECK(first < 6);  // the other shard's frames are not done
   REQUIRE(runTuv(infer + (dir / "sharded").string() + " --shard 1/2").exitCode == 0);
   REQUIRE(frames(dir / "sharded") == 6);
-  for (int i = 0; i < 6; ++i) {
-    const std::string name = "frame" + std::to_string(i) + ".npy";
-    INFO(name);
-    CHECK(readFile(dir / "sharded" / name) == readFile(dir / "whole" / name));
-  }
+  checkSameFrames(dir / "sharded", dir / "whole");
 }
 
 TEST_CASE("tuv infer --temporal-mean: P^g is tuv smooth's mean of G's own frames, 0 gives those frames", "[train]") {

@@ -115,11 +115,7 @@ TEST_CASE("tuv train --input uv: G sees the raw U, V alone (the SMPL-style input
   const std::string infer = "infer --model " + (dir / "model").string() + " --out ";
   REQUIRE(runTuv(infer + (dir / "pg").string() + " --iuv " + raw.string()).exitCode == 0);
   REQUIRE(runTuv(infer + (dir / "pg_one_chart").string() + " --iuv " + (dir / "one_chart").string()).exitCode == 0);
-  for (int i = 0; i < 6; ++i) {
-    const std::string name = "frame" + std::to_string(i) + ".npy";
-    INFO(name);
-    CHECK(readFile(dir / "pg" / name) == readFile(dir / "pg_one_chart" / name));
-  }
+  checkSameFrames(dir / "pg", dir / "pg_one_chart");
 }
 
 namespace {
@@ -183,11 +179,7 @@ TEST_CASE("tuv train --input-map: G learns from the raw U, V through the fitted 
   REQUIRE(runTuv("infer --model " + (dir / "unmapped").string() + " --iuv " + (dir / "mapped_raw").string() +
                  " --out " + (dir / "pg_unmapped").string())
               .exitCode == 0);
-  for (int i = 0; i < 6; ++i) {
-    const std::string name = "frame" + std::to_string(i) + ".npy";
-    INFO(name);
-    CHECK(readFile(dir / "pg" / name) == readFile(dir / "pg_unmapped" / name));
-  }
+  checkSameFrames(dir / "pg", dir / "pg_unmapped");
 }
 
 TEST_CASE("tuv train: bad input gets one line and nothing is written", "[train][bad-input]") {

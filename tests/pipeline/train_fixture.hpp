@@ -36,4 +36,13 @@ inline std::string trainArgs(const fs::path& model) {
   return "train --run " + smallRun().string() + " --out " + model.string() + tinyFlags();
 }
 
+// The small run's six frames of P^g in folders `a` and `b`: the same bytes, each named.
+inline void checkSameFrames(const fs::path& a, const fs::path& b) {
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = "frame" + std::to_string(i) + ".npy";
+    INFO(name);
+    CHECK(readFile(a / name) == readFile(b / name));
+  }
+}
+
 }  // namespace tuv::test
