@@ -27,10 +27,11 @@ constexpr double kThresholdSoftness = 5;
 constexpr double kSpillWidth = 0.02;
 // Where more than this share of the clear background around a pixel differs from the model,
 // something moves in the scene there (another person, a figure in a film): the model alone does
-// not decide there. Its judgement is held within kMovingTrust and combined with the colours, so
-// that a colour the person does not wear overrules "differs from the background".
+// not decide there. Its judgement is held within kMovingTrust and combined with the colours:
+// "agrees with the background" still counts, "differs from it" no longer counts for the person
+// (a scene that moves differs from any one view of it), so the colours decide there.
 constexpr double kMovingShare = 0.1;
-constexpr double kMovingTrust[2] = {0.1, 0.95};
+constexpr double kMovingTrust[2] = {0.1, 0.5};
 // The cost of giving a pixel the label it certainly does not have.
 constexpr float kCertain = 1e4f;
 
