@@ -170,6 +170,35 @@ TEST_CASE("a figure moving in the scene beside the person is not taken for the p
   CHECK(iou(mask, support) >= 0.9);
 }
 
+TEST_CASE("a moving scene that differs from the model is no evidence for the person", "[masks]") {
+  // As above, but the figure's dark colour is one the person wears a little (a belt) and the
+  // scene shows more often (a still dark stripe the model knows): the colours say "background",
+  // weakly. Differing from the model must not outweigh them, as a scene that moves differs from
+  // any one view of it.
+  const cv::Mat scene = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Scalar dark(20, 20, 20);
+  cv::Mat still = scene.clone();
+  cv::rectangle(still, cv::Rect(27, 40, 8, 54), dark, cv::FILLED);  // the stripe, left of the person
+  BackgroundModel model;
+  still.convertTo(model.colour, CV_32FC3);
+  model.weight = cv::Mat(128, 128, CV_32F, cv::Scalar(10));
+  model.agreement = 1;
+  cv::Mat support = cv::Mat::zeros(128, 128, CV_8UC1), figure = support.clone();
+  cv::ellipse(support, {50, 64}, {10, 40}, 0, 0, 360, 255, cv::FILLED);
+  cv::rectangle(figure, cv::Rect(58, 30, 22, 60), 255, cv::FILLED);
+  figure &= ~support;
+  cv::Mat belt = cv::Mat::zeros(128, 128, CV_8UC1);
+  cv::rectangle(belt, cv::Rect(40, 60, 21, 5), 255, cv::FILLED);
+  cv::Mat frame = still.clone();
+  frame.setTo(cv::Scalar(230, 60, 200), support);
+  frame.setTo(dark, belt & support);
+  frame.setTo(dark, figure);
+  const cv::Mat mask = segmentPerson(frame, support, model, PersonMaskParams{});
+  INFO("figure pixels taken: " << cv::countNonZero(mask & figure) << " of " << cv::countNonZero(figure));
+  CHECK(cv::countNonZero(mask & figure) < 0.05 * cv::countNonZero(figure));
+  CHECK(iou(mask, support) >= 0.9);
+}
+
 TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene", "[masks]") {
   const Scene scene = walkingPerson(20, 96, 10);
   const fs::path dir = writeScene(scene, freshDir("masks_estimate"));
