@@ -148,55 +148,60 @@ TEST_CASE("the support past its spill band stays the person's and a frame the mo
   CHECK(frameAgreement(model, other, cv::Mat(96, 96, CV_8UC1, cv::Scalar(255)), 8, 12) == 1);  // nothing clear
 }
 
-TEST_CASE("a figure moving in the scene beside the person is not taken for the person", "[masks]") {
-  // The model knows the still scene; in this frame a figure of a colour the person does not wear
-  // stands against the person's side and reaches far past them. It differs from the model, as
-  // the person does: the colours decide there.
-  const cv::Mat scene = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
+namespace {
+// A still scene the model knows, a person's support, and a figure standing against the person's
+// side that the model does not know (it reaches far past the person; small enough that the
+// frame still agrees with the model). The person's clothes are a colour the scene lacks.
+struct FigureBeside {
   BackgroundModel model;
-  scene.convertTo(model.colour, CV_32FC3);
-  model.weight = cv::Mat(128, 128, CV_32F, cv::Scalar(10));
-  model.agreement = 1;
-  cv::Mat support = cv::Mat::zeros(128, 128, CV_8UC1), figure = support.clone();
-  cv::ellipse(support, {50, 64}, {10, 40}, 0, 0, 360, 255, cv::FILLED);
-  cv::rectangle(figure, cv::Rect(58, 30, 22, 60), 255, cv::FILLED);  // small: the frame still agrees with the model
-  figure &= ~support;
-  cv::Mat frame = scene.clone();
-  frame.setTo(cv::Scalar(230, 60, 200), support);  // the person's clothes
-  frame.setTo(cv::Scalar(20, 20, 20), figure);     // the figure: dark, never the person's colour
-  const cv::Mat mask = segmentPerson(frame, support, model, PersonMaskParams{});
-  INFO("figure pixels taken: " << cv::countNonZero(mask & figure) << " of " << cv::countNonZero(figure));
-  CHECK(cv::countNonZero(mask & figure) < 0.05 * cv::countNonZero(figure));
-  CHECK(iou(mask, support) >= 0.9);
+  cv::Mat support, figure, frame;
+};
+
+FigureBeside figureBeside(const cv::Mat& still, const cv::Scalar& figureColour) {
+  FigureBeside s;
+  still.convertTo(s.model.colour, CV_32FC3);
+  s.model.weight = cv::Mat(still.size(), CV_32F, cv::Scalar(10));
+  s.model.agreement = 1;
+  s.support = cv::Mat::zeros(still.size(), CV_8UC1);
+  s.figure = s.support.clone();
+  cv::ellipse(s.support, {50, 64}, {10, 40}, 0, 0, 360, 255, cv::FILLED);
+  cv::rectangle(s.figure, cv::Rect(58, 30, 22, 60), 255, cv::FILLED);
+  s.figure &= ~s.support;
+  s.frame = still.clone();
+  s.frame.setTo(cv::Scalar(230, 60, 200), s.support);
+  s.frame.setTo(figureColour, s.figure);
+  return s;
+}
+
+void checkFigureLeftToTheScene(const FigureBeside& s) {
+  const cv::Mat mask = segmentPerson(s.frame, s.support, s.model, PersonMaskParams{});
+  INFO("figure pixels taken: " << cv::countNonZero(mask & s.figure) << " of " << cv::countNonZero(s.figure));
+  CHECK(cv::countNonZero(mask & s.figure) < 0.05 * cv::countNonZero(s.figure));
+  CHECK(iou(mask, s.support) >= 0.9);
+}
+}  // namespace
+
+TEST_CASE("a figure moving in the scene beside the person is not taken for the person", "[masks]") {
+  // The figure differs from the model, as the person does: the colours decide there, and the
+  // figure's (dark) is never the person's.
+  checkFigureLeftToTheScene(
+      figureBeside(texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1), cv::Scalar(20, 20, 20)));
 }
 
 TEST_CASE("a moving scene that differs from the model is no evidence for the person", "[masks]") {
-  // As above, but the figure's dark colour is one the person wears a little (a belt) and the
-  // scene shows more often (a still dark stripe the model knows): the colours say "background",
-  // weakly. Differing from the model must not outweigh them, as a scene that moves differs from
-  // any one view of it.
-  const cv::Mat scene = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
+  // The figure's dark colour is one the person wears a little (a belt) and the scene shows more
+  // often (a still dark stripe the model knows): the colours say "background", weakly.
+  // Differing from the model must not outweigh them, as a scene that moves differs from any one
+  // view of it (with the model's judgement held up to 0.95 there, 781 of the figure's 1,200
+  // pixels were taken).
   const cv::Scalar dark(20, 20, 20);
-  cv::Mat still = scene.clone();
+  cv::Mat still = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
   cv::rectangle(still, cv::Rect(27, 40, 8, 54), dark, cv::FILLED);  // the stripe, left of the person
-  BackgroundModel model;
-  still.convertTo(model.colour, CV_32FC3);
-  model.weight = cv::Mat(128, 128, CV_32F, cv::Scalar(10));
-  model.agreement = 1;
-  cv::Mat support = cv::Mat::zeros(128, 128, CV_8UC1), figure = support.clone();
-  cv::ellipse(support, {50, 64}, {10, 40}, 0, 0, 360, 255, cv::FILLED);
-  cv::rectangle(figure, cv::Rect(58, 30, 22, 60), 255, cv::FILLED);
-  figure &= ~support;
-  cv::Mat belt = cv::Mat::zeros(128, 128, CV_8UC1);
+  FigureBeside s = figureBeside(still, dark);
+  cv::Mat belt = cv::Mat::zeros(still.size(), CV_8UC1);
   cv::rectangle(belt, cv::Rect(40, 60, 21, 5), 255, cv::FILLED);
-  cv::Mat frame = still.clone();
-  frame.setTo(cv::Scalar(230, 60, 200), support);
-  frame.setTo(dark, belt & support);
-  frame.setTo(dark, figure);
-  const cv::Mat mask = segmentPerson(frame, support, model, PersonMaskParams{});
-  INFO("figure pixels taken: " << cv::countNonZero(mask & figure) << " of " << cv::countNonZero(figure));
-  CHECK(cv::countNonZero(mask & figure) < 0.05 * cv::countNonZero(figure));
-  CHECK(iou(mask, support) >= 0.9);
+  s.frame.setTo(dark, belt & s.support);
+  checkFigureLeftToTheScene(s);
 }
 
 TEST_CASE("estimated masks take the skirt DensePose misses and leave the scene", "[masks]") {
