@@ -37,6 +37,9 @@ cv::Mat texture(cv::Size size, cv::Scalar lo, cv::Scalar hi, uint64_t seed) {
   return out;
 }
 
+// The still, green, textured scene the tests' people stand in (size x size).
+cv::Mat greenScene(int size) { return texture({size, size}, {40, 100, 30}, {120, 200, 100}, 1); }
+
 // A person walking across a still, textured scene in a skirt that DensePose does not see: the
 // raw IUV covers the body only, the true mask is body + skirt. Frame `empty` has nobody in it.
 struct Scene {
@@ -46,7 +49,7 @@ struct Scene {
 
 Scene walkingPerson(int count, int size, int empty = -1) {
   Scene scene;
-  const cv::Mat background = texture({size, size}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Mat background = greenScene(size);
   const cv::Mat clothes = texture({size, size}, {60, 20, 150}, {160, 90, 250}, 2);
   for (int t = 0; t < count; ++t) {
     cv::Mat body = cv::Mat::zeros(size, size, CV_8UC1), person = body.clone();
@@ -127,7 +130,7 @@ TEST_CASE("the support past its spill band stays the person's and a frame the mo
           "[masks]") {
   // A garment of exactly the scene's colour, where the model knows the scene: colour says
   // background everywhere, but DensePose's spill is a thin band at the support's edge.
-  const cv::Mat scene = texture({96, 96}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Mat scene = greenScene(96);
   BackgroundModel model;
   scene.convertTo(model.colour, CV_32FC3);
   model.weight = cv::Mat(96, 96, CV_32F, cv::Scalar(10));
@@ -153,11 +156,12 @@ namespace {
 // side that the model does not know (it reaches far past the person; small enough that the
 // frame still agrees with the model). The person's clothes are a colour the scene lacks.
 struct FigureBeside {
+  static constexpr double kDark = 20;  // the figure's grey: neither the scene's nor the clothes'
   BackgroundModel model;
   cv::Mat support, figure, frame;
 };
 
-FigureBeside figureBeside(const cv::Mat& still, const cv::Scalar& figureColour) {
+FigureBeside figureBeside(const cv::Mat& still) {
   FigureBeside s;
   still.convertTo(s.model.colour, CV_32FC3);
   s.model.weight = cv::Mat(still.size(), CV_32F, cv::Scalar(10));
@@ -169,7 +173,7 @@ FigureBeside figureBeside(const cv::Mat& still, const cv::Scalar& figureColour) 
   s.figure &= ~s.support;
   s.frame = still.clone();
   s.frame.setTo(cv::Scalar(230, 60, 200), s.support);
-  s.frame.setTo(figureColour, s.figure);
+  s.frame.setTo(cv::Scalar::all(FigureBeside::kDark), s.figure);
   return s;
 }
 
@@ -184,8 +188,7 @@ void checkFigureLeftToTheScene(const FigureBeside& s) {
 TEST_CASE("a figure moving in the scene beside the person is not taken for the person", "[masks]") {
   // The figure differs from the model, as the person does: the colours decide there, and the
   // figure's (dark) is never the person's.
-  checkFigureLeftToTheScene(
-      figureBeside(texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1), cv::Scalar(20, 20, 20)));
+  checkFigureLeftToTheScene(figureBeside(greenScene(128)));
 }
 
 TEST_CASE("a moving scene that differs from the model is no evidence for the person", "[masks]") {
@@ -194,10 +197,10 @@ TEST_CASE("a moving scene that differs from the model is no evidence for the per
   // Differing from the model must not outweigh them, as a scene that moves differs from any one
   // view of it (with the model's judgement held up to 0.95 there, 781 of the figure's 1,200
   // pixels were taken).
-  const cv::Scalar dark(20, 20, 20);
-  cv::Mat still = texture({128, 128}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Scalar dark = cv::Scalar::all(FigureBeside::kDark);
+  cv::Mat still = greenScene(128);
   cv::rectangle(still, cv::Rect(27, 40, 8, 54), dark, cv::FILLED);  // the stripe, left of the person
-  FigureBeside s = figureBeside(still, dark);
+  FigureBeside s = figureBeside(still);
   cv::Mat belt = cv::Mat::zeros(still.size(), CV_8UC1);
   cv::rectangle(belt, cv::Rect(40, 60, 21, 5), 255, cv::FILLED);
   s.frame.setTo(dark, belt & s.support);
@@ -323,7 +326,7 @@ TEST_CASE("a cut that drops much of the support falls back to the support and sa
   // DensePose sees a thin figure whose colours are the scene's, where the model knows the scene:
   // the cut hands the whole support to the background. The support is kept, with a warning.
   Scene scene;
-  const cv::Mat background = texture({96, 96}, {40, 100, 30}, {120, 200, 100}, 1);
+  const cv::Mat background = greenScene(96);
   for (int t = 0; t < 12; ++t) {
     UvMap iuv(96, 96);
     iuv.part(cv::Rect(10 + 6 * t, 20, 2, 60)).setTo(2);
