@@ -13,6 +13,8 @@ and G against the truth (green: covered, red: missed, blue: outside the person).
 Needs Debian's python3-opencv and python3-numpy (for /usr/bin/python3).
 """
 import argparse
+import os
+import sys
 
 import cv2
 import numpy as np
@@ -22,10 +24,18 @@ BANDS = [('on the support', 0.5), ('1-2 px', 2.5), ('3-4 px', 4.5), ('5-8 px', 8
          ('15+ px', np.inf)]
 
 
+def need(path):
+    if not os.path.isfile(path):
+        sys.exit(f'silhouette.py: {path}: missing (RUN must be a `tuv run --synth` folder, OWN a `tuv infer` output)')
+    return path
+
+
 def frame_masks(run, own, k):
-    truth = np.load(f'{run}/synth/gt/iuv/frame{k}.npy')[..., 0] > 0
-    raw = cv2.imread(f'{run}/synth/iuv/frame{k}_IUV.png')[..., 0] > 0  # on disk B = I
-    own_parts = np.load(f'{own}/frame{k}.npy')[..., 0] > 0
+    truth = np.load(need(f'{run}/synth/gt/iuv/frame{k}.npy'))[..., 0] > 0
+    raw = cv2.imread(need(f'{run}/synth/iuv/frame{k}_IUV.png'))[..., 0] > 0  # on disk B = I
+    own_parts = np.load(need(f'{own}/frame{k}.npy'))[..., 0] > 0
+    if not truth.shape == raw.shape == own_parts.shape:
+        sys.exit(f'silhouette.py: frame{k}: the truth, the raw IUV and G\'s output differ in size')
     return truth, raw, own_parts
 
 
@@ -44,6 +54,8 @@ def measure(run, own, frames):
         for b in range(len(BANDS)):
             band_person[b] += (truth & (band == b)).sum()
             band_covered[b] += (truth & g & (band == b)).sum()
+    if person == 0:
+        sys.exit(f'silhouette.py: frames {frames[0]}-{frames[-1]}: the truth has no person in them')
     print(f'frames {frames[0]}-{frames[-1]}: G covers {100 * covered / person:.1f} % of the person, '
           f'{100 * outside / max(1, mine):.1f} % of its pixels outside it; the raw IUV covers '
           f'{100 * raw_covered / person:.1f} %')
@@ -63,8 +75,8 @@ def picture(run, own, frames, out):
     rows = []
     for k in frames:
         truth, raw, g = frame_masks(run, own, k)
-        relocated = np.load(f'{run}/relocate/frame{k}.npy')[..., 0] > 0
-        image = cv2.imread(f'{run}/synth/frames/frame{k}.png')
+        relocated = np.load(need(f'{run}/relocate/frame{k}.npy'))[..., 0] > 0
+        image = cv2.imread(need(f'{run}/synth/frames/frame{k}.png'))
         panels = [image, against(truth, raw), against(truth, relocated), against(truth, g)]
         for p, label in zip(panels, [f'frame{k}', 'raw IUV', 'P^f', 'G']):
             cv2.putText(p, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (128, 128, 128), 1, cv2.LINE_AA)
